@@ -1,0 +1,18 @@
+# Google Benchmark executables, one per hot stage. A file bench/<module>_<what>.cc
+# builds the executable bench_<module>_<what> (e.g. eval_metrics.cc ->
+# bench_eval_metrics), linked with every hairlab library: adding a benchmark is
+# adding its file.
+file(GLOB HAIRLAB_BENCH_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+set(bench_libs hairlab_core)
+foreach(lib hairlab_sim hairlab_recon hairlab_eval)
+  if(TARGET ${lib})
+    list(APPEND bench_libs ${lib})
+  endif()
+endforeach()
+foreach(src ${HAIRLAB_BENCH_SOURCES})
+  get_filename_component(stem ${src} NAME_WE)
+  string(REGEX MATCH "^[a-z0-9]+" module ${stem})
+  if(module STREQUAL "core" OR TARGET hairlab_${module})
+    hairlab_add_bench(NAME bench_${stem} SOURCES ${src} LIBS ${bench_libs})
+  endif()
+endforeach()

@@ -1,0 +1,1060 @@
+#include "core/hair_io.h"
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string_view>
+
+#include "core/error.h"
+#include "core/fs.h"
+
+// The binary formats are little-endian; the readers memcpy file bytes straight
+// into the point arrays, which is only right on a little-endian host.
+static_assert(std::endian::native == std::endian::little, "hairlab assumes a little-endian host");
+static_assert(sizeof(Eigen::Vector3f) == 12, "points must be tightly packed float3");
+
+namespace hairlab {
+namespace {
+
+// ---------------------------------------------------------------- helpers --
+
+// A file's bytes with bounds-checked, alignment-safe loads (memcpy, never a
+// reinterpret_cast: the suite runs under UBSan).
+class Bytes {
+ public:
+  Bytes(std::string_view data, std::string where) : data_(data), where_(std::move(where)) {}
+  size_t size() const { return data_.size(); }
+  const char* ptr(size_t at) const { return data_.data() + at; }
+  const std::string& where() const { return where_; }
+
+  // Throws unless [at, at + n) lies in the file.
+  void Need(uint64_t at, uint64_t n, std::string_view what) const {
+    if (at > data_.size() || n > data_.size() - at) {
+      Fail(where_, ": truncated file: expected ", n, " bytes of ", what, " at byte ", at,
+           ", but the file has ", data_.size(), " bytes");
+    }
+  }
+  template <class T>
+  T Get(uint64_t at, std::string_view what) const {
+    Need(at, sizeof(T), what);
+    T v;
+    std::memcpy(&v, data_.data() + at, sizeof(T));
+    return v;
+  }
+  // Exact-size formats: bytes past the data are an error (a wrong format or a
+  // corrupt file, not something to ignore silently).
+  void ExpectEnd(uint64_t at, std::string_view format) const {
+    if (at != data_.size()) {
+      Fail(where_, ": ", data_.size() - at, " unexpected trailing bytes after the ", format,
+           " data (expected the file to end at byte ", at, ")");
+    }
+  }
+
+ private:
+  std::string_view data_;
+  std::string where_;
+};
+
+template <class T>
+void Put(std::string* buf, size_t* pos, const T& v) {
+  std::memcpy(buf->data() + *pos, &v, sizeof(T));
+  *pos += sizeof(T);
+}
+
+// Copies n points into the buffer, scaled by `s` (the memcpy fast path at s == 1).
+void PutPoints(std::string* buf, size_t* pos, const Eigen::Vector3f* p, size_t n, float s) {
+  if (s == 1.0f) {
+    std::memcpy(buf->data() + *pos, p, n * 12);
+  } else {
+    char* out = buf->data() + *pos;
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3f q = p[i] * s;
+      std::memcpy(out + 12 * i, q.data(), 12);
+    }
+  }
+  *pos += n * 12;
+}
+
+void AppendFloat(std::string* out, float v) {
+  char tmp[32];
+  auto res = std::to_chars(tmp, tmp + sizeof(tmp), v);
+  out->append(tmp, res.ptr);
+}
+void AppendInt(std::string* out, int64_t v) {
+  char tmp[24];
+  auto res = std::to_chars(tmp, tmp + sizeof(tmp), v);
+  out->append(tmp, res.ptr);
+}
+
+void CheckAllFinite(const HairModel& h, const std::string& where) {
+  for (size_t k = 0; k < h.points.size(); ++k) {
+    if (!h.points[k].allFinite()) {
+      auto it = std::upper_bound(h.offsets.begin(), h.offsets.end(), static_cast<int64_t>(k));
+      const int64_t strand = (it - h.offsets.begin()) - 1;
+      Fail(where, ": point ", k, " (strand ", strand, ") has a non-finite coordinate (",
+           h.points[k].x(), ", ", h.points[k].y(), ", ", h.points[k].z(),
+           "); expected finite numbers");
+    }
+  }
+}
+
+// Strands a format with "segments = points - 1" cannot hold (no points) are
+// left out when writing; returns the indices of the strands kept.
+std::vector<int64_t> NonEmptyStrands(const HairModel& h) {
+  std::vector<int64_t> keep;
+  keep.reserve(static_cast<size_t>(h.NumStrands()));
+  for (int64_t i = 0; i < h.NumStrands(); ++i)
+    if (h.StrandSize(i) > 0) keep.push_back(i);
+  return keep;
+}
+
+// Fills `h` from per-strand point counts (offsets and sizes only).
+void SetOffsetsFromCounts(HairModel* h, const std::vector<int64_t>& counts) {
+  h->offsets.resize(counts.size() + 1);
+  h->offsets[0] = 0;
+  for (size_t i = 0; i < counts.size(); ++i) h->offsets[i + 1] = h->offsets[i] + counts[i];
+  h->points.resize(static_cast<size_t>(h->offsets.back()));
+}
+
+// ------------------------------------------------------------ cyHair .hair --
+// 128-byte header: "HAIR", uint32 strands, uint32 points, uint32 array flags,
+// uint32 default segments, float default thickness, float default
+// transparency, float3 default color, char[88] info. Then, when flagged:
+// uint16 segments[strands], float3 points, float thickness[points], float
+// transparency[points], float3 colors[points]. cyHair's thickness is a
+// diameter: radius = thickness / 2.
+
+constexpr size_t kHairHeaderSize = 128;
+constexpr uint32_t kHairSegments = 1, kHairPoints = 2, kHairThickness = 4,
+                   kHairTransparency = 8, kHairColors = 16;
+
+HairModel ReadCyHair(const Bytes& b) {
+  const std::string& w = b.where();
+  HAIRLAB_CHECK(b.size() > 0, w, ": empty file; expected a cyHair .hair file (128-byte header)");
+  HAIRLAB_CHECK(b.size() >= kHairHeaderSize, w, ": file has ", b.size(),
+                " bytes; a cyHair .hair file needs at least its 128-byte header");
+  HAIRLAB_CHECK(std::memcmp(b.ptr(0), "HAIR", 4) == 0, w,
+                ": wrong magic; expected a cyHair .hair file starting with \"HAIR\"");
+  const uint64_t strands = b.Get<uint32_t>(4, "strand count");
+  const uint64_t npoints = b.Get<uint32_t>(8, "point count");
+  const uint32_t flags = b.Get<uint32_t>(12, "array flags");
+  const uint64_t default_segments = b.Get<uint32_t>(16, "default segments");
+  HAIRLAB_CHECK(flags & kHairPoints, w, ": the header's array flags (", flags,
+                ") have no points array (bit 1); expected one");
+  HAIRLAB_CHECK(flags < 32, w, ": unknown array flags ", flags, " (expected bits 0-4 only)");
+  // Expected size first, so absurd counts fail before anything is allocated.
+  uint64_t expected = kHairHeaderSize;
+  if (flags & kHairSegments) expected += 2 * strands;
+  expected += 12 * npoints;
+  if (flags & kHairThickness) expected += 4 * npoints;
+  if (flags & kHairTransparency) expected += 4 * npoints;
+  if (flags & kHairColors) expected += 12 * npoints;
+  HAIRLAB_CHECK(b.size() >= expected, w, ": truncated file: the header announces ", strands,
+                " strands and ", npoints, " points (", expected, " bytes), but the file has ",
+                b.size(), " bytes");
+  b.ExpectEnd(expected, "cyHair");
+
+  HairModel h;
+  std::vector<int64_t> counts(strands);
+  size_t pos = kHairHeaderSize;
+  if (flags & kHairSegments) {
+    for (uint64_t i = 0; i < strands; ++i) {
+      uint16_t s;
+      std::memcpy(&s, b.ptr(pos + 2 * i), 2);
+      counts[i] = static_cast<int64_t>(s) + 1;
+    }
+    pos += 2 * strands;
+  } else {
+    std::fill(counts.begin(), counts.end(), static_cast<int64_t>(default_segments) + 1);
+  }
+  int64_t total = 0;
+  for (int64_t c : counts) total += c;
+  HAIRLAB_CHECK(static_cast<uint64_t>(total) == npoints, w, ": the strands' segments add up to ",
+                total, " points, but the header announces ", npoints, " points");
+  SetOffsetsFromCounts(&h, counts);
+  std::memcpy(static_cast<void*>(h.points.data()), b.ptr(pos), 12 * npoints);
+  pos += 12 * npoints;
+  if (flags & kHairThickness) {
+    h.radius.resize(npoints);
+    std::memcpy(h.radius.data(), b.ptr(pos), 4 * npoints);
+    for (float& r : h.radius) r *= 0.5f;
+    pos += 4 * npoints;
+  }
+  if (flags & kHairTransparency) pos += 4 * npoints;  // not kept
+  if (flags & kHairColors) {
+    h.colors.resize(npoints);
+    std::memcpy(static_cast<void*>(h.colors.data()), b.ptr(pos), 12 * npoints);
+    pos += 12 * npoints;
+  }
+  return h;
+}
+
+std::string WriteCyHair(const HairModel& h, float s, const std::string& where) {
+  const std::vector<int64_t> keep = NonEmptyStrands(h);
+  int64_t npoints = 0;
+  for (int64_t i : keep) {
+    HAIRLAB_CHECK(h.StrandSize(i) <= 65536, where, ": strand ", i, " has ", h.StrandSize(i),
+                  " points; cyHair holds at most 65536 points a strand");
+    npoints += h.StrandSize(i);
+  }
+  HAIRLAB_CHECK(keep.size() <= 0xffffffffu && npoints <= 0xffffffffll, where,
+                ": too many strands or points for cyHair's 32-bit counts");
+  uint32_t flags = kHairSegments | kHairPoints;
+  if (h.HasRadius()) flags |= kHairThickness;
+  if (h.HasColors()) flags |= kHairColors;
+  size_t total = kHairHeaderSize + 2 * keep.size() + 12 * npoints;
+  if (h.HasRadius()) total += 4 * npoints;
+  if (h.HasColors()) total += 12 * npoints;
+  std::string buf(total, '\0');
+  size_t pos = 0;
+  std::memcpy(buf.data(), "HAIR", 4);
+  pos = 4;
+  Put(&buf, &pos, static_cast<uint32_t>(keep.size()));
+  Put(&buf, &pos, static_cast<uint32_t>(npoints));
+  Put(&buf, &pos, flags);
+  Put(&buf, &pos, uint32_t{0});       // default segments (unused: segments array present)
+  Put(&buf, &pos, 1.0f);              // default thickness
+  Put(&buf, &pos, 0.0f);              // default transparency
+  Put(&buf, &pos, Eigen::Vector3f(1, 1, 1));
+  static constexpr char kInfo[] = "hairlab";
+  std::memcpy(buf.data() + pos, kInfo, sizeof(kInfo));
+  pos = kHairHeaderSize;
+  for (int64_t i : keep) Put(&buf, &pos, static_cast<uint16_t>(h.StrandSize(i) - 1));
+  const bool dense = static_cast<int64_t>(keep.size()) == h.NumStrands();
+  auto each_kept = [&](auto&& fn) {  // fn(first point, count)
+    if (dense) {
+      fn(int64_t{0}, h.NumPoints());
+    } else {
+      for (int64_t i : keep) fn(h.offsets[i], h.StrandSize(i));
+    }
+  };
+  each_kept([&](int64_t o, int64_t n) { PutPoints(&buf, &pos, h.points.data() + o, n, s); });
+  if (h.HasRadius()) {
+    const float ds = 2.0f * std::abs(s);
+    each_kept([&](int64_t o, int64_t n) {
+      for (int64_t k = o; k < o + n; ++k) Put(&buf, &pos, h.radius[k] * ds);
+    });
+  }
+  if (h.HasColors()) {
+    each_kept([&](int64_t o, int64_t n) {
+      std::memcpy(buf.data() + pos, h.colors.data() + o, 12 * n);
+      pos += 12 * n;
+    });
+  }
+  return buf;
+}
+
+// -------------------------------------- USC-HairSalon .data, CT2Hair .bin --
+// int32 strand count; per strand int32 n, then n points of `floats_per_point`
+// float32 (3 for .data: xyz; 7 for .bin: xyz plus 4 values not kept).
+
+HairModel ReadCountedStrands(const Bytes& b, int floats_per_point, const char* format) {
+  const std::string& w = b.where();
+  HAIRLAB_CHECK(b.size() > 0, w, ": empty file; expected a ", format,
+                " file (int32 strand count, then per strand int32 n and n points)");
+  const int32_t strands = b.Get<int32_t>(0, "the strand count");
+  HAIRLAB_CHECK(strands >= 0, w, ": negative strand count ", strands);
+  // Every strand needs at least its 4-byte count.
+  HAIRLAB_CHECK(static_cast<uint64_t>(strands) * 4 <= b.size() - 4, w, ": the header announces ",
+                strands, " strands, more than the ", b.size(), "-byte file can hold");
+  const uint64_t stride = 4ull * floats_per_point;
+  std::vector<int64_t> counts(static_cast<size_t>(strands));
+  std::vector<uint64_t> starts(static_cast<size_t>(strands));
+  uint64_t pos = 4;
+  for (int32_t i = 0; i < strands; ++i) {
+    const int32_t n = b.Get<int32_t>(pos, StrCat("the point count of strand ", i));
+    HAIRLAB_CHECK(n >= 0, w, ": strand ", i, " has a negative point count ", n);
+    pos += 4;
+    b.Need(pos, static_cast<uint64_t>(n) * stride, StrCat("the ", n, " points of strand ", i));
+    counts[i] = n;
+    starts[i] = pos;
+    pos += static_cast<uint64_t>(n) * stride;
+  }
+  b.ExpectEnd(pos, format);
+  HairModel h;
+  SetOffsetsFromCounts(&h, counts);
+  if (floats_per_point == 3) {
+    for (int32_t i = 0; i < strands; ++i)
+      std::memcpy(static_cast<void*>(h.points.data() + h.offsets[i]), b.ptr(starts[i]),
+                  12 * counts[i]);
+  } else {
+    for (int32_t i = 0; i < strands; ++i) {
+      const char* src = b.ptr(starts[i]);
+      Eigen::Vector3f* dst = h.points.data() + h.offsets[i];
+      for (int64_t k = 0; k < counts[i]; ++k)
+        std::memcpy(static_cast<void*>(dst + k), src + k * stride, 12);
+    }
+  }
+  return h;
+}
+
+std::string WriteUscData(const HairModel& h, float s, const std::string& where) {
+  HAIRLAB_CHECK(h.NumStrands() <= std::numeric_limits<int32_t>::max(), where,
+                ": too many strands for the .data format's int32 count");
+  std::string buf(4 + 4 * h.NumStrands() + 12 * h.NumPoints(), '\0');
+  size_t pos = 0;
+  Put(&buf, &pos, static_cast<int32_t>(h.NumStrands()));
+  for (int64_t i = 0; i < h.NumStrands(); ++i) {
+    const int64_t n = h.StrandSize(i);
+    HAIRLAB_CHECK(n <= std::numeric_limits<int32_t>::max(), where, ": strand ", i,
+                  " has too many points for .data's int32 count");
+    Put(&buf, &pos, static_cast<int32_t>(n));
+    PutPoints(&buf, &pos, h.points.data() + h.offsets[i], n, s);
+  }
+  return buf;
+}
+
+// ------------------------------------------------------------ TressFX .tfx --
+// All strands have the same number of points. v3: a 296-byte header (float
+// version, uint32 strands, uint32 points a strand, uint32 follow ratio, bool32
+// both ends immovable, uint32 reserved[31], uint32 vertices offset at byte 144,
+// ...), float3 positions. v4: a 160-byte header (float version, uint32
+// strands, uint32 points a strand, uint32 offsets of positions, strand UVs,
+// vertex UVs, strand thickness, vertex colors, uint32 reserved[32]), float4
+// positions (w is the inverse mass, not kept) and optional float4 colors.
+
+HairModel ReadTressFx(const Bytes& b) {
+  const std::string& w = b.where();
+  HAIRLAB_CHECK(b.size() > 0, w, ": empty file; expected an AMD TressFX .tfx file");
+  const float version = b.Get<float>(0, "the TressFX version");
+  HAIRLAB_CHECK(std::isfinite(version) && version >= 3.0f && version < 5.0f, w,
+                ": wrong magic: expected a TressFX version 3 or 4 float at byte 0, got ", version);
+  const bool v4 = version >= 4.0f;
+  const uint64_t header = v4 ? 160 : 296;
+  HAIRLAB_CHECK(b.size() >= header, w, ": file has ", b.size(), " bytes; a TressFX v",
+                v4 ? 4 : 3, " file needs its ", header, "-byte header");
+  const uint64_t strands = b.Get<uint32_t>(4, "strand count");
+  const uint64_t per_strand = b.Get<uint32_t>(8, "points per strand");
+  const uint64_t offset = b.Get<uint32_t>(v4 ? 12 : 144, "the vertex position offset");
+  const uint64_t stride = v4 ? 16 : 12;
+  HAIRLAB_CHECK(strands == 0 || per_strand >= 1, w, ": zero points per strand");
+  HAIRLAB_CHECK(offset >= header, w, ": vertex positions at byte ", offset,
+                " overlap the header (expected an offset of at least ", header, ")");
+  const uint64_t npoints = strands * per_strand;  // both < 2^32: no overflow
+  HAIRLAB_CHECK(npoints <= b.size() / stride, w, ": truncated file: the header announces ",
+                strands, " strands of ", per_strand, " points, more than the ", b.size(),
+                "-byte file can hold");
+  b.Need(offset, npoints * stride, "vertex positions");
+  HairModel h;
+  std::vector<int64_t> counts(strands, static_cast<int64_t>(per_strand));
+  SetOffsetsFromCounts(&h, counts);
+  const char* src = b.ptr(offset);
+  if (stride == 12) {
+    std::memcpy(static_cast<void*>(h.points.data()), src, 12 * npoints);
+  } else {
+    for (uint64_t k = 0; k < npoints; ++k)
+      std::memcpy(static_cast<void*>(h.points.data() + k), src + k * stride, 12);
+  }
+  if (v4) {
+    const uint64_t color_offset = b.Get<uint32_t>(28, "the vertex color offset");
+    if (color_offset != 0) {
+      HAIRLAB_CHECK(color_offset >= header, w, ": vertex colors at byte ", color_offset,
+                    " overlap the header");
+      b.Need(color_offset, npoints * 16, "vertex colors");
+      h.colors.resize(npoints);
+      const char* c = b.ptr(color_offset);
+      for (uint64_t k = 0; k < npoints; ++k)
+        std::memcpy(static_cast<void*>(h.colors.data() + k), c + k * 16, 12);
+    }
+  }
+  return h;
+}
+
+// ------------------------------------------------------------------- PLY --
+
+enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
+
+size_t PlyTypeSize(PlyType t) {
+  switch (t) {
+    case PlyType::kInt8:
+    case PlyType::kUint8: return 1;
+    case PlyType::kInt16:
+    case PlyType::kUint16: return 2;
+    case PlyType::kInt32:
+    case PlyType::kUint32:
+    case PlyType::kFloat32: return 4;
+    case PlyType::kFloat64: return 8;
+  }
+  return 0;
+}
+
+bool ParsePlyType(std::string_view s, PlyType* t) {
+  static const std::pair<std::string_view, PlyType> kTypes[] = {
+      {"char", PlyType::kInt8},     {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
+      {"uint8", PlyType::kUint8},   {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUint16}, {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
+      {"int32", PlyType::kInt32},   {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
+      {"float", PlyType::kFloat32}, {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
+      {"float64", PlyType::kFloat64}};
+  for (const auto& [name, type] : kTypes) {
+    if (s == name) {
+      *t = type;
+      return true;
+    }
+  }
+  return false;
+}
+
+template <class T>
+T LoadSwapped(const char* p, bool swap) {
+  T v;
+  if (!swap) {
+    std::memcpy(&v, p, sizeof(T));
+  } else {
+    char tmp[sizeof(T)];
+    for (size_t i = 0; i < sizeof(T); ++i) tmp[i] = p[sizeof(T) - 1 - i];
+    std::memcpy(&v, tmp, sizeof(T));
+  }
+  return v;
+}
+
+double LoadPly(PlyType t, const char* p, bool swap) {
+  switch (t) {
+    case PlyType::kInt8: return static_cast<int8_t>(*p);
+    case PlyType::kUint8: return static_cast<uint8_t>(*p);
+    case PlyType::kInt16: return LoadSwapped<int16_t>(p, swap);
+    case PlyType::kUint16: return LoadSwapped<uint16_t>(p, swap);
+    case PlyType::kInt32: return LoadSwapped<int32_t>(p, swap);
+    case PlyType::kUint32: return LoadSwapped<uint32_t>(p, swap);
+    case PlyType::kFloat32: return LoadSwapped<float>(p, swap);
+    case PlyType::kFloat64: return LoadSwapped<double>(p, swap);
+  }
+  return 0;
+}
+
+bool IsIntegerType(PlyType t) { return t != PlyType::kFloat32 && t != PlyType::kFloat64; }
+
+struct PlyProperty {
+  std::string name;
+  PlyType type = PlyType::kFloat32;
+  bool is_list = false;
+  PlyType count_type = PlyType::kUint8;
+  size_t offset = 0;  // in a fixed-size row
+};
+
+struct PlyElement {
+  std::string name;
+  int64_t count = 0;
+  std::vector<PlyProperty> props;
+  bool fixed = true;   // no list properties
+  size_t stride = 0;   // bytes a row when fixed
+  int Find(std::string_view n) const {
+    for (size_t i = 0; i < props.size(); ++i)
+      if (props[i].name == n) return static_cast<int>(i);
+    return -1;
+  }
+};
+
+enum class PlyFormat { kAscii, kBinaryLe, kBinaryBe };
+
+struct PlyHeader {
+  PlyFormat format = PlyFormat::kAscii;
+  std::vector<PlyElement> elements;
+  size_t data_start = 0;
+};
+
+std::vector<std::string_view> SplitWords(std::string_view line) {
+  std::vector<std::string_view> words;
+  size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    size_t j = i;
+    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
+    if (j > i) words.push_back(line.substr(i, j - i));
+    i = j;
+  }
+  return words;
+}
+
+PlyHeader ParsePlyHeader(const Bytes& b) {
+  const std::string& w = b.where();
+  HAIRLAB_CHECK(b.size() > 0, w, ": empty file; expected a PLY file starting with \"ply\"");
+  const std::string_view all(b.ptr(0), b.size());
+  HAIRLAB_CHECK(all.starts_with("ply\n") || all.starts_with("ply\r\n"), w,
+                ": wrong magic; expected a PLY file starting with the line \"ply\"");
+  PlyHeader hdr;
+  bool have_format = false;
+  size_t pos = all.find('\n') + 1;
+  int line_no = 1;
+  while (true) {
+    const size_t eol = all.find('\n', pos);
+    HAIRLAB_CHECK(eol != std::string_view::npos, w,
+                  ": truncated PLY header (no \"end_header\" line)");
+    const std::string_view line = all.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    const std::vector<std::string_view> words = SplitWords(line);
+    if (words.empty()) continue;
+    auto bad = [&](std::string_view what) {
+      Fail(w, ": PLY header line ", line_no, " \"", line, "\": ", what);
+    };
+    if (words[0] == "end_header") break;
+    if (words[0] == "comment" || words[0] == "obj_info") continue;
+    if (words[0] == "format") {
+      if (words.size() != 3) bad("expected \"format <ascii|binary_little_endian|binary_big_endian> 1.0\"");
+      if (words[1] == "ascii") hdr.format = PlyFormat::kAscii;
+      else if (words[1] == "binary_little_endian") hdr.format = PlyFormat::kBinaryLe;
+      else if (words[1] == "binary_big_endian") hdr.format = PlyFormat::kBinaryBe;
+      else bad("unknown format (expected ascii, binary_little_endian or binary_big_endian)");
+      have_format = true;
+    } else if (words[0] == "element") {
+      if (words.size() != 3) bad("expected \"element <name> <count>\"");
+      PlyElement e;
+      e.name = std::string(words[1]);
+      auto res = std::from_chars(words[2].data(), words[2].data() + words[2].size(), e.count);
+      if (res.ec != std::errc() || res.ptr != words[2].data() + words[2].size() || e.count < 0)
+        bad("expected a non-negative element count");
+      hdr.elements.push_back(std::move(e));
+    } else if (words[0] == "property") {
+      if (hdr.elements.empty()) bad("property before any element");
+      PlyProperty p;
+      if (words.size() == 5 && words[1] == "list") {
+        p.is_list = true;
+        if (!ParsePlyType(words[2], &p.count_type) || !IsIntegerType(p.count_type))
+          bad("expected an integer list count type");
+        if (!ParsePlyType(words[3], &p.type)) bad("unknown property type");
+        p.name = std::string(words[4]);
+      } else if (words.size() == 3) {
+        if (!ParsePlyType(words[1], &p.type)) bad("unknown property type");
+        p.name = std::string(words[2]);
+      } else {
+        bad("expected \"property <type> <name>\" or \"property list <type> <type> <name>\"");
+      }
+      hdr.elements.back().props.push_back(std::move(p));
+    } else {
+      bad("unknown header keyword");
+    }
+  }
+  HAIRLAB_CHECK(have_format, w, ": PLY header has no \"format\" line");
+  hdr.data_start = pos;
+  for (PlyElement& e : hdr.elements) {
+    size_t off = 0;
+    for (PlyProperty& p : e.props) {
+      if (p.is_list) e.fixed = false;
+      p.offset = off;
+      off += PlyTypeSize(p.type);
+    }
+    e.stride = off;
+  }
+  return hdr;
+}
+
+// What the strand reader wants from the elements, gathered row by row.
+struct PlyTargets {
+  const PlyElement* vertex = nullptr;
+  const PlyElement* strand = nullptr;
+  int x = -1, y = -1, z = -1, r = -1, g = -1, bl = -1, radius = -1;
+  int count = -1;
+  int count_extra = 0;  // points = value + count_extra (1 for nsegs)
+};
+
+float ColorValue(PlyType t, double v) {
+  // Integer channels are 0..255 (uchar) or the type's full range; floats as is.
+  switch (t) {
+    case PlyType::kUint8: return static_cast<float>(v / 255.0);
+    case PlyType::kUint16: return static_cast<float>(v / 65535.0);
+    default: return static_cast<float>(v);
+  }
+}
+
+// Collects per-row values into the model (shared by the ASCII and binary paths).
+class PlySink {
+ public:
+  PlySink(const PlyTargets& t, HairModel* h, std::vector<int64_t>* counts)
+      : t_(t), h_(h), counts_(counts) {}
+  // vals: one value per scalar property of the row (lists contribute nothing).
+  void Vertex(int64_t i, const double* vals) {
+    h_->points[i] = Eigen::Vector3f(static_cast<float>(vals[t_.x]), static_cast<float>(vals[t_.y]),
+                                    static_cast<float>(vals[t_.z]));
+    if (t_.r >= 0) {
+      const auto& p = t_.vertex->props;
+      h_->colors[i] = Eigen::Vector3f(ColorValue(p[t_.r].type, vals[t_.r]),
+                                      ColorValue(p[t_.g].type, vals[t_.g]),
+                                      ColorValue(p[t_.bl].type, vals[t_.bl]));
+    }
+    if (t_.radius >= 0) h_->radius[i] = static_cast<float>(vals[t_.radius]);
+  }
+  void Strand(int64_t i, const double* vals, const std::string& where) {
+    const double v = vals[t_.count];
+    HAIRLAB_CHECK(v >= 0 && v < 1e12, where, ": strand ", i, " has an invalid count ", v);
+    (*counts_)[i] = static_cast<int64_t>(v) + t_.count_extra;
+  }
+
+ private:
+  const PlyTargets& t_;
+  HairModel* h_;
+  std::vector<int64_t>* counts_;
+};
+
+PlyTargets FindPlyTargets(const PlyHeader& hdr, const std::string& w) {
+  PlyTargets t;
+  for (const PlyElement& e : hdr.elements) {
+    if (e.name == "vertex") t.vertex = &e;
+    if (e.name == "strand" || e.name == "strands" || e.name == "curve") t.strand = &e;
+  }
+  HAIRLAB_CHECK(t.vertex, w, ": PLY file has no \"element vertex\"");
+  HAIRLAB_CHECK(t.strand, w,
+                ": PLY file has no \"element strand\" (expected the strand convention: "
+                "element strand N with property nsegs, the segments of each strand)");
+  const PlyElement& v = *t.vertex;
+  t.x = v.Find("x");
+  t.y = v.Find("y");
+  t.z = v.Find("z");
+  HAIRLAB_CHECK(t.x >= 0 && t.y >= 0 && t.z >= 0, w,
+                ": PLY element vertex needs properties x, y and z");
+  t.r = v.Find("red");
+  t.g = v.Find("green");
+  t.bl = v.Find("blue");
+  if (t.r < 0 || t.g < 0 || t.bl < 0) t.r = t.g = t.bl = -1;
+  t.radius = v.Find("radius");
+  for (int idx : {t.x, t.y, t.z, t.r, t.g, t.bl, t.radius}) {
+    HAIRLAB_CHECK(idx < 0 || !v.props[idx].is_list, w, ": PLY vertex property \"",
+                  v.props[idx].name, "\" is a list; expected a scalar");
+  }
+  const PlyElement& s = *t.strand;
+  if ((t.count = s.Find("nsegs")) >= 0) {
+    t.count_extra = 1;
+  } else if ((t.count = s.Find("nverts")) >= 0) {
+    t.count_extra = 0;
+  } else {
+    Fail(w, ": PLY element ", s.name, " needs an integer property nsegs (segments a strand)");
+  }
+  HAIRLAB_CHECK(!s.props[t.count].is_list && IsIntegerType(s.props[t.count].type), w,
+                ": PLY strand property ", s.props[t.count].name, " must be an integer scalar");
+  return t;
+}
+
+// Parses a number token from ASCII PLY data.
+class AsciiTokens {
+ public:
+  AsciiTokens(const Bytes& b, size_t start) : b_(b), p_(b.ptr(0) + start), end_(b.ptr(0) + b.size()) {}
+  // Parses as float for float properties, so a shortest float text reads back
+  // bit-exact (no double rounding).
+  double Next(std::string_view what, bool as_float = false) {
+    while (p_ < end_ && (*p_ == ' ' || *p_ == '\n' || *p_ == '\r' || *p_ == '\t')) ++p_;
+    HAIRLAB_CHECK(p_ < end_, b_.where(), ": truncated PLY data: expected ", what,
+                  " but the file ended");
+    double v = 0;
+    const char* start = p_;
+    std::from_chars_result res;
+    if (as_float) {
+      float f = 0;
+      res = std::from_chars(p_, end_, f);
+      v = f;
+    } else {
+      res = std::from_chars(p_, end_, v);
+    }
+    if (res.ec == std::errc::result_out_of_range) {
+      Fail(b_.where(), ": PLY value \"", std::string_view(start, std::min<size_t>(end_ - start, 20)),
+           "\" for ", what, " is out of range; expected a finite number");
+    }
+    if (res.ec != std::errc() || (res.ptr < end_ && !std::isspace(static_cast<unsigned char>(*res.ptr)))) {
+      size_t n = 0;
+      while (start + n < end_ && n < 20 && !std::isspace(static_cast<unsigned char>(start[n]))) ++n;
+      Fail(b_.where(), ": PLY value \"", std::string_view(start, n), "\" for ", what,
+           " is not a number");
+    }
+    p_ = res.ptr;
+    return v;
+  }
+  bool AtEnd() {
+    while (p_ < end_ && std::isspace(static_cast<unsigned char>(*p_))) ++p_;
+    return p_ >= end_;
+  }
+
+ private:
+  const Bytes& b_;
+  const char* p_;
+  const char* end_;
+};
+
+HairModel ReadPly(const Bytes& b) {
+  const std::string& w = b.where();
+  const PlyHeader hdr = ParsePlyHeader(b);
+  const PlyTargets t = FindPlyTargets(hdr, w);
+  const uint64_t remaining = b.size() - hdr.data_start;
+  // Guard allocations: every row takes at least one byte (binary: its stride;
+  // ASCII: a digit and a separator for each property).
+  for (const PlyElement& e : hdr.elements) {
+    uint64_t min_row = 0;
+    for (const PlyProperty& p : e.props)
+      min_row += hdr.format == PlyFormat::kAscii ? 2 : PlyTypeSize(p.is_list ? p.count_type : p.type);
+    HAIRLAB_CHECK(min_row == 0 || static_cast<uint64_t>(e.count) <= remaining / min_row, w,
+                  ": truncated file: element ", e.name, " announces ", e.count,
+                  " rows, more than the ", remaining, " bytes of data can hold");
+  }
+  HairModel h;
+  const int64_t nv = t.vertex->count;
+  h.points.resize(static_cast<size_t>(nv));
+  if (t.r >= 0) h.colors.resize(static_cast<size_t>(nv));
+  if (t.radius >= 0) h.radius.resize(static_cast<size_t>(nv));
+  std::vector<int64_t> counts(static_cast<size_t>(t.strand->count));
+  PlySink sink(t, &h, &counts);
+  std::vector<double> vals;
+
+  if (hdr.format == PlyFormat::kAscii) {
+    AsciiTokens tok(b, hdr.data_start);
+    for (const PlyElement& e : hdr.elements) {
+      vals.assign(e.props.size(), 0.0);
+      const bool is_vertex = &e == t.vertex, is_strand = &e == t.strand;
+      if (e.props.empty()) continue;  // rows without properties hold no text
+      for (int64_t i = 0; i < e.count; ++i) {
+        for (size_t k = 0; k < e.props.size(); ++k) {
+          const PlyProperty& p = e.props[k];
+          if (p.is_list) {
+            const double n = tok.Next("a list count");
+            HAIRLAB_CHECK(n >= 0 && n < 1e9, w, ": PLY list ", p.name, " has an invalid count ", n);
+            for (int64_t j = 0; j < static_cast<int64_t>(n); ++j) tok.Next("a list item");
+          } else {
+            vals[k] = tok.Next(p.name, p.type == PlyType::kFloat32);
+          }
+        }
+        if (is_vertex) sink.Vertex(i, vals.data());
+        if (is_strand) sink.Strand(i, vals.data(), w);
+      }
+    }
+    HAIRLAB_CHECK(tok.AtEnd(), w, ": unexpected data after the last PLY element");
+  } else {
+    const bool swap = hdr.format == PlyFormat::kBinaryBe;
+    uint64_t pos = hdr.data_start;
+    for (const PlyElement& e : hdr.elements) {
+      const bool is_vertex = &e == t.vertex, is_strand = &e == t.strand;
+      if (e.fixed) {
+        b.Need(pos, static_cast<uint64_t>(e.count) * e.stride, StrCat("PLY element ", e.name));
+        const char* base = b.ptr(pos);
+        const auto& pr = e.props;
+        const bool fast_xyz = is_vertex && !swap && pr[t.x].type == PlyType::kFloat32 &&
+                              pr[t.y].type == PlyType::kFloat32 &&
+                              pr[t.z].type == PlyType::kFloat32 &&
+                              pr[t.y].offset == pr[t.x].offset + 4 &&
+                              pr[t.z].offset == pr[t.x].offset + 8 && t.r < 0 && t.radius < 0;
+        if (fast_xyz) {
+          if (e.stride == 12) {
+            std::memcpy(static_cast<void*>(h.points.data()), base, 12 * e.count);
+          } else {
+            for (int64_t i = 0; i < e.count; ++i)
+              std::memcpy(static_cast<void*>(h.points.data() + i), base + i * e.stride + pr[t.x].offset, 12);
+          }
+        } else if (is_vertex || is_strand) {
+          vals.assign(pr.size(), 0.0);
+          for (int64_t i = 0; i < e.count; ++i) {
+            const char* row = base + i * e.stride;
+            for (size_t k = 0; k < pr.size(); ++k) vals[k] = LoadPly(pr[k].type, row + pr[k].offset, swap);
+            if (is_vertex) sink.Vertex(i, vals.data());
+            else sink.Strand(i, vals.data(), w);
+          }
+        }
+        pos += static_cast<uint64_t>(e.count) * e.stride;
+      } else {
+        vals.assign(e.props.size(), 0.0);
+        for (int64_t i = 0; i < e.count; ++i) {
+          for (size_t k = 0; k < e.props.size(); ++k) {
+            const PlyProperty& p = e.props[k];
+            if (p.is_list) {
+              b.Need(pos, PlyTypeSize(p.count_type), StrCat("a list count of ", e.name));
+              const double n = LoadPly(p.count_type, b.ptr(pos), swap);
+              HAIRLAB_CHECK(n >= 0, w, ": PLY list ", p.name, " has a negative count");
+              pos += PlyTypeSize(p.count_type);
+              const uint64_t bytes = static_cast<uint64_t>(n) * PlyTypeSize(p.type);
+              b.Need(pos, bytes, StrCat("list ", p.name, " of ", e.name));
+              pos += bytes;
+            } else {
+              b.Need(pos, PlyTypeSize(p.type), StrCat("property ", p.name, " of ", e.name));
+              vals[k] = LoadPly(p.type, b.ptr(pos), swap);
+              pos += PlyTypeSize(p.type);
+            }
+          }
+          if (is_vertex) sink.Vertex(i, vals.data());
+          if (is_strand) sink.Strand(i, vals.data(), w);
+        }
+      }
+    }
+    b.ExpectEnd(pos, "PLY");
+  }
+  int64_t total = 0;
+  for (int64_t c : counts) total += c;
+  HAIRLAB_CHECK(total == nv, w, ": the PLY strands hold ", total, " points, but element vertex has ",
+                nv);
+  h.offsets.resize(counts.size() + 1);
+  h.offsets[0] = 0;
+  for (size_t i = 0; i < counts.size(); ++i) h.offsets[i + 1] = h.offsets[i] + counts[i];
+  return h;
+}
+
+uint8_t ColorByte(float c) {
+  return static_cast<uint8_t>(std::lround(std::clamp(c, 0.0f, 1.0f) * 255.0f));
+}
+
+std::string WritePly(const HairModel& h, float s, double metres_per_unit, bool ascii,
+                     const std::string& where) {
+  const std::vector<int64_t> keep = NonEmptyStrands(h);
+  int64_t npoints = 0, max_segments = 0;
+  for (int64_t i : keep) {
+    npoints += h.StrandSize(i);
+    max_segments = std::max(max_segments, h.StrandSize(i) - 1);
+  }
+  HAIRLAB_CHECK(max_segments <= std::numeric_limits<int32_t>::max(), where,
+                ": a strand is too long for PLY");
+  const bool wide = max_segments > 65535;
+  std::string header = "ply\n";
+  header += ascii ? "format ascii 1.0\n" : "format binary_little_endian 1.0\n";
+  header += StrCat("comment hairlab strands; one unit is ", metres_per_unit, " m\n");
+  header += StrCat("element vertex ", npoints, "\n");
+  header += "property float x\nproperty float y\nproperty float z\n";
+  if (h.HasRadius()) header += "property float radius\n";
+  if (h.HasColors()) header += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  header += StrCat("element strand ", keep.size(), "\n");
+  header += wide ? "property uint nsegs\n" : "property ushort nsegs\n";
+  header += "end_header\n";
+  const float rs = std::abs(s);
+  std::string buf;
+  if (ascii) {
+    buf = std::move(header);
+    buf.reserve(buf.size() + npoints * 40 + keep.size() * 4);
+    for (int64_t i : keep) {
+      for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
+        const Eigen::Vector3f p = h.points[k] * s;
+        AppendFloat(&buf, p.x());
+        buf += ' ';
+        AppendFloat(&buf, p.y());
+        buf += ' ';
+        AppendFloat(&buf, p.z());
+        if (h.HasRadius()) {
+          buf += ' ';
+          AppendFloat(&buf, h.radius[k] * rs);
+        }
+        if (h.HasColors()) {
+          for (int c = 0; c < 3; ++c) {
+            buf += ' ';
+            AppendInt(&buf, ColorByte(h.colors[k][c]));
+          }
+        }
+        buf += '\n';
+      }
+    }
+    for (int64_t i : keep) {
+      AppendInt(&buf, h.StrandSize(i) - 1);
+      buf += '\n';
+    }
+    return buf;
+  }
+  const size_t vsize = 12 + (h.HasRadius() ? 4 : 0) + (h.HasColors() ? 3 : 0);
+  const size_t ssize = wide ? 4 : 2;
+  buf.assign(header.size() + vsize * npoints + ssize * keep.size(), '\0');
+  std::memcpy(buf.data(), header.data(), header.size());
+  size_t pos = header.size();
+  if (vsize == 12 && static_cast<int64_t>(keep.size()) == h.NumStrands()) {
+    PutPoints(&buf, &pos, h.points.data(), h.NumPoints(), s);
+  } else {
+    for (int64_t i : keep) {
+      for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
+        PutPoints(&buf, &pos, &h.points[k], 1, s);
+        if (h.HasRadius()) Put(&buf, &pos, h.radius[k] * rs);
+        if (h.HasColors())
+          for (int c = 0; c < 3; ++c) Put(&buf, &pos, ColorByte(h.colors[k][c]));
+      }
+    }
+  }
+  for (int64_t i : keep) {
+    if (wide) Put(&buf, &pos, static_cast<uint32_t>(h.StrandSize(i) - 1));
+    else Put(&buf, &pos, static_cast<uint16_t>(h.StrandSize(i) - 1));
+  }
+  return buf;
+}
+
+// ------------------------------------------------------------ OBJ, USDA --
+
+std::string WriteObj(const HairModel& h, float s, double metres_per_unit) {
+  std::string buf = StrCat("# hairlab strands: ", h.NumStrands(), " strands, ", h.NumPoints(),
+                           " points; one unit is ", metres_per_unit, " m\n");
+  buf.reserve(buf.size() + h.NumPoints() * (h.HasColors() ? 64 : 40) + h.NumPoints() * 8);
+  for (int64_t k = 0; k < h.NumPoints(); ++k) {
+    const Eigen::Vector3f p = h.points[k] * s;
+    buf += "v ";
+    AppendFloat(&buf, p.x());
+    buf += ' ';
+    AppendFloat(&buf, p.y());
+    buf += ' ';
+    AppendFloat(&buf, p.z());
+    if (h.HasColors()) {  // the common "v x y z r g b" extension
+      for (int c = 0; c < 3; ++c) {
+        buf += ' ';
+        AppendFloat(&buf, h.colors[k][c]);
+      }
+    }
+    buf += '\n';
+  }
+  // A polyline needs two points; single-point strands keep their vertex only.
+  for (int64_t i = 0; i < h.NumStrands(); ++i) {
+    if (h.StrandSize(i) < 2) continue;
+    buf += 'l';
+    for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
+      buf += ' ';
+      AppendInt(&buf, k + 1);
+    }
+    buf += '\n';
+  }
+  return buf;
+}
+
+std::string WriteUsda(const HairModel& h, float s, double metres_per_unit) {
+  std::vector<int64_t> keep;
+  int64_t npoints = 0;
+  for (int64_t i = 0; i < h.NumStrands(); ++i) {
+    if (h.StrandSize(i) >= 2) {  // linear curves need two vertices
+      keep.push_back(i);
+      npoints += h.StrandSize(i);
+    }
+  }
+  Eigen::AlignedBox3f box;
+  float max_r = 0;
+  for (int64_t i : keep) {
+    for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
+      box.extend(h.points[k] * s);
+      if (h.HasRadius()) max_r = std::max(max_r, h.radius[k] * std::abs(s));
+    }
+  }
+  if (box.isEmpty()) box = Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero());
+  std::string buf;
+  buf.reserve(512 + npoints * (40 + (h.HasRadius() ? 12 : 0) + (h.HasColors() ? 40 : 0)));
+  auto vec3 = [&buf](const Eigen::Vector3f& v) {
+    buf += '(';
+    AppendFloat(&buf, v.x());
+    buf += ", ";
+    AppendFloat(&buf, v.y());
+    buf += ", ";
+    AppendFloat(&buf, v.z());
+    buf += ')';
+  };
+  buf += "#usda 1.0\n(\n    defaultPrim = \"hair\"\n    metersPerUnit = ";
+  buf += StrCat(metres_per_unit);
+  buf += "\n    upAxis = \"Y\"\n    doc = \"hairlab strands\"\n)\n\n";
+  buf += "def BasisCurves \"hair\"\n{\n";
+  buf += "    uniform token type = \"linear\"\n";
+  buf += "    uniform token wrap = \"nonperiodic\"\n";
+  buf += "    float3[] extent = [";
+  vec3(box.min() - Eigen::Vector3f::Constant(max_r));
+  buf += ", ";
+  vec3(box.max() + Eigen::Vector3f::Constant(max_r));
+  buf += "]\n";
+  buf += "    int[] curveVertexCounts = [";
+  for (size_t j = 0; j < keep.size(); ++j) {
+    if (j) buf += ", ";
+    AppendInt(&buf, h.StrandSize(keep[j]));
+  }
+  buf += "]\n";
+  auto each_point = [&](auto&& fn) {
+    bool first = true;
+    for (int64_t i : keep) {
+      for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
+        if (!first) buf += ", ";
+        first = false;
+        fn(k);
+      }
+    }
+  };
+  buf += "    point3f[] points = [";
+  each_point([&](int64_t k) { vec3(h.points[k] * s); });
+  buf += "]\n";
+  if (h.HasRadius()) {
+    buf += "    float[] widths = [";
+    each_point([&](int64_t k) { AppendFloat(&buf, 2.0f * h.radius[k] * std::abs(s)); });
+    buf += "] (\n        interpolation = \"vertex\"\n    )\n";
+  }
+  if (h.HasColors()) {
+    buf += "    color3f[] primvars:displayColor = [";
+    each_point([&](int64_t k) { vec3(h.colors[k]); });
+    buf += "] (\n        interpolation = \"vertex\"\n    )\n";
+  }
+  buf += "}\n";
+  return buf;
+}
+
+// --------------------------------------------------------------- registry --
+
+std::string LowerExtension(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+std::string FormatList(bool for_write) {
+  std::string s;
+  for (const HairFormatInfo& f : HairFormats()) {
+    if (for_write ? !f.can_write : !f.can_read) continue;
+    if (!s.empty()) s += ", ";
+    s += f.extension;
+  }
+  return s;
+}
+
+const HairFormatInfo* FindFormat(const std::string& ext) {
+  for (const HairFormatInfo& f : HairFormats())
+    if (f.extension == ext) return &f;
+  return nullptr;
+}
+
+void CheckUnit(double metres_per_unit, const std::string& where) {
+  HAIRLAB_CHECK(std::isfinite(metres_per_unit) && metres_per_unit > 0, where,
+                ": metres per unit must be a positive number, got ", metres_per_unit);
+}
+
+}  // namespace
+
+const std::vector<HairFormatInfo>& HairFormats() {
+  static const std::vector<HairFormatInfo> kFormats = {
+      {".hair", "cyHair binary", true, true},
+      {".data", "USC-HairSalon", true, true},
+      {".ply", "PLY strands (element strand, nsegs), ASCII or binary", true, true},
+      {".bin", "CT2Hair (7 floats a point)", true, false},
+      {".tfx", "AMD TressFX v3 and v4", true, false},
+      {".obj", "OBJ polylines", false, true},
+      {".usda", "USD BasisCurves (linear)", false, true},
+  };
+  return kFormats;
+}
+
+HairModel ReadHair(const std::filesystem::path& path, double metres_per_unit) {
+  const std::string where = path.string();
+  CheckUnit(metres_per_unit, where);
+  const std::string ext = LowerExtension(path);
+  const HairFormatInfo* f = FindFormat(ext);
+  HAIRLAB_CHECK(f && f->can_read, where, ": cannot read strand files with extension '", ext,
+                "' (expected one of ", FormatList(false), ")");
+  const std::string data = ReadFileBytes(path);
+  const Bytes b(data, where);
+  HairModel h;
+  if (ext == ".hair") h = ReadCyHair(b);
+  else if (ext == ".data") h = ReadCountedStrands(b, 3, "USC-HairSalon .data");
+  else if (ext == ".bin") h = ReadCountedStrands(b, 7, "CT2Hair .bin");
+  else if (ext == ".tfx") h = ReadTressFx(b);
+  else if (ext == ".ply") h = ReadPly(b);
+  CheckAllFinite(h, where);
+  if (metres_per_unit != 1.0) h.Scale(metres_per_unit);
+  h.Validate(where);
+  return h;
+}
+
+void WriteHair(const std::filesystem::path& path, const HairModel& hair,
+               const HairWriteOptions& options) {
+  const std::string where = path.string();
+  CheckUnit(options.metres_per_unit, where);
+  const std::string ext = LowerExtension(path);
+  const HairFormatInfo* f = FindFormat(ext);
+  HAIRLAB_CHECK(f && f->can_write, where, ": cannot write strand files with extension '", ext,
+                "' (expected one of ", FormatList(true), ")");
+  hair.Validate(where);
+  const float s = static_cast<float>(1.0 / options.metres_per_unit);
+  std::string bytes;
+  if (ext == ".hair") bytes = WriteCyHair(hair, s, where);
+  else if (ext == ".data") bytes = WriteUscData(hair, s, where);
+  else if (ext == ".ply") bytes = WritePly(hair, s, options.metres_per_unit, options.ply_ascii, where);
+  else if (ext == ".obj") bytes = WriteObj(hair, s, options.metres_per_unit);
+  else if (ext == ".usda") bytes = WriteUsda(hair, s, options.metres_per_unit);
+  AtomicWriteFile(path, bytes);
+}
+
+}  // namespace hairlab

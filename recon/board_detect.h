@@ -1,0 +1,166 @@
+// Checkerboard detection in Kinect v2 color and IR images, for rig calibration
+// (recon/rig_calibration.h; the paper's Section 3 calibrates "every pair of
+// Kinect v2 sensors" with a standard checkerboard method, Macknojia et al. 2013).
+//
+// Takes an 8-bit color/grey image or a 16-bit IR amplitude image and a board
+// given as inner corners x square size ("5x7x0.030", iai_kinect2's pattern
+// names), and gives the board's inner corners at sub-pixel precision in a
+// canonical order (below), plus the board's pose from them (planar PnP).
+//
+// IR amplitude spans several decades (1/z^2 falloff, specular hot spots), so
+// a linear scaling to 8 bits leaves the board grey-on-grey: the IR image is
+// tone mapped first (log or gamma, percentile normalisation, CLAHE).
+//
+// Corner order. The board's corner (r, c) has index r * cols + c and board
+// coordinates (c * square, r * square, 0) (iai_kinect2's layout). A detector
+// returns any of the board's symmetric labelings (a 180° turn, and mirrored
+// ones), and cameras must agree on which physical corner is which, so the
+// labeling is made canonical:
+//  - handedness: board +x (along a row) crossed with board +y (down the
+//    columns) is positive in the image (x right, y down) — the board seen from
+//    its front. An image that is stored mirrored (iai_kinect2 flips every
+//    image horizontally, and so does its calibration) has the opposite
+//    handedness for the same physical labels: BoardDetectOptions::mirrored.
+//  - the 180° turn (all of the board's symmetries for rows != cols; a square
+//    board also has 90° turns): the board axis that is more vertical in the
+//    image points down (for square boards: board +y points most downward).
+// For upright sensors around a subject this gives every camera the same
+// labels; the rig calibration re-checks each view's labels against the joint
+// solution and flips those that fit better turned (a board held near 45°).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "core/camera.h"
+#include "core/transform.h"
+
+namespace hairlab {
+
+struct BoardSpec {
+  int cols = 5;           // inner corners along a row (the "5" of "5x7x0.030")
+  int rows = 7;           // inner corners down a column
+  double square_m = 0.03; // side of one square, metres
+
+  int NumCorners() const { return cols * rows; }
+  // Board-frame corners (z = 0), index r * cols + c -> (c, r, 0) * square_m.
+  std::vector<Eigen::Vector3d> ObjectPoints() const;
+  // "5x7x0.03" (parseable by ParseBoardSpec).
+  std::string Name() const;
+  void Check() const;
+};
+
+// "5x7x0.030" or iai_kinect2's "chess5x7x0.030": inner corners, then the
+// square size in metres. Error naming the text otherwise.
+BoardSpec ParseBoardSpec(const std::string& text);
+
+// Tone mapping of 16-bit IR amplitude to 8 bits for detection.
+struct IrToneMapOptions {
+  // "log": log(1 + a) (the amplitude's dynamic range is decades; default),
+  // "gamma": a^gamma, "linear": a.
+  std::string mapping = "log";
+  double gamma = 0.5;  // for "gamma"; 0.5 ~ the square root of the 1/z^2 falloff
+  // Percentiles of the valid (non-zero) pixels mapped to 0 and 255, so a few
+  // saturated or dead pixels do not set the scale.
+  double low_percentile = 1.0;
+  double high_percentile = 99.5;
+  // Contrast-limited adaptive histogram equalisation, for boards in a dim part
+  // of the image; OpenCV's defaults for the clip limit, 8x8 tiles.
+  bool clahe = true;
+  double clahe_clip_limit = 2.0;
+  int clahe_tiles = 8;
+
+  template <class V>
+  void Fields(V& v) {
+    v("mapping", mapping, "log | gamma | linear");
+    v("gamma", gamma, "exponent of the gamma mapping");
+    v("low_percentile", low_percentile, "percentile of valid pixels mapped to 0");
+    v("high_percentile", high_percentile, "percentile of valid pixels mapped to 255");
+    v("clahe", clahe, "apply CLAHE after the mapping");
+    v("clahe_clip_limit", clahe_clip_limit, "CLAHE clip limit");
+    v("clahe_tiles", clahe_tiles, "CLAHE tiles per side");
+  }
+  void Check() const;
+};
+
+struct BoardDetectOptions {
+  // cv::findChessboardCornersSB (sector-based, sub-pixel by itself, robust to
+  // blur and noise) first; the classic cv::findChessboardCorners + cornerSubPix
+  // when it fails (and `fallback`).
+  bool sector_based = true;
+  bool fallback = true;
+  // The IR image is upscaled by this factor before detection: at 1-2 m the
+  // 30 mm squares are only 5-11 IR pixels wide, below what the detectors find
+  // reliably. 1 = off.
+  int ir_upscale = 2;
+  // Color images wider than this are searched at reduced size first, and the
+  // corners refined at full resolution with cornerSubPix (saves ~4x time on
+  // 1920x1080 with no loss in accuracy). 0 = always full size.
+  int color_search_width = 960;
+  // Half side (pixels of the full-size image) of the cornerSubPix window; a
+  // quarter of the smallest square side measured in the image is used when
+  // smaller, so the window never reaches the next corner.
+  int subpix_half_window = 6;
+  // The images are stored horizontally flipped, with the calibration of the
+  // flipped images (iai_kinect2's raw files); flips the handedness rule.
+  bool mirrored = false;
+  IrToneMapOptions ir;
+
+  template <class V>
+  void Fields(V& v) {
+    v("sector_based", sector_based, "use findChessboardCornersSB first");
+    v("fallback", fallback, "try the other detector when the first fails");
+    v("ir_upscale", ir_upscale, "IR upscale factor before detection (1 = off)");
+    v("color_search_width", color_search_width,
+      "search color images at this width, refine at full size (0 = full size)");
+    v("subpix_half_window", subpix_half_window, "cornerSubPix half window, pixels");
+    v("mirrored", mirrored, "images are stored horizontally flipped (iai_kinect2)");
+    v("ir", ir, "IR tone mapping");
+  }
+  void Check() const;
+};
+
+struct BoardDetection {
+  bool found = false;
+  std::vector<Eigen::Vector2d> corners;  // pixels, BoardSpec::ObjectPoints order
+  std::string detector;                  // "sb", "classic" or "" when not found
+  double seconds = 0.0;
+};
+
+// 16-bit IR amplitude (CV_16UC1) to 8 bits (CV_8UC1). Error on another type.
+cv::Mat ToneMapIr(const cv::Mat& ir, const IrToneMapOptions& options);
+
+// Finds the board in an 8-bit image (CV_8UC1 or CV_8UC3 BGR).
+BoardDetection DetectBoard(const cv::Mat& image, const BoardSpec& board,
+                           const BoardDetectOptions& options);
+// Finds the board in a 16-bit IR amplitude image (tone mapped, upscaled).
+BoardDetection DetectBoardIr(const cv::Mat& ir, const BoardSpec& board,
+                             const BoardDetectOptions& options);
+
+// Puts detected corners (rows of `cols`, any symmetric labeling) into the
+// canonical order described above.
+void CanonicalizeCornerOrder(const BoardSpec& board, bool mirrored,
+                             std::vector<Eigen::Vector2d>* corners);
+// The labels of the same corners turned by 180° on the board (for a view
+// whose canonical order disagrees with the other cameras').
+std::vector<Eigen::Vector2d> TurnCornerOrder180(const std::vector<Eigen::Vector2d>& corners);
+
+struct BoardPose {
+  Rigid3 camera_from_board;
+  double rms_px = 0.0;  // reprojection RMS over the corners
+  double max_px = 0.0;
+};
+
+// Planar PnP (IPPE on exactly undistorted corners, then Levenberg–Marquardt
+// on the pixel reprojection error through the full camera model).
+BoardPose EstimateBoardPose(const CameraModel& camera, const BoardSpec& board,
+                            const std::vector<Eigen::Vector2d>& corners);
+
+// Reprojection of board corners through `camera_from_board` (pixels).
+std::vector<Eigen::Vector2d> ProjectBoard(const CameraModel& camera, const BoardSpec& board,
+                                          const Rigid3& camera_from_board);
+
+}  // namespace hairlab

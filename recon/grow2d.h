@@ -1,0 +1,66 @@
+// Grow-and-connect of 2D strand segments into long strands (the paper's
+// Section 4, Figure 5b, Steps 1-5):
+//
+//   Step 1: every strand grows at both ends by `grow_step_px` along its end
+//           tangent (after k rounds an end reaches k * grow_step_px);
+//   Step 2: distance between each end and the ends of other strands: the
+//           "mutual reach" max(d(A, grown end of B), d(B, grown end of A)), where
+//           d(P, grown end) is the distance from point P to the straight piece the
+//           end has grown (so two pieces of one line reach each other, while a
+//           crossing line's end, off to the side, stays away);
+//   Step 3: pairs in increasing distance, each end used once (greedy matching);
+//   Step 4: a pair closer than `connect_distance_px` is connected;
+//   Step 5: repeat `iterations` times.
+//
+// Which end is head or tail does not restrict a connection (the paper's Step 2
+// looks at "the head/tail point"); a joined strand is re-oriented with the
+// segments' head rule, and each segment is flipped to run head to tail with it.
+// Segment ids are kept: a strand lists its segments head to tail.
+//
+// `check_direction` (off by default, the paper has none) rejects pairs whose
+// end tangents turn by more than `max_turn_deg`.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "core/options.h"
+#include "core/stage.h"
+#include "core/strands2d.h"
+#include "recon/segments.h"
+
+namespace hairlab {
+
+struct Grow2DOptions {
+  // Off: every segment is its own strand (an ablation).
+  bool enabled = true;
+  double grow_step_px = 4.0;         // Step 1 increment
+  double connect_distance_px = 2.0;  // Step 4 threshold
+  int iterations = 5;                // Step 5 repetitions
+  // End tangent: direction from the point this far (arc length) inside the end.
+  double tangent_length_px = 8.0;
+  bool check_direction = false;
+  double max_turn_deg = 30.0;
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "grow-and-connect (false: one strand per segment)");
+    v("grow_step_px", grow_step_px, "growth per round at each end, px (Step 1)");
+    v("connect_distance_px", connect_distance_px, "connect ends closer than this, px (Step 4)");
+    v("iterations", iterations, "rounds of grow and connect (Step 5)");
+    v("tangent_length_px", tangent_length_px, "arc length over which end tangents are measured, px");
+    v("check_direction", check_direction, "reject joins that turn by more than max_turn_deg");
+    v("max_turn_deg", max_turn_deg, "largest turn of a join when check_direction, deg");
+  }
+  void Check() const;
+};
+
+// Joins `segments` (their ids kept; segments may be flipped to run head to
+// tail in their strand) into strands. `summary`: name "grow2d", connections.
+std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
+                                     const Grow2DOptions& options,
+                                     const SegmentOptions& segment_options,
+                                     StageSummary* summary = nullptr);
+
+}  // namespace hairlab

@@ -1,0 +1,317 @@
+#include "recon/orientation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/parallel.h"
+
+namespace hairlab {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A 2D kernel as a sum of rank-1 terms: K(y, x) = sum_k col_k(y) * row_k(x).
+struct SeparableKernel {
+  std::vector<cv::Mat> rows;  // CV_32F 1 x n, applied along x
+  std::vector<cv::Mat> cols;  // CV_32F n x 1, applied along y
+  cv::Mat full;               // CV_32F, used when `rows` is empty
+};
+
+SeparableKernel Separate(const cv::Mat& kernel, double tolerance) {
+  SeparableKernel out;
+  if (tolerance <= 0) {
+    kernel.convertTo(out.full, CV_32F);
+    return out;
+  }
+  cv::Mat k64;
+  kernel.convertTo(k64, CV_64F);
+  cv::Mat w, u, vt;
+  cv::SVD::compute(k64, w, u, vt);
+  double total = 0;
+  for (int i = 0; i < w.rows; ++i) total += w.at<double>(i) * w.at<double>(i);
+  double residual = total;
+  const int max_terms = kernel.rows / 2;  // beyond this the full kernel is cheaper
+  for (int i = 0; i < w.rows; ++i) {
+    if (residual <= tolerance * tolerance * total) break;
+    if (i >= max_terms) {
+      out.rows.clear();
+      out.cols.clear();
+      kernel.convertTo(out.full, CV_32F);
+      return out;
+    }
+    const double s = std::sqrt(w.at<double>(i));
+    cv::Mat row, col;
+    cv::Mat(vt.row(i) * s).convertTo(row, CV_32F);
+    cv::Mat(u.col(i) * s).convertTo(col, CV_32F);
+    out.rows.push_back(row);
+    out.cols.push_back(col);
+    residual -= w.at<double>(i) * w.at<double>(i);
+  }
+  return out;
+}
+
+int TermCount(const SeparableKernel& k) { return k.rows.empty() ? 1 : static_cast<int>(k.rows.size()); }
+
+// dst = src (*) kernel (correlation, OpenCV's), CV_32F, same size; the border
+// is replicated (callers pad their crops with real image data).
+void Apply(const cv::Mat& src, const SeparableKernel& kernel, cv::Mat* dst) {
+  if (kernel.rows.empty()) {
+    cv::filter2D(src, *dst, CV_32F, kernel.full, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    return;
+  }
+  cv::Mat term;
+  for (size_t i = 0; i < kernel.rows.size(); ++i) {
+    cv::sepFilter2D(src, i == 0 ? *dst : term, CV_32F, kernel.rows[i], kernel.cols[i],
+                    cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    if (i > 0) *dst += term;
+  }
+}
+
+int HalfSize(const OrientationOptions& o) {
+  return std::max(1, static_cast<int>(std::ceil(o.half_size_sigmas * o.sigma_px / o.gamma)));
+}
+
+}  // namespace
+
+void OrientationOptions::Check() const {
+  CheckRange("num_orientations", num_orientations, 2, 180);
+  CheckRange("sigma_px", sigma_px, 0.3, 20.0);
+  CheckRange("gamma", gamma, 0.1, 4.0);
+  CheckRange("lambda_px", lambda_px, 2.0, 60.0);
+  CheckRange("half_size_sigmas", half_size_sigmas, 1.0, 6.0);
+  CheckRange("presmooth_sigma_px", presmooth_sigma_px, 0.0, 10.0);
+  CheckRange("separable_tolerance", separable_tolerance, 0.0, 0.2);
+}
+
+cv::Mat GreyFloat(const cv::Mat& bgr) {
+  HAIRLAB_CHECK(!bgr.empty(), "GreyFloat: empty image");
+  cv::Mat grey;
+  if (bgr.channels() == 3) {
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = bgr;
+  }
+  cv::Mat out;
+  grey.convertTo(out, CV_32F, grey.depth() == CV_8U ? 1.0 / 255.0 : 1.0);
+  return out;
+}
+
+void MakeGaborKernels(const OrientationOptions& o, double theta, cv::Mat* even, cv::Mat* odd) {
+  const int h = HalfSize(o);
+  const int n = 2 * h + 1;
+  even->create(n, n, CV_64F);
+  odd->create(n, n, CV_64F);
+  const double c = std::cos(theta), s = std::sin(theta);
+  const double inv2s2 = 1.0 / (2.0 * o.sigma_px * o.sigma_px);
+  double sum_g = 0, sum_e = 0;
+  cv::Mat g(n, n, CV_64F);
+  for (int y = -h; y <= h; ++y) {
+    for (int x = -h; x <= h; ++x) {
+      const double along = x * c + y * s;    // along the strand
+      const double across = -x * s + y * c;  // across it: the wave runs here
+      const double gv = std::exp(-(across * across + o.gamma * o.gamma * along * along) * inv2s2);
+      const double phase = 2.0 * kPi * across / o.lambda_px;
+      g.at<double>(y + h, x + h) = gv;
+      even->at<double>(y + h, x + h) = gv * std::cos(phase);
+      odd->at<double>(y + h, x + h) = gv * std::sin(phase);
+      sum_g += gv;
+      sum_e += gv * std::cos(phase);
+    }
+  }
+  // Zero DC: a flat patch answers 0 (the envelope-weighted mean is removed).
+  *even -= g * (sum_e / sum_g);
+  // Unit L1 norm of the even part, so responses are comparable across kernels.
+  const double norm = cv::norm(*even, cv::NORM_L1);
+  *even /= norm;
+  *odd /= norm;
+}
+
+OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& mask,
+                                         const OrientationOptions& options,
+                                         StageSummary* summary) {
+  options.Check();
+  StageSummary local;
+  StageSummary* sum = summary ? summary : &local;
+  sum->name = "orientation";
+  StageTimer timer(sum);
+  HAIRLAB_CHECK(!grey_in.empty(), "orientation: empty image");
+  HAIRLAB_CHECK(mask.empty() || (mask.type() == CV_8UC1 && mask.size() == grey_in.size()),
+                "orientation: mask must be CV_8UC1 of the image size ", grey_in.cols, "x",
+                grey_in.rows);
+  cv::Mat grey = grey_in.type() == CV_32FC1 ? grey_in : GreyFloat(grey_in);
+  const int W = grey.cols, H = grey.rows;
+  OrientationField field;
+  field.orientation = cv::Mat(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  field.confidence = cv::Mat::zeros(H, W, CV_32F);
+  field.response = cv::Mat::zeros(H, W, CV_32F);
+
+  cv::Rect box(0, 0, W, H);
+  if (!mask.empty()) {
+    std::vector<cv::Point> pts;
+    cv::findNonZero(mask, pts);
+    if (pts.empty()) {
+      sum->Count("pixels", 0);
+      return field;
+    }
+    box = cv::boundingRect(pts);
+  }
+  const int half = HalfSize(options);
+  const int n = options.num_orientations;
+
+  // Kernels and their separable forms, shared by every band.
+  std::vector<SeparableKernel> even(n), odd(n);
+  std::vector<double> cos2(n), sin2(n);
+  int terms = 0;
+  for (int i = 0; i < n; ++i) {
+    const double theta = i * kPi / n;
+    cv::Mat e, o;
+    MakeGaborKernels(options, theta, &e, &o);
+    even[i] = Separate(e, options.separable_tolerance);
+    terms += TermCount(even[i]);
+    if (options.quadrature) {
+      odd[i] = Separate(o, options.separable_tolerance);
+      terms += TermCount(odd[i]);
+    }
+    cos2[i] = std::cos(2 * theta);
+    sin2[i] = std::sin(2 * theta);
+  }
+
+  // Row bands of the box, each with `half` rows of real image data around it.
+  const int band_rows = std::max(32, std::min(128, box.height / std::max(1, 2 * ThreadCount()) + 1));
+  const int bands = (box.height + band_rows - 1) / band_rows;
+  const float tiny = 1e-12f;
+  ParallelFor(0, bands, [&](int64_t b) {
+    const int y0 = box.y + static_cast<int>(b) * band_rows;
+    const int y1 = std::min(box.y + box.height, y0 + band_rows);
+    const int py0 = std::max(0, y0 - half), py1 = std::min(H, y1 + half);
+    const int px0 = std::max(0, box.x - half), px1 = std::min(W, box.x + box.width + half);
+    cv::Mat src = grey(cv::Rect(px0, py0, px1 - px0, py1 - py0));
+    if (options.presmooth_sigma_px > 0) {
+      cv::Mat smooth;
+      cv::GaussianBlur(src, smooth, cv::Size(), options.presmooth_sigma_px, 0,
+                       cv::BORDER_REPLICATE);
+      src = smooth;
+    }
+    // Inner rectangle (the band within the box) in src coordinates.
+    const cv::Rect inner(box.x - px0, y0 - py0, box.width, y1 - y0);
+    const int bw = inner.width, bh = inner.height;
+    cv::Mat best(bh, bw, CV_32F, cv::Scalar(-1.f)), best_idx(bh, bw, CV_32S, cv::Scalar(0));
+    cv::Mat prev_of_best(bh, bw, CV_32F, cv::Scalar(0.f)), next_of_best(bh, bw, CV_32F, cv::Scalar(0.f));
+    cv::Mat first(bh, bw, CV_32F), last_r(bh, bw, CV_32F);
+    cv::Mat minr(bh, bw, CV_32F, cv::Scalar(std::numeric_limits<float>::max()));
+    cv::Mat sum_r = cv::Mat::zeros(bh, bw, CV_32F), sum_c = cv::Mat::zeros(bh, bw, CV_32F),
+            sum_s = cv::Mat::zeros(bh, bw, CV_32F);
+    cv::Mat re, ro, r(bh, bw, CV_32F), prev(bh, bw, CV_32F);
+    for (int i = 0; i < n; ++i) {
+      Apply(src, even[i], &re);
+      if (options.quadrature) Apply(src, odd[i], &ro);
+      const float c2 = static_cast<float>(cos2[i]), s2 = static_cast<float>(sin2[i]);
+      for (int y = 0; y < bh; ++y) {
+        const float* pe = re.ptr<float>(y + inner.y) + inner.x;
+        const float* po = options.quadrature ? ro.ptr<float>(y + inner.y) + inner.x : nullptr;
+        float* pr = r.ptr<float>(y);
+        float* pb = best.ptr<float>(y);
+        int* pi = best_idx.ptr<int>(y);
+        float* ppb = prev_of_best.ptr<float>(y);
+        float* pnb = next_of_best.ptr<float>(y);
+        const float* pprev = prev.ptr<float>(y);
+        float* pmin = minr.ptr<float>(y);
+        float* psr = sum_r.ptr<float>(y);
+        float* psc = sum_c.ptr<float>(y);
+        float* pss = sum_s.ptr<float>(y);
+        for (int x = 0; x < bw; ++x) {
+          const float v = po ? std::sqrt(pe[x] * pe[x] + po[x] * po[x]) : std::abs(pe[x]);
+          pr[x] = v;
+          if (i > 0 && pi[x] == i - 1) pnb[x] = v;  // the neighbour after the running best
+          if (v > pb[x]) {
+            pb[x] = v;
+            pi[x] = i;
+            ppb[x] = i > 0 ? pprev[x] : 0.f;  // fixed below for i == 0
+          }
+          pmin[x] = std::min(pmin[x], v);
+          psr[x] += v;
+          psc[x] += v * c2;
+          pss[x] += v * s2;
+        }
+      }
+      if (i == 0) r.copyTo(first);
+      if (i == n - 1) r.copyTo(last_r);
+      std::swap(r, prev);
+    }
+    // Write out; wrap-around neighbours: bin 0's previous is bin n-1, bin n-1's next is bin 0.
+    for (int y = 0; y < bh; ++y) {
+      const int gy = y0 + y;
+      const uchar* pm = mask.empty() ? nullptr : mask.ptr<uchar>(gy) + box.x;
+      float* out_o = field.orientation.ptr<float>(gy) + box.x;
+      float* out_c = field.confidence.ptr<float>(gy) + box.x;
+      float* out_r = field.response.ptr<float>(gy) + box.x;
+      for (int x = 0; x < bw; ++x) {
+        if (pm && !pm[x]) continue;
+        const int bi = best_idx.at<int>(y, x);
+        const float rb = best.at<float>(y, x);
+        out_r[x] = rb;
+        double theta = bi * kPi / n;
+        if (options.continuous) {
+          const float rm = bi == 0 ? last_r.at<float>(y, x) : prev_of_best.at<float>(y, x);
+          const float rp = bi == n - 1 ? first.at<float>(y, x) : next_of_best.at<float>(y, x);
+          const double lm = std::log(std::max(rm, tiny)), l0 = std::log(std::max(rb, tiny)),
+                       lp = std::log(std::max(rp, tiny));
+          const double denom = lm - 2 * l0 + lp;
+          if (denom < 0) {
+            const double delta = std::clamp(0.5 * (lm - lp) / denom, -0.5, 0.5);
+            theta += delta * kPi / n;
+          }
+        }
+        theta = std::fmod(theta, kPi);
+        if (theta < 0) theta += kPi;
+        if (theta >= kPi) theta -= kPi;
+        out_o[x] = static_cast<float>(theta);
+        // Confidence: resultant length of the min-subtracted responses over doubled angles.
+        const double mn = minr.at<float>(y, x);
+        const double total = sum_r.at<float>(y, x) - n * mn;
+        if (total > 1e-12) {
+          // sum(cos2) and sum(sin2) over equidistant bins vanish, so the minimum
+          // drops out of the vector sum.
+          const double c = sum_c.at<float>(y, x), s = sum_s.at<float>(y, x);
+          out_c[x] = static_cast<float>(std::min(1.0, std::sqrt(c * c + s * s) / total));
+        }
+      }
+    }
+  });
+  int64_t pixels = mask.empty() ? static_cast<int64_t>(W) * H : cv::countNonZero(mask);
+  sum->Count("pixels", static_cast<double>(pixels));
+  sum->Count("box_pixels", static_cast<double>(box.area()));
+  sum->Count("orientations", n);
+  sum->Count("kernel_terms", terms);
+  return field;
+}
+
+OrientationField ReferenceGaborBank(const cv::Mat& grey_in, const OrientationOptions& options) {
+  options.Check();
+  cv::Mat grey = grey_in.type() == CV_32FC1 ? grey_in : GreyFloat(grey_in);
+  const int n = options.num_orientations;
+  const int half = HalfSize(options);
+  OrientationField field;
+  field.response = cv::Mat(grey.size(), CV_32F, cv::Scalar(-1.f));
+  field.orientation = cv::Mat::zeros(grey.size(), CV_32F);
+  cv::Mat r;
+  for (int i = 0; i < n; ++i) {
+    const double theta = i * kPi / n;
+    // getGaborKernel's theta is the wave's direction: the strand's plus 90 deg.
+    cv::Mat k = cv::getGaborKernel(cv::Size(2 * half + 1, 2 * half + 1), options.sigma_px,
+                                   theta + kPi / 2, options.lambda_px, options.gamma, 0, CV_32F);
+    cv::filter2D(grey, r, CV_32F, k);
+    r = cv::abs(r);
+    cv::Mat better = r > field.response;
+    r.copyTo(field.response, better);
+    field.orientation.setTo(static_cast<float>(theta), better);
+  }
+  return field;
+}
+
+}  // namespace hairlab

@@ -1,0 +1,96 @@
+// Orientation field of a hair image (the paper's Section 4, Figure 2): a bank
+// of Gabor filters at `num_orientations` equidistant orientations over
+// [0, 180 deg) (the paper: 10); per pixel the orientation of the maximum
+// response, and that maximum as the "Gabor response" image; plus a confidence.
+//
+// Takes a grey image (CV_32FC1 or CV_8UC1) and a mask (CV_8UC1, 255 = work
+// here; empty = everywhere); gives orientation (CV_32FC1, radians in [0, pi),
+// NaN off the mask), confidence and response (CV_32FC1, 0 off the mask).
+//
+// Orientation convention: the angle of the strand (the ridge direction, not
+// the intensity gradient) in image coordinates, measured from the +x axis
+// toward +y (down): 0 = horizontal, pi/2 = vertical.
+//
+// Choices the paper leaves open (REFERENCE.md "Hair orientation"): the kernel
+// of Chai et al. 2012's lineage (sigma 1.8 px, gamma 0.75, lambda 4 px);
+// response = the quadrature energy |even + i odd| (phase-invariant, so a
+// pixel between a ridge and a valley still answers; `quadrature` false uses
+// |even| as Chai does); confidence = 1 - the response-weighted RMS angular
+// distance from the best orientation, relative to that of a flat response
+// (1 = one sharp orientation, 0 = no preference).
+//
+// Continuous mode (`continuous`): the log responses of the best bin and its two
+// neighbours are fitted with a parabola (a Gaussian orientation tuning curve is
+// a parabola in log space, so this is exact for it), removing the
+// 180/num_orientations quantization at no extra filtering cost.
+//
+// Speed: work is restricted to the mask's bounding box; each kernel is applied
+// as a sum of separable rank-1 terms (SVD of the kernel, truncated where the
+// residual is below `separable_tolerance`), in float32, rows in parallel.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "core/options.h"
+#include "core/stage.h"
+
+namespace hairlab {
+
+struct OrientationOptions {
+  // DESIGN.md fixed path `orientation.num_orientations`; the paper's 10.
+  int num_orientations = 10;
+  // DESIGN.md fixed path `orientation.continuous`; false = the paper's bins.
+  bool continuous = false;
+  // Kernel (REFERENCE.md, Chai et al. 2012 lineage).
+  double sigma_px = 1.8;
+  double gamma = 0.75;  // aspect: sigma along the strand = sigma_px / gamma
+  double lambda_px = 4.0;
+  // Kernel half size in units of the larger sigma (3 covers 99.7 %).
+  double half_size_sigmas = 3.0;
+  // Quadrature energy (true) or the even kernel's |response| (false).
+  bool quadrature = true;
+  // Pre-smoothing of the grey image (px, 0 = none): JPEG blocks.
+  double presmooth_sigma_px = 0.0;
+  // Relative Frobenius error allowed when splitting a kernel into separable terms
+  // (0: use the full 2D kernel with cv::filter2D).
+  double separable_tolerance = 0.01;
+
+  template <class V>
+  void Fields(V& v) {
+    v("num_orientations", num_orientations, "Gabor orientations over [0, 180) deg (paper: 10)");
+    v("continuous", continuous, "sub-bin orientation by log-parabola interpolation");
+    v("sigma_px", sigma_px, "Gabor sigma across the strand, px");
+    v("gamma", gamma, "Gabor aspect ratio (sigma along = sigma / gamma)");
+    v("lambda_px", lambda_px, "Gabor wavelength, px");
+    v("half_size_sigmas", half_size_sigmas, "kernel half size in sigmas");
+    v("quadrature", quadrature, "quadrature energy (true) or |even response| (false)");
+    v("presmooth_sigma_px", presmooth_sigma_px, "Gaussian pre-smoothing, px (0: none)");
+    v("separable_tolerance", separable_tolerance, "rank-1 split tolerance (0: plain filter2D)");
+  }
+  void Check() const;
+};
+
+struct OrientationField {
+  cv::Mat orientation;  // CV_32FC1 radians [0, pi), NaN off the mask
+  cv::Mat confidence;   // CV_32FC1 [0, 1], 0 off the mask
+  cv::Mat response;     // CV_32FC1 max Gabor response, 0 off the mask
+};
+
+// `summary`: name "orientation", pixels, orientations, kernel_terms.
+OrientationField ComputeOrientationField(const cv::Mat& grey, const cv::Mat& mask,
+                                         const OrientationOptions& options,
+                                         StageSummary* summary = nullptr);
+
+// The bank's kernels (even, odd) at orientation `theta` (strand direction),
+// as used above; for tests and the side-by-side benchmark.
+void MakeGaborKernels(const OrientationOptions& options, double theta, cv::Mat* even, cv::Mat* odd);
+
+// The reference the issue asks to measure against: cv::getGaborKernel +
+// cv::filter2D per orientation over the whole image, argmax. Same outputs
+// (no confidence) and convention; for benchmarks.
+OrientationField ReferenceGaborBank(const cv::Mat& grey, const OrientationOptions& options);
+
+// Grey float image of a BGR color image (CV_32FC1 in [0, 1]).
+cv::Mat GreyFloat(const cv::Mat& bgr);
+
+}  // namespace hairlab

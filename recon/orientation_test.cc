@@ -1,0 +1,126 @@
+#include "recon/orientation.h"
+
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/options.h"
+
+namespace hairlab {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A sinusoidal grating whose ridges run along `theta` (strand direction,
+// image coordinates, y down), wavelength `lambda` px.
+cv::Mat Grating(int w, int h, double theta, double lambda) {
+  cv::Mat g(h, w, CV_32F);
+  const double nx = -std::sin(theta), ny = std::cos(theta);  // across the ridges
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      g.at<float>(y, x) = static_cast<float>(0.5 + 0.4 * std::cos(2 * kPi * (x * nx + y * ny) / lambda));
+  return g;
+}
+
+double AngleDiff(double a, double b) {
+  double d = std::fmod(std::abs(a - b), kPi);
+  return std::min(d, kPi - d);
+}
+
+// Median and max error over the image centre.
+void Errors(const OrientationField& f, double theta, double* median, double* max_err) {
+  std::vector<double> e;
+  const int m = 20;
+  for (int y = m; y < f.orientation.rows - m; ++y)
+    for (int x = m; x < f.orientation.cols - m; ++x)
+      e.push_back(AngleDiff(f.orientation.at<float>(y, x), theta));
+  std::sort(e.begin(), e.end());
+  *median = e[e.size() / 2];
+  *max_err = e.back();
+}
+
+TEST(Orientation, ContinuousGratingUnderOneDegree) {
+  OrientationOptions o;
+  o.continuous = true;
+  for (double deg : {0.0, 7.0, 23.0, 30.0, 47.5, 90.0, 101.0, 133.0, 171.0}) {
+    const double theta = deg * kPi / 180;
+    OrientationField f = ComputeOrientationField(Grating(96, 96, theta, 4.0), cv::Mat(), o);
+    double med, mx;
+    Errors(f, theta, &med, &mx);
+    EXPECT_LT(mx * 180 / kPi, 1.0) << "grating at " << deg << " deg";
+  }
+}
+
+TEST(Orientation, TenBinsWithinHalfABin) {
+  OrientationOptions o;  // the paper's 10 bins
+  for (double deg : {0.0, 8.9, 23.0, 30.0, 47.5, 100.0, 171.0}) {
+    const double theta = deg * kPi / 180;
+    OrientationField f = ComputeOrientationField(Grating(96, 96, theta, 4.0), cv::Mat(), o);
+    double med, mx;
+    Errors(f, theta, &med, &mx);
+    EXPECT_LT(mx * 180 / kPi, 9.0) << "grating at " << deg << " deg";
+    // The bin nearest the true angle.
+    const double nearest = std::round(deg / 18.0) * 18.0;
+    EXPECT_NEAR(f.orientation.at<float>(48, 48) * 180 / kPi, std::fmod(nearest, 180.0), 1e-3);
+  }
+}
+
+TEST(Orientation, ManyOrientationsAndEvenKernel) {
+  OrientationOptions o;
+  o.num_orientations = 180;
+  o.quadrature = false;
+  const double theta = 61.3 * kPi / 180;
+  OrientationField f = ComputeOrientationField(Grating(80, 80, theta, 4.0), cv::Mat(), o);
+  // 1-degree bins; |even| is maximal at the ridge centres, noisier between.
+  EXPECT_LT(AngleDiff(f.orientation.at<float>(40, 40), theta) * 180 / kPi, 1.0);
+}
+
+TEST(Orientation, MaskRestrictsAndConfidenceRanks) {
+  OrientationOptions o;
+  o.continuous = true;
+  cv::Mat img = Grating(120, 100, 0.6, 4.0);
+  // Right half: flat noise-free grey (no orientation).
+  img(cv::Rect(60, 0, 60, 100)).setTo(0.5);
+  cv::Mat mask = cv::Mat::zeros(100, 120, CV_8U);
+  mask(cv::Rect(10, 10, 100, 80)).setTo(255);
+  OrientationField f = ComputeOrientationField(img, mask, o);
+  EXPECT_TRUE(std::isnan(f.orientation.at<float>(5, 5)));
+  EXPECT_EQ(f.response.at<float>(5, 5), 0.f);
+  EXPECT_FALSE(std::isnan(f.orientation.at<float>(50, 30)));
+  EXPECT_GT(f.confidence.at<float>(50, 30), 0.5f);
+  EXPECT_GT(f.response.at<float>(50, 30), 0.1f);
+  EXPECT_LT(f.response.at<float>(50, 100), 1e-4f);
+}
+
+TEST(Orientation, MatchesOpenCVBankArgmax) {
+  // The fast bank (separable terms, box restriction) picks the same bins as the
+  // getGaborKernel + filter2D reference on a grating.
+  OrientationOptions o;
+  o.quadrature = false;
+  const double theta = 40 * kPi / 180;
+  cv::Mat g = Grating(90, 90, theta, 4.0);
+  OrientationField fast = ComputeOrientationField(g, cv::Mat(), o);
+  OrientationField ref = ReferenceGaborBank(g, o);
+  EXPECT_NEAR(fast.orientation.at<float>(45, 45), ref.orientation.at<float>(45, 45), 1e-5);
+  EXPECT_NEAR(ref.orientation.at<float>(45, 45) * 180 / kPi, 36.0, 1e-3);
+}
+
+TEST(Orientation, OptionsAreChecked) {
+  OrientationOptions o;
+  o.num_orientations = 1;
+  EXPECT_THROW(o.Check(), Error);
+  o.num_orientations = 181;
+  EXPECT_THROW(o.Check(), Error);
+  OrientationOptions p;
+  SetOption(&p, "continuous=true");
+  SetOption(&p, "num_orientations=36");
+  EXPECT_TRUE(p.continuous);
+  EXPECT_EQ(p.num_orientations, 36);
+  EXPECT_THROW(SetOption(&p, "num_orientation=3"), Error);
+}
+
+}  // namespace
+}  // namespace hairlab

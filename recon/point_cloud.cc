@@ -1,0 +1,330 @@
+#include "recon/point_cloud.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/options.h"
+#include "core/parallel.h"
+
+namespace hairlab {
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+bool Valid(const cv::Vec3f& p) { return !std::isnan(p[2]); }
+
+Eigen::Vector3f ToEigen(const cv::Vec3f& p) { return {p[0], p[1], p[2]}; }
+
+}  // namespace
+
+void PointCloudOptions::Check() const {
+  CheckPositive("min_depth_m", min_depth_m);
+  HAIRLAB_CHECK(max_depth_m > min_depth_m, "max_depth_m must exceed min_depth_m, got ",
+                max_depth_m, " <= ", min_depth_m);
+  CheckRange("min_neighbors", min_neighbors, 0, 8);
+  CheckPositive("max_neighbor_jump_m", max_neighbor_jump_m);
+  CheckRange("normal_step_px", normal_step_px, 1, 16);
+  CheckPositive("max_edge_jump_m", max_edge_jump_m);
+  CheckRange("relative_edge_jump", relative_edge_jump, 0.0, 1.0);
+  CheckRange("occlusion_tolerance", occlusion_tolerance, 0.0, 1.0);
+  CheckRange("stride", stride, 1, 64);
+}
+
+void SensorCloud::Transform(const Rigid3& world_from_depth) {
+  const Eigen::Matrix3f r = world_from_depth.rotation.cast<float>();
+  const Eigen::Vector3f t = world_from_depth.translation.cast<float>();
+  const int w = points_depth.cols;
+  for (size_t i = 0; i < pixel.size(); ++i) {
+    const int y = pixel[i] / w, x = pixel[i] % w;
+    points[i] = r * ToEigen(points_depth.at<cv::Vec3f>(y, x)) + t;
+    normals[i] = r * ToEigen(normals_depth.at<cv::Vec3f>(y, x));
+  }
+}
+
+SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
+                             const PointCloudOptions& options, PointCloudSummary* summary) {
+  PointCloudSummary local;
+  PointCloudSummary& sum = summary ? *summary : local;
+  StageTimer timer(&sum.stage);
+  const CameraModel& dc = sensor.depth_camera;
+  const CameraModel& cc = sensor.color_camera;
+  HAIRLAB_CHECK(frames.depth_mm.type() == CV_16UC1 && frames.depth_mm.cols == dc.width &&
+                    frames.depth_mm.rows == dc.height,
+                "sensor '", sensor.name, "': depth must be CV_16UC1 ", dc.width, "x", dc.height);
+  const bool has_color = !frames.color.empty();
+  if (has_color)
+    HAIRLAB_CHECK(frames.color.type() == CV_8UC3 && frames.color.cols == cc.width &&
+                      frames.color.rows == cc.height,
+                  "sensor '", sensor.name, "': color must be CV_8UC3 ", cc.width, "x", cc.height);
+  const int w = dc.width, h = dc.height;
+  SensorCloud cloud;
+  cloud.sensor = sensor.name;
+
+  // Raw depth + offset -> planar Z -> points through the undistorted rays.
+  const std::vector<Eigen::Vector3f> rays = dc.PixelRays();
+  cv::Mat raw(h, w, CV_32FC3, cv::Scalar(kNaN, kNaN, kNaN));
+  int64_t valid = 0;
+  for (int y = 0; y < h; ++y) {
+    const uint16_t* d = frames.depth_mm.ptr<uint16_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (d[x] == 0) continue;
+      const double z = (d[x] + sensor.depth_offset_mm) * 1e-3;
+      if (!(z >= options.min_depth_m && z <= options.max_depth_m)) continue;
+      const Eigen::Vector3f p = rays[y * w + x] * static_cast<float>(z);
+      raw.at<cv::Vec3f>(y, x) = cv::Vec3f(p.x(), p.y(), p.z());
+      ++valid;
+    }
+  }
+  sum.valid_pixels = valid;
+
+  // Flying-pixel filter: isolated depths and mixed pixels at silhouettes.
+  cloud.points_depth = raw.clone();
+  int64_t removed = 0;
+  if (options.min_neighbors > 0) {
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const cv::Vec3f& p = raw.at<cv::Vec3f>(y, x);
+        if (!Valid(p)) continue;
+        const float jump = static_cast<float>(options.max_neighbor_jump_m);
+        int close = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= w || y + dy >= h)
+              continue;
+            const cv::Vec3f& q = raw.at<cv::Vec3f>(y + dy, x + dx);
+            if (Valid(q) && std::abs(q[2] - p[2]) <= jump) ++close;
+          }
+        }
+        if (close < options.min_neighbors) {
+          cloud.points_depth.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
+          ++removed;
+        }
+      }
+    }
+  }
+  sum.flying_removed = removed;
+
+  // Normals by central differences on the grid (one-sided where a side is
+  // missing or across a jump), facing the sensor.
+  cloud.normals_depth = cv::Mat(h, w, CV_32FC3, cv::Scalar(kNaN, kNaN, kNaN));
+  const int s = options.normal_step_px;
+  const float jump = static_cast<float>(options.max_neighbor_jump_m) * s;
+  auto at = [&](int x, int y) -> const cv::Vec3f* {
+    if (x < 0 || y < 0 || x >= w || y >= h) return nullptr;
+    const cv::Vec3f& q = cloud.points_depth.at<cv::Vec3f>(y, x);
+    return Valid(q) ? &q : nullptr;
+  };
+  ParallelForRange(0, h, 8, [&](int64_t y0, int64_t y1) {
+    for (int y = static_cast<int>(y0); y < y1; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const cv::Vec3f* c = at(x, y);
+        if (!c) continue;
+        auto diff = [&](const cv::Vec3f* a, const cv::Vec3f* b, Eigen::Vector3f* out) {
+          const bool ok_a = a && std::abs((*a)[2] - (*c)[2]) <= jump;
+          const bool ok_b = b && std::abs((*b)[2] - (*c)[2]) <= jump;
+          if (ok_a && ok_b) *out = ToEigen(*a) - ToEigen(*b);
+          else if (ok_a) *out = ToEigen(*a) - ToEigen(*c);
+          else if (ok_b) *out = ToEigen(*c) - ToEigen(*b);
+          else return false;
+          return true;
+        };
+        Eigen::Vector3f dx, dy;
+        if (!diff(at(x + s, y), at(x - s, y), &dx) || !diff(at(x, y + s), at(x, y - s), &dy))
+          continue;
+        Eigen::Vector3f n = dx.cross(dy);
+        const float len = n.norm();
+        if (!(len > 0)) continue;
+        n /= len;
+        if (n.dot(ToEigen(*c)) > 0) n = -n;
+        cloud.normals_depth.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
+      }
+    }
+  });
+
+  // The mapping: rasterise the depth mesh into the color image with a z-buffer.
+  cloud.color_depth = cv::Mat(cc.height, cc.width, CV_32FC1, cv::Scalar(0));
+  std::vector<Eigen::Vector3f> proj(static_cast<size_t>(w) * h,
+                                    Eigen::Vector3f(kNaN, kNaN, kNaN));  // color px x, y, color z
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const cv::Vec3f& p = cloud.points_depth.at<cv::Vec3f>(y, x);
+      if (!Valid(p)) continue;
+      const Eigen::Vector3d pc = sensor.color_from_depth * Eigen::Vector3d(ToEigen(p).cast<double>());
+      if (pc.z() <= 1e-3) continue;
+      const Eigen::Vector2d px = cc.Project(pc);
+      proj[y * w + x] = Eigen::Vector3f(px.x(), px.y(), pc.z());
+    }
+  }
+  cv::Mat& zbuf = cloud.color_depth;
+  auto raster = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c) {
+    const float zmin = std::min({a.z(), b.z(), c.z()}), zmax = std::max({a.z(), b.z(), c.z()});
+    if (zmax - zmin > options.max_edge_jump_m + options.relative_edge_jump * zmin) return;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
+    const int x1 = std::min(cc.width - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(cc.height - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+    if (x0 > x1 || y0 > y1 || x1 - x0 > 64 || y1 - y0 > 64) return;
+    const float area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    if (std::abs(area) < 1e-9f) return;
+    const float inv_area = 1.0f / area;
+    const float ia = 1.0f / a.z(), ib = 1.0f / b.z(), ic = 1.0f / c.z();
+    for (int py = y0; py <= y1; ++py) {
+      float* row = zbuf.ptr<float>(py);
+      for (int px = x0; px <= x1; ++px) {
+        const float w0 = ((b.x() - px) * (c.y() - py) - (b.y() - py) * (c.x() - px)) * inv_area;
+        const float w1 = ((c.x() - px) * (a.y() - py) - (c.y() - py) * (a.x() - px)) * inv_area;
+        const float w2 = 1.0f - w0 - w1;
+        if (w0 < -1e-5f || w1 < -1e-5f || w2 < -1e-5f) continue;
+        // Perspective-correct: 1/z is affine in the image.
+        const float z = 1.0f / (w0 * ia + w1 * ib + w2 * ic);
+        if (row[px] == 0 || z < row[px]) row[px] = z;
+      }
+    }
+  };
+  for (int y = 0; y + 1 < h; ++y) {
+    for (int x = 0; x + 1 < w; ++x) {
+      const Eigen::Vector3f& p00 = proj[y * w + x];
+      const Eigen::Vector3f& p10 = proj[y * w + x + 1];
+      const Eigen::Vector3f& p01 = proj[(y + 1) * w + x];
+      const Eigen::Vector3f& p11 = proj[(y + 1) * w + x + 1];
+      const bool v00 = !std::isnan(p00.z()), v10 = !std::isnan(p10.z()),
+                 v01 = !std::isnan(p01.z()), v11 = !std::isnan(p11.z());
+      if (v00 && v10 && v01) raster(p00, p10, p01);
+      if (v10 && v11 && v01) raster(p10, p11, p01);
+      // Cover the other diagonal where one corner of the first split is missing.
+      if (!v01 && v00 && v10 && v11) raster(p00, p10, p11);
+      if (!v10 && v00 && v01 && v11) raster(p00, p11, p01);
+    }
+  }
+  // Single valid pixels (no triangle) still mark their own color pixel.
+  int64_t mapped = 0;
+  for (int y = 0; y < cc.height; ++y) {
+    const float* row = zbuf.ptr<float>(y);
+    for (int x = 0; x < cc.width; ++x) mapped += row[x] > 0;
+  }
+  sum.color_pixels_mapped = mapped;
+
+  // World-frame list with colors and the occlusion test.
+  const int stride = options.stride;
+  int64_t count = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (!Valid(cloud.points_depth.at<cv::Vec3f>(y, x)) ||
+          std::isnan(cloud.normals_depth.at<cv::Vec3f>(y, x)[2]))
+        continue;
+      if (count++ % stride != 0) continue;
+      cloud.pixel.push_back(y * w + x);
+    }
+  }
+  const size_t n = cloud.pixel.size();
+  cloud.points.resize(n);
+  cloud.normals.resize(n);
+  cloud.colors.assign(n, Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+  cloud.seen_by_color.assign(n, 0);
+  cloud.Transform(sensor.world_from_depth);
+  int64_t seen = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& pr = proj[cloud.pixel[i]];
+    if (std::isnan(pr.z())) continue;
+    const int px = static_cast<int>(std::lround(pr.x())), py = static_cast<int>(std::lround(pr.y()));
+    if (px < 0 || py < 0 || px >= cc.width || py >= cc.height) continue;
+    // libfreenect2-style test over a small window of the z-buffer.
+    float zref = std::numeric_limits<float>::infinity();
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -2; dx <= 2; ++dx) {
+        const int qx = px + dx, qy = py + dy;
+        if (qx < 0 || qy < 0 || qx >= cc.width || qy >= cc.height) continue;
+        const float z = zbuf.at<float>(qy, qx);
+        if (z > 0) zref = std::min(zref, z);
+      }
+    if (!(pr.z() <= zref * (1.0 + options.occlusion_tolerance)) && std::isfinite(zref)) continue;
+    cloud.seen_by_color[i] = 1;
+    ++seen;
+    if (has_color) {
+      const cv::Vec3b bgr = frames.color.at<cv::Vec3b>(py, px);
+      cloud.colors[i] = Eigen::Vector3f(bgr[2], bgr[1], bgr[0]) / 255.0f;
+    }
+  }
+  sum.points = static_cast<int64_t>(n);
+  sum.seen_by_color = seen;
+  sum.stage.Count("valid_pixels", static_cast<double>(valid));
+  sum.stage.Count("flying_removed", static_cast<double>(removed));
+  sum.stage.Count("points", static_cast<double>(n));
+  sum.stage.Count("seen_by_color", static_cast<double>(seen));
+  sum.stage.Count("color_pixels_mapped", static_cast<double>(mapped));
+  return cloud;
+}
+
+float SampleColorDepth(const cv::Mat& color_depth, const Eigen::Vector2d& pixel) {
+  const int x0 = static_cast<int>(std::floor(pixel.x())), y0 = static_cast<int>(std::floor(pixel.y()));
+  const double fx = pixel.x() - x0, fy = pixel.y() - y0;
+  double sum = 0, wsum = 0;
+  for (int dy = 0; dy <= 1; ++dy)
+    for (int dx = 0; dx <= 1; ++dx) {
+      const int x = x0 + dx, y = y0 + dy;
+      if (x < 0 || y < 0 || x >= color_depth.cols || y >= color_depth.rows) continue;
+      const float z = color_depth.at<float>(y, x);
+      if (z <= 0) continue;
+      const double wgt = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) + 1e-6;
+      sum += wgt * z;
+      wsum += wgt;
+    }
+  return wsum > 0 ? static_cast<float>(sum / wsum) : 0.0f;
+}
+
+bool ColorPixelToWorld(const Sensor& sensor, const SensorCloud& cloud,
+                       const Eigen::Vector2d& color_pixel, int search_radius_px,
+                       Eigen::Vector3d* world) {
+  const cv::Mat& cd = cloud.color_depth;
+  float z = SampleColorDepth(cd, color_pixel);
+  Eigen::Vector2d at = color_pixel;
+  if (z <= 0) {
+    const int cx = static_cast<int>(std::lround(color_pixel.x()));
+    const int cy = static_cast<int>(std::lround(color_pixel.y()));
+    int best = std::numeric_limits<int>::max();
+    for (int dy = -search_radius_px; dy <= search_radius_px; ++dy)
+      for (int dx = -search_radius_px; dx <= search_radius_px; ++dx) {
+        const int x = cx + dx, y = cy + dy;
+        if (x < 0 || y < 0 || x >= cd.cols || y >= cd.rows) continue;
+        const float zz = cd.at<float>(y, x);
+        if (zz > 0 && dx * dx + dy * dy < best) {
+          best = dx * dx + dy * dy;
+          z = zz;
+        }
+      }
+    if (z <= 0) return false;
+  }
+  const Eigen::Vector3d pc = sensor.color_camera.Unproject(at, z);
+  *world = sensor.world_from_color() * pc;
+  return true;
+}
+
+void WriteCloudPly(const std::filesystem::path& path, const std::vector<Eigen::Vector3f>& points,
+                   const std::vector<Eigen::Vector3f>& normals,
+                   const std::vector<Eigen::Vector3f>& colors) {
+  HAIRLAB_CHECK(normals.size() == points.size() && colors.size() == points.size(), path.string(),
+                ": points, normals and colors must have equal sizes");
+  std::string bytes = StrCat("ply\nformat binary_little_endian 1.0\nelement vertex ", points.size(),
+                             "\nproperty float x\nproperty float y\nproperty float z\n"
+                             "property float nx\nproperty float ny\nproperty float nz\n"
+                             "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+                             "end_header\n");
+  const size_t header = bytes.size();
+  bytes.resize(header + points.size() * 27);
+  char* out = bytes.data() + header;
+  for (size_t i = 0; i < points.size(); ++i) {
+    std::memcpy(out, points[i].data(), 12);
+    std::memcpy(out + 12, normals[i].data(), 12);
+    for (int c = 0; c < 3; ++c)
+      out[24 + c] = static_cast<char>(std::clamp(std::lround(colors[i][c] * 255.0f), 0L, 255L));
+    out += 27;
+  }
+  AtomicWriteFile(path, bytes);
+}
+
+}  // namespace hairlab

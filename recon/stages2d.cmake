@@ -1,0 +1,7 @@
+# Section 4 of the paper: hair mask, Gabor orientation field, Hong et al.
+# enhancement, thinning and tracing, segments, grow-and-connect, and the
+# per-sensor 2D pipeline (issue 5).
+list(APPEND RECON_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/orientation.cc)
+list(APPEND RECON_TESTS
+  ${CMAKE_CURRENT_SOURCE_DIR}/orientation_test.cc)

@@ -1,0 +1,8 @@
+# Section 5 of the paper: point clouds, ICP, lifting, 3D connection, merging
+# views, child strands, and the end-to-end reconstruction (issue 6).
+list(APPEND RECON_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/point_cloud.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/icp.cc)
+list(APPEND RECON_TESTS
+  ${CMAKE_CURRENT_SOURCE_DIR}/point_cloud_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/icp_test.cc)

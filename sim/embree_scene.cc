@@ -1,0 +1,453 @@
+#include "sim/embree_scene.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <string>
+
+#include <embree3/rtcore.h>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "core/rng.h"
+
+namespace hairlab {
+namespace {
+
+const char* EmbreeErrorName(RTCError code) {
+  switch (code) {
+    case RTC_ERROR_NONE: return "none";
+    case RTC_ERROR_UNKNOWN: return "unknown error";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+  }
+  return "error";
+}
+
+// Embree reports errors through this callback (from any of its threads); the
+// message is kept and thrown as hairlab::Error by the caller, since throwing
+// through Embree's C frames is not safe.
+std::mutex g_embree_error_mutex;
+std::string g_embree_error;
+
+void OnEmbreeError(void*, RTCError code, const char* message) {
+  std::lock_guard<std::mutex> lock(g_embree_error_mutex);
+  if (g_embree_error.empty())
+    g_embree_error = StrCat("Embree: ", EmbreeErrorName(code), ": ", message ? message : "");
+}
+
+std::string TakeEmbreeError() {
+  std::lock_guard<std::mutex> lock(g_embree_error_mutex);
+  std::string message;
+  message.swap(g_embree_error);
+  return message;
+}
+
+void ThrowIfEmbreeError(RTCDevice device, const char* what) {
+  const RTCError code = rtcGetDeviceError(device);
+  std::string message = TakeEmbreeError();
+  if (code != RTC_ERROR_NONE || !message.empty()) {
+    if (message.empty()) message = StrCat("Embree: ", EmbreeErrorName(code));
+    Fail(message, " (while ", what, ")");
+  }
+}
+
+void AddRectangle(const Eigen::Vector3d& c, const Eigen::Vector3d& u, const Eigen::Vector3d& v,
+                  TriangleMesh* mesh) {
+  // Corners c +- u +- v; counter-clockwise seen from u x v.
+  const int base = static_cast<int>(mesh->vertices.size());
+  mesh->vertices.push_back((c - u - v).cast<float>());
+  mesh->vertices.push_back((c + u - v).cast<float>());
+  mesh->vertices.push_back((c + u + v).cast<float>());
+  mesh->vertices.push_back((c - u + v).cast<float>());
+  mesh->triangles.emplace_back(base, base + 1, base + 2);
+  mesh->triangles.emplace_back(base, base + 2, base + 3);
+}
+
+Eigen::Vector3d Vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+
+}  // namespace
+
+CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camera)
+    : camera_(camera), world_from_camera_(world_from_camera) {
+  rotation_ = world_from_camera.rotation.cast<float>();
+  origin_ = world_from_camera.translation.cast<float>();
+  tw_ = camera.width + 2;
+  th_ = camera.height + 2;
+  table_.resize(static_cast<size_t>(tw_) * th_);
+  for (int y = 0; y < th_; ++y)
+    for (int x = 0; x < tw_; ++x) {
+      const Eigen::Vector3d r = camera.PixelToRay(Eigen::Vector2d(x - 1, y - 1));
+      table_[static_cast<size_t>(y) * tw_ + x] = Eigen::Vector2f(r.x() / r.z(), r.y() / r.z());
+    }
+}
+
+Eigen::Vector3f CameraRays::CameraRay(float x, float y) const {
+  const float gx = std::clamp(x + 1.0f, 0.0f, tw_ - 1.001f);
+  const float gy = std::clamp(y + 1.0f, 0.0f, th_ - 1.001f);
+  const int ix = static_cast<int>(gx);
+  const int iy = static_cast<int>(gy);
+  const float fx = gx - ix, fy = gy - iy;
+  const Eigen::Vector2f* row0 = &table_[static_cast<size_t>(iy) * tw_ + ix];
+  const Eigen::Vector2f* row1 = row0 + tw_;
+  const Eigen::Vector2f p = (1 - fy) * ((1 - fx) * row0[0] + fx * row0[1]) +
+                            fy * ((1 - fx) * row1[0] + fx * row1[1]);
+  return {p.x(), p.y(), 1.0f};
+}
+
+struct EmbreeScene::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  unsigned hair_geom = RTC_INVALID_GEOMETRY_ID;
+  std::vector<unsigned> solid_of_geom;  // geomID -> solid index (or -1)
+  ~Impl() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+SceneGeometry MakeSceneGeometry(const SceneOptions& options, const TriangleMesh* head_mesh,
+                                const HairModel* hair, int board_pose) {
+  SceneGeometry g;
+  g.fibre_radius_m = static_cast<float>(options.hair.fibre_radius_m);
+  if (head_mesh != nullptr && head_mesh->NumTriangles() > 0) {
+    SolidPart head;
+    head.surface = Surface::kSkin;
+    head.mesh = *head_mesh;
+    head.material = options.skin;
+    head.smooth_normals = true;
+    g.solids.push_back(std::move(head));
+  }
+  if (options.room.enabled) {
+    for (const auto& w : options.room.walls) {
+      SolidPart wall;
+      wall.surface = Surface::kWall;
+      wall.material = w.material;
+      const Eigen::Vector3d n = Vec(w.normal).normalized();
+      Eigen::Vector3d up(0, 1, 0);
+      if (std::abs(n.dot(up)) > 0.99) up = Eigen::Vector3d(0, 0, 1);
+      const Eigen::Vector3d v = (up - n * n.dot(up)).normalized();
+      const Eigen::Vector3d u = v.cross(n);  // u x v = n
+      AddRectangle(Vec(w.center_m), u * (0.5 * w.width_m), v * (0.5 * w.height_m), &wall.mesh);
+      g.solids.push_back(std::move(wall));
+    }
+    if (options.room.floor) {
+      SolidPart floor;
+      floor.surface = Surface::kFloor;
+      floor.material = options.room.floor_material;
+      const double h = 0.5 * options.room.floor_size_m;
+      AddRectangle({0, options.room.floor_y_m, 0}, {0, 0, h}, {h, 0, 0}, &floor.mesh);
+      g.solids.push_back(std::move(floor));
+    }
+  }
+  if (board_pose >= 0) {
+    const BoardOptions& b = options.board;
+    HAIRLAB_CHECK(board_pose < static_cast<int>(b.poses.size()), "board pose ", board_pose,
+                  " out of range");
+    SolidPart board;
+    board.surface = Surface::kBoard;
+    board.checkerboard = true;
+    board.material = b.white;
+    const Rigid3 world_from_board = BoardPoseTransform(b.poses[board_pose]);
+    board.board_from_world = world_from_board.Inverse();
+    const double hw = 0.5 * (b.inner_cols + 1) * b.square_m + b.margin_m;
+    const double hh = 0.5 * (b.inner_rows + 1) * b.square_m + b.margin_m;
+    const Eigen::Matrix3d& r = world_from_board.rotation;
+    // The printed side faces +z of the board: the rectangle's u x v = z.
+    AddRectangle(world_from_board.translation, r.col(0) * hw, r.col(1) * hh, &board.mesh);
+    g.solids.push_back(std::move(board));
+  }
+  if (hair != nullptr && hair->NumStrands() > 0) {
+    if (options.render.hair_segment_m > 0) {
+      g.hair = ResampleByArcLength(*hair, options.render.hair_segment_m);
+    } else {
+      g.hair = *hair;
+    }
+    g.hair.radius.clear();
+    g.hair.colors.clear();
+    // ResampleByArcLength drops single-point strands: keep the map to true ids.
+    g.strand_ids.clear();
+    if (g.hair.NumStrands() == hair->NumStrands()) {
+      for (int64_t i = 0; i < hair->NumStrands(); ++i) g.strand_ids.push_back(static_cast<int32_t>(i));
+    } else {
+      for (int64_t i = 0; i < hair->NumStrands(); ++i)
+        if (hair->StrandSize(i) >= 2) g.strand_ids.push_back(static_cast<int32_t>(i));
+      HAIRLAB_CHECK(static_cast<int64_t>(g.strand_ids.size()) == g.hair.NumStrands(),
+                    "render strands do not match the true strands");
+    }
+  }
+  return g;
+}
+
+EmbreeScene::EmbreeScene(SceneGeometry geometry, const SceneOptions& options)
+    : geometry_(std::move(geometry)), options_(options), impl_(std::make_unique<Impl>()) {
+  const auto start = std::chrono::steady_clock::now();
+  TakeEmbreeError();
+  impl_->device = rtcNewDevice(nullptr);
+  if (impl_->device == nullptr) {
+    std::string message = TakeEmbreeError();
+    Fail(message.empty() ? "cannot create an Embree device" : message);
+  }
+  rtcSetDeviceErrorFunction(impl_->device, OnEmbreeError, nullptr);
+  impl_->scene = rtcNewScene(impl_->device);
+  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
+  rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
+
+  vertex_normals_.resize(geometry_.solids.size());
+  for (size_t s = 0; s < geometry_.solids.size(); ++s) {
+    const SolidPart& part = geometry_.solids[s];
+    if (part.mesh.NumTriangles() == 0) continue;
+    part.mesh.Validate(StrCat("solid ", s));
+    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+        part.mesh.vertices.size()));
+    ThrowIfEmbreeError(impl_->device, "allocating triangle vertices");
+    for (size_t i = 0; i < part.mesh.vertices.size(); ++i)
+      std::memcpy(v + 3 * i, part.mesh.vertices[i].data(), 3 * sizeof(float));
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+        part.mesh.triangles.size()));
+    ThrowIfEmbreeError(impl_->device, "allocating triangle indices");
+    for (size_t i = 0; i < part.mesh.triangles.size(); ++i)
+      for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(part.mesh.triangles[i][k]);
+    rtcCommitGeometry(geom);
+    const unsigned id = rtcAttachGeometry(impl_->scene, geom);
+    rtcReleaseGeometry(geom);
+    if (impl_->solid_of_geom.size() <= id) impl_->solid_of_geom.resize(id + 1, ~0u);
+    impl_->solid_of_geom[id] = static_cast<unsigned>(s);
+    if (part.smooth_normals) vertex_normals_[s] = part.mesh.VertexNormals();
+  }
+
+  const HairModel& hair = geometry_.hair;
+  if (hair.NumStrands() > 0) {
+    hair.Validate("render strands");
+    for (int64_t i = 0; i < hair.NumStrands(); ++i)
+      for (int64_t k = hair.offsets[i]; k + 1 < hair.offsets[i + 1]; ++k) {
+        segment_start_.push_back(static_cast<uint32_t>(k));
+        segment_strand_.push_back(static_cast<int32_t>(i));
+      }
+    num_segments_ = static_cast<int64_t>(segment_start_.size());
+    HAIRLAB_CHECK(hair.NumPoints() < (int64_t{1} << 32), "too many hair points for Embree");
+    const RTCGeometryType type = options.render.hair_curve == "round_linear"
+                                     ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
+                                     : RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE;
+    RTCGeometry geom = rtcNewGeometry(impl_->device, type);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT4, 4 * sizeof(float),
+                                                          hair.points.size()));
+    ThrowIfEmbreeError(impl_->device, "allocating curve vertices");
+    for (size_t i = 0; i < hair.points.size(); ++i) {
+      v[4 * i + 0] = hair.points[i].x();
+      v[4 * i + 1] = hair.points[i].y();
+      v[4 * i + 2] = hair.points[i].z();
+      v[4 * i + 3] = geometry_.fibre_radius_m;
+    }
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), segment_start_.size()));
+    ThrowIfEmbreeError(impl_->device, "allocating curve indices");
+    std::memcpy(idx, segment_start_.data(), segment_start_.size() * sizeof(unsigned));
+    rtcCommitGeometry(geom);
+    impl_->hair_geom = rtcAttachGeometry(impl_->scene, geom);
+    rtcReleaseGeometry(geom);
+  }
+  rtcCommitScene(impl_->scene);
+  ThrowIfEmbreeError(impl_->device, "building the BVH");
+
+  // Per true strand albedo multiplier (strand texture), one stream per strand.
+  int32_t max_id = -1;
+  for (int32_t id : geometry_.strand_ids) max_id = std::max(max_id, id);
+  strand_albedo_.assign(max_id + 1, 1.0f);
+  const double var = options_.hair.albedo_variation;
+  for (int32_t id = 0; id <= max_id; ++id) {
+    Rng rng(options_.seed, {200, static_cast<uint64_t>(id)});
+    strand_albedo_[id] = static_cast<float>(std::max(0.05, 1.0 + var * rng.Uniform(-1.0, 1.0)));
+  }
+  build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+EmbreeScene::~EmbreeScene() = default;
+
+void EmbreeScene::FillHit(unsigned geom, unsigned prim, float u, float v,
+                          const Eigen::Vector3f& ng, float t, const Eigen::Vector3f& org,
+                          const Eigen::Vector3f& dir, Hit* hit) const {
+  *hit = Hit();
+  if (geom == RTC_INVALID_GEOMETRY_ID) return;
+  hit->t = t;
+  hit->position = org + t * dir;
+  if (geom == impl_->hair_geom) {
+    hit->surface = Surface::kHair;
+    const uint32_t k = segment_start_[prim];
+    const Eigen::Vector3f d = geometry_.hair.points[k + 1] - geometry_.hair.points[k];
+    const float n = d.norm();
+    hit->tangent = n > 0 ? Eigen::Vector3f(d / n) : Eigen::Vector3f::UnitX();
+    hit->strand = geometry_.strand_ids[segment_strand_[prim]];
+    hit->normal = -dir;
+    return;
+  }
+  const unsigned s = impl_->solid_of_geom[geom];
+  const SolidPart& part = geometry_.solids[s];
+  hit->surface = part.surface;
+  hit->part = static_cast<int32_t>(s);
+  Eigen::Vector3f n = ng;
+  if (part.smooth_normals) {
+    const Eigen::Vector3i& tri = part.mesh.triangles[prim];
+    const auto& vn = vertex_normals_[s];
+    const Eigen::Vector3f sn = (1 - u - v) * vn[tri[0]] + u * vn[tri[1]] + v * vn[tri[2]];
+    if (sn.squaredNorm() > 1e-12f) n = sn;
+  }
+  n.normalize();
+  if (!std::isfinite(n.x())) n = -dir;
+  if (n.dot(dir) > 0) n = -n;
+  hit->normal = n;
+}
+
+Hit EmbreeScene::Intersect(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear,
+                           float tfar) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = org.x();
+  rh.ray.org_y = org.y();
+  rh.ray.org_z = org.z();
+  rh.ray.dir_x = dir.x();
+  rh.ray.dir_y = dir.y();
+  rh.ray.dir_z = dir.z();
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = tfar;
+  rh.ray.time = 0;
+  rh.ray.mask = ~0u;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &context, &rh);
+  Hit hit;
+  FillHit(rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v,
+          Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z), rh.ray.tfar, org, dir, &hit);
+  return hit;
+}
+
+void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir,
+                              float tnear, Hit* hits) const {
+  HAIRLAB_CHECK(n >= 0 && n <= 16, "Intersect16: n must be in [0, 16]");
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) int valid[16];
+  for (int i = 0; i < 16; ++i) {
+    const int j = i < n ? i : 0;
+    valid[i] = i < n ? -1 : 0;
+    rh.ray.org_x[i] = org[j].x();
+    rh.ray.org_y[i] = org[j].y();
+    rh.ray.org_z[i] = org[j].z();
+    rh.ray.dir_x[i] = dir[j].x();
+    rh.ray.dir_y[i] = dir[j].y();
+    rh.ray.dir_z[i] = dir[j].z();
+    rh.ray.tnear[i] = tnear;
+    rh.ray.tfar[i] = 1e30f;
+    rh.ray.time[i] = 0;
+    rh.ray.mask[i] = ~0u;
+    rh.ray.id[i] = i;
+    rh.ray.flags[i] = 0;
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  rtcIntersect16(valid, impl_->scene, &context, &rh);
+  for (int i = 0; i < n; ++i)
+    FillHit(rh.hit.geomID[i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i],
+            Eigen::Vector3f(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]), rh.ray.tfar[i],
+            org[i], dir[i], &hits[i]);
+}
+
+bool EmbreeScene::Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear,
+                           float tfar) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay ray;
+  ray.org_x = org.x();
+  ray.org_y = org.y();
+  ray.org_z = org.z();
+  ray.dir_x = dir.x();
+  ray.dir_y = dir.y();
+  ray.dir_z = dir.z();
+  ray.tnear = tnear;
+  ray.tfar = tfar;
+  ray.time = 0;
+  ray.mask = ~0u;
+  ray.id = 0;
+  ray.flags = 0;
+  rtcOccluded1(impl_->scene, &context, &ray);
+  return ray.tfar < 0;  // Embree sets tfar = -inf on a hit
+}
+
+void EmbreeScene::Occluded16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir,
+                             float tnear, const float* tfar, bool* occluded) const {
+  HAIRLAB_CHECK(n >= 0 && n <= 16, "Occluded16: n must be in [0, 16]");
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  alignas(64) RTCRay16 ray;
+  alignas(64) int valid[16];
+  for (int i = 0; i < 16; ++i) {
+    const int j = i < n ? i : 0;
+    valid[i] = i < n ? -1 : 0;
+    ray.org_x[i] = org[j].x();
+    ray.org_y[i] = org[j].y();
+    ray.org_z[i] = org[j].z();
+    ray.dir_x[i] = dir[j].x();
+    ray.dir_y[i] = dir[j].y();
+    ray.dir_z[i] = dir[j].z();
+    ray.tnear[i] = tnear;
+    ray.tfar[i] = tfar[j];
+    ray.time[i] = 0;
+    ray.mask[i] = ~0u;
+    ray.id[i] = i;
+    ray.flags[i] = 0;
+  }
+  rtcOccluded16(valid, impl_->scene, &context, &ray);
+  for (int i = 0; i < n; ++i) occluded[i] = ray.tfar[i] < 0;
+}
+
+HitMaterial EmbreeScene::Material(const Hit& hit) const {
+  HitMaterial m;
+  if (hit.surface == Surface::kHair) {
+    const auto& a = options_.hair.albedo_rgb;
+    const float s = StrandAlbedoScale(hit.strand);
+    m.albedo = Eigen::Vector3f(a[0], a[1], a[2]) * s;
+    m.albedo = m.albedo.cwiseMin(1.0f);
+    m.ir_reflectance = static_cast<float>(std::min(1.0, options_.hair.ir_reflectance * s));
+    return m;
+  }
+  if (hit.part < 0) return m;
+  const SolidPart& part = geometry_.solids[hit.part];
+  const SurfaceMaterial* mat = &part.material;
+  if (part.checkerboard) {
+    const BoardOptions& b = options_.board;
+    const Eigen::Vector3d p = part.board_from_world * hit.position.cast<double>();
+    // Squares: (inner_cols + 1) x (inner_rows + 1), centred; the square at the
+    // top-left (most negative x and y) is black, as on OpenCV's pattern image.
+    const double x = p.x() / b.square_m + 0.5 * (b.inner_cols + 1);
+    const double y = p.y() / b.square_m + 0.5 * (b.inner_rows + 1);
+    if (x >= 0 && y >= 0 && x < b.inner_cols + 1 && y < b.inner_rows + 1) {
+      const int ix = static_cast<int>(std::floor(x));
+      const int iy = static_cast<int>(std::floor(y));
+      if ((ix + iy) % 2 == 0) mat = &b.black;
+    }
+  }
+  m.albedo = Eigen::Vector3f(mat->albedo_rgb[0], mat->albedo_rgb[1], mat->albedo_rgb[2]);
+  m.ir_reflectance = static_cast<float>(mat->ir_reflectance);
+  return m;
+}
+
+float EmbreeScene::StrandAlbedoScale(int32_t strand) const {
+  if (strand < 0 || strand >= static_cast<int32_t>(strand_albedo_.size())) return 1.0f;
+  return strand_albedo_[strand];
+}
+
+}  // namespace hairlab

@@ -1,0 +1,141 @@
+// The renderable scene: one Embree BVH over everything a sensor can see,
+// built once per scene and shared by all sensors and all render passes (depth,
+// color, truth, visibility). Hair strands become Embree linear curves of the
+// physical fibre radius ("flat_linear" ray-facing ribbons by default: the
+// fastest type measured, REFERENCE.md and bench_sim_render; shading uses the
+// tangent only, so a ribbon loses nothing); the head, walls, floor and the
+// checkerboard become triangles. Embree errors go through
+// rtcSetDeviceErrorFunction into hairlab::Error.
+//
+// Queries are thread-safe (const); each returns the first hit along a ray with
+// what shading needs: the surface kind, its material, the geometric (or
+// interpolated, for the head) normal, the fibre tangent and strand index.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/hair.h"
+#include "sim/mesh.h"
+#include "sim/scene.h"
+
+namespace hairlab {
+
+enum class Surface : uint8_t { kNone = 0, kHair = 1, kSkin = 2, kWall = 3, kFloor = 4, kBoard = 5 };
+
+// A triangle part with one material (or a checkerboard texture).
+struct SolidPart {
+  Surface surface = Surface::kWall;
+  TriangleMesh mesh;
+  SurfaceMaterial material;
+  bool smooth_normals = false;  // interpolate vertex normals (the head)
+  bool checkerboard = false;    // texture from `board` in the board frame
+  Rigid3 board_from_world;
+};
+
+struct SceneGeometry {
+  std::vector<SolidPart> solids;
+  HairModel hair;                   // render strands (may be resampled truth)
+  std::vector<int32_t> strand_ids;  // per render strand: index of the true strand
+  float fibre_radius_m = 40e-6f;
+};
+
+struct Hit {
+  Surface surface = Surface::kNone;
+  float t = 0;                       // distance along the unit ray, metres
+  Eigen::Vector3f position = Eigen::Vector3f::Zero();
+  Eigen::Vector3f normal = Eigen::Vector3f::UnitZ();   // solids: unit, facing the ray origin
+  Eigen::Vector3f tangent = Eigen::Vector3f::UnitX();  // hair: unit fibre tangent (root to tip)
+  int32_t strand = -1;               // hair: true strand index
+  int32_t part = -1;                 // solids: index into SceneGeometry::solids
+  bool Valid() const { return surface != Surface::kNone; }
+};
+
+// Material look-ups at a hit.
+struct HitMaterial {
+  Eigen::Vector3f albedo = Eigen::Vector3f::Zero();
+  float ir_reflectance = 0;
+};
+
+class EmbreeScene {
+ public:
+  // Builds the BVH. `hair_curve`: "flat_linear" or "round_linear".
+  EmbreeScene(SceneGeometry geometry, const SceneOptions& options);
+  ~EmbreeScene();
+  EmbreeScene(const EmbreeScene&) = delete;
+  EmbreeScene& operator=(const EmbreeScene&) = delete;
+
+  // First hit along org + t * dir (dir unit), t in (tnear, tfar).
+  Hit Intersect(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear = 0.0f,
+                float tfar = 1e30f) const;
+  // Up to 16 rays at once (Embree ray packets); hits[i] for i < n.
+  void Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
+                   Hit* hits) const;
+  // Whether anything lies along the segment (tnear, tfar).
+  bool Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear,
+                float tfar) const;
+  void Occluded16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
+                  const float* tfar, bool* occluded) const;
+
+  HitMaterial Material(const Hit& hit) const;
+  // Per true strand, the albedo multiplier (strand texture): 1 +- variation.
+  float StrandAlbedoScale(int32_t strand) const;
+
+  const SceneGeometry& geometry() const { return geometry_; }
+  const SceneOptions& options() const { return options_; }
+  int64_t num_curve_segments() const { return num_segments_; }
+  double build_seconds() const { return build_seconds_; }
+
+ private:
+  struct Impl;
+  void FillHit(unsigned geom, unsigned prim, float u, float v, const Eigen::Vector3f& ng, float t,
+               const Eigen::Vector3f& org, const Eigen::Vector3f& dir, Hit* hit) const;
+
+  SceneGeometry geometry_;
+  SceneOptions options_;
+  std::unique_ptr<Impl> impl_;
+  std::vector<int32_t> segment_strand_;   // per curve segment: render strand
+  std::vector<uint32_t> segment_start_;   // per curve segment: first point index
+  std::vector<std::vector<Eigen::Vector3f>> vertex_normals_;  // per solid (smooth ones)
+  std::vector<float> strand_albedo_;      // per true strand
+  int64_t num_segments_ = 0;
+  double build_seconds_ = 0;
+};
+
+// Rays of a camera through its distortion, tabulated at pixel centres (with a
+// one-pixel border) and bilinearly interpolated at sub-pixel positions: the
+// Newton undistortion per sample would cost more than the ray itself. The
+// interpolation error is far below a hundredth of a pixel for Kinect lenses.
+class CameraRays {
+ public:
+  CameraRays(const CameraModel& camera, const Rigid3& world_from_camera);
+  const CameraModel& camera() const { return camera_; }
+  const Rigid3& world_from_camera() const { return world_from_camera_; }
+  Eigen::Vector3f origin() const { return origin_; }
+  // Camera-frame ray (z = 1) through pixel position (x, y).
+  Eigen::Vector3f CameraRay(float x, float y) const;
+  // Unit world direction through pixel position (x, y).
+  Eigen::Vector3f WorldDirection(float x, float y) const {
+    return (rotation_ * CameraRay(x, y)).normalized();
+  }
+  const Eigen::Matrix3f& rotation() const { return rotation_; }
+
+ private:
+  CameraModel camera_;
+  Rigid3 world_from_camera_;
+  Eigen::Matrix3f rotation_;
+  Eigen::Vector3f origin_;
+  int tw_ = 0, th_ = 0;  // table size: (width + 2) x (height + 2)
+  std::vector<Eigen::Vector2f> table_;  // normalized (x, y) of each ray
+};
+
+// The geometry of a scene: the head mesh (when given), the hair (true strands,
+// resampled at options.render.hair_segment_m when that is > 0), the room, and
+// the board at options.board.poses[board_pose] (board_pose < 0: none).
+SceneGeometry MakeSceneGeometry(const SceneOptions& options, const TriangleMesh* head_mesh,
+                                const HairModel* hair, int board_pose);
+
+}  // namespace hairlab

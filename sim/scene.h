@@ -1,0 +1,413 @@
+// A simulator scene (issue 3, "Scenes"): the head, the wig, the hair and room
+// materials, the lights, the rig of Kinect v2 sensors, the depth (ToF) and color
+// sensor-model options, the calibration error to write, an optional
+// calibration board, and the seed. Scene files (scenes/*.json) load strictly
+// (core/options.h: an unknown key is an error listing the valid keys), and
+// relative paths inside them (head.mesh_file, wig.strand_file) resolve against
+// the scene file's folder.
+//
+// World frame: metres, +y up, the head near the origin with the face toward +z
+// and x toward the head's left (sim/head.h). Default rig, as in the paper's
+// Figure 1: three sensors about 0.8 m from the head, "back" (the reference, at
+// -z), "left" (at +x, the head's left) and "right" (at -x), all looking at the
+// head. A wall stands 1 m behind the head as the reference sensor sees it (the
+// plane z = +1 m, facing -z), a floor at y = -1.25 m (a seated person).
+//
+// Calibration written into the capture: the reference sensor's pose exact; each
+// other sensor's world_from_depth is the true one times a rotation of exactly
+// rotation_error_deg about a random axis and a translation of exactly
+// translation_error_mm in a random direction (both in the depth frame, so
+// RotationDistance and TranslationDistance to the truth equal the configured
+// values). Each sensor reads true_depth_offset_mm (+- a per-sensor spread) too far;
+// it writes depth_offset_mm = -(its true offset) + N(0, depth_offset_error_mm).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/options.h"
+#include "core/sensor.h"
+#include "sim/head.h"
+#include "sim/wig.h"
+
+namespace hairlab {
+
+// A diffuse surface: visible albedo (linear RGB) and reflectance at 850 nm (the
+// Kinect v2 emitter's wavelength).
+struct SurfaceMaterial {
+  std::array<double, 3> albedo_rgb{0.6, 0.6, 0.6};
+  double ir_reflectance = 0.6;
+
+  template <class V>
+  void Fields(V& v) {
+    v("albedo_rgb", albedo_rgb, "visible diffuse albedo, linear RGB in [0, 1]");
+    v("ir_reflectance", ir_reflectance, "diffuse reflectance at 850 nm, [0, 1]");
+  }
+  void Check() const;
+};
+
+// Hair fibres: Kajiya-Kay diffuse plus two Marschner-style longitudinal lobes
+// (the primary R highlight shifted toward the root by the cuticle tilt, and a
+// tinted, wider, secondary TRT highlight shifted the other way; Marschner et al.
+// 2003: shift -5..-10 deg, width 5..10 deg).
+struct HairMaterial {
+  // Medium brown (linear RGB): eumelanin-rich hair has albedo ~0.1-0.3 in red.
+  std::array<double, 3> albedo_rgb{0.22, 0.12, 0.06};
+  double albedo_variation = 0.25;  // per-strand relative spread (strand texture in color)
+  // 850 nm: melanin absorbs less than in the visible; dark hair ~0.05, blonde ~0.3.
+  double ir_reflectance = 0.12;
+  double fibre_radius_m = 40e-6;  // issue 3: physical fibre radius ~40 um
+  double highlight_shift_deg = -6.0;  // primary lobe shift (cuticle tilt)
+  double highlight_width_deg = 7.0;   // primary lobe longitudinal width
+  double primary_strength = 0.35;     // primary (white) lobe weight
+  std::array<double, 3> secondary_tint{0.9, 0.6, 0.35};  // secondary (TRT) colour
+  double secondary_strength = 0.3;
+
+  template <class V>
+  void Fields(V& v) {
+    v("albedo_rgb", albedo_rgb, "visible fibre albedo, linear RGB");
+    v("albedo_variation", albedo_variation, "relative per-strand albedo spread");
+    v("ir_reflectance", ir_reflectance, "fibre reflectance at 850 nm");
+    v("fibre_radius_m", fibre_radius_m, "fibre radius, metres (issue 3: ~40 um)");
+    v("highlight_shift_deg", highlight_shift_deg, "primary highlight shift along the tangent, deg");
+    v("highlight_width_deg", highlight_width_deg, "primary highlight width, deg");
+    v("primary_strength", primary_strength, "primary highlight weight");
+    v("secondary_tint", secondary_tint, "secondary (TRT) highlight colour, linear RGB");
+    v("secondary_strength", secondary_strength, "secondary highlight weight");
+  }
+  void Check() const;
+};
+
+struct WallOptions {
+  std::array<double, 3> center_m{0, 0, 1.0};
+  std::array<double, 3> normal{0, 0, -1};  // the side that faces the head
+  double width_m = 5.0;
+  double height_m = 3.5;
+  SurfaceMaterial material{{0.62, 0.6, 0.56}, 0.75};
+
+  template <class V>
+  void Fields(V& v) {
+    v("center_m", center_m, "wall centre, metres");
+    v("normal", normal, "wall normal (toward the head)");
+    v("width_m", width_m, "wall width, metres");
+    v("height_m", height_m, "wall height, metres");
+    v("material", material, "wall material");
+  }
+  void Check() const;
+};
+
+struct RoomOptions {
+  bool enabled = true;
+  std::vector<WallOptions> walls{WallOptions{}};  // default: 1 m behind the head (issue 3)
+  bool floor = true;
+  double floor_y_m = -1.25;  // a seated person's head ~1.25 m above the floor
+  double floor_size_m = 6.0;
+  SurfaceMaterial floor_material{{0.35, 0.3, 0.25}, 0.5};
+  std::array<double, 3> background_rgb{0.05, 0.05, 0.06};  // radiance where rays escape
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "false: no walls or floor");
+    v("walls", walls, "wall rectangles");
+    v("floor", floor, "add a floor");
+    v("floor_y_m", floor_y_m, "floor height, metres");
+    v("floor_size_m", floor_size_m, "floor square side, metres");
+    v("floor_material", floor_material, "floor material");
+    v("background_rgb", background_rgb, "color radiance of rays that escape the room");
+  }
+  void Check() const;
+};
+
+struct LightOptions {
+  // Key light above and behind-left of the head (toward the sensors), a small
+  // area light: shadow rays aim at random points of a disc of key_radius_m.
+  std::array<double, 3> key_position_m{0.7, 1.2, -1.0};
+  std::array<double, 3> key_rgb{2.6, 2.5, 2.35};  // irradiance at 1 m, linear RGB
+  double key_radius_m = 0.05;
+  bool shadows = true;
+  std::array<double, 3> ambient_rgb{0.22, 0.22, 0.24};  // fill light (uniform)
+
+  template <class V>
+  void Fields(V& v) {
+    v("key_position_m", key_position_m, "key light position, metres");
+    v("key_rgb", key_rgb, "key light irradiance at 1 m (linear RGB)");
+    v("key_radius_m", key_radius_m, "key light disc radius (soft shadows), metres");
+    v("shadows", shadows, "cast shadow rays toward the key light");
+    v("ambient_rgb", ambient_rgb, "fill/ambient light, linear RGB");
+  }
+  void Check() const;
+};
+
+struct SensorPlacement {
+  std::string name;
+  std::array<double, 3> eye_m{0, 0, -0.8};
+  std::array<double, 3> target_m{0, -0.05, 0};
+  std::array<double, 3> up{0, 1, 0};
+
+  template <class V>
+  void Fields(V& v) {
+    v("name", name, "sensor name (a folder of the capture)");
+    v("eye_m", eye_m, "depth camera centre, metres");
+    v("target_m", target_m, "point the sensor looks at, metres");
+    v("up", up, "up direction in the image");
+  }
+  void Check() const;
+};
+
+struct RigOptions {
+  std::string reference = "back";
+  std::vector<SensorPlacement> sensors{
+      {"back", {0.0, 0.0, -0.8}, {0.0, -0.05, 0.0}, {0, 1, 0}},
+      {"left", {0.8, 0.0, -0.05}, {0.0, -0.05, -0.02}, {0, 1, 0}},
+      {"right", {-0.8, 0.0, -0.05}, {0.0, -0.05, -0.02}, {0, 1, 0}}};
+  // Rigid color_from_depth of every sensor. Kinect v2: the color camera sits
+  // ~52 mm along the depth camera's +x (REFERENCE.md: IR->color (-52.0, -0.5,
+  // +0.9) mm, the translation of color_from_depth), rotation ~identity.
+  std::array<double, 3> color_from_depth_translation_m{-0.0520, -0.0005, 0.0009};
+  std::array<double, 3> color_from_depth_rotation_deg{0.0, 0.0, 0.0};  // axis-angle, deg
+
+  template <class V>
+  void Fields(V& v) {
+    v("reference", reference, "reference sensor (its pose defines the world frame)");
+    v("sensors", sensors, "sensors with their poses");
+    v("color_from_depth_translation_m", color_from_depth_translation_m,
+      "color_from_depth translation, metres");
+    v("color_from_depth_rotation_deg", color_from_depth_rotation_deg,
+      "color_from_depth rotation (axis-angle vector), degrees");
+  }
+  void Check() const;
+};
+
+// The Kinect v2 time-of-flight model (sim/tof_depth.h has the physics).
+struct DepthModelOptions {
+  bool enabled = true;
+  int sub_rays = 16;  // per pixel, stratified (issue 3: at least 16)
+  // Amplitude (libfreenect2 "ab" units) of a Lambertian return: gain * rho * cos / r^2.
+  // Chosen so a 0.75-reflectance wall at 1 m gives ~150 per frequency and the
+  // 3 / 10 dropout thresholds are reached by dark hair at 0.8 m and by ~0.3
+  // reflectance at ~4 m.
+  double amplitude_gain = 200.0;
+  // Noise, fitted to Fankhauser et al. 2015 sigma_z(z, theta) for a 0.8-reflectance
+  // plane (every point of z in {0.7, 1, 2, 3} m x theta in {0, 45, 70} deg within 14 %).
+  double noise_scale = 1.0;           // multiplies all three noise terms
+  double phasor_noise = 0.22;         // additive complex noise per component, ab units
+  double phase_jitter_rad = 0.0078;   // multiplicative phase noise (a range-independent floor)
+  double lateral_jitter_px = 0.23;    // per-frame jitter of the pixel footprint (lateral noise)
+  // Invalidation as libfreenect2's cpu_depth_packet_processor.
+  double min_amplitude = 3.0;         // smallest per-frequency amplitude
+  double min_amplitude_sum = 10.0;    // sum of the three
+  bool dealias_check = true;          // inconsistent phase unwrapping -> 0
+  bool edge_filter = true;            // libfreenect2's flying-pixel (edge-aware) filter
+  double min_depth_m = 0.5;
+  double max_depth_m = 4.5;
+  double ir_output_scale = 16.0;      // ir.png = scale * mean amplitude (clamped to 65535)
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "false: depth.png and ir.png are all zero");
+    v("sub_rays", sub_rays, "sub-rays per depth pixel (stratified; a square number is best)");
+    v("amplitude_gain", amplitude_gain, "amplitude of a reflectance-1 head-on return at 1 m");
+    v("noise_scale", noise_scale, "multiplies every noise term (0: noise-free)");
+    v("phasor_noise", phasor_noise, "additive phasor noise per component (amplitude units)");
+    v("phase_jitter_rad", phase_jitter_rad, "multiplicative phase noise, radians");
+    v("lateral_jitter_px", lateral_jitter_px, "per-pixel footprint jitter, pixels (sigma)");
+    v("min_amplitude", min_amplitude, "invalid below this smallest per-frequency amplitude");
+    v("min_amplitude_sum", min_amplitude_sum, "invalid below this amplitude sum");
+    v("dealias_check", dealias_check, "invalidate inconsistent multi-frequency unwrapping");
+    v("edge_filter", edge_filter, "libfreenect2's flying-pixel filter");
+    v("min_depth_m", min_depth_m, "clip: nearer is invalid, metres");
+    v("max_depth_m", max_depth_m, "clip: farther is invalid, metres");
+    v("ir_output_scale", ir_output_scale, "ir.png value per unit of mean amplitude");
+  }
+  void Check() const;
+};
+
+struct ColorModelOptions {
+  bool enabled = true;
+  int samples_per_pixel = 16;  // where a pixel needs it (issue 3: at least 16)
+  bool adaptive = true;        // first pass, then the full count only where needed
+  int initial_samples = 4;     // first pass of adaptive sampling
+  double adaptive_threshold = 0.02;  // max channel spread of the first pass that refines
+  double exposure = 1.0;
+  double noise_sigma = 0.01;    // sensor noise (of full scale, before gamma) per channel
+  double shot_noise = 0.004;    // signal-dependent part: sigma^2 += shot_noise * value
+  int jpeg_quality = 90;        // the device sends JPEG; ~90 is Kinect-like
+  bool write_png = false;       // color.png instead of color.jpg (lossless)
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "false: color.jpg is black");
+    v("samples_per_pixel", samples_per_pixel, "samples per pixel where needed (stratified)");
+    v("adaptive", adaptive, "refine only pixels whose first pass disagrees or that see hair");
+    v("initial_samples", initial_samples, "first-pass samples of adaptive sampling");
+    v("adaptive_threshold", adaptive_threshold, "first-pass spread that triggers refinement");
+    v("exposure", exposure, "multiplies radiance before the tone curve");
+    v("noise_sigma", noise_sigma, "read noise, fraction of full scale");
+    v("shot_noise", shot_noise, "shot-noise variance per unit of signal");
+    v("jpeg_quality", jpeg_quality, "JPEG quality of color.jpg");
+    v("write_png", write_png, "write color.png (lossless) instead of color.jpg");
+  }
+  void Check() const;
+};
+
+struct TruthOptions {
+  bool enabled = true;
+  double visibility_tolerance_m = 0.002;  // DESIGN.md: visible within 2 mm
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "write truth/ (true strands, rig, images, visibility)");
+    v("visibility_tolerance_m", visibility_tolerance_m, "first surface within this of the point");
+  }
+  void Check() const;
+};
+
+struct CalibrationErrorOptions {
+  double rotation_error_deg = 1.0;     // issue 3: ~1 deg on each non-reference sensor
+  double translation_error_mm = 10.0;  // issue 3: ~10 mm
+  double true_depth_offset_mm = 20.0;  // REFERENCE.md: +13..+25 mm typical
+  double depth_offset_spread_mm = 4.0; // per-sensor uniform spread of the true offset
+  double depth_offset_error_mm = 1.0;  // sigma of the written offset's error
+
+  template <class V>
+  void Fields(V& v) {
+    v("rotation_error_deg", rotation_error_deg, "written pose rotation error, degrees");
+    v("translation_error_mm", translation_error_mm, "written pose translation error, mm");
+    v("true_depth_offset_mm", true_depth_offset_mm, "sensors read this much too far, mm");
+    v("depth_offset_spread_mm", depth_offset_spread_mm, "per-sensor spread of that, +- mm");
+    v("depth_offset_error_mm", depth_offset_error_mm, "sigma of the written offset's error, mm");
+  }
+  void Check() const;
+};
+
+// A planar checkerboard pose: the board's centre, a point its printed side
+// faces, and a roll about its normal.
+struct BoardPose {
+  std::array<double, 3> center_m{0, 0, 0};
+  std::array<double, 3> facing_m{0, 0, -1};
+  double roll_deg = 0.0;
+
+  template <class V>
+  void Fields(V& v) {
+    v("center_m", center_m, "board centre, metres");
+    v("facing_m", facing_m, "point the printed side faces, metres");
+    v("roll_deg", roll_deg, "rotation about the board normal, degrees");
+  }
+  void Check() const;
+};
+
+// A checkerboard of (inner_cols + 1) x (inner_rows + 1) squares; each pose makes
+// one capture (DIR/00, DIR/01, ...). Board frame: x along the inner_cols corners,
+// y along the inner_rows corners (down the board), z out of the printed side;
+// the first inner corner is at (-inner_cols/2, -inner_rows/2) * square_m... see
+// BoardCorners().
+struct BoardOptions {
+  bool enabled = false;
+  int inner_cols = 5;
+  int inner_rows = 7;
+  double square_m = 0.030;
+  double margin_m = 0.03;  // white border around the squares
+  SurfaceMaterial white{{0.8, 0.8, 0.78}, 0.8};
+  SurfaceMaterial black{{0.03, 0.03, 0.03}, 0.08};
+  std::vector<BoardPose> poses;
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "add a checkerboard (one capture per pose)");
+    v("inner_cols", inner_cols, "inner corners along the board's x");
+    v("inner_rows", inner_rows, "inner corners along the board's y");
+    v("square_m", square_m, "square side, metres");
+    v("margin_m", margin_m, "white margin around the squares, metres");
+    v("white", white, "white squares' material");
+    v("black", black, "black squares' material");
+    v("poses", poses, "board poses, one capture each");
+  }
+  void Check() const;
+};
+
+// How the geometry becomes Embree geometry (sim/embree_scene.h).
+struct RenderGeometryOptions {
+  // Embree curve type for hair, chosen by measurement (bench_sim_render):
+  // "flat_linear" (ray-facing ribbons; fastest), "round_linear".
+  std::string hair_curve = "flat_linear";
+  // Resample strands for rendering at this arc length (0: the wig's own points).
+  double hair_segment_m = 0.0;
+
+  template <class V>
+  void Fields(V& v) {
+    v("hair_curve", hair_curve, "Embree curve type: flat_linear or round_linear");
+    v("hair_segment_m", hair_segment_m, "render segment length, metres (0: as generated)");
+  }
+  void Check() const;
+};
+
+struct SceneOptions {
+  std::string name = "scene";
+  uint64_t seed = 1;
+  bool head_enabled = true;
+  HeadOptions head;
+  WigOptions wig;
+  HairMaterial hair;
+  SurfaceMaterial skin{{0.55, 0.38, 0.3}, 0.55};  // light skin; 850 nm reflectance ~0.5-0.6
+  RoomOptions room;
+  LightOptions lights;
+  RigOptions rig;
+  DepthModelOptions depth;
+  ColorModelOptions color;
+  TruthOptions truth;
+  CalibrationErrorOptions calibration;
+  BoardOptions board;
+  RenderGeometryOptions render;
+
+  template <class V>
+  void Fields(V& v) {
+    v("name", name, "scene name (goes into capture.json's source)");
+    v("seed", seed, "random seed of the wig, the sensors' noise and the calibration error");
+    v("head_enabled", head_enabled, "render the head");
+    v("head", head, "the head (sim/head.h)");
+    v("wig", wig, "the wig (sim/wig.h)");
+    v("hair", hair, "hair material");
+    v("skin", skin, "skin material");
+    v("room", room, "walls and floor");
+    v("lights", lights, "key and fill light");
+    v("rig", rig, "sensors and their poses");
+    v("depth", depth, "Kinect v2 depth (ToF) model");
+    v("color", color, "Kinect v2 color model");
+    v("truth", truth, "ground truth");
+    v("calibration", calibration, "calibration error written into the capture");
+    v("board", board, "calibration checkerboard");
+    v("render", render, "render geometry");
+  }
+  void Check() const;
+};
+
+// A loaded scene: options plus the folder relative paths resolve against.
+struct Scene {
+  SceneOptions options;
+  std::filesystem::path base_dir;
+};
+
+// Reads a scene file strictly, then applies `sets` ("dotted.key=value") and checks.
+Scene LoadScene(const std::filesystem::path& path, const std::vector<std::string>& sets = {});
+
+// One sensor of the rig, true and as written.
+struct SimSensor {
+  Sensor truth;    // true world_from_depth and depth_offset_mm (= -true offset)
+  Sensor written;  // what capture.json holds
+  double true_offset_mm = 0;  // the sensor reads this much too far
+};
+
+// Builds the sensors (Kinect v2 factory cameras), their true poses and the
+// calibration to write (see the header comment). Deterministic in the seed.
+std::vector<SimSensor> BuildRig(const SceneOptions& options);
+
+// The board's world_from_board for a pose.
+Rigid3 BoardPoseTransform(const BoardPose& pose);
+// The inner corners in the board frame (z = 0), row-major from the top-left.
+std::vector<Eigen::Vector3d> BoardCorners(const BoardOptions& board);
+
+}  // namespace hairlab

@@ -1,0 +1,251 @@
+#include "sim/tof_depth.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "core/rng.h"
+
+namespace hairlab {
+namespace {
+
+constexpr double kTwoPi = 2.0 * M_PI;
+// Wrap counts within the 18.75 m unambiguous range (8 MHz = gcd of the three).
+constexpr std::array<int, 3> kWraps{10, 2, 15};
+
+// Stream tags of Rng(seed, {sensor, tag, pixel}).
+constexpr uint64_t kDepthStream = 1;
+
+}  // namespace
+
+std::string DepthFrame::BriefReport() const {
+  return StrCat("depth: ", pixels, " px, ", valid, " valid, dropped amplitude ", dropped_amplitude,
+                " dealias ", dropped_dealias, " edge ", dropped_edge, " clip ", clipped, ", ", rays,
+                " rays, ", seconds, " s");
+}
+
+double DealiasTolerance(double max_amplitude) {
+  // libfreenect2 (cpu_depth_packet_processor.cpp): 10^(log10(ab) * slope + offset),
+  // slope -0.5330578, offset 0.7694894 (in log2 units), clamped to [20, 35] deg.
+  const double a = std::max(max_amplitude, 1e-6);
+  const double tol = std::exp(std::log(a) * -0.5330578 + 0.7694894 * 3.321928);
+  return std::clamp(tol, 0.3490659, 0.6108653);
+}
+
+TofResolve ResolveTofPhasors(const std::array<std::complex<double>, 3>& phasors) {
+  TofResolve r;
+  std::array<double, 3> phase{};
+  for (int f = 0; f < 3; ++f) {
+    r.amplitude[f] = std::abs(phasors[f]);
+    double p = std::arg(phasors[f]);
+    if (p < 0) p += kTwoPi;
+    phase[f] = p;
+  }
+  const double fnorm = std::sqrt(80.0 * 80.0 + 16.0 * 16.0 + 120.0 * 120.0);
+  const std::array<double, 3> u{80.0 / fnorm, 16.0 / fnorm, 120.0 / fnorm};
+  // Unwrapped phase = 4 pi f d / c: per metre of distance, in radians.
+  std::array<double, 3> k{};
+  for (int f = 0; f < 3; ++f) k[f] = 4.0 * M_PI * kKinectV2FrequenciesHz[f] / kSpeedOfLight;
+  const double knorm = std::sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2]);
+  double best_perp2 = 1e300, best_proj = 0;
+  for (int n1 = 0; n1 < kWraps[1]; ++n1) {
+    for (int n0 = 0; n0 < kWraps[0]; ++n0) {
+      const double p0 = phase[0] + kTwoPi * n0;
+      const double p1 = phase[1] + kTwoPi * n1;
+      // The 120 MHz wrap count nearest the 80 MHz estimate.
+      const double d0 = p0 / k[0];
+      int n2 = static_cast<int>(std::lround((d0 * k[2] - phase[2]) / kTwoPi));
+      n2 = std::clamp(n2, 0, kWraps[2] - 1);
+      for (int dn = -1; dn <= 1; ++dn) {
+        const int m2 = n2 + dn;
+        if (m2 < 0 || m2 >= kWraps[2]) continue;
+        const double p2 = phase[2] + kTwoPi * m2;
+        const double proj = p0 * u[0] + p1 * u[1] + p2 * u[2];
+        const double perp2 = p0 * p0 + p1 * p1 + p2 * p2 - proj * proj;
+        if (perp2 < best_perp2) {
+          best_perp2 = perp2;
+          best_proj = proj;
+        }
+      }
+    }
+  }
+  r.dealias_distance_rad = std::sqrt(std::max(0.0, best_perp2));
+  r.distance_m = best_proj / knorm;
+  const double amax = std::max({r.amplitude[0], r.amplitude[1], r.amplitude[2]});
+  r.dealias_ok = r.dealias_distance_rad <= DealiasTolerance(amax);
+  return r;
+}
+
+DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
+                       const DepthModelOptions& options, uint64_t seed, cv::Rect roi,
+                       Progress* progress) {
+  const auto start = std::chrono::steady_clock::now();
+  const CameraModel& cam = view.camera;
+  const int w = cam.width, h = cam.height;
+  if (roi.area() == 0) roi = cv::Rect(0, 0, w, h);
+  roi &= cv::Rect(0, 0, w, h);
+  DepthFrame frame;
+  frame.depth_mm = cv::Mat::zeros(h, w, CV_16UC1);
+  frame.ir = cv::Mat::zeros(h, w, CV_16UC1);
+  frame.truth_depth_m = cv::Mat::zeros(h, w, CV_32FC1);
+  if (!options.enabled) return frame;
+
+  const CameraRays rays(cam, view.world_from_depth);
+  const Eigen::Vector3f origin = rays.origin();
+  const Rigid3 depth_from_world = view.world_from_depth.Inverse();
+  const Eigen::Matrix3f depth_rot = depth_from_world.rotation.cast<float>();
+  const int n = options.sub_rays;
+  const int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
+  const int rows = (n + cols - 1) / cols;
+  const double noise = options.noise_scale;
+  const float gain = static_cast<float>(options.amplitude_gain);
+  std::array<double, 3> k{};
+  for (int f = 0; f < 3; ++f) k[f] = 4.0 * M_PI * kKinectV2FrequenciesHz[f] / kSpeedOfLight;
+  const float fibre_factor = static_cast<float>(M_PI / 4.0);
+
+  // Amplitude sum per pixel, for the edge filter.
+  cv::Mat amp_sum = cv::Mat::zeros(h, w, CV_32FC1);
+  cv::Mat raw_depth = cv::Mat::zeros(h, w, CV_32FC1);  // mm, after offset; 0 = invalid
+  std::atomic<int64_t> dropped_amp{0}, dropped_dealias{0}, clipped{0}, nrays{0};
+
+  ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
+    Eigen::Vector3f dirs[16], orgs[16];
+    Hit hits[16];
+    int64_t local_rays = 0, local_amp = 0, local_dealias = 0, local_clip = 0;
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const uint64_t pixel = static_cast<uint64_t>(y) * w + x;
+      Rng rng(seed, {static_cast<uint64_t>(view.sensor_index), kDepthStream, pixel});
+      // Lateral noise: the footprint of this frame's pixel jitters.
+      const float jx = static_cast<float>(rng.Normal() * options.lateral_jitter_px * noise);
+      const float jy = static_cast<float>(rng.Normal() * options.lateral_jitter_px * noise);
+      std::array<std::complex<double>, 3> sum{};
+      for (int base = 0; base < n; base += 16) {
+        const int m = std::min(16, n - base);
+        for (int i = 0; i < m; ++i) {
+          const int s = base + i;
+          const float sx = ((s % cols) + static_cast<float>(rng.Uniform())) / cols - 0.5f;
+          const float sy = ((s / cols) + static_cast<float>(rng.Uniform())) / rows - 0.5f;
+          dirs[i] = rays.WorldDirection(x + jx + sx, static_cast<float>(y) + jy + sy);
+          orgs[i] = origin;
+        }
+        scene.Intersect16(m, orgs, dirs, 0.0f, hits);
+        local_rays += m;
+        for (int i = 0; i < m; ++i) {
+          const Hit& hit = hits[i];
+          if (!hit.Valid()) continue;
+          const HitMaterial mat = scene.Material(hit);
+          float shading;
+          if (hit.surface == Surface::kHair) {
+            const float c = hit.tangent.dot(dirs[i]);
+            shading = fibre_factor * std::sqrt(std::max(0.0f, 1.0f - c * c));
+          } else {
+            shading = std::abs(hit.normal.dot(dirs[i]));
+          }
+          const double a = gain * mat.ir_reflectance * shading / (hit.t * hit.t);
+          for (int f = 0; f < 3; ++f) {
+            const double phi = k[f] * hit.t;
+            sum[f] += std::polar(a, phi);
+          }
+        }
+      }
+      for (int f = 0; f < 3; ++f) {
+        sum[f] /= static_cast<double>(n);
+        // Additive phasor noise, then phase jitter.
+        sum[f] += std::complex<double>(rng.Normal() * options.phasor_noise * noise,
+                                       rng.Normal() * options.phasor_noise * noise);
+        sum[f] *= std::polar(1.0, rng.Normal() * options.phase_jitter_rad * noise);
+      }
+      // Noise-free planar depth of the pixel-centre ray (truth).
+      {
+        const Eigen::Vector3f d = rays.WorldDirection(static_cast<float>(x), static_cast<float>(y));
+        const Hit hit = scene.Intersect(origin, d);
+        ++local_rays;
+        if (hit.Valid())
+          frame.truth_depth_m.at<float>(y, x) = (depth_rot * (hit.position - origin)).z();
+      }
+      const TofResolve r = ResolveTofPhasors(sum);
+      const double asum = r.amplitude[0] + r.amplitude[1] + r.amplitude[2];
+      const double amin = std::min({r.amplitude[0], r.amplitude[1], r.amplitude[2]});
+      amp_sum.at<float>(y, x) = static_cast<float>(asum);
+      frame.ir.at<uint16_t>(y, x) = static_cast<uint16_t>(
+          std::clamp(std::lround(options.ir_output_scale * asum / 3.0), 0L, 65535L));
+      if (amin < options.min_amplitude || asum < options.min_amplitude_sum) {
+        ++local_amp;
+        continue;
+      }
+      if (options.dealias_check && !r.dealias_ok) {
+        ++local_dealias;
+        continue;
+      }
+      const Eigen::Vector3f c = rays.CameraRay(static_cast<float>(x), static_cast<float>(y));
+      const double z_mm = r.distance_m * (1.0 / c.norm()) * 1000.0 + view.true_offset_mm;
+      if (z_mm < options.min_depth_m * 1000.0 || z_mm > options.max_depth_m * 1000.0) {
+        ++local_clip;
+        continue;
+      }
+      raw_depth.at<float>(y, x) = static_cast<float>(z_mm);
+    }
+    nrays += local_rays;
+    dropped_amp += local_amp;
+    dropped_dealias += local_dealias;
+    clipped += local_clip;
+    if (progress) progress->Add(1);
+  });
+
+  // libfreenect2's edge-aware flying-pixel filter (depth_packet_processor.cpp
+  // defaults): drop a pixel whose 3x3 amplitude spread is >= 5 % of the mean and
+  // whose depth is far from both the nearest (> 50 mm) and the farthest (> 30 mm)
+  // valid neighbour, the largest difference exceeding 100 mm.
+  int64_t dropped_edge = 0;
+  cv::Mat out = raw_depth.clone();
+  if (options.edge_filter) {
+    for (int y = std::max(1, roi.y); y < std::min(h - 1, roi.y + roi.height); ++y)
+      for (int x = std::max(1, roi.x); x < std::min(w - 1, roi.x + roi.width); ++x) {
+        const float d = raw_depth.at<float>(y, x);
+        if (d <= 0) continue;
+        double s = 0, s2 = 0;
+        float dmin = d, dmax = d;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const double a = amp_sum.at<float>(y + dy, x + dx);
+            s += a;
+            s2 += a * a;
+            const float nd = raw_depth.at<float>(y + dy, x + dx);
+            if (nd > 0) {
+              dmin = std::min(dmin, nd);
+              dmax = std::max(dmax, nd);
+            }
+          }
+        const double spread = std::sqrt(std::max(0.0, 9 * s2 - s * s)) / 9.0;
+        const double rel = spread / std::max(s / 9.0, 50.0 / options.ir_output_scale);
+        const double dn = std::abs(d - dmin), df = std::abs(d - dmax);
+        if (rel >= 0.05 && dn > 50 && df > 30 && std::max(dn, df) > 100) {
+          out.at<float>(y, x) = 0;
+          ++dropped_edge;
+        }
+      }
+  }
+  int64_t valid = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const float d = out.at<float>(y, x);
+      if (d > 0) {
+        frame.depth_mm.at<uint16_t>(y, x) = static_cast<uint16_t>(std::lround(d));
+        ++valid;
+      }
+    }
+  frame.rays = nrays;
+  frame.pixels = static_cast<int64_t>(roi.area());
+  frame.valid = valid;
+  frame.dropped_amplitude = dropped_amp;
+  frame.dropped_dealias = dropped_dealias;
+  frame.dropped_edge = dropped_edge;
+  frame.clipped = clipped;
+  frame.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return frame;
+}
+
+}  // namespace hairlab

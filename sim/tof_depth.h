@@ -1,0 +1,79 @@
+// The Kinect v2 time-of-flight depth model (issue 3, "Depth"; REFERENCE.md
+// "Kinect v2").
+//
+// Each 512x424 depth pixel integrates `sub_rays` stratified rays over its
+// footprint, traced through the distorted depth camera. A sub-ray's first hit
+// is one return: amplitude = gain * IR reflectance * shading / r^2 with the
+// emitter at the camera (shading = cos(incidence) for surfaces, pi/4 *
+// sin(fibre, ray) for a hair fibre, the mean cosine over a cylinder's visible
+// half), path length 2r. Rays that slip between 40 um fibres hit fibres behind,
+// the head or the wall, so a hair pixel mixes several returns. Per modulation
+// frequency (80, 16, 120 MHz) the returns sum as phasors; noise is added to
+// each phasor (additive complex noise, so a weak return has a noisy phase, and
+// a small phase jitter), the footprint itself jitters laterally, and the phase
+// becomes distance by multi-frequency unwrapping: the wrap counts (up to the
+// 18.75 m unambiguous range) whose unwrapped phase vector lies nearest the line
+// phi_f = 4 pi f d / c, as in libfreenect2, whose perpendicular distance is also
+// its de-aliasing confidence test. Radial distance becomes planar Z, the sensor's
+// systematic offset is added, and pixels are invalidated as libfreenect2 does:
+// smallest per-frequency amplitude < 3 or sum < 10, inconsistent unwrapping,
+// optionally its flying-pixel edge filter, and the 0.5-4.5 m clip. Flying
+// pixels at silhouettes and the bias of hair depth into the hair volume are not
+// painted on: they come from the phasor sums of mixed returns.
+//
+// Noise defaults are fitted so that a matte plane of IR reflectance 0.8 follows
+// Fankhauser et al. 2015, sigma_z(z, theta) (tof_depth_test checks it).
+#pragma once
+
+#include <array>
+#include <complex>
+#include <cstdint>
+
+#include <opencv2/core.hpp>
+
+#include "core/progress.h"
+#include "sim/embree_scene.h"
+#include "sim/scene.h"
+
+namespace hairlab {
+
+inline constexpr std::array<double, 3> kKinectV2FrequenciesHz{80e6, 16e6, 120e6};
+inline constexpr double kSpeedOfLight = 299792458.0;
+
+// One depth sensor as the renderer sees it.
+struct DepthView {
+  CameraModel camera;        // the depth camera (intrinsics and distortion)
+  Rigid3 world_from_depth;   // true pose
+  double true_offset_mm = 0; // the sensor reads this much too far
+  int sensor_index = 0;      // random stream
+};
+
+struct DepthFrame {
+  cv::Mat depth_mm;       // CV_16UC1, 0 = invalid
+  cv::Mat ir;             // CV_16UC1 amplitude
+  cv::Mat truth_depth_m;  // CV_32FC1, noise-free planar depth of the pixel-centre ray, 0 = none
+  int64_t rays = 0;
+  int64_t pixels = 0, valid = 0;
+  int64_t dropped_amplitude = 0, dropped_dealias = 0, dropped_edge = 0, clipped = 0;
+  double seconds = 0;
+  std::string BriefReport() const;
+};
+
+// The phasor-to-distance step of one pixel (exposed for tests).
+struct TofResolve {
+  double distance_m = 0;                 // radial, from the unwrapped phases
+  std::array<double, 3> amplitude{};     // per frequency
+  double dealias_distance_rad = 0;       // distance of the phase vector from the line
+  bool dealias_ok = true;
+};
+TofResolve ResolveTofPhasors(const std::array<std::complex<double>, 3>& phasors);
+// libfreenect2's de-aliasing tolerance (radians) for the largest amplitude.
+double DealiasTolerance(double max_amplitude);
+
+// Renders one sensor's depth and IR. `roi` (empty: the whole image) limits the
+// pixels rendered (tests); the rest stay 0. `progress` gets one unit per row.
+DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
+                       const DepthModelOptions& options, uint64_t seed, cv::Rect roi = {},
+                       Progress* progress = nullptr);
+
+}  // namespace hairlab

@@ -1,0 +1,6 @@
+# Heads and the wig generator (issue 3): appended to the sim module's lists.
+list(APPEND SIM_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/mesh.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/head.cc)
+list(APPEND SIM_TESTS
+  ${CMAKE_CURRENT_SOURCE_DIR}/head_test.cc)

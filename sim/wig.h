@@ -1,0 +1,189 @@
+// The wig generator: true hair strands on a head (issue 3, "The wig generator").
+// The paper captures real hair; this makes the synthetic ground truth whose
+// strands and wisps eval scores reconstructions against.
+//
+// Procedural wig (strand_file empty):
+//  1. Roots: num_strands (or density_per_cm2 * scalp area) points, area-uniform on
+//     the head's scalp (Head::SampleScalp), root i from Rng(seed, {1, i}).
+//  2. Wisps: k = ceil(strands / wisp_size) clusters by k-means on the root
+//     positions (see "Wisp ids" below); each wisp's centre strand is its member
+//     whose root is closest to the cluster centroid.
+//  3. Growth of each strand's axis as a chain of segment_length_m steps from the
+//     root: the direction starts from the combing field tilted root_lift_deg off
+//     the scalp, and relaxes each step toward
+//        target = normalize(comb(p) * exp(-s / comb_length_m) + gravity * (-y))
+//     with d <- normalize(d + (step / bend_length_m) * (target - d)) (bending
+//     stiffness: a strand turns toward its target over about bend_length_m), plus a
+//     random walk of direction_noise_deg per sqrt(cm). comb(p) is tangent to the
+//     head at the nearest surface point: away from the parting line on top,
+//     radially out of the crown whorl (twisted by whorl_twist_deg), swept back at
+//     the front (front_sweep), otherwise down. Every step is pushed out of the head
+//     to the strand's clearance (collision), which grows from clearance_m at the
+//     root by up to volume_thickness_m with the root's height on the scalp (crown
+//     strands lie over nape strands: the hair volume has thickness).
+//  4. Clumping: a member's axis point at arc length s moves toward its wisp centre
+//     strand's point at s by clump_strength * (s / L)^clump_power.
+//  5. Wave (a sine of wave_amplitude_m, wave_period_m across the strand, tangent
+//     to the hair layer) and curl (a helix of curl_radius_m, curl_period_m around
+//     the axis), both ramped in over the first style_ramp_m and phase-locked per
+//     wisp (jittered per strand by phase_jitter_rad), then collision again.
+//  6. Resampling to equal segments of ~segment_length_m (within [1, 2] mm) over
+//     exactly the strand's length: L ~ Normal(length_m, length_sigma_m) clamped to
+//     [length_min_m, length_max_m], the arc length of the final (curly) strand.
+// Every per-strand random choice comes from Rng(seed, {2, strand}); the result is
+// identical at any thread count.
+//
+// External wig (strand_file set): the strands of the file (core/hair_io.h),
+// placed by world = translation + R_xyz(rotation) * (strand_scale * unit * file),
+// roots oriented to the end nearer the scalp (orient_roots), no growth or collision.
+//
+// Wisp ids: for both kinds, k-means (Lloyd, kmeans_iterations rounds) on root
+// positions with k = ceil(strands / wisp_size), initial centres = k distinct
+// roots drawn with Rng(seed, {3}); ties go to the lower centre index; a centre
+// left empty keeps its position. wisp_id[i] in [0, k) names strand i's cluster.
+// eval scores 2D connections by these ids.
+//
+// Presets (WigPreset): "long_straight" (30 cm), "wavy" (30 cm, 1 cm waves of 5 cm),
+// "curly" (25 cm fibre, 8 mm helix of 2.5 cm period), "short" (6.5 cm, combed).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/hair.h"
+#include "core/options.h"
+#include "sim/head.h"
+
+namespace hairlab {
+
+struct WigOptions {
+  bool enabled = true;  // false: no hair (a bald head, for ablations)
+
+  // External strands.
+  std::string strand_file;         // empty: the procedural wig
+  std::string strand_units = "m";  // m, cm, mm
+  std::array<double, 3> strand_translation_m{0, 0, 0};
+  std::array<double, 3> strand_rotation_deg{0, 0, 0};  // XYZ Euler: R = Rz * Ry * Rx
+  double strand_scale = 1.0;
+  bool orient_roots = true;
+
+  // Roots.
+  int64_t num_strands = 30000;   // used when density_per_cm2 == 0
+  double density_per_cm2 = 0.0;  // real scalps: ~150-250 / cm^2 (we default lower)
+
+  // Lengths (fibre arc length).
+  double length_m = 0.30;
+  double length_sigma_m = 0.015;
+  double length_min_m = 0.01;
+  double length_max_m = 1.0;
+  double segment_length_m = 0.0015;  // issue 3: 1-2 mm segments
+
+  // Combing field and dynamics.
+  double root_lift_deg = 20.0;       // root direction above the scalp tangent plane
+  double parting_x_m = 0.0;          // parting line's x offset from the midline
+  double crown_back_deg = 40.0;      // crown whorl: angle from the top toward the back
+  double crown_radius_m = 0.04;      // extent of the whorl's radial flow
+  double whorl_twist_deg = 30.0;     // twist of the radial flow around the whorl
+  double front_sweep = 0.8;          // backward combing at the forehead (0: hair falls forward)
+  double comb_length_m = 0.08;       // arc length over which combing fades
+  double gravity = 1.0;              // weight of -y in the target direction
+  double bend_length_m = 0.03;       // turning length (bending stiffness)
+  double direction_noise_deg = 2.0;  // random walk of the direction, per sqrt(cm)
+  double root_noise_deg = 8.0;       // random turn of the root direction
+
+  // Collision and volume.
+  double clearance_m = 0.002;        // distance kept from the head
+  double volume_thickness_m = 0.012; // extra clearance for crown strands over nape strands
+  double volume_ramp_m = 0.03;       // arc length over which that extra clearance grows in
+
+  // Wisps.
+  int64_t wisp_size = 60;            // strands per wisp (k-means k = strands / wisp_size)
+  int kmeans_iterations = 8;
+  double clump_strength = 0.6;       // pull toward the wisp centre at the tip, [0, 1]
+  double clump_power = 1.5;          // falloff: pull = strength * (s / L)^power
+
+  // Wave and curl.
+  double wave_amplitude_m = 0.0;
+  double wave_period_m = 0.05;
+  double curl_radius_m = 0.0;
+  double curl_period_m = 0.025;
+  double curl_radius_sigma = 0.1;    // relative per-strand spread of the curl radius
+  double style_ramp_m = 0.02;        // arc length over which wave and curl grow in
+  double phase_jitter_rad = 0.4;     // per-strand phase spread within a wisp
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "false: no hair");
+    v("strand_file", strand_file, "external strand file (core/hair_io.h); empty: procedural");
+    v("strand_units", strand_units, "unit of strand_file: m, cm or mm");
+    v("strand_translation_m", strand_translation_m, "external strands: translation, metres");
+    v("strand_rotation_deg", strand_rotation_deg, "external strands: XYZ Euler rotation, deg");
+    v("strand_scale", strand_scale, "external strands: extra scale before rotation");
+    v("orient_roots", orient_roots, "external strands: reverse strands whose end is nearer the head");
+    v("num_strands", num_strands, "strand count (when density_per_cm2 is 0)");
+    v("density_per_cm2", density_per_cm2, "strands per cm^2 of scalp; 0: use num_strands");
+    v("length_m", length_m, "mean strand (fibre) length, metres");
+    v("length_sigma_m", length_sigma_m, "standard deviation of the length, metres");
+    v("length_min_m", length_min_m, "shortest strand, metres");
+    v("length_max_m", length_max_m, "longest strand, metres");
+    v("segment_length_m", segment_length_m, "segment length, metres (1-2 mm)");
+    v("root_lift_deg", root_lift_deg, "root direction's angle above the scalp, degrees");
+    v("parting_x_m", parting_x_m, "x of the parting line (0: centre parting), metres");
+    v("crown_back_deg", crown_back_deg, "crown whorl position: degrees from the top to the back");
+    v("crown_radius_m", crown_radius_m, "radius of the whorl's radial flow, metres");
+    v("whorl_twist_deg", whorl_twist_deg, "twist of the flow around the whorl, degrees");
+    v("front_sweep", front_sweep, "backward combing at the forehead (0: falls forward)");
+    v("comb_length_m", comb_length_m, "arc length over which the combing fades, metres");
+    v("gravity", gravity, "weight of gravity in the growth direction");
+    v("bend_length_m", bend_length_m, "length over which a strand turns (stiffness), metres");
+    v("direction_noise_deg", direction_noise_deg, "direction random walk, degrees per sqrt(cm)");
+    v("root_noise_deg", root_noise_deg, "random turn of the root direction, degrees");
+    v("clearance_m", clearance_m, "distance strands keep from the head, metres");
+    v("volume_thickness_m", volume_thickness_m, "extra clearance of crown over nape strands, m");
+    v("volume_ramp_m", volume_ramp_m, "arc length over which the extra clearance grows, metres");
+    v("wisp_size", wisp_size, "strands per wisp (k-means on roots)");
+    v("kmeans_iterations", kmeans_iterations, "Lloyd iterations of the wisp clustering");
+    v("clump_strength", clump_strength, "pull toward the wisp centre strand at the tip, [0, 1]");
+    v("clump_power", clump_power, "clumping falloff exponent along the length");
+    v("wave_amplitude_m", wave_amplitude_m, "wave amplitude, metres (0: no wave)");
+    v("wave_period_m", wave_period_m, "wave period along the strand, metres");
+    v("curl_radius_m", curl_radius_m, "curl helix radius, metres (0: no curl)");
+    v("curl_period_m", curl_period_m, "curl helix period along the axis, metres");
+    v("curl_radius_sigma", curl_radius_sigma, "relative per-strand spread of the curl radius");
+    v("style_ramp_m", style_ramp_m, "arc length over which wave and curl grow in, metres");
+    v("phase_jitter_rad", phase_jitter_rad, "per-strand wave/curl phase spread in a wisp, rad");
+  }
+  void Check() const;
+};
+
+// Preset styles: "long_straight", "wavy", "curly", "short". Throws on other names.
+WigOptions WigPreset(std::string_view name);
+std::vector<std::string> WigPresetNames();
+
+struct WigSummary {
+  int64_t strands = 0;
+  int64_t points = 0;
+  int64_t wisps = 0;
+  double mean_length_m = 0;
+  double seconds = 0;
+  std::string BriefReport() const;
+};
+
+struct Wig {
+  HairModel strands;             // world frame, metres, point 0 = root
+  std::vector<int32_t> wisp_id;  // one per strand
+  WigSummary summary;
+};
+
+Wig GenerateWig(const WigOptions& options, const Head& head, uint64_t seed,
+                const std::filesystem::path& base_dir);
+
+// K-means wisp ids of the given roots (the clustering described above).
+std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots, int64_t wisp_size,
+                                  int iterations, uint64_t seed);
+
+}  // namespace hairlab
