@@ -1,11 +1,18 @@
 #include "core/hair_io.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <string_view>
 
 #include "core/error.h"
@@ -20,6 +27,50 @@ namespace hairlab {
 namespace {
 
 // ---------------------------------------------------------------- helpers --
+
+// A read-only memory map of a whole file. Reading a 120 MB strand file through
+// read() costs a zero-filled anonymous buffer (page faults, memset) plus a
+// copy; the map hands the page cache to the parser directly, so the only
+// copy is the one into the point array. hairlab replaces files by rename,
+// never in place, so a mapped file is not truncated under the reader.
+class MappedFile {
+ public:
+  explicit MappedFile(const std::filesystem::path& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+      const int err = errno;
+      if (err == ENOENT) Fail(path.string(), ": no such file");
+      Fail(path.string(), ": cannot open for reading: ", std::strerror(err));
+    }
+    struct stat st;
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+      ::close(fd);
+      Fail(path.string(), ": not a regular file; expected a strand file");
+    }
+    size_ = static_cast<size_t>(st.st_size);
+    if (size_ > 0) {
+      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (p == MAP_FAILED) {
+        const int err = errno;
+        ::close(fd);
+        Fail(path.string(), ": cannot map the file for reading: ", std::strerror(err));
+      }
+      data_ = static_cast<const char*>(p);
+      ::madvise(p, size_, MADV_SEQUENTIAL);
+    }
+    ::close(fd);
+  }
+  ~MappedFile() {
+    if (data_ != nullptr) ::munmap(const_cast<char*>(data_), size_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::string_view view() const { return data_ ? std::string_view(data_, size_) : std::string_view(); }
+
+ private:
+  const char* data_ = nullptr;
+  size_t size_ = 0;
+};
 
 // A file's bytes with bounds-checked, alignment-safe loads (memcpy, never a
 // reinterpret_cast: the suite runs under UBSan).
@@ -58,14 +109,48 @@ class Bytes {
   std::string where_;
 };
 
+// Large arrays are filled once, right after allocation. With transparent huge
+// pages in "madvise" mode (Debian's default), asking for them cuts the page
+// faults of a 120 MB array 512-fold; on a loaded VM those faults were half the
+// read time.
+void AdviseHugePages(const void* p, size_t bytes) {
+#ifdef MADV_HUGEPAGE
+  constexpr uintptr_t kHuge = uintptr_t{2} << 20;
+  if (bytes < 2 * kHuge) return;
+  const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+  const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
+  if (end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
+
+// The bytes of a file to write: an uninitialised block for the binary
+// formats (every byte is written; no memset of 120 MB first), or text.
+class OutBuffer {
+ public:
+  explicit OutBuffer(size_t n) : raw_(new char[n]), size_(n) { AdviseHugePages(raw_.get(), n); }
+  explicit OutBuffer(std::string text) : text_(std::move(text)) {}
+  char* data() { return raw_ ? raw_.get() : text_.data(); }
+  std::string_view view() const {
+    return raw_ ? std::string_view(raw_.get(), size_) : std::string_view(text_);
+  }
+
+ private:
+  std::unique_ptr<char[]> raw_;
+  size_t size_ = 0;
+  std::string text_;
+};
+
 template <class T>
-void Put(std::string* buf, size_t* pos, const T& v) {
+void Put(OutBuffer* buf, size_t* pos, const T& v) {
   std::memcpy(buf->data() + *pos, &v, sizeof(T));
   *pos += sizeof(T);
 }
 
 // Copies n points into the buffer, scaled by `s` (the memcpy fast path at s == 1).
-void PutPoints(std::string* buf, size_t* pos, const Eigen::Vector3f* p, size_t n, float s) {
+void PutPoints(OutBuffer* buf, size_t* pos, const Eigen::Vector3f* p, size_t n, float s) {
   if (s == 1.0f) {
     std::memcpy(buf->data() + *pos, p, n * 12);
   } else {
@@ -116,7 +201,10 @@ void SetOffsetsFromCounts(HairModel* h, const std::vector<int64_t>& counts) {
   h->offsets.resize(counts.size() + 1);
   h->offsets[0] = 0;
   for (size_t i = 0; i < counts.size(); ++i) h->offsets[i + 1] = h->offsets[i] + counts[i];
+  // Eigen's default constructor leaves the floats untouched, so the pages
+  // are first touched by the copy that fills them.
   h->points.resize(static_cast<size_t>(h->offsets.back()));
+  AdviseHugePages(h->points.data(), h->points.size() * sizeof(Eigen::Vector3f));
 }
 
 // ------------------------------------------------------------ cyHair .hair --
@@ -192,7 +280,7 @@ HairModel ReadCyHair(const Bytes& b) {
   return h;
 }
 
-std::string WriteCyHair(const HairModel& h, float s, const std::string& where) {
+OutBuffer WriteCyHair(const HairModel& h, float s, const std::string& where) {
   const std::vector<int64_t> keep = NonEmptyStrands(h);
   int64_t npoints = 0;
   for (int64_t i : keep) {
@@ -208,7 +296,8 @@ std::string WriteCyHair(const HairModel& h, float s, const std::string& where) {
   size_t total = kHairHeaderSize + 2 * keep.size() + 12 * npoints;
   if (h.HasRadius()) total += 4 * npoints;
   if (h.HasColors()) total += 12 * npoints;
-  std::string buf(total, '\0');
+  OutBuffer buf(total);
+  std::memset(buf.data(), 0, kHairHeaderSize);
   size_t pos = 0;
   std::memcpy(buf.data(), "HAIR", 4);
   pos = 4;
@@ -291,10 +380,10 @@ HairModel ReadCountedStrands(const Bytes& b, int floats_per_point, const char* f
   return h;
 }
 
-std::string WriteUscData(const HairModel& h, float s, const std::string& where) {
+OutBuffer WriteUscData(const HairModel& h, float s, const std::string& where) {
   HAIRLAB_CHECK(h.NumStrands() <= std::numeric_limits<int32_t>::max(), where,
                 ": too many strands for the .data format's int32 count");
-  std::string buf(4 + 4 * h.NumStrands() + 12 * h.NumPoints(), '\0');
+  OutBuffer buf(4 + 4 * h.NumStrands() + 12 * h.NumPoints());
   size_t pos = 0;
   Put(&buf, &pos, static_cast<int32_t>(h.NumStrands()));
   for (int64_t i = 0; i < h.NumStrands(); ++i) {
@@ -788,7 +877,7 @@ uint8_t ColorByte(float c) {
   return static_cast<uint8_t>(std::lround(std::clamp(c, 0.0f, 1.0f) * 255.0f));
 }
 
-std::string WritePly(const HairModel& h, float s, double metres_per_unit, bool ascii,
+OutBuffer WritePly(const HairModel& h, float s, double metres_per_unit, bool ascii,
                      const std::string& where) {
   const std::vector<int64_t> keep = NonEmptyStrands(h);
   int64_t npoints = 0, max_segments = 0;
@@ -810,9 +899,8 @@ std::string WritePly(const HairModel& h, float s, double metres_per_unit, bool a
   header += wide ? "property uint nsegs\n" : "property ushort nsegs\n";
   header += "end_header\n";
   const float rs = std::abs(s);
-  std::string buf;
   if (ascii) {
-    buf = std::move(header);
+    std::string buf = std::move(header);
     buf.reserve(buf.size() + npoints * 40 + keep.size() * 4);
     for (int64_t i : keep) {
       for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
@@ -839,11 +927,11 @@ std::string WritePly(const HairModel& h, float s, double metres_per_unit, bool a
       AppendInt(&buf, h.StrandSize(i) - 1);
       buf += '\n';
     }
-    return buf;
+    return OutBuffer(std::move(buf));
   }
   const size_t vsize = 12 + (h.HasRadius() ? 4 : 0) + (h.HasColors() ? 3 : 0);
   const size_t ssize = wide ? 4 : 2;
-  buf.assign(header.size() + vsize * npoints + ssize * keep.size(), '\0');
+  OutBuffer buf(header.size() + vsize * npoints + ssize * keep.size());
   std::memcpy(buf.data(), header.data(), header.size());
   size_t pos = header.size();
   if (vsize == 12 && static_cast<int64_t>(keep.size()) == h.NumStrands()) {
@@ -1024,8 +1112,8 @@ HairModel ReadHair(const std::filesystem::path& path, double metres_per_unit) {
   const HairFormatInfo* f = FindFormat(ext);
   HAIRLAB_CHECK(f && f->can_read, where, ": cannot read strand files with extension '", ext,
                 "' (expected one of ", FormatList(false), ")");
-  const std::string data = ReadFileBytes(path);
-  const Bytes b(data, where);
+  const MappedFile file(path);
+  const Bytes b(file.view(), where);
   HairModel h;
   if (ext == ".hair") h = ReadCyHair(b);
   else if (ext == ".data") h = ReadCountedStrands(b, 3, "USC-HairSalon .data");
@@ -1048,13 +1136,12 @@ void WriteHair(const std::filesystem::path& path, const HairModel& hair,
                 "' (expected one of ", FormatList(true), ")");
   hair.Validate(where);
   const float s = static_cast<float>(1.0 / options.metres_per_unit);
-  std::string bytes;
-  if (ext == ".hair") bytes = WriteCyHair(hair, s, where);
-  else if (ext == ".data") bytes = WriteUscData(hair, s, where);
-  else if (ext == ".ply") bytes = WritePly(hair, s, options.metres_per_unit, options.ply_ascii, where);
-  else if (ext == ".obj") bytes = WriteObj(hair, s, options.metres_per_unit);
-  else if (ext == ".usda") bytes = WriteUsda(hair, s, options.metres_per_unit);
-  AtomicWriteFile(path, bytes);
+  OutBuffer bytes = ext == ".hair"   ? WriteCyHair(hair, s, where)
+                    : ext == ".data" ? WriteUscData(hair, s, where)
+                    : ext == ".ply"  ? WritePly(hair, s, options.metres_per_unit, options.ply_ascii, where)
+                    : ext == ".obj"  ? OutBuffer(WriteObj(hair, s, options.metres_per_unit))
+                                     : OutBuffer(WriteUsda(hair, s, options.metres_per_unit));
+  AtomicWriteFile(path, bytes.view());
 }
 
 }  // namespace hairlab

@@ -43,6 +43,9 @@ HairModel MakeModel(bool attributes) {
 }
 
 void WriteBytes(const fs::path& path, std::string_view bytes) {
+  // Unlink first: truncating a file that holds data makes ext4 flush it on
+  // close (auto_da_alloc), which turns the truncation corpus into seconds of I/O.
+  fs::remove(path);
   std::ofstream f(path, std::ios::binary);
   f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }

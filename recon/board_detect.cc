@@ -82,8 +82,7 @@ void IrToneMapOptions::Check() const {
 }
 
 void BoardDetectOptions::Check() const {
-  HAIRLAB_CHECK(sector_based || fallback,
-                "sector_based=false with fallback=false leaves no detector; set one true");
+  CheckRange("max_grid_rms_px", max_grid_rms_px, 0.01, 100.0);
   CheckRange("ir_upscale", ir_upscale, 1, 4);
   HAIRLAB_CHECK(color_search_width == 0 || (color_search_width >= 320 && color_search_width <= 8192),
                 "color_search_width must be 0 or in [320, 8192], got ", color_search_width);
@@ -176,36 +175,22 @@ struct Found {
   std::string detector;
 };
 
-// Runs the detectors on an 8-bit grey image; classic results are refined here,
-// sector-based ones are sub-pixel already.
-Found FindCorners(const cv::Mat& gray, const BoardSpec& board, const BoardDetectOptions& options) {
-  const cv::Size pattern(board.cols, board.rows);
-  Found out;
-  auto try_sb = [&]() {
-    std::vector<cv::Point2f> pts;
-    const int flags = cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY;
-    if (cv::findChessboardCornersSB(gray, pattern, pts, flags) &&
-        static_cast<int>(pts.size()) == board.NumCorners()) {
-      out = {true, std::move(pts), "sb"};
-    }
-  };
-  auto try_classic = [&]() {
-    std::vector<cv::Point2f> pts;
-    const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
-    if (cv::findChessboardCorners(gray, pattern, pts, flags) &&
-        static_cast<int>(pts.size()) == board.NumCorners()) {
-      RefineCorners(gray, board, options.subpix_half_window, &pts);
-      out = {true, std::move(pts), "classic"};
-    }
-  };
-  if (options.sector_based) {
-    try_sb();
-    if (!out.found && options.fallback) try_classic();
-  } else {
-    try_classic();
-    if (!out.found && options.fallback) try_sb();
-  }
-  return out;
+Found FindClassic(const cv::Mat& gray, const BoardSpec& board) {
+  std::vector<cv::Point2f> pts;
+  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
+  if (cv::findChessboardCorners(gray, cv::Size(board.cols, board.rows), pts, flags) &&
+      static_cast<int>(pts.size()) == board.NumCorners())
+    return {true, std::move(pts), "classic"};
+  return {};
+}
+
+Found FindSectorBased(const cv::Mat& gray, const BoardSpec& board) {
+  std::vector<cv::Point2f> pts;
+  const int flags = cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY;
+  if (cv::findChessboardCornersSB(gray, cv::Size(board.cols, board.rows), pts, flags) &&
+      static_cast<int>(pts.size()) == board.NumCorners())
+    return {true, std::move(pts), "sb"};
+  return {};
 }
 
 cv::Mat ToGray8(const cv::Mat& image) {
@@ -227,6 +212,8 @@ cv::Point2f Rescale(const cv::Point2f& p, double s) {
   return {static_cast<float>((p.x + 0.5) * s - 0.5), static_cast<float>((p.y + 0.5) * s - 0.5)};
 }
 
+// Corners of the searched image in the output image's pixels (scale s),
+// canonical order and grid check; not found when outside the image.
 BoardDetection Finish(const Found& f, const BoardSpec& board, const BoardDetectOptions& options,
                       const cv::Size& size, double scale_to_image) {
   BoardDetection d;
@@ -240,9 +227,33 @@ BoardDetection Finish(const Found& f, const BoardSpec& board, const BoardDetectO
     d.corners.emplace_back(q.x, q.y);
   }
   CanonicalizeCornerOrder(board, options.mirrored, &d.corners);
+  d.grid_rms_px = BoardGridRms(board, d.corners);
   d.found = true;
   d.detector = f.detector;
   return d;
+}
+
+// Runs the detectors in the options' order until one passes the grid check;
+// `classic` and `sector_based` run one detector each and give the corners in
+// the output image's pixels. A detection that fails the check is kept only
+// when nothing better is found, and then reported as not found.
+template <class Classic, class SectorBased>
+BoardDetection RunDetectors(const BoardDetectOptions& options, Classic classic,
+                            SectorBased sector_based) {
+  BoardDetection best;
+  best.grid_rms_px = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < (options.fallback ? 2 : 1); ++k) {
+    const bool sb = (k == 0) == options.sector_based_first;
+    BoardDetection d = sb ? sector_based() : classic();
+    if (!d.found) continue;
+    if (d.grid_rms_px <= options.max_grid_rms_px) return d;
+    if (d.grid_rms_px < best.grid_rms_px) best = std::move(d);
+  }
+  const double rms = best.grid_rms_px;
+  BoardDetection none;
+  none.grid_rms_px = std::isfinite(rms) ? rms : 0.0;
+  none.detector = best.detector;
+  return none;
 }
 
 double SecondsSince(std::chrono::steady_clock::time_point t0) {
@@ -256,24 +267,28 @@ BoardDetection DetectBoard(const cv::Mat& image, const BoardSpec& board,
   const auto t0 = std::chrono::steady_clock::now();
   board.Check();
   const cv::Mat gray = ToGray8(image);
-  BoardDetection d;
-  if (options.color_search_width > 0 && gray.cols > options.color_search_width) {
-    // Search small, refine at full size.
-    const double s = static_cast<double>(options.color_search_width) / gray.cols;
-    cv::Mat small;
-    cv::resize(gray, small, cv::Size(), s, s, cv::INTER_AREA);
-    Found f = FindCorners(small, board, options);
-    if (f.found) {
-      for (auto& p : f.pts) p = Rescale(p, static_cast<double>(gray.cols) / small.cols);
-      RefineCorners(gray, board, options.subpix_half_window, &f.pts);
-    } else {
+  auto classic = [&]() {
+    if (options.color_search_width > 0 && gray.cols > options.color_search_width) {
+      // Search small, refine at full size.
+      const double s = static_cast<double>(options.color_search_width) / gray.cols;
+      cv::Mat small;
+      cv::resize(gray, small, cv::Size(), s, s, cv::INTER_AREA);
+      Found f = FindClassic(small, board);
+      if (f.found) {
+        for (auto& p : f.pts) p = Rescale(p, static_cast<double>(gray.cols) / small.cols);
+        RefineCorners(gray, board, options.subpix_half_window, &f.pts);
+        return Finish(f, board, options, gray.size(), 1.0);
+      }
       // A board that is small in the image may vanish at reduced size.
-      f = FindCorners(gray, board, options);
     }
-    d = Finish(f, board, options, gray.size(), 1.0);
-  } else {
-    d = Finish(FindCorners(gray, board, options), board, options, gray.size(), 1.0);
-  }
+    Found f = FindClassic(gray, board);
+    if (f.found) RefineCorners(gray, board, options.subpix_half_window, &f.pts);
+    return Finish(f, board, options, gray.size(), 1.0);
+  };
+  auto sector_based = [&]() {
+    return Finish(FindSectorBased(gray, board), board, options, gray.size(), 1.0);
+  };
+  BoardDetection d = RunDetectors(options, classic, sector_based);
   d.seconds = SecondsSince(t0);
   return d;
 }
@@ -287,10 +302,36 @@ BoardDetection DetectBoardIr(const cv::Mat& ir, const BoardSpec& board,
   if (options.ir_upscale > 1) {
     cv::resize(mapped, search, cv::Size(), options.ir_upscale, options.ir_upscale, cv::INTER_CUBIC);
   }
-  BoardDetection d = Finish(FindCorners(search, board, options), board, options, mapped.size(),
-                            1.0 / options.ir_upscale);
+  const double back = 1.0 / options.ir_upscale;
+  auto classic = [&]() {
+    Found f = FindClassic(search, board);
+    if (f.found) RefineCorners(search, board, options.subpix_half_window, &f.pts);
+    return Finish(f, board, options, mapped.size(), back);
+  };
+  auto sector_based = [&]() {
+    return Finish(FindSectorBased(search, board), board, options, mapped.size(), back);
+  };
+  BoardDetection d = RunDetectors(options, classic, sector_based);
   d.seconds = SecondsSince(t0);
   return d;
+}
+
+double BoardGridRms(const BoardSpec& board, const std::vector<Eigen::Vector2d>& corners) {
+  HAIRLAB_CHECK(static_cast<int>(corners.size()) == board.NumCorners(), "BoardGridRms: expected ",
+                board.NumCorners(), " corners, got ", corners.size());
+  std::vector<cv::Point2d> src, dst;
+  for (const auto& p : board.ObjectPoints()) src.emplace_back(p.x(), p.y());
+  for (const auto& c : corners) dst.emplace_back(c.x(), c.y());
+  const cv::Mat h = cv::findHomography(src, dst, 0);
+  if (h.empty()) return std::numeric_limits<double>::infinity();
+  std::vector<cv::Point2d> mapped;
+  cv::perspectiveTransform(src, mapped, h);
+  double sum = 0;
+  for (size_t i = 0; i < dst.size(); ++i) {
+    const cv::Point2d e = mapped[i] - dst[i];
+    sum += e.dot(e);
+  }
+  return std::sqrt(sum / dst.size());
 }
 
 namespace {

@@ -87,22 +87,30 @@ struct IrToneMapOptions {
 };
 
 struct BoardDetectOptions {
-  // cv::findChessboardCornersSB (sector-based, sub-pixel by itself, robust to
-  // blur and noise) first; the classic cv::findChessboardCorners + cornerSubPix
-  // when it fails (and `fallback`).
-  bool sector_based = true;
+  // Detectors: the classic cv::findChessboardCorners + cornerSubPix (~10 ms on
+  // 1920x1080 searched at half size) and the sector-based
+  // cv::findChessboardCornersSB (CALIB_CB_ACCURACY; robust to blur and noise,
+  // sub-pixel by itself, but ~100x slower at full size). The first is tried
+  // first; the other when it finds nothing or its corners fail the grid check
+  // (motion blur smears cornerSubPix's saddle by pixels: the iai_kinect2 frame
+  // 0001 color image has 6 px RMS with it, 0.18 px with the sector-based one).
+  bool sector_based_first = false;
   bool fallback = true;
+  // Grid check: RMS (pixels of the image) of the corners about the best
+  // homography of the board plane. Lens distortion over a board adds well
+  // under 0.5 px for Kinect v2 cameras; a wrong or smeared detection adds more.
+  double max_grid_rms_px = 1.0;
   // The IR image is upscaled by this factor before detection: at 1-2 m the
   // 30 mm squares are only 5-11 IR pixels wide, below what the detectors find
   // reliably. 1 = off.
   int ir_upscale = 2;
-  // Color images wider than this are searched at reduced size first, and the
-  // corners refined at full resolution with cornerSubPix (saves ~4x time on
-  // 1920x1080 with no loss in accuracy). 0 = always full size.
+  // Color images wider than this are searched at reduced size by the classic
+  // detector, and the corners refined at full resolution with cornerSubPix
+  // (the search is ~4x faster, the accuracy that of full size). 0 = full size.
   int color_search_width = 960;
-  // Half side (pixels of the full-size image) of the cornerSubPix window; a
-  // quarter of the smallest square side measured in the image is used when
-  // smaller, so the window never reaches the next corner.
+  // Largest half side of the cornerSubPix window (pixels of the image refined
+  // in); 0.4 of the smallest corner spacing is used when smaller, so the window
+  // stays inside the corner's own four squares.
   int subpix_half_window = 6;
   // The images are stored horizontally flipped, with the calibration of the
   // flipped images (iai_kinect2's raw files); flips the handedness rule.
@@ -111,8 +119,9 @@ struct BoardDetectOptions {
 
   template <class V>
   void Fields(V& v) {
-    v("sector_based", sector_based, "use findChessboardCornersSB first");
+    v("sector_based_first", sector_based_first, "try findChessboardCornersSB before the classic detector");
     v("fallback", fallback, "try the other detector when the first fails");
+    v("max_grid_rms_px", max_grid_rms_px, "corner RMS about the board homography, pixels");
     v("ir_upscale", ir_upscale, "IR upscale factor before detection (1 = off)");
     v("color_search_width", color_search_width,
       "search color images at this width, refine at full size (0 = full size)");
@@ -127,6 +136,7 @@ struct BoardDetection {
   bool found = false;
   std::vector<Eigen::Vector2d> corners;  // pixels, BoardSpec::ObjectPoints order
   std::string detector;                  // "sb", "classic" or "" when not found
+  double grid_rms_px = 0.0;              // the grid check's RMS (see BoardDetectOptions)
   double seconds = 0.0;
 };
 
@@ -144,6 +154,8 @@ BoardDetection DetectBoardIr(const cv::Mat& ir, const BoardSpec& board,
 // canonical order described above.
 void CanonicalizeCornerOrder(const BoardSpec& board, bool mirrored,
                              std::vector<Eigen::Vector2d>* corners);
+// RMS (pixels) of corners about the least-squares homography from the board plane.
+double BoardGridRms(const BoardSpec& board, const std::vector<Eigen::Vector2d>& corners);
 // The labels of the same corners turned by 180° on the board (for a view
 // whose canonical order disagrees with the other cameras').
 std::vector<Eigen::Vector2d> TurnCornerOrder180(const std::vector<Eigen::Vector2d>& corners);

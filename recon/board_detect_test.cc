@@ -84,13 +84,16 @@ TEST(DetectBoard, ColorCornersSubPixel) {
   EXPECT_LT(TranslationDistance(p.camera_from_board, pose), 1e-3);
   EXPECT_LT(p.rms_px, 0.1);
 
-  // The classic detector with cornerSubPix, at full size.
-  BoardDetectOptions classic;
-  classic.sector_based = false;
-  classic.color_search_width = 0;
-  const BoardDetection c = DetectBoard(image, board, classic);
+  EXPECT_EQ(d.detector, "classic");
+  EXPECT_LT(d.grid_rms_px, 0.2);
+
+  // The sector-based detector alone, at full size.
+  BoardDetectOptions sb;
+  sb.sector_based_first = true;
+  sb.fallback = false;
+  const BoardDetection c = DetectBoard(image, board, sb);
   ASSERT_TRUE(c.found);
-  EXPECT_EQ(c.detector, "classic");
+  EXPECT_EQ(c.detector, "sb");
   EXPECT_LT(MaxCornerError(c.corners, truth), 0.15);
 }
 

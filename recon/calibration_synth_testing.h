@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "core/camera.h"
 #include "core/transform.h"
@@ -25,7 +26,7 @@
 namespace hairlab::calib_testing {
 
 struct SynthBoardLook {
-  double margin_squares = 0.7;  // white border beyond the outer squares
+  double margin_squares = 1.5;  // white border beyond the outer squares
   double black = 0.08, white = 0.85, wall = 0.45;  // albedo (color: x 255)
   double wall_z_m = 3.0;        // planar depth of the wall behind the board
   double color_noise = 2.0;     // uniform noise amplitude, 8-bit levels
@@ -33,6 +34,7 @@ struct SynthBoardLook {
   double ir_white_at_1m = 3000; // IR amplitude of the white squares at 1 m
   bool ir_hot_spot = true;      // a saturated specular blob (breaks linear scaling)
   double depth_noise_mm = 1.0;  // uniform noise amplitude, mm
+  double blur_px = 0.6;         // Gaussian optics blur (sigma, pixels) of color and IR; 0 = off
 };
 
 inline double HashNoise(uint64_t a, uint64_t b, uint64_t c) {
@@ -108,6 +110,7 @@ inline void RenderAlbedo(const CameraModel& camera, const Rigid3& camera_from_bo
       albedo->at<double>(y, x) = sum / (supersample * supersample);
     }
   }
+  if (look.blur_px > 0) cv::GaussianBlur(*albedo, *albedo, cv::Size(), look.blur_px);
 }
 
 // 8-bit BGR color image.

@@ -18,7 +18,11 @@
 // Segment ids are kept: a strand lists its segments head to tail.
 //
 // `check_direction` (off by default, the paper has none) rejects pairs whose
-// end tangents turn by more than `max_turn_deg`.
+// end tangents turn by more than `max_turn_deg`. Weaker and on by default,
+// `require_facing` rejects pairs whose ends grow the same way (outward
+// directions at less than 90 deg): such a join folds a strand back on itself
+// (the two upper arms of a crossing, a "V"), which growing toward each other
+// cannot produce.
 #pragma once
 
 #include <vector>
@@ -38,8 +42,10 @@ struct Grow2DOptions {
   double grow_step_px = 4.0;         // Step 1 increment
   double connect_distance_px = 2.0;  // Step 4 threshold
   int iterations = 5;                // Step 5 repetitions
-  // End tangent: direction from the point this far (arc length) inside the end.
+  // End tangent: from the end control point to the one this far (arc length
+  // along the control polygon) inside it; at least the neighbouring one.
   double tangent_length_px = 8.0;
+  bool require_facing = true;
   bool check_direction = false;
   double max_turn_deg = 30.0;
 
@@ -50,6 +56,7 @@ struct Grow2DOptions {
     v("connect_distance_px", connect_distance_px, "connect ends closer than this, px (Step 4)");
     v("iterations", iterations, "rounds of grow and connect (Step 5)");
     v("tangent_length_px", tangent_length_px, "arc length over which end tangents are measured, px");
+    v("require_facing", require_facing, "reject joins of ends that grow the same way (a fold)");
     v("check_direction", check_direction, "reject joins that turn by more than max_turn_deg");
     v("max_turn_deg", max_turn_deg, "largest turn of a join when check_direction, deg");
   }

@@ -20,6 +20,9 @@ struct SeparableKernel {
   std::vector<cv::Mat> rows;  // CV_32F 1 x n, applied along x
   std::vector<cv::Mat> cols;  // CV_32F n x 1, applied along y
   cv::Mat full;               // CV_32F, used when `rows` is empty
+  // Sum of the approximation: the truncated terms leave a small DC answer,
+  // removed with a shared local-mean image (a flat patch must answer 0).
+  float dc = 0.f;
 };
 
 SeparableKernel Separate(const cv::Mat& kernel, double tolerance) {
@@ -51,6 +54,7 @@ SeparableKernel Separate(const cv::Mat& kernel, double tolerance) {
     out.rows.push_back(row);
     out.cols.push_back(col);
     residual -= w.at<double>(i) * w.at<double>(i);
+    out.dc += static_cast<float>(cv::sum(row)[0] * cv::sum(col)[0]);
   }
   return out;
 }
@@ -59,7 +63,8 @@ int TermCount(const SeparableKernel& k) { return k.rows.empty() ? 1 : static_cas
 
 // dst = src (*) kernel (correlation, OpenCV's), CV_32F, same size; the border
 // is replicated (callers pad their crops with real image data).
-void Apply(const cv::Mat& src, const SeparableKernel& kernel, cv::Mat* dst) {
+void Apply(const cv::Mat& src, const SeparableKernel& kernel, const cv::Mat& local_mean,
+           cv::Mat* dst) {
   if (kernel.rows.empty()) {
     cv::filter2D(src, *dst, CV_32F, kernel.full, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
     return;
@@ -70,6 +75,7 @@ void Apply(const cv::Mat& src, const SeparableKernel& kernel, cv::Mat* dst) {
                     cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
     if (i > 0) *dst += term;
   }
+  if (kernel.dc != 0.f) cv::scaleAdd(local_mean, -kernel.dc, *dst, *dst);
 }
 
 int HalfSize(const OrientationOptions& o) {
@@ -125,10 +131,12 @@ void MakeGaborKernels(const OrientationOptions& o, double theta, cv::Mat* even, 
   }
   // Zero DC: a flat patch answers 0 (the envelope-weighted mean is removed).
   *even -= g * (sum_e / sum_g);
-  // Unit L1 norm of the even part, so responses are comparable across kernels.
-  const double norm = cv::norm(*even, cv::NORM_L1);
-  *even /= norm;
-  *odd /= norm;
+  // The same normalisation for every orientation: the envelope's sum, which
+  // sampling hardly changes with the angle (a norm of the modulated kernel,
+  // e.g. L1, does, by ~10 % at lambda 4, and biases the argmax toward the axes).
+  // A unit-amplitude grating along the kernel then answers about 1/2.
+  *even /= sum_g;
+  *odd /= sum_g;
 }
 
 OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& mask,
@@ -197,6 +205,9 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
                        cv::BORDER_REPLICATE);
       src = smooth;
     }
+    cv::Mat local_mean;
+    cv::blur(src, local_mean, cv::Size(2 * half + 1, 2 * half + 1), cv::Point(-1, -1),
+             cv::BORDER_REPLICATE);
     // Inner rectangle (the band within the box) in src coordinates.
     const cv::Rect inner(box.x - px0, y0 - py0, box.width, y1 - y0);
     const int bw = inner.width, bh = inner.height;
@@ -208,8 +219,8 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
             sum_s = cv::Mat::zeros(bh, bw, CV_32F);
     cv::Mat re, ro, r(bh, bw, CV_32F), prev(bh, bw, CV_32F);
     for (int i = 0; i < n; ++i) {
-      Apply(src, even[i], &re);
-      if (options.quadrature) Apply(src, odd[i], &ro);
+      Apply(src, even[i], local_mean, &re);
+      if (options.quadrature) Apply(src, odd[i], local_mean, &ro);
       const float c2 = static_cast<float>(cos2[i]), s2 = static_cast<float>(sin2[i]);
       for (int y = 0; y < bh; ++y) {
         const float* pe = re.ptr<float>(y + inner.y) + inner.x;

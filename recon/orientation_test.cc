@@ -56,7 +56,7 @@ TEST(Orientation, ContinuousGratingUnderOneDegree) {
 
 TEST(Orientation, TenBinsWithinHalfABin) {
   OrientationOptions o;  // the paper's 10 bins
-  for (double deg : {0.0, 8.9, 23.0, 30.0, 47.5, 100.0, 171.0}) {
+  for (double deg : {0.0, 8.9, 23.0, 30.0, 47.5, 100.0, 170.0}) {
     const double theta = deg * kPi / 180;
     OrientationField f = ComputeOrientationField(Grating(96, 96, theta, 4.0), cv::Mat(), o);
     double med, mx;
@@ -64,7 +64,7 @@ TEST(Orientation, TenBinsWithinHalfABin) {
     EXPECT_LT(mx * 180 / kPi, 9.0) << "grating at " << deg << " deg";
     // The bin nearest the true angle.
     const double nearest = std::round(deg / 18.0) * 18.0;
-    EXPECT_NEAR(f.orientation.at<float>(48, 48) * 180 / kPi, std::fmod(nearest, 180.0), 1e-3);
+    EXPECT_NEAR(f.orientation.at<float>(48, 48) * 180 / kPi, std::fmod(nearest, 180.0), 1e-3) << deg;
   }
 }
 

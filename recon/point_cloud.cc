@@ -91,16 +91,18 @@ SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
         const cv::Vec3f& p = raw.at<cv::Vec3f>(y, x);
         if (!Valid(p)) continue;
         const float jump = static_cast<float>(options.max_neighbor_jump_m);
-        int close = 0;
+        int close = 0, available = 0;
         for (int dy = -1; dy <= 1; ++dy) {
           for (int dx = -1; dx <= 1; ++dx) {
             if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= w || y + dy >= h)
               continue;
+            ++available;
             const cv::Vec3f& q = raw.at<cv::Vec3f>(y + dy, x + dx);
             if (Valid(q) && std::abs(q[2] - p[2]) <= jump) ++close;
           }
         }
-        if (close < options.min_neighbors) {
+        // Scaled at the image border, where fewer than 8 neighbours exist.
+        if (close * 8 < options.min_neighbors * available) {
           cloud.points_depth.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
           ++removed;
         }

@@ -127,10 +127,12 @@ std::string ColorFrame::BriefReport() const {
 
 float ProjectedOrientation(const CameraModel& camera, const Rigid3& camera_from_world,
                            const Eigen::Vector3f& point, const Eigen::Vector3f& tangent) {
-  const Eigen::Vector3d p = camera_from_world * point.cast<double>();
+  const Eigen::Vector3d pw = point.cast<double>();
+  const Eigen::Vector3d tw = tangent.cast<double>();
+  const Eigen::Vector3d p = camera_from_world * pw;
   const double eps = 1e-4 * std::max(0.1, p.z());
-  const Eigen::Vector3d q = camera_from_world * (point + static_cast<float>(eps) * tangent).cast<double>();
-  const Eigen::Vector3d r = camera_from_world * (point - static_cast<float>(eps) * tangent).cast<double>();
+  const Eigen::Vector3d q = camera_from_world * Eigen::Vector3d(pw + eps * tw);
+  const Eigen::Vector3d r = camera_from_world * Eigen::Vector3d(pw - eps * tw);
   if (q.z() <= 0 || r.z() <= 0) return std::numeric_limits<float>::quiet_NaN();
   const Eigen::Vector2d d = camera.Project(q) - camera.Project(r);
   double a = std::atan2(d.y(), d.x());

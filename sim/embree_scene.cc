@@ -429,7 +429,7 @@ HitMaterial EmbreeScene::Material(const Hit& hit) const {
   const SurfaceMaterial* mat = &part.material;
   if (part.checkerboard) {
     const BoardOptions& b = options_.board;
-    const Eigen::Vector3d p = part.board_from_world * hit.position.cast<double>();
+    const Eigen::Vector3d p = part.board_from_world * Eigen::Vector3d(hit.position.cast<double>());
     // Squares: (inner_cols + 1) x (inner_rows + 1), centred; the square at the
     // top-left (most negative x and y) is black, as on OpenCV's pattern image.
     const double x = p.x() / b.square_m + 0.5 * (b.inner_cols + 1);

@@ -79,19 +79,26 @@ TriangleMesh MarchingTetrahedra(const std::function<float(const Eigen::Vector3f&
     auto [it, inserted] = edge_vertex.try_emplace(key, static_cast<int>(mesh.vertices.size()));
     if (inserted) {
       const float va = values[a], vb = values[b];
-      const float t = va / (va - vb);
+      // Clamped off the grid points so no two vertices coincide.
+      const float t = std::clamp(va / (va - vb), 0.02f, 0.98f);
       mesh.vertices.push_back(pos(a) + t * (pos(b) - pos(a)));
     }
     return it->second;
   };
-  auto emit = [&](int v0, int v1, int v2, const Eigen::Vector3f& outward) {
-    const Eigen::Vector3f& a = mesh.vertices[v0];
-    const Eigen::Vector3f nrm = (mesh.vertices[v1] - a).cross(mesh.vertices[v2] - a);
-    if (nrm.dot(outward) >= 0) {
+  // Orients a triangle by combinatorics, not by its (possibly degenerate)
+  // geometry: its vertices lie on tetrahedron edges at positive fractions, so
+  // det(A - ref, B - ref, C - ref) has the sign of an integer determinant of
+  // corner offsets (see the callers); the normal must point from inside to outside.
+  auto emit = [&](int v0, int v1, int v2, int det_sign, bool ref_inside) {
+    if ((det_sign > 0) == ref_inside) {
       mesh.triangles.emplace_back(v0, v1, v2);
     } else {
       mesh.triangles.emplace_back(v0, v2, v1);
     }
+  };
+  auto det_sign = [](const Eigen::Vector3i& a, const Eigen::Vector3i& b, const Eigen::Vector3i& c) {
+    const int d = a.dot(b.cross(c));
+    return d > 0 ? 1 : (d < 0 ? -1 : 0);
   };
   static const int kPerm[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
   for (int z = 0; z + 1 < n.z(); ++z)
@@ -106,30 +113,27 @@ TriangleMesh MarchingTetrahedra(const std::function<float(const Eigen::Vector3f&
         if (!(any_in && any_out)) continue;
         for (const auto& perm : kPerm) {
           int64_t g[4];
-          Eigen::Vector3i c(x, y, z);
-          g[0] = index(c.x(), c.y(), c.z());
+          Eigen::Vector3i co[4];  // corner offsets within the cube
+          co[0] = Eigen::Vector3i::Zero();
           for (int k = 0; k < 3; ++k) {
-            c[perm[k]] += 1;
-            g[k + 1] = index(c.x(), c.y(), c.z());
+            co[k + 1] = co[k];
+            co[k + 1][perm[k]] += 1;
           }
+          for (int k = 0; k < 4; ++k) g[k] = index(x + co[k].x(), y + co[k].y(), z + co[k].z());
           int in[4], out[4], ni = 0, no = 0;
           for (int k = 0; k < 4; ++k) (values[g[k]] < 0 ? in[ni++] : out[no++]) = k;
           if (ni == 0 || no == 0) continue;
-          Eigen::Vector3f cin = Eigen::Vector3f::Zero(), cout = Eigen::Vector3f::Zero();
-          for (int k = 0; k < ni; ++k) cin += pos(g[in[k]]) / ni;
-          for (int k = 0; k < no; ++k) cout += pos(g[out[k]]) / no;
-          const Eigen::Vector3f outward = cout - cin;
           if (ni == 1 || no == 1) {
-            const int lone = ni == 1 ? in[0] : out[0];
-            const int* others = ni == 1 ? out : in;
-            emit(vertex_on(g[lone], g[others[0]]), vertex_on(g[lone], g[others[1]]),
-                 vertex_on(g[lone], g[others[2]]), outward);
+            const int i = ni == 1 ? in[0] : out[0];
+            const int* o = ni == 1 ? out : in;
+            emit(vertex_on(g[i], g[o[0]]), vertex_on(g[i], g[o[1]]), vertex_on(g[i], g[o[2]]),
+                 det_sign(co[o[0]] - co[i], co[o[1]] - co[i], co[o[2]] - co[i]), ni == 1);
           } else {
-            const int a = in[0], b = in[1], c0 = out[0], d = out[1];
-            const int ac = vertex_on(g[a], g[c0]), ad = vertex_on(g[a], g[d]);
-            const int bd = vertex_on(g[b], g[d]), bc = vertex_on(g[b], g[c0]);
-            emit(ac, ad, bd, outward);
-            emit(ac, bd, bc, outward);
+            const int a = in[0], b = in[1], c = out[0], d = out[1];
+            const int ac = vertex_on(g[a], g[c]), ad = vertex_on(g[a], g[d]);
+            const int bd = vertex_on(g[b], g[d]), bc = vertex_on(g[b], g[c]);
+            emit(ac, ad, bd, det_sign(co[c] - co[a], co[d] - co[a], co[b] - co[a]), true);
+            emit(bd, bc, ac, det_sign(co[d] - co[b], co[c] - co[b], co[a] - co[b]), true);
           }
         }
       }
@@ -197,12 +201,10 @@ float Head::ProceduralSdf(const Eigen::Vector3f& p) const {
     const Eigen::Vector3f nose_c(0, face_c.y() + 0.3f * fh, 0.088f);
     d = SmoothMin(d, EllipsoidSdf(p - nose_c, Eigen::Vector3f(0.014f, 0.024f, 0.016f)), 0.01f);
   }
-  if (o.ears) {
-    const float ex = o.cranium_width_m / 2 - 0.003f;
-    for (float s : {-1.0f, 1.0f}) {
-      const Eigen::Vector3f ear_c(s * ex, -0.005f, -0.012f);
-      d = SmoothMin(d, EllipsoidSdf(p - ear_c, Eigen::Vector3f(0.011f, 0.028f, 0.017f)), 0.006f);
-    }
+  if (o.ears) {  // symmetric: one ear evaluated at |x|
+    const Eigen::Vector3f ear_c(o.cranium_width_m / 2 - 0.003f, -0.005f, -0.012f);
+    const Eigen::Vector3f pm(std::abs(p.x()), p.y(), p.z());
+    d = SmoothMin(d, EllipsoidSdf(pm - ear_c, Eigen::Vector3f(0.011f, 0.028f, 0.017f)), 0.006f);
   }
   const float neck = CylinderSdf(p, 0.0f, -0.02f, static_cast<float>(o.neck_radius_m),
                                  static_cast<float>(o.neck_bottom_y_m), -0.02f);
@@ -289,25 +291,26 @@ float Head::SignedDistance(const Eigen::Vector3f& p) const {
 
 Eigen::Vector3f Head::Gradient(const Eigen::Vector3f& p) const {
   if (!procedural_) return field_.Gradient(p);
+  // Tetrahedral differences (4 evaluations instead of 6).
   constexpr float h = 0.0005f;
-  Eigen::Vector3f g;
-  for (int k = 0; k < 3; ++k) {
-    Eigen::Vector3f a = p, b = p;
-    a[k] += h;
-    b[k] -= h;
-    g[k] = ProceduralSdf(a) - ProceduralSdf(b);
-  }
+  const Eigen::Vector3f k0(1, -1, -1), k1(-1, -1, 1), k2(-1, 1, -1), k3(1, 1, 1);
+  const Eigen::Vector3f g = k0 * ProceduralSdf(p + h * k0) + k1 * ProceduralSdf(p + h * k1) +
+                            k2 * ProceduralSdf(p + h * k2) + k3 * ProceduralSdf(p + h * k3);
   const float len = g.norm();
   return len > 0 ? Eigen::Vector3f(g / len) : Eigen::Vector3f::UnitY();
 }
 
 Eigen::Vector3f Head::PushOut(const Eigen::Vector3f& p, float clearance) const {
   Eigen::Vector3f q = p;
-  for (int it = 0; it < 6; ++it) {
-    const float d = SignedDistance(q);
-    if (d >= clearance) break;
-    // Overshoot a little so the loop ends on the safe side of a curved surface.
-    q += (clearance - d + 1e-5f) * Gradient(q);
+  float d = SignedDistance(q);
+  for (int outer = 0; outer < 3 && d < clearance; ++outer) {
+    // Newton steps along one gradient (it turns slowly), overshooting a little
+    // so the loop ends on the safe side of a curved surface.
+    const Eigen::Vector3f g = Gradient(q);
+    for (int it = 0; it < 3 && d < clearance; ++it) {
+      q += (clearance - d + 1e-5f) * g;
+      d = SignedDistance(q);
+    }
   }
   return q;
 }
@@ -353,6 +356,7 @@ ScalpPoint Head::SampleScalp(Rng& rng) const {
                         static_cast<float>(v) * (mesh_.vertices[tri[2]] - a);
     if (!AboveHairline(p)) continue;
     for (int it = 0; it < 3; ++it) p -= SignedDistance(p) * Gradient(p);
+    if (!AboveHairline(p)) continue;  // the projection crossed the hairline
     return {p, Gradient(p)};
   }
   Fail("head: could not sample the scalp (hairline excludes almost everything)");

@@ -9,7 +9,7 @@
 // cylinder down to y = -0.30 (cut there, closed by a cap). Its shape is an analytic
 // SDF (cranium ellipsoid, face/jaw ellipsoid, nose, ears and neck, joined by
 // smooth minimums), meshed by marching tetrahedra at `mesh_voxel_m` (~40k
-// triangles at the default 4 mm). A mesh-file head is placed by
+// triangles at the default 6 mm). A mesh-file head is placed by
 //   world = translation + R_xyz(rotation) * (mesh_scale * metres_per_unit * file)
 // and gets its SDF from a MeshDistanceField (voxel grid, `sdf_voxel_m`).
 //
@@ -56,7 +56,7 @@ struct HeadOptions {
   bool nose = true;
   bool ears = true;
   double blend_m = 0.02;            // smooth-union radius between the parts
-  double mesh_voxel_m = 0.004;      // marching-tetrahedra grid spacing
+  double mesh_voxel_m = 0.006;      // marching-tetrahedra grid spacing (~50k triangles)
 
   // Hairline, metres below the top of the head (any head).
   double hairline_front_m = 0.065;  // forehead

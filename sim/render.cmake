@@ -1,10 +1,14 @@
 # Scenes, the Embree renderer, the Kinect v2 depth (ToF) and color models, ground
 # truth and `simulate` (issue 3). Included by sim/CMakeLists.txt.
 list(APPEND SIM_SOURCES
-  scene.cc
-  embree_scene.cc
-  tof_depth.cc
-  color_render.cc
-  truth_render.cc
-  simulate.cc)
-list(APPEND SIM_TESTS)
+  ${CMAKE_CURRENT_SOURCE_DIR}/scene.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/embree_scene.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/tof_depth.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/color_render.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/truth_render.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/simulate.cc)
+# The tests link scene.cc, which needs the wig generator's sources (wig.cmake).
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/wig.cc")
+  list(APPEND SIM_TESTS
+    ${CMAKE_CURRENT_SOURCE_DIR}/tof_depth_test.cc)
+endif()

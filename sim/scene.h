@@ -192,11 +192,12 @@ struct DepthModelOptions {
   // reflectance at ~4 m.
   double amplitude_gain = 200.0;
   // Noise, fitted to Fankhauser et al. 2015 sigma_z(z, theta) for a 0.8-reflectance
-  // plane (every point of z in {0.7, 1, 2, 3} m x theta in {0, 45, 70} deg within 14 %).
+  // plane (z in {0.7, 1, 2, 3} m x theta in {0, 45, 70} deg: every point within
+  // 16 % of the model by a min-max fit of the three terms, tof_depth_test).
   double noise_scale = 1.0;           // multiplies all three noise terms
-  double phasor_noise = 0.22;         // additive complex noise per component, ab units
-  double phase_jitter_rad = 0.0078;   // multiplicative phase noise (a range-independent floor)
-  double lateral_jitter_px = 0.23;    // per-frame jitter of the pixel footprint (lateral noise)
+  double phasor_noise = 0.21;         // additive complex noise per component, ab units
+  double phase_jitter_rad = 0.007;    // multiplicative phase noise (a range-independent floor)
+  double lateral_jitter_px = 0.29;    // per-frame jitter of the pixel footprint (lateral noise)
   // Invalidation as libfreenect2's cpu_depth_packet_processor.
   double min_amplitude = 3.0;         // smallest per-frequency amplitude
   double min_amplitude_sum = 10.0;    // sum of the three

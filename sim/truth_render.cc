@@ -59,7 +59,7 @@ Visibility ComputeVisibility(const EmbreeScene& scene, const HairModel& strands,
       };
       for (int64_t i = b; i < e; ++i) {
         const Eigen::Vector3f& p = strands.points[i];
-        const Eigen::Vector3d pc = color_from_world[s] * p.cast<double>();
+        const Eigen::Vector3d pc = color_from_world[s] * Eigen::Vector3d(p.cast<double>());
         if (pc.z() <= 1e-3) continue;
         if (!cam.Contains(cam.Project(pc))) continue;
         const Eigen::Vector3f d = p - o;

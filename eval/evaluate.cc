@@ -1,0 +1,282 @@
+#include "eval/evaluate.h"
+
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/hair_io.h"
+#include "core/image_io.h"
+#include "core/log.h"
+#include "core/options.h"
+#include "core/strands2d.h"
+#include "eval/alignment_metrics.h"
+#include "eval/metrics2d.h"
+
+namespace hairlab {
+
+namespace fs = std::filesystem;
+
+void EvaluateOptions::Check() const {
+  HAIRLAB_CHECK(wisp_cell_mm > 0 && wisp_cell_mm <= 1000, "wisp_cell_mm must be in (0, 1000], got ",
+                wisp_cell_mm);
+}
+
+TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& options) {
+  TruthCapture t;
+  t.dir = dir;
+  t.info = ReadCaptureInfo(dir);
+  HAIRLAB_CHECK(HasTruth(dir), dir.string(),
+                ": the capture has no truth/ folder (only a synthetic capture can be scored)");
+  const fs::path truth_dir = dir / "truth";
+  t.truth = ReadTruthStrands(truth_dir);
+  HAIRLAB_CHECK(t.truth.strands.NumStrands() > 0, (truth_dir / "strands.hair").string(),
+                ": the truth has no strands: nothing to score against");
+  bool any_wisp = false;
+  for (int32_t w : t.truth.wisp_id) any_wisp = any_wisp || w >= 0;
+  t.wisp_of_strand = any_wisp ? t.truth.wisp_id
+                              : WispsByRootGrid(t.truth.strands, options.wisp_cell_mm);
+  const fs::path vis_path = truth_dir / "visibility.bin";
+  if (fs::exists(vis_path)) {
+    const Visibility vis = ReadVisibility(vis_path, t.truth.strands.NumPoints());
+    t.visible.resize(vis.mask.size());
+    for (size_t i = 0; i < vis.mask.size(); ++i) t.visible[i] = vis.mask[i] != 0;
+  } else {
+    LogWarning(vis_path.string(), " is absent: recall_visible and f1_visible are null");
+  }
+  for (const Sensor& s : t.info.sensors) t.images.push_back(ReadTruthSensor(truth_dir, s));
+  if (fs::exists(truth_dir / "rig.json")) t.rig = ReadRigPoses(truth_dir / "rig.json");
+  return t;
+}
+
+void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
+                       const EvaluateOptions& options, Json* evaluation) {
+  if (!options.strands.enabled) return;
+  Json& details = (*evaluation)["details"];
+  if (!details.is_object()) details = Json::object();
+  const StrandMetrics m = ComputeStrandMetrics(pred, truth.truth.strands, truth.visible,
+                                               options.strands);
+  LogInfo(m.BriefReport());
+  (*evaluation)["strands"] = m.ToJson();
+  details["visible_true_points"] =
+      m.visible_true_points >= 0 ? Json(m.visible_true_points) : Json(nullptr);
+  if (!options.null_model.enabled) return;
+  std::vector<NullModelView> views;
+  for (size_t i = 0; i < truth.info.sensors.size(); ++i) {
+    const Sensor& s = truth.info.sensors[i];
+    views.push_back({s, ReadSensorFrames(truth.dir, s).depth_mm, truth.images[i].hair_mask});
+  }
+  const std::vector<double> lengths = pred.StrandLengths();
+  NullModelSummary ns;
+  const HairModel null_hair = BuildNullModel(views, lengths, options.null_model, &ns);
+  LogInfo(ns.BriefReport());
+  const StrandMetrics nm = ComputeStrandMetrics(null_hair, truth.truth.strands, truth.visible,
+                                                options.strands);
+  (*evaluation)["null_model"] = nm.ToJson();
+  details["null_model"] = {{"strands_asked", ns.strands_asked},
+                           {"strands_built", ns.strands_built},
+                           {"length_asked_m", ns.length_asked_m},
+                           {"length_built_m", ns.length_built_m},
+                           {"hair_depth_pixels", ns.hair_pixels},
+                           {"seed", options.null_model.seed}};
+}
+
+namespace {
+
+Json Header(const TruthCapture& truth) {
+  Json j = Json::object();
+  j["format"] = "hairlab.evaluation";
+  j["version"] = 1;
+  j["capture_id"] = truth.info.capture_id;
+  return j;
+}
+
+}  // namespace
+
+EvaluationResult EvaluateStrandsFile(const fs::path& capture, const fs::path& strands,
+                                     double metres_per_unit, const EvaluateOptions& options) {
+  CheckOptions(options);
+  const auto start = std::chrono::steady_clock::now();
+  const TruthCapture truth = LoadTruthCapture(capture, options);
+  const HairModel pred = ReadHair(strands, metres_per_unit);
+  EvaluationResult r;
+  r.json = Header(truth);
+  r.json["inputs"] = {{"truth", capture.string()},
+                      {"strands", strands.string()},
+                      {"units_m", metres_per_unit}};
+  EvaluateStrandSet(pred, truth, options, &r.json);
+  r.table = FormatEvaluationTable(r.json);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+EvaluationResult EvaluateReconstruction(const fs::path& capture, const fs::path& recon,
+                                        const EvaluateOptions& options) {
+  CheckOptions(options);
+  const auto start = std::chrono::steady_clock::now();
+  HAIRLAB_CHECK(fs::is_directory(recon), recon.string(), ": not a folder (expected a reconstruction folder)");
+  const fs::path summary_path = recon / "summary.json";
+  HAIRLAB_CHECK(fs::exists(summary_path), summary_path.string(),
+                ": missing (expected a reconstruction folder written by `hairlab reconstruct`)");
+  const Json summary = ReadJsonFile(summary_path);
+  const std::string recon_capture_id =
+      JsonString(JsonAt(summary, "capture_id", summary_path.string()),
+                 summary_path.string() + ": capture_id");
+  const TruthCapture truth = LoadTruthCapture(capture, options);
+  HAIRLAB_CHECK(recon_capture_id == truth.info.capture_id, recon.string(),
+                ": this reconstruction is of capture '", recon_capture_id, "', not of '",
+                truth.info.capture_id, "' (", capture.string(), ")");
+  EvaluationResult r;
+  r.json = Header(truth);
+  r.json["inputs"] = {{"truth", capture.string()}, {"recon", recon.string()}};
+  std::optional<RigPoses> est_rig;
+  if (fs::exists(recon / "rig.json")) est_rig = ReadRigPoses(recon / "rig.json");
+  const std::string& reference = truth.info.reference_sensor;
+
+  const fs::path guides = recon / "guides.hair";
+  if (fs::exists(guides)) {
+    HairModel pred = ReadHair(guides);
+    if (est_rig && truth.rig) {
+      const auto e = est_rig->sensors.find(reference);
+      const auto t = truth.rig->sensors.find(reference);
+      HAIRLAB_CHECK(e != est_rig->sensors.end(), (recon / "rig.json").string(),
+                    ": no pose for the reference sensor '", reference, "'");
+      if (t != truth.rig->sensors.end()) {
+        const Rigid3 truth_from_recon = t->second.world_from_depth * e->second.world_from_depth.Inverse();
+        if (RotationDistance(truth_from_recon, Rigid3::Identity()) > 1e-9 ||
+            truth_from_recon.translation.norm() > 1e-9)
+          pred.Transform(truth_from_recon);
+      }
+    }
+    EvaluateStrandSet(pred, truth, options, &r.json);
+  } else {
+    LogInfo(guides.string(), " is absent (a 2D-only reconstruction): no strands block");
+  }
+
+  if (options.sensors) {
+    Json sensors = Json::object();
+    Json pixels = Json::object();
+    for (size_t i = 0; i < truth.info.sensors.size(); ++i) {
+      const Sensor& s = truth.info.sensors[i];
+      const fs::path dir = recon / s.name;
+      const ExpectedSize color{s.color_camera.width, s.color_camera.height};
+      SensorPrediction2D pred;
+      bool any = false;
+      if (fs::exists(dir / "orientation.exr")) {
+        pred.orientation = ReadExr(dir / "orientation.exr", color);
+        HAIRLAB_CHECK(pred.orientation.channels() == 1, (dir / "orientation.exr").string(),
+                      ": expected one channel, got ", pred.orientation.channels());
+        any = true;
+      }
+      if (fs::exists(dir / "mask.png")) {
+        pred.mask = ReadMask8(dir / "mask.png", color);
+        any = true;
+      }
+      Strands2D s2;
+      if (fs::exists(dir / "strands2d.json")) {
+        s2 = ReadStrands2D(dir / "strands2d.json");
+        pred.strands2d = &s2;
+        any = true;
+      }
+      if (!any) continue;
+      const SensorMetrics2D m = ComputeSensorMetrics2D(pred, truth.images[i], truth.wisp_of_strand);
+      sensors[s.name] = m.ToJson();
+      pixels[s.name] = m.orientation_pixels;
+    }
+    if (!sensors.empty()) {
+      r.json["sensors"] = sensors;
+      r.json["details"]["orientation_pixels"] = pixels;
+    }
+  }
+  if (options.alignment && est_rig) {
+    HAIRLAB_CHECK(truth.rig.has_value(), (capture / "truth" / "rig.json").string(),
+                  ": missing (needed to score the reconstruction's rig.json)");
+    r.json["alignment"] = AlignmentErrorsToJson(
+        ComputeAlignmentErrors(*est_rig, *truth.rig, reference, (recon / "rig.json").string()));
+  }
+  r.table = FormatEvaluationTable(r.json);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+namespace {
+
+std::string FormatValue(const Json& v) {
+  if (v.is_null()) return "null";
+  if (v.is_number_integer() || v.is_number_unsigned()) return v.dump();
+  if (v.is_number()) {
+    char buf[32];
+    const double d = v.get<double>();
+    std::snprintf(buf, sizeof(buf), std::abs(d) >= 1000 ? "%.1f" : "%.4f", d);
+    return buf;
+  }
+  return v.dump();
+}
+
+// Leaves of a JSON object as (dotted path, value), in order.
+void Flatten(const Json& j, const std::string& prefix, std::vector<std::pair<std::string, Json>>* out) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string path = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (it.value().is_object())
+      Flatten(it.value(), path, out);
+    else
+      out->emplace_back(path, it.value());
+  }
+}
+
+const Json* Find(const Json& j, const std::string& dotted) {
+  const Json* node = &j;
+  std::stringstream ss(dotted);
+  std::string part;
+  while (std::getline(ss, part, '.')) {
+    if (!node->is_object() || !node->contains(part)) return nullptr;
+    node = &(*node)[part];
+  }
+  return node;
+}
+
+std::string Row(const std::string& name, const std::string& a, const std::string& b = "") {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "  %-46s %12s %12s\n", name.c_str(), a.c_str(), b.c_str());
+  return buf;
+}
+
+}  // namespace
+
+std::string FormatEvaluationTable(const Json& e) {
+  std::string out;
+  out += StrCat("evaluation of capture ", e.value("capture_id", std::string("?")), "\n");
+  if (e.contains("inputs"))
+    for (auto it = e["inputs"].begin(); it != e["inputs"].end(); ++it)
+      out += StrCat("  ", it.key(), ": ", FormatValue(it.value()), "\n");
+  if (e.contains("strands")) {
+    out += "\nstrands (distances in mm)\n";
+    out += Row("metric", "value", e.contains("null_model") ? "null model" : "");
+    std::vector<std::pair<std::string, Json>> rows;
+    Flatten(e["strands"], "", &rows);
+    for (const auto& [path, value] : rows) {
+      std::string null_value;
+      if (e.contains("null_model"))
+        if (const Json* n = Find(e["null_model"], path)) null_value = FormatValue(*n);
+      out += Row(path, FormatValue(value), null_value);
+    }
+  }
+  if (e.contains("sensors")) {
+    out += "\nsensors (2D)\n";
+    for (auto it = e["sensors"].begin(); it != e["sensors"].end(); ++it) {
+      std::vector<std::pair<std::string, Json>> rows;
+      Flatten(it.value(), "", &rows);
+      for (const auto& [path, value] : rows) out += Row(it.key() + "." + path, FormatValue(value));
+    }
+  }
+  if (e.contains("alignment")) {
+    out += "\nalignment (relative to the reference sensor)\n";
+    for (auto it = e["alignment"].begin(); it != e["alignment"].end(); ++it) {
+      out += Row(it.key() + ".rotation_error_deg", FormatValue(it.value()["rotation_error_deg"]));
+      out += Row(it.key() + ".translation_error_mm", FormatValue(it.value()["translation_error_mm"]));
+    }
+  }
+  return out;
+}
+
+}  // namespace hairlab

@@ -1,0 +1,304 @@
+#include "eval/study.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/options.h"
+#include "core/rng.h"
+
+namespace fs = std::filesystem;
+
+namespace hairlab {
+namespace {
+
+void CheckKeys(const Json& object, const std::vector<std::string>& valid, const std::string& path,
+               const std::string& where) {
+  if (!object.is_object()) Fail(where, ": '", path.empty() ? "the study" : path, "' must be an object");
+  for (auto it = object.begin(); it != object.end(); ++it) {
+    if (std::find(valid.begin(), valid.end(), it.key()) == valid.end())
+      FailUnknownKey(it.key(), path, valid, where);
+  }
+}
+
+fs::path Resolve(const fs::path& base_dir, const std::string& p) {
+  const fs::path path(p);
+  return fs::weakly_canonical(path.is_absolute() ? path : base_dir / path);
+}
+
+std::vector<Json> AxisValues(const Json& spec, const std::string& path, const std::string& where) {
+  const std::string name = "axes." + path;
+  if (spec.is_array()) {
+    if (spec.empty()) Fail(where, ": '", name, "' has no values");
+    return std::vector<Json>(spec.begin(), spec.end());
+  }
+  if (!spec.is_object())
+    Fail(where, ": '", name, "' must be a list of values or {\"from\", \"to\", \"step\"|\"count\"}");
+  CheckKeys(spec, {"from", "to", "step", "count"}, name, where);
+  const double from = JsonNumber(JsonAt(spec, "from", where + " " + name), where + " " + name + ".from");
+  const double to = JsonNumber(JsonAt(spec, "to", where + " " + name), where + " " + name + ".to");
+  const bool integers = spec["from"].is_number_integer() && spec["to"].is_number_integer() &&
+                        (!spec.contains("step") || spec["step"].is_number_integer());
+  std::vector<Json> values;
+  if (spec.contains("step") == spec.contains("count"))
+    Fail(where, ": '", name, "' needs exactly one of \"step\" and \"count\"");
+  if (spec.contains("step")) {
+    const double step = JsonNumber(spec["step"], where + " " + name + ".step");
+    if (!(step > 0)) Fail(where, ": '", name, ".step' must be positive, got ", step);
+    const double n = std::floor((to - from) / step + 1e-9) + 1;
+    if (!(n >= 1 && n <= 100000)) Fail(where, ": '", name, "' gives ", n, " values; expected 1..100000");
+    for (int64_t i = 0; i < static_cast<int64_t>(n); ++i) {
+      const double v = from + i * step;
+      values.push_back(integers ? Json(static_cast<int64_t>(std::llround(v))) : Json(v));
+    }
+  } else {
+    const int64_t count = JsonInt(spec["count"], where + " " + name + ".count");
+    if (count < 1 || count > 100000) Fail(where, ": '", name, ".count' must be in [1, 100000], got ", count);
+    for (int64_t i = 0; i < count; ++i) {
+      const double v = count == 1 ? from : from + (to - from) * i / (count - 1);
+      values.push_back(Json(v));
+    }
+  }
+  return values;
+}
+
+void SortedDump(const Json& j, std::string* out) {
+  // Canonical text: object keys sorted, so the hash does not depend on the
+  // order a study lists its axes in.
+  if (j.is_object()) {
+    std::vector<std::string> keys;
+    for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
+    std::sort(keys.begin(), keys.end());
+    *out += "{";
+    for (size_t i = 0; i < keys.size(); ++i) {
+      *out += (i ? "," : "") + Json(keys[i]).dump() + ":";
+      SortedDump(j[keys[i]], out);
+    }
+    *out += "}";
+  } else if (j.is_array()) {
+    *out += "[";
+    for (size_t i = 0; i < j.size(); ++i) {
+      if (i) *out += ",";
+      SortedDump(j[i], out);
+    }
+    *out += "]";
+  } else {
+    *out += j.dump();
+  }
+}
+
+std::string Canonical(const Json& j) {
+  std::string s;
+  SortedDump(j, &s);
+  return s;
+}
+
+}  // namespace
+
+std::string HashHex(const std::string& bytes) {
+  uint64_t fnv = 0xcbf29ce484222325ull;
+  for (unsigned char c : bytes) fnv = (fnv ^ c) * 0x100000001b3ull;
+  uint64_t mixed = 0x8f1bbcdcbfa53e0bull;
+  for (size_t i = 0; i < bytes.size(); i += 8) {
+    uint64_t word = 0;
+    for (size_t k = 0; k < 8 && i + k < bytes.size(); ++k)
+      word |= static_cast<uint64_t>(static_cast<unsigned char>(bytes[i + k])) << (8 * k);
+    mixed = MixSeed(mixed, {word, i});
+  }
+  mixed = MixSeed(mixed, {bytes.size()});
+  char text[33];
+  std::snprintf(text, sizeof(text), "%016llx%016llx", static_cast<unsigned long long>(fnv),
+                static_cast<unsigned long long>(mixed));
+  return text;
+}
+
+Study StudyFromJson(const Json& j, const fs::path& file) {
+  const std::string where = file.string();
+  CheckKeys(j, {"format", "version", "name", "scenes", "seeds", "base_config", "set", "until", "axes",
+                "sampling"},
+            "", where);
+  if (j.contains("format") && j["format"] != "hairlab.study")
+    Fail(where, ": 'format' must be \"hairlab.study\", got ", j["format"].dump());
+  if (j.contains("version") && j["version"] != 1)
+    Fail(where, ": 'version' ", j["version"].dump(), " is not supported (this hairlab reads version 1)");
+  Study study;
+  study.file = fs::absolute(file);
+  const fs::path base = study.file.parent_path();
+  study.name = j.contains("name") ? JsonString(j["name"], where + ": name") : file.stem().string();
+
+  const Json& scenes = JsonAt(j, "scenes", where);
+  if (!scenes.is_array() || scenes.empty()) Fail(where, ": 'scenes' must be a non-empty list of scene files");
+  for (size_t i = 0; i < scenes.size(); ++i)
+    study.scenes.push_back(Resolve(base, JsonString(scenes[i], StrCat(where, ": scenes[", i, "]"))));
+
+  const Json& seeds = JsonAt(j, "seeds", where);
+  if (!seeds.is_array() || seeds.empty()) Fail(where, ": 'seeds' must be a non-empty list of integers");
+  for (size_t i = 0; i < seeds.size(); ++i) {
+    const int64_t s = JsonInt(seeds[i], StrCat(where, ": seeds[", i, "]"));
+    if (s < 0) Fail(where, ": seeds[", i, "] must be non-negative, got ", s);
+    study.seeds.push_back(s);
+  }
+
+  if (j.contains("base_config"))
+    study.base_config = Resolve(base, JsonString(j["base_config"], where + ": base_config"));
+  if (j.contains("set")) {
+    if (!j["set"].is_array()) Fail(where, ": 'set' must be a list of \"key=value\" strings");
+    for (const auto& s : j["set"]) {
+      std::string key, value;
+      SplitAssignment(JsonString(s, where + ": set"), &key, &value);
+      study.sets.push_back(s.get<std::string>());
+    }
+  }
+  if (j.contains("until")) {
+    study.until = JsonString(j["until"], where + ": until");
+    if (study.until != "2d" && study.until != "3d")
+      Fail(where, ": 'until' must be \"2d\" or \"3d\", got \"", study.until, "\"");
+  }
+  if (j.contains("axes")) {
+    const Json& axes = j["axes"];
+    if (!axes.is_object()) Fail(where, ": 'axes' must be an object: dotted path -> values");
+    for (auto it = axes.begin(); it != axes.end(); ++it) {
+      if (it.key().empty() || it.key().front() == '.' || it.key().back() == '.')
+        Fail(where, ": axis '", it.key(), "' is not a dotted option path");
+      study.axes.push_back({it.key(), AxisValues(it.value(), it.key(), where)});
+    }
+  }
+  if (j.contains("sampling")) {
+    const Json& s = j["sampling"];
+    CheckKeys(s, {"method", "count", "seed", "ranges"}, "sampling", where);
+    study.sampling.method = JsonString(JsonAt(s, "method", where + ": sampling"), where + ": sampling.method");
+    if (study.sampling.method != "random" && study.sampling.method != "latin_hypercube")
+      Fail(where, ": 'sampling.method' must be \"random\" or \"latin_hypercube\", got \"",
+           study.sampling.method, "\"");
+    study.sampling.count = static_cast<int>(JsonInt(JsonAt(s, "count", where + ": sampling"), where + ": sampling.count"));
+    if (study.sampling.count < 1 || study.sampling.count > 1000000)
+      Fail(where, ": 'sampling.count' must be in [1, 1000000], got ", study.sampling.count);
+    if (s.contains("seed")) study.sampling.seed = static_cast<uint64_t>(JsonInt(s["seed"], where + ": sampling.seed"));
+    const Json& ranges = JsonAt(s, "ranges", where + ": sampling");
+    if (!ranges.is_object() || ranges.empty()) Fail(where, ": 'sampling.ranges' must be a non-empty object");
+    for (auto it = ranges.begin(); it != ranges.end(); ++it) {
+      SampledRange r;
+      r.path = it.key();
+      const std::string name = "sampling.ranges." + r.path;
+      Json range = it.value();
+      if (range.is_object()) {
+        CheckKeys(range, {"range", "integer"}, name, where);
+        if (range.contains("integer")) {
+          if (!range["integer"].is_boolean()) Fail(where, ": '", name, ".integer' must be true or false");
+          r.integer = range["integer"].get<bool>();
+        }
+        range = JsonAt(range, "range", where + " " + name);
+      }
+      if (!range.is_array() || range.size() != 2)
+        Fail(where, ": '", name, "' must be [lo, hi] or {\"range\": [lo, hi], \"integer\": true}");
+      r.lo = JsonNumber(range[0], where + " " + name + "[0]");
+      r.hi = JsonNumber(range[1], where + " " + name + "[1]");
+      if (!(r.lo <= r.hi)) Fail(where, ": '", name, "' must have lo <= hi, got [", r.lo, ", ", r.hi, "]");
+      for (const auto& axis : study.axes)
+        if (axis.path == r.path) Fail(where, ": '", r.path, "' is both a grid axis and a sampled range");
+      study.sampling.ranges.push_back(r);
+    }
+  }
+  return study;
+}
+
+Study ReadStudy(const fs::path& file) { return StudyFromJson(ReadJsonFile(file), file); }
+
+std::vector<std::string> SweepPoint::ReconSets(const Study& study) const {
+  std::vector<std::string> sets = study.sets;
+  for (auto it = options.begin(); it != options.end(); ++it)
+    sets.push_back(it.key() + "=" + (it.value().is_string() ? it.value().get<std::string>() : it.value().dump()));
+  return sets;
+}
+
+std::vector<std::string> SweepPoint::SceneSets() const {
+  std::vector<std::string> sets;
+  for (auto it = scene_options.begin(); it != scene_options.end(); ++it)
+    sets.push_back(it.key() + "=" + (it.value().is_string() ? it.value().get<std::string>() : it.value().dump()));
+  return sets;
+}
+
+std::vector<SweepPoint> ExpandStudy(const Study& study) {
+  // The samples of the random design, fixed by the sampling seed.
+  std::vector<std::vector<Json>> samples;  // [sample][range]
+  const auto& sampling = study.sampling;
+  if (!sampling.method.empty()) {
+    const int n = sampling.count;
+    const size_t dims = sampling.ranges.size();
+    samples.assign(n, std::vector<Json>(dims));
+    for (size_t d = 0; d < dims; ++d) {
+      const SampledRange& r = sampling.ranges[d];
+      Rng rng(sampling.seed, {d});
+      std::vector<int> strata(n);
+      std::iota(strata.begin(), strata.end(), 0);
+      if (sampling.method == "latin_hypercube") {
+        // One sample per stratum in every dimension, strata shuffled per dimension.
+        for (int i = n - 1; i > 0; --i) std::swap(strata[i], strata[rng.UniformInt(i + 1)]);
+      }
+      for (int i = 0; i < n; ++i) {
+        const double u = sampling.method == "latin_hypercube" ? (strata[i] + rng.Uniform()) / n : rng.Uniform();
+        const double v = r.lo + (r.hi - r.lo) * u;
+        samples[i][d] = r.integer ? Json(static_cast<int64_t>(std::min(r.hi, std::floor(v + 0.5))))
+                                  : Json(v);
+      }
+    }
+  } else {
+    samples.emplace_back();
+  }
+
+  std::string base_config_text;
+  if (!study.base_config.empty()) base_config_text = Canonical(ReadJsonFile(study.base_config));
+
+  std::vector<SweepPoint> points;
+  int64_t grid_size = 1;
+  for (const auto& axis : study.axes) grid_size *= static_cast<int64_t>(axis.values.size());
+  if (grid_size * static_cast<int64_t>(samples.size() * study.scenes.size() * study.seeds.size()) > 10000000)
+    Fail(study.file.string(), ": the study has more than 10 million points");
+  for (const auto& scene : study.scenes) {
+    const std::string scene_text = Canonical(ReadJsonFile(scene));
+    for (const int64_t seed : study.seeds) {
+      for (int64_t g = 0; g < grid_size; ++g) {
+        for (const auto& sample : samples) {
+          SweepPoint p;
+          p.index = static_cast<int64_t>(points.size());
+          p.scene = scene;
+          p.seed = seed;
+          auto put = [&](const std::string& path, const Json& value) {
+            if (path.rfind("scene.", 0) == 0)
+              p.scene_options[path.substr(6)] = value;
+            else
+              p.options[path] = value;
+          };
+          int64_t rest = g;
+          // The last axis varies fastest.
+          std::vector<size_t> pick(study.axes.size());
+          for (size_t a = study.axes.size(); a-- > 0;) {
+            pick[a] = static_cast<size_t>(rest % static_cast<int64_t>(study.axes[a].values.size()));
+            rest /= static_cast<int64_t>(study.axes[a].values.size());
+          }
+          for (size_t a = 0; a < study.axes.size(); ++a) put(study.axes[a].path, study.axes[a].values[pick[a]]);
+          for (size_t d = 0; d < sample.size(); ++d) put(sampling.ranges[d].path, sample[d]);
+
+          Json capture;
+          capture["scene_name"] = scene.filename().string();
+          capture["scene"] = scene_text;
+          capture["seed"] = seed;
+          capture["scene_options"] = p.scene_options;
+          p.capture_key = HashHex(Canonical(capture));
+          Json config = capture;
+          config["base_config"] = base_config_text;
+          config["set"] = study.sets;
+          config["options"] = p.options;
+          config["until"] = study.until;
+          p.config_hash = HashHex(Canonical(config));
+          points.push_back(std::move(p));
+        }
+      }
+    }
+  }
+  return points;
+}
+
+}  // namespace hairlab

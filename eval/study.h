@@ -1,0 +1,99 @@
+// Study files: what a parameter sweep runs (issue 8). A study names scenes,
+// seeds, a base reconstruct config and parameter axes over any option of any
+// stage, by the same dotted paths as `--set`:
+//
+//   {
+//     "format": "hairlab.study", "version": 1,          (both optional)
+//     "name": "cone",                                    (optional; default: file stem)
+//     "scenes": ["../scenes/default.json"],              relative to the study file
+//     "seeds": [1, 2, 3],
+//     "base_config": "base.json",                        optional reconstruct --config
+//     "set": ["icp.enabled=true"],                       optional fixed --set for every point
+//     "until": "3d",                                     optional: "2d" or "3d" (default)
+//     "axes": {                                          the grid: every combination
+//       "connect3d.cone_angle_deg": [20, 30, 40],        a value list
+//       "connect3d.a": {"from": 1, "to": 9, "step": 2},  a range (inclusive)
+//       "connect3d.b": {"from": 10, "to": 80, "count": 8},  evenly spaced
+//       "scene.depth.noise_scale": [0.5, 1, 2]           "scene." = a simulator option
+//     },
+//     "sampling": {                                      optional: random designs
+//       "method": "random" | "latin_hypercube",
+//       "count": 20, "seed": 1,
+//       "ranges": {"connect3d.g": [0.1, 2.0],
+//                  "orientation.num_orientations": {"range": [8, 64], "integer": true}}
+//     }
+//   }
+//
+// Every key is checked: an unknown one is an error naming the file and the
+// valid keys. Points are scenes x seeds x grid x samples, in that fixed order,
+// so shard I of N (points with index % N == I) is the same on every machine.
+// Axes whose path starts with "scene." are passed to `simulate --set` (without
+// the prefix); all others to `reconstruct --set`. Each distinct (scene, seed,
+// scene options) capture is simulated once and shared by its points.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/json_io.h"
+
+namespace hairlab {
+
+struct StudyAxis {
+  std::string path;         // dotted option path
+  std::vector<Json> values;
+};
+
+struct SampledRange {
+  std::string path;
+  double lo = 0, hi = 0;
+  bool integer = false;
+};
+
+struct StudySampling {
+  std::string method;  // "" (none), "random", "latin_hypercube"
+  int count = 0;
+  uint64_t seed = 1;
+  std::vector<SampledRange> ranges;
+};
+
+struct Study {
+  std::filesystem::path file;  // absolute path of the study file
+  std::string name;
+  std::vector<std::filesystem::path> scenes;  // absolute
+  std::vector<int64_t> seeds;
+  std::filesystem::path base_config;  // absolute, or empty
+  std::vector<std::string> sets;
+  std::string until = "3d";
+  std::vector<StudyAxis> axes;
+  StudySampling sampling;
+};
+
+Study ReadStudy(const std::filesystem::path& file);
+Study StudyFromJson(const Json& j, const std::filesystem::path& file);
+
+// One point of a sweep: a capture (scene, seed, scene options) and a
+// reconstruction config (base config plus `recon_sets`).
+struct SweepPoint {
+  int64_t index = 0;             // position in the study's fixed order
+  std::string config_hash;       // over scene, seed and every option: unique per point
+  std::string capture_key;       // shared by points with the same capture
+  std::filesystem::path scene;
+  int64_t seed = 0;
+  Json options = Json::object();        // dotted path -> value (recon), in axis order
+  Json scene_options = Json::object();  // dotted path -> value (simulator, without "scene.")
+
+  // "key=value" assignments for --set (values as JSON text).
+  std::vector<std::string> ReconSets(const Study& study) const;
+  std::vector<std::string> SceneSets() const;
+};
+
+std::vector<SweepPoint> ExpandStudy(const Study& study);
+
+// A 128-bit hex digest of a string (two independent 64-bit hashes); used for
+// config hashes and capture keys. Stable across machines and versions.
+std::string HashHex(const std::string& bytes);
+
+}  // namespace hairlab

@@ -1,0 +1,495 @@
+#include "eval/sweep.h"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "core/progress.h"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+
+namespace hairlab {
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// An exclusive advisory lock on a file, released on destruction.
+class FileLock {
+ public:
+  explicit FileLock(const fs::path& path) {
+    if (path.has_parent_path()) fs::create_directories(path.parent_path());
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) Fail(path.string(), ": cannot open for locking: ", std::strerror(errno));
+    while (::flock(fd_, LOCK_EX) != 0) {
+      if (errno != EINTR) Fail(path.string(), ": cannot lock: ", std::strerror(errno));
+    }
+  }
+  ~FileLock() {
+    if (fd_ >= 0) {
+      ::flock(fd_, LOCK_UN);
+      ::close(fd_);
+    }
+  }
+  int fd() const { return fd_; }
+
+ private:
+  int fd_ = -1;
+};
+
+void FlattenInto(const Json& j, const std::string& prefix, Json* out) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it)
+      FlattenInto(it.value(), prefix.empty() ? it.key() : prefix + "." + it.key(), out);
+  } else {
+    (*out)[prefix] = j;
+  }
+}
+
+std::string CsvField(const Json& v) {
+  if (v.is_null()) return "";
+  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n") != std::string::npos) {
+    std::string q = "\"";
+    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+  }
+  return s;
+}
+
+std::string TailOfFile(const fs::path& path, size_t bytes) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return "";
+  std::string text = ReadFileBytes(path);
+  if (text.size() > bytes) text = text.substr(text.size() - bytes);
+  // Last non-empty line: the command's error message.
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+  const size_t nl = text.rfind('\n');
+  return nl == std::string::npos ? text : text.substr(nl + 1);
+}
+
+void RunOrFail(const std::vector<std::string>& argv, const fs::path& log, const std::string& what) {
+  const int code = RunProcess(argv, log);
+  if (code != 0) {
+    const std::string last = TailOfFile(log, 4000);
+    Fail(what, code < 0 ? StrCat(" killed by signal ", -code) : StrCat(" exited with ", code),
+         last.empty() ? "" : ": " + last);
+  }
+}
+
+}  // namespace
+
+void SweepOptions::Check() const {
+  if (out_dir.empty()) Fail("--out is required");
+  if (jobs < 1 || jobs > 256) Fail("--jobs must be in [1, 256], got ", jobs);
+  if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count)
+    Fail("--shard must be I/N with 0 <= I < N, got ", shard_index, "/", shard_count);
+  if (threads_per_point < 0) Fail("threads per point must be >= 0, got ", threads_per_point);
+}
+
+std::string SweepSummary::BriefReport() const {
+  std::ostringstream os;
+  os << "sweep: " << total_points << " points, " << ran << " run (" << failed << " failed), " << skipped
+     << " already done, " << captures_simulated << " captures simulated, " << seconds << " s";
+  if (ran > 0 && seconds > 0) {
+    os << ", " << 60.0 * ran / seconds << " points/min, engine overhead "
+       << std::max(0.0, seconds - point_seconds / 1.0) / ran << " s/point (wall, upper bound)";
+  }
+  return os.str();
+}
+
+int RunProcess(const std::vector<std::string>& argv, const fs::path& log) {
+  HAIRLAB_CHECK(!argv.empty(), "RunProcess: empty command");
+  if (log.has_parent_path()) fs::create_directories(log.parent_path());
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0].c_str(), &actions, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) Fail(argv[0], ": cannot start: ", std::strerror(rc));
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) Fail(argv[0], ": waitpid failed: ", std::strerror(errno));
+  }
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return -WTERMSIG(status);
+  return -1;
+}
+
+Json FlattenJson(const Json& nested) {
+  Json out = Json::object();
+  FlattenInto(nested, "", &out);
+  return out;
+}
+
+fs::path RowsPath(const SweepOptions& options) {
+  if (options.shard_count == 1) return options.out_dir / "rows.jsonl";
+  return options.out_dir / "shards" /
+         StrCat("rows-", options.shard_index, "-of-", options.shard_count, ".jsonl");
+}
+
+std::vector<Json> ReadRows(const fs::path& rows_jsonl) {
+  std::vector<Json> rows;
+  std::error_code ec;
+  if (!fs::exists(rows_jsonl, ec)) return rows;
+  const std::string text = ReadFileBytes(rows_jsonl);
+  size_t start = 0;
+  int64_t line_no = 0;
+  while (start < text.size()) {
+    size_t end = text.find('\n', start);
+    const bool complete = end != std::string::npos;
+    if (!complete) end = text.size();
+    ++line_no;
+    const std::string line = text.substr(start, end - start);
+    start = end + 1;
+    if (line.empty()) continue;
+    try {
+      Json row = Json::parse(line);
+      if (!complete || !row.is_object() || !row.contains("config_hash")) throw std::runtime_error("torn");
+      rows.push_back(std::move(row));
+    } catch (const std::exception&) {
+      LogWarning(rows_jsonl.string(), ":", line_no, ": skipping an incomplete row (a sweep was killed mid-write)");
+    }
+  }
+  return rows;
+}
+
+void AppendRow(const fs::path& rows_jsonl, const Json& row) {
+  std::string line = row.dump() + "\n";
+  FileLock lock(rows_jsonl.string() + ".lock");
+  // Read-write: the torn-line check below reads the last byte.
+  const int fd = ::open(rows_jsonl.c_str(), O_RDWR | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) Fail(rows_jsonl.string(), ": cannot open for appending: ", std::strerror(errno));
+  struct stat st;
+  if (::fstat(fd, &st) == 0 && st.st_size > 0) {
+    // A torn last line from a killed writer: start ours on a fresh line.
+    char last = '\n';
+    if (::pread(fd, &last, 1, st.st_size - 1) == 1 && last != '\n') line = "\n" + line;
+  }
+  size_t done = 0;
+  while (done < line.size()) {
+    const ssize_t n = ::write(fd, line.data() + done, line.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      ::close(fd);
+      Fail(rows_jsonl.string(), ": write failed: ", std::strerror(errno));
+    }
+    done += static_cast<size_t>(n);
+  }
+  ::fsync(fd);
+  ::close(fd);
+}
+
+void WriteRowsCsv(const fs::path& csv, const std::vector<Json>& rows) {
+  const std::vector<std::string> fixed = {"config_hash", "status", "error", "scene", "seed", "seconds"};
+  std::vector<std::string> option_cols, metric_cols;
+  std::vector<Json> flat;
+  for (const auto& row : rows) {
+    Json f = Json::object();
+    for (auto it = row.begin(); it != row.end(); ++it) {
+      if (it.key() == "options" || it.key() == "scene_options") {
+        const std::string prefix = it.key() == "options" ? "option:" : "scene_option:";
+        for (auto o = it.value().begin(); o != it.value().end(); ++o) f[prefix + o.key()] = o.value();
+      } else if (it.key() == "timings") {
+        for (auto o = it.value().begin(); o != it.value().end(); ++o) f["timing:" + o.key()] = o.value();
+      } else {
+        f[it.key()] = it.value();
+      }
+    }
+    for (auto it = f.begin(); it != f.end(); ++it) {
+      const std::string& k = it.key();
+      if (std::find(fixed.begin(), fixed.end(), k) != fixed.end()) continue;
+      auto& cols = (k.rfind("option:", 0) == 0 || k.rfind("scene_option:", 0) == 0) ? option_cols : metric_cols;
+      if (std::find(cols.begin(), cols.end(), k) == cols.end()) cols.push_back(k);
+    }
+    flat.push_back(std::move(f));
+  }
+  std::sort(metric_cols.begin(), metric_cols.end());
+  std::vector<std::string> cols = fixed;
+  cols.insert(cols.end(), option_cols.begin(), option_cols.end());
+  cols.insert(cols.end(), metric_cols.begin(), metric_cols.end());
+  std::string out;
+  for (size_t c = 0; c < cols.size(); ++c) out += (c ? "," : "") + CsvField(Json(cols[c]));
+  out += "\n";
+  for (const auto& f : flat) {
+    for (size_t c = 0; c < cols.size(); ++c) {
+      if (c) out += ",";
+      auto it = f.find(cols[c]);
+      if (it != f.end()) out += CsvField(*it);
+    }
+    out += "\n";
+  }
+  AtomicWriteFile(csv, out);
+}
+
+fs::path ProcessPointRunner::EnsureCapture(const SweepPoint& point, const Study&, const SweepOptions& options) {
+  const fs::path dir = options.out_dir / "captures" / point.capture_key;
+  // A lock per capture: shards on other processes (or nodes) wait rather than
+  // simulate the same capture twice or replace it under a reader.
+  FileLock lock(dir.string() + ".lock");
+  std::error_code ec;
+  if (fs::exists(dir / "capture.json", ec)) return dir;
+  std::vector<std::string> argv = {options.hairlab_binary.string(), "simulate", "--scene", point.scene.string(),
+                                   "--out", dir.string(), "--seed", std::to_string(point.seed), "--quiet"};
+  if (options.threads_per_point > 0) {
+    argv.push_back("--threads");
+    argv.push_back(std::to_string(options.threads_per_point));
+  }
+  for (const auto& s : point.SceneSets()) {
+    argv.push_back("--set");
+    argv.push_back(s);
+  }
+  const fs::path log = options.out_dir / "captures" / (point.capture_key + ".log");
+  RunOrFail(argv, log, "hairlab simulate");
+  return dir;
+}
+
+Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study, const fs::path& capture,
+                                  const fs::path& point_dir, const SweepOptions& options) {
+  const fs::path recon = point_dir / "recon";
+  const fs::path log = point_dir / "log.txt";
+  const std::string threads = std::to_string(std::max(1, options.threads_per_point));
+  std::vector<std::string> argv = {options.hairlab_binary.string(), "reconstruct", "--capture", capture.string(),
+                                   "--out", recon.string(), "--until", study.until, "--no-figures",
+                                   "--quiet", "--threads", threads};
+  if (!study.base_config.empty()) {
+    argv.push_back("--config");
+    argv.push_back(study.base_config.string());
+  }
+  for (const auto& s : point.ReconSets(study)) {
+    argv.push_back("--set");
+    argv.push_back(s);
+  }
+  Json timings = Json::object();
+  double t0 = Now();
+  RunOrFail(argv, log, "hairlab reconstruct");
+  timings["reconstruct_s"] = Now() - t0;
+
+  const fs::path eval_json = point_dir / "evaluation.json";
+  t0 = Now();
+  RunOrFail({options.hairlab_binary.string(), "evaluate", "--truth", capture.string(), "--recon", recon.string(),
+             "--json", eval_json.string(), "--threads", threads},
+            log, "hairlab evaluate");
+  timings["evaluate_s"] = Now() - t0;
+
+  std::error_code ec;
+  if (fs::exists(recon / "summary.json", ec)) {
+    const Json summary = ReadJsonFile(recon / "summary.json");
+    if (summary.contains("compute_seconds")) timings["compute_seconds"] = summary["compute_seconds"];
+  }
+  Json result;
+  result["metrics"] = FlattenJson(ReadJsonFile(eval_json));
+  result["timings"] = timings;
+  if (!options.keep_outputs) fs::remove_all(recon, ec);
+  return result;
+}
+
+SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunner* runner) {
+  options.Check();
+  const double start = Now();
+  fs::create_directories(options.out_dir);
+  const fs::path rows_path = RowsPath(options);
+  fs::create_directories(rows_path.parent_path());
+
+  const std::vector<SweepPoint> all = ExpandStudy(study);
+  std::set<std::string> done;
+  for (const auto& row : ReadRows(rows_path)) {
+    if (options.retry_failed && row.value("status", "") != "ok") continue;
+    done.insert(row["config_hash"].get<std::string>());
+  }
+
+  SweepSummary summary;
+  std::vector<const SweepPoint*> todo;
+  for (const auto& p : all) {
+    if (p.index % options.shard_count != options.shard_index) continue;
+    ++summary.total_points;
+    if (done.count(p.config_hash)) {
+      ++summary.skipped;
+    } else {
+      todo.push_back(&p);
+    }
+  }
+  LogInfo("sweep ", study.name, ": ", summary.total_points, " points in this shard, ", summary.skipped,
+          " already done, ", todo.size(), " to run with ", options.jobs, " jobs");
+
+  // Captures first, each once; a failed simulation fails its points.
+  std::map<std::string, const SweepPoint*> captures;
+  for (const auto* p : todo) captures.emplace(p->capture_key, p);
+  std::map<std::string, fs::path> capture_dirs;
+  std::map<std::string, std::string> capture_errors;
+  std::mutex mutex;
+  std::atomic<int64_t> simulated{0};
+  {
+    std::vector<const SweepPoint*> list;
+    for (const auto& [key, p] : captures) list.push_back(p);
+    std::atomic<size_t> next{0};
+    Progress progress("simulate", static_cast<int64_t>(list.size()));
+    auto worker = [&] {
+      for (size_t i; (i = next++) < list.size();) {
+        const SweepPoint* p = list[i];
+        try {
+          const bool existed = fs::exists(options.out_dir / "captures" / p->capture_key / "capture.json");
+          const fs::path dir = runner->EnsureCapture(*p, study, options);
+          if (!existed) ++simulated;
+          std::lock_guard<std::mutex> lock(mutex);
+          capture_dirs[p->capture_key] = dir;
+        } catch (const std::exception& e) {
+          std::lock_guard<std::mutex> lock(mutex);
+          capture_errors[p->capture_key] = e.what();
+        }
+        progress.Add();
+      }
+    };
+    std::vector<std::thread> threads;
+    for (int j = 0; j < std::min<int>(options.jobs, std::max<size_t>(1, list.size())); ++j) threads.emplace_back(worker);
+    for (auto& t : threads) t.join();
+  }
+  summary.captures_simulated = simulated;
+
+  std::atomic<size_t> next{0};
+  std::atomic<int64_t> ran{0}, failed{0};
+  double point_seconds = 0;
+  Progress progress("sweep", static_cast<int64_t>(todo.size()));
+  auto worker = [&] {
+    for (size_t i; (i = next++) < todo.size();) {
+      const SweepPoint& p = *todo[i];
+      Json row;
+      row["config_hash"] = p.config_hash;
+      row["status"] = "ok";
+      row["error"] = nullptr;
+      row["scene"] = p.scene.filename().string();
+      row["seed"] = p.seed;
+      row["options"] = p.options;
+      row["scene_options"] = p.scene_options;
+      const double t0 = Now();
+      try {
+        std::string capture_error;
+        fs::path capture;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          auto e = capture_errors.find(p.capture_key);
+          if (e != capture_errors.end()) capture_error = e->second;
+          auto d = capture_dirs.find(p.capture_key);
+          if (d != capture_dirs.end()) capture = d->second;
+        }
+        if (!capture_error.empty()) Fail("capture: ", capture_error);
+        const fs::path point_dir = options.out_dir / "points" / p.config_hash;
+        std::error_code ec;
+        fs::remove_all(point_dir, ec);  // a point killed earlier starts clean
+        fs::create_directories(point_dir);
+        Json result = runner->RunPoint(p, study, capture, point_dir, options);
+        row["timings"] = result.value("timings", Json::object());
+        for (auto it = result["metrics"].begin(); it != result["metrics"].end(); ++it) row[it.key()] = it.value();
+      } catch (const std::exception& e) {
+        row["status"] = "failed";
+        row["error"] = e.what();
+        ++failed;
+      }
+      const double seconds = Now() - t0;
+      row["seconds"] = seconds;
+      AppendRow(rows_path, row);
+      ++ran;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        point_seconds += seconds;
+      }
+      progress.Add();
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < std::min<int>(options.jobs, std::max<size_t>(1, todo.size())); ++j) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  progress.Finish();
+
+  WriteRowsCsv(rows_path.parent_path() / (rows_path.stem().string() + ".csv"), ReadRows(rows_path));
+  summary.ran = ran;
+  summary.failed = failed;
+  summary.seconds = Now() - start;
+  summary.point_seconds = point_seconds / std::max(1, options.jobs);
+  return summary;
+}
+
+int64_t MergeSweep(const fs::path& dir) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  if (fs::exists(dir / "rows.jsonl", ec)) files.push_back(dir / "rows.jsonl");
+  if (fs::is_directory(dir / "shards", ec)) {
+    std::vector<fs::path> shards;
+    for (const auto& e : fs::directory_iterator(dir / "shards"))
+      if (e.path().extension() == ".jsonl") shards.push_back(e.path());
+    std::sort(shards.begin(), shards.end());
+    files.insert(files.end(), shards.begin(), shards.end());
+  }
+  if (files.empty()) Fail(dir.string(), ": no rows.jsonl and no shards/*.jsonl to merge");
+  std::map<std::string, Json> by_hash;
+  std::vector<std::string> order;
+  for (const auto& f : files) {
+    for (auto& row : ReadRows(f)) {
+      const std::string h = row["config_hash"].get<std::string>();
+      auto it = by_hash.find(h);
+      if (it == by_hash.end()) {
+        order.push_back(h);
+        by_hash.emplace(h, std::move(row));
+      } else if (it->second.value("status", "") != "ok" && row.value("status", "") == "ok") {
+        it->second = std::move(row);
+      }
+    }
+  }
+  std::vector<Json> rows;
+  std::string text;
+  for (const auto& h : order) {
+    text += by_hash[h].dump() + "\n";
+    rows.push_back(by_hash[h]);
+  }
+  AtomicWriteFile(dir / "rows.jsonl", text);
+  WriteRowsCsv(dir / "rows.csv", rows);
+  return static_cast<int64_t>(rows.size());
+}
+
+fs::path EmitSlurm(const fs::path& study_file, const SweepOptions& options, int shards,
+                   const std::string& extra_sbatch) {
+  HAIRLAB_CHECK(shards >= 1 && shards <= 100000, "--emit-slurm shard count must be in [1, 100000], got ", shards);
+  const fs::path out = fs::absolute(options.out_dir);
+  const fs::path script = out / "slurm" / "sweep.sbatch";
+  std::ostringstream s;
+  s << "#!/bin/bash\n"
+    << "# Written by `hairlab sweep --emit-slurm`: one array task per shard.\n"
+    << "#SBATCH --job-name=hairlab-sweep\n"
+    << "#SBATCH --array=0-" << shards - 1 << "\n"
+    << "#SBATCH --output=" << (out / "slurm" / "task-%a.log").string() << "\n";
+  if (!extra_sbatch.empty()) s << "#SBATCH " << extra_sbatch << "\n";
+  s << "set -euo pipefail\n"
+    << "exec '" << fs::absolute(options.hairlab_binary).string() << "' sweep --study '"
+    << fs::absolute(study_file).string() << "' --out '" << out.string() << "' --shard "
+    << "\"${SLURM_ARRAY_TASK_ID}/" << shards << "\" --jobs " << options.jobs << " --quiet\n";
+  AtomicWriteFile(script, s.str());
+  fs::permissions(script, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
+  return script;
+}
+
+}  // namespace hairlab

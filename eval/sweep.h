@@ -1,0 +1,110 @@
+// The sweep engine (issue 8): runs every point of a study, one process per
+// point through the `hairlab` subcommands (a crash costs one point, and Slurm
+// runs the very same thing), and appends one JSON row a point to
+// DIR/rows.jsonl (plus DIR/rows.csv, rewritten from it).
+//
+// Guarantees:
+// - Resumable: a re-run skips points whose config_hash already has a row.
+// - Killed at any moment (SIGKILL included) it loses nothing and duplicates
+//   nothing: a row is appended with one write() under an exclusive flock and
+//   fsync'ed; a point without a row is simply run again; a torn last line (a
+//   crash mid-write) is ignored by the reader and fenced off by the next
+//   append; each point writes into its own folder, rebuilt from scratch.
+// - A point that fails is recorded with status "failed" and its error; the
+//   sweep goes on. Each (scene, seed, scene options) capture is simulated once
+//   (under a file lock, so parallel shards do not race) and reused.
+// - Shard I of N runs the points with index % N == I and writes
+//   DIR/shards/rows-I-of-N.jsonl; MergeSweep() combines shards into DIR/rows.jsonl.
+//
+// Row: {"config_hash", "status", "error", "scene", "seed", "options" (dotted ->
+// value), "scene_options", "seconds", "timings" (per command), and every key
+// of the evaluation JSON flattened to dotted paths ("strands.f1.2mm_20deg")}.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/json_io.h"
+#include "eval/study.h"
+
+namespace hairlab {
+
+struct SweepOptions {
+  std::filesystem::path out_dir;
+  int jobs = 1;            // points run at once
+  int shard_index = 0;     // this process runs shard I of N
+  int shard_count = 1;
+  int threads_per_point = 0;  // 0: the machine's cores divided among the jobs
+  bool retry_failed = false;  // re-run points recorded as failed
+  bool keep_outputs = false;  // keep each point's reconstruction folder
+  std::filesystem::path hairlab_binary;  // the executable the points run
+
+  void Check() const;
+};
+
+struct SweepSummary {
+  int64_t total_points = 0;     // in this shard
+  int64_t skipped = 0;          // already had a row
+  int64_t ran = 0;
+  int64_t failed = 0;
+  int64_t captures_simulated = 0;
+  double seconds = 0;
+  double point_seconds = 0;     // summed wall time inside the points' commands
+  std::string BriefReport() const;
+};
+
+// How a point is run. The default runs hairlab subprocesses; tests and
+// in-process drivers supply their own.
+class PointRunner {
+ public:
+  virtual ~PointRunner() = default;
+  // Makes sure the point's capture exists (simulating it if needed) and
+  // returns its folder. Thread-safe; called once per distinct capture_key.
+  virtual std::filesystem::path EnsureCapture(const SweepPoint& point, const Study& study,
+                                              const SweepOptions& options) = 0;
+  // Runs the point into `point_dir` and returns its row's metrics and timings
+  // ({"metrics": {flattened}, "timings": {...}}); throws Error on failure.
+  virtual Json RunPoint(const SweepPoint& point, const Study& study, const std::filesystem::path& capture,
+                        const std::filesystem::path& point_dir, const SweepOptions& options) = 0;
+};
+
+// Runs `hairlab simulate`, `hairlab reconstruct` and `hairlab evaluate`.
+class ProcessPointRunner : public PointRunner {
+ public:
+  std::filesystem::path EnsureCapture(const SweepPoint& point, const Study& study,
+                                      const SweepOptions& options) override;
+  Json RunPoint(const SweepPoint& point, const Study& study, const std::filesystem::path& capture,
+                const std::filesystem::path& point_dir, const SweepOptions& options) override;
+};
+
+SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunner* runner);
+
+// Rows files.
+std::filesystem::path RowsPath(const SweepOptions& options);
+// Parses every complete row; a torn or garbled line is skipped with a warning.
+std::vector<Json> ReadRows(const std::filesystem::path& rows_jsonl);
+// Appends one row durably (flock + single write + fsync).
+void AppendRow(const std::filesystem::path& rows_jsonl, const Json& row);
+// Rewrites `csv` from rows: fixed columns first, then options, then metrics (sorted).
+void WriteRowsCsv(const std::filesystem::path& csv, const std::vector<Json>& rows);
+// Flattens nested objects into dotted keys ({"a": {"b": 1}} -> {"a.b": 1}).
+Json FlattenJson(const Json& nested);
+
+// Combines DIR/rows.jsonl and DIR/shards/*.jsonl into DIR/rows.jsonl and
+// DIR/rows.csv, one row per config_hash ("ok" preferred over "failed").
+int64_t MergeSweep(const std::filesystem::path& dir);
+
+// Writes DIR/slurm/sweep.sbatch: a job array of `shards` tasks, each running
+// this study's shard with `hairlab sweep --shard $SLURM_ARRAY_TASK_ID/N`.
+// Returns the script's path; `sbatch` it, then `hairlab sweep merge DIR`.
+std::filesystem::path EmitSlurm(const std::filesystem::path& study_file, const SweepOptions& options,
+                                int shards, const std::string& extra_sbatch);
+
+// Runs argv (argv[0] a path), output appended to `log`; returns the exit code
+// (-signal when killed by a signal).
+int RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& log);
+
+}  // namespace hairlab

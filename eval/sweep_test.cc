@@ -1,0 +1,243 @@
+#include "eval/sweep.h"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <map>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "tests/testing.h"
+
+namespace fs = std::filesystem;
+
+namespace hairlab {
+namespace {
+
+// A runner that computes a known "metric" from the options, in-process.
+class FakeRunner : public PointRunner {
+ public:
+  std::atomic<int> captures{0}, points{0};
+  int sleep_ms = 0;
+  fs::path EnsureCapture(const SweepPoint& p, const Study&, const SweepOptions& o) override {
+    ++captures;
+    const fs::path dir = o.out_dir / "captures" / p.capture_key;
+    fs::create_directories(dir);
+    AtomicWriteFile(dir / "capture.json", "{}");
+    return dir;
+  }
+  Json RunPoint(const SweepPoint& p, const Study&, const fs::path&, const fs::path&, const SweepOptions&) override {
+    ++points;
+    if (sleep_ms) std::this_thread::sleep_for(std::chrono::milliseconds(sleep_ms));
+    const double a = p.options.value("connect3d.a", 0.0);
+    if (a < 0) Fail("a negative a is not allowed");
+    Json r;
+    r["metrics"] = FlattenJson(Json::parse(R"({"strands": {"f1": {"2mm_20deg": 0}}})"));
+    r["metrics"]["strands.f1.2mm_20deg"] = a * 0.1 + static_cast<double>(p.seed);
+    return r;
+  }
+};
+
+struct StudyFixture {
+  testing::ScratchDir dir;
+  fs::path study_file;
+  explicit StudyFixture(const std::string& axes_json, const std::string& extra = "") {
+    AtomicWriteFile(dir / "scenes" / "tiny.json", R"({"wig": {"count": 10}})");
+    AtomicWriteFile(dir / "base.json", R"({"connect3d": {"g": 0.5}})");
+    study_file = dir / "study.json";
+    AtomicWriteFile(study_file, R"({"scenes": ["scenes/tiny.json"], "seeds": [1, 2],
+                                    "base_config": "base.json", "axes": )" + axes_json + extra + "}");
+  }
+};
+
+TEST(Study, GridExpansionAndRanges) {
+  StudyFixture f(R"({"connect3d.a": [1, 5], "connect3d.b": {"from": 10, "to": 40, "step": 10},
+                     "scene.wig.count": [10, 20]})");
+  const Study study = ReadStudy(f.study_file);
+  EXPECT_EQ(study.axes[1].values.size(), 4u);
+  const auto points = ExpandStudy(study);
+  EXPECT_EQ(points.size(), 2u * 2 * 4 * 2);  // seeds x a x b x scene axis
+  std::set<std::string> hashes, captures;
+  for (const auto& p : points) {
+    hashes.insert(p.config_hash);
+    captures.insert(p.capture_key);
+    EXPECT_FALSE(p.options.contains("scene.wig.count"));
+    EXPECT_TRUE(p.scene_options.contains("wig.count"));
+  }
+  EXPECT_EQ(hashes.size(), points.size());  // unique per point
+  EXPECT_EQ(captures.size(), 2u * 2);       // seeds x scene axis: simulated once each
+  EXPECT_EQ(points[0].ReconSets(study)[0], "connect3d.a=1");
+}
+
+TEST(Study, HashIgnoresAxisOrderButNotValues) {
+  StudyFixture f1(R"({"connect3d.a": [1], "connect3d.b": [2]})");
+  StudyFixture f2(R"({"connect3d.b": [2], "connect3d.a": [1]})");
+  StudyFixture f3(R"({"connect3d.b": [2], "connect3d.a": [1.5]})");
+  EXPECT_EQ(ExpandStudy(ReadStudy(f1.study_file))[0].config_hash,
+            ExpandStudy(ReadStudy(f2.study_file))[0].config_hash);
+  EXPECT_NE(ExpandStudy(ReadStudy(f1.study_file))[0].config_hash,
+            ExpandStudy(ReadStudy(f3.study_file))[0].config_hash);
+}
+
+TEST(Study, LatinHypercubeFillsEveryStratum) {
+  StudyFixture f(R"({})", R"(, "sampling": {"method": "latin_hypercube", "count": 10, "seed": 3,
+                     "ranges": {"connect3d.a": [0, 10], "orientation.num_orientations": {"range": [8, 64], "integer": true}}})");
+  const auto points = ExpandStudy(ReadStudy(f.study_file));
+  ASSERT_EQ(points.size(), 20u);
+  std::set<int> strata;
+  for (int i = 0; i < 10; ++i) {
+    const double a = points[i].options["connect3d.a"].get<double>();
+    strata.insert(static_cast<int>(a));  // stratum width 1
+    EXPECT_TRUE(points[i].options["orientation.num_orientations"].is_number_integer());
+  }
+  EXPECT_EQ(strata.size(), 10u);
+}
+
+TEST(Study, BadStudiesNameTheProblem) {
+  auto expect_error = [](const std::string& body, const std::string& needle) {
+    testing::ScratchDir dir;
+    AtomicWriteFile(dir / "s.json", R"({"a": 1})");
+    AtomicWriteFile(dir / "study.json", body);
+    try {
+      ExpandStudy(ReadStudy(dir / "study.json"));
+      ADD_FAILURE() << "no error for " << body;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_error(R"({"scenes": ["s.json"], "seeds": [1], "axis": {}})", "unknown option 'axis'");
+  expect_error(R"({"scenes": ["s.json"], "seeds": [1], "axes": {"a": []}})", "has no values");
+  expect_error(R"({"scenes": [], "seeds": [1]})", "'scenes'");
+  expect_error(R"({"scenes": ["missing.json"], "seeds": [1]})", "missing.json");
+  expect_error(R"({"scenes": ["s.json"], "seeds": [1.5]})", "seeds[0]");
+  expect_error(R"({"scenes": ["s.json"], "seeds": [1], "axes": {"a": {"from": 1, "to": 2}}})", "exactly one");
+  expect_error(R"({"scenes": ["s.json"], "seeds": [1], "sampling": {"method": "sobol", "count": 2, "ranges": {"a": [0, 1]}}})",
+               "sampling.method");
+}
+
+SweepOptions Options(const fs::path& out) {
+  SweepOptions o;
+  o.out_dir = out;
+  o.jobs = 2;
+  return o;
+}
+
+TEST(Sweep, RunsRecordsFailuresAndResumes) {
+  StudyFixture f(R"({"connect3d.a": [-1, 2, 4]})");
+  const Study study = ReadStudy(f.study_file);
+  FakeRunner runner;
+  SweepSummary s = RunSweep(study, Options(f.dir / "out"), &runner);
+  EXPECT_EQ(s.total_points, 6);
+  EXPECT_EQ(s.ran, 6);
+  EXPECT_EQ(s.failed, 2);  // a = -1 at both seeds
+  EXPECT_EQ(runner.captures.load(), 2);
+  auto rows = ReadRows(f.dir / "out" / "rows.jsonl");
+  ASSERT_EQ(rows.size(), 6u);
+  int failed = 0;
+  for (const auto& r : rows) {
+    if (r["status"] == "failed") {
+      ++failed;
+      EXPECT_NE(r["error"].get<std::string>().find("negative"), std::string::npos);
+    } else {
+      EXPECT_DOUBLE_EQ(r["strands.f1.2mm_20deg"].get<double>(),
+                       r["options"]["connect3d.a"].get<double>() * 0.1 + r["seed"].get<double>());
+    }
+  }
+  EXPECT_EQ(failed, 2);
+  // Re-run: nothing left to do.
+  FakeRunner again;
+  s = RunSweep(study, Options(f.dir / "out"), &again);
+  EXPECT_EQ(s.ran, 0);
+  EXPECT_EQ(s.skipped, 6);
+  EXPECT_EQ(again.points.load(), 0);
+  // Retrying failed points appends their new rows.
+  SweepOptions retry = Options(f.dir / "out");
+  retry.retry_failed = true;
+  s = RunSweep(study, retry, &again);
+  EXPECT_EQ(s.ran, 2);
+  const std::string csv = ReadFileBytes(f.dir / "out" / "rows.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "config_hash,status,error,scene,seed,seconds,option:connect3d.a,strands.f1.2mm_20deg");
+}
+
+TEST(Sweep, TornLastLineIsIgnoredAndFenced) {
+  testing::ScratchDir dir;
+  const fs::path rows = dir / "rows.jsonl";
+  AppendRow(rows, Json::parse(R"({"config_hash": "a", "status": "ok"})"));
+  {
+    std::string text = ReadFileBytes(rows) + R"({"config_hash": "b", "sta)";
+    AtomicWriteFile(rows, text);
+  }
+  EXPECT_EQ(ReadRows(rows).size(), 1u);
+  AppendRow(rows, Json::parse(R"({"config_hash": "c", "status": "ok"})"));
+  const auto back = ReadRows(rows);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1]["config_hash"], "c");
+}
+
+TEST(Sweep, ShardsMergeToTheFullRun) {
+  StudyFixture f(R"({"connect3d.a": [1, 2, 3, 4, 5]})");
+  const Study study = ReadStudy(f.study_file);
+  FakeRunner full;
+  RunSweep(study, Options(f.dir / "full"), &full);
+  for (int i = 0; i < 3; ++i) {
+    SweepOptions o = Options(f.dir / "sharded");
+    o.shard_index = i;
+    o.shard_count = 3;
+    FakeRunner r;
+    RunSweep(study, o, &r);
+  }
+  EXPECT_EQ(MergeSweep(f.dir / "sharded"), 10);
+  std::map<std::string, double> a, b;
+  for (const auto& r : ReadRows(f.dir / "full" / "rows.jsonl")) a[r["config_hash"]] = r["strands.f1.2mm_20deg"];
+  for (const auto& r : ReadRows(f.dir / "sharded" / "rows.jsonl")) b[r["config_hash"]] = r["strands.f1.2mm_20deg"];
+  EXPECT_EQ(a, b);
+}
+
+TEST(Sweep, SigkillLosesNothingAndDuplicatesNothing) {
+  StudyFixture f(R"({"connect3d.a": [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]})");
+  const Study study = ReadStudy(f.study_file);
+  const fs::path out = f.dir / "out";
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      FakeRunner r;
+      r.sleep_ms = 40;
+      RunSweep(study, Options(out), &r);
+      ::_exit(0);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(150 + 70 * attempt));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+  }
+  FakeRunner finish;
+  RunSweep(study, Options(out), &finish);
+  std::multiset<std::string> hashes;
+  for (const auto& r : ReadRows(out / "rows.jsonl")) hashes.insert(r["config_hash"]);
+  EXPECT_EQ(hashes.size(), 20u);
+  std::set<std::string> unique(hashes.begin(), hashes.end());
+  EXPECT_EQ(unique.size(), 20u);
+  EXPECT_LT(finish.points.load(), 20);  // the killed runs did part of the work
+}
+
+TEST(Sweep, EmitSlurmWritesAnArrayJob) {
+  testing::ScratchDir dir;
+  SweepOptions o = Options(dir / "out");
+  o.hairlab_binary = "/usr/bin/true";
+  const fs::path script = EmitSlurm(dir / "study.json", o, 4, "--time=01:00:00");
+  const std::string text = ReadFileBytes(script);
+  EXPECT_NE(text.find("#SBATCH --array=0-3"), std::string::npos);
+  EXPECT_NE(text.find("--shard \"${SLURM_ARRAY_TASK_ID}/4\""), std::string::npos);
+  EXPECT_NE(text.find("#SBATCH --time=01:00:00"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace hairlab

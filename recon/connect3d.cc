@@ -1,0 +1,239 @@
+#include "recon/connect3d.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "core/error.h"
+#include "core/options.h"
+#include "recon/icp.h"
+
+namespace hairlab {
+
+void Connect3DOptions::Check() const {
+  CheckPositive("short_distance_m", short_distance_m);
+  CheckRange("short_max_tangent_angle_deg", short_max_tangent_angle_deg, 0.0, 180.0);
+  CheckRange("missed_angle_deg", missed_angle_deg, 0.0, 180.0);
+  CheckRange("delete_points", delete_points, 0, 100);
+  CheckRange("a", a, 0.0, 1e9);
+  CheckRange("b", b, 0.0, 1e9);
+  CheckRange("g", g, 0.0, 1e9);
+  CheckRange("cone_angle_deg", cone_angle_deg, 0.0, 180.0);
+  CheckRange("angle_test_deg", angle_test_deg, 0.0, 180.0);
+  CheckPositive("long_max_distance_m", long_max_distance_m);
+  CheckRange("end_points", end_points, 2, 1000);
+  CheckPositive("eps_slope", eps_slope);
+  CheckPositive("eps_distance", eps_distance);
+  CheckPositive("eps_curvature", eps_curvature);
+}
+
+namespace {
+
+double Angle(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+  const double na = a.norm(), nb = b.norm();
+  if (na == 0 || nb == 0) return M_PI;
+  return std::acos(std::clamp(static_cast<double>(a.dot(b)) / (na * nb), -1.0, 1.0));
+}
+
+// Slope and curvature over points pts[0..k) taken from the end inward;
+// `forward` is the root-to-tip sense of pts order.
+StrandEnd EndOf(const std::vector<Eigen::Vector3f>& pts, bool head, int end_points) {
+  StrandEnd e;
+  const int n = static_cast<int>(pts.size());
+  const int k = std::min(end_points, n);
+  auto at = [&](int i) -> const Eigen::Vector3f& { return head ? pts[i] : pts[n - 1 - i]; };
+  e.point = at(0);
+  Eigen::Vector3f chord = at(k - 1) - at(0);  // inward from the end
+  if (chord.norm() == 0 && n > 1) chord = at(1) - at(0);
+  const float len = chord.norm();
+  const Eigen::Vector3f inward = len > 0 ? Eigen::Vector3f(chord / len) : Eigen::Vector3f(0, 0, 0);
+  // Root-to-tip: inward at the head, outward at the tail.
+  e.tangent = head ? inward : Eigen::Vector3f(-inward);
+  double turn = 0, arc = 0;
+  int count = 0;
+  for (int i = 1; i + 1 < k; ++i) {
+    const Eigen::Vector3f u = at(i) - at(i - 1), v = at(i + 1) - at(i);
+    if (u.norm() == 0 || v.norm() == 0) continue;
+    turn += Angle(u, v);
+    arc += 0.5 * (u.norm() + v.norm());
+    ++count;
+  }
+  e.curvature = (count > 0 && arc > 0) ? turn / arc : 0.0;
+  return e;
+}
+
+}  // namespace
+
+StrandEnd HeadEnd(const std::vector<Eigen::Vector3f>& s, int end_points) {
+  return EndOf(s, true, end_points);
+}
+StrandEnd TailEnd(const std::vector<Eigen::Vector3f>& s, int end_points) {
+  return EndOf(s, false, end_points);
+}
+
+ShortCase ClassifyShort(const StrandEnd& target_tail, const StrandEnd& reference_head,
+                        const Connect3DOptions& options) {
+  const Eigen::Vector3f gap = reference_head.point - target_tail.point;
+  if (gap.dot(target_tail.tangent) < 0) return ShortCase::kOverlapped;
+  if (gap.norm() > 0 && Angle(gap, target_tail.tangent) * 180.0 / M_PI > options.missed_angle_deg)
+    return ShortCase::kMissed;
+  return ShortCase::kRegular;
+}
+
+bool InCone(const StrandEnd& reference_head, const Eigen::Vector3f& target_tail,
+            const Connect3DOptions& options) {
+  const Eigen::Vector3f ab = target_tail - reference_head.point;
+  const double d = ab.norm();
+  if (d == 0 || d > options.long_max_distance_m) return false;
+  const Eigen::Vector3f v = -reference_head.tangent;  // toward the missing root part
+  const double q = Angle(ab, v) * 180.0 / M_PI;
+  return q <= 0.5 * options.cone_angle_deg && q < options.angle_test_deg;
+}
+
+double ConnectionWeight(const StrandEnd& reference_head, const StrandEnd& target_tail,
+                        const Connect3DOptions& options) {
+  const double ds = Angle(reference_head.tangent, target_tail.tangent);
+  const double d_mm = (target_tail.point - reference_head.point).norm() * 1e3;
+  const double dk = std::abs(reference_head.curvature - target_tail.curvature);
+  return options.a / (ds + options.eps_slope) + options.b / (d_mm + options.eps_distance) +
+         options.g / (dk + options.eps_curvature);
+}
+
+namespace {
+
+struct Link {
+  int target = -1;        // the strand whose tail joins
+  int reference = -1;     // the strand whose head joins
+  double score = 0;       // higher first
+  int delete_tail = 0;    // points removed from the target's tail
+  int delete_head = 0;    // points removed from the reference's head
+  ShortCase kind = ShortCase::kRegular;
+  bool is_long = false;
+};
+
+int Find(std::vector<int>& parent, int x) {
+  while (parent[x] != x) x = parent[x] = parent[parent[x]];
+  return x;
+}
+
+}  // namespace
+
+Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
+                    Connect3DSummary* summary) {
+  Connect3DSummary local;
+  Connect3DSummary& sum = summary ? *summary : local;
+  sum.stage.enabled = options.enabled;
+  StageTimer timer(&sum.stage);
+  sum.strands_in = static_cast<int64_t>(strands.size());
+  if (!options.enabled || strands.size() < 2) {
+    sum.strands_out = sum.strands_in;
+    sum.stage.Count("strands_in", sum.strands_in);
+    sum.stage.Count("strands_out", sum.strands_out);
+    return strands;
+  }
+  const int n = static_cast<int>(strands.size());
+  std::vector<StrandEnd> heads(n), tails(n);
+  std::vector<Eigen::Vector3f> tail_points(n);
+  for (int i = 0; i < n; ++i) {
+    heads[i] = HeadEnd(strands[i].points, options.end_points);
+    tails[i] = TailEnd(strands[i].points, options.end_points);
+    tail_points[i] = tails[i].point;
+  }
+  PointIndex tail_index(&tail_points);
+  std::vector<int> next(n, -1), prev(n, -1), parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  std::vector<int> del_tail(n, 0), del_head(n, 0);
+  auto accept = [&](std::vector<Link>& links) {
+    std::sort(links.begin(), links.end(), [](const Link& x, const Link& y) {
+      return x.score != y.score ? x.score > y.score
+                                : (x.reference != y.reference ? x.reference < y.reference
+                                                              : x.target < y.target);
+    });
+    for (const Link& l : links) {
+      if (prev[l.reference] >= 0 || next[l.target] >= 0) continue;
+      if (Find(parent, l.reference) == Find(parent, l.target)) continue;  // no cycles
+      // Each strand must keep two points after deletions.
+      const int left_t = static_cast<int>(strands[l.target].points.size()) - del_head[l.target] - l.delete_tail;
+      const int left_r = static_cast<int>(strands[l.reference].points.size()) - del_tail[l.reference] - l.delete_head;
+      if (left_t < 2 || left_r < 2) continue;
+      next[l.target] = l.reference;
+      prev[l.reference] = l.target;
+      parent[Find(parent, l.reference)] = Find(parent, l.target);
+      del_tail[l.target] = l.delete_tail;
+      del_head[l.reference] = l.delete_head;
+      if (l.is_long) ++sum.long_connections;
+      else if (l.kind == ShortCase::kOverlapped) ++sum.overlapped;
+      else if (l.kind == ShortCase::kMissed) ++sum.missed;
+      else ++sum.regular;
+    }
+  };
+  std::vector<int> found;
+  if (options.short_enabled) {
+    std::vector<Link> links;
+    const double cos_t = std::cos(options.short_max_tangent_angle_deg * M_PI / 180.0);
+    for (int r = 0; r < n; ++r) {
+      tail_index.Radius(heads[r].point, static_cast<float>(options.short_distance_m), &found);
+      int best = -1;
+      double best_d = 1e30;
+      for (int t : found) {
+        if (t == r || tails[t].tangent.dot(heads[r].tangent) < cos_t) continue;
+        const double d = (tails[t].point - heads[r].point).norm();
+        if (d < best_d || (d == best_d && t < best)) {
+          best_d = d;
+          best = t;
+        }
+      }
+      if (best < 0) continue;
+      Link l;
+      l.target = best;
+      l.reference = r;
+      l.score = -best_d;
+      l.kind = ClassifyShort(tails[best], heads[r], options);
+      if (l.kind == ShortCase::kOverlapped) l.delete_tail = l.delete_head = options.delete_points;
+      else if (l.kind == ShortCase::kMissed) l.delete_tail = options.delete_points;
+      links.push_back(l);
+    }
+    accept(links);
+  }
+  if (options.long_enabled) {
+    std::vector<Link> links;
+    for (int r = 0; r < n; ++r) {
+      if (prev[r] >= 0) continue;
+      tail_index.Radius(heads[r].point, static_cast<float>(options.long_max_distance_m), &found);
+      for (int t : found) {
+        if (t == r || next[t] >= 0 || !InCone(heads[r], tails[t].point, options)) continue;
+        Link l;
+        l.target = t;
+        l.reference = r;
+        l.score = ConnectionWeight(heads[r], tails[t], options);
+        l.is_long = true;
+        links.push_back(l);
+      }
+    }
+    accept(links);
+  }
+  // Walk the chains from their first strand.
+  Strands3D out;
+  for (int i = 0; i < n; ++i) {
+    if (prev[i] >= 0) continue;
+    Strand3D s;
+    s.sensor = strands[i].sensor;
+    s.source_strand = strands[i].source_strand;
+    for (int c = i; c >= 0; c = next[c]) {
+      const auto& p = strands[c].points;
+      const int b = del_head[c], e = static_cast<int>(p.size()) - del_tail[c];
+      for (int k = b; k < e; ++k) s.points.push_back(p[k]);
+    }
+    out.push_back(std::move(s));
+  }
+  sum.strands_out = static_cast<int64_t>(out.size());
+  sum.stage.Count("strands_in", sum.strands_in);
+  sum.stage.Count("strands_out", sum.strands_out);
+  sum.stage.Count("overlapped", sum.overlapped);
+  sum.stage.Count("missed", sum.missed);
+  sum.stage.Count("regular", sum.regular);
+  sum.stage.Count("long", sum.long_connections);
+  return out;
+}
+
+}  // namespace hairlab

@@ -1,0 +1,135 @@
+#include "recon/connect3d.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+
+namespace hairlab {
+namespace {
+
+// A straight strand of n points, root first, from `root` along `dir` at 2 mm.
+Strand3D Line(Eigen::Vector3f root, Eigen::Vector3f dir, int n = 10) {
+  Strand3D s;
+  for (int k = 0; k < n; ++k) s.points.push_back(root + dir.normalized() * (0.002f * k));
+  return s;
+}
+
+const Eigen::Vector3f kDown(0, -1, 0);
+
+// A target ending (tail) at `tail`, running down along `dir`.
+Strand3D EndingAt(Eigen::Vector3f tail, Eigen::Vector3f dir, int n = 10) {
+  return Line(tail - dir.normalized() * (0.002f * (n - 1)), dir, n);
+}
+
+TEST(Connect3D, EndSlopeAndCurvature) {
+  const Strand3D s = Line({0, 0, 0}, kDown);
+  const StrandEnd h = HeadEnd(s.points, 4), t = TailEnd(s.points, 4);
+  EXPECT_NEAR((h.tangent - kDown).norm(), 0, 1e-6);
+  EXPECT_NEAR((t.tangent - kDown).norm(), 0, 1e-6);
+  EXPECT_NEAR(h.curvature, 0, 1e-9);
+  // A circle of radius 0.05 m has curvature 20 / m.
+  Strand3D c;
+  for (int k = 0; k < 10; ++k)
+    c.points.emplace_back(0.05f * std::cos(0.04f * k), 0.05f * std::sin(0.04f * k), 0);
+  EXPECT_NEAR(HeadEnd(c.points, 4).curvature, 20.0, 0.1);
+}
+
+TEST(Connect3D, ConeAcceptsInsideFifteenDegreesRejectsOutside) {
+  Connect3DOptions o;
+  const StrandEnd head = HeadEnd(Line({0, 0, 0}, kDown).points, o.end_points);
+  auto at_angle = [](double deg) {
+    const double a = deg * M_PI / 180;
+    return Eigen::Vector3f(0.02f * std::sin(a), 0.02f * std::cos(a), 0);
+  };
+  EXPECT_TRUE(InCone(head, at_angle(0), o));
+  EXPECT_TRUE(InCone(head, at_angle(10), o));
+  EXPECT_TRUE(InCone(head, at_angle(14.5), o));
+  EXPECT_FALSE(InCone(head, at_angle(15.5), o));
+  EXPECT_FALSE(InCone(head, at_angle(25), o));
+  EXPECT_FALSE(InCone(head, -at_angle(0), o));  // behind the head
+  // Widening the angle test alone does not widen the cone, and vice versa.
+  o.angle_test_deg = 30;
+  EXPECT_FALSE(InCone(head, at_angle(20), o));
+  o.cone_angle_deg = 60;
+  EXPECT_TRUE(InCone(head, at_angle(20), o));
+}
+
+TEST(Connect3D, WeightFollowsThePaperFormula) {
+  Connect3DOptions o;
+  const StrandEnd head = HeadEnd(Line({0, 0, 0}, kDown).points, o.end_points);
+  const StrandEnd tail = TailEnd(EndingAt({0, 0.01f, 0}, kDown).points, o.end_points);
+  // Same slope and curvature: dS = dK = 0, d = 10 mm.
+  const double w = ConnectionWeight(head, tail, o);
+  EXPECT_NEAR(w, 5 / 0.01 + 40 / (10 + 0.1) + 0.5 / 0.1, 1e-3);
+}
+
+TEST(Connect3D, LongConnectionPicksTheHighestWeight) {
+  Connect3DOptions o;
+  o.short_enabled = false;
+  Strands3D s;
+  s.push_back(Line({0, 0, 0}, kDown));  // reference
+  // Candidate 1: in the cone, 20 mm up, tilted 25 degrees.
+  s.push_back(EndingAt({0.002f, 0.02f, 0}, Eigen::Vector3f(0.47f, -1, 0)));
+  // Candidate 2: in the cone, 20 mm up, parallel: higher slope term.
+  s.push_back(EndingAt({-0.002f, 0.02f, 0}, kDown));
+  // Not a candidate: outside the cone.
+  s.push_back(EndingAt({0.015f, 0.01f, 0}, kDown));
+  Connect3DSummary sum;
+  const Strands3D out = Connect3D(s, o, &sum);
+  EXPECT_EQ(sum.long_connections, 1);
+  ASSERT_EQ(out.size(), 3u);
+  bool found = false;
+  for (const auto& st : out) {
+    if (st.points.size() != 20) continue;
+    found = true;
+    EXPECT_NEAR(st.points.front().x(), -0.002f, 1e-6);  // candidate 2 was chosen
+    EXPECT_NEAR(st.points.back().y(), -0.018f, 1e-6);   // the reference's tip
+  }
+  EXPECT_TRUE(found);
+}
+
+TEST(Connect3D, ShortDistanceCases) {
+  Connect3DOptions o;
+  o.long_enabled = false;
+  struct Case {
+    Eigen::Vector3f tail;
+    ShortCase kind;
+    size_t joined_size;
+  };
+  const std::vector<Case> cases{
+      {{0.0005f, -0.002f, 0}, ShortCase::kOverlapped, 20 - 6},  // passed each other
+      {{0.003f, 0.001f, 0}, ShortCase::kMissed, 20 - 3},         // beside, off line
+      {{0, 0.002f, 0}, ShortCase::kRegular, 20},                 // in line, separated
+  };
+  for (const Case& c : cases) {
+    Strands3D s{EndingAt(c.tail, kDown), Line({0, 0, 0}, kDown)};
+    EXPECT_EQ(ClassifyShort(TailEnd(s[0].points, o.end_points), HeadEnd(s[1].points, o.end_points), o),
+              c.kind);
+    Connect3DSummary sum;
+    const Strands3D out = Connect3D(s, o, &sum);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].points.size(), c.joined_size);
+    EXPECT_EQ(sum.overlapped + sum.missed + sum.regular, 1);
+  }
+}
+
+TEST(Connect3D, NearestTailWinsAndEachEndIsUsedOnce) {
+  Connect3DOptions o;
+  o.long_enabled = false;
+  // Two targets end near one reference head; the nearer one is joined.
+  Strands3D s{EndingAt({0.001f, 0.003f, 0}, kDown), EndingAt({0, 0.002f, 0}, kDown),
+              Line({0, 0, 0}, kDown)};
+  Connect3DSummary sum;
+  const Strands3D out = Connect3D(s, o, &sum);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(sum.regular + sum.missed + sum.overlapped, 1);
+  for (const auto& st : out)
+    if (st.points.size() > 10) EXPECT_NEAR(st.points.front().x(), 0.0f, 1e-6);
+  o.a = -1;
+  EXPECT_THROW(o.Check(), Error);
+}
+
+}  // namespace
+}  // namespace hairlab

@@ -1,0 +1,104 @@
+#include "recon/grow2d.h"
+
+#include <cmath>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+
+namespace hairlab {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A pixel polyline along p(t) = a + t * dir for t in [t0, t1], rounded to pixels.
+std::vector<Eigen::Vector2f> Piece(Eigen::Vector2f a, double angle, double t0, double t1,
+                                   double wave = 0) {
+  std::vector<Eigen::Vector2f> l;
+  const Eigen::Vector2f d(std::cos(angle), std::sin(angle)), n(-d.y(), d.x());
+  for (double t = t0; t <= t1 + 1e-9; t += 1.0) {
+    const Eigen::Vector2f p = a + float(t) * d + float(wave * std::sin(t / 40.0)) * n;
+    l.emplace_back(std::round(p.x()), std::round(p.y()));
+  }
+  return l;
+}
+
+std::vector<Segment2D> Segs(const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& mask) {
+  return MakeSegments(lines, mask, SegmentOptions());
+}
+
+TEST(Grow2D, BrokenLinesAreReconnectedInOrder) {
+  cv::Mat mask = cv::Mat::zeros(400, 300, CV_8U);
+  mask(cv::Rect(20, 10, 260, 380)).setTo(255);
+  std::vector<std::vector<Eigen::Vector2f>> lines;
+  // Five roughly vertical strands 9 px apart, each broken into 4 pieces with
+  // gaps of 5 to 12 px; pieces listed in shuffled order.
+  std::vector<std::vector<int>> truth;
+  for (int s = 0; s < 5; ++s) {
+    const Eigen::Vector2f a(100 + 9 * s, 30);
+    const double ang = kPi / 2 + 0.05;
+    std::vector<std::pair<double, double>> spans = {{0, 60}, {66 + s, 140}, {148, 220 - s}, {232 - s, 320}};
+    truth.emplace_back();
+    for (const auto& [t0, t1] : spans) {
+      truth.back().push_back(static_cast<int>(lines.size()));
+      lines.push_back(Piece(a, ang, t0, t1, 3.0));
+    }
+  }
+  auto segs = Segs(lines, mask);
+  Grow2DOptions o;
+  StageSummary sum;
+  auto strands = GrowAndConnect(&segs, mask, o, SegmentOptions(), &sum);
+  ASSERT_EQ(strands.size(), 5u);
+  std::set<std::vector<int>> got;
+  for (const auto& s : strands) got.insert(s.segment_ids);
+  for (const auto& t : truth) EXPECT_TRUE(got.count(t)) << "strand from segment " << t[0];
+  // Heads are up (the crown is at the top), and each segment runs head to tail.
+  for (const auto& s : strands) {
+    for (int id : s.segment_ids) EXPECT_LT(segs[id].control_points[0].y(), segs[id].control_points[9].y());
+    EXPECT_LT(s.polyline.front().y(), s.polyline.back().y());
+  }
+  Strands2D all;
+  all.strands = strands;
+  EXPECT_EQ(all.NumConnections(), 15);
+}
+
+TEST(Grow2D, CrossingLinesAreNotMerged) {
+  cv::Mat mask = cv::Mat::zeros(300, 300, CV_8U);
+  mask.setTo(255);
+  // Two lines crossing at (150, 150) at 60 and 120 degrees... and 90: each
+  // split at the crossing by a junction gap of 3 px on each side.
+  for (double cross_deg : {90.0, 60.0, 40.0}) {
+    const double a1 = kPi / 2 - cross_deg * kPi / 360, a2 = kPi / 2 + cross_deg * kPi / 360;
+    const Eigen::Vector2f c(150, 150);
+    std::vector<std::vector<Eigen::Vector2f>> lines = {
+        Piece(c, a1, -120, -3), Piece(c, a1, 3, 120), Piece(c, a2, -120, -3), Piece(c, a2, 3, 120)};
+    for (bool check : {false, true}) {
+      auto segs = Segs(lines, mask);
+      Grow2DOptions o;
+      o.check_direction = check;
+      auto strands = GrowAndConnect(&segs, mask, o, SegmentOptions());
+      ASSERT_EQ(strands.size(), 2u) << cross_deg << " deg, check " << check;
+      for (const auto& s : strands) {
+        ASSERT_EQ(s.segment_ids.size(), 2u);
+        // Pieces 0,1 form one line and 2,3 the other.
+        EXPECT_EQ(s.segment_ids[0] / 2, s.segment_ids[1] / 2) << cross_deg << " deg";
+      }
+    }
+  }
+}
+
+TEST(Grow2D, DisabledKeepsOneStrandPerSegment) {
+  cv::Mat mask = cv::Mat(100, 100, CV_8U, cv::Scalar(255));
+  auto segs = Segs({Piece({50, 10}, kPi / 2, 0, 30), Piece({50, 10}, kPi / 2, 34, 70)}, mask);
+  Grow2DOptions o;
+  o.enabled = false;
+  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 2u);
+  o.enabled = true;
+  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 1u);
+  o.iterations = -1;
+  EXPECT_THROW(o.Check(), Error);
+}
+
+}  // namespace
+}  // namespace hairlab

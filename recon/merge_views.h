@@ -1,0 +1,53 @@
+// Merging the guide strands of all views into one set (the paper's Section
+// 5.2: "by combining 3D guide hair strands from different views, we obtain
+// the composite 3D guide hair strands", Figure 9a). The paper does not say
+// how overlaps are handled; here a strand seen by two sensors becomes one.
+//
+// Takes the lifted strands of every sensor (world frame, root first); gives
+// one set. Strands are taken longest first; a point of a later strand is
+// "covered" when an accepted point lies within `distance_m` with an
+// undirected tangent angle below `angle_deg`. Covered points are averaged
+// into the accepted point they match (when `average`), so overlapping views
+// refine one strand instead of duplicating it; a strand whose covered share
+// is at least `drop_covered_share` is dropped, otherwise its uncovered runs
+// of at least `min_run_points` points are kept as new strands (3D connection
+// then joins them to their continuations).
+#pragma once
+
+#include <string>
+
+#include "core/stage.h"
+#include "recon/lift.h"
+
+namespace hairlab {
+
+struct MergeOptions {
+  bool enabled = true;  // off: all views' strands kept as they are
+  double distance_m = 0.003;
+  double angle_deg = 25.0;
+  double drop_covered_share = 0.6;
+  int min_run_points = 5;
+  bool average = true;
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "merge overlapping strands of different views");
+    v("distance_m", distance_m, "points this close (and aligned) are the same hair");
+    v("angle_deg", angle_deg, "tangent agreement of covered points");
+    v("drop_covered_share", drop_covered_share, "drop a strand covered at least this much");
+    v("min_run_points", min_run_points, "uncovered runs shorter than this are dropped");
+    v("average", average, "average covered points into the strand they match");
+  }
+  void Check() const;
+};
+
+struct MergeSummary {
+  StageSummary stage{"merge"};
+  int64_t strands_in = 0, strands_out = 0, dropped = 0, split_pieces = 0, points_averaged = 0;
+  std::string BriefReport() const { return stage.BriefReport(); }
+};
+
+Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options,
+                     MergeSummary* summary = nullptr);
+
+}  // namespace hairlab

@@ -1,0 +1,50 @@
+#include "recon/merge_views.h"
+
+#include <gtest/gtest.h>
+
+namespace hairlab {
+namespace {
+
+Strand3D Line(Eigen::Vector3f root, Eigen::Vector3f dir, int n, int sensor) {
+  Strand3D s;
+  s.sensor = sensor;
+  for (int k = 0; k < n; ++k) s.points.push_back(root + dir.normalized() * (0.002f * k));
+  return s;
+}
+
+TEST(MergeViews, TwoCopiesOfAStrandGiveOne) {
+  Strands3D in{Line({0, 0, 0}, {0, -1, 0}, 30, 0), Line({0.0006f, 0.0005f, 0}, {0, -1, 0}, 30, 1),
+               Line({0.02f, 0, 0}, {0, -1, 0}, 30, 1)};
+  MergeSummary sum;
+  const Strands3D out = MergeViews(in, MergeOptions(), &sum);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(sum.dropped, 1);
+  // The kept copy is the average of the two.
+  EXPECT_NEAR(out[0].points[5].x(), 0.0003f, 1e-5);
+  EXPECT_NEAR(out[1].points[0].x(), 0.02f, 1e-6);
+}
+
+TEST(MergeViews, CrossingStrandsAreNotMerged) {
+  // Close but at 90 degrees: different hair.
+  Strands3D in{Line({0, 0.02f, 0}, {0, -1, 0}, 21, 0), Line({-0.02f, 0, 0.001f}, {1, 0, 0}, 21, 1)};
+  const Strands3D out = MergeViews(in, MergeOptions());
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].points.size() + out[1].points.size(), 42u);
+}
+
+TEST(MergeViews, AnExtensionBeyondTheOverlapIsKept) {
+  // View 1 sees the strand's upper half, view 2 all of it and more below.
+  Strands3D in{Line({0, 0, 0}, {0, -1, 0}, 40, 0), Line({0, 0, 0}, {0, -1, 0}, 20, 1),
+               Line({0, -0.06f, 0}, {0, -1, 0}, 30, 1)};
+  in[2].points.insert(in[2].points.begin(), in[0].points.begin() + 20, in[0].points.end());
+  MergeSummary sum;
+  const Strands3D out = MergeViews(in, MergeOptions(), &sum);
+  // The 50-point strand is taken first; the others are covered by it.
+  size_t total = 0;
+  for (const auto& s : out) total += s.points.size();
+  EXPECT_EQ(out.size(), 1u);
+  EXPECT_EQ(total, 50u);
+}
+
+}  // namespace
+}  // namespace hairlab

@@ -1,0 +1,237 @@
+#include "sim/tof_depth.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "sim/embree_scene.h"
+
+namespace hairlab {
+namespace {
+
+// A square plane facing the camera at the origin (camera frame = world frame),
+// through (0, 0, z), tilted by theta about the camera's y axis.
+SceneGeometry Plane(double z, double theta, double reflectance, SceneOptions* options) {
+  SceneGeometry g;
+  SolidPart part;
+  part.surface = Surface::kWall;
+  part.material.ir_reflectance = reflectance;
+  const Eigen::Vector3d c(0, 0, z);
+  const Eigen::Vector3d u(std::cos(theta), 0, std::sin(theta));  // in-plane, tilted
+  const Eigen::Vector3d v(0, 1, 0);
+  const double s = 20.0 * z;
+  for (auto [a, b] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}})
+    part.mesh.vertices.push_back((c + s * (a * u + b * v)).cast<float>());
+  part.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  g.solids.push_back(part);
+  options->room.enabled = false;
+  return g;
+}
+
+DepthView CentreView(double offset_mm = 0) {
+  DepthView v;
+  v.camera = CameraModel::KinectV2Depth();
+  v.world_from_depth = Rigid3::Identity();
+  v.true_offset_mm = offset_mm;
+  return v;
+}
+
+double Fankhauser(double z, double theta) {
+  return 1.5 - 0.5 * z + 0.3 * z * z +
+         0.1 * std::pow(z, 1.5) * theta * theta / ((M_PI / 2 - theta) * (M_PI / 2 - theta));
+}
+
+struct PlaneStats {
+  double median_mm = 0, sigma_mm = 0, valid_share = 0;
+};
+
+// Residual statistics of depth against the noise-free truth in `roi`.
+PlaneStats Measure(const DepthFrame& f, cv::Rect roi, double offset_mm) {
+  std::vector<double> values, residuals;
+  int total = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      ++total;
+      const uint16_t d = f.depth_mm.at<uint16_t>(y, x);
+      if (d == 0) continue;
+      values.push_back(d);
+      residuals.push_back(d - offset_mm - 1000.0 * f.truth_depth_m.at<float>(y, x));
+    }
+  PlaneStats s;
+  if (values.empty()) return s;
+  std::sort(values.begin(), values.end());
+  s.median_mm = values[values.size() / 2];
+  double mean = 0;
+  for (double r : residuals) mean += r;
+  mean /= residuals.size();
+  double var = 0;
+  for (double r : residuals) var += (r - mean) * (r - mean);
+  s.sigma_mm = std::sqrt(var / residuals.size());
+  s.valid_share = static_cast<double>(values.size()) / total;
+  return s;
+}
+
+TEST(TofDepth, ResolvesSingleReturnsOverTheUnambiguousRange) {
+  for (double d : {0.5, 0.8, 1.0, 2.345, 4.4, 9.0, 15.0}) {
+    std::array<std::complex<double>, 3> p;
+    for (int f = 0; f < 3; ++f)
+      p[f] = std::polar(50.0, 4 * M_PI * kKinectV2FrequenciesHz[f] * d / kSpeedOfLight);
+    const TofResolve r = ResolveTofPhasors(p);
+    EXPECT_NEAR(r.distance_m, d, 1e-9) << d;
+    EXPECT_TRUE(r.dealias_ok);
+    EXPECT_NEAR(r.dealias_distance_rad, 0.0, 1e-6);
+  }
+}
+
+TEST(TofDepth, MixedReturnsFarApartFailTheDealiasCheck) {
+  // Equal returns at 0.8 m and 1.8 m (a silhouette against the wall).
+  std::array<std::complex<double>, 3> p{};
+  for (double d : {0.8, 1.8})
+    for (int f = 0; f < 3; ++f)
+      p[f] += std::polar(20.0, 4 * M_PI * kKinectV2FrequenciesHz[f] * d / kSpeedOfLight);
+  EXPECT_FALSE(ResolveTofPhasors(p).dealias_ok);
+  // Returns 1 cm apart (inside a hair volume) stay consistent, between the two.
+  std::array<std::complex<double>, 3> q{};
+  for (double d : {0.80, 0.81})
+    for (int f = 0; f < 3; ++f)
+      q[f] += std::polar(20.0, 4 * M_PI * kKinectV2FrequenciesHz[f] * d / kSpeedOfLight);
+  const TofResolve r = ResolveTofPhasors(q);
+  EXPECT_TRUE(r.dealias_ok);
+  EXPECT_NEAR(r.distance_m, 0.805, 1e-3);
+}
+
+TEST(TofDepth, DealiasToleranceFollowsLibfreenect2) {
+  EXPECT_NEAR(DealiasTolerance(10.0), 0.6108653, 1e-6);    // clamped at 35 deg
+  EXPECT_NEAR(DealiasTolerance(5000.0), 0.3490659, 1e-6);  // clamped at 20 deg
+}
+
+TEST(TofDepth, PlaneAtOneMetreGivesMedianThousandMillimetres) {
+  SceneOptions options;
+  const EmbreeScene scene(Plane(1.0, 0.0, 0.8, &options), options);
+  DepthModelOptions depth;
+  const cv::Rect roi(192, 148, 128, 128);
+  const DepthFrame f = RenderDepth(scene, CentreView(0.0), depth, 11, roi);
+  const PlaneStats s = Measure(f, roi, 0.0);
+  // The plane's planar depth is 1 m everywhere (it faces the camera).
+  EXPECT_NEAR(s.median_mm, 1000.0, 1.0);
+  EXPECT_GT(s.valid_share, 0.999);
+  EXPECT_NEAR(s.sigma_mm, Fankhauser(1.0, 0.0), 0.2 * Fankhauser(1.0, 0.0));
+  // With a +20 mm systematic offset the sensor reads 1020.
+  const DepthFrame g = RenderDepth(scene, CentreView(20.0), depth, 11, roi);
+  EXPECT_NEAR(Measure(g, roi, 0.0).median_mm, 1020.0, 1.0);
+  // The IR amplitude of a 0.8 plane at 1 m: gain * 0.8 = 160 per frequency.
+  EXPECT_NEAR(f.ir.at<uint16_t>(212, 256), 16.0 * 160.0, 16.0 * 160.0 * 0.05);
+}
+
+TEST(TofDepth, NoiseFollowsFankhauserWithinTwentyPercent) {
+  DepthModelOptions depth;
+  depth.edge_filter = false;  // the plane has no edges; keep every pixel
+  for (double z : {0.7, 1.0, 2.0, 3.0}) {
+    for (double theta_deg : {0.0, 45.0, 70.0}) {
+      const double theta = theta_deg * M_PI / 180.0;
+      SceneOptions options;
+      const EmbreeScene scene(Plane(z, theta, 0.8, &options), options);
+      // A narrow column band: across a tilted plane the depth changes with x.
+      const cv::Rect roi(252, 84, 8, 256);
+      const DepthFrame f = RenderDepth(scene, CentreView(), depth, 5, roi);
+      const PlaneStats s = Measure(f, roi, 0.0);
+      const double expected = Fankhauser(z, theta);
+      std::printf("[ info ] z %.1f m theta %2.0f deg: sigma %.2f mm, Fankhauser %.2f mm (%.2f)\n", z,
+                  theta_deg, s.sigma_mm, expected, s.sigma_mm / expected);
+      EXPECT_GT(s.valid_share, 0.99) << z << " m " << theta_deg << " deg";
+      EXPECT_NEAR(s.sigma_mm / expected, 1.0, 0.2)
+          << z << " m " << theta_deg << " deg: sigma " << s.sigma_mm << " mm, model " << expected;
+    }
+  }
+}
+
+// A curtain of vertical fibres 0.8 m in front of the camera, nothing behind.
+SceneGeometry Curtain(SceneOptions* options) {
+  SceneGeometry g;
+  g.fibre_radius_m = 40e-6f;
+  options->room.enabled = false;
+  int id = 0;
+  // 3 layers, 0.4 mm apart within a layer: each layer covers ~20 % of a line of sight.
+  for (int layer = 0; layer < 3; ++layer)
+    for (int i = 0; i < 500; ++i) {
+      const float x = -0.1f + i * 0.0004f + layer * 0.00013f;
+      const float z = 0.8f + layer * 0.004f;
+      std::vector<Eigen::Vector3f> pts;
+      for (int k = 0; k <= 20; ++k) pts.emplace_back(x, -0.1f + k * 0.01f, z);
+      g.hair.AddStrand(pts);
+      g.strand_ids.push_back(id++);
+    }
+  return g;
+}
+
+TEST(TofDepth, DarkHairLosesMoreDepthThanBlonde) {
+  DepthModelOptions depth;
+  const cv::Rect roi(216, 172, 80, 80);  // inside the curtain
+  double valid[2];
+  for (int k = 0; k < 2; ++k) {
+    SceneOptions options;
+    options.hair.albedo_variation = 0.0;
+    options.hair.ir_reflectance = k == 0 ? 0.03 : 0.4;  // dark, blonde (scenes/*.json)
+    const EmbreeScene scene(Curtain(&options), options);
+    const DepthFrame f = RenderDepth(scene, CentreView(), depth, 3, roi);
+    valid[k] = static_cast<double>(f.valid) / f.pixels;
+    std::printf("[ info ] hair ir_reflectance %.2f: %.1f %% of curtain pixels valid (%s)\n",
+                options.hair.ir_reflectance, 100 * valid[k], f.BriefReport().c_str());
+  }
+  EXPECT_LT(valid[0], valid[1] - 0.3);
+  EXPECT_GT(valid[1], 0.9);
+}
+
+TEST(TofDepth, SilhouetteAgainstAWallMakesMixedPixelsNotAStep) {
+  // A plane at 0.8 m covering the left half, a wall at 1.2 m returning about
+  // as much light: pixels at the edge mix both and read in between (flying
+  // pixels); libfreenect2's checks remove most of them.
+  SceneOptions options;
+  options.room.enabled = false;
+  SceneGeometry g;
+  SolidPart wall, front;
+  wall.surface = Surface::kWall;
+  wall.material.ir_reflectance = 0.8;
+  front = wall;
+  auto rect = [](SolidPart* p, float x0, float x1, float z) {
+    p->mesh.vertices = {{x0, -2, z}, {x1, -2, z}, {x1, 2, z}, {x0, 2, z}};
+    p->mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  };
+  front.material.ir_reflectance = 0.3;
+  rect(&wall, -5, 5, 1.2f);
+  rect(&front, -5, 0.0f, 0.8f);
+  g.solids = {wall, front};
+  const EmbreeScene scene(std::move(g), options);
+  DepthModelOptions depth;
+  depth.edge_filter = false;
+  depth.dealias_check = false;
+  const cv::Rect roi(200, 100, 112, 200);
+  const DepthFrame f = RenderDepth(scene, CentreView(), depth, 9, roi);
+  int between = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const int d = f.depth_mm.at<uint16_t>(y, x);
+      if (d > 830 && d < 1170) ++between;
+    }
+  std::printf("[ info ] edge: %d flying pixels unfiltered\n", between);
+  EXPECT_GT(between, 50);  // up to one flying pixel per row along the edge
+  // With the libfreenect2 checks on, most of them go.
+  depth.edge_filter = true;
+  depth.dealias_check = true;
+  const DepthFrame h = RenderDepth(scene, CentreView(), depth, 9, roi);
+  int between_filtered = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const int d = h.depth_mm.at<uint16_t>(y, x);
+      if (d > 830 && d < 1170) ++between_filtered;
+    }
+  std::printf("[ info ] edge: %d flying pixels after the dealias check and edge filter\n",
+              between_filtered);
+  EXPECT_LT(between_filtered, between / 2);
+}
+
+}  // namespace
+}  // namespace hairlab

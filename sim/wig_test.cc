@@ -1,0 +1,273 @@
+#include "sim/wig.h"
+
+#include <cmath>
+#include <map>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "tests/testing.h"
+
+namespace hairlab {
+namespace {
+
+const Head& TestHead() {
+  static const Head head = Head::Build(HeadOptions{}, ".");
+  return head;
+}
+
+WigOptions SmallWig(int64_t strands) {
+  WigOptions o;
+  o.num_strands = strands;
+  return o;
+}
+
+// The default long straight wig with 5k strands, generated once.
+const Wig& DefaultWig() {
+  static const Wig wig = GenerateWig(SmallWig(5000), TestHead(), 1, ".");
+  return wig;
+}
+
+TEST(Wig, CountsAndSegmentLengths) {
+  const Wig& wig = DefaultWig();
+  ASSERT_EQ(wig.strands.NumStrands(), 5000);
+  ASSERT_EQ(wig.wisp_id.size(), 5000u);
+  EXPECT_NO_THROW(wig.strands.Validate("wig"));
+  double lo = 1, hi = 0;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    ASSERT_GE(s.size(), 2u);
+    for (size_t k = 1; k < s.size(); ++k) {
+      const double l = (s[k] - s[k - 1]).norm();
+      lo = std::min(lo, l);
+      hi = std::max(hi, l);
+    }
+  }
+  EXPECT_GE(lo, 0.001);
+  EXPECT_LE(hi, 0.002);
+  EXPECT_EQ(wig.summary.strands, 5000);
+  EXPECT_EQ(wig.summary.points, wig.strands.NumPoints());
+}
+
+TEST(Wig, NoPointInsideTheHead) {
+  const Wig& wig = DefaultWig();
+  const Head& head = TestHead();
+  int64_t inside = 0;
+  float worst = 1;
+  for (const auto& p : wig.strands.points) {
+    const float d = head.SignedDistance(p);
+    inside += d < 0;
+    worst = std::min(worst, d);
+  }
+  EXPECT_EQ(inside, 0) << "deepest point " << worst * 1000 << " mm";
+}
+
+TEST(Wig, RootsOnTheScalpAndAreaUniform) {
+  const Wig& wig = DefaultWig();
+  const Head& head = TestHead();
+  constexpr int kBins = 6;
+  auto bin_of = [&](const Eigen::Vector3f& p) {
+    const float a = head.Azimuth(p) + std::numbers::pi_v<float>;
+    return std::min(kBins - 1, static_cast<int>(a / (2 * std::numbers::pi_v<float>) * kBins));
+  };
+  std::vector<int> counts(kBins, 0);
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const Eigen::Vector3f& r = wig.strands.Strand(i)[0];
+    ASSERT_LT(std::abs(head.SignedDistance(r)), 0.001f);
+    ASSERT_GE(r.y(), head.HairlineY(head.Azimuth(r)) - 0.001f);
+    ++counts[bin_of(r)];
+  }
+  // Expected share of each azimuth sector: scalp area by a lattice on the mesh.
+  const TriangleMesh& mesh = head.mesh();
+  const std::vector<double> areas = mesh.TriangleAreas();
+  std::vector<double> bin_area(kBins, 0);
+  double total = 0;
+  for (int32_t t : head.scalp_triangles()) {
+    const auto& tri = mesh.triangles[t];
+    constexpr int kN = 5;
+    for (int i = 0; i < kN; ++i)
+      for (int j = 0; i + j < kN; ++j) {
+        const Eigen::Vector3f& a = mesh.vertices[tri[0]];
+        const Eigen::Vector3f p = a + (i + 1.0f / 3) / kN * (mesh.vertices[tri[1]] - a) +
+                                  (j + 1.0f / 3) / kN * (mesh.vertices[tri[2]] - a);
+        if (!head.AboveHairline(p)) continue;
+        bin_area[bin_of(p)] += areas[t];
+        total += areas[t];
+      }
+  }
+  double chi2 = 0;
+  for (int b = 0; b < kBins; ++b) {
+    const double expected = 5000 * bin_area[b] / total;
+    chi2 += (counts[b] - expected) * (counts[b] - expected) / expected;
+  }
+  EXPECT_LT(chi2, 20.5);  // p = 0.001 for 5 degrees of freedom
+}
+
+TEST(Wig, SameSeedSameWigAtAnyThreadCount) {
+  const WigOptions o = SmallWig(1500);
+  SetThreadCount(1);
+  const Wig a = GenerateWig(o, TestHead(), 7, ".");
+  SetThreadCount(2);
+  const Wig b = GenerateWig(o, TestHead(), 7, ".");
+  SetThreadCount(0);
+  ASSERT_EQ(a.strands.offsets, b.strands.offsets);
+  EXPECT_EQ(a.wisp_id, b.wisp_id);
+  bool same = true;
+  for (size_t i = 0; i < a.strands.points.size(); ++i)
+    same = same && a.strands.points[i] == b.strands.points[i];
+  EXPECT_TRUE(same);
+  const Wig c = GenerateWig(o, TestHead(), 8, ".");
+  ASSERT_EQ(c.strands.NumStrands(), a.strands.NumStrands());
+  EXPECT_GT((c.strands.Strand(0)[0] - a.strands.Strand(0)[0]).norm(), 1e-4f);
+  EXPECT_NE(c.wisp_id, a.wisp_id);
+}
+
+// Mean distance of strand points at arc fraction `t` to their wisp's mean point.
+double WispSpread(const Wig& wig, double t) {
+  std::map<int32_t, std::vector<Eigen::Vector3f>> by_wisp;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    by_wisp[wig.wisp_id[i]].push_back(s[static_cast<size_t>(t * (s.size() - 1))]);
+  }
+  double sum = 0;
+  int64_t count = 0;
+  for (const auto& [w, pts] : by_wisp) {
+    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+    for (const auto& p : pts) mean += p / pts.size();
+    for (const auto& p : pts) sum += (p - mean).norm();
+    count += pts.size();
+  }
+  return sum / count;
+}
+
+TEST(Wig, WispIdsAndClumping) {
+  WigOptions o = SmallWig(2000);
+  o.wisp_size = 40;
+  o.clump_strength = 0;
+  const Wig loose = GenerateWig(o, TestHead(), 3, ".");
+  o.clump_strength = 0.8;
+  const Wig clumped = GenerateWig(o, TestHead(), 3, ".");
+  // ids in [0, k) with k = 2000 / 40, every id used (empty clusters are dropped).
+  std::vector<int> used(50, 0);
+  for (int32_t id : clumped.wisp_id) {
+    ASSERT_GE(id, 0);
+    ASSERT_LT(id, 50);
+    used[id] = 1;
+  }
+  EXPECT_EQ(clumped.summary.wisps, *std::max_element(clumped.wisp_id.begin(), clumped.wisp_id.end()) + 1);
+  EXPECT_GE(clumped.summary.wisps, 45);
+  EXPECT_EQ(loose.wisp_id, clumped.wisp_id);  // clustering depends on the roots only
+  // Clumping: the same roots, tips pulled together; roots unchanged.
+  EXPECT_NEAR(WispSpread(loose, 0.0), WispSpread(clumped, 0.0), 1e-6);
+  const double tip_loose = WispSpread(loose, 1.0), tip_clumped = WispSpread(clumped, 1.0);
+  EXPECT_LT(tip_clumped, 0.5 * tip_loose) << tip_loose << " vs " << tip_clumped;
+  // A wisp's roots are compact: mean root distance to the wisp centroid is a
+  // few mm for ~40 roots over ~600 cm^2 (about 1.1 cm^2 each... ~15 cm^2 per wisp).
+  EXPECT_LT(WispSpread(clumped, 0.0), 0.02);
+}
+
+TEST(Wig, LengthDistribution) {
+  for (const char* preset : {"long_straight", "short", "curly"}) {
+    WigOptions o = WigPreset(preset);
+    o.num_strands = 1000;
+    const Wig wig = GenerateWig(o, TestHead(), 5, ".");
+    const std::vector<double> lengths = wig.strands.StrandLengths();
+    double mean = 0, var = 0;
+    for (double l : lengths) mean += l / lengths.size();
+    for (double l : lengths) var += (l - mean) * (l - mean) / lengths.size();
+    EXPECT_NEAR(mean, o.length_m, 0.05 * o.length_m) << preset;
+    EXPECT_NEAR(std::sqrt(var), o.length_sigma_m, 0.3 * o.length_sigma_m) << preset;
+  }
+}
+
+TEST(Wig, StraightHairHangsDown) {
+  const Wig& wig = DefaultWig();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    const size_t half = s.size() / 2;
+    mean += (s.back() - s[half]).cast<double>().normalized();
+  }
+  mean /= wig.strands.NumStrands();
+  EXPECT_GT(mean.normalized().dot(-Eigen::Vector3d::UnitY()), 0.95) << mean.transpose();
+  EXPECT_GT(mean.norm(), 0.85);  // and they agree with one another
+}
+
+TEST(Wig, CurlyStrandsHaveTheHelixRadius) {
+  WigOptions o = WigPreset("curly");
+  o.num_strands = 300;
+  o.clump_strength = 0;
+  o.direction_noise_deg = 0;
+  o.curl_radius_sigma = 0;
+  const Wig wig = GenerateWig(o, TestHead(), 9, ".");
+  // The axis is the moving average of the points over one turn (for a
+  // circular helix that average is exactly the axis point).
+  const double turn_arc =
+      std::hypot(o.curl_period_m, 2 * std::numbers::pi * o.curl_radius_m);
+  double sum = 0;
+  int64_t count = 0;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    const double step = wig.strands.StrandLengths()[i] / (s.size() - 1);
+    const int half = static_cast<int>(std::lround(turn_arc / step / 2));
+    const int start = static_cast<int>((o.style_ramp_m + 0.02) / step) + half;
+    for (int k = start; k + half < static_cast<int>(s.size()); ++k) {
+      Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+      for (int j = k - half; j < k + half; ++j) axis += s[j].cast<double>();
+      axis /= 2 * half;
+      sum += (s[k].cast<double>() - axis).norm();
+      ++count;
+    }
+  }
+  ASSERT_GT(count, 1000);
+  EXPECT_NEAR(sum / count, o.curl_radius_m, 0.2 * o.curl_radius_m);
+}
+
+TEST(Wig, DensityDisabledAndOptions) {
+  WigOptions o;
+  o.density_per_cm2 = 5;
+  const Wig wig = GenerateWig(o, TestHead(), 1, ".");
+  EXPECT_EQ(wig.strands.NumStrands(), std::llround(5 * TestHead().ScalpArea() * 1e4));
+  o = WigOptions{};
+  o.enabled = false;
+  EXPECT_EQ(GenerateWig(o, TestHead(), 1, ".").strands.NumStrands(), 0);
+  for (const auto& name : WigPresetNames()) EXPECT_NO_THROW(CheckOptions(WigPreset(name)));
+  EXPECT_THROW(WigPreset("mohawk"), Error);
+  o = WigOptions{};
+  o.segment_length_m = 0;
+  EXPECT_THROW(CheckOptions(o), Error);
+  o = WigOptions{};
+  o.clump_strength = 1.5;
+  EXPECT_THROW(CheckOptions(o), Error);
+  o = WigOptions{};
+  EXPECT_THROW(OptionsFromJson(Json::parse(R"({"lenght_m": 0.2})"), &o, "scene.json"), Error);
+  OptionsFromJson(Json::parse(R"({"length_m": 0.2, "curl_radius_m": 0.01})"), &o, "scene.json");
+  EXPECT_EQ(o.length_m, 0.2);
+  o = WigOptions{};
+  o.strand_file = "missing.tfx";
+  try {
+    GenerateWig(o, TestHead(), 1, "/nonexistent_dir");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.tfx"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Wig, ClusterRootsIsKMeans) {
+  // Two well-separated blobs of 50 roots and wisp_size 50: two clusters, one per blob.
+  std::vector<Eigen::Vector3f> roots;
+  Rng rng(1);
+  for (int b = 0; b < 2; ++b)
+    for (int i = 0; i < 50; ++i)
+      roots.emplace_back(b * 0.1f + 0.005f * static_cast<float>(rng.Normal()),
+                         0.005f * static_cast<float>(rng.Normal()), 0.0f);
+  const std::vector<int32_t> id = ClusterRoots(roots, 50, 10, 3);
+  for (int i = 1; i < 50; ++i) EXPECT_EQ(id[i], id[0]);
+  for (int i = 51; i < 100; ++i) EXPECT_EQ(id[i], id[50]);
+  EXPECT_NE(id[0], id[50]);
+}
+
+}  // namespace
+}  // namespace hairlab
