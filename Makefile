@@ -5,6 +5,7 @@
 #   make asan   the suite under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)
 BUILD ?= build
 JOBS ?= $(shell nproc)
+export CCACHE_BASEDIR := $(CURDIR)
 GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 
 .PHONY: all setup build test demo asan bench clean

@@ -6,12 +6,18 @@ set(HAIRLAB_WARNINGS -Wall -Wextra -Wpedantic -Wno-sign-compare -Wno-missing-fie
 function(hairlab_apply_common target)
   target_compile_options(${target} PRIVATE ${HAIRLAB_WARNINGS})
   target_include_directories(${target} PUBLIC "${PROJECT_SOURCE_DIR}")
-  target_compile_definitions(${target} PRIVATE
-    HAIRLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(HAIRLAB_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     target_link_options(${target} PUBLIC -fsanitize=address,undefined)
   endif()
+endfunction()
+
+# Tests and benchmarks find bundled files (scenes/) and ../shared/data through
+# HAIRLAB_SOURCE_DIR. Libraries and the executable never see it: they take
+# paths from the command line, and an absolute path in every compile command
+# would defeat ccache across clones.
+function(hairlab_define_source_dir target)
+  target_compile_definitions(${target} PRIVATE HAIRLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endfunction()
 
 # hairlab_add_library(NAME hairlab_core SOURCES a.cc b.cc LIBS PUBLIC_DEPS...)
@@ -34,6 +40,7 @@ function(hairlab_add_tests)
   add_executable(${exe} ${ARG_SOURCES})
   hairlab_apply_common(${exe})
   target_link_libraries(${exe} PRIVATE ${ARG_LIBS} hairlab_testing GTest::gtest GTest::gtest_main)
+  hairlab_define_source_dir(${exe})
   set(labels ${ARG_MODULE} ${ARG_LABELS})
   gtest_discover_tests(${exe}
     TEST_PREFIX "${ARG_MODULE}/"
@@ -52,5 +59,6 @@ function(hairlab_add_bench)
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   hairlab_apply_common(${ARG_NAME})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} benchmark::benchmark benchmark::benchmark_main)
+  hairlab_define_source_dir(${ARG_NAME})
   set_target_properties(${ARG_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bench")
 endfunction()

@@ -778,6 +778,7 @@ HairModel ReadPly(const Bytes& b) {
   HairModel h;
   const int64_t nv = t.vertex->count;
   h.points.resize(static_cast<size_t>(nv));
+  AdviseHugePages(h.points.data(), h.points.size() * sizeof(Eigen::Vector3f));
   if (t.r >= 0) h.colors.resize(static_cast<size_t>(nv));
   if (t.radius >= 0) h.radius.resize(static_cast<size_t>(nv));
   std::vector<int64_t> counts(static_cast<size_t>(t.strand->count));

@@ -28,6 +28,14 @@ struct Rigid3 {
   Eigen::Vector3f operator*(const Eigen::Vector3f& p) const {
     return (rotation * p.cast<double>() + translation).cast<float>();
   }
+  // Any other 3-vector expression (e.g. `t * v.cast<double>()`, `t * (ray * z)`),
+  // which would otherwise be ambiguous between the two overloads above.
+  template <class Derived>
+  Eigen::Matrix<typename Derived::Scalar, 3, 1> operator*(const Eigen::MatrixBase<Derived>& p) const {
+    using S = typename Derived::Scalar;
+    const Eigen::Vector3d pd = p.template cast<double>();
+    return (rotation * pd + translation).template cast<S>();
+  }
   Rigid3 operator*(const Rigid3& b) const {
     return {rotation * b.rotation, rotation * b.translation + translation};
   }

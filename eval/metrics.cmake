@@ -10,4 +10,5 @@ list(APPEND EVAL_SOURCES
 list(APPEND EVAL_TESTS
   ${CMAKE_CURRENT_LIST_DIR}/strand_metrics_test.cc
   ${CMAKE_CURRENT_LIST_DIR}/metrics2d_test.cc
-  ${CMAKE_CURRENT_LIST_DIR}/null_model_test.cc)
+  ${CMAKE_CURRENT_LIST_DIR}/null_model_test.cc
+  ${CMAKE_CURRENT_LIST_DIR}/evaluate_test.cc)

@@ -93,13 +93,10 @@ PreparedView Prepare(const NullModelView& view, int median_px) {
   return p;
 }
 
-// Snaps a world point onto the view's filtered hair surface: false when it
-// leaves the image or the hair.
-bool Snap(const PreparedView& v, const Eigen::Vector3d& world, Eigen::Vector3d* snapped) {
+// The point of the filtered hair surface at a continuous depth pixel: false
+// when it is off the image or off the hair.
+bool SurfaceAt(const PreparedView& v, const Eigen::Vector2d& px, Eigen::Vector3d* world) {
   const CameraModel& dc = v.sensor->depth_camera;
-  const Eigen::Vector3d q = v.depth_from_world * world;
-  if (q.z() <= 0) return false;
-  const Eigen::Vector2d px = dc.Project(q);
   if (!dc.Contains(px)) return false;
   const int nx = static_cast<int>(std::lround(px.x())), ny = static_cast<int>(std::lround(px.y()));
   if (v.hair_z.at<float>(ny, nx) <= 0) return false;  // left the hair mask
@@ -123,8 +120,15 @@ bool Snap(const PreparedView& v, const Eigen::Vector3d& world, Eigen::Vector3d* 
     }
   }
   if (wsum <= 1e-9 || rsum <= 1e-9) return false;
-  *snapped = v.sensor->world_from_depth * Eigen::Vector3d(ray / rsum * (zsum / wsum));
+  *world = v.sensor->world_from_depth * Eigen::Vector3d(ray / rsum * (zsum / wsum));
   return true;
+}
+
+// Snaps a world point onto the view's filtered hair surface along its depth ray.
+bool Snap(const PreparedView& v, const Eigen::Vector3d& world, Eigen::Vector3d* snapped) {
+  const Eigen::Vector3d q = v.depth_from_world * world;
+  if (q.z() <= 0) return false;
+  return SurfaceAt(v, v.sensor->depth_camera.Project(q), snapped);
 }
 
 }  // namespace
@@ -162,10 +166,14 @@ HairModel BuildNullModel(const std::vector<NullModelView>& views, std::span<cons
                             first_pixel.begin() - 1;
           const PreparedView& v = prepared[vi];
           const int pixel = v.hair_pixels[pick - first_pixel[vi]];
-          const double z = v.hair_z.at<float>(pixel / v.sensor->depth_camera.width,
-                                              pixel % v.sensor->depth_camera.width);
-          Eigen::Vector3d p =
-              v.sensor->world_from_depth * Eigen::Vector3d(v.rays[pixel].cast<double>() * z);
+          const int width = v.sensor->depth_camera.width;
+          // Anywhere in the pixel's footprint, not only at its centre (a
+          // Kinect depth pixel is ~3 mm wide at 1 m: centres alone would lay
+          // the baseline on a grid).
+          const Eigen::Vector2d px(pixel % width + rng.Uniform(-0.5, 0.5),
+                                   pixel / width + rng.Uniform(-0.5, 0.5));
+          Eigen::Vector3d p;
+          if (!SurfaceAt(v, px, &p)) continue;
           walk.clear();
           walk.push_back(p.cast<float>());
           double length = 0;

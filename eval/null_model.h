@@ -16,7 +16,8 @@
 //     zig-zag in depth and lose its tangents, weakening the baseline unfairly).
 //  2. Strand i (of as many as asked, each with its asked length) draws from
 //     Rng(seed, {i}): a seed pixel uniformly among all sensors' hair depth
-//     pixels; its root is that pixel's point in the world frame.
+//     pixels and a point uniformly in its footprint; its root is the filtered
+//     surface's point there, in the world frame.
 //  3. The strand walks along `gravity` (-y, the simulator's down) in steps of
 //     `step_mm`; after each step the point is re-projected into the seed's
 //     depth camera (continuous pixel coordinates) and snapped onto the

@@ -41,7 +41,7 @@ TEST(NullModel, VerticalStrandsOfTheAskedLengthsOnTheDepthSurfaceInsideTheMask) 
   NullModelSummary summary;
   const HairModel hair = BuildNullModel(views, lengths, {}, &summary);
   EXPECT_EQ(summary.strands_asked, 40);
-  EXPECT_GT(summary.hair_pixels, 500);
+  EXPECT_NEAR(summary.hair_pixels, 12 * 14, 30);  // 120 x 140 mm at 10 mm a depth pixel
   // 30 mm strands in a 140 mm tall mask: nearly all reach their length.
   EXPECT_GE(hair.NumStrands(), 36);
   int full = 0;

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "eval/report.h"
 #include "eval/sweep.h"
 #include "experiments/command.h"
 
@@ -86,6 +87,10 @@ void RunSweepCommand(const SweepArgs& args) {
   ProcessPointRunner runner;
   const SweepSummary summary = RunSweep(study, options, &runner);
   std::printf("%s\nrows: %s\n", summary.BriefReport().c_str(), RowsPath(options).c_str());
+  if (options.shard_count == 1) {
+    WriteSweepReport(options.out_dir, options.out_dir / "report.html");
+    std::printf("report: %s\n", (options.out_dir / "report.html").c_str());
+  }
   if (summary.failed > 0) LogWarning(summary.failed, " points failed; their errors are in the rows");
 }
 
@@ -114,6 +119,7 @@ void SetupSweep(CLI::App* app) {
   merge->add_option("--out", *merge_out, "the sweep folder")->required()->check(CLI::ExistingDirectory);
   merge->callback([merge_out] {
     const int64_t rows = MergeSweep(*merge_out);
+    WriteSweepReport(*merge_out, fs::path(*merge_out) / "report.html");
     std::printf("merged %lld rows into %s\n", static_cast<long long>(rows),
                 (fs::path(*merge_out) / "rows.jsonl").c_str());
   });

@@ -35,8 +35,8 @@ struct ChildOptions {
   double spread_m = 0.004;
   double clumping = 0.4;
   double noise_m = 0.0003;
-  double volume_tolerance_m = 0.008;
-  double voxel_m = 0.004;  // hair volume / color grid cell
+  double volume_tolerance_m = 0.005;
+  double voxel_m = 0.005;  // hair volume / color grid cell (= the tolerance: 27 cells a test)
   uint64_t seed = 1;
 
   template <class V>

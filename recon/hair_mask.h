@@ -13,9 +13,10 @@
 //    subject is the nearest large depth layer (a band of `subject_depth_m`
 //    behind a low percentile of the valid depths), so a room behind the
 //    subject is never foreground. (b) inside the foreground, hair is told from
-//    skin and clothes by oriented texture (a quadrature Gabor energy at the
-//    hair's wavelength, relative to the local contrast) and darkness/saturation
-//    cues, which seed (c) a GrabCut at reduced resolution (full-size GrabCut
+//    skin and clothes by oriented texture (structure-tensor coherent energy at
+//    the hair's scale relative to the local brightness, thresholded relative
+//    to the foreground's 90th percentile), which seeds (c) a GrabCut (color
+//    GMMs; outside the foreground is sure background) at reduced resolution (full-size GrabCut
 //    costs ~10 s per 1080p view); the result is upsampled, restricted to the
 //    depth foreground, cleaned by morphology and small-component removal.
 #pragma once
@@ -52,10 +53,12 @@ struct MaskOptions {
   int splat_radius_px = 2;
   // Closing radius that fills holes hair leaves in depth (dropout on dark fibres).
   int foreground_close_px = 15;
-  // Texture cue: wavelength of the Gabor energy (px, the hair's ridge spacing
-  // order) and the energy/contrast ratio above which a pixel looks like hair.
+  // Texture cue: coherent gradient energy over a window of two of these
+  // wavelengths (px, the hair's ridge spacing order), relative to the local
+  // brightness; a pixel looks like hair above this share of the foreground's
+  // 90th percentile of it.
   double texture_wavelength_px = 6.0;
-  double texture_threshold = 0.35;
+  double texture_threshold = 0.3;
   // GrabCut at this scale of the color image (1 = full size); 0 disables GrabCut.
   double grabcut_scale = 0.25;
   int grabcut_iterations = 3;
@@ -75,7 +78,7 @@ struct MaskOptions {
     v("splat_radius_px", splat_radius_px, "radius of a depth pixel splatted into color, px");
     v("foreground_close_px", foreground_close_px, "closing radius filling depth holes, px");
     v("texture_wavelength_px", texture_wavelength_px, "wavelength of the hair texture cue, px");
-    v("texture_threshold", texture_threshold, "oriented energy / contrast that looks like hair");
+    v("texture_threshold", texture_threshold, "texture above this share of its 90th percentile looks like hair");
     v("grabcut_scale", grabcut_scale, "GrabCut image scale (0: no GrabCut)");
     v("grabcut_iterations", grabcut_iterations, "GrabCut iterations");
     v("min_component_share", min_component_share, "drop components smaller than this share of the largest");

@@ -31,9 +31,9 @@ TEST(Lift, LineOnAPlaneLandsOnIt) {
   const Sensor s = TestSensor();
   SensorFrames f;
   f.depth_mm = cv::Mat(424, 512, CV_16UC1, cv::Scalar(1100));
-  // A hole in the middle of the line's path (dropout on dark hair).
-  f.depth_mm(cv::Rect(250, 195, 3, 3)).setTo(0);
-  const SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  // A hole in the mapping on the line's path (dropout on dark hair).
+  cloud.color_depth(cv::Rect(947, 547, 6, 6)).setTo(0.0f);
   LiftOptions o;
   o.orient_roots_up = false;
   LiftSummary sum;

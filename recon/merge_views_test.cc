@@ -33,17 +33,15 @@ TEST(MergeViews, CrossingStrandsAreNotMerged) {
 }
 
 TEST(MergeViews, AnExtensionBeyondTheOverlapIsKept) {
-  // View 1 sees the strand's upper half, view 2 all of it and more below.
-  Strands3D in{Line({0, 0, 0}, {0, -1, 0}, 40, 0), Line({0, 0, 0}, {0, -1, 0}, 20, 1),
-               Line({0, -0.06f, 0}, {0, -1, 0}, 30, 1)};
-  in[2].points.insert(in[2].points.begin(), in[0].points.begin() + 20, in[0].points.end());
+  // View 0 sees the upper 40 points, view 1 the lower half of those and 20 more.
+  Strands3D in{Line({0, 0, 0}, {0, -1, 0}, 40, 0), Line({0, -0.04f, 0}, {0, -1, 0}, 40, 1)};
   MergeSummary sum;
   const Strands3D out = MergeViews(in, MergeOptions(), &sum);
-  // The 50-point strand is taken first; the others are covered by it.
-  size_t total = 0;
-  for (const auto& s : out) total += s.points.size();
-  EXPECT_EQ(out.size(), 1u);
-  EXPECT_EQ(total, 50u);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].points.size(), 40u);
+  EXPECT_EQ(out[1].points.size(), 20u);  // only the uncovered extension
+  EXPECT_NEAR(out[1].points.front().y(), -0.08f, 1e-6);
+  EXPECT_EQ(sum.split_pieces, 1);
 }
 
 }  // namespace

@@ -13,3 +13,8 @@ list(APPEND RECON_TESTS
   ${CMAKE_CURRENT_SOURCE_DIR}/trace_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/segments_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/grow2d_test.cc)
+list(APPEND RECON_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/hair_mask.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline2d.cc)
+list(APPEND RECON_TESTS
+  ${CMAKE_CURRENT_SOURCE_DIR}/hair_mask_test.cc)

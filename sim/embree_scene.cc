@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/parallel.h"
 #include "core/rng.h"
 
 namespace hairlab {
@@ -80,11 +81,12 @@ CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camer
   tw_ = camera.width + 2;
   th_ = camera.height + 2;
   table_.resize(static_cast<size_t>(tw_) * th_);
-  for (int y = 0; y < th_; ++y)
+  ParallelFor(0, th_, [&](int64_t y) {
     for (int x = 0; x < tw_; ++x) {
-      const Eigen::Vector3d r = camera.PixelToRay(Eigen::Vector2d(x - 1, y - 1));
+      const Eigen::Vector3d r = camera.PixelToRay(Eigen::Vector2d(x - 1, static_cast<double>(y) - 1));
       table_[static_cast<size_t>(y) * tw_ + x] = Eigen::Vector2f(r.x() / r.z(), r.y() / r.z());
     }
+  });
 }
 
 Eigen::Vector3f CameraRays::CameraRay(float x, float y) const {
@@ -364,6 +366,36 @@ void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Ve
     FillHit(rh.hit.geomID[i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i],
             Eigen::Vector3f(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]), rh.ray.tfar[i],
             org[i], dir[i], &hits[i]);
+}
+
+int EmbreeScene::TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) int valid[16];
+  for (int i = 0; i < 16; ++i) {
+    const int j = i < n ? i : 0;
+    valid[i] = i < n ? -1 : 0;
+    rh.ray.org_x[i] = org[j].x();
+    rh.ray.org_y[i] = org[j].y();
+    rh.ray.org_z[i] = org[j].z();
+    rh.ray.dir_x[i] = dir[j].x();
+    rh.ray.dir_y[i] = dir[j].y();
+    rh.ray.dir_z[i] = dir[j].z();
+    rh.ray.tnear[i] = 0;
+    rh.ray.tfar[i] = 1e30f;
+    rh.ray.time[i] = 0;
+    rh.ray.mask[i] = ~0u;
+    rh.ray.id[i] = i;
+    rh.ray.flags[i] = 0;
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  rtcIntersect16(valid, impl_->scene, &context, &rh);
+  int hits = 0;
+  for (int i = 0; i < n; ++i) hits += rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+  return hits;
 }
 
 bool EmbreeScene::Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear,

@@ -80,6 +80,10 @@ class EmbreeScene {
   void Occluded16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
                   const float* tfar, bool* occluded) const;
 
+  // Closest-hit traversal only (no hit record): the raw Embree throughput the
+  // benchmark compares the renders with. Returns how many of the n rays hit.
+  int TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir) const;
+
   HitMaterial Material(const Hit& hit) const;
   // Per true strand, the albedo multiplier (strand texture): 1 +- variation.
   float StrandAlbedoScale(int32_t strand) const;

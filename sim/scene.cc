@@ -1,5 +1,6 @@
 #include "sim/scene.h"
 
+#include <cctype>
 #include <cmath>
 #include <set>
 

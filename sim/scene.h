@@ -302,10 +302,11 @@ struct BoardPose {
 };
 
 // A checkerboard of (inner_cols + 1) x (inner_rows + 1) squares; each pose makes
-// one capture (DIR/00, DIR/01, ...). Board frame: x along the inner_cols corners,
-// y along the inner_rows corners (down the board), z out of the printed side;
-// the first inner corner is at (-inner_cols/2, -inner_rows/2) * square_m... see
-// BoardCorners().
+// one capture (DIR/00, DIR/01, ...). Board frame: origin at the board's centre,
+// x along a row of inner_cols corners, y down the board along inner_rows
+// corners, z out of the printed side; BoardCorners() lists the inner corners
+// row by row from the one at the most negative x and y. The square at that
+// corner's upper left is black (OpenCV's pattern).
 struct BoardOptions {
   bool enabled = false;
   int inner_cols = 5;

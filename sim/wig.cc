@@ -483,7 +483,7 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
     // 4. Clumping toward the centre strand at the same arc length.
     if (centre[w] != i && o.clump_strength > 0) {
       const auto& c = centre_axis[w];
-      const float len = step * (axis.size() - 1);
+      const float len = d.length;
       for (size_t k = 1; k < axis.size(); ++k) {
         const float s = step * k;
         const float pull = static_cast<float>(
@@ -526,8 +526,28 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
         if (head.SignedDistance(pts[k]) < clearance) pts[k] = head.PushOut(pts[k], clearance);
       }
     }
-    // 6. Equal segments over exactly the strand's length.
-    ResampleEqual(pts, d.length, o.segment_length_m, &out[i]);
+    // 6. Equal segments over exactly the strand's length, then follow-the-leader
+    // so that a kink (where a pushed point doubled back) keeps its segment length.
+    std::vector<Eigen::Vector3f>& r = out[i];
+    ResampleEqual(pts, d.length, o.segment_length_m, &r);
+    if (r.size() >= 2) {
+      float arc = 0;
+      for (size_t k = 1; k < r.size(); ++k) arc += (r[k] - r[k - 1]).norm();
+      const float spacing = std::min(d.length, arc) / (r.size() - 1);
+      for (size_t k = 1; k < r.size(); ++k) {
+        Eigen::Vector3f dir = r[k] - r[k - 1];
+        const float len = dir.norm();
+        if (len < 1e-9f) continue;
+        Eigen::Vector3f q = r[k - 1] + (spacing / len) * dir;
+        const float clearance = grower.Clearance(spacing * k, volume);
+        if (head.SignedDistance(q) < kRootOffset) {
+          const Eigen::Vector3f pushed = head.PushOut(q, clearance);
+          q = r[k - 1] + spacing * (pushed - r[k - 1]).normalized();
+          if (head.SignedDistance(q) < 0) q = pushed;
+        }
+        r[k] = q;
+      }
+    }
   }, 16);
 
   int64_t total = 0;

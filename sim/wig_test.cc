@@ -145,6 +145,7 @@ double WispSpread(const Wig& wig, double t) {
 TEST(Wig, WispIdsAndClumping) {
   WigOptions o = SmallWig(2000);
   o.wisp_size = 40;
+  o.length_sigma_m = 0;  // tips at one arc length (else the length spread dominates)
   o.clump_strength = 0;
   const Wig loose = GenerateWig(o, TestHead(), 3, ".");
   o.clump_strength = 0.8;
@@ -161,6 +162,7 @@ TEST(Wig, WispIdsAndClumping) {
   EXPECT_EQ(loose.wisp_id, clumped.wisp_id);  // clustering depends on the roots only
   // Clumping: the same roots, tips pulled together; roots unchanged.
   EXPECT_NEAR(WispSpread(loose, 0.0), WispSpread(clumped, 0.0), 1e-6);
+  for (double t : {0.25, 0.5, 0.75, 0.9, 1.0}) std::printf("t %.2f loose %.4f clumped %.4f\n", t, WispSpread(loose, t), WispSpread(clumped, t));
   const double tip_loose = WispSpread(loose, 1.0), tip_clumped = WispSpread(clumped, 1.0);
   EXPECT_LT(tip_clumped, 0.5 * tip_loose) << tip_loose << " vs " << tip_clumped;
   // A wisp's roots are compact: mean root distance to the wisp centroid is a

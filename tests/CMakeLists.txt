@@ -4,6 +4,7 @@
 add_library(hairlab_testing STATIC testing.cc)
 hairlab_apply_common(hairlab_testing)
 target_link_libraries(hairlab_testing PUBLIC hairlab_core GTest::gtest)
+hairlab_define_source_dir(hairlab_testing)
 
 file(GLOB HAIRLAB_E2E_TESTS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc")
 if(HAIRLAB_E2E_TESTS)

@@ -1,0 +1,265 @@
+#include "recon/hair_mask.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "core/parallel.h"
+
+namespace hairlab {
+namespace {
+
+cv::Mat Disc(int r) {
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1});
+}
+
+// Keeps components at least `share` of the largest one's area.
+cv::Mat KeepLargeComponents(const cv::Mat& bin, double share) {
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
+  int largest = 0;
+  for (int i = 1; i < n; ++i) largest = std::max(largest, stats.at<int>(i, cv::CC_STAT_AREA));
+  std::vector<uchar> keep(n, 0);
+  for (int i = 1; i < n; ++i)
+    keep[i] = stats.at<int>(i, cv::CC_STAT_AREA) >= share * largest && largest > 0;
+  cv::Mat out = cv::Mat::zeros(bin.size(), CV_8U);
+  for (int y = 0; y < bin.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* o = out.ptr<uchar>(y);
+    for (int x = 0; x < bin.cols; ++x) o[x] = keep[l[x]] ? 255 : 0;
+  }
+  return out;
+}
+
+// Fills holes: background regions not connected to the image border.
+cv::Mat FillHoles(const cv::Mat& bin) {
+  cv::Mat inv = bin == 0;
+  cv::Mat padded;
+  cv::copyMakeBorder(inv, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 255);
+  cv::floodFill(padded, cv::Point(0, 0), 0);
+  return bin | padded(cv::Rect(1, 1, bin.cols, bin.rows));
+}
+
+}  // namespace
+
+void MaskOptions::Check() const {
+  CheckRange("min_depth_m", min_depth_m, 0.0, 20.0);
+  CheckRange("max_depth_m", max_depth_m, min_depth_m, 50.0);
+  CheckRange("near_percentile", near_percentile, 0.0, 50.0);
+  CheckRange("subject_depth_m", subject_depth_m, 0.01, 10.0);
+  CheckRange("splat_radius_px", splat_radius_px, 0, 20);
+  CheckRange("foreground_close_px", foreground_close_px, 0, 200);
+  CheckRange("texture_wavelength_px", texture_wavelength_px, 2.0, 50.0);
+  CheckRange("texture_threshold", texture_threshold, 0.0, 10.0);
+  CheckRange("grabcut_scale", grabcut_scale, 0.0, 1.0);
+  CheckRange("grabcut_iterations", grabcut_iterations, 1, 20);
+  CheckRange("min_component_share", min_component_share, 0.0, 1.0);
+  CheckRange("clean_radius_px", clean_radius_px, 0, 50);
+}
+
+cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
+                               const MaskOptions& o, cv::Mat* color_depth) {
+  const CameraModel& dc = sensor.depth_camera;
+  const CameraModel& cc = sensor.color_camera;
+  HAIRLAB_CHECK(depth_mm.type() == CV_16UC1 && depth_mm.cols == dc.width && depth_mm.rows == dc.height,
+                "mask: sensor '", sensor.name, "': depth must be CV_16UC1 ", dc.width, "x", dc.height);
+  // Corrected depths (metres) of valid pixels in range.
+  cv::Mat z(depth_mm.size(), CV_32F, cv::Scalar(0.f));
+  std::vector<float> valid;
+  for (int y = 0; y < depth_mm.rows; ++y)
+    for (int x = 0; x < depth_mm.cols; ++x) {
+      const uint16_t d = depth_mm.at<uint16_t>(y, x);
+      if (d == 0) continue;
+      const float m = static_cast<float>((d + sensor.depth_offset_mm) * 1e-3);
+      if (m < o.min_depth_m || m > o.max_depth_m) continue;
+      z.at<float>(y, x) = m;
+      valid.push_back(m);
+    }
+  cv::Mat fg_color = cv::Mat::zeros(cc.height, cc.width, CV_8U);
+  if (color_depth) *color_depth = cv::Mat::zeros(cc.height, cc.width, CV_32F);
+  if (valid.empty()) return fg_color;
+  const size_t k = std::min(valid.size() - 1,
+                            static_cast<size_t>(o.near_percentile / 100.0 * valid.size()));
+  std::nth_element(valid.begin(), valid.begin() + k, valid.end());
+  const float near = valid[k], far = static_cast<float>(near + o.subject_depth_m);
+  // The subject's layer in the depth image, its large components, and the
+  // invalid pixels it encloses or nearly encloses (dark hair drops out: the
+  // Kinect v2 reports 0 on low amplitude), which take the layer's median depth.
+  cv::Mat layer = (z >= near) & (z <= far);
+  layer = KeepLargeComponents(layer, o.min_component_share);
+  std::vector<float> lz;
+  for (int y = 0; y < z.rows; ++y)
+    for (int x = 0; x < z.cols; ++x)
+      if (layer.at<uchar>(y, x)) lz.push_back(z.at<float>(y, x));
+  if (lz.empty()) return fg_color;
+  std::nth_element(lz.begin(), lz.begin() + lz.size() / 2, lz.end());
+  const float median = lz[lz.size() / 2];
+  const int close_depth_px = std::max(1, static_cast<int>(std::round(o.foreground_close_px / 3.0)));
+  cv::Mat closed;
+  cv::morphologyEx(layer, closed, cv::MORPH_CLOSE, Disc(close_depth_px));
+  closed = FillHoles(closed);
+  cv::Mat invalid = depth_mm == 0;
+  cv::Mat holes = closed & invalid & ~layer;
+
+  const auto rays = dc.PixelRays();
+  cv::Mat zbuf(cc.height, cc.width, CV_32F, cv::Scalar(0.f));
+  const int r = o.splat_radius_px;
+  for (int y = 0; y < z.rows; ++y) {
+    for (int x = 0; x < z.cols; ++x) {
+      float m;
+      if (layer.at<uchar>(y, x)) {
+        m = z.at<float>(y, x);
+      } else if (holes.at<uchar>(y, x)) {
+        m = median;
+      } else {
+        continue;
+      }
+      const Eigen::Vector3f& ray = rays[static_cast<size_t>(y) * dc.width + x];
+      const Eigen::Vector3d p = sensor.color_from_depth * Eigen::Vector3d(ray.cast<double>() * m);
+      if (p.z() <= 0) continue;
+      const Eigen::Vector2d q = cc.Project(p);
+      const int cx = static_cast<int>(std::lround(q.x())), cy = static_cast<int>(std::lround(q.y()));
+      for (int dy = -r; dy <= r; ++dy)
+        for (int dx = -r; dx <= r; ++dx) {
+          const int u = cx + dx, v = cy + dy;
+          if (u < 0 || v < 0 || u >= cc.width || v >= cc.height) continue;
+          fg_color.at<uchar>(v, u) = 255;
+          float& zb = zbuf.at<float>(v, u);
+          const float pz = static_cast<float>(p.z());
+          if (zb == 0.f || pz < zb) zb = pz;
+        }
+    }
+  }
+  if (color_depth) *color_depth = zbuf;
+  return fg_color;
+}
+
+cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const MaskOptions& o,
+                        StageSummary* summary) {
+  o.Check();
+  StageSummary local;
+  StageSummary* sum = summary ? summary : &local;
+  sum->name = "mask";
+  sum->enabled = o.enabled;
+  StageTimer timer(sum);
+  const CameraModel& cc = sensor.color_camera;
+  HAIRLAB_CHECK(frames.color.type() == CV_8UC3 && frames.color.cols == cc.width &&
+                    frames.color.rows == cc.height,
+                "mask: sensor '", sensor.name, "': color must be CV_8UC3 ", cc.width, "x", cc.height);
+  auto finish = [&](cv::Mat m, int source) {
+    const double px = cv::countNonZero(m);
+    sum->Count("source", source);
+    sum->Count("pixels", px);
+    sum->Count("share", px / (static_cast<double>(m.cols) * m.rows));
+    return m;
+  };
+  if (!o.enabled) return finish(cv::Mat(cc.height, cc.width, CV_8U, cv::Scalar(255)), 0);
+  if (o.use_capture_mask && !frames.mask.empty()) {
+    HAIRLAB_CHECK(frames.mask.type() == CV_8UC1 && frames.mask.size() == frames.color.size(),
+                  "mask: sensor '", sensor.name, "': mask.png must be 8-bit, the color image's size");
+    return finish(frames.mask > 127, 1);
+  }
+
+  // (a) depth foreground in the color image.
+  const cv::Mat fg_full = DepthForegroundInColor(sensor, frames.depth_mm, o);
+  const double s = o.grabcut_scale > 0 ? o.grabcut_scale : 0.25;
+  cv::Mat fg;
+  cv::resize(fg_full, fg, cv::Size(), s, s, cv::INTER_AREA);
+  fg = fg > 64;
+  const int close_px = std::max(1, static_cast<int>(std::round(o.foreground_close_px * s)));
+  cv::morphologyEx(fg, fg, cv::MORPH_CLOSE, Disc(close_px));
+  fg = FillHoles(fg);
+  fg = KeepLargeComponents(fg, o.min_component_share);
+  if (cv::countNonZero(fg) == 0) return finish(cv::Mat::zeros(cc.height, cc.width, CV_8U), 2);
+
+  // (b) oriented texture at full resolution inside the foreground's box:
+  // coherent gradient energy (structure tensor l1 - l2 over a window of about
+  // two wavelengths) relative to the local brightness, so that dark and light
+  // hair score alike; averaged down to the working scale.
+  std::vector<cv::Point> pts;
+  cv::findNonZero(fg, pts);
+  cv::Rect box_s = cv::boundingRect(pts);
+  const int margin_s = std::max(2, close_px);
+  box_s.x -= margin_s;
+  box_s.y -= margin_s;
+  box_s.width += 2 * margin_s;
+  box_s.height += 2 * margin_s;
+  box_s &= cv::Rect(0, 0, fg.cols, fg.rows);
+  const int bx = static_cast<int>(std::floor(box_s.x / s)), by = static_cast<int>(std::floor(box_s.y / s));
+  const cv::Rect box = cv::Rect(bx, by, static_cast<int>(std::ceil(box_s.width / s)),
+                                static_cast<int>(std::ceil(box_s.height / s))) &
+                       cv::Rect(0, 0, cc.width, cc.height);
+  cv::Mat grey;
+  cv::cvtColor(frames.color(box), grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(grey, CV_32F, 1.0 / 255);
+  cv::Mat gx, gy;
+  cv::Sobel(grey, gx, CV_32F, 1, 0, 3, 0.125);
+  cv::Sobel(grey, gy, CV_32F, 0, 1, 3, 0.125);
+  const double win = 2 * o.texture_wavelength_px;
+  cv::Mat jxx, jyy, jxy, mean;
+  cv::GaussianBlur(gx.mul(gx), jxx, cv::Size(), win / 2);
+  cv::GaussianBlur(gy.mul(gy), jyy, cv::Size(), win / 2);
+  cv::GaussianBlur(gx.mul(gy), jxy, cv::Size(), win / 2);
+  cv::GaussianBlur(grey, mean, cv::Size(), win);
+  cv::Mat diff = jxx - jyy, coh;
+  cv::sqrt(diff.mul(diff) + 4 * jxy.mul(jxy), coh);  // l1 - l2
+  cv::sqrt(coh, coh);
+  cv::Mat texture = coh / (mean + 0.05);
+  cv::Mat texture_s;
+  cv::resize(texture, texture_s, box_s.size(), 0, 0, cv::INTER_AREA);
+  cv::Mat fg_box = fg(box_s);
+  // Relative to the foreground's 90th percentile: the hair is the most
+  // textured part of the subject whatever its colour and lighting.
+  std::vector<float> tv;
+  for (int y = 0; y < texture_s.rows; ++y)
+    for (int x = 0; x < texture_s.cols; ++x)
+      if (fg_box.at<uchar>(y, x)) tv.push_back(texture_s.at<float>(y, x));
+  float p90 = 0;
+  if (!tv.empty()) {
+    std::nth_element(tv.begin(), tv.begin() + tv.size() * 9 / 10, tv.end());
+    p90 = tv[tv.size() * 9 / 10];
+  }
+  const cv::Mat textured = (texture_s > o.texture_threshold * p90) & fg_box;
+
+  // (c) GrabCut at the working scale: outside the foreground is background,
+  // textured foreground probable hair, the rest probable background.
+  cv::Mat result_s;
+  if (o.grabcut_scale > 0 && cv::countNonZero(textured) > 50 &&
+      cv::countNonZero(fg_box & ~textured) > 50) {
+    cv::Mat small;
+    cv::resize(frames.color(box), small, box_s.size(), 0, 0, cv::INTER_AREA);
+    cv::Mat gc(box_s.size(), CV_8U, cv::Scalar(cv::GC_BGD));
+    gc.setTo(cv::GC_PR_BGD, fg_box);
+    gc.setTo(cv::GC_PR_FGD, textured);
+    cv::Mat bgd, fgd;
+    try {
+      cv::grabCut(small, gc, cv::Rect(), bgd, fgd, o.grabcut_iterations, cv::GC_INIT_WITH_MASK);
+      result_s = ((gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD)) & fg_box;
+    } catch (const cv::Exception& e) {
+      LogWarning("mask: GrabCut failed on sensor '", sensor.name, "' (", e.what(), "); using texture");
+      result_s = textured;
+    }
+  } else {
+    result_s = textured;
+  }
+  cv::morphologyEx(result_s, result_s, cv::MORPH_CLOSE, Disc(1));
+  result_s = FillHoles(KeepLargeComponents(result_s, o.min_component_share));
+
+  // Back to full size, then clean at full resolution.
+  cv::Mat up;
+  cv::resize(result_s, up, box.size(), 0, 0, cv::INTER_LINEAR);
+  cv::Mat mask = cv::Mat::zeros(cc.height, cc.width, CV_8U);
+  cv::Mat(up > 127).copyTo(mask(box));
+  if (o.clean_radius_px > 0) {
+    cv::morphologyEx(mask, mask, cv::MORPH_OPEN, Disc(o.clean_radius_px));
+    cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, Disc(o.clean_radius_px));
+  }
+  sum->Count("foreground_share", cv::countNonZero(fg) / (static_cast<double>(fg.cols) * fg.rows));
+  return finish(mask, 2);
+}
+
+}  // namespace hairlab

@@ -1,0 +1,148 @@
+#include "recon/pipeline2d.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/image_io.h"
+
+namespace hairlab {
+namespace {
+
+// A stable, distinct colour per id (BGR).
+cv::Scalar IdColor(int id) {
+  uint32_t h = static_cast<uint32_t>(id) * 2654435761u;
+  h ^= h >> 15;
+  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(h % 180, 200 + (h >> 8) % 56, 220 + (h >> 16) % 36));
+  cv::Mat bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  const cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
+  return {double(c[0]), double(c[1]), double(c[2])};
+}
+
+std::vector<cv::Point> ToCv(const std::vector<Eigen::Vector2f>& line) {
+  std::vector<cv::Point> out;
+  out.reserve(line.size());
+  for (const auto& p : line) out.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
+  return out;
+}
+
+}  // namespace
+
+double View2D::Seconds() const {
+  double s = 0;
+  for (const auto& st : stages) s += st.seconds;
+  return s;
+}
+
+View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Options2D& options) {
+  CheckOptions(options);
+  HAIRLAB_CHECK(!frames.color.empty(), "pipeline2d: sensor '", sensor.name, "' has no color image");
+  View2D view;
+  view.sensor = sensor.name;
+
+  StageSummary mask_sum;
+  view.mask = ComputeHairMask(sensor, frames, options.mask, &mask_sum);
+  view.stages.push_back(mask_sum);
+
+  const cv::Mat grey = GreyFloat(frames.color);
+  StageSummary orient_sum;
+  OrientationField field = ComputeOrientationField(grey, view.mask, options.orientation, &orient_sum);
+  view.stages.push_back(orient_sum);
+  view.orientation = field.orientation;
+  view.confidence = field.confidence;
+  view.response = field.response;
+
+  StageSummary enhance_sum;
+  EnhanceResult enh = EnhanceRidges(grey, view.mask, options.enhance, field.orientation, &enhance_sum);
+  view.stages.push_back(enhance_sum);
+  view.enhanced = enh.binary;
+
+  StageSummary trace_sum;
+  TraceResult traced = TraceRidges(enh.binary, view.mask, options.trace, &trace_sum);
+  view.stages.push_back(trace_sum);
+  view.skeleton = traced.skeleton;
+
+  StageSummary seg_sum;
+  std::vector<Segment2D> segments = MakeSegments(traced.polylines, view.mask, options.segments, &seg_sum);
+  view.stages.push_back(seg_sum);
+
+  StageSummary grow_sum;
+  std::vector<Strand2D> strands =
+      GrowAndConnect(&segments, view.mask, options.grow2d, options.segments, &grow_sum);
+  view.stages.push_back(grow_sum);
+
+  view.strands.sensor = sensor.name;
+  view.strands.image_width = frames.color.cols;
+  view.strands.image_height = frames.color.rows;
+  view.strands.segments = std::move(segments);
+  view.strands.strands = std::move(strands);
+  return view;
+}
+
+cv::Mat Figure2Response(const View2D& view) {
+  cv::Mat r = view.response.clone();
+  std::vector<float> v;
+  for (int y = 0; y < r.rows; y += 2)
+    for (int x = 0; x < r.cols; x += 2)
+      if (r.at<float>(y, x) > 0) v.push_back(r.at<float>(y, x));
+  float top = 1e-6f;
+  if (!v.empty()) {
+    std::nth_element(v.begin(), v.begin() + v.size() * 99 / 100, v.end());
+    top = std::max(top, v[v.size() * 99 / 100]);
+  }
+  cv::Mat out;
+  r.convertTo(out, CV_8U, 255.0 / top);
+  cv::cvtColor(out, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+cv::Mat Figure3Enhanced(const View2D& view) {
+  cv::Mat out;
+  cv::cvtColor(view.enhanced, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+cv::Mat Figure4Segments(const View2D& view) {
+  cv::Mat out(view.skeleton.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  out.setTo(cv::Scalar(90, 90, 90), view.skeleton);
+  for (const auto& s : view.strands.segments)
+    cv::polylines(out, ToCv(s.polyline), false, IdColor(s.id), 1, cv::LINE_8);
+  return out;
+}
+
+cv::Mat Figure5Strands(const View2D& view, const cv::Mat& color) {
+  cv::Mat out = color.empty() ? cv::Mat(view.mask.size(), CV_8UC3, cv::Scalar(0, 0, 0)) : color * 0.5;
+  for (const auto& s : view.strands.strands)
+    cv::polylines(out, ToCv(s.polyline), false, IdColor(s.id), 1, cv::LINE_AA);
+  for (const auto& s : view.strands.segments) {
+    for (int k = 0; k < kControlPointsPerSegment; ++k) {
+      const auto& p = s.control_points[k];
+      const cv::Scalar c = k == 0 ? cv::Scalar(0, 255, 0) : (k == 9 ? cv::Scalar(0, 0, 255) : cv::Scalar(255, 255, 255));
+      out.at<cv::Vec3b>(std::clamp(static_cast<int>(std::lround(p.y())), 0, out.rows - 1),
+                        std::clamp(static_cast<int>(std::lround(p.x())), 0, out.cols - 1)) =
+          cv::Vec3b(c[0], c[1], c[2]);
+    }
+  }
+  return out;
+}
+
+void WriteView2D(const View2D& view, const SensorFrames& frames, const std::filesystem::path& dir,
+                 bool figures) {
+  std::filesystem::create_directories(dir);
+  WriteExr(dir / "orientation.exr", view.orientation);
+  WriteExr(dir / "confidence.exr", view.confidence);
+  WritePng(dir / "mask.png", view.mask);
+  WriteStrands2D(dir / "strands2d.json", view.strands);
+  if (!figures) return;
+  const auto fig = dir / "figures";
+  std::filesystem::create_directories(fig);
+  WritePng(fig / "fig2_gabor_response.png", Figure2Response(view));
+  WritePng(fig / "fig3_enhanced.png", Figure3Enhanced(view));
+  WritePng(fig / "fig4_segments.png", Figure4Segments(view));
+  WritePng(fig / "fig5_strands.png", Figure5Strands(view, frames.color));
+}
+
+}  // namespace hairlab

@@ -1,0 +1,110 @@
+#include "sim/scene.h"
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "tests/testing.h"
+
+namespace hairlab {
+namespace {
+
+TEST(Scene, EveryBundledSceneLoads) {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(testing::SourceDir() / "scenes")) {
+    if (entry.path().extension() != ".json") continue;
+    SCOPED_TRACE(entry.path().string());
+    const Scene scene = LoadScene(entry.path());
+    EXPECT_EQ(scene.options.name, entry.path().stem().string());
+    EXPECT_EQ(scene.base_dir, std::filesystem::absolute(entry.path()).parent_path());
+    ++count;
+  }
+  EXPECT_GE(count, 8);
+}
+
+TEST(Scene, DefaultSceneMatchesTheIssue) {
+  const Scene scene = LoadScene(testing::SourceDir() / "scenes" / "default.json");
+  const SceneOptions& o = scene.options;
+  EXPECT_GE(o.wig.num_strands, 30000);
+  EXPECT_NEAR(o.wig.length_m, 0.30, 0.02);
+  EXPECT_NEAR(o.hair.fibre_radius_m, 40e-6, 1e-9);
+  EXPECT_GE(o.depth.sub_rays, 16);
+  EXPECT_GE(o.color.samples_per_pixel, 16);
+  ASSERT_EQ(o.rig.sensors.size(), 3u);
+  EXPECT_EQ(o.rig.reference, "back");
+  ASSERT_FALSE(o.room.walls.empty());
+  EXPECT_NEAR(o.room.walls[0].center_m[2], 1.0, 0.1);
+}
+
+TEST(Scene, UnknownKeyIsAnErrorListingValidKeys) {
+  testing::ScratchDir dir;
+  const auto path = dir / "typo.json";
+  std::ofstream(path) << R"({"name": "typo", "wig": {"num_strandz": 5}})";
+  try {
+    LoadScene(path);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("num_strandz"), std::string::npos) << m;
+    EXPECT_NE(m.find("num_strands"), std::string::npos) << m;
+    EXPECT_NE(m.find("typo.json"), std::string::npos) << m;
+  }
+  std::ofstream(path) << R"({"name": "bad", "depth": {"sub_rays": 0}})";
+  EXPECT_THROW(LoadScene(path), Error);
+  // --set overrides apply before the check.
+  std::ofstream(path) << R"({"name": "ok"})";
+  EXPECT_EQ(LoadScene(path, {"depth.sub_rays=4"}).options.depth.sub_rays, 4);
+}
+
+TEST(Scene, WrittenCalibrationDiffersFromTruthByTheConfiguredError) {
+  SceneOptions o;
+  o.calibration.rotation_error_deg = 1.0;
+  o.calibration.translation_error_mm = 10.0;
+  const std::vector<SimSensor> rig = BuildRig(o);
+  ASSERT_EQ(rig.size(), 3u);
+  for (const SimSensor& s : rig) {
+    SCOPED_TRACE(s.truth.name);
+    const double rot_deg = RotationDistance(s.truth.world_from_depth, s.written.world_from_depth) * 180 / M_PI;
+    const double trans_mm = TranslationDistance(s.truth.world_from_depth, s.written.world_from_depth) * 1e3;
+    if (s.truth.name == o.rig.reference) {
+      EXPECT_EQ(rot_deg, 0.0);
+      EXPECT_EQ(trans_mm, 0.0);
+    } else {
+      EXPECT_NEAR(rot_deg, 1.0, 1e-6);
+      EXPECT_NEAR(trans_mm, 10.0, 1e-6);
+    }
+    // The sensor reads ~20 mm too far; truth holds the correction, -true offset.
+    EXPECT_NEAR(s.true_offset_mm, 20.0, o.calibration.depth_offset_spread_mm + 1e-9);
+    EXPECT_DOUBLE_EQ(s.truth.depth_offset_mm, -s.true_offset_mm);
+    EXPECT_NEAR(s.written.depth_offset_mm, s.truth.depth_offset_mm, 5 * o.calibration.depth_offset_error_mm);
+    EXPECT_NE(s.written.depth_offset_mm, s.truth.depth_offset_mm);
+    // Sensors look at the head from about 0.8 m.
+    EXPECT_NEAR(s.truth.world_from_depth.translation.norm(), 0.8, 0.05);
+  }
+  // Same seed, same rig; another seed, another error.
+  const std::vector<SimSensor> again = BuildRig(o);
+  EXPECT_EQ(again[1].written.world_from_depth.translation, rig[1].written.world_from_depth.translation);
+  o.seed = 99;
+  const std::vector<SimSensor> other = BuildRig(o);
+  EXPECT_NE(other[1].written.world_from_depth.translation, rig[1].written.world_from_depth.translation);
+}
+
+TEST(Scene, BoardCornersAreOnTheBoardPlane) {
+  BoardOptions b;
+  const auto corners = BoardCorners(b);
+  ASSERT_EQ(corners.size(), 35u);
+  EXPECT_NEAR((corners[1] - corners[0]).norm(), 0.03, 1e-12);
+  BoardPose pose;
+  pose.center_m = {0.1, 0, 0};
+  pose.facing_m = {0.1, 0, -1};
+  const Rigid3 t = BoardPoseTransform(pose);
+  // The printed side (+z of the board) faces the facing point.
+  EXPECT_NEAR((t.rotation.col(2) - Eigen::Vector3d(0, 0, -1)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(t.rotation.determinant(), 1.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace hairlab
