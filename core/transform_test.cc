@@ -20,6 +20,11 @@ TEST(Transform, ComposeAndInverse) {
   EXPECT_LT(id.translation.norm(), 1e-12);
   const Eigen::Vector3f pf = p.cast<float>();
   EXPECT_LT(((a * pf).cast<double>() - a * p).norm(), 1e-5);
+  // Expressions (casts, products) are accepted and keep their scalar type.
+  const Eigen::Vector3d from_cast = a * pf.cast<double>();
+  EXPECT_LT((from_cast - a * pf.cast<double>().eval()).norm(), 1e-12);
+  const Eigen::Vector3f from_product = a * (pf * 2.0f);
+  EXPECT_LT((from_product.cast<double>() - a * Eigen::Vector3d(p * 2.0)).norm(), 1e-5);
   const Eigen::Matrix4d m = a.Matrix();
   EXPECT_LT(((m * p.homogeneous()).head<3>() - a * p).norm(), 1e-12);
 }

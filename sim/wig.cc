@@ -529,6 +529,7 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
     // 6. Equal segments over exactly the strand's length, then follow-the-leader
     // so that a kink (where a pushed point doubled back) keeps its segment length.
     std::vector<Eigen::Vector3f>& r = out[i];
+    if (std::getenv("WIGDBG") && i < 20) { float a = 0; for (size_t k = 1; k < pts.size(); ++k) a += (pts[k] - pts[k-1]).norm(); float b = 0; for (size_t k = 1; k < axis.size(); ++k) b += (axis[k] - axis[k-1]).norm(); std::fprintf(stderr, "strand %ld centre %ld len %.3f axis %.3f pts %.3f tipdist %.4f\n", (long)i, (long)centre[w], d.length, b, a, (axis.back() - centre_axis[w].back()).norm()); }
     ResampleEqual(pts, d.length, o.segment_length_m, &r);
     if (r.size() >= 2) {
       float arc = 0;
