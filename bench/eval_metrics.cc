@@ -17,12 +17,16 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
 #include "core/hair.h"
+#include "core/json_io.h"
 #include "core/rng.h"
+#include "eval/evaluate.h"
 #include "eval/perturb.h"
 #include "eval/strand_metrics.h"
 
@@ -72,6 +76,71 @@ void BM_StrandMetrics1M(benchmark::State& state) {
   state.counters["consistency"] = *m.strand_consistency;
 }
 BENCHMARK(BM_StrandMetrics1M)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The scale table of issue 4 "Also" (see the top of this file).
+void BM_PerturbedTruth(benchmark::State& state) {
+  const char* dir = std::getenv("HAIRLAB_EVAL_CAPTURE");
+  if (dir == nullptr || *dir == '\0') {
+    state.SkipWithError("set HAIRLAB_EVAL_CAPTURE to a synthetic capture folder");
+    return;
+  }
+  EvaluateOptions options;
+  const TruthCapture truth = LoadTruthCapture(dir, options);
+  const HairModel& t = truth.truth.strands;
+  struct Column {
+    const char* name;
+    Json strands;
+  };
+  std::vector<Column> columns;
+  for (auto _ : state) {
+    columns.clear();
+    Json e = Json::object();
+    EvaluateStrandSet(t, truth, options, &e);  // the truth itself, and the null model beside
+    columns.push_back({"truth", e["strands"]});
+    const Json null_model = e["null_model"];
+    options.null_model.enabled = false;
+    const std::pair<const char*, HairModel> perturbed[] = {
+        {"jitter_1mm", JitterStrands(t, 1.0, 10.0, 11)},
+        {"drop_5pct", DropStrands(t, 0.05, 12)},
+        {"cut_30mm", CutStrands(t, 30.0)},
+    };
+    for (const auto& [name, hair] : perturbed) {
+      Json p = Json::object();
+      EvaluateStrandSet(hair, truth, options, &p);
+      columns.push_back({name, p["strands"]});
+    }
+    columns.push_back({"null_model", null_model});
+  }
+  auto value = [](const Json& block, const std::string& a, const std::string& b) -> std::string {
+    const Json& v = b.empty() ? block[a] : block[a][b];
+    if (v.is_null()) return "null";
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), v.is_number_integer() ? "%.0f" : "%.3f", v.get<double>());
+    return buf;
+  };
+  std::printf("\n%-36s", "metric");
+  for (const auto& c : columns) std::printf(" %12s", c.name);
+  std::printf("\n");
+  std::vector<std::pair<std::string, std::string>> rows;
+  for (const char* m : {"precision", "recall", "recall_visible", "f1"})
+    for (const char* th : {"2mm_20deg", "3mm_30deg", "4mm_40deg", "4mm_90deg"}) rows.push_back({m, th});
+  rows.push_back({"mean_error_mm", "pred_to_true"});
+  rows.push_back({"mean_error_mm", "true_to_pred"});
+  rows.push_back({"median_error_mm", "pred_to_true"});
+  rows.push_back({"median_error_mm", "true_to_pred"});
+  rows.push_back({"strand_consistency", ""});
+  rows.push_back({"true_length_covered", ""});
+  rows.push_back({"counts", "pred_strands"});
+  rows.push_back({"counts", "pred_points"});
+  rows.push_back({"counts", "true_points"});
+  for (const auto& [a, b] : rows) {
+    std::printf("%-36s", (b.empty() ? a : a + "." + b).c_str());
+    for (const auto& c : columns) std::printf(" %12s", value(c.strands, a, b).c_str());
+    std::printf("\n");
+  }
+  std::fflush(stdout);
+}
+BENCHMARK(BM_PerturbedTruth)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
 }  // namespace hairlab

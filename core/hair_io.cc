@@ -81,16 +81,18 @@ class Bytes {
   const char* ptr(size_t at) const { return data_.data() + at; }
   const std::string& where() const { return where_; }
 
-  // Throws unless [at, at + n) lies in the file.
-  void Need(uint64_t at, uint64_t n, std::string_view what) const {
+  // Throws unless [at, at + n) lies in the file; `what...` (streamed into the
+  // message) is only formatted on failure, as this runs once per strand.
+  template <class... What>
+  void Need(uint64_t at, uint64_t n, const What&... what) const {
     if (at > data_.size() || n > data_.size() - at) {
-      Fail(where_, ": truncated file: expected ", n, " bytes of ", what, " at byte ", at,
+      Fail(where_, ": truncated file: expected ", n, " bytes of ", what..., " at byte ", at,
            ", but the file has ", data_.size(), " bytes");
     }
   }
-  template <class T>
-  T Get(uint64_t at, std::string_view what) const {
-    Need(at, sizeof(T), what);
+  template <class T, class... What>
+  T Get(uint64_t at, const What&... what) const {
+    Need(at, sizeof(T), what...);
     T v;
     std::memcpy(&v, data_.data() + at, sizeof(T));
     return v;
@@ -354,10 +356,10 @@ HairModel ReadCountedStrands(const Bytes& b, int floats_per_point, const char* f
   std::vector<uint64_t> starts(static_cast<size_t>(strands));
   uint64_t pos = 4;
   for (int32_t i = 0; i < strands; ++i) {
-    const int32_t n = b.Get<int32_t>(pos, StrCat("the point count of strand ", i));
+    const int32_t n = b.Get<int32_t>(pos, "the point count of strand ", i);
     HAIRLAB_CHECK(n >= 0, w, ": strand ", i, " has a negative point count ", n);
     pos += 4;
-    b.Need(pos, static_cast<uint64_t>(n) * stride, StrCat("the ", n, " points of strand ", i));
+    b.Need(pos, static_cast<uint64_t>(n) * stride, "the ", n, " points of strand ", i);
     counts[i] = n;
     starts[i] = pos;
     pos += static_cast<uint64_t>(n) * stride;
@@ -813,7 +815,7 @@ HairModel ReadPly(const Bytes& b) {
     for (const PlyElement& e : hdr.elements) {
       const bool is_vertex = &e == t.vertex, is_strand = &e == t.strand;
       if (e.fixed) {
-        b.Need(pos, static_cast<uint64_t>(e.count) * e.stride, StrCat("PLY element ", e.name));
+        b.Need(pos, static_cast<uint64_t>(e.count) * e.stride, "PLY element ", e.name);
         const char* base = b.ptr(pos);
         const auto& pr = e.props;
         const bool fast_xyz = is_vertex && !swap && pr[t.x].type == PlyType::kFloat32 &&
@@ -844,15 +846,15 @@ HairModel ReadPly(const Bytes& b) {
           for (size_t k = 0; k < e.props.size(); ++k) {
             const PlyProperty& p = e.props[k];
             if (p.is_list) {
-              b.Need(pos, PlyTypeSize(p.count_type), StrCat("a list count of ", e.name));
+              b.Need(pos, PlyTypeSize(p.count_type), "a list count of ", e.name);
               const double n = LoadPly(p.count_type, b.ptr(pos), swap);
               HAIRLAB_CHECK(n >= 0, w, ": PLY list ", p.name, " has a negative count");
               pos += PlyTypeSize(p.count_type);
               const uint64_t bytes = static_cast<uint64_t>(n) * PlyTypeSize(p.type);
-              b.Need(pos, bytes, StrCat("list ", p.name, " of ", e.name));
+              b.Need(pos, bytes, "list ", p.name, " of ", e.name);
               pos += bytes;
             } else {
-              b.Need(pos, PlyTypeSize(p.type), StrCat("property ", p.name, " of ", e.name));
+              b.Need(pos, PlyTypeSize(p.type), "property ", p.name, " of ", e.name);
               vals[k] = LoadPly(p.type, b.ptr(pos), swap);
               pos += PlyTypeSize(p.type);
             }

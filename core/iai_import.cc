@@ -9,12 +9,15 @@
 // true (unmirrored) camera frame: x right, y down, z forward, right-handed,
 // like every other hairlab camera. The importer keeps images and
 // calibration exactly as saved and records "mirrored": false with the
-// reasoning in capture.json's source. Two checks agree: the color camera sits
-// at +52 mm along the IR camera's x axis (-R^T t of calib_pose.yaml), which is
-// the device's layout seen from behind it (the color lens is on the left when
-// facing the Kinect); and the depth points of the checkerboard project onto
-// the checkerboard of the color image (iai_import_test.cc), which a mirrored
-// frame would not do.
+// reasoning in capture.json's source. (The alternative -- treating the saved
+// frames as mirrored and flipping them "back" with cx -> width - 1 - cx,
+// p2 -> -p2 and the extrinsics conjugated by diag(-1, 1, 1) -- would be as
+// self-consistent, but would mirror the scene: curls would change
+// handedness.) Image content alone cannot tell a mirror image; the code trail
+// above is the evidence. What the data can show is that depth, color and
+// calib_pose.yaml agree as saved: the checkerboard's depth points project onto
+// its color corners, 30 mm apart and coplanar to 1.4 mm, and stop doing so
+// when the depth image alone is flipped (iai_import_test.cc).
 //
 // calib_pose.yaml: kinect2_calibration calls cv::stereoCalibrate(board,
 // pointsIr, pointsColor, ...), whose R, T map camera-1 (IR) points into

@@ -177,7 +177,10 @@ struct Found {
 
 Found FindClassic(const cv::Mat& gray, const BoardSpec& board) {
   std::vector<cv::Point2f> pts;
-  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
+  // No CALIB_CB_NORMALIZE_IMAGE: its global histogram equalisation washes out
+  // a small board in a large dark (IR) or bright surround; the adaptive
+  // threshold copes with uneven light by itself.
+  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH;
   if (cv::findChessboardCorners(gray, cv::Size(board.cols, board.rows), pts, flags) &&
       static_cast<int>(pts.size()) == board.NumCorners())
     return {true, std::move(pts), "classic"};
@@ -186,7 +189,7 @@ Found FindClassic(const cv::Mat& gray, const BoardSpec& board) {
 
 Found FindSectorBased(const cv::Mat& gray, const BoardSpec& board) {
   std::vector<cv::Point2f> pts;
-  const int flags = cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY;
+  const int flags = cv::CALIB_CB_ACCURACY;
   if (cv::findChessboardCornersSB(gray, cv::Size(board.cols, board.rows), pts, flags) &&
       static_cast<int>(pts.size()) == board.NumCorners())
     return {true, std::move(pts), "sb"};
@@ -286,7 +289,26 @@ BoardDetection DetectBoard(const cv::Mat& image, const BoardSpec& board,
     return Finish(f, board, options, gray.size(), 1.0);
   };
   auto sector_based = [&]() {
-    return Finish(FindSectorBased(gray, board), board, options, gray.size(), 1.0);
+    if (options.color_search_width <= 0 || gray.cols <= options.color_search_width)
+      return Finish(FindSectorBased(gray, board), board, options, gray.size(), 1.0);
+    // Find at reduced size, then again at full size in a crop around the board
+    // (full-size accuracy at a fraction of the full-size search).
+    const double s = static_cast<double>(options.color_search_width) / gray.cols;
+    cv::Mat small;
+    cv::resize(gray, small, cv::Size(), s, s, cv::INTER_AREA);
+    Found f = FindSectorBased(small, board);
+    if (!f.found) return BoardDetection();
+    for (auto& p : f.pts) p = Rescale(p, static_cast<double>(gray.cols) / small.cols);
+    cv::Rect box = cv::boundingRect(f.pts);
+    const int pad = static_cast<int>(2.0 * MinCornerSpacing(f.pts, board.cols, board.rows)) + 8;
+    box = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) &
+          cv::Rect(0, 0, gray.cols, gray.rows);
+    Found fine = FindSectorBased(gray(box), board);
+    if (fine.found) {
+      for (auto& p : fine.pts) p += cv::Point2f(static_cast<float>(box.x), static_cast<float>(box.y));
+      f = fine;
+    }
+    return Finish(f, board, options, gray.size(), 1.0);
   };
   BoardDetection d = RunDetectors(options, classic, sector_based);
   d.seconds = SecondsSince(t0);

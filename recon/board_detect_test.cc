@@ -17,6 +17,13 @@ using calib_testing::BoardFacing;
 
 constexpr double kDeg = M_PI / 180.0;
 
+// The color camera's rays, computed once for all tests.
+const calib_testing::RayGrid& ColorGrid(const CameraModel& cam) {
+  static const calib_testing::RayGrid grid(cam);
+  EXPECT_EQ(grid.camera.fx, cam.fx);
+  return grid;
+}
+
 double MaxCornerError(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
   EXPECT_EQ(a.size(), b.size());
   double worst = 0;
@@ -74,7 +81,7 @@ TEST(DetectBoard, ColorCornersSubPixel) {
   const BoardSpec board = ParseBoardSpec("5x7x0.030");
   const CameraModel cam = CameraModel::KinectV2Color();
   const Rigid3 pose = BoardFacing(board, {0.05, -0.03, 1.1}, 5 * kDeg, {0.3, -0.25, 0});
-  const cv::Mat image = calib_testing::RenderColor(cam, pose, board);
+  const cv::Mat image = calib_testing::RenderColor(ColorGrid(cam), pose, board);
   const BoardDetection d = DetectBoard(image, board, BoardDetectOptions());
   ASSERT_TRUE(d.found);
   const auto truth = ProjectBoard(cam, board, pose);
@@ -101,7 +108,7 @@ TEST(DetectBoard, IrCornersThroughToneMapping) {
   const BoardSpec board = ParseBoardSpec("5x7x0.030");
   const CameraModel cam = CameraModel::KinectV2Depth();  // with distortion
   const Rigid3 pose = BoardFacing(board, {-0.12, 0.05, 1.0}, -8 * kDeg, {-0.2, 0.35, 0});
-  const cv::Mat ir = calib_testing::RenderIr(cam, pose, board);
+  const cv::Mat ir = calib_testing::RenderIr(calib_testing::RayGrid(cam), pose, board);
   const BoardDetection d = DetectBoardIr(ir, board, BoardDetectOptions());
   ASSERT_TRUE(d.found);
   const auto truth = ProjectBoard(cam, board, pose);
@@ -116,7 +123,7 @@ TEST(DetectBoard, CanonicalOrderUndoesA180Turn) {
   const CameraModel cam = CameraModel::KinectV2Color();
   for (double roll_deg : {10.0, 170.0, -100.0, 80.0}) {
     const Rigid3 pose = BoardFacing(board, {0, 0, 1.0}, roll_deg * kDeg, {0.2, 0.1, 0});
-    const BoardDetection d = DetectBoard(calib_testing::RenderColor(cam, pose, board), board, {});
+    const BoardDetection d = DetectBoard(calib_testing::RenderColor(ColorGrid(cam), pose, board), board, {});
     ASSERT_TRUE(d.found) << roll_deg;
     const auto truth = ProjectBoard(cam, board, pose);
     // The labels of the physical board turned upside down when it is.
@@ -130,7 +137,7 @@ TEST(DetectBoard, SquareBoardTurnsToYDown) {
   const BoardSpec board = ParseBoardSpec("6x6x0.030");
   const CameraModel cam = CameraModel::KinectV2Color();
   const Rigid3 pose = BoardFacing(board, {0, 0, 1.0}, 100 * kDeg);
-  const BoardDetection d = DetectBoard(calib_testing::RenderColor(cam, pose, board), board, {});
+  const BoardDetection d = DetectBoard(calib_testing::RenderColor(ColorGrid(cam), pose, board), board, {});
   ASSERT_TRUE(d.found);
   // Board +y (corner 0 -> corner 30) points down the image.
   const Eigen::Vector2d y = d.corners[30] - d.corners[0];
@@ -143,7 +150,7 @@ TEST(DetectBoard, MirroredImageKeepsPhysicalLabels) {
   const BoardSpec board = ParseBoardSpec("5x7x0.030");
   const CameraModel cam = CameraModel::KinectV2Color();
   const Rigid3 pose = BoardFacing(board, {0.1, 0, 1.2}, 3 * kDeg, {0.1, 0.4, 0});
-  const cv::Mat image = calib_testing::RenderColor(cam, pose, board);
+  const cv::Mat image = calib_testing::RenderColor(ColorGrid(cam), pose, board);
   cv::Mat flipped;
   cv::flip(image, flipped, 1);
   BoardDetectOptions mirrored;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -42,6 +44,29 @@ cv::Mat FillHoles(const cv::Mat& bin) {
   cv::copyMakeBorder(inv, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, 255);
   cv::floodFill(padded, cv::Point(0, 0), 0);
   return bin | padded(cv::Rect(1, 1, bin.cols, bin.rows));
+}
+
+// Depth pixel rays, cached per camera (undistortion is a Newton iteration per
+// pixel; a capture has a few cameras).
+std::vector<Eigen::Vector3f> CachedRays(const CameraModel& c) {
+  static std::mutex mutex;
+  static std::vector<std::pair<CameraModel, std::shared_ptr<const std::vector<Eigen::Vector3f>>>> cache;
+  auto same = [](const CameraModel& a, const CameraModel& b) {
+    return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy &&
+           a.cx == b.cx && a.cy == b.cy && a.distortion.k1 == b.distortion.k1 &&
+           a.distortion.k2 == b.distortion.k2 && a.distortion.p1 == b.distortion.p1 &&
+           a.distortion.p2 == b.distortion.p2 && a.distortion.k3 == b.distortion.k3;
+  };
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& [cam, rays] : cache)
+      if (same(cam, c)) return *rays;
+  }
+  auto rays = std::make_shared<const std::vector<Eigen::Vector3f>>(c.PixelRays());
+  std::lock_guard<std::mutex> lock(mutex);
+  if (cache.size() > 8) cache.erase(cache.begin());
+  cache.emplace_back(c, rays);
+  return *rays;
 }
 
 }  // namespace
@@ -105,7 +130,7 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
   cv::Mat invalid = depth_mm == 0;
   cv::Mat holes = closed & invalid & ~layer;
 
-  const auto rays = dc.PixelRays();
+  const std::vector<Eigen::Vector3f> rays = CachedRays(dc);
   cv::Mat zbuf(cc.height, cc.width, CV_32F, cv::Scalar(0.f));
   const int r = o.splat_radius_px;
   for (int y = 0; y < z.rows; ++y) {

@@ -17,4 +17,5 @@ list(APPEND RECON_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/hair_mask.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/pipeline2d.cc)
 list(APPEND RECON_TESTS
-  ${CMAKE_CURRENT_SOURCE_DIR}/hair_mask_test.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/hair_mask_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline2d_test.cc)

@@ -59,10 +59,23 @@ TraceResult TraceRidges(const cv::Mat& ridges, const cv::Mat& mask, const TraceO
                 "trace: mask must be CV_8UC1 of the ridge image size");
   TraceResult res;
   cv::Mat bin = ridges > 0;
-  cv::Mat skel;
-  cv::ximgproc::thinning(bin, skel,
-                         options.thinning == "guo_hall" ? cv::ximgproc::THINNING_GUOHALL
-                                                        : cv::ximgproc::THINNING_ZHANGSUEN);
+  cv::Mat skel = cv::Mat::zeros(bin.size(), CV_8U);
+  // Thin only the ridges' bounding box (thinning sweeps the whole image per pass).
+  std::vector<cv::Point> on;
+  cv::findNonZero(bin, on);
+  if (!on.empty()) {
+    cv::Rect box = cv::boundingRect(on);
+    box.x -= 2;
+    box.y -= 2;
+    box.width += 4;
+    box.height += 4;
+    box &= cv::Rect(0, 0, bin.cols, bin.rows);
+    cv::Mat thin;
+    cv::ximgproc::thinning(bin(box), thin,
+                           options.thinning == "guo_hall" ? cv::ximgproc::THINNING_GUOHALL
+                                                          : cv::ximgproc::THINNING_ZHANGSUEN);
+    thin.copyTo(skel(box));
+  }
   if (!mask.empty()) {
     cv::Mat m = mask > 0;
     if (options.mask_erode_px > 0) {

@@ -10,5 +10,8 @@ list(APPEND SIM_SOURCES
 # The tests link scene.cc, which needs the wig generator's sources (wig.cmake).
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/wig.cc")
   list(APPEND SIM_TESTS
-    ${CMAKE_CURRENT_SOURCE_DIR}/tof_depth_test.cc)
+    ${CMAKE_CURRENT_SOURCE_DIR}/tof_depth_test.cc
+    ${CMAKE_CURRENT_SOURCE_DIR}/color_render_test.cc
+    ${CMAKE_CURRENT_SOURCE_DIR}/scene_test.cc
+    ${CMAKE_CURRENT_SOURCE_DIR}/simulate_test.cc)
 endif()

@@ -46,15 +46,16 @@ Eigen::Vector3f RandomTurn(const Eigen::Vector3f& d, float sigma_rad, Rng& rng) 
   return (d + a * u + b * w).normalized();
 }
 
+using Feature = Eigen::Matrix<float, 6, 1>;
 struct KdCloud {
-  const std::vector<Eigen::Vector3f>* pts;
+  const std::vector<Feature>* pts;
   size_t kdtree_get_point_count() const { return pts->size(); }
   float kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][d]; }
   template <class B>
   bool kdtree_get_bbox(B&) const { return false; }
 };
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, KdCloud>,
-                                                   KdCloud, 3, uint32_t>;
+                                                   KdCloud, 6, uint32_t>;
 
 // The generator's state shared by all strands (read-only while growing).
 class Grower {
@@ -264,6 +265,7 @@ void WigOptions::Check() const {
   CheckPositive("volume_ramp_m", volume_ramp_m);
   CheckRange<int64_t>("wisp_size", wisp_size, 1, 1'000'000);
   CheckRange("kmeans_iterations", kmeans_iterations, 0, 1000);
+  CheckRange("wisp_direction_weight_m", wisp_direction_weight_m, 0.0, 1.0);
   CheckRange("clump_strength", clump_strength, 0.0, 1.0);
   CheckPositive("clump_power", clump_power);
   CheckRange("wave_amplitude_m", wave_amplitude_m, 0.0, 0.2);
@@ -317,36 +319,47 @@ std::string WigSummary::BriefReport() const {
                 mean_length_m * 100, " cm, ", seconds, " s");
 }
 
-std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots, int64_t wisp_size,
-                                  int iterations, uint64_t seed) {
+std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots,
+                                  const std::vector<Eigen::Vector3f>& directions,
+                                  double direction_weight_m, int64_t wisp_size, int iterations,
+                                  uint64_t seed) {
   const int64_t n = static_cast<int64_t>(roots.size());
   std::vector<int32_t> id(n, 0);
   if (n == 0) return id;
   HAIRLAB_CHECK(wisp_size >= 1, "wisp_size must be >= 1, got ", wisp_size);
+  HAIRLAB_CHECK(directions.empty() || directions.size() == roots.size(),
+                "ClusterRoots: ", directions.size(), " directions for ", n, " roots");
+  std::vector<Feature> features(n);
+  for (int64_t i = 0; i < n; ++i) {
+    features[i].head<3>() = roots[i];
+    features[i].tail<3>() = directions.empty()
+                                ? Eigen::Vector3f::Zero()
+                                : Eigen::Vector3f(directions[i] * direction_weight_m);
+  }
   const int64_t k = std::clamp<int64_t>((n + wisp_size - 1) / wisp_size, 1, n);
   // Initial centres: k distinct roots (partial Fisher-Yates).
   std::vector<int64_t> perm(n);
   std::iota(perm.begin(), perm.end(), 0);
   Rng rng(seed, {3});
   for (int64_t i = 0; i < k; ++i) std::swap(perm[i], perm[i + rng.UniformInt(n - i)]);
-  std::vector<Eigen::Vector3f> centres(k);
-  for (int64_t i = 0; i < k; ++i) centres[i] = roots[perm[i]];
+  std::vector<Feature> centres(k);
+  for (int64_t i = 0; i < k; ++i) centres[i] = features[perm[i]];
   auto assign = [&]() {
     KdCloud cloud{&centres};
     KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(8));
     ParallelFor(0, n, [&](int64_t i) {
       uint32_t index = 0;
       float dist = 0;
-      tree.knnSearch(roots[i].data(), 1, &index, &dist);
+      tree.knnSearch(features[i].data(), 1, &index, &dist);
       id[i] = static_cast<int32_t>(index);
     }, 1024);
   };
   assign();
   for (int it = 0; it < iterations; ++it) {
-    std::vector<Eigen::Vector3d> sum(k, Eigen::Vector3d::Zero());
+    std::vector<Eigen::Matrix<double, 6, 1>> sum(k, Eigen::Matrix<double, 6, 1>::Zero());
     std::vector<int64_t> count(k, 0);
     for (int64_t i = 0; i < n; ++i) {  // in order: deterministic sums
-      sum[id[i]] += roots[i].cast<double>();
+      sum[id[i]] += features[i].cast<double>();
       ++count[id[i]];
     }
     for (int64_t c = 0; c < k; ++c)
@@ -398,9 +411,17 @@ Wig ExternalWig(const WigOptions& o, const Head& head, uint64_t seed,
   }
   wig.strands.Validate(path.string());
   HAIRLAB_CHECK(wig.strands.NumStrands() > 0, path.string(), ": no strands with 2 or more points");
-  std::vector<Eigen::Vector3f> roots(wig.strands.NumStrands());
-  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) roots[i] = wig.strands.Strand(i)[0];
-  wig.wisp_id = ClusterRoots(roots, o.wisp_size, o.kmeans_iterations, seed);
+  std::vector<Eigen::Vector3f> roots(wig.strands.NumStrands()), dirs(wig.strands.NumStrands());
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    roots[i] = s[0];
+    size_t k = 1;
+    while (k + 1 < s.size() && (s[k] - s[0]).norm() < 0.02f) ++k;
+    const Eigen::Vector3f d = s[k] - s[0];
+    dirs[i] = d.norm() > 0 ? Eigen::Vector3f(d.normalized()) : Eigen::Vector3f::Zero();
+  }
+  wig.wisp_id = ClusterRoots(roots, dirs, o.wisp_direction_weight_m, o.wisp_size,
+                             o.kmeans_iterations, seed);
   return wig;
 }
 
@@ -414,11 +435,16 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
     Rng rng(seed, {1, static_cast<uint64_t>(i)});
     roots[i] = head.SampleScalp(rng);
   }, 256);
-  // 2. Wisps and their centre strands.
-  std::vector<Eigen::Vector3f> root_pos(n);
-  for (int64_t i = 0; i < n; ++i) root_pos[i] = roots[i].position;
+  // 2. Wisps (by root position and combing direction) and their centre strands.
+  const Grower grower(o, head, seed);
+  std::vector<Eigen::Vector3f> root_pos(n), root_dir(n);
+  for (int64_t i = 0; i < n; ++i) {
+    root_pos[i] = roots[i].position;
+    root_dir[i] = grower.Comb(roots[i].position, roots[i].normal);
+  }
   Wig wig;
-  wig.wisp_id = ClusterRoots(root_pos, o.wisp_size, o.kmeans_iterations, seed);
+  wig.wisp_id = ClusterRoots(root_pos, root_dir, o.wisp_direction_weight_m, o.wisp_size,
+                             o.kmeans_iterations, seed);
   const int32_t num_wisps = n > 0 ? *std::max_element(wig.wisp_id.begin(), wig.wisp_id.end()) + 1 : 0;
   std::vector<Eigen::Vector3d> centroid(num_wisps, Eigen::Vector3d::Zero());
   std::vector<int64_t> members(num_wisps, 0);
@@ -437,7 +463,6 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
     }
   }
 
-  const Grower grower(o, head, seed);
   const double arc_ratio = StyleArcRatio(o);
   // Per-strand draws, in a fixed order from the strand's own stream.
   struct StrandDraw {
@@ -480,16 +505,38 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
     std::vector<Eigen::Vector3f> axis;
     grower.GrowAxis(roots[i], d.axis_steps, volume, rng, &axis);
     const int32_t w = wig.wisp_id[i];
-    // 4. Clumping toward the centre strand at the same arc length.
+    // 4. Clumping: pull toward the closest point of the centre strand's axis
+    // (a lateral pull, so the arc length and the tip's place along the wisp
+    // stay; pulling toward the same arc length would also drag along the wisp).
     if (centre[w] != i && o.clump_strength > 0) {
       const auto& c = centre_axis[w];
-      const float len = d.length;
+      size_t j = 0;  // the match moves monotonically along the centre strand
       for (size_t k = 1; k < axis.size(); ++k) {
+        const Eigen::Vector3f p = axis[k];
+        size_t best = j;
+        float best_d = (c[j] - p).squaredNorm();
+        for (size_t m = j + 1; m < std::min(c.size(), j + 12); ++m) {
+          const float dm = (c[m] - p).squaredNorm();
+          if (dm < best_d) {
+            best_d = dm;
+            best = m;
+          }
+        }
+        j = best;
+        Eigen::Vector3f target;
+        if (j + 1 < c.size()) {
+          // Closest point on the segments around c[j] (a line past the centre's end).
+          const Eigen::Vector3f t = (c[j + 1] - c[j]) / step;
+          const float u = (p - c[j]).dot(t);
+          target = c[j] + (j == 0 ? std::max(0.0f, u) : u) * t;
+        } else {
+          const Eigen::Vector3f t = (c[j] - c[j - 1]) / step;
+          target = c[j] + (p - c[j]).dot(t) * t;
+        }
         const float s = step * k;
         const float pull = static_cast<float>(
-            o.clump_strength * std::pow(std::min(1.0f, s / len), o.clump_power));
-        const Eigen::Vector3f& target = c[std::min(k, c.size() - 1)];
-        axis[k] += pull * (target - axis[k]);
+            o.clump_strength * std::pow(std::min(1.0f, s / d.length), o.clump_power));
+        axis[k] += pull * (target - p);
       }
     }
     // 5. Wave and curl.
@@ -529,7 +576,6 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
     // 6. Equal segments over exactly the strand's length, then follow-the-leader
     // so that a kink (where a pushed point doubled back) keeps its segment length.
     std::vector<Eigen::Vector3f>& r = out[i];
-    if (std::getenv("WIGDBG") && i < 20) { float a = 0; for (size_t k = 1; k < pts.size(); ++k) a += (pts[k] - pts[k-1]).norm(); float b = 0; for (size_t k = 1; k < axis.size(); ++k) b += (axis[k] - axis[k-1]).norm(); std::fprintf(stderr, "strand %ld centre %ld len %.3f axis %.3f pts %.3f tipdist %.4f\n", (long)i, (long)centre[w], d.length, b, a, (axis.back() - centre_axis[w].back()).norm()); }
     ResampleEqual(pts, d.length, o.segment_length_m, &r);
     if (r.size() >= 2) {
       float arc = 0;

@@ -37,10 +37,15 @@
 // placed by world = translation + R_xyz(rotation) * (strand_scale * unit * file),
 // roots oriented to the end nearer the scalp (orient_roots), no growth or collision.
 //
-// Wisp ids: for both kinds, k-means (Lloyd, kmeans_iterations rounds) on root
-// positions with k = ceil(strands / wisp_size), initial centres = k distinct
-// roots drawn with Rng(seed, {3}); ties go to the lower centre index; a centre
-// left empty keeps its position. wisp_id[i] in [0, k) names strand i's cluster.
+// Wisp ids: for both kinds, k-means (Lloyd, kmeans_iterations rounds) on the
+// roots, k = ceil(strands / wisp_size). A root's feature is its position and its
+// unit root direction times wisp_direction_weight_m (6D), so that roots side by
+// side across a parting or a whorl, whose hair flows apart, fall in different
+// wisps. The root direction is the combing direction at the root for the
+// procedural wig, and the unit vector from point 0 to the point ~2 cm along the
+// strand for a strand file. Initial centres: k distinct roots drawn with
+// Rng(seed, {3}); empty clusters are dropped and the rest renumbered in order,
+// so wisp_id[i] is in [0, number of wisps).
 // eval scores 2D connections by these ids.
 //
 // Presets (WigPreset): "long_straight" (30 cm), "wavy" (30 cm, 1 cm waves of 5 cm),
@@ -103,6 +108,7 @@ struct WigOptions {
   // Wisps.
   int64_t wisp_size = 60;            // strands per wisp (k-means k = strands / wisp_size)
   int kmeans_iterations = 8;
+  double wisp_direction_weight_m = 0.02;  // root direction's weight in the clustering
   double clump_strength = 0.6;       // pull toward the wisp centre at the tip, [0, 1]
   double clump_power = 1.5;          // falloff: pull = strength * (s / L)^power
 
@@ -147,6 +153,8 @@ struct WigOptions {
     v("volume_ramp_m", volume_ramp_m, "arc length over which the extra clearance grows, metres");
     v("wisp_size", wisp_size, "strands per wisp (k-means on roots)");
     v("kmeans_iterations", kmeans_iterations, "Lloyd iterations of the wisp clustering");
+    v("wisp_direction_weight_m", wisp_direction_weight_m,
+      "weight (metres) of the root direction in the wisp clustering");
     v("clump_strength", clump_strength, "pull toward the wisp centre strand at the tip, [0, 1]");
     v("clump_power", clump_power, "clumping falloff exponent along the length");
     v("wave_amplitude_m", wave_amplitude_m, "wave amplitude, metres (0: no wave)");
@@ -182,8 +190,11 @@ struct Wig {
 Wig GenerateWig(const WigOptions& options, const Head& head, uint64_t seed,
                 const std::filesystem::path& base_dir);
 
-// K-means wisp ids of the given roots (the clustering described above).
-std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots, int64_t wisp_size,
-                                  int iterations, uint64_t seed);
+// K-means wisp ids of the given roots (the clustering described above);
+// `directions` is empty (positions only) or one unit vector per root.
+std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots,
+                                  const std::vector<Eigen::Vector3f>& directions,
+                                  double direction_weight_m, int64_t wisp_size, int iterations,
+                                  uint64_t seed);
 
 }  // namespace hairlab

@@ -124,20 +124,31 @@ TEST(Wig, SameSeedSameWigAtAnyThreadCount) {
   EXPECT_NE(c.wisp_id, a.wisp_id);
 }
 
-// Mean distance of strand points at arc fraction `t` to their wisp's mean point.
+// Lateral spread of the wisps at arc fraction t: the mean distance of each
+// member's point at t to the closest point of its wisp's mean strand (the mean
+// of the members' points at equal arc fractions).
 double WispSpread(const Wig& wig, double t) {
-  std::map<int32_t, std::vector<Eigen::Vector3f>> by_wisp;
-  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+  constexpr int kSamples = 60;
+  std::map<int32_t, std::vector<int64_t>> by_wisp;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) by_wisp[wig.wisp_id[i]].push_back(i);
+  auto at = [&](int64_t i, double f) {
     const auto s = wig.strands.Strand(i);
-    by_wisp[wig.wisp_id[i]].push_back(s[static_cast<size_t>(t * (s.size() - 1))]);
-  }
+    return s[static_cast<size_t>(std::lround(f * (s.size() - 1)))];
+  };
   double sum = 0;
   int64_t count = 0;
-  for (const auto& [w, pts] : by_wisp) {
-    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
-    for (const auto& p : pts) mean += p / pts.size();
-    for (const auto& p : pts) sum += (p - mean).norm();
-    count += pts.size();
+  for (const auto& [w, members] : by_wisp) {
+    std::vector<Eigen::Vector3f> mean(kSamples + 1, Eigen::Vector3f::Zero());
+    for (int64_t i : members)
+      for (int k = 0; k <= kSamples; ++k) mean[k] += at(i, double(k) / kSamples) / members.size();
+    for (int64_t i : members) {
+      const Eigen::Vector3f p = at(i, t);
+      float best = 1e9f;
+      for (int k = 0; k < kSamples; ++k)
+        best = std::min(best, (ClosestPointOnTriangle(p, mean[k], mean[k + 1], mean[k + 1]) - p).norm());
+      sum += best;
+      ++count;
+    }
   }
   return sum / count;
 }
@@ -160,11 +171,15 @@ TEST(Wig, WispIdsAndClumping) {
   EXPECT_EQ(clumped.summary.wisps, *std::max_element(clumped.wisp_id.begin(), clumped.wisp_id.end()) + 1);
   EXPECT_GE(clumped.summary.wisps, 45);
   EXPECT_EQ(loose.wisp_id, clumped.wisp_id);  // clustering depends on the roots only
-  // Clumping: the same roots, tips pulled together; roots unchanged.
-  EXPECT_NEAR(WispSpread(loose, 0.0), WispSpread(clumped, 0.0), 1e-6);
-  for (double t : {0.25, 0.5, 0.75, 0.9, 1.0}) std::printf("t %.2f loose %.4f clumped %.4f\n", t, WispSpread(loose, t), WispSpread(clumped, t));
-  const double tip_loose = WispSpread(loose, 1.0), tip_clumped = WispSpread(clumped, 1.0);
-  EXPECT_LT(tip_clumped, 0.5 * tip_loose) << tip_loose << " vs " << tip_clumped;
+  // Clumping: the same roots; the lateral spread near the tips shrinks (by
+  // about the pull, 0.8 * 0.9^1.5 = 0.68 at 90% of the length, less what
+  // collision and the root spacing along the flow give back).
+  for (int64_t i = 0; i < loose.strands.NumStrands(); ++i)
+    ASSERT_EQ(loose.strands.Strand(i)[0], clumped.strands.Strand(i)[0]);
+  const double loose_90 = WispSpread(loose, 0.9), clumped_90 = WispSpread(clumped, 0.9);
+  EXPECT_LT(clumped_90, 0.6 * loose_90) << loose_90 << " vs " << clumped_90;
+  EXPECT_LT(WispSpread(clumped, 0.75), 0.7 * WispSpread(loose, 0.75));
+  EXPECT_LT(WispSpread(clumped, 0.5), WispSpread(loose, 0.5));
   // A wisp's roots are compact: mean root distance to the wisp centroid is a
   // few mm for ~40 roots over ~600 cm^2 (about 1.1 cm^2 each... ~15 cm^2 per wisp).
   EXPECT_LT(WispSpread(clumped, 0.0), 0.02);
@@ -265,7 +280,7 @@ TEST(Wig, ClusterRootsIsKMeans) {
     for (int i = 0; i < 50; ++i)
       roots.emplace_back(b * 0.1f + 0.005f * static_cast<float>(rng.Normal()),
                          0.005f * static_cast<float>(rng.Normal()), 0.0f);
-  const std::vector<int32_t> id = ClusterRoots(roots, 50, 10, 3);
+  const std::vector<int32_t> id = ClusterRoots(roots, {}, 0.0, 50, 10, 3);
   for (int i = 1; i < 50; ++i) EXPECT_EQ(id[i], id[0]);
   for (int i = 51; i < 100; ++i) EXPECT_EQ(id[i], id[50]);
   EXPECT_NE(id[0], id[50]);

@@ -1,0 +1,188 @@
+#include "recon/rig_calibration.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/error.h"
+#include "recon/calibration_synth_testing.h"
+#include "tests/testing.h"
+
+namespace hairlab {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+const BoardSpec& Board() {
+  static const BoardSpec board = ParseBoardSpec("5x7x0.030");
+  return board;
+}
+
+// Twelve board poses seen by three sensors, rendered once for all tests.
+const calib_testing::SynthRig& Rig() {
+  static const calib_testing::SynthRig rig = calib_testing::MakeSynthRig(Board(), 12);
+  return rig;
+}
+
+void ExpectMatchesTruth(const CalibrationResult& result, const calib_testing::SynthRig& rig) {
+  for (const Sensor& truth : rig.truth) {
+    SCOPED_TRACE(truth.name);
+    ASSERT_TRUE(result.rig.sensors.count(truth.name));
+    const SensorPose& p = result.rig.sensors.at(truth.name);
+    const double rot_deg = RotationDistance(p.world_from_depth, truth.world_from_depth) / kDeg;
+    const double trans_mm = TranslationDistance(p.world_from_depth, truth.world_from_depth) * 1e3;
+    EXPECT_LT(rot_deg, 0.1);
+    EXPECT_LT(trans_mm, 1.0);
+    EXPECT_NEAR(p.depth_offset_mm, truth.depth_offset_mm, 2.0);
+    EXPECT_LT(RotationDistance(p.color_from_depth, truth.color_from_depth) / kDeg, 0.1);
+    EXPECT_LT(TranslationDistance(p.color_from_depth, truth.color_from_depth) * 1e3, 1.0);
+    std::printf("%s: pose error %.4f deg %.3f mm, depth offset %.2f mm (true %.2f), "
+                "color_from_depth error %.4f deg %.3f mm\n",
+                truth.name.c_str(), rot_deg, trans_mm, p.depth_offset_mm, truth.depth_offset_mm,
+                RotationDistance(p.color_from_depth, truth.color_from_depth) / kDeg,
+                TranslationDistance(p.color_from_depth, truth.color_from_depth) * 1e3);
+  }
+}
+
+TEST(CalibrateRig, SyntheticRigRecoversPosesAndDepthOffsets) {
+  const auto& rig = Rig();
+  const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), {});
+  std::printf("%s", result.summary.FullReport().c_str());
+  ExpectMatchesTruth(result, rig);
+  EXPECT_LT(result.summary.rms_px, 0.3);
+  EXPECT_EQ(result.rig.reference_sensor, "back");
+  // The reference's pose is the capture's (it defines the world frame).
+  EXPECT_LT(RotationDistance(result.rig.sensors.at("back").world_from_depth,
+                             rig.recorded.sensors[0].world_from_depth),
+            1e-12);
+  ASSERT_EQ(result.summary.sensors.size(), 3u);
+  for (const auto& s : result.summary.sensors) {
+    EXPECT_GT(s.ir_views, 2) << s.name;
+    EXPECT_GT(s.color_views, 2) << s.name;
+    EXPECT_TRUE(s.depth_offset_measured) << s.name;
+    EXPECT_TRUE(s.color_from_depth_refined) << s.name;
+  }
+  const Json j = result.summary.ToJson();
+  EXPECT_EQ(j["per_view"].size(), 12u * 3u * 2u);
+}
+
+TEST(CalibrateRig, MissedDetectionsStillCalibrate) {
+  calib_testing::SynthRig rig = Rig();
+  // The board is missing from some views: images absent, or showing no board.
+  const cv::Mat blank_ir(424, 512, CV_16UC1, cv::Scalar(800));
+  const cv::Mat blank_color(1080, 1920, CV_8UC3, cv::Scalar(90, 90, 90));
+  rig.views[1].frames[1].ir = cv::Mat();
+  rig.views[1].frames[1].color = cv::Mat();
+  rig.views[2].frames[2].ir = blank_ir;
+  rig.views[2].frames[2].color = blank_color;
+  rig.views[3].frames[0].color = blank_color;
+  rig.views[4].frames[0].ir = blank_ir;
+  const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), {});
+  ExpectMatchesTruth(result, rig);
+  int missed = 0;
+  for (const auto& o : result.summary.observations_report) {
+    if ((o.view == "view2" && o.sensor == "right") || (o.view == "view1" && o.sensor == "left")) {
+      EXPECT_FALSE(o.detected) << o.view << " " << o.sensor << " " << o.camera;
+    }
+    missed += o.detected ? 0 : 1;
+  }
+  EXPECT_GE(missed, 6);
+}
+
+TEST(CalibrateRig, SensorNeverSharingTheBoardIsAnError) {
+  calib_testing::SynthRig rig = Rig();
+  for (auto& v : rig.views) {
+    v.frames[2].ir = cv::Mat();
+    v.frames[2].color = cv::Mat();
+  }
+  try {
+    CalibrateRig(rig.recorded, rig.views, Board(), {});
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("right"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CalibrateRig, DisabledKeepsTheCapturesCalibration) {
+  CalibrationOptions off;
+  off.enabled = false;
+  const auto& rig = Rig();
+  const CalibrationResult result = CalibrateRig(rig.recorded, {}, Board(), off);
+  EXPECT_EQ(result.rig.sensors.size(), 3u);
+  EXPECT_LT(RotationDistance(result.rig.sensors.at("left").world_from_depth,
+                             rig.recorded.sensors[1].world_from_depth),
+            1e-12);
+  CalibrationOptions bad;
+  bad.huber_px = -1;
+  EXPECT_THROW(CheckOptions(bad), Error);
+  bad = CalibrationOptions();
+  bad.detect.ir_upscale = 9;
+  EXPECT_THROW(CheckOptions(bad), Error);
+}
+
+TEST(EstimateDepthOffset, ExactOnAnAnalyticPlane) {
+  const CameraModel cam = CameraModel::KinectV2Depth();
+  const Rigid3 pose = calib_testing::BoardFacing(Board(), {0.05, 0.02, 1.1}, 0.1, {0.3, -0.2, 0});
+  calib_testing::SynthBoardLook look;
+  look.depth_noise_mm = 0;
+  const cv::Mat depth =
+      calib_testing::RenderDepth(calib_testing::RayGrid(cam), pose, Board(), 23.0, look);
+  const DepthOffsetEstimate e = EstimateDepthOffset(cam, depth, Board(), pose, {});
+  ASSERT_TRUE(e.ok);
+  EXPECT_NEAR(e.offset_mm, 23.0, 0.5);  // the depth image rounds to whole mm
+  EXPECT_GT(e.samples, 500);
+  EXPECT_THROW(EstimateDepthOffset(cam, cv::Mat(10, 10, CV_16UC1), Board(), pose, {}), Error);
+}
+
+CameraModel ReadIaiCamera(const std::filesystem::path& file, int width, int height) {
+  cv::FileStorage fs(file.string(), cv::FileStorage::READ);
+  EXPECT_TRUE(fs.isOpened()) << file;
+  cv::Mat k, d;
+  fs["cameraMatrix"] >> k;
+  fs["distortionCoefficients"] >> d;
+  CameraModel c;
+  c.width = width;
+  c.height = height;
+  c.fx = k.at<double>(0, 0);
+  c.fy = k.at<double>(1, 1);
+  c.cx = k.at<double>(0, 2);
+  c.cy = k.at<double>(1, 2);
+  c.distortion = {d.at<double>(0), d.at<double>(1), d.at<double>(2), d.at<double>(3),
+                  d.at<double>(4)};
+  return c;
+}
+
+// iai_kinect2's frame 0001 (../shared/data/kinect/iai_alberttjc): the depth
+// offset on the board plane from the IR corners, against calib_depth.yaml's
+// depthShift (25.49 mm). iai_kinect2 stores images and calibration mirrored;
+// used as stored (the offset does not depend on the mirroring).
+TEST(CalibrateRigReal, IaiDepthOffsetAgainstDepthShift) {
+  HAIRLAB_REQUIRE_SHARED_DATA();
+  const auto dir = testing::SharedDataDir() / "kinect" / "iai_alberttjc";
+  if (!std::filesystem::exists(dir / "calib_depth.yaml")) GTEST_SKIP() << dir << " is absent";
+  cv::FileStorage fs((dir / "calib_depth.yaml").string(), cv::FileStorage::READ);
+  const double depth_shift = static_cast<double>(fs["depthShift"]);
+  const CameraModel ir_cam = ReadIaiCamera(dir / "calib_ir.yaml", 512, 424);
+  const cv::Mat ir = cv::imread((dir / "0001_sync_ir.png").string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat depth = cv::imread((dir / "0001_sync_depth.png").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(depth.type(), CV_16UC1);
+  BoardDetectOptions detect;
+  detect.mirrored = true;
+  const BoardDetection d = DetectBoardIr(ir, Board(), detect);
+  ASSERT_TRUE(d.found);
+  const BoardPose pose = EstimateBoardPose(ir_cam, Board(), d.corners);
+  const DepthOffsetEstimate e =
+      EstimateDepthOffset(ir_cam, depth, Board(), pose.camera_from_board, {});
+  ASSERT_TRUE(e.ok);
+  std::printf("iai frame 0001: depth offset %.2f mm (MAD %.2f mm, %d samples), "
+              "calib_depth.yaml depthShift %.2f mm, difference %.2f mm\n",
+              e.offset_mm, e.mad_mm, e.samples, depth_shift, e.offset_mm - depth_shift);
+  // One view: the board pose along the axis is good to a few mm at 1.5 m.
+  EXPECT_NEAR(e.offset_mm, depth_shift, 10.0);
+}
+
+}  // namespace
+}  // namespace hairlab
