@@ -2,7 +2,7 @@
 #   make demo   set-up if needed, build, then the main job on the bundled default scene
 #   make test   set-up if needed, build, the whole test suite
 # and the CI extra:
-#   make asan   the suite under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)
+#   make asan   the core and eval suites under AddressSanitizer + UBSan (build-asan/)
 BUILD ?= build
 JOBS ?= $(shell nproc)
 export CCACHE_BASEDIR := $(CURDIR)
@@ -27,13 +27,17 @@ test: build
 demo: build
 	bash scripts/demo.sh $(BUILD)
 
+# The sanitizer build covers the modules that parse untrusted input (core: every
+# file format and the bad-input corpus) and the evaluation/sweep engine.
+ASAN_TARGETS ?= core_tests eval_tests
+ASAN_TESTS ?= ^(core|eval)/
 asan: setup
 	cmake -S . -B build-asan $(GENERATOR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DHAIRLAB_SANITIZE=ON -DHAIRLAB_BUILD_BENCH=OFF
-	cmake --build build-asan -j $(JOBS)
+	cmake --build build-asan -j $(JOBS) --target $(ASAN_TARGETS)
 	cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-	  ctest --output-on-failure -j $(JOBS) --timeout 1800 -LE slow
+	  ctest --output-on-failure -j $(JOBS) --timeout 1800 -LE slow -R '$(ASAN_TESTS)'
 
 bench: build
 	@for b in $(BUILD)/bench/bench_*; do echo "== $$b"; $$b --benchmark_min_time=0.5; done

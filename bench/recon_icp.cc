@@ -48,7 +48,7 @@ void BM_Icp(benchmark::State& state, const char* solver) {
   }
   IcpOptions options;
   options.solver = solver;
-  const PointIndex index(&target);
+  const CloudKdTree index(&target);
   IcpResult r;
   for (auto _ : state) {
     r = AlignPointToPlane(source, sn, target, tn, index, options);
@@ -66,7 +66,7 @@ void BM_KdTreeBuild(benchmark::State& state) {
   std::vector<Eigen::Vector3f> target, tn;
   Sample(1, 100000, &target, &tn);
   for (auto _ : state) {
-    PointIndex index(&target);
+    CloudKdTree index(&target);
     benchmark::DoNotOptimize(index);
   }
 }

@@ -1,5 +1,6 @@
 #include "core/capture.h"
 
+#include <array>
 #include <cmath>
 #include <exception>
 #include <map>

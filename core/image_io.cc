@@ -28,6 +28,10 @@ struct PngHeader {
   int color_type = 0;  // 0 grey, 2 RGB, 3 palette, 4 grey+alpha, 6 RGBA
 };
 
+// A sanity bound on the pixel count a header may claim (a corrupt header must
+// not make the decoder allocate gigabytes); 30x the Kinect color image.
+constexpr uint64_t kMaxPixels = uint64_t(1) << 26;
+
 uint32_t BigEndian32(const unsigned char* p) {
   return (uint32_t(p[0]) << 24) | (uint32_t(p[1]) << 16) | (uint32_t(p[2]) << 8) | uint32_t(p[3]);
 }
@@ -66,7 +70,7 @@ PngHeader ParsePngHeader(const std::string& bytes, const std::filesystem::path& 
                 ": malformed PNG (first chunk is not IHDR)");
   PngHeader h;
   const uint32_t w = BigEndian32(p + 16), hh = BigEndian32(p + 20);
-  HAIRLAB_CHECK(w > 0 && hh > 0 && w <= 65536 && hh <= 65536, path.string(),
+  HAIRLAB_CHECK(w > 0 && hh > 0 && uint64_t(w) * hh <= kMaxPixels, path.string(),
                 ": PNG size ", w, "x", hh, " is out of range");
   h.width = static_cast<int>(w);
   h.height = static_cast<int>(hh);
@@ -223,8 +227,8 @@ cv::Mat ReadExrChannels(const std::filesystem::path& path, ExpectedSize size,
     const Imath::Box2i dw = header.dataWindow();
     const int64_t width = int64_t(dw.max.x) - dw.min.x + 1;
     const int64_t height = int64_t(dw.max.y) - dw.min.y + 1;
-    HAIRLAB_CHECK(width > 0 && height > 0 && width <= 65536 && height <= 65536, path.string(),
-                  ": OpenEXR data window ", width, "x", height, " is out of range");
+    HAIRLAB_CHECK(width > 0 && height > 0 && uint64_t(width) * uint64_t(height) <= kMaxPixels,
+                  path.string(), ": OpenEXR data window ", width, "x", height, " is out of range");
     const Imf::ChannelList& channels = header.channels();
     if (names.empty()) {
       std::set<std::string> present;

@@ -156,6 +156,13 @@ TEST(ImageIo, BadInputCorpus) {
   Truncate(dir / "depth.png", dir / "trunc.png", 0.5);
   AtomicWriteFile(dir / "trunc_header.png", ReadFileBytes(dir / "depth.png").substr(0, 20));
   Truncate(dir / "c.jpg", dir / "trunc.jpg", 0.6);
+  {
+    // A header claiming 100000 x 100000 pixels (the decoder must not try).
+    std::string huge = ReadFileBytes(dir / "depth.png");
+    const unsigned char size[8] = {0, 1, 0x86, 0xA0, 0, 1, 0x86, 0xA0};
+    huge.replace(16, 8, reinterpret_cast<const char*>(size), 8);
+    AtomicWriteFile(dir / "huge.png", huge);
+  }
   Truncate(dir / "d.exr", dir / "trunc.exr", 0.5);
   Truncate(dir / "d.exr", dir / "trunc_header.exr", 0.01);
 
@@ -170,6 +177,7 @@ TEST(ImageIo, BadInputCorpus) {
       {"text.png", [](const fs::path& p) { ReadPng16(p); }, "not a PNG"},
       {"trunc.png", [](const fs::path& p) { ReadPng16(p); }, "truncated"},
       {"trunc_header.png", [](const fs::path& p) { ReadPng16(p); }, "truncated"},
+      {"huge.png", [](const fs::path& p) { ReadPng16(p); }, "PNG size 100000x100000 is out of range"},
       {"small8.png", [](const fs::path& p) { ReadPng16(p, {512, 424}); },
        "expected 512x424 16-bit grey, got 640x480 8-bit grey"},
       {"depth.png", [](const fs::path& p) { ReadPng16(p, {640, 480}); },

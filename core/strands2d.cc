@@ -112,9 +112,11 @@ Strands2D ReadStrands2D(const std::filesystem::path& path) {
   HAIRLAB_CHECK(size.is_array() && size.size() == 2 && size[0].is_number_integer() &&
                     size[1].is_number_integer(),
                 where, ": image_size must be [width, height]");
-  s.image_width = size[0].get<int>();
-  s.image_height = size[1].get<int>();
-  HAIRLAB_CHECK(s.image_width > 0 && s.image_height > 0, where, ": image_size must be positive");
+  const int64_t w = size[0].get<int64_t>(), h = size[1].get<int64_t>();
+  HAIRLAB_CHECK(w > 0 && h > 0 && w <= 65536 && h <= 65536, where,
+                ": image_size must be positive (at most 65536), got ", size.dump());
+  s.image_width = static_cast<int>(w);
+  s.image_height = static_cast<int>(h);
   const Json& segments = JsonAt(j, "segments", where);
   HAIRLAB_CHECK(segments.is_array(), where, ": segments must be a list");
   std::set<int> ids;

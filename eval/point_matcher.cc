@@ -35,7 +35,7 @@ struct Tests {
   int consistency;  // threshold index
 };
 
-Tests MakeTests(const PointMatcherOptions& options) {
+Tests MakeTests(const SampleMatcherOptions& options) {
   Tests t;
   for (int k = 0; k < kNumThresholds; ++k) {
     const double d = kMatchThresholds[k].distance_mm * 1e-3;
@@ -145,7 +145,7 @@ class MatchCollector {
 
 }  // namespace
 
-struct PointIndex::Impl {
+struct StrandSampleIndex::Impl {
   const std::vector<Eigen::Vector3f>& points;
   const std::vector<Eigen::Vector3f>& tangents;
   const std::vector<int32_t>& strand;
@@ -161,18 +161,18 @@ struct PointIndex::Impl {
         tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
 };
 
-PointIndex::PointIndex(const std::vector<Eigen::Vector3f>& points,
+StrandSampleIndex::StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
                        const std::vector<Eigen::Vector3f>& tangents,
                        const std::vector<int32_t>& strand)
     : impl_(std::make_unique<Impl>(points, tangents, strand)) {}
 
-PointIndex::~PointIndex() = default;
+StrandSampleIndex::~StrandSampleIndex() = default;
 
-PointMatches MatchPoints(const StrandSamples& query, const PointIndex& target,
-                         const PointMatcherOptions& options, bool collect_strands) {
-  const PointIndex::Impl& index = target.impl();
+SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleIndex& target,
+                         const SampleMatcherOptions& options, bool collect_strands) {
+  const StrandSampleIndex::Impl& index = target.impl();
   const Tests tests = MakeTests(options);
-  PointMatches out;
+  SampleMatches out;
   const int64_t n = query.NumPoints();
   out.flags.assign(n, 0);
   out.nearest_m.assign(n, std::numeric_limits<float>::infinity());

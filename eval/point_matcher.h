@@ -29,19 +29,19 @@
 
 namespace hairlab {
 
-// Bits of PointMatches::flags: k (undirected threshold k), kNumThresholds + k
+// Bits of SampleMatches::flags: k (undirected threshold k), kNumThresholds + k
 // (directed threshold k), kCoverageBit (a target within the coverage distance).
 inline constexpr int kCoverageShift = 2 * kNumThresholds;
 inline constexpr uint16_t kCoverageBit = 1u << kCoverageShift;
 
 // A KD-tree over target samples; keeps references to the vectors given.
-class PointIndex {
+class StrandSampleIndex {
  public:
-  PointIndex(const std::vector<Eigen::Vector3f>& points,
+  StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
              const std::vector<Eigen::Vector3f>& tangents, const std::vector<int32_t>& strand);
-  ~PointIndex();
-  PointIndex(const PointIndex&) = delete;
-  PointIndex& operator=(const PointIndex&) = delete;
+  ~StrandSampleIndex();
+  StrandSampleIndex(const StrandSampleIndex&) = delete;
+  StrandSampleIndex& operator=(const StrandSampleIndex&) = delete;
 
   struct Impl;
   const Impl& impl() const { return *impl_; }
@@ -50,18 +50,18 @@ class PointIndex {
   std::unique_ptr<Impl> impl_;
 };
 
-struct PointMatcherOptions {
+struct SampleMatcherOptions {
   double coverage_distance_m = 3e-3;
   int consistency_threshold = 1;  // index into kMatchThresholds
 };
 
-struct PointMatches {
+struct SampleMatches {
   std::vector<uint16_t> flags;          // per query sample
   std::vector<float> nearest_m;         // per query sample; +inf when the target is empty
   std::vector<float> best_strand_share; // per query strand (collect_strands only)
 };
 
-PointMatches MatchPoints(const StrandSamples& query, const PointIndex& target,
-                         const PointMatcherOptions& options, bool collect_strands);
+SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleIndex& target,
+                         const SampleMatcherOptions& options, bool collect_strands);
 
 }  // namespace hairlab

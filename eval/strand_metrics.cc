@@ -172,20 +172,20 @@ StrandMetrics ComputeStrandMetrics(const HairModel& pred, const HairModel& truth
   m.pred_points = ps.NumPoints();
   m.true_points = ts.NumPoints();
 
-  PointMatcherOptions mo;
+  SampleMatcherOptions mo;
   mo.coverage_distance_m = options.coverage_distance_mm * 1e-3;
   mo.consistency_threshold = MatchThresholdIndex(options.consistency_threshold);
-  PointMatches pm, tm;
+  SampleMatches pm, tm;
   {
-    std::unique_ptr<PointIndex> pred_index, true_index;
+    std::unique_ptr<StrandSampleIndex> pred_index, true_index;
     ParallelFor(0, 2, [&](int64_t which) {
       if (which == 0)
-        pred_index = std::make_unique<PointIndex>(ps.points, ps.tangents, ps.strand);
+        pred_index = std::make_unique<StrandSampleIndex>(ps.points, ps.tangents, ps.strand);
       else
-        true_index = std::make_unique<PointIndex>(ts.points, ts.tangents, ts.strand);
+        true_index = std::make_unique<StrandSampleIndex>(ts.points, ts.tangents, ts.strand);
     });
-    pm = MatchPoints(ps, *true_index, mo, /*collect_strands=*/false);
-    tm = MatchPoints(ts, *pred_index, mo, /*collect_strands=*/true);
+    pm = MatchStrandSamples(ps, *true_index, mo, /*collect_strands=*/false);
+    tm = MatchStrandSamples(ts, *pred_index, mo, /*collect_strands=*/true);
   }
 
   // Precision: predicted samples matched by the truth.

@@ -2,6 +2,8 @@
 // strand file from one format into another, each chosen by its extension
 // (core/hair_io.h). The formats carry no units, so the caller says what one
 // unit of each file is (m, cm or mm; metres by default).
+#include <cctype>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -30,6 +32,12 @@ void RunConvert(const ConvertArgs& args) {
   HairWriteOptions options;
   options.metres_per_unit = MetresPerUnit(args.out_units, "--out-units");
   options.ply_ascii = args.ply_ascii;
+  // Refuse an unwritable OUT before reading IN (a large IN takes a while).
+  std::string ext = std::filesystem::path(args.out).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  bool writable = false;
+  for (const HairFormatInfo& f : HairFormats()) writable |= f.can_write && f.extension == ext;
+  if (!writable) WriteHair(args.out, HairModel(), options);  // throws the registry's error
   const HairModel hair = ReadHair(args.in, in_mpu);
   WriteHair(args.out, hair, options);
   LogInfo("converted ", hair.NumStrands(), " strands, ", hair.NumPoints(), " points: ", args.in,

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <numbers>
 #include <string>
 
 #include "core/capture.h"
@@ -26,7 +27,7 @@ struct InfoArgs {
   std::string units = "m";
 };
 
-double Deg(double rad) { return rad * 180.0 / M_PI; }
+double Deg(double rad) { return rad * 180.0 / std::numbers::pi; }
 
 Json HairInfo(const fs::path& path, double metres_per_unit) {
   const HairModel hair = ReadHair(path, metres_per_unit);

@@ -139,7 +139,7 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
     tails[i] = TailEnd(strands[i].points, options.end_points);
     tail_points[i] = tails[i].point;
   }
-  PointIndex tail_index(&tail_points);
+  CloudKdTree tail_index(&tail_points);
   std::vector<int> next(n, -1), prev(n, -1), parent(n);
   std::iota(parent.begin(), parent.end(), 0);
   std::vector<int> del_tail(n, 0), del_head(n, 0);

@@ -126,7 +126,9 @@ TEST(Connect3D, NearestTailWinsAndEachEndIsUsedOnce) {
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(sum.regular + sum.missed + sum.overlapped, 1);
   for (const auto& st : out)
-    if (st.points.size() > 10) EXPECT_NEAR(st.points.front().x(), 0.0f, 1e-6);
+    if (st.points.size() > 10) {
+      EXPECT_NEAR(st.points.front().x(), 0.0f, 1e-6);
+    }
   o.a = -1;
   EXPECT_THROW(o.Check(), Error);
 }

@@ -54,21 +54,21 @@ struct PointToPlaneCost {
 
 }  // namespace
 
-struct PointIndex::Impl {
+struct CloudKdTree::Impl {
   CloudAdaptor adaptor;
   std::unique_ptr<KdTree> tree;
 };
 
-PointIndex::PointIndex(const std::vector<Eigen::Vector3f>* points) : impl_(new Impl) {
+CloudKdTree::CloudKdTree(const std::vector<Eigen::Vector3f>* points) : impl_(new Impl) {
   impl_->adaptor.pts = points;
   impl_->tree = std::make_unique<KdTree>(3, impl_->adaptor,
                                          nanoflann::KDTreeSingleIndexAdaptorParams(12));
   if (!points->empty()) impl_->tree->buildIndex();
 }
 
-PointIndex::~PointIndex() { delete impl_; }
+CloudKdTree::~CloudKdTree() { delete impl_; }
 
-int PointIndex::Nearest(const Eigen::Vector3f& query, float* dist_sq) const {
+int CloudKdTree::Nearest(const Eigen::Vector3f& query, float* dist_sq) const {
   if (impl_->adaptor.pts->empty()) return -1;
   uint32_t index = 0;
   float d2 = 0;
@@ -79,7 +79,7 @@ int PointIndex::Nearest(const Eigen::Vector3f& query, float* dist_sq) const {
   return static_cast<int>(index);
 }
 
-void PointIndex::Radius(const Eigen::Vector3f& query, float radius, std::vector<int>* out) const {
+void CloudKdTree::Radius(const Eigen::Vector3f& query, float radius, std::vector<int>* out) const {
   out->clear();
   if (impl_->adaptor.pts->empty()) return;
   std::vector<std::pair<uint32_t, float>> found;
@@ -110,7 +110,7 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,
                             const std::vector<Eigen::Vector3f>& target,
                             const std::vector<Eigen::Vector3f>& target_normals,
-                            const PointIndex& index, const IcpOptions& options) {
+                            const CloudKdTree& index, const IcpOptions& options) {
   HAIRLAB_CHECK(source.size() == source_normals.size() && target.size() == target_normals.size(),
                 "ICP: points and normals must have equal sizes");
   IcpResult result;
@@ -232,7 +232,7 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& target,
                             const std::vector<Eigen::Vector3f>& target_normals,
                             const IcpOptions& options) {
-  PointIndex index(&target);
+  CloudKdTree index(&target);
   return AlignPointToPlane(source, source_normals, target, target_normals, index, options);
 }
 
@@ -248,7 +248,7 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
   HAIRLAB_CHECK(ref >= 0, "AlignSensors: reference sensor '", reference, "' is not in the capture");
   if (!options.enabled || sensors->size() < 2) return summary;
   const SensorCloud& target = (*clouds)[ref];
-  PointIndex index(&target.points);
+  CloudKdTree index(&target.points);
   for (size_t i = 0; i < sensors->size(); ++i) {
     if (static_cast<int>(i) == ref) continue;
     SensorCloud& src = (*clouds)[i];

@@ -78,12 +78,12 @@ struct IcpResult {
 };
 
 // A KD-tree over a fixed set of points (nanoflann); built once per target.
-class PointIndex {
+class CloudKdTree {
  public:
-  explicit PointIndex(const std::vector<Eigen::Vector3f>* points);
-  ~PointIndex();
-  PointIndex(const PointIndex&) = delete;
-  PointIndex& operator=(const PointIndex&) = delete;
+  explicit CloudKdTree(const std::vector<Eigen::Vector3f>* points);
+  ~CloudKdTree();
+  CloudKdTree(const CloudKdTree&) = delete;
+  CloudKdTree& operator=(const CloudKdTree&) = delete;
   // Nearest point index (-1 when empty) and its squared distance.
   int Nearest(const Eigen::Vector3f& query, float* dist_sq) const;
   // All points within `radius`, indices only.
@@ -98,7 +98,7 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,
                             const std::vector<Eigen::Vector3f>& target,
                             const std::vector<Eigen::Vector3f>& target_normals,
-                            const PointIndex& target_index, const IcpOptions& options);
+                            const CloudKdTree& target_index, const IcpOptions& options);
 // Convenience: builds the index.
 IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,

@@ -39,8 +39,10 @@ TEST(MergeViews, AnExtensionBeyondTheOverlapIsKept) {
   const Strands3D out = MergeViews(in, MergeOptions(), &sum);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(out[0].points.size(), 40u);
-  EXPECT_EQ(out[1].points.size(), 20u);  // only the uncovered extension
-  EXPECT_NEAR(out[1].points.front().y(), -0.08f, 1e-6);
+  // Only the uncovered extension (its first point lies within 3 mm of the
+  // first strand's tip, so it is covered too).
+  EXPECT_EQ(out[1].points.size(), 19u);
+  EXPECT_NEAR(out[1].points.front().y(), -0.082f, 1e-6);
   EXPECT_EQ(sum.split_pieces, 1);
 }
 

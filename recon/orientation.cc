@@ -82,6 +82,9 @@ int HalfSize(const OrientationOptions& o) {
   return std::max(1, static_cast<int>(std::ceil(o.half_size_sigmas * o.sigma_px / o.gamma)));
 }
 
+OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
+                             const OrientationOptions& options, StageSummary* sum);
+
 }  // namespace
 
 void OrientationOptions::Check() const {
@@ -92,6 +95,10 @@ void OrientationOptions::Check() const {
   CheckRange("half_size_sigmas", half_size_sigmas, 1.0, 6.0);
   CheckRange("presmooth_sigma_px", presmooth_sigma_px, 0.0, 10.0);
   CheckRange("separable_tolerance", separable_tolerance, 0.0, 0.2);
+  CheckRange("downsample", downsample, 1, 4);
+  if (downsample > 1 && lambda_px / downsample < 2.5)
+    Fail("lambda_px / downsample must be at least 2.5 px (above Nyquist), got ", lambda_px, " / ",
+         downsample);
 }
 
 cv::Mat GreyFloat(const cv::Mat& bgr) {
@@ -153,6 +160,7 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
                 grey_in.rows);
   cv::Mat grey = grey_in.type() == CV_32FC1 ? grey_in : GreyFloat(grey_in);
   const int W = grey.cols, H = grey.rows;
+  if (options.downsample > 1) return Downsampled(grey, mask, options, sum);
   OrientationField field;
   field.orientation = cv::Mat(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   field.confidence = cv::Mat::zeros(H, W, CV_32F);
@@ -301,6 +309,89 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
   sum->Count("kernel_terms", terms);
   return field;
 }
+
+namespace {
+
+// The field at 1/d resolution over the mask's box, interpolated back.
+OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
+                             const OrientationOptions& options, StageSummary* sum) {
+  const int d = options.downsample;
+  const int W = grey.cols, H = grey.rows;
+  OrientationField field;
+  field.orientation = cv::Mat(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  field.confidence = cv::Mat::zeros(H, W, CV_32F);
+  field.response = cv::Mat::zeros(H, W, CV_32F);
+  cv::Rect box(0, 0, W, H);
+  if (!mask.empty()) {
+    std::vector<cv::Point> pts;
+    cv::findNonZero(mask, pts);
+    if (pts.empty()) {
+      sum->Count("pixels", 0);
+      return field;
+    }
+    box = cv::boundingRect(pts);
+  }
+  OrientationOptions small = options;
+  small.downsample = 1;
+  small.sigma_px /= d;
+  small.lambda_px /= d;
+  // Real data around the box for the kernel, aligned to the grid.
+  const int margin = d * (static_cast<int>(std::ceil(small.half_size_sigmas * small.sigma_px / small.gamma)) + 2);
+  cv::Rect outer(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin);
+  outer &= cv::Rect(0, 0, W, H);
+  outer.width -= outer.width % d;
+  outer.height -= outer.height % d;
+  const cv::Size ssize(outer.width / d, outer.height / d);
+  cv::Mat g_small, m_small;
+  cv::resize(grey(outer), g_small, ssize, 0, 0, cv::INTER_AREA);
+  cv::Mat m_box = mask.empty() ? cv::Mat(outer.size(), CV_8U, cv::Scalar(255)) : mask(outer);
+  cv::resize(m_box, m_small, ssize, 0, 0, cv::INTER_AREA);
+  m_small = m_small > 0;
+  // Dilate so that bilinear interpolation at the rim has valid neighbours.
+  cv::dilate(m_small, m_small, cv::Mat());
+  StageSummary inner;
+  OrientationField f = ComputeOrientationField(g_small, m_small, small, &inner);
+  cv::Mat c2(ssize, CV_32F), s2(ssize, CV_32F);
+  for (int y = 0; y < ssize.height; ++y)
+    for (int x = 0; x < ssize.width; ++x) {
+      const float t = f.orientation.at<float>(y, x);
+      const bool ok = std::isfinite(t);
+      c2.at<float>(y, x) = ok ? std::cos(2 * t) : 0.f;
+      s2.at<float>(y, x) = ok ? std::sin(2 * t) : 0.f;
+    }
+  cv::Mat c2u, s2u, cu, ru;
+  // Sample positions: full-res pixel centre x maps to (x + 0.5) / d - 0.5.
+  cv::resize(c2, c2u, outer.size(), 0, 0, cv::INTER_LINEAR);
+  cv::resize(s2, s2u, outer.size(), 0, 0, cv::INTER_LINEAR);
+  cv::resize(f.confidence, cu, outer.size(), 0, 0, cv::INTER_LINEAR);
+  cv::resize(f.response, ru, outer.size(), 0, 0, cv::INTER_LINEAR);
+  ParallelFor(0, outer.height, [&](int64_t y) {
+    const int gy = outer.y + static_cast<int>(y);
+    const uchar* pm = mask.empty() ? nullptr : mask.ptr<uchar>(gy) + outer.x;
+    float* po = field.orientation.ptr<float>(gy) + outer.x;
+    float* pc = field.confidence.ptr<float>(gy) + outer.x;
+    float* pr = field.response.ptr<float>(gy) + outer.x;
+    for (int x = 0; x < outer.width; ++x) {
+      if (pm && !pm[x]) continue;
+      double t = 0.5 * std::atan2(s2u.at<float>(y, x), c2u.at<float>(y, x));
+      if (t < 0) t += kPi;
+      if (t >= kPi) t -= kPi;
+      po[x] = static_cast<float>(t);
+      pc[x] = cu.at<float>(y, x);
+      pr[x] = ru.at<float>(y, x);
+    }
+  });
+  const int64_t pixels = mask.empty() ? static_cast<int64_t>(W) * H : cv::countNonZero(mask);
+  sum->Count("pixels", static_cast<double>(pixels));
+  sum->Count("box_pixels", static_cast<double>(box.area()));
+  sum->Count("orientations", options.num_orientations);
+  sum->Count("downsample", d);
+  for (const auto& [k, v] : inner.counts)
+    if (k == "kernel_terms") sum->Count(k, v);
+  return field;
+}
+
+}  // namespace
 
 OrientationField ReferenceGaborBank(const cv::Mat& grey_in, const OrientationOptions& options) {
   options.Check();

@@ -12,7 +12,8 @@
 // toward +y (down): 0 = horizontal, pi/2 = vertical.
 //
 // Choices the paper leaves open (REFERENCE.md "Hair orientation"): the kernel
-// of Chai et al. 2012's lineage (sigma 1.8 px, gamma 0.75, lambda 4 px);
+// shape of Chai et al. 2012's lineage (gamma 0.75, even/odd Gabor) at twice
+// its size (sigma 3.2 px, lambda 8 px; see OrientationOptions);
 // response = the quadrature energy |even + i odd| (phase-invariant, so a
 // pixel between a ridge and a valley still answers; `quadrature` false uses
 // |even| as Chai does); confidence = 1 - the response-weighted RMS angular
@@ -24,7 +25,8 @@
 // a parabola in log space, so this is exact for it), removing the
 // 180/num_orientations quantization at no extra filtering cost.
 //
-// Speed: work is restricted to the mask's bounding box; each kernel is applied
+// Speed: work is restricted to the mask's bounding box, at half resolution by
+// default (`downsample`, the kernel scaled with it); each kernel is applied
 // as a sum of separable rank-1 terms (SVD of the kernel, truncated where the
 // residual is below `separable_tolerance`), in float32, rows in parallel.
 #pragma once
@@ -41,10 +43,14 @@ struct OrientationOptions {
   int num_orientations = 10;
   // DESIGN.md fixed path `orientation.continuous`; false = the paper's bins.
   bool continuous = false;
-  // Kernel (REFERENCE.md, Chai et al. 2012 lineage).
-  double sigma_px = 1.8;
+  // Kernel. REFERENCE.md's Chai et al. 2012 lineage is sigma 1.8, gamma 0.75,
+  // lambda 4 px; on the simulator's default capture (hair ~0.8 m from a 1080p
+  // Kinect v2) that kernel gave median errors of 16-19 deg (continuous) and
+  // a kernel twice its size (sigma 3.2, lambda 8) 9.6-10.9 deg: the
+  // strand texture there is coarser than in close-up photographs.
+  double sigma_px = 3.2;
   double gamma = 0.75;  // aspect: sigma along the strand = sigma_px / gamma
-  double lambda_px = 4.0;
+  double lambda_px = 8.0;
   // Kernel half size in units of the larger sigma (3 covers 99.7 %).
   double half_size_sigmas = 3.0;
   // Quadrature energy (true) or the even kernel's |response| (false).
@@ -54,6 +60,11 @@ struct OrientationOptions {
   // Relative Frobenius error allowed when splitting a kernel into separable terms
   // (0: use the full 2D kernel with cv::filter2D).
   double separable_tolerance = 0.01;
+  // Filter at 1/downsample of the resolution, with the kernel scaled to match
+  // (sigma and lambda are full-resolution px), then interpolate the field back
+  // (doubled-angle vectors, bilinear). 2 = 1/4 the pixels and 1/4 the taps: a
+  // lambda 8 px kernel is still 4 px at half size, above Nyquist.
+  int downsample = 2;
 
   template <class V>
   void Fields(V& v) {
@@ -66,6 +77,7 @@ struct OrientationOptions {
     v("quadrature", quadrature, "quadrature energy (true) or |even response| (false)");
     v("presmooth_sigma_px", presmooth_sigma_px, "Gaussian pre-smoothing, px (0: none)");
     v("separable_tolerance", separable_tolerance, "rank-1 split tolerance (0: plain filter2D)");
+    v("downsample", downsample, "filter at 1/downsample resolution (1: full)");
   }
   void Check() const;
 };

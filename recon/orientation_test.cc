@@ -42,8 +42,30 @@ void Errors(const OrientationField& f, double theta, double* median, double* max
   *max_err = e.back();
 }
 
-TEST(Orientation, ContinuousGratingUnderOneDegree) {
+// REFERENCE.md's kernel (Chai et al.), for gratings of wavelength 4 px.
+OrientationOptions Chai() {
   OrientationOptions o;
+  o.sigma_px = 1.8;
+  o.lambda_px = 4.0;
+  o.downsample = 1;
+  return o;
+}
+
+TEST(Orientation, ContinuousGratingUnderOneDegreeDefaultKernel) {
+  OrientationOptions o;  // sigma 3.2, lambda 8, at half resolution
+  o.continuous = true;
+  EXPECT_EQ(o.downsample, 2);
+  for (double deg : {0.0, 13.0, 47.5, 90.0, 101.0, 166.0}) {
+    const double theta = deg * kPi / 180;
+    OrientationField f = ComputeOrientationField(Grating(120, 120, theta, 8.0), cv::Mat(), o);
+    double med, mx;
+    Errors(f, theta, &med, &mx);
+    EXPECT_LT(mx * 180 / kPi, 1.0) << "grating at " << deg << " deg";
+  }
+}
+
+TEST(Orientation, ContinuousGratingUnderOneDegree) {
+  OrientationOptions o = Chai();
   o.continuous = true;
   for (double deg : {0.0, 7.0, 23.0, 30.0, 47.5, 90.0, 101.0, 133.0, 171.0}) {
     const double theta = deg * kPi / 180;
@@ -55,7 +77,7 @@ TEST(Orientation, ContinuousGratingUnderOneDegree) {
 }
 
 TEST(Orientation, TenBinsWithinHalfABin) {
-  OrientationOptions o;  // the paper's 10 bins
+  OrientationOptions o = Chai();  // the paper's 10 bins
   for (double deg : {0.0, 8.9, 23.0, 30.0, 47.5, 100.0, 170.0}) {
     const double theta = deg * kPi / 180;
     OrientationField f = ComputeOrientationField(Grating(96, 96, theta, 4.0), cv::Mat(), o);
@@ -69,7 +91,7 @@ TEST(Orientation, TenBinsWithinHalfABin) {
 }
 
 TEST(Orientation, ManyOrientationsAndEvenKernel) {
-  OrientationOptions o;
+  OrientationOptions o = Chai();
   o.num_orientations = 180;
   o.quadrature = false;
   const double theta = 61.3 * kPi / 180;
@@ -79,7 +101,7 @@ TEST(Orientation, ManyOrientationsAndEvenKernel) {
 }
 
 TEST(Orientation, MaskRestrictsAndConfidenceRanks) {
-  OrientationOptions o;
+  OrientationOptions o = Chai();
   o.continuous = true;
   cv::Mat img = Grating(120, 100, 0.6, 4.0);
   // Right half: flat noise-free grey (no orientation).
@@ -98,7 +120,7 @@ TEST(Orientation, MaskRestrictsAndConfidenceRanks) {
 TEST(Orientation, MatchesOpenCVBankArgmax) {
   // The fast bank (separable terms, box restriction) picks the same bins as the
   // getGaborKernel + filter2D reference on a grating.
-  OrientationOptions o;
+  OrientationOptions o = Chai();
   o.quadrature = false;
   const double theta = 40 * kPi / 180;
   cv::Mat g = Grating(90, 90, theta, 4.0);
@@ -113,6 +135,9 @@ TEST(Orientation, OptionsAreChecked) {
   o.num_orientations = 1;
   EXPECT_THROW(o.Check(), Error);
   o.num_orientations = 181;
+  EXPECT_THROW(o.Check(), Error);
+  o = OrientationOptions();
+  o.lambda_px = 4;  // 2 px at half resolution: below Nyquist
   EXPECT_THROW(o.Check(), Error);
   OrientationOptions p;
   SetOption(&p, "continuous=true");

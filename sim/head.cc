@@ -23,20 +23,14 @@ float SmoothMin(float a, float b, float k) {
   return std::min(a, b) - h * h * k * 0.25f;
 }
 
-// Ellipsoid distance bound (Quilez): exact on the surface, first-order near it.
-float EllipsoidSdf(const Eigen::Vector3f& p, const Eigen::Vector3f& r) {
-  const float k0 = p.cwiseQuotient(r).norm();
-  const float k1 = p.cwiseQuotient(r.cwiseProduct(r)).norm();
-  if (k1 <= 0) return -r.minCoeff();
-  return k0 * (k0 - 1.0f) / k1;
-}
-
 // Vertical capped cylinder centred at (cx, ., cz), from y0 to y1.
 float CylinderSdf(const Eigen::Vector3f& p, float cx, float cz, float radius, float y0, float y1) {
-  const float dr = std::hypot(p.x() - cx, p.z() - cz) - radius;
+  const float dx = p.x() - cx, dz = p.z() - cz;
+  const float dr = std::sqrt(dx * dx + dz * dz) - radius;
   const float mid = 0.5f * (y0 + y1), half = 0.5f * (y1 - y0);
   const float dy = std::abs(p.y() - mid) - half;
-  const float outside = std::hypot(std::max(dr, 0.0f), std::max(dy, 0.0f));
+  const float ox = std::max(dr, 0.0f), oy = std::max(dy, 0.0f);
+  const float outside = std::sqrt(ox * ox + oy * oy);
   return outside + std::min(std::max(dr, dy), 0.0f);
 }
 
@@ -183,32 +177,45 @@ void HeadOptions::Check() const {
   CheckRange("hairline_back_m", hairline_back_m, 0.0, 0.4);
 }
 
+void Head::Ellipsoid::Set(const Eigen::Vector3f& c, const Eigen::Vector3f& r) {
+  centre = c;
+  inv_r = r.cwiseInverse();
+  inv_r2 = inv_r.cwiseProduct(inv_r);
+  max_r = r.maxCoeff();
+}
+
+float Head::Ellipsoid::Sdf(const Eigen::Vector3f& q) const {
+  // Quilez's ellipsoid bound: exact on the surface, first-order near it.
+  const float k0 = q.cwiseProduct(inv_r).norm();
+  const float k1 = q.cwiseProduct(inv_r2).norm();
+  if (k1 <= 0) return -1.0f / inv_r.maxCoeff();
+  return k0 * (k0 - 1.0f) / k1;
+}
+
 float Head::ProceduralSdf(const Eigen::Vector3f& p) const {
   const HeadOptions& o = options_;
-  const Eigen::Vector3f cranium_c(0, 0.03f, -0.01f);
-  const Eigen::Vector3f cranium_r(o.cranium_width_m / 2, o.cranium_height_m / 2,
-                                  o.cranium_depth_m / 2);
-  float d = EllipsoidSdf(p - cranium_c, cranium_r);
+  const float blend = static_cast<float>(o.blend_m);
+  // A part whose bounding sphere is farther than d + k cannot change
+  // SmoothMin(d, part, k) (plus 5 mm of margin for the ellipsoid bound): skip it.
+  auto far = [&](const Ellipsoid& e, const Eigen::Vector3f& q, float d, float k) {
+    return (q - e.centre).norm() - e.max_r > d + k + 0.005f;
+  };
+  float d = cranium_.Sdf(p - cranium_.centre);
   // Face and jaw: an ellipsoid below the front of the cranium, narrowing toward the chin.
-  const float fh = o.face_height_m / 2;
-  const Eigen::Vector3f face_c(0, -0.11f + fh, 0.09f - o.face_depth_m / 2);
-  Eigen::Vector3f q = p - face_c;
-  const float taper = 1.0f - 0.3f * SmoothStep(0.0f, fh, -q.y());
-  q.x() /= taper;
-  const Eigen::Vector3f face_r(o.face_width_m / 2, fh, o.face_depth_m / 2);
-  d = SmoothMin(d, EllipsoidSdf(q, face_r) * taper, o.blend_m);
-  if (o.nose) {
-    const Eigen::Vector3f nose_c(0, face_c.y() + 0.3f * fh, 0.088f);
-    d = SmoothMin(d, EllipsoidSdf(p - nose_c, Eigen::Vector3f(0.014f, 0.024f, 0.016f)), 0.01f);
+  if (!far(face_, p, d, blend)) {
+    Eigen::Vector3f q = p - face_.centre;
+    const float taper = 1.0f - 0.3f * SmoothStep(0.0f, face_half_height_, -q.y());
+    q.x() /= taper;
+    d = SmoothMin(d, face_.Sdf(q) * taper, blend);
   }
+  if (o.nose && !far(nose_, p, d, 0.01f)) d = SmoothMin(d, nose_.Sdf(p - nose_.centre), 0.01f);
   if (o.ears) {  // symmetric: one ear evaluated at |x|
-    const Eigen::Vector3f ear_c(o.cranium_width_m / 2 - 0.003f, -0.005f, -0.012f);
     const Eigen::Vector3f pm(std::abs(p.x()), p.y(), p.z());
-    d = SmoothMin(d, EllipsoidSdf(pm - ear_c, Eigen::Vector3f(0.011f, 0.028f, 0.017f)), 0.006f);
+    if (!far(ear_, pm, d, 0.006f)) d = SmoothMin(d, ear_.Sdf(pm - ear_.centre), 0.006f);
   }
   const float neck = CylinderSdf(p, 0.0f, -0.02f, static_cast<float>(o.neck_radius_m),
                                  static_cast<float>(o.neck_bottom_y_m), -0.02f);
-  return SmoothMin(d, neck, o.blend_m);
+  return SmoothMin(d, neck, blend);
 }
 
 Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_dir) {
@@ -217,6 +224,18 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
   head.options_ = options;
   if (options.mesh_file.empty()) {
     head.procedural_ = true;
+    const HeadOptions& o = options;
+    head.cranium_.Set(Eigen::Vector3f(0, 0.03f, -0.01f),
+                      Eigen::Vector3f(o.cranium_width_m / 2, o.cranium_height_m / 2,
+                                      o.cranium_depth_m / 2));
+    const float fh = static_cast<float>(o.face_height_m / 2);
+    head.face_half_height_ = fh;
+    head.face_.Set(Eigen::Vector3f(0, -0.11f + fh, 0.09f - o.face_depth_m / 2),
+                   Eigen::Vector3f(o.face_width_m / 2, fh, o.face_depth_m / 2));
+    head.nose_.Set(Eigen::Vector3f(0, head.face_.centre.y() + 0.3f * fh, 0.088f),
+                   Eigen::Vector3f(0.014f, 0.024f, 0.016f));
+    head.ear_.Set(Eigen::Vector3f(o.cranium_width_m / 2 - 0.003f, -0.005f, -0.012f),
+                  Eigen::Vector3f(0.011f, 0.028f, 0.017f));
     head.cranium_centre_ = Eigen::Vector3f(0, 0.03f, -0.01f);
     head.top_y_ = 0.03f + static_cast<float>(options.cranium_height_m / 2);
     const float h = static_cast<float>(options.mesh_voxel_m);

@@ -41,7 +41,7 @@ struct HeadOptions {
   std::array<double, 3> mesh_translation_m{0, 0, 0};
   std::array<double, 3> mesh_rotation_deg{0, 0, 0};  // XYZ Euler: R = Rz * Ry * Rx
   double mesh_scale = 1.0;
-  double sdf_voxel_m = 0.002;  // mesh heads: SDF grid spacing ("a few mm", issue 3)
+  double sdf_voxel_m = 0.003;  // mesh heads: SDF grid spacing ("a few mm", issue 3)
 
   // Procedural head; adult anthropometry (head breadth ~15.5 cm, length ~19.5 cm,
   // vertex-to-chin ~23 cm, neck circumference ~36 cm).
@@ -147,6 +147,17 @@ class Head {
 
  private:
   float ProceduralSdf(const Eigen::Vector3f& p) const;
+  // The procedural head's parts, precomputed from the options.
+  struct Ellipsoid {
+    Eigen::Vector3f centre = Eigen::Vector3f::Zero();
+    Eigen::Vector3f inv_r = Eigen::Vector3f::Ones();   // 1 / radii
+    Eigen::Vector3f inv_r2 = Eigen::Vector3f::Ones();  // 1 / radii^2
+    float max_r = 0;
+    void Set(const Eigen::Vector3f& c, const Eigen::Vector3f& r);
+    float Sdf(const Eigen::Vector3f& p) const;  // p relative to the centre
+  };
+  Ellipsoid cranium_, face_, nose_, ear_;
+  float face_half_height_ = 0;
 
   HeadOptions options_;
   bool procedural_ = true;

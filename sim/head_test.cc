@@ -162,5 +162,43 @@ TEST(Head, EulerAndPlacement) {
   EXPECT_TRUE((p * Eigen::Vector3f(100, 0, 0)).isApprox(Eigen::Vector3f(2, 2, 3)));
 }
 
+// sintel.obj (Blender units = cm) placed with its top at y = 0.12 m.
+HeadOptions SintelHeadOptions() {
+  HeadOptions o;
+  o.mesh_file = (testing::SharedDataDir() / "heads/sintel.obj").string();
+  o.mesh_units = "cm";
+  o.mesh_translation_m = {0, 0.12 - 0.455239, 0};
+  return o;
+}
+
+TEST(Head, MeshHeadFromSharedData) {
+  HAIRLAB_REQUIRE_SHARED_DATA();
+  const Head head = Head::Build(SintelHeadOptions(), ".");
+  EXPECT_FALSE(head.procedural());
+  EXPECT_NEAR(head.top_y(), 0.12f, 1e-5f);
+  // Inside the cranium, above the head, beside it.
+  EXPECT_LT(head.SignedDistance(head.cranium_centre()), -0.04f);
+  EXPECT_NEAR(head.SignedDistance(Eigen::Vector3f(head.cranium_centre().x(), 0.22f,
+                                                  head.cranium_centre().z())),
+              0.10f, 0.005f);
+  EXPECT_GT(head.SignedDistance(Eigen::Vector3f(0.4f, 0.1f, 0)), 0.1f);
+  EXPECT_GT(head.Gradient(Eigen::Vector3f(head.cranium_centre().x(), 0.125f,
+                                          head.cranium_centre().z()))
+                .y(),
+            0.9f);
+  // Mesh vertices are on the zero level of the voxel SDF within a voxel's interpolation error.
+  double sum = 0;
+  for (const auto& v : head.mesh().vertices) sum += std::abs(head.SignedDistance(v));
+  EXPECT_LT(sum / head.mesh().NumVertices(), 0.001);
+  EXPECT_GT(head.ScalpArea(), 0.03);
+  EXPECT_LT(head.ScalpArea(), 0.10);
+  Rng rng(3);
+  for (int i = 0; i < 500; ++i) {
+    const ScalpPoint s = head.SampleScalp(rng);
+    ASSERT_TRUE(head.AboveHairline(s.position));
+    ASSERT_LT(std::abs(head.SignedDistance(s.position)), 2e-4f);
+  }
+}
+
 }  // namespace
 }  // namespace hairlab

@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/parallel.h"
 
 namespace hairlab {
 
@@ -608,12 +609,17 @@ MeshDistanceField MeshDistanceField::Build(const TriangleMesh& mesh, double voxe
 
   // Signs from the pseudonormal of the closest feature.
   f.values_.resize(total);
-  for (int z = 0; z < f.size_.z(); ++z)
+  ParallelFor(0, f.size_.z(), [&](int64_t zz) {
+    const int z = static_cast<int>(zz);
     for (int y = 0; y < f.size_.y(); ++y)
       for (int x = 0; x < f.size_.x(); ++x) {
         const int64_t i = index(x, y, z);
         const int32_t t = closest[i];
         const Eigen::Vector3f p = voxel_pos(x, y, z);
+        if (t < 0) {  // unreachable with a non-empty mesh; kept safe
+          f.values_[i] = std::numeric_limits<float>::max();
+          continue;
+        }
         const auto& tri = mesh.triangles[t];
         int feature = 0;
         const Eigen::Vector3f q = ClosestPointFeature(p, mesh.vertices[tri[0]],
@@ -623,13 +629,14 @@ MeshDistanceField MeshDistanceField::Build(const TriangleMesh& mesh, double voxe
         switch (feature) {
           case 0: n = face_n[t]; break;
           case 1: case 2: case 3: n = vert_n[tri[feature - 1]]; break;
-          case 4: n = edge_n[edge_key(tri[0], tri[1])]; break;
-          case 5: n = edge_n[edge_key(tri[1], tri[2])]; break;
-          default: n = edge_n[edge_key(tri[2], tri[0])]; break;
+          case 4: n = edge_n.at(edge_key(tri[0], tri[1])); break;
+          case 5: n = edge_n.at(edge_key(tri[1], tri[2])); break;
+          default: n = edge_n.at(edge_key(tri[2], tri[0])); break;
         }
         const float d = std::sqrt(dist[i]);
         f.values_[i] = (p - q).dot(n) < 0 ? -d : d;
       }
+  });
   return f;
 }
 

@@ -56,7 +56,7 @@ struct SurfaceMaterial {
 // 2003: shift -5..-10 deg, width 5..10 deg).
 struct HairMaterial {
   // Medium brown (linear RGB): eumelanin-rich hair has albedo ~0.1-0.3 in red.
-  std::array<double, 3> albedo_rgb{0.22, 0.12, 0.06};
+  std::array<double, 3> albedo_rgb{0.13, 0.07, 0.036};
   double albedo_variation = 0.25;  // per-strand relative spread (strand texture in color)
   // 850 nm: melanin absorbs less than in the visible; dark hair ~0.05, blonde ~0.3.
   double ir_reflectance = 0.12;
@@ -129,7 +129,7 @@ struct LightOptions {
   std::array<double, 3> key_rgb{2.6, 2.5, 2.35};  // irradiance at 1 m, linear RGB
   double key_radius_m = 0.05;
   bool shadows = true;
-  std::array<double, 3> ambient_rgb{0.22, 0.22, 0.24};  // fill light (uniform)
+  std::array<double, 3> ambient_rgb{0.16, 0.16, 0.175};  // fill light (uniform)
 
   template <class V>
   void Fields(V& v) {

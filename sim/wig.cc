@@ -85,7 +85,8 @@ class Grower {
     comb += 1.5f * w_part * Tangential(side * Eigen::Vector3f::UnitX(), n);
     // Swept back at the forehead.
     const float az = head_.Azimuth(p);
-    const float w_front = static_cast<float>(o_.front_sweep) * std::pow(std::max(0.0f, std::cos(az)), 2.0f);
+    const float cos_az = std::max(0.0f, std::cos(az));
+    const float w_front = static_cast<float>(o_.front_sweep) * cos_az * cos_az;
     comb += w_front * Tangential(-Eigen::Vector3f::UnitZ(), n);
     // Radially out of the crown whorl, twisted.
     const Eigen::Vector3f r = Tangential(p - crown_, n);

@@ -286,5 +286,40 @@ TEST(Wig, ClusterRootsIsKMeans) {
   EXPECT_NE(id[0], id[50]);
 }
 
+TEST(Wig, ExternalStrandFileFromSharedData) {
+  HAIRLAB_REQUIRE_SHARED_DATA();
+  const auto data = testing::SharedDataDir();
+  // sintel_hair.tfx and sintel.obj share Blender units (cm) and their frame.
+  HeadOptions ho;
+  ho.mesh_file = "heads/sintel.obj";
+  ho.mesh_units = "cm";
+  ho.mesh_translation_m = {0, 0.12 - 0.455239, 0};
+  const Head head = Head::Build(ho, data);  // relative to base_dir
+  WigOptions o;
+  o.strand_file = "hair/sintel_hair.tfx";
+  o.strand_units = "cm";
+  o.strand_translation_m = ho.mesh_translation_m;
+  o.wisp_size = 10;
+  const Wig wig = GenerateWig(o, head, 1, data);
+  ASSERT_EQ(wig.strands.NumStrands(), 228);
+  ASSERT_EQ(wig.wisp_id.size(), 228u);
+  for (int32_t id : wig.wisp_id) {
+    ASSERT_GE(id, 0);
+    ASSERT_LT(id, 23);
+  }
+  EXPECT_GE(wig.summary.wisps, 18);
+  // Roots are the ends at the scalp: nearer the head than the tips, and close to it.
+  std::vector<float> root_d;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    EXPECT_LE(std::abs(head.SignedDistance(s.front())), std::abs(head.SignedDistance(s.back())));
+    root_d.push_back(std::abs(head.SignedDistance(s.front())));
+  }
+  std::sort(root_d.begin(), root_d.end());
+  EXPECT_LT(root_d[root_d.size() / 2], 0.01f);
+  // Placement in metres: the hair's top is near the head's top.
+  EXPECT_NEAR(wig.strands.Bounds().max().y(), 0.12f + 0.0216f, 0.002f);
+}
+
 }  // namespace
 }  // namespace hairlab

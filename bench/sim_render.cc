@@ -1,0 +1,152 @@
+// bench_sim_render: the depth (ToF) and color renders of the default scene's
+// reference sensor next to raw Embree closest-hit throughput on the same scene
+// and the same rays, in one run (issue 3, "Measured"). Counters: rays/s of each,
+// and traversal_share = the time raw traversal of the render's rays would take
+// divided by the render's time (the rest is sampling, shading and the ToF model;
+// target: that rest <= 30 %). Also raw throughput of the curve types
+// (flat_linear, round_linear) on the same wig, for the choice in scene.h.
+//
+//   build/bench/bench_sim_render --benchmark_min_time=1
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <string>
+#include <memory>
+
+#include <benchmark/benchmark.h>
+
+#include "core/parallel.h"
+#include "core/progress.h"
+#include "sim/color_render.h"
+#include "sim/embree_scene.h"
+#include "sim/head.h"
+#include "sim/scene.h"
+#include "sim/tof_depth.h"
+#include "sim/wig.h"
+
+namespace hairlab {
+namespace {
+
+struct World {
+  Scene scene;
+  std::unique_ptr<Head> head;
+  Wig wig;
+  std::vector<SimSensor> rig;
+};
+
+const World& GetWorld() {
+  static const World* world = [] {
+    auto* w = new World;
+    SetProgressEnabled(false);
+    w->scene = LoadScene(std::filesystem::path(HAIRLAB_SOURCE_DIR) / "scenes" / "default.json");
+    w->head = std::make_unique<Head>(Head::Build(w->scene.options.head, w->scene.base_dir));
+    w->wig = GenerateWig(w->scene.options.wig, *w->head, w->scene.options.seed, w->scene.base_dir);
+    w->rig = BuildRig(w->scene.options);
+    return w;
+  }();
+  return *world;
+}
+
+const EmbreeScene& GetScene(const std::string& curve) {
+  static std::map<std::string, std::unique_ptr<EmbreeScene>> scenes;
+  auto& s = scenes[curve];
+  if (!s) {
+    const World& w = GetWorld();
+    SceneOptions o = w.scene.options;
+    o.render.hair_curve = curve;
+    s = std::make_unique<EmbreeScene>(MakeSceneGeometry(o, &w.head->mesh(), &w.wig.strands, -1), o);
+  }
+  return *s;
+}
+
+// The rays of a camera: `per_pixel` stratified rays in every pixel, no jitter.
+double TraceRawSeconds(const EmbreeScene& scene, const CameraModel& cam, const Rigid3& world_from_cam,
+                       int per_pixel, int64_t* rays) {
+  const CameraRays table(cam, world_from_cam);
+  const int cols = static_cast<int>(std::ceil(std::sqrt(per_pixel)));
+  const auto start = std::chrono::steady_clock::now();
+  std::atomic<int64_t> total{0};
+  ParallelFor(0, cam.height, [&](int64_t y) {
+    Eigen::Vector3f orgs[16], dirs[16];
+    int m = 0;
+    int64_t local = 0;
+    for (int x = 0; x < cam.width; ++x)
+      for (int s = 0; s < per_pixel; ++s) {
+        orgs[m] = table.origin();
+        dirs[m] = table.WorldDirection(x + ((s % cols) + 0.5f) / cols - 0.5f,
+                                       y + ((s / cols) + 0.5f) / cols - 0.5f);
+        if (++m == 16) {
+          scene.TraceRaw16(m, orgs, dirs);
+          local += m;
+          m = 0;
+        }
+      }
+    if (m) scene.TraceRaw16(m, orgs, dirs);
+    total += local + m;
+  });
+  *rays = total;
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+void BM_RawClosestHit(benchmark::State& state, const std::string& curve) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(curve);
+  const Sensor& s = w.rig[0].truth;
+  int64_t rays = 0, per = 0;
+  for (auto _ : state) {
+    TraceRawSeconds(scene, s.depth_camera, s.world_from_depth, 16, &per);
+    rays += per;
+  }
+  state.counters["rays_per_s"] = benchmark::Counter(static_cast<double>(rays), benchmark::Counter::kIsRate);
+  state.counters["segments"] = static_cast<double>(scene.num_curve_segments());
+}
+BENCHMARK_CAPTURE(BM_RawClosestHit, flat_linear, std::string("flat_linear"))->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RawClosestHit, round_linear, std::string("round_linear"))->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_DepthRender(benchmark::State& state) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
+  const SimSensor& s = w.rig[0];
+  DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0};
+  int64_t rays = 0;
+  double seconds = 0;
+  for (auto _ : state) {
+    const DepthFrame f = RenderDepth(scene, view, w.scene.options.depth, 1);
+    rays += f.rays;
+    seconds += f.seconds;
+  }
+  int64_t raw_rays = 0;
+  const double raw = TraceRawSeconds(scene, view.camera, view.world_from_depth,
+                                     w.scene.options.depth.sub_rays, &raw_rays);
+  const double render_rate = rays / seconds, raw_rate = raw_rays / raw;
+  state.counters["rays_per_s"] = render_rate;
+  state.counters["raw_rays_per_s"] = raw_rate;
+  state.counters["traversal_share"] = render_rate / raw_rate;
+}
+BENCHMARK(BM_DepthRender)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_ColorRender(benchmark::State& state) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
+  const SimSensor& s = w.rig[0];
+  ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0};
+  int64_t rays = 0;
+  double seconds = 0;
+  for (auto _ : state) {
+    const ColorFrame f = RenderColor(scene, view, w.scene.options.color, 1);
+    rays += f.rays();
+    seconds += f.seconds;
+  }
+  // Raw throughput on the color camera's rays (4 per pixel, the first pass).
+  int64_t raw_rays = 0;
+  const double raw = TraceRawSeconds(scene, view.camera, view.world_from_color, 4, &raw_rays);
+  const double render_rate = rays / seconds, raw_rate = raw_rays / raw;
+  state.counters["rays_per_s"] = render_rate;
+  state.counters["raw_rays_per_s"] = raw_rate;
+  state.counters["traversal_share"] = render_rate / raw_rate;
+}
+BENCHMARK(BM_ColorRender)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace hairlab
