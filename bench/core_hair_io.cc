@@ -4,14 +4,13 @@
 // so their files are written here by hand.
 //
 //   bench_core_hair_io --benchmark_min_time=0.2
+#include <benchmark/benchmark.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <string>
-
-#include <benchmark/benchmark.h>
 
 #include "core/fs.h"
 #include "core/hair.h"

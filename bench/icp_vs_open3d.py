@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """hairlab's point-to-plane ICP against Open3D's on the same clouds and start.
 
 Runs `hairlab reconstruct` twice on a synthetic capture: once with
@@ -10,7 +10,7 @@ gates) then aligns the same start clouds, every 2nd point as hairlab's
 source_stride. Both are scored against truth/rig.json relative to the
 reference sensor (the evaluation's alignment metric).
 
-  python3 bench/icp_vs_open3d.py --capture CAP [--hairlab build/hairlab] [--work /tmp/icpcmp]
+  /usr/bin/python3 bench/icp_vs_open3d.py --capture CAP [--hairlab build/hairlab] [--work /tmp/icpcmp]
 
 Needs Debian's python3-open3d.
 """

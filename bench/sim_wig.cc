@@ -1,7 +1,7 @@
 // Wig generation (issue 3): 30k and 100k strands of the default long straight
 // style (30 cm, 1.5 mm segments) on the procedural head, and the head itself.
-// Run: bench_sim_wig --benchmark_filter=. (use --threads via HAIRLAB_THREADS-free
-// SetThreadCount below: the thread count is the benchmark argument).
+// Run: bench/bench_sim_wig. BM_GenerateWig's arguments are {strands, threads}
+// (hairlab::SetThreadCount); CPU time is the calling thread's.
 #include <benchmark/benchmark.h>
 
 #include "core/parallel.h"
@@ -38,8 +38,8 @@ void BM_GenerateWig(benchmark::State& state) {
   }
   SetThreadCount(0);
   state.counters["points"] = static_cast<double>(points);
-  state.counters["strands/s"] =
-      benchmark::Counter(static_cast<double>(state.range(0)), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["strands/s"] = benchmark::Counter(static_cast<double>(state.range(0)),
+                                                   benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_GenerateWig)
     ->Args({30000, 1})

@@ -102,13 +102,13 @@ void HairModel::Validate(const std::string& where) const {
   }
   HAIRLAB_CHECK(offsets.back() == NumPoints(), where, ": last strand offset ", offsets.back(),
                 " does not equal the point count ", NumPoints());
-  HAIRLAB_CHECK(radius.empty() || static_cast<int64_t>(radius.size()) == NumPoints(), where,
-                ": ", radius.size(), " radii for ", NumPoints(), " points");
-  HAIRLAB_CHECK(colors.empty() || static_cast<int64_t>(colors.size()) == NumPoints(), where,
-                ": ", colors.size(), " colors for ", NumPoints(), " points");
+  HAIRLAB_CHECK(radius.empty() || static_cast<int64_t>(radius.size()) == NumPoints(), where, ": ",
+                radius.size(), " radii for ", NumPoints(), " points");
+  HAIRLAB_CHECK(colors.empty() || static_cast<int64_t>(colors.size()) == NumPoints(), where, ": ",
+                colors.size(), " colors for ", NumPoints(), " points");
   for (size_t k = 0; k < points.size(); ++k) {
-    HAIRLAB_CHECK(points[k].allFinite(), where, ": point ", k, " is not finite (",
-                  points[k].x(), ", ", points[k].y(), ", ", points[k].z(), ")");
+    HAIRLAB_CHECK(points[k].allFinite(), where, ": point ", k, " is not finite (", points[k].x(),
+                  ", ", points[k].y(), ", ", points[k].z(), ")");
   }
   for (size_t k = 0; k < radius.size(); ++k) {
     HAIRLAB_CHECK(std::isfinite(radius[k]) && radius[k] >= 0, where, ": radius of point ", k,

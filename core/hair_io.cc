@@ -6,8 +6,8 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <bit>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -65,7 +65,9 @@ class MappedFile {
   }
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;
-  std::string_view view() const { return data_ ? std::string_view(data_, size_) : std::string_view(); }
+  std::string_view view() const {
+    return data_ ? std::string_view(data_, size_) : std::string_view();
+  }
 
  private:
   const char* data_ = nullptr;
@@ -218,8 +220,8 @@ void SetOffsetsFromCounts(HairModel* h, const std::vector<int64_t>& counts) {
 // diameter: radius = thickness / 2.
 
 constexpr size_t kHairHeaderSize = 128;
-constexpr uint32_t kHairSegments = 1, kHairPoints = 2, kHairThickness = 4,
-                   kHairTransparency = 8, kHairColors = 16;
+constexpr uint32_t kHairSegments = 1, kHairPoints = 2, kHairThickness = 4, kHairTransparency = 8,
+                   kHairColors = 16;
 
 HairModel ReadCyHair(const Bytes& b) {
   const std::string& w = b.where();
@@ -306,9 +308,9 @@ OutBuffer WriteCyHair(const HairModel& h, float s, const std::string& where) {
   Put(&buf, &pos, static_cast<uint32_t>(keep.size()));
   Put(&buf, &pos, static_cast<uint32_t>(npoints));
   Put(&buf, &pos, flags);
-  Put(&buf, &pos, uint32_t{0});       // default segments (unused: segments array present)
-  Put(&buf, &pos, 1.0f);              // default thickness
-  Put(&buf, &pos, 0.0f);              // default transparency
+  Put(&buf, &pos, uint32_t{0});  // default segments (unused: segments array present)
+  Put(&buf, &pos, 1.0f);         // default thickness
+  Put(&buf, &pos, 0.0f);         // default transparency
   Put(&buf, &pos, Eigen::Vector3f(1, 1, 1));
   static constexpr char kInfo[] = "hairlab";
   std::memcpy(buf.data() + pos, kInfo, sizeof(kInfo));
@@ -415,8 +417,8 @@ HairModel ReadTressFx(const Bytes& b) {
                 ": wrong magic: expected a TressFX version 3 or 4 float at byte 0, got ", version);
   const bool v4 = version >= 4.0f;
   const uint64_t header = v4 ? 160 : 296;
-  HAIRLAB_CHECK(b.size() >= header, w, ": file has ", b.size(), " bytes; a TressFX v",
-                v4 ? 4 : 3, " file needs its ", header, "-byte header");
+  HAIRLAB_CHECK(b.size() >= header, w, ": file has ", b.size(), " bytes; a TressFX v", v4 ? 4 : 3,
+                " file needs its ", header, "-byte header");
   const uint64_t strands = b.Get<uint32_t>(4, "strand count");
   const uint64_t per_strand = b.Get<uint32_t>(8, "points per strand");
   const uint64_t offset = b.Get<uint32_t>(v4 ? 12 : 144, "the vertex position offset");
@@ -425,8 +427,8 @@ HairModel ReadTressFx(const Bytes& b) {
   HAIRLAB_CHECK(offset >= header, w, ": vertex positions at byte ", offset,
                 " overlap the header (expected an offset of at least ", header, ")");
   const uint64_t npoints = strands * per_strand;  // both < 2^32: no overflow
-  HAIRLAB_CHECK(npoints <= b.size() / stride, w, ": truncated file: the header announces ",
-                strands, " strands of ", per_strand, " points, more than the ", b.size(),
+  HAIRLAB_CHECK(npoints <= b.size() / stride, w, ": truncated file: the header announces ", strands,
+                " strands of ", per_strand, " points, more than the ", b.size(),
                 "-byte file can hold");
   b.Need(offset, npoints * stride, "vertex positions");
   HairModel h;
@@ -461,24 +463,28 @@ enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, 
 size_t PlyTypeSize(PlyType t) {
   switch (t) {
     case PlyType::kInt8:
-    case PlyType::kUint8: return 1;
+    case PlyType::kUint8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16: return 2;
+    case PlyType::kUint16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
 
 bool ParsePlyType(std::string_view s, PlyType* t) {
   static const std::pair<std::string_view, PlyType> kTypes[] = {
-      {"char", PlyType::kInt8},     {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
-      {"uint8", PlyType::kUint8},   {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16}, {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
-      {"int32", PlyType::kInt32},   {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32}, {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
+      {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
+      {"uint8", PlyType::kUint8},    {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUint16},  {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
+      {"int32", PlyType::kInt32},    {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
+      {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
       {"float64", PlyType::kFloat64}};
   for (const auto& [name, type] : kTypes) {
     if (s == name) {
@@ -504,14 +510,22 @@ T LoadSwapped(const char* p, bool swap) {
 
 double LoadPly(PlyType t, const char* p, bool swap) {
   switch (t) {
-    case PlyType::kInt8: return static_cast<int8_t>(*p);
-    case PlyType::kUint8: return static_cast<uint8_t>(*p);
-    case PlyType::kInt16: return LoadSwapped<int16_t>(p, swap);
-    case PlyType::kUint16: return LoadSwapped<uint16_t>(p, swap);
-    case PlyType::kInt32: return LoadSwapped<int32_t>(p, swap);
-    case PlyType::kUint32: return LoadSwapped<uint32_t>(p, swap);
-    case PlyType::kFloat32: return LoadSwapped<float>(p, swap);
-    case PlyType::kFloat64: return LoadSwapped<double>(p, swap);
+    case PlyType::kInt8:
+      return static_cast<int8_t>(*p);
+    case PlyType::kUint8:
+      return static_cast<uint8_t>(*p);
+    case PlyType::kInt16:
+      return LoadSwapped<int16_t>(p, swap);
+    case PlyType::kUint16:
+      return LoadSwapped<uint16_t>(p, swap);
+    case PlyType::kInt32:
+      return LoadSwapped<int32_t>(p, swap);
+    case PlyType::kUint32:
+      return LoadSwapped<uint32_t>(p, swap);
+    case PlyType::kFloat32:
+      return LoadSwapped<float>(p, swap);
+    case PlyType::kFloat64:
+      return LoadSwapped<double>(p, swap);
   }
   return 0;
 }
@@ -530,8 +544,8 @@ struct PlyElement {
   std::string name;
   int64_t count = 0;
   std::vector<PlyProperty> props;
-  bool fixed = true;   // no list properties
-  size_t stride = 0;   // bytes a row when fixed
+  bool fixed = true;  // no list properties
+  size_t stride = 0;  // bytes a row when fixed
   int Find(std::string_view n) const {
     for (size_t i = 0; i < props.size(); ++i)
       if (props[i].name == n) return static_cast<int>(i);
@@ -585,11 +599,16 @@ PlyHeader ParsePlyHeader(const Bytes& b) {
     if (words[0] == "end_header") break;
     if (words[0] == "comment" || words[0] == "obj_info") continue;
     if (words[0] == "format") {
-      if (words.size() != 3) bad("expected \"format <ascii|binary_little_endian|binary_big_endian> 1.0\"");
-      if (words[1] == "ascii") hdr.format = PlyFormat::kAscii;
-      else if (words[1] == "binary_little_endian") hdr.format = PlyFormat::kBinaryLe;
-      else if (words[1] == "binary_big_endian") hdr.format = PlyFormat::kBinaryBe;
-      else bad("unknown format (expected ascii, binary_little_endian or binary_big_endian)");
+      if (words.size() != 3)
+        bad("expected \"format <ascii|binary_little_endian|binary_big_endian> 1.0\"");
+      if (words[1] == "ascii")
+        hdr.format = PlyFormat::kAscii;
+      else if (words[1] == "binary_little_endian")
+        hdr.format = PlyFormat::kBinaryLe;
+      else if (words[1] == "binary_big_endian")
+        hdr.format = PlyFormat::kBinaryBe;
+      else
+        bad("unknown format (expected ascii, binary_little_endian or binary_big_endian)");
       have_format = true;
     } else if (words[0] == "element") {
       if (words.size() != 3) bad("expected \"element <name> <count>\"");
@@ -645,9 +664,12 @@ struct PlyTargets {
 float ColorValue(PlyType t, double v) {
   // Integer channels are 0..255 (uchar) or the type's full range; floats as is.
   switch (t) {
-    case PlyType::kUint8: return static_cast<float>(v / 255.0);
-    case PlyType::kUint16: return static_cast<float>(v / 65535.0);
-    default: return static_cast<float>(v);
+    case PlyType::kUint8:
+      return static_cast<float>(v / 255.0);
+    case PlyType::kUint16:
+      return static_cast<float>(v / 65535.0);
+    default:
+      return static_cast<float>(v);
   }
 }
 
@@ -721,7 +743,8 @@ PlyTargets FindPlyTargets(const PlyHeader& hdr, const std::string& w) {
 // Parses a number token from ASCII PLY data.
 class AsciiTokens {
  public:
-  AsciiTokens(const Bytes& b, size_t start) : b_(b), p_(b.ptr(0) + start), end_(b.ptr(0) + b.size()) {}
+  AsciiTokens(const Bytes& b, size_t start)
+      : b_(b), p_(b.ptr(0) + start), end_(b.ptr(0) + b.size()) {}
   // Parses as float for float properties, so a shortest float text reads back
   // bit-exact (no double rounding).
   double Next(std::string_view what, bool as_float = false) {
@@ -739,10 +762,12 @@ class AsciiTokens {
       res = std::from_chars(p_, end_, v);
     }
     if (res.ec == std::errc::result_out_of_range) {
-      Fail(b_.where(), ": PLY value \"", std::string_view(start, std::min<size_t>(end_ - start, 20)),
-           "\" for ", what, " is out of range; expected a finite number");
+      Fail(b_.where(), ": PLY value \"",
+           std::string_view(start, std::min<size_t>(end_ - start, 20)), "\" for ", what,
+           " is out of range; expected a finite number");
     }
-    if (res.ec != std::errc() || (res.ptr < end_ && !std::isspace(static_cast<unsigned char>(*res.ptr)))) {
+    if (res.ec != std::errc() ||
+        (res.ptr < end_ && !std::isspace(static_cast<unsigned char>(*res.ptr)))) {
       size_t n = 0;
       while (start + n < end_ && n < 20 && !std::isspace(static_cast<unsigned char>(start[n]))) ++n;
       Fail(b_.where(), ": PLY value \"", std::string_view(start, n), "\" for ", what,
@@ -772,7 +797,8 @@ HairModel ReadPly(const Bytes& b) {
   for (const PlyElement& e : hdr.elements) {
     uint64_t min_row = 0;
     for (const PlyProperty& p : e.props)
-      min_row += hdr.format == PlyFormat::kAscii ? 2 : PlyTypeSize(p.is_list ? p.count_type : p.type);
+      min_row +=
+          hdr.format == PlyFormat::kAscii ? 2 : PlyTypeSize(p.is_list ? p.count_type : p.type);
     HAIRLAB_CHECK(min_row == 0 || static_cast<uint64_t>(e.count) <= remaining / min_row, w,
                   ": truncated file: element ", e.name, " announces ", e.count,
                   " rows, more than the ", remaining, " bytes of data can hold");
@@ -828,15 +854,19 @@ HairModel ReadPly(const Bytes& b) {
             std::memcpy(static_cast<void*>(h.points.data()), base, 12 * e.count);
           } else {
             for (int64_t i = 0; i < e.count; ++i)
-              std::memcpy(static_cast<void*>(h.points.data() + i), base + i * e.stride + pr[t.x].offset, 12);
+              std::memcpy(static_cast<void*>(h.points.data() + i),
+                          base + i * e.stride + pr[t.x].offset, 12);
           }
         } else if (is_vertex || is_strand) {
           vals.assign(pr.size(), 0.0);
           for (int64_t i = 0; i < e.count; ++i) {
             const char* row = base + i * e.stride;
-            for (size_t k = 0; k < pr.size(); ++k) vals[k] = LoadPly(pr[k].type, row + pr[k].offset, swap);
-            if (is_vertex) sink.Vertex(i, vals.data());
-            else sink.Strand(i, vals.data(), w);
+            for (size_t k = 0; k < pr.size(); ++k)
+              vals[k] = LoadPly(pr[k].type, row + pr[k].offset, swap);
+            if (is_vertex)
+              sink.Vertex(i, vals.data());
+            else
+              sink.Strand(i, vals.data(), w);
           }
         }
         pos += static_cast<uint64_t>(e.count) * e.stride;
@@ -868,8 +898,8 @@ HairModel ReadPly(const Bytes& b) {
   }
   int64_t total = 0;
   for (int64_t c : counts) total += c;
-  HAIRLAB_CHECK(total == nv, w, ": the PLY strands hold ", total, " points, but element vertex has ",
-                nv);
+  HAIRLAB_CHECK(total == nv, w, ": the PLY strands hold ", total,
+                " points, but element vertex has ", nv);
   h.offsets.resize(counts.size() + 1);
   h.offsets[0] = 0;
   for (size_t i = 0; i < counts.size(); ++i) h.offsets[i + 1] = h.offsets[i] + counts[i];
@@ -881,7 +911,7 @@ uint8_t ColorByte(float c) {
 }
 
 OutBuffer WritePly(const HairModel& h, float s, double metres_per_unit, bool ascii,
-                     const std::string& where) {
+                   const std::string& where) {
   const std::vector<int64_t> keep = NonEmptyStrands(h);
   int64_t npoints = 0, max_segments = 0;
   for (int64_t i : keep) {
@@ -950,8 +980,10 @@ OutBuffer WritePly(const HairModel& h, float s, double metres_per_unit, bool asc
     }
   }
   for (int64_t i : keep) {
-    if (wide) Put(&buf, &pos, static_cast<uint32_t>(h.StrandSize(i) - 1));
-    else Put(&buf, &pos, static_cast<uint16_t>(h.StrandSize(i) - 1));
+    if (wide)
+      Put(&buf, &pos, static_cast<uint32_t>(h.StrandSize(i) - 1));
+    else
+      Put(&buf, &pos, static_cast<uint16_t>(h.StrandSize(i) - 1));
   }
   return buf;
 }
@@ -1118,11 +1150,16 @@ HairModel ReadHair(const std::filesystem::path& path, double metres_per_unit) {
   const MappedFile file(path);
   const Bytes b(file.view(), where);
   HairModel h;
-  if (ext == ".hair") h = ReadCyHair(b);
-  else if (ext == ".data") h = ReadCountedStrands(b, 3, "USC-HairSalon .data");
-  else if (ext == ".bin") h = ReadCountedStrands(b, 7, "CT2Hair .bin");
-  else if (ext == ".tfx") h = ReadTressFx(b);
-  else if (ext == ".ply") h = ReadPly(b);
+  if (ext == ".hair")
+    h = ReadCyHair(b);
+  else if (ext == ".data")
+    h = ReadCountedStrands(b, 3, "USC-HairSalon .data");
+  else if (ext == ".bin")
+    h = ReadCountedStrands(b, 7, "CT2Hair .bin");
+  else if (ext == ".tfx")
+    h = ReadTressFx(b);
+  else if (ext == ".ply")
+    h = ReadPly(b);
   CheckAllFinite(h, where);
   if (metres_per_unit != 1.0) h.Scale(metres_per_unit);
   h.Validate(where);
@@ -1141,9 +1178,10 @@ void WriteHair(const std::filesystem::path& path, const HairModel& hair,
   const float s = static_cast<float>(1.0 / options.metres_per_unit);
   OutBuffer bytes = ext == ".hair"   ? WriteCyHair(hair, s, where)
                     : ext == ".data" ? WriteUscData(hair, s, where)
-                    : ext == ".ply"  ? WritePly(hair, s, options.metres_per_unit, options.ply_ascii, where)
-                    : ext == ".obj"  ? OutBuffer(WriteObj(hair, s, options.metres_per_unit))
-                                     : OutBuffer(WriteUsda(hair, s, options.metres_per_unit));
+                    : ext == ".ply"
+                        ? WritePly(hair, s, options.metres_per_unit, options.ply_ascii, where)
+                    : ext == ".obj" ? OutBuffer(WriteObj(hair, s, options.metres_per_unit))
+                                    : OutBuffer(WriteUsda(hair, s, options.metres_per_unit));
   AtomicWriteFile(path, bytes.view());
 }
 

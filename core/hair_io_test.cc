@@ -1,12 +1,12 @@
 #include "core/hair_io.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -29,7 +29,8 @@ HairModel MakeModel(bool attributes) {
     std::vector<float> r;
     std::vector<Vector3f> c;
     for (int k = 0; k < n; ++k) {
-      p.emplace_back(0.01f * s + 0.001f * k, 0.1f * std::sin(0.3f * k + s), -0.05f + 0.002f * k * k);
+      p.emplace_back(0.01f * s + 0.001f * k, 0.1f * std::sin(0.3f * k + s),
+                     -0.05f + 0.002f * k * k);
       r.push_back(1e-5f * (1 + k));
       c.emplace_back((17 * s + k) % 256 / 255.0f, (5 * k) % 256 / 255.0f, (200 + s) / 255.0f);
     }
@@ -289,8 +290,8 @@ TEST(HairIoSharedData, BangsSameInEveryFormat) {
   const HairModel ref = ReadHair(dir / "Bangs_100.hair");
   EXPECT_EQ(ref.NumStrands(), 100);
   EXPECT_EQ(ref.NumPoints(), 1165);
-  for (const char* name : {"Bangs_100.data", "Bangs_100.bin", "Bangs_100_ascii.ply",
-                           "Bangs_100_binary.ply"}) {
+  for (const char* name :
+       {"Bangs_100.data", "Bangs_100.bin", "Bangs_100_ascii.ply", "Bangs_100_binary.ply"}) {
     const HairModel h = ReadHair(dir / name);
     EXPECT_EQ(h.NumStrands(), 100) << name;
     EXPECT_EQ(h.NumPoints(), 1165) << name;
@@ -370,12 +371,11 @@ TEST_F(HairBadInput, EmptyFiles) {
 }
 
 TEST_F(HairBadInput, EveryTruncationOfBinaryFilesFails) {
-  const std::pair<const char*, std::string> files[] = {
-      {".hair", Valid(".hair")},
-      {".data", Valid(".data")},
-      {".ply", Valid(".ply")},
-      {".tfx", MakeTfx(3, 3, 4)},
-      {".tfx", MakeTfx(4, 3, 4)}};
+  const std::pair<const char*, std::string> files[] = {{".hair", Valid(".hair")},
+                                                       {".data", Valid(".data")},
+                                                       {".ply", Valid(".ply")},
+                                                       {".tfx", MakeTfx(3, 3, 4)},
+                                                       {".tfx", MakeTfx(4, 3, 4)}};
   // .bin: the .data layout with 7 floats a point.
   std::string bin;
   Append(&bin, int32_t{2});
@@ -427,8 +427,9 @@ TEST_F(HairBadInput, WrongMagic) {
   // A .hair file given the .data extension: its counts make no sense.
   EXPECT_THROW(ReadHair(Put("hair_as.data", Valid(".hair"))), Error);
   // A PLY without the strand convention.
-  ExpectReadError(Put("mesh.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                  "property float y\nproperty float z\nend_header\n0 0 0\n"),
+  ExpectReadError(Put("mesh.ply",
+                      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                      "property float y\nproperty float z\nend_header\n0 0 0\n"),
                   "element strand");
   ExpectReadError(Put("fmt.ply", "ply\nformat binary_middle_endian 1.0\nend_header\n"),
                   "unknown format");
@@ -484,9 +485,10 @@ TEST_F(HairBadInput, AbsurdAndNegativeCounts) {
 
   // PLY with absurd element counts, negative counts, and strands that do not
   // add up to the vertex count.
-  ExpectReadError(Put("huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 2147483648\n"
-                                  "property float x\nproperty float y\nproperty float z\n"
-                                  "element strand 1\nproperty ushort nsegs\nend_header\n0123456789"),
+  ExpectReadError(Put("huge.ply",
+                      "ply\nformat binary_little_endian 1.0\nelement vertex 2147483648\n"
+                      "property float x\nproperty float y\nproperty float z\n"
+                      "element strand 1\nproperty ushort nsegs\nend_header\n0123456789"),
                   "more than");
   ExpectReadError(Put("huge_ascii.ply",
                       "ply\nformat ascii 1.0\nelement vertex 9223372036854775807\n"
@@ -495,17 +497,20 @@ TEST_F(HairBadInput, AbsurdAndNegativeCounts) {
                   "more than");
   ExpectReadError(Put("negcount.ply", "ply\nformat ascii 1.0\nelement vertex -1\nend_header\n"),
                   "non-negative");
-  ExpectReadError(Put("sum.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                 "property float y\nproperty float z\nelement strand 1\n"
-                                 "property int nsegs\nend_header\n0 0 0\n1 1 1\n2 2 2\n5\n"),
+  ExpectReadError(Put("sum.ply",
+                      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                      "property float y\nproperty float z\nelement strand 1\n"
+                      "property int nsegs\nend_header\n0 0 0\n1 1 1\n2 2 2\n5\n"),
                   "hold");
-  ExpectReadError(Put("negseg.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                    "property float y\nproperty float z\nelement strand 1\n"
-                                    "property int nsegs\nend_header\n0 0 0\n-7\n"),
+  ExpectReadError(Put("negseg.ply",
+                      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                      "property float y\nproperty float z\nelement strand 1\n"
+                      "property int nsegs\nend_header\n0 0 0\n-7\n"),
                   "invalid count");
-  ExpectReadError(Put("word.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                  "property float y\nproperty float z\nelement strand 1\n"
-                                  "property int nsegs\nend_header\n0 zero 0\n0\n"),
+  ExpectReadError(Put("word.ply",
+                      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                      "property float y\nproperty float z\nelement strand 1\n"
+                      "property int nsegs\nend_header\n0 zero 0\n0\n"),
                   "not a number");
 }
 
@@ -529,10 +534,12 @@ TEST_F(HairBadInput, NanAndInfiniteCoordinates) {
   ExpectReadError(Put("nan3.tfx", MakeTfx(3, 2, 4, 0)), "non-finite");
   std::string ascii = Valid(".ply", false, true);
   const size_t row = ascii.find("end_header\n") + 11;
-  ExpectReadError(Put("nan_ascii.ply", ascii.substr(0, row) + "nan" + ascii.substr(ascii.find(' ', row))),
-                  "non-finite");
-  ExpectReadError(Put("inf_ascii.ply", ascii.substr(0, row) + "1e999" + ascii.substr(ascii.find(' ', row))),
-                  "out of range");
+  ExpectReadError(
+      Put("nan_ascii.ply", ascii.substr(0, row) + "nan" + ascii.substr(ascii.find(' ', row))),
+      "non-finite");
+  ExpectReadError(
+      Put("inf_ascii.ply", ascii.substr(0, row) + "1e999" + ascii.substr(ascii.find(' ', row))),
+      "out of range");
   // Writing a model with a NaN refuses and leaves no file behind.
   HairModel h = MakeModel(false);
   h.points[3].z() = nan;

@@ -1,10 +1,10 @@
 #include "core/hair.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <numbers>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 
@@ -64,8 +64,7 @@ TEST(HairModel, BoundsTransformScale) {
   EXPECT_TRUE(HairModel().Bounds().isEmpty());
 
   // 90 degrees about +z, then +10 in x: (1, 0, 0) -> (0, 1, 0) -> (10, 1, 0).
-  const Rigid3 t =
-      Rigid3::FromAxisAngle(Eigen::Vector3d(0, 0, std::numbers::pi / 2), {10, 0, 0});
+  const Rigid3 t = Rigid3::FromAxisAngle(Eigen::Vector3d(0, 0, std::numbers::pi / 2), {10, 0, 0});
   h.Transform(t);
   EXPECT_LT((h.points[1] - Vector3f(10, 1, 0)).norm(), 1e-6);
   EXPECT_LT((h.points[2] - Vector3f(8, 1, 0)).norm(), 1e-6);
@@ -145,9 +144,9 @@ TEST(Resample, StraightTenCentimetresAtOneMillimetre) {
 
 TEST(Resample, LastIntervalShorterAndShortStrands) {
   HairModel h;
-  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {0, 0.0105f, 0}});    // 10.5 mm
-  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {0, 0, 0.0004f}});    // shorter than a step
-  h.AddStrand(std::vector<Vector3f>{{5, 5, 5}});                     // single point: dropped
+  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {0, 0.0105f, 0}});       // 10.5 mm
+  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {0, 0, 0.0004f}});       // shorter than a step
+  h.AddStrand(std::vector<Vector3f>{{5, 5, 5}});                        // single point: dropped
   h.AddStrand(std::vector<Vector3f>{{1, 1, 1}, {1, 1, 1}, {1, 1, 1}});  // zero length
   const HairModel out = ResampleByArcLength(h, 0.001);
   ASSERT_EQ(out.NumStrands(), 3);
@@ -207,8 +206,8 @@ TEST(StrandTangents, StraightBentAndDegenerate) {
 
 TEST(HairStats, KnownValues) {
   HairModel h;
-  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {1, 0, 0}});                // length 1
-  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {0, 2, 0}, {0, 2, 1}});     // length 3
+  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {1, 0, 0}});                        // length 1
+  h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {0, 2, 0}, {0, 2, 1}});             // length 3
   h.AddStrand(std::vector<Vector3f>{{0, 0, 0}, {0, 0, 1}, {0, 0, 2}, {0, 0, 4}});  // length 4
   const HairStats st = ComputeHairStats(h);
   EXPECT_EQ(st.strands, 3);

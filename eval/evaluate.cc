@@ -52,13 +52,14 @@ TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& option
 void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
                        const EvaluateOptions& options, Json* evaluation) {
   if (!options.strands.enabled) return;
-  Json& details = (*evaluation)["details"];
-  if (!details.is_object()) details = Json::object();
+  // No reference into *evaluation is held across insertions: ordered_json
+  // keeps its members in a vector, and adding a key may move them all.
+  if (!(*evaluation)["details"].is_object()) (*evaluation)["details"] = Json::object();
   const StrandMetrics m = ComputeStrandMetrics(pred, truth.truth.strands, truth.visible,
                                                options.strands);
   LogInfo(m.BriefReport());
   (*evaluation)["strands"] = m.ToJson();
-  details["visible_true_points"] =
+  (*evaluation)["details"]["visible_true_points"] =
       m.visible_true_points >= 0 ? Json(m.visible_true_points) : Json(nullptr);
   if (!options.null_model.enabled) return;
   std::vector<NullModelView> views;
@@ -73,7 +74,7 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
   const StrandMetrics nm = ComputeStrandMetrics(null_hair, truth.truth.strands, truth.visible,
                                                 options.strands);
   (*evaluation)["null_model"] = nm.ToJson();
-  details["null_model"] = {{"strands_asked", ns.strands_asked},
+  (*evaluation)["details"]["null_model"] = {{"strands_asked", ns.strands_asked},
                            {"strands_built", ns.strands_built},
                            {"length_asked_m", ns.length_asked_m},
                            {"length_built_m", ns.length_built_m},

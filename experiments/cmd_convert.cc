@@ -48,7 +48,10 @@ std::string FormatHelp() {
   std::string s = "Formats (by extension):";
   for (const HairFormatInfo& f : HairFormats()) {
     s += StrCat("\n  ", f.extension, "  ", f.description, " (",
-                f.can_read && f.can_write ? "read, write" : f.can_read ? "read" : "write", ")");
+                f.can_read && f.can_write ? "read, write"
+                : f.can_read              ? "read"
+                                          : "write",
+                ")");
   }
   return s;
 }
@@ -61,7 +64,8 @@ void SetupConvert(CLI::App* app) {
       ->capture_default_str();
   app->add_option("--out-units", args->out_units, "what one unit of OUT is: m, cm or mm")
       ->capture_default_str();
-  app->add_flag("--ply-ascii", args->ply_ascii, "write PLY as ASCII (default binary little-endian)");
+  app->add_flag("--ply-ascii", args->ply_ascii,
+                "write PLY as ASCII (default binary little-endian)");
   AddCommonArgs(app, &args->common, /*with_options=*/false);
   app->footer(FormatHelp());
   app->callback([args] { RunConvert(*args); });

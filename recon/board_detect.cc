@@ -180,7 +180,9 @@ Found FindClassic(const cv::Mat& gray, const BoardSpec& board) {
   // No CALIB_CB_NORMALIZE_IMAGE: its global histogram equalisation washes out
   // a small board in a large dark (IR) or bright surround; the adaptive
   // threshold copes with uneven light by itself.
-  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH;
+  // CALIB_CB_FAST_CHECK: an image without a board (a sensor behind it) is
+  // rejected in milliseconds instead of seconds.
+  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_FAST_CHECK;
   if (cv::findChessboardCorners(gray, cv::Size(board.cols, board.rows), pts, flags) &&
       static_cast<int>(pts.size()) == board.NumCorners())
     return {true, std::move(pts), "classic"};

@@ -35,7 +35,7 @@ struct IcpOptions {
   std::string loss = "huber";           // "none", "huber" or "cauchy"
   // Robust loss scale: about 2 sigmas of Kinect v2 depth noise at 1 m (1.3 mm).
   double loss_scale_m = 0.003;
-  int max_iterations = 40;
+  int max_iterations = 25;
   // Correspondence gate, annealed linearly from max to final over the first
   // half of the iterations. 1 degree at 1 m is ~17 mm, plus 10 mm of
   // calibration translation error: the start gate covers both.
@@ -43,7 +43,7 @@ struct IcpOptions {
   double final_correspondence_m = 0.006;
   double trim_fraction = 0.1;          // share of the worst residuals dropped
   double max_normal_angle_deg = 60.0;  // normals this far apart are not the same surface
-  int source_stride = 2;               // use every n-th source point
+  int source_stride = 4;               // use every n-th source point (~25k of a 100k cloud)
   // Stop when an update is smaller than both (after the gate has annealed).
   double min_rotation_update_deg = 1e-4;
   double min_translation_update_m = 1e-7;

@@ -42,8 +42,7 @@ float SmoothStep(float e0, float e1, float x) {
 // Marching tetrahedra (6 Kuhn tetrahedra per cube, conforming across cubes)
 // over a grid of SDF samples; vertices shared through their grid edge.
 TriangleMesh MarchingTetrahedra(const std::function<float(const Eigen::Vector3f&)>& sdf,
-                                const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
-                                float h) {
+                                const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float h) {
   Eigen::Vector3i n;
   for (int k = 0; k < 3; ++k) n[k] = static_cast<int>(std::ceil((hi[k] - lo[k]) / h)) + 1;
   const int64_t total = static_cast<int64_t>(n.x()) * n.y() * n.z();
@@ -225,9 +224,9 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
   if (options.mesh_file.empty()) {
     head.procedural_ = true;
     const HeadOptions& o = options;
-    head.cranium_.Set(Eigen::Vector3f(0, 0.03f, -0.01f),
-                      Eigen::Vector3f(o.cranium_width_m / 2, o.cranium_height_m / 2,
-                                      o.cranium_depth_m / 2));
+    head.cranium_.Set(
+        Eigen::Vector3f(0, 0.03f, -0.01f),
+        Eigen::Vector3f(o.cranium_width_m / 2, o.cranium_height_m / 2, o.cranium_depth_m / 2));
     const float fh = static_cast<float>(o.face_height_m / 2);
     head.face_half_height_ = fh;
     head.face_.Set(Eigen::Vector3f(0, -0.11f + fh, 0.09f - o.face_depth_m / 2),
@@ -239,24 +238,28 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
     head.cranium_centre_ = Eigen::Vector3f(0, 0.03f, -0.01f);
     head.top_y_ = 0.03f + static_cast<float>(options.cranium_height_m / 2);
     const float h = static_cast<float>(options.mesh_voxel_m);
-    const float half_w = static_cast<float>(std::max(options.cranium_width_m, options.face_width_m) / 2) + 0.03f;
+    const float half_w =
+        static_cast<float>(std::max(options.cranium_width_m, options.face_width_m) / 2) + 0.03f;
     const Eigen::Vector3f lo(-half_w, static_cast<float>(options.neck_bottom_y_m) - 2 * h, -0.14f);
     const Eigen::Vector3f hi(half_w, head.top_y_ + 0.02f, 0.14f);
     head.mesh_ = MarchingTetrahedra([&](const Eigen::Vector3f& p) { return head.ProceduralSdf(p); },
                                     lo, hi, h);
     // Pull the vertices onto the zero level (marching tetrahedra interpolates linearly).
-    ParallelFor(0, head.mesh_.NumVertices(), [&](int64_t i) {
-      Eigen::Vector3f& v = head.mesh_.vertices[i];
-      for (int it = 0; it < 2; ++it) v -= head.SignedDistance(v) * head.Gradient(v);
-    }, 256);
+    ParallelFor(
+        0, head.mesh_.NumVertices(),
+        [&](int64_t i) {
+          Eigen::Vector3f& v = head.mesh_.vertices[i];
+          for (int it = 0; it < 2; ++it) v -= head.SignedDistance(v) * head.Gradient(v);
+        },
+        256);
   } else {
     head.procedural_ = false;
     std::filesystem::path path = options.mesh_file;
     if (path.is_relative()) path = base_dir / path;
     const double unit = MetresPerUnit(options.mesh_units, "mesh_units");
     head.mesh_ = ReadMesh(path, 1.0);
-    const Placement place =
-        MakePlacement(options.mesh_translation_m, options.mesh_rotation_deg, options.mesh_scale * unit);
+    const Placement place = MakePlacement(options.mesh_translation_m, options.mesh_rotation_deg,
+                                          options.mesh_scale * unit);
     for (auto& v : head.mesh_.vertices) v = place * v;
     const Eigen::AlignedBox3f box = head.mesh_.Bounds();
     head.top_y_ = box.max().y();
@@ -264,8 +267,8 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
     Eigen::AlignedBox3f cranium;
     for (const auto& v : head.mesh_.vertices)
       if (v.y() > head.top_y_ - 0.10f) cranium.extend(v);
-    head.cranium_centre_ = Eigen::Vector3f(cranium.center().x(), head.top_y_ - 0.09f,
-                                           cranium.center().z());
+    head.cranium_centre_ =
+        Eigen::Vector3f(cranium.center().x(), head.top_y_ - 0.09f, cranium.center().z());
     HAIRLAB_CHECK(box.sizes().maxCoeff() < 5.0, path.string(), ": the placed head is ",
                   box.sizes().maxCoeff(), " m across; check mesh_units and mesh_scale");
     head.field_ = MeshDistanceField::Build(head.mesh_, options.sdf_voxel_m, 0.05);
@@ -292,8 +295,8 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
         for (int j = 0; i + j < kN; ++j) {
           const float u = (i + 1.0f / 3) / kN, w = (j + 1.0f / 3) / kN;
           const Eigen::Vector3f& a = head.mesh_.vertices[tri[0]];
-          const Eigen::Vector3f p = a + u * (head.mesh_.vertices[tri[1]] - a) +
-                                    w * (head.mesh_.vertices[tri[2]] - a);
+          const Eigen::Vector3f p =
+              a + u * (head.mesh_.vertices[tri[1]] - a) + w * (head.mesh_.vertices[tri[2]] - a);
           inside += head.AboveHairline(p);
           ++count;
         }
@@ -352,18 +355,16 @@ float Head::HairlineY(float azimuth) const {
   return top_y_ - below;
 }
 
-bool Head::AboveHairline(const Eigen::Vector3f& p) const {
-  return p.y() >= HairlineY(Azimuth(p));
-}
+bool Head::AboveHairline(const Eigen::Vector3f& p) const { return p.y() >= HairlineY(Azimuth(p)); }
 
 ScalpPoint Head::SampleScalp(Rng& rng) const {
   const double total = scalp_cdf_.back();
   for (int attempt = 0; attempt < 10000; ++attempt) {
     const double r = rng.Uniform() * total;
-    const size_t k = std::min(
-        static_cast<size_t>(std::upper_bound(scalp_cdf_.begin(), scalp_cdf_.end(), r) -
-                            scalp_cdf_.begin()),
-        scalp_cdf_.size() - 1);
+    const size_t k =
+        std::min(static_cast<size_t>(std::upper_bound(scalp_cdf_.begin(), scalp_cdf_.end(), r) -
+                                     scalp_cdf_.begin()),
+                 scalp_cdf_.size() - 1);
     const auto& tri = mesh_.triangles[scalp_triangles_[k]];
     double u = rng.Uniform(), v = rng.Uniform();
     if (u + v > 1) {

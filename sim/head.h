@@ -8,8 +8,9 @@
 // the top of the head at y = +0.12, the chin at about y = -0.11, the neck a capped
 // cylinder down to y = -0.30 (cut there, closed by a cap). Its shape is an analytic
 // SDF (cranium ellipsoid, face/jaw ellipsoid, nose, ears and neck, joined by
-// smooth minimums), meshed by marching tetrahedra at `mesh_voxel_m` (~40k
-// triangles at the default 6 mm). A mesh-file head is placed by
+// smooth minimums), meshed by marching tetrahedra at `mesh_voxel_m` (~48k
+// triangles at the default 6 mm), vertices then projected onto the zero level. A mesh-file head is
+// placed by
 //   world = translation + R_xyz(rotation) * (mesh_scale * metres_per_unit * file)
 // and gets its SDF from a MeshDistanceField (voxel grid, `sdf_voxel_m`).
 //
@@ -22,12 +23,11 @@
 // hairline) and projected onto the SDF's zero level.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/options.h"
 #include "core/rng.h"
@@ -36,8 +36,8 @@
 namespace hairlab {
 
 struct HeadOptions {
-  std::string mesh_file;            // empty: the procedural head and neck
-  std::string mesh_units = "m";     // m, cm, mm (core/units.h)
+  std::string mesh_file;         // empty: the procedural head and neck
+  std::string mesh_units = "m";  // m, cm, mm (core/units.h)
   std::array<double, 3> mesh_translation_m{0, 0, 0};
   std::array<double, 3> mesh_rotation_deg{0, 0, 0};  // XYZ Euler: R = Rz * Ry * Rx
   double mesh_scale = 1.0;
@@ -45,18 +45,18 @@ struct HeadOptions {
 
   // Procedural head; adult anthropometry (head breadth ~15.5 cm, length ~19.5 cm,
   // vertex-to-chin ~23 cm, neck circumference ~36 cm).
-  double cranium_width_m = 0.155;   // x extent of the cranium ellipsoid
-  double cranium_depth_m = 0.195;   // z extent
-  double cranium_height_m = 0.18;   // y extent (top at y = 0.03 + height / 2)
-  double face_width_m = 0.12;       // jaw/face ellipsoid, x extent
-  double face_depth_m = 0.14;       // z extent
-  double face_height_m = 0.15;      // y extent (chin at its bottom)
+  double cranium_width_m = 0.155;  // x extent of the cranium ellipsoid
+  double cranium_depth_m = 0.195;  // z extent
+  double cranium_height_m = 0.18;  // y extent (top at y = 0.03 + height / 2)
+  double face_width_m = 0.12;      // jaw/face ellipsoid, x extent
+  double face_depth_m = 0.14;      // z extent
+  double face_height_m = 0.15;     // y extent (chin at its bottom)
   double neck_radius_m = 0.055;
-  double neck_bottom_y_m = -0.30;   // the neck is cut (and capped) here
+  double neck_bottom_y_m = -0.30;  // the neck is cut (and capped) here
   bool nose = true;
   bool ears = true;
-  double blend_m = 0.02;            // smooth-union radius between the parts
-  double mesh_voxel_m = 0.006;      // marching-tetrahedra grid spacing (~50k triangles)
+  double blend_m = 0.02;        // smooth-union radius between the parts
+  double mesh_voxel_m = 0.006;  // marching-tetrahedra grid spacing (~50k triangles)
 
   // Hairline, metres below the top of the head (any head).
   double hairline_front_m = 0.065;  // forehead
@@ -119,7 +119,7 @@ class Head {
   bool procedural() const { return procedural_; }
   // For rendering: head + neck, closed for the procedural head.
   const TriangleMesh& mesh() const { return mesh_; }
-  float SignedDistance(const Eigen::Vector3f& p) const;  // metres, negative inside
+  float SignedDistance(const Eigen::Vector3f& p) const;      // metres, negative inside
   Eigen::Vector3f Gradient(const Eigen::Vector3f& p) const;  // unit outward normal direction
   // Moves p along the gradient until SignedDistance(p) >= clearance (a few
   // Newton steps); returns p unchanged when it already is.
@@ -164,8 +164,8 @@ class Head {
   TriangleMesh mesh_;
   MeshDistanceField field_;
   std::vector<int32_t> scalp_triangles_;
-  std::vector<double> scalp_cdf_;   // cumulative area over scalp_triangles_
-  double scalp_area_ = 0;           // area above the hairline (estimated by sampling)
+  std::vector<double> scalp_cdf_;  // cumulative area over scalp_triangles_
+  double scalp_area_ = 0;          // area above the hairline (estimated by sampling)
   Eigen::Vector3f cranium_centre_ = Eigen::Vector3f(0, 0.03f, -0.01f);
   float top_y_ = 0.12f;
 };

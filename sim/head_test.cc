@@ -1,11 +1,11 @@
 #include "sim/head.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <numbers>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/rng.h"
@@ -99,7 +99,7 @@ TEST(Head, ScalpSamplingIsAreaUniform) {
   constexpr int kBins = 8;
   auto bin_of = [&](const Eigen::Vector3f& p) {
     const float a = head.Azimuth(p) + std::numbers::pi_v<float>;
-    return std::min(kBins - 1, static_cast<int>(a / (2 * std::numbers::pi_v<float>) * kBins));
+    return std::min(kBins - 1, static_cast<int>(a / (2 * std::numbers::pi_v<float>)*kBins));
   };
   // Area per bin by a fine lattice on each scalp triangle (above the hairline only).
   std::vector<double> bin_area(kBins, 0);
@@ -178,14 +178,14 @@ TEST(Head, MeshHeadFromSharedData) {
   EXPECT_NEAR(head.top_y(), 0.12f, 1e-5f);
   // Inside the cranium, above the head, beside it.
   EXPECT_LT(head.SignedDistance(head.cranium_centre()), -0.04f);
-  EXPECT_NEAR(head.SignedDistance(Eigen::Vector3f(head.cranium_centre().x(), 0.22f,
-                                                  head.cranium_centre().z())),
+  EXPECT_NEAR(head.SignedDistance(
+                  Eigen::Vector3f(head.cranium_centre().x(), 0.22f, head.cranium_centre().z())),
               0.10f, 0.005f);
   EXPECT_GT(head.SignedDistance(Eigen::Vector3f(0.4f, 0.1f, 0)), 0.1f);
-  EXPECT_GT(head.Gradient(Eigen::Vector3f(head.cranium_centre().x(), 0.125f,
-                                          head.cranium_centre().z()))
-                .y(),
-            0.9f);
+  EXPECT_GT(
+      head.Gradient(Eigen::Vector3f(head.cranium_centre().x(), 0.125f, head.cranium_centre().z()))
+          .y(),
+      0.9f);
   // Mesh vertices are on the zero level of the voxel SDF within a voxel's interpolation error.
   double sum = 0;
   for (const auto& v : head.mesh().vertices) sum += std::abs(head.SignedDistance(v));

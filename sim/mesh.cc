@@ -178,14 +178,22 @@ enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, 
 
 bool PlyTypeFromName(const std::string& name, PlyType* t) {
   static const std::array<std::pair<const char*, PlyType>, 16> kNames = {{
-      {"char", PlyType::kInt8},     {"int8", PlyType::kInt8},
-      {"uchar", PlyType::kUint8},   {"uint8", PlyType::kUint8},
-      {"short", PlyType::kInt16},   {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16}, {"uint16", PlyType::kUint16},
-      {"int", PlyType::kInt32},     {"int32", PlyType::kInt32},
-      {"uint", PlyType::kUint32},   {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32}, {"float32", PlyType::kFloat32},
-      {"double", PlyType::kFloat64}, {"float64", PlyType::kFloat64},
+      {"char", PlyType::kInt8},
+      {"int8", PlyType::kInt8},
+      {"uchar", PlyType::kUint8},
+      {"uint8", PlyType::kUint8},
+      {"short", PlyType::kInt16},
+      {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUint16},
+      {"uint16", PlyType::kUint16},
+      {"int", PlyType::kInt32},
+      {"int32", PlyType::kInt32},
+      {"uint", PlyType::kUint32},
+      {"uint32", PlyType::kUint32},
+      {"float", PlyType::kFloat32},
+      {"float32", PlyType::kFloat32},
+      {"double", PlyType::kFloat64},
+      {"float64", PlyType::kFloat64},
   }};
   for (const auto& [n, type] : kNames)
     if (name == n) {
@@ -198,13 +206,17 @@ bool PlyTypeFromName(const std::string& name, PlyType* t) {
 int PlyTypeSize(PlyType t) {
   switch (t) {
     case PlyType::kInt8:
-    case PlyType::kUint8: return 1;
+    case PlyType::kUint8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16: return 2;
+    case PlyType::kUint16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -240,14 +252,46 @@ class PlyBody {
     const bool host_big = std::endian::native == std::endian::big;
     if (file_big != host_big) std::reverse(buf, buf + size);
     switch (t) {
-      case PlyType::kInt8: { int8_t v; std::memcpy(&v, buf, 1); return v; }
-      case PlyType::kUint8: { uint8_t v; std::memcpy(&v, buf, 1); return v; }
-      case PlyType::kInt16: { int16_t v; std::memcpy(&v, buf, 2); return v; }
-      case PlyType::kUint16: { uint16_t v; std::memcpy(&v, buf, 2); return v; }
-      case PlyType::kInt32: { int32_t v; std::memcpy(&v, buf, 4); return v; }
-      case PlyType::kUint32: { uint32_t v; std::memcpy(&v, buf, 4); return v; }
-      case PlyType::kFloat32: { float v; std::memcpy(&v, buf, 4); return v; }
-      case PlyType::kFloat64: { double v; std::memcpy(&v, buf, 8); return v; }
+      case PlyType::kInt8: {
+        int8_t v;
+        std::memcpy(&v, buf, 1);
+        return v;
+      }
+      case PlyType::kUint8: {
+        uint8_t v;
+        std::memcpy(&v, buf, 1);
+        return v;
+      }
+      case PlyType::kInt16: {
+        int16_t v;
+        std::memcpy(&v, buf, 2);
+        return v;
+      }
+      case PlyType::kUint16: {
+        uint16_t v;
+        std::memcpy(&v, buf, 2);
+        return v;
+      }
+      case PlyType::kInt32: {
+        int32_t v;
+        std::memcpy(&v, buf, 4);
+        return v;
+      }
+      case PlyType::kUint32: {
+        uint32_t v;
+        std::memcpy(&v, buf, 4);
+        return v;
+      }
+      case PlyType::kFloat32: {
+        float v;
+        std::memcpy(&v, buf, 4);
+        return v;
+      }
+      case PlyType::kFloat64: {
+        double v;
+        std::memcpy(&v, buf, 8);
+        return v;
+      }
     }
     return 0;
   }
@@ -293,10 +337,14 @@ TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) 
     if (word == "format") {
       std::string f;
       in >> f;
-      if (f == "ascii") format = 0;
-      else if (f == "binary_little_endian") format = 1;
-      else if (f == "binary_big_endian") format = 2;
-      else Fail(where, ": unknown PLY format '", f, "'");
+      if (f == "ascii")
+        format = 0;
+      else if (f == "binary_little_endian")
+        format = 1;
+      else if (f == "binary_big_endian")
+        format = 2;
+      else
+        Fail(where, ": unknown PLY format '", f, "'");
     } else if (word == "element") {
       PlyElement e;
       in >> e.name >> e.count;
@@ -451,10 +499,16 @@ Eigen::Vector3f ClosestPointFeature(const Eigen::Vector3f& p, const Eigen::Vecto
                                     int* feature) {
   const Eigen::Vector3f ab = b - a, ac = c - a, ap = p - a;
   const float d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) { *feature = 1; return a; }
+  if (d1 <= 0 && d2 <= 0) {
+    *feature = 1;
+    return a;
+  }
   const Eigen::Vector3f bp = p - b;
   const float d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) { *feature = 2; return b; }
+  if (d3 >= 0 && d4 <= d3) {
+    *feature = 2;
+    return b;
+  }
   const float vc = d1 * d4 - d3 * d2;
   if (vc <= 0 && d1 >= 0 && d3 <= 0) {
     *feature = 4;
@@ -462,7 +516,10 @@ Eigen::Vector3f ClosestPointFeature(const Eigen::Vector3f& p, const Eigen::Vecto
   }
   const Eigen::Vector3f cp = p - c;
   const float d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) { *feature = 3; return c; }
+  if (d6 >= 0 && d5 <= d6) {
+    *feature = 3;
+    return c;
+  }
   const float vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) {
     *feature = 6;
@@ -499,7 +556,8 @@ MeshDistanceField MeshDistanceField::Build(const TriangleMesh& mesh, double voxe
   f.voxel_ = static_cast<float>(voxel_m);
   f.origin_ = bounds.min() - Eigen::Vector3f::Constant(static_cast<float>(padding_m));
   const Eigen::Vector3f extent = bounds.sizes() + Eigen::Vector3f::Constant(2 * padding_m);
-  for (int k = 0; k < 3; ++k) f.size_[k] = std::max(2, static_cast<int>(std::ceil(extent[k] / f.voxel_)) + 1);
+  for (int k = 0; k < 3; ++k)
+    f.size_[k] = std::max(2, static_cast<int>(std::ceil(extent[k] / f.voxel_)) + 1);
   const int64_t total = static_cast<int64_t>(f.size_.x()) * f.size_.y() * f.size_.z();
   HAIRLAB_CHECK(total < 400'000'000, "MeshDistanceField: grid of ", f.size_.transpose(),
                 " voxels is too large (raise the voxel size)");
@@ -554,7 +612,9 @@ MeshDistanceField MeshDistanceField::Build(const TriangleMesh& mesh, double voxe
   auto tri_dist = [&](const Eigen::Vector3f& p, int32_t t) {
     const auto& tri = mesh.triangles[t];
     return (ClosestPointOnTriangle(p, mesh.vertices[tri[0]], mesh.vertices[tri[1]],
-                                   mesh.vertices[tri[2]]) - p).squaredNorm();
+                                   mesh.vertices[tri[2]]) -
+            p)
+        .squaredNorm();
   };
   for (int64_t t = 0; t < nt; ++t) {
     const auto& tri = mesh.triangles[t];
@@ -562,7 +622,8 @@ MeshDistanceField MeshDistanceField::Build(const TriangleMesh& mesh, double voxe
     for (int k = 0; k < 3; ++k) tb.extend(mesh.vertices[tri[k]]);
     Eigen::Vector3i lo, hi;
     for (int k = 0; k < 3; ++k) {
-      lo[k] = std::max(0, static_cast<int>(std::floor((tb.min()[k] - f.origin_[k]) / f.voxel_)) - 2);
+      lo[k] =
+          std::max(0, static_cast<int>(std::floor((tb.min()[k] - f.origin_[k]) / f.voxel_)) - 2);
       hi[k] = std::min(f.size_[k] - 1,
                        static_cast<int>(std::ceil((tb.max()[k] - f.origin_[k]) / f.voxel_)) + 2);
     }
@@ -622,16 +683,27 @@ MeshDistanceField MeshDistanceField::Build(const TriangleMesh& mesh, double voxe
         }
         const auto& tri = mesh.triangles[t];
         int feature = 0;
-        const Eigen::Vector3f q = ClosestPointFeature(p, mesh.vertices[tri[0]],
-                                                      mesh.vertices[tri[1]],
-                                                      mesh.vertices[tri[2]], &feature);
+        const Eigen::Vector3f q = ClosestPointFeature(
+            p, mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]], &feature);
         Eigen::Vector3f n;
         switch (feature) {
-          case 0: n = face_n[t]; break;
-          case 1: case 2: case 3: n = vert_n[tri[feature - 1]]; break;
-          case 4: n = edge_n.at(edge_key(tri[0], tri[1])); break;
-          case 5: n = edge_n.at(edge_key(tri[1], tri[2])); break;
-          default: n = edge_n.at(edge_key(tri[2], tri[0])); break;
+          case 0:
+            n = face_n[t];
+            break;
+          case 1:
+          case 2:
+          case 3:
+            n = vert_n[tri[feature - 1]];
+            break;
+          case 4:
+            n = edge_n.at(edge_key(tri[0], tri[1]));
+            break;
+          case 5:
+            n = edge_n.at(edge_key(tri[1], tri[2]));
+            break;
+          default:
+            n = edge_n.at(edge_key(tri[2], tri[0]));
+            break;
         }
         const float d = std::sqrt(dist[i]);
         f.values_[i] = (p - q).dot(n) < 0 ? -d : d;
@@ -653,8 +725,7 @@ float MeshDistanceField::SignedDistance(const Eigen::Vector3f& p) const {
   float v = 0;
   for (int c = 0; c < 8; ++c) {
     const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
-    const float weight =
-        (dx ? w[0] : 1 - w[0]) * (dy ? w[1] : 1 - w[1]) * (dz ? w[2] : 1 - w[2]);
+    const float weight = (dx ? w[0] : 1 - w[0]) * (dy ? w[1] : 1 - w[1]) * (dz ? w[2] : 1 - w[2]);
     v += weight * At(i[0] + dx, i[1] + dy, i[2] + dz);
   }
   return v + outside;

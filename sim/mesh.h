@@ -15,19 +15,18 @@
 // with small holes (eyes, an open neck) still get a sensible inside.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 #include "core/transform.h"
 
 namespace hairlab {
 
 struct TriangleMesh {
-  std::vector<Eigen::Vector3f> vertices;  // metres
+  std::vector<Eigen::Vector3f> vertices;   // metres
   std::vector<Eigen::Vector3i> triangles;  // counter-clockwise seen from outside
 
   int64_t NumVertices() const { return static_cast<int64_t>(vertices.size()); }
@@ -63,7 +62,7 @@ class MeshDistanceField {
   static MeshDistanceField Build(const TriangleMesh& mesh, double voxel_m, double padding_m);
 
   bool empty() const { return values_.empty(); }
-  float SignedDistance(const Eigen::Vector3f& p) const;  // metres, negative inside
+  float SignedDistance(const Eigen::Vector3f& p) const;      // metres, negative inside
   Eigen::Vector3f Gradient(const Eigen::Vector3f& p) const;  // unit; trilinear derivative
   const Eigen::AlignedBox3f& box() const { return box_; }
   double voxel_m() const { return voxel_; }

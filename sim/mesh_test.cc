@@ -1,13 +1,13 @@
 #include "sim/mesh.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <map>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "tests/testing.h"
@@ -26,8 +26,7 @@ void ExpectErrorNamingFile(const std::filesystem::path& path) {
     ReadMesh(path, 1.0);
     ADD_FAILURE() << "expected an error for " << path;
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(path.filename().string()), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find(path.filename().string()), std::string::npos) << e.what();
   }
 }
 
@@ -77,7 +76,8 @@ std::string PlyHeader(const std::string& format, int vertices, int faces) {
   return "ply\nformat " + format + " 1.0\ncomment test\nelement vertex " +
          std::to_string(vertices) +
          "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
-         "element face " + std::to_string(faces) +
+         "element face " +
+         std::to_string(faces) +
          "\nproperty list uchar int vertex_indices\nproperty float quality\nend_header\n";
 }
 
@@ -107,8 +107,8 @@ std::string BinaryPly(bool big, int face_index_2 = 2) {
 
 TEST(Mesh, ReadPlyAsciiAndBinary) {
   testing::ScratchDir dir;
-  WriteText(dir / "a.ply", PlyHeader("ascii", 4, 1) +
-                               "0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n4 0 1 2 3 0.5\n");
+  WriteText(dir / "a.ply",
+            PlyHeader("ascii", 4, 1) + "0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n4 0 1 2 3 0.5\n");
   const TriangleMesh a = ReadMesh(dir / "a.ply", 1.0);
   ASSERT_EQ(a.NumTriangles(), 2);
   EXPECT_EQ(a.triangles[1], Eigen::Vector3i(0, 2, 3));
@@ -196,10 +196,9 @@ TEST(Mesh, DistanceFieldOfASphere) {
   const TriangleMesh sphere = Sphere(0.08f);
   const MeshDistanceField f = MeshDistanceField::Build(sphere, 0.003, 0.04);
   // The polyhedron lies inside the sphere by at most r (1 - cos(edge angle / 2)) ~ 0.2 mm.
-  for (const Eigen::Vector3f& p :
-       {Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(0.05f, 0.01f, -0.02f),
-        Eigen::Vector3f(0.09f, 0, 0), Eigen::Vector3f(0, -0.1f, 0.02f),
-        Eigen::Vector3f(0.03f, 0.06f, 0.04f)}) {
+  for (const Eigen::Vector3f& p : {Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(0.05f, 0.01f, -0.02f),
+                                   Eigen::Vector3f(0.09f, 0, 0), Eigen::Vector3f(0, -0.1f, 0.02f),
+                                   Eigen::Vector3f(0.03f, 0.06f, 0.04f)}) {
     EXPECT_NEAR(f.SignedDistance(p), p.norm() - 0.08f, 0.0012f) << p.transpose();
   }
   // Outside the grid the distance keeps growing.
@@ -210,7 +209,8 @@ TEST(Mesh, DistanceFieldOfASphere) {
 
 TEST(Mesh, ClosestPointOnTriangle) {
   const Eigen::Vector3f a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
-  EXPECT_TRUE(ClosestPointOnTriangle({0.2f, 0.2f, 1}, a, b, c).isApprox(Eigen::Vector3f(0.2f, 0.2f, 0)));
+  EXPECT_TRUE(
+      ClosestPointOnTriangle({0.2f, 0.2f, 1}, a, b, c).isApprox(Eigen::Vector3f(0.2f, 0.2f, 0)));
   EXPECT_TRUE(ClosestPointOnTriangle({-1, -1, 0}, a, b, c).isApprox(a));
   EXPECT_TRUE(ClosestPointOnTriangle({2, -1, 0}, a, b, c).isApprox(b));
   EXPECT_TRUE(ClosestPointOnTriangle({1, 1, 0}, a, b, c).isApprox(Eigen::Vector3f(0.5f, 0.5f, 0)));

@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <nanoflann.hpp>
 #include <numbers>
 #include <numeric>
-
-#include <nanoflann.hpp>
 
 #include "core/error.h"
 #include "core/hair_io.h"
@@ -32,7 +31,8 @@ Eigen::Vector3f Tangential(const Eigen::Vector3f& v, const Eigen::Vector3f& n) {
 
 // Any unit vector perpendicular to d.
 Eigen::Vector3f Perpendicular(const Eigen::Vector3f& d) {
-  const Eigen::Vector3f a = std::abs(d.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY();
+  const Eigen::Vector3f a =
+      std::abs(d.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY();
   return d.cross(a).normalized();
 }
 
@@ -52,7 +52,9 @@ struct KdCloud {
   size_t kdtree_get_point_count() const { return pts->size(); }
   float kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][d]; }
   template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
+  bool kdtree_get_bbox(B&) const {
+    return false;
+  }
 };
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, KdCloud>,
                                                    KdCloud, 6, uint32_t>;
@@ -63,31 +65,31 @@ class Grower {
   Grower(const WigOptions& o, const Head& head, uint64_t seed) : o_(o), head_(head), seed_(seed) {
     step_ = static_cast<float>(o.segment_length_m);
     alpha_ = std::min(1.0f, static_cast<float>(o.segment_length_m / o.bend_length_m));
-    noise_step_ = static_cast<float>(o.direction_noise_deg) * kDegToRad *
-                  std::sqrt(step_ / 0.01f);
+    noise_step_ = static_cast<float>(o.direction_noise_deg) * kDegToRad * std::sqrt(step_ / 0.01f);
     // The crown whorl: on the surface, crown_back_deg from the top toward the back.
     const Eigen::Vector3f c = head.cranium_centre();
     const float th = static_cast<float>(o.crown_back_deg) * kDegToRad;
     Eigen::Vector3f p = c + 0.2f * Eigen::Vector3f(0, std::cos(th), -std::sin(th));
     for (int it = 0; it < 20; ++it) p -= head.SignedDistance(p) * head.Gradient(p);
     crown_ = p;
+    face_top_y_ = head.HairlineY(0);
     low_y_ = head.top_y() - static_cast<float>(head.options().hairline_back_m);
   }
 
   // Unit combing direction, tangent to the head at p (normal n = head gradient).
   Eigen::Vector3f Comb(const Eigen::Vector3f& p, const Eigen::Vector3f& n) const {
     const Eigen::Vector3f c = head_.cranium_centre();
-    Eigen::Vector3f comb = Tangential(-Eigen::Vector3f::UnitY(), n);
+    // Swept back at the forehead (instead of down over the face).
+    const float az = head_.Azimuth(p);
+    const float cos_az = std::max(0.0f, std::cos(az));
+    const float w_front = std::min(1.0f, static_cast<float>(o_.front_sweep) * cos_az * cos_az);
+    Eigen::Vector3f comb = (1 - w_front) * Tangential(-Eigen::Vector3f::UnitY(), n) +
+                           w_front * Tangential(-Eigen::Vector3f::UnitZ(), n);
     // Away from the parting line, in front of the crown, on the upper head.
     const float w_part = SmoothStep(c.y() - 0.01f, c.y() + 0.04f, p.y()) *
                          SmoothStep(crown_.z() - 0.03f, crown_.z() + 0.01f, p.z());
     const float side = p.x() >= c.x() + o_.parting_x_m ? 1.0f : -1.0f;
     comb += 1.5f * w_part * Tangential(side * Eigen::Vector3f::UnitX(), n);
-    // Swept back at the forehead.
-    const float az = head_.Azimuth(p);
-    const float cos_az = std::max(0.0f, std::cos(az));
-    const float w_front = static_cast<float>(o_.front_sweep) * cos_az * cos_az;
-    comb += w_front * Tangential(-Eigen::Vector3f::UnitZ(), n);
     // Radially out of the crown whorl, twisted.
     const Eigen::Vector3f r = Tangential(p - crown_, n);
     const float rn = r.norm();
@@ -100,6 +102,21 @@ class Grower {
     }
     const float len = comb.norm();
     return len > 1e-6f ? Eigen::Vector3f(comb / len) : Perpendicular(n);
+  }
+
+  // Steering away from the face: in front of the face (below the forehead
+  // hairline, within the face's breadth), toward the nearer side and back,
+  // weighted by face_avoidance and by how far into that region p is. Zero elsewhere.
+  Eigen::Vector3f FaceAvoidance(const Eigen::Vector3f& p) const {
+    if (o_.face_avoidance <= 0) return Eigen::Vector3f::Zero();
+    const Eigen::Vector3f c = head_.cranium_centre();
+    const float dx = p.x() - c.x();
+    const float w = SmoothStep(c.z() + 0.02f, c.z() + 0.06f, p.z()) *
+                    SmoothStep(0.08f, 0.05f, std::abs(dx)) *
+                    SmoothStep(face_top_y_ + 0.02f, face_top_y_ - 0.01f, p.y());
+    if (w <= 0) return Eigen::Vector3f::Zero();
+    const Eigen::Vector3f away(dx >= 0 ? 1.0f : -1.0f, 0.0f, -0.5f);
+    return static_cast<float>(o_.face_avoidance) * w * away.normalized();
   }
 
   // Extra clearance of a strand by its root's height: crown strands lie over nape strands.
@@ -122,9 +139,11 @@ class Grower {
     axis->reserve(count + 1);
     Eigen::Vector3f p = root.position + kRootOffset * root.normal;
     const float lift = static_cast<float>(o_.root_lift_deg) * kDegToRad;
-    Eigen::Vector3f d = (std::cos(lift) * Comb(p, root.normal) + std::sin(lift) * root.normal).normalized();
+    Eigen::Vector3f d =
+        (std::cos(lift) * Comb(p, root.normal) + std::sin(lift) * root.normal).normalized();
     d = RandomTurn(d, static_cast<float>(o_.root_noise_deg) * kDegToRad, rng);
-    if (d.dot(root.normal) < 0.05f) d = (d + (0.05f - d.dot(root.normal)) * root.normal).normalized();
+    if (d.dot(root.normal) < 0.05f)
+      d = (d + (0.05f - d.dot(root.normal)) * root.normal).normalized();
     axis->push_back(p);
     const Eigen::Vector3f down = -Eigen::Vector3f::UnitY();
     const float gravity = static_cast<float>(o_.gravity);
@@ -133,7 +152,7 @@ class Grower {
     for (int k = 1; k <= count; ++k) {
       const float s = (k - 1) * step_;
       const float wc = std::exp(-s / comb_length);
-      Eigen::Vector3f target = gravity * down;
+      Eigen::Vector3f target = gravity * down + FaceAvoidance(p);
       if (wc > 0.02f) {
         if (k % 4 == 0) normal = head_.Gradient(p);
         target += wc * Comb(p, normal);
@@ -170,6 +189,7 @@ class Grower {
   float noise_step_ = 0;
   Eigen::Vector3f crown_;
   float low_y_ = 0;
+  float face_top_y_ = 0;
 };
 
 // Parallel-transport frames along a polyline (n1 starts as `n1_root`, made perpendicular).
@@ -256,6 +276,7 @@ void WigOptions::Check() const {
   CheckPositive("crown_radius_m", crown_radius_m);
   CheckRange("whorl_twist_deg", whorl_twist_deg, -90.0, 90.0);
   CheckRange("front_sweep", front_sweep, 0.0, 10.0);
+  CheckRange("face_avoidance", face_avoidance, 0.0, 100.0);
   CheckPositive("comb_length_m", comb_length_m);
   CheckRange("gravity", gravity, 0.0, 100.0);
   CheckPositive("bend_length_m", bend_length_m);
@@ -348,12 +369,15 @@ std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots,
   auto assign = [&]() {
     KdCloud cloud{&centres};
     KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(8));
-    ParallelFor(0, n, [&](int64_t i) {
-      uint32_t index = 0;
-      float dist = 0;
-      tree.knnSearch(features[i].data(), 1, &index, &dist);
-      id[i] = static_cast<int32_t>(index);
-    }, 1024);
+    ParallelFor(
+        0, n,
+        [&](int64_t i) {
+          uint32_t index = 0;
+          float dist = 0;
+          tree.knnSearch(features[i].data(), 1, &index, &dist);
+          id[i] = static_cast<int32_t>(index);
+        },
+        1024);
   };
   assign();
   for (int it = 0; it < iterations; ++it) {
@@ -385,7 +409,8 @@ Wig ExternalWig(const WigOptions& o, const Head& head, uint64_t seed,
   if (path.is_relative()) path = base_dir / path;
   const double unit = MetresPerUnit(o.strand_units, "strand_units");
   HairModel file = ReadHair(path, unit);
-  const Placement place = MakePlacement(o.strand_translation_m, o.strand_rotation_deg, o.strand_scale);
+  const Placement place =
+      MakePlacement(o.strand_translation_m, o.strand_rotation_deg, o.strand_scale);
   Wig wig;
   wig.strands.Reserve(file.NumStrands(), file.NumPoints());
   std::vector<Eigen::Vector3f> pts;
@@ -400,7 +425,8 @@ Wig ExternalWig(const WigOptions& o, const Head& head, uint64_t seed,
     radius.clear();
     colors.clear();
     if (file.HasRadius())
-      for (int64_t j = b; j < e; ++j) radius.push_back(static_cast<float>(file.radius[j] * place.scale));
+      for (int64_t j = b; j < e; ++j)
+        radius.push_back(static_cast<float>(file.radius[j] * place.scale));
     if (file.HasColors()) colors.assign(file.colors.begin() + b, file.colors.begin() + e);
     if (o.orient_roots &&
         std::abs(head.SignedDistance(pts.back())) < std::abs(head.SignedDistance(pts.front()))) {
@@ -421,21 +447,25 @@ Wig ExternalWig(const WigOptions& o, const Head& head, uint64_t seed,
     const Eigen::Vector3f d = s[k] - s[0];
     dirs[i] = d.norm() > 0 ? Eigen::Vector3f(d.normalized()) : Eigen::Vector3f::Zero();
   }
-  wig.wisp_id = ClusterRoots(roots, dirs, o.wisp_direction_weight_m, o.wisp_size,
-                             o.kmeans_iterations, seed);
+  wig.wisp_id =
+      ClusterRoots(roots, dirs, o.wisp_direction_weight_m, o.wisp_size, o.kmeans_iterations, seed);
   return wig;
 }
 
 Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
-  const int64_t n = o.density_per_cm2 > 0
-                        ? std::max<int64_t>(1, std::llround(o.density_per_cm2 * head.ScalpArea() * 1e4))
-                        : o.num_strands;
+  const int64_t n =
+      o.density_per_cm2 > 0
+          ? std::max<int64_t>(1, std::llround(o.density_per_cm2 * head.ScalpArea() * 1e4))
+          : o.num_strands;
   // 1. Roots.
   std::vector<ScalpPoint> roots(n);
-  ParallelFor(0, n, [&](int64_t i) {
-    Rng rng(seed, {1, static_cast<uint64_t>(i)});
-    roots[i] = head.SampleScalp(rng);
-  }, 256);
+  ParallelFor(
+      0, n,
+      [&](int64_t i) {
+        Rng rng(seed, {1, static_cast<uint64_t>(i)});
+        roots[i] = head.SampleScalp(rng);
+      },
+      256);
   // 2. Wisps (by root position and combing direction) and their centre strands.
   const Grower grower(o, head, seed);
   std::vector<Eigen::Vector3f> root_pos(n), root_dir(n);
@@ -446,7 +476,8 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
   Wig wig;
   wig.wisp_id = ClusterRoots(root_pos, root_dir, o.wisp_direction_weight_m, o.wisp_size,
                              o.kmeans_iterations, seed);
-  const int32_t num_wisps = n > 0 ? *std::max_element(wig.wisp_id.begin(), wig.wisp_id.end()) + 1 : 0;
+  const int32_t num_wisps =
+      n > 0 ? *std::max_element(wig.wisp_id.begin(), wig.wisp_id.end()) + 1 : 0;
   std::vector<Eigen::Vector3d> centroid(num_wisps, Eigen::Vector3d::Zero());
   std::vector<int64_t> members(num_wisps, 0);
   for (int64_t i = 0; i < n; ++i) {
@@ -499,104 +530,108 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
   // Pass 2: every strand.
   std::vector<std::vector<Eigen::Vector3f>> out(n);
   const float step = static_cast<float>(o.segment_length_m);
-  ParallelFor(0, n, [&](int64_t i) {
-    Rng rng(seed, {2, static_cast<uint64_t>(i)});
-    const StrandDraw d = draw_length(rng);
-    const float volume = grower.VolumeOffset(roots[i].position);
-    std::vector<Eigen::Vector3f> axis;
-    grower.GrowAxis(roots[i], d.axis_steps, volume, rng, &axis);
-    const int32_t w = wig.wisp_id[i];
-    // 4. Clumping: pull toward the closest point of the centre strand's axis
-    // (a lateral pull, so the arc length and the tip's place along the wisp
-    // stay; pulling toward the same arc length would also drag along the wisp).
-    if (centre[w] != i && o.clump_strength > 0) {
-      const auto& c = centre_axis[w];
-      size_t j = 0;  // the match moves monotonically along the centre strand
-      for (size_t k = 1; k < axis.size(); ++k) {
-        const Eigen::Vector3f p = axis[k];
-        size_t best = j;
-        float best_d = (c[j] - p).squaredNorm();
-        for (size_t m = j + 1; m < std::min(c.size(), j + 12); ++m) {
-          const float dm = (c[m] - p).squaredNorm();
-          if (dm < best_d) {
-            best_d = dm;
-            best = m;
+  ParallelFor(
+      0, n,
+      [&](int64_t i) {
+        Rng rng(seed, {2, static_cast<uint64_t>(i)});
+        const StrandDraw d = draw_length(rng);
+        const float volume = grower.VolumeOffset(roots[i].position);
+        std::vector<Eigen::Vector3f> axis;
+        grower.GrowAxis(roots[i], d.axis_steps, volume, rng, &axis);
+        const int32_t w = wig.wisp_id[i];
+        // 4. Clumping: pull toward the closest point of the centre strand's axis
+        // (a lateral pull, so the arc length and the tip's place along the wisp
+        // stay; pulling toward the same arc length would also drag along the wisp).
+        if (centre[w] != i && o.clump_strength > 0) {
+          const auto& c = centre_axis[w];
+          size_t j = 0;  // the match moves monotonically along the centre strand
+          for (size_t k = 1; k < axis.size(); ++k) {
+            const Eigen::Vector3f p = axis[k];
+            size_t best = j;
+            float best_d = (c[j] - p).squaredNorm();
+            for (size_t m = j + 1; m < std::min(c.size(), j + 12); ++m) {
+              const float dm = (c[m] - p).squaredNorm();
+              if (dm < best_d) {
+                best_d = dm;
+                best = m;
+              }
+            }
+            j = best;
+            Eigen::Vector3f target;
+            if (j + 1 < c.size()) {
+              // Closest point on the segments around c[j] (a line past the centre's end).
+              const Eigen::Vector3f t = (c[j + 1] - c[j]) / step;
+              const float u = (p - c[j]).dot(t);
+              target = c[j] + (j == 0 ? std::max(0.0f, u) : u) * t;
+            } else {
+              const Eigen::Vector3f t = (c[j] - c[j - 1]) / step;
+              target = c[j] + (p - c[j]).dot(t) * t;
+            }
+            const float s = step * k;
+            const float pull = static_cast<float>(
+                o.clump_strength * std::pow(std::min(1.0f, s / d.length), o.clump_power));
+            axis[k] += pull * (target - p);
           }
         }
-        j = best;
-        Eigen::Vector3f target;
-        if (j + 1 < c.size()) {
-          // Closest point on the segments around c[j] (a line past the centre's end).
-          const Eigen::Vector3f t = (c[j + 1] - c[j]) / step;
-          const float u = (p - c[j]).dot(t);
-          target = c[j] + (j == 0 ? std::max(0.0f, u) : u) * t;
-        } else {
-          const Eigen::Vector3f t = (c[j] - c[j - 1]) / step;
-          target = c[j] + (p - c[j]).dot(t) * t;
+        // 5. Wave and curl.
+        const float phase = wisp_phase[w] + static_cast<float>(rng.Normal() * o.phase_jitter_rad);
+        const float phase2 = wisp_phase2[w] + static_cast<float>(rng.Normal() * o.phase_jitter_rad);
+        const float curl_r = static_cast<float>(
+            o.curl_radius_m * std::max(0.3, 1 + o.curl_radius_sigma * rng.Normal()));
+        std::vector<Eigen::Vector3f> pts = axis;
+        if (o.wave_amplitude_m > 0 || o.curl_radius_m > 0) {
+          std::vector<Eigen::Vector3f> n1, n2;
+          const Eigen::Vector3f side = roots[i].normal.cross(axis[1] - axis[0]);
+          TransportFrames(axis, side, &n1, &n2);
+          float s = 0;
+          for (size_t k = 0; k < axis.size(); ++k) {
+            if (k > 0) s += (axis[k] - axis[k - 1]).norm();
+            const float ramp =
+                o.style_ramp_m > 0 ? SmoothStep(0.0f, static_cast<float>(o.style_ramp_m), s) : 1.0f;
+            Eigen::Vector3f off = Eigen::Vector3f::Zero();
+            if (o.wave_amplitude_m > 0)
+              off += static_cast<float>(o.wave_amplitude_m) *
+                     std::sin(2 * kPi * s / static_cast<float>(o.wave_period_m) + phase2) * n1[k];
+            if (o.curl_radius_m > 0) {
+              const float th = 2 * kPi * s / static_cast<float>(o.curl_period_m) + phase;
+              off += curl_r * (std::cos(th) * n1[k] + std::sin(th) * n2[k]);
+            }
+            pts[k] += ramp * off;
+          }
         }
-        const float s = step * k;
-        const float pull = static_cast<float>(
-            o.clump_strength * std::pow(std::min(1.0f, s / d.length), o.clump_power));
-        axis[k] += pull * (target - p);
-      }
-    }
-    // 5. Wave and curl.
-    const float phase = wisp_phase[w] + static_cast<float>(rng.Normal() * o.phase_jitter_rad);
-    const float phase2 = wisp_phase2[w] + static_cast<float>(rng.Normal() * o.phase_jitter_rad);
-    const float curl_r = static_cast<float>(
-        o.curl_radius_m * std::max(0.3, 1 + o.curl_radius_sigma * rng.Normal()));
-    std::vector<Eigen::Vector3f> pts = axis;
-    if (o.wave_amplitude_m > 0 || o.curl_radius_m > 0) {
-      std::vector<Eigen::Vector3f> n1, n2;
-      const Eigen::Vector3f side = roots[i].normal.cross(axis[1] - axis[0]);
-      TransportFrames(axis, side, &n1, &n2);
-      float s = 0;
-      for (size_t k = 0; k < axis.size(); ++k) {
-        if (k > 0) s += (axis[k] - axis[k - 1]).norm();
-        const float ramp = o.style_ramp_m > 0 ? SmoothStep(0.0f, static_cast<float>(o.style_ramp_m), s) : 1.0f;
-        Eigen::Vector3f off = Eigen::Vector3f::Zero();
-        if (o.wave_amplitude_m > 0)
-          off += static_cast<float>(o.wave_amplitude_m) *
-                 std::sin(2 * kPi * s / static_cast<float>(o.wave_period_m) + phase2) * n1[k];
-        if (o.curl_radius_m > 0) {
-          const float th = 2 * kPi * s / static_cast<float>(o.curl_period_m) + phase;
-          off += curl_r * (std::cos(th) * n1[k] + std::sin(th) * n2[k]);
+        // Collision (clumping, wave and curl may have moved points into the head).
+        {
+          float s = 0;
+          for (size_t k = 1; k < pts.size(); ++k) {
+            s += step;
+            const float clearance = grower.Clearance(s, volume);
+            if (head.SignedDistance(pts[k]) < clearance) pts[k] = head.PushOut(pts[k], clearance);
+          }
         }
-        pts[k] += ramp * off;
-      }
-    }
-    // Collision (clumping, wave and curl may have moved points into the head).
-    {
-      float s = 0;
-      for (size_t k = 1; k < pts.size(); ++k) {
-        s += step;
-        const float clearance = grower.Clearance(s, volume);
-        if (head.SignedDistance(pts[k]) < clearance) pts[k] = head.PushOut(pts[k], clearance);
-      }
-    }
-    // 6. Equal segments over exactly the strand's length, then follow-the-leader
-    // so that a kink (where a pushed point doubled back) keeps its segment length.
-    std::vector<Eigen::Vector3f>& r = out[i];
-    ResampleEqual(pts, d.length, o.segment_length_m, &r);
-    if (r.size() >= 2) {
-      float arc = 0;
-      for (size_t k = 1; k < r.size(); ++k) arc += (r[k] - r[k - 1]).norm();
-      const float spacing = std::min(d.length, arc) / (r.size() - 1);
-      for (size_t k = 1; k < r.size(); ++k) {
-        Eigen::Vector3f dir = r[k] - r[k - 1];
-        const float len = dir.norm();
-        if (len < 1e-9f) continue;
-        Eigen::Vector3f q = r[k - 1] + (spacing / len) * dir;
-        const float clearance = grower.Clearance(spacing * k, volume);
-        if (head.SignedDistance(q) < kRootOffset) {
-          const Eigen::Vector3f pushed = head.PushOut(q, clearance);
-          q = r[k - 1] + spacing * (pushed - r[k - 1]).normalized();
-          if (head.SignedDistance(q) < 0) q = pushed;
+        // 6. Equal segments over exactly the strand's length, then follow-the-leader
+        // so that a kink (where a pushed point doubled back) keeps its segment length.
+        std::vector<Eigen::Vector3f>& r = out[i];
+        ResampleEqual(pts, d.length, o.segment_length_m, &r);
+        if (r.size() >= 2) {
+          float arc = 0;
+          for (size_t k = 1; k < r.size(); ++k) arc += (r[k] - r[k - 1]).norm();
+          const float spacing = std::min(d.length, arc) / (r.size() - 1);
+          for (size_t k = 1; k < r.size(); ++k) {
+            Eigen::Vector3f dir = r[k] - r[k - 1];
+            const float len = dir.norm();
+            if (len < 1e-9f) continue;
+            Eigen::Vector3f q = r[k - 1] + (spacing / len) * dir;
+            const float clearance = grower.Clearance(spacing * k, volume);
+            if (head.SignedDistance(q) < kRootOffset) {
+              const Eigen::Vector3f pushed = head.PushOut(q, clearance);
+              q = r[k - 1] + spacing * (pushed - r[k - 1]).normalized();
+              if (head.SignedDistance(q) < 0) q = pushed;
+            }
+            r[k] = q;
+          }
         }
-        r[k] = q;
-      }
-    }
-  }, 16);
+      },
+      16);
 
   int64_t total = 0;
   for (const auto& s : out) total += static_cast<int64_t>(s.size());

@@ -5,31 +5,37 @@
 // Procedural wig (strand_file empty):
 //  1. Roots: num_strands (or density_per_cm2 * scalp area) points, area-uniform on
 //     the head's scalp (Head::SampleScalp), root i from Rng(seed, {1, i}).
-//  2. Wisps: k = ceil(strands / wisp_size) clusters by k-means on the root
-//     positions (see "Wisp ids" below); each wisp's centre strand is its member
-//     whose root is closest to the cluster centroid.
+//  2. Wisps: k = ceil(strands / wisp_size) clusters by k-means on the roots
+//     (see "Wisp ids" below); each wisp's centre strand is its member whose root
+//     is closest to the wisp's root centroid.
 //  3. Growth of each strand's axis as a chain of segment_length_m steps from the
 //     root: the direction starts from the combing field tilted root_lift_deg off
 //     the scalp, and relaxes each step toward
-//        target = normalize(comb(p) * exp(-s / comb_length_m) + gravity * (-y))
+//        target = normalize(comb(p) * exp(-s / comb_length_m) + gravity * (-y) + face(p))
 //     with d <- normalize(d + (step / bend_length_m) * (target - d)) (bending
 //     stiffness: a strand turns toward its target over about bend_length_m), plus a
 //     random walk of direction_noise_deg per sqrt(cm). comb(p) is tangent to the
 //     head at the nearest surface point: away from the parting line on top,
 //     radially out of the crown whorl (twisted by whorl_twist_deg), swept back at
-//     the front (front_sweep), otherwise down. Every step is pushed out of the head
+//     the front (front_sweep), otherwise down; face(p) steers strands that enter
+//     the space in front of the face sideways and back (face_avoidance), so long
+//     hair frames the face instead of covering it. Every step is pushed out of the head
 //     to the strand's clearance (collision), which grows from clearance_m at the
 //     root by up to volume_thickness_m with the root's height on the scalp (crown
 //     strands lie over nape strands: the hair volume has thickness).
-//  4. Clumping: a member's axis point at arc length s moves toward its wisp centre
-//     strand's point at s by clump_strength * (s / L)^clump_power.
+//  4. Clumping: a member's axis point at arc length s moves toward the closest
+//     point of its wisp centre strand's axis by clump_strength * (s / L)^clump_power
+//     (a lateral pull: the arc length and the tip's place along the wisp stay).
 //  5. Wave (a sine of wave_amplitude_m, wave_period_m across the strand, tangent
 //     to the hair layer) and curl (a helix of curl_radius_m, curl_period_m around
 //     the axis), both ramped in over the first style_ramp_m and phase-locked per
 //     wisp (jittered per strand by phase_jitter_rad), then collision again.
 //  6. Resampling to equal segments of ~segment_length_m (within [1, 2] mm) over
 //     exactly the strand's length: L ~ Normal(length_m, length_sigma_m) clamped to
-//     [length_min_m, length_max_m], the arc length of the final (curly) strand.
+//     [length_min_m, length_max_m], the arc length of the final (curly) strand
+//     (the axis is grown 10% + 1 cm longer than needed, then cut), and a
+//     follow-the-leader pass that keeps every segment at that length.
+// Point 0 (the root) sits 0.3 mm above the scalp; no point has SignedDistance < 0.
 // Every per-strand random choice comes from Rng(seed, {2, strand}); the result is
 // identical at any thread count.
 //
@@ -50,6 +56,13 @@
 //
 // Presets (WigPreset): "long_straight" (30 cm), "wavy" (30 cm, 1 cm waves of 5 cm),
 // "curly" (25 cm fibre, 8 mm helix of 2.5 cm period), "short" (6.5 cm, combed).
+// A scene sets them as JSON with these field names, e.g. curly:
+//   {"length_m": 0.25, "curl_radius_m": 0.008, "curl_period_m": 0.025,
+//    "clump_strength": 0.7, "volume_thickness_m": 0.02, "bend_length_m": 0.02}
+//
+// The shared Sintel data (heads/sintel.obj, hair/sintel_hair.tfx, 228 guide
+// strands) is in centimetres, face toward +z, y up; with mesh_units = strand_units
+// = "cm" and translation (0, -0.335, 0) on both, its top of head is at y = 0.12.
 #pragma once
 
 #include <array>
@@ -94,6 +107,7 @@ struct WigOptions {
   double crown_radius_m = 0.04;      // extent of the whorl's radial flow
   double whorl_twist_deg = 30.0;     // twist of the radial flow around the whorl
   double front_sweep = 0.8;          // backward combing at the forehead (0: hair falls forward)
+  double face_avoidance = 3.0;       // steering of strands out of the space in front of the face
   double comb_length_m = 0.08;       // arc length over which combing fades
   double gravity = 1.0;              // weight of -y in the target direction
   double bend_length_m = 0.03;       // turning length (bending stiffness)
@@ -101,25 +115,25 @@ struct WigOptions {
   double root_noise_deg = 8.0;       // random turn of the root direction
 
   // Collision and volume.
-  double clearance_m = 0.002;        // distance kept from the head
-  double volume_thickness_m = 0.012; // extra clearance for crown strands over nape strands
-  double volume_ramp_m = 0.03;       // arc length over which that extra clearance grows in
+  double clearance_m = 0.002;         // distance kept from the head
+  double volume_thickness_m = 0.012;  // extra clearance for crown strands over nape strands
+  double volume_ramp_m = 0.03;        // arc length over which that extra clearance grows in
 
   // Wisps.
-  int64_t wisp_size = 60;            // strands per wisp (k-means k = strands / wisp_size)
+  int64_t wisp_size = 60;  // strands per wisp (k-means k = strands / wisp_size)
   int kmeans_iterations = 8;
   double wisp_direction_weight_m = 0.02;  // root direction's weight in the clustering
-  double clump_strength = 0.6;       // pull toward the wisp centre at the tip, [0, 1]
-  double clump_power = 1.5;          // falloff: pull = strength * (s / L)^power
+  double clump_strength = 0.6;            // pull toward the wisp centre at the tip, [0, 1]
+  double clump_power = 1.5;               // falloff: pull = strength * (s / L)^power
 
   // Wave and curl.
   double wave_amplitude_m = 0.0;
   double wave_period_m = 0.05;
   double curl_radius_m = 0.0;
   double curl_period_m = 0.025;
-  double curl_radius_sigma = 0.1;    // relative per-strand spread of the curl radius
-  double style_ramp_m = 0.02;        // arc length over which wave and curl grow in
-  double phase_jitter_rad = 0.4;     // per-strand phase spread within a wisp
+  double curl_radius_sigma = 0.1;  // relative per-strand spread of the curl radius
+  double style_ramp_m = 0.02;      // arc length over which wave and curl grow in
+  double phase_jitter_rad = 0.4;   // per-strand phase spread within a wisp
 
   template <class V>
   void Fields(V& v) {
@@ -129,7 +143,8 @@ struct WigOptions {
     v("strand_translation_m", strand_translation_m, "external strands: translation, metres");
     v("strand_rotation_deg", strand_rotation_deg, "external strands: XYZ Euler rotation, deg");
     v("strand_scale", strand_scale, "external strands: extra scale before rotation");
-    v("orient_roots", orient_roots, "external strands: reverse strands whose end is nearer the head");
+    v("orient_roots", orient_roots,
+      "external strands: reverse strands whose end is nearer the head");
     v("num_strands", num_strands, "strand count (when density_per_cm2 is 0)");
     v("density_per_cm2", density_per_cm2, "strands per cm^2 of scalp; 0: use num_strands");
     v("length_m", length_m, "mean strand (fibre) length, metres");
@@ -143,6 +158,7 @@ struct WigOptions {
     v("crown_radius_m", crown_radius_m, "radius of the whorl's radial flow, metres");
     v("whorl_twist_deg", whorl_twist_deg, "twist of the flow around the whorl, degrees");
     v("front_sweep", front_sweep, "backward combing at the forehead (0: falls forward)");
+    v("face_avoidance", face_avoidance, "steering away from the face (0: hair may cover it)");
     v("comb_length_m", comb_length_m, "arc length over which the combing fades, metres");
     v("gravity", gravity, "weight of gravity in the growth direction");
     v("bend_length_m", bend_length_m, "length over which a strand turns (stiffness), metres");

@@ -1,10 +1,10 @@
 #include "sim/wig.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <map>
 #include <numbers>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -70,7 +70,7 @@ TEST(Wig, RootsOnTheScalpAndAreaUniform) {
   constexpr int kBins = 6;
   auto bin_of = [&](const Eigen::Vector3f& p) {
     const float a = head.Azimuth(p) + std::numbers::pi_v<float>;
-    return std::min(kBins - 1, static_cast<int>(a / (2 * std::numbers::pi_v<float>) * kBins));
+    return std::min(kBins - 1, static_cast<int>(a / (2 * std::numbers::pi_v<float>)*kBins));
   };
   std::vector<int> counts(kBins, 0);
   for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
@@ -145,7 +145,8 @@ double WispSpread(const Wig& wig, double t) {
       const Eigen::Vector3f p = at(i, t);
       float best = 1e9f;
       for (int k = 0; k < kSamples; ++k)
-        best = std::min(best, (ClosestPointOnTriangle(p, mean[k], mean[k + 1], mean[k + 1]) - p).norm());
+        best = std::min(best,
+                        (ClosestPointOnTriangle(p, mean[k], mean[k + 1], mean[k + 1]) - p).norm());
       sum += best;
       ++count;
     }
@@ -168,7 +169,8 @@ TEST(Wig, WispIdsAndClumping) {
     ASSERT_LT(id, 50);
     used[id] = 1;
   }
-  EXPECT_EQ(clumped.summary.wisps, *std::max_element(clumped.wisp_id.begin(), clumped.wisp_id.end()) + 1);
+  EXPECT_EQ(clumped.summary.wisps,
+            *std::max_element(clumped.wisp_id.begin(), clumped.wisp_id.end()) + 1);
   EXPECT_GE(clumped.summary.wisps, 45);
   EXPECT_EQ(loose.wisp_id, clumped.wisp_id);  // clustering depends on the roots only
   // Clumping: the same roots; the lateral spread near the tips shrinks (by
@@ -221,8 +223,7 @@ TEST(Wig, CurlyStrandsHaveTheHelixRadius) {
   const Wig wig = GenerateWig(o, TestHead(), 9, ".");
   // The axis is the moving average of the points over one turn (for a
   // circular helix that average is exactly the axis point).
-  const double turn_arc =
-      std::hypot(o.curl_period_m, 2 * std::numbers::pi * o.curl_radius_m);
+  const double turn_arc = std::hypot(o.curl_period_m, 2 * std::numbers::pi * o.curl_radius_m);
   double sum = 0;
   int64_t count = 0;
   for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
