@@ -3,16 +3,8 @@
 # bench_eval_metrics), linked with every hairlab library: adding a benchmark is
 # adding its file.
 file(GLOB HAIRLAB_BENCH_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
-set(bench_libs hairlab_core)
-foreach(lib hairlab_sim hairlab_recon hairlab_eval)
-  if(TARGET ${lib})
-    list(APPEND bench_libs ${lib})
-  endif()
-endforeach()
 foreach(src ${HAIRLAB_BENCH_SOURCES})
   get_filename_component(stem ${src} NAME_WE)
-  string(REGEX MATCH "^[a-z0-9]+" module ${stem})
-  if(module STREQUAL "core" OR TARGET hairlab_${module})
-    hairlab_add_bench(NAME bench_${stem} SOURCES ${src} LIBS ${bench_libs})
-  endif()
+  hairlab_add_bench(NAME bench_${stem} SOURCES ${src}
+    LIBS hairlab_core hairlab_sim hairlab_recon hairlab_eval)
 endforeach()

@@ -1,19 +1,46 @@
 # hairlab_recon: the paper's pipeline, one file per stage, and rig calibration.
 # Links core only (plus OpenCV, Eigen, Ceres, nanoflann): it must run on real
 # captures, so it never sees sim/ or eval/ (nor truth/).
-set(RECON_SOURCES)
-set(RECON_TESTS)
-foreach(part stages2d stages3d calibration)
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake")
-    include("${CMAKE_CURRENT_SOURCE_DIR}/${part}.cmake")
-  endif()
-endforeach()
-if(RECON_SOURCES)
-  hairlab_add_library(NAME hairlab_recon
-    SOURCES ${RECON_SOURCES}
-    LIBS hairlab_core opencv_core opencv_imgproc opencv_ximgproc opencv_calib3d
-         Ceres::ceres nanoflann::nanoflann TBB::tbb)
-  if(RECON_TESTS)
-    hairlab_add_tests(MODULE recon SOURCES ${RECON_TESTS} LIBS hairlab_recon)
-  endif()
-endif()
+hairlab_add_library(NAME hairlab_recon
+  SOURCES
+    # Section 4: 2D guide strands (issue 5)
+    hair_mask.cc
+    orientation.cc
+    enhance.cc
+    trace.cc
+    segments.cc
+    grow2d.cc
+    pipeline2d.cc
+    # Section 5: 3D hair model (issue 6)
+    point_cloud.cc
+    icp.cc
+    lift.cc
+    merge_views.cc
+    connect3d.cc
+    children.cc
+    reconstruct.cc
+    # Section 3: rig calibration (issue 7)
+    board_detect.cc
+    rig_calibration.cc
+  LIBS hairlab_core opencv_core opencv_imgproc opencv_ximgproc opencv_calib3d
+       Ceres::ceres nanoflann::nanoflann TBB::tbb)
+
+hairlab_add_tests(MODULE recon
+  SOURCES
+    hair_mask_test.cc
+    orientation_test.cc
+    enhance_test.cc
+    trace_test.cc
+    segments_test.cc
+    grow2d_test.cc
+    pipeline2d_test.cc
+    point_cloud_test.cc
+    icp_test.cc
+    lift_test.cc
+    connect3d_test.cc
+    merge_views_test.cc
+    children_test.cc
+    reconstruct_test.cc
+    board_detect_test.cc
+    rig_calibration_test.cc
+  LIBS hairlab_recon)

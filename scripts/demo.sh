@@ -34,6 +34,9 @@ if has evaluate && [ -d "$out/recon" ]; then
   "$hairlab" evaluate --truth "$out/capture" --recon "$out/recon" --json "$out/evaluation.json" \
     | tee "$out/evaluation.txt"
   ran+=(evaluate)
+  if has report; then
+    "$hairlab" report --recon "$out/recon" --evaluation "$out/evaluation.json" --out "$out/report.html"
+  fi
 fi
 
 # The real Kinect v2 capture beside the checkout, when present: import and describe it.
@@ -62,6 +65,6 @@ report="$out/report.md"
     [ -f "$f" ] && echo "![$(basename "$f")](recon/figures/$(basename "$f"))"
   done
 } > "$report.tmp" && mv "$report.tmp" "$report"
-[ -f "$out/recon/report.html" ] && echo "demo: HTML report: $out/recon/report.html"
+if [ -f "$out/report.html" ]; then echo "demo: HTML report (opens offline): $out/report.html"; fi
 echo
 echo "demo: report written to $report"
