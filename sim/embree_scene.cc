@@ -72,6 +72,29 @@ void AddRectangle(const Eigen::Vector3d& c, const Eigen::Vector3d& u, const Eige
 
 Eigen::Vector3d Vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
 
+// A packet of up to 16 rays; lanes past n repeat ray 0 and are masked off.
+void FillRayPacket16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
+                     RTCRayHit16* rh, int* valid) {
+  for (int i = 0; i < 16; ++i) {
+    const int j = i < n ? i : 0;
+    valid[i] = i < n ? -1 : 0;
+    rh->ray.org_x[i] = org[j].x();
+    rh->ray.org_y[i] = org[j].y();
+    rh->ray.org_z[i] = org[j].z();
+    rh->ray.dir_x[i] = dir[j].x();
+    rh->ray.dir_y[i] = dir[j].y();
+    rh->ray.dir_z[i] = dir[j].z();
+    rh->ray.tnear[i] = tnear;
+    rh->ray.tfar[i] = 1e30f;
+    rh->ray.time[i] = 0;
+    rh->ray.mask[i] = ~0u;
+    rh->ray.id[i] = i;
+    rh->ray.flags[i] = 0;
+    rh->hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh->hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+}
+
 }  // namespace
 
 CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camera)
@@ -343,24 +366,7 @@ void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Ve
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
-  for (int i = 0; i < 16; ++i) {
-    const int j = i < n ? i : 0;
-    valid[i] = i < n ? -1 : 0;
-    rh.ray.org_x[i] = org[j].x();
-    rh.ray.org_y[i] = org[j].y();
-    rh.ray.org_z[i] = org[j].z();
-    rh.ray.dir_x[i] = dir[j].x();
-    rh.ray.dir_y[i] = dir[j].y();
-    rh.ray.dir_z[i] = dir[j].z();
-    rh.ray.tnear[i] = tnear;
-    rh.ray.tfar[i] = 1e30f;
-    rh.ray.time[i] = 0;
-    rh.ray.mask[i] = ~0u;
-    rh.ray.id[i] = i;
-    rh.ray.flags[i] = 0;
-    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-  }
+  FillRayPacket16(n, org, dir, tnear, &rh, valid);
   rtcIntersect16(valid, impl_->scene, &context, &rh);
   for (int i = 0; i < n; ++i)
     FillHit(rh.hit.geomID[i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i],
@@ -374,24 +380,7 @@ int EmbreeScene::TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vect
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
-  for (int i = 0; i < 16; ++i) {
-    const int j = i < n ? i : 0;
-    valid[i] = i < n ? -1 : 0;
-    rh.ray.org_x[i] = org[j].x();
-    rh.ray.org_y[i] = org[j].y();
-    rh.ray.org_z[i] = org[j].z();
-    rh.ray.dir_x[i] = dir[j].x();
-    rh.ray.dir_y[i] = dir[j].y();
-    rh.ray.dir_z[i] = dir[j].z();
-    rh.ray.tnear[i] = 0;
-    rh.ray.tfar[i] = 1e30f;
-    rh.ray.time[i] = 0;
-    rh.ray.mask[i] = ~0u;
-    rh.ray.id[i] = i;
-    rh.ray.flags[i] = 0;
-    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-  }
+  FillRayPacket16(n, org, dir, 0.0f, &rh, valid);
   rtcIntersect16(valid, impl_->scene, &context, &rh);
   int hits = 0;
   for (int i = 0; i < n; ++i) hits += rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
