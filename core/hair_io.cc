@@ -26,6 +26,12 @@ static_assert(sizeof(Eigen::Vector3f) == 12, "points must be tightly packed floa
 namespace hairlab {
 namespace {
 
+// memcpy that accepts n == 0 with a null pointer (an empty model's
+// vector::data()), which plain memcpy does not allow (UBSan flags it).
+inline void CopyBytes(void* dst, const void* src, size_t n) {
+  if (n > 0) std::memcpy(dst, src, n);
+}
+
 // ---------------------------------------------------------------- helpers --
 
 // A read-only memory map of a whole file. Reading a 120 MB strand file through
@@ -96,7 +102,7 @@ class Bytes {
   T Get(uint64_t at, const What&... what) const {
     Need(at, sizeof(T), what...);
     T v;
-    std::memcpy(&v, data_.data() + at, sizeof(T));
+    CopyBytes(&v, data_.data() + at, sizeof(T));
     return v;
   }
   // Exact-size formats: bytes past the data are an error (a wrong format or a
@@ -149,19 +155,19 @@ class OutBuffer {
 
 template <class T>
 void Put(OutBuffer* buf, size_t* pos, const T& v) {
-  std::memcpy(buf->data() + *pos, &v, sizeof(T));
+  CopyBytes(buf->data() + *pos, &v, sizeof(T));
   *pos += sizeof(T);
 }
 
 // Copies n points into the buffer, scaled by `s` (the memcpy fast path at s == 1).
 void PutPoints(OutBuffer* buf, size_t* pos, const Eigen::Vector3f* p, size_t n, float s) {
   if (s == 1.0f) {
-    std::memcpy(buf->data() + *pos, p, n * 12);
+    CopyBytes(buf->data() + *pos, p, n * 12);
   } else {
     char* out = buf->data() + *pos;
     for (size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f q = p[i] * s;
-      std::memcpy(out + 12 * i, q.data(), 12);
+      CopyBytes(out + 12 * i, q.data(), 12);
     }
   }
   *pos += n * 12;
@@ -255,7 +261,7 @@ HairModel ReadCyHair(const Bytes& b) {
   if (flags & kHairSegments) {
     for (uint64_t i = 0; i < strands; ++i) {
       uint16_t s;
-      std::memcpy(&s, b.ptr(pos + 2 * i), 2);
+      CopyBytes(&s, b.ptr(pos + 2 * i), 2);
       counts[i] = static_cast<int64_t>(s) + 1;
     }
     pos += 2 * strands;
@@ -267,18 +273,18 @@ HairModel ReadCyHair(const Bytes& b) {
   HAIRLAB_CHECK(static_cast<uint64_t>(total) == npoints, w, ": the strands' segments add up to ",
                 total, " points, but the header announces ", npoints, " points");
   SetOffsetsFromCounts(&h, counts);
-  std::memcpy(static_cast<void*>(h.points.data()), b.ptr(pos), 12 * npoints);
+  CopyBytes(static_cast<void*>(h.points.data()), b.ptr(pos), 12 * npoints);
   pos += 12 * npoints;
   if (flags & kHairThickness) {
     h.radius.resize(npoints);
-    std::memcpy(h.radius.data(), b.ptr(pos), 4 * npoints);
+    CopyBytes(h.radius.data(), b.ptr(pos), 4 * npoints);
     for (float& r : h.radius) r *= 0.5f;
     pos += 4 * npoints;
   }
   if (flags & kHairTransparency) pos += 4 * npoints;  // not kept
   if (flags & kHairColors) {
     h.colors.resize(npoints);
-    std::memcpy(static_cast<void*>(h.colors.data()), b.ptr(pos), 12 * npoints);
+    CopyBytes(static_cast<void*>(h.colors.data()), b.ptr(pos), 12 * npoints);
     pos += 12 * npoints;
   }
   return h;
@@ -303,7 +309,7 @@ OutBuffer WriteCyHair(const HairModel& h, float s, const std::string& where) {
   OutBuffer buf(total);
   std::memset(buf.data(), 0, kHairHeaderSize);
   size_t pos = 0;
-  std::memcpy(buf.data(), "HAIR", 4);
+  CopyBytes(buf.data(), "HAIR", 4);
   pos = 4;
   Put(&buf, &pos, static_cast<uint32_t>(keep.size()));
   Put(&buf, &pos, static_cast<uint32_t>(npoints));
@@ -313,7 +319,7 @@ OutBuffer WriteCyHair(const HairModel& h, float s, const std::string& where) {
   Put(&buf, &pos, 0.0f);         // default transparency
   Put(&buf, &pos, Eigen::Vector3f(1, 1, 1));
   static constexpr char kInfo[] = "hairlab";
-  std::memcpy(buf.data() + pos, kInfo, sizeof(kInfo));
+  CopyBytes(buf.data() + pos, kInfo, sizeof(kInfo));
   pos = kHairHeaderSize;
   for (int64_t i : keep) Put(&buf, &pos, static_cast<uint16_t>(h.StrandSize(i) - 1));
   const bool dense = static_cast<int64_t>(keep.size()) == h.NumStrands();
@@ -333,7 +339,7 @@ OutBuffer WriteCyHair(const HairModel& h, float s, const std::string& where) {
   }
   if (h.HasColors()) {
     each_kept([&](int64_t o, int64_t n) {
-      std::memcpy(buf.data() + pos, h.colors.data() + o, 12 * n);
+      CopyBytes(buf.data() + pos, h.colors.data() + o, 12 * n);
       pos += 12 * n;
     });
   }
@@ -371,14 +377,14 @@ HairModel ReadCountedStrands(const Bytes& b, int floats_per_point, const char* f
   SetOffsetsFromCounts(&h, counts);
   if (floats_per_point == 3) {
     for (int32_t i = 0; i < strands; ++i)
-      std::memcpy(static_cast<void*>(h.points.data() + h.offsets[i]), b.ptr(starts[i]),
+      CopyBytes(static_cast<void*>(h.points.data() + h.offsets[i]), b.ptr(starts[i]),
                   12 * counts[i]);
   } else {
     for (int32_t i = 0; i < strands; ++i) {
       const char* src = b.ptr(starts[i]);
       Eigen::Vector3f* dst = h.points.data() + h.offsets[i];
       for (int64_t k = 0; k < counts[i]; ++k)
-        std::memcpy(static_cast<void*>(dst + k), src + k * stride, 12);
+        CopyBytes(static_cast<void*>(dst + k), src + k * stride, 12);
     }
   }
   return h;
@@ -436,10 +442,10 @@ HairModel ReadTressFx(const Bytes& b) {
   SetOffsetsFromCounts(&h, counts);
   const char* src = b.ptr(offset);
   if (stride == 12) {
-    std::memcpy(static_cast<void*>(h.points.data()), src, 12 * npoints);
+    CopyBytes(static_cast<void*>(h.points.data()), src, 12 * npoints);
   } else {
     for (uint64_t k = 0; k < npoints; ++k)
-      std::memcpy(static_cast<void*>(h.points.data() + k), src + k * stride, 12);
+      CopyBytes(static_cast<void*>(h.points.data() + k), src + k * stride, 12);
   }
   if (v4) {
     const uint64_t color_offset = b.Get<uint32_t>(28, "the vertex color offset");
@@ -450,7 +456,7 @@ HairModel ReadTressFx(const Bytes& b) {
       h.colors.resize(npoints);
       const char* c = b.ptr(color_offset);
       for (uint64_t k = 0; k < npoints; ++k)
-        std::memcpy(static_cast<void*>(h.colors.data() + k), c + k * 16, 12);
+        CopyBytes(static_cast<void*>(h.colors.data() + k), c + k * 16, 12);
     }
   }
   return h;
@@ -499,11 +505,11 @@ template <class T>
 T LoadSwapped(const char* p, bool swap) {
   T v;
   if (!swap) {
-    std::memcpy(&v, p, sizeof(T));
+    CopyBytes(&v, p, sizeof(T));
   } else {
     char tmp[sizeof(T)];
     for (size_t i = 0; i < sizeof(T); ++i) tmp[i] = p[sizeof(T) - 1 - i];
-    std::memcpy(&v, tmp, sizeof(T));
+    CopyBytes(&v, tmp, sizeof(T));
   }
   return v;
 }
@@ -851,10 +857,10 @@ HairModel ReadPly(const Bytes& b) {
                               pr[t.z].offset == pr[t.x].offset + 8 && t.r < 0 && t.radius < 0;
         if (fast_xyz) {
           if (e.stride == 12) {
-            std::memcpy(static_cast<void*>(h.points.data()), base, 12 * e.count);
+            CopyBytes(static_cast<void*>(h.points.data()), base, 12 * e.count);
           } else {
             for (int64_t i = 0; i < e.count; ++i)
-              std::memcpy(static_cast<void*>(h.points.data() + i),
+              CopyBytes(static_cast<void*>(h.points.data() + i),
                           base + i * e.stride + pr[t.x].offset, 12);
           }
         } else if (is_vertex || is_strand) {
@@ -965,7 +971,7 @@ OutBuffer WritePly(const HairModel& h, float s, double metres_per_unit, bool asc
   const size_t vsize = 12 + (h.HasRadius() ? 4 : 0) + (h.HasColors() ? 3 : 0);
   const size_t ssize = wide ? 4 : 2;
   OutBuffer buf(header.size() + vsize * npoints + ssize * keep.size());
-  std::memcpy(buf.data(), header.data(), header.size());
+  CopyBytes(buf.data(), header.data(), header.size());
   size_t pos = header.size();
   if (vsize == 12 && static_cast<int64_t>(keep.size()) == h.NumStrands()) {
     PutPoints(&buf, &pos, h.points.data(), h.NumPoints(), s);
