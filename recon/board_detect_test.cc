@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/iai_import.h"
 #include "core/error.h"
 #include "recon/calibration_synth_testing.h"
 #include "tests/testing.h"
@@ -171,26 +172,6 @@ TEST(DetectBoard, NoBoardIsNotFound) {
   EXPECT_THROW(DetectBoard(cv::Mat(), board, {}), Error);
 }
 
-// iai_kinect2's calibration session (../shared/data/kinect/iai_alberttjc, see
-// its SOURCES.md): images and calibration as iai_kinect2 stores them, mirrored.
-CameraModel ReadIaiCamera(const std::filesystem::path& file, int width, int height) {
-  cv::FileStorage fs(file.string(), cv::FileStorage::READ);
-  EXPECT_TRUE(fs.isOpened()) << file;
-  cv::Mat k, d;
-  fs["cameraMatrix"] >> k;
-  fs["distortionCoefficients"] >> d;
-  CameraModel c;
-  c.width = width;
-  c.height = height;
-  c.fx = k.at<double>(0, 0);
-  c.fy = k.at<double>(1, 1);
-  c.cx = k.at<double>(0, 2);
-  c.cy = k.at<double>(1, 2);
-  c.distortion = {d.at<double>(0), d.at<double>(1), d.at<double>(2), d.at<double>(3),
-                  d.at<double>(4)};
-  return c;
-}
-
 TEST(DetectBoardReal, IaiColorAndIrPosesAgreeWithCalibPose) {
   HAIRLAB_REQUIRE_SHARED_DATA();
   const auto dir = testing::SharedDataDir() / "kinect" / "iai_alberttjc";
@@ -198,8 +179,10 @@ TEST(DetectBoardReal, IaiColorAndIrPosesAgreeWithCalibPose) {
   const BoardSpec board = ParseBoardSpec("5x7x0.030");
   BoardDetectOptions options;
   options.mirrored = true;  // iai_kinect2 stores flipped images with their calibration
-  const CameraModel color_cam = ReadIaiCamera(dir / "calib_color.yaml", 1920, 1080);
-  const CameraModel ir_cam = ReadIaiCamera(dir / "calib_ir.yaml", 512, 424);
+  // The importer's reader: calibration as iai_kinect2 stored it.
+  const Sensor iai = ReadIaiCalibration(dir, "kinect0");
+  const CameraModel& color_cam = iai.color_camera;
+  const CameraModel& ir_cam = iai.depth_camera;
   for (const char* frame : {"0000", "0001"}) {
     const cv::Mat color = cv::imread((dir / (std::string(frame) + "_sync_color.png")).string(),
                                      cv::IMREAD_GRAYSCALE);

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/iai_import.h"
 #include "core/error.h"
 #include "core/options.h"
 #include "recon/calibration_synth_testing.h"
@@ -148,24 +149,6 @@ TEST(EstimateDepthOffset, ExactOnAnAnalyticPlane) {
   EXPECT_THROW(EstimateDepthOffset(cam, cv::Mat(10, 10, CV_16UC1), Board(), pose, {}), Error);
 }
 
-CameraModel ReadIaiCamera(const std::filesystem::path& file, int width, int height) {
-  cv::FileStorage fs(file.string(), cv::FileStorage::READ);
-  EXPECT_TRUE(fs.isOpened()) << file;
-  cv::Mat k, d;
-  fs["cameraMatrix"] >> k;
-  fs["distortionCoefficients"] >> d;
-  CameraModel c;
-  c.width = width;
-  c.height = height;
-  c.fx = k.at<double>(0, 0);
-  c.fy = k.at<double>(1, 1);
-  c.cx = k.at<double>(0, 2);
-  c.cy = k.at<double>(1, 2);
-  c.distortion = {d.at<double>(0), d.at<double>(1), d.at<double>(2), d.at<double>(3),
-                  d.at<double>(4)};
-  return c;
-}
-
 // iai_kinect2's frame 0001 (../shared/data/kinect/iai_alberttjc): the depth
 // offset on the board plane from the IR corners, against calib_depth.yaml's
 // depthShift (25.49 mm). iai_kinect2 stores images and calibration mirrored;
@@ -176,7 +159,7 @@ TEST(CalibrateRigReal, IaiDepthOffsetAgainstDepthShift) {
   if (!std::filesystem::exists(dir / "calib_depth.yaml")) GTEST_SKIP() << dir << " is absent";
   cv::FileStorage fs((dir / "calib_depth.yaml").string(), cv::FileStorage::READ);
   const double depth_shift = static_cast<double>(fs["depthShift"]);
-  const CameraModel ir_cam = ReadIaiCamera(dir / "calib_ir.yaml", 512, 424);
+  const CameraModel ir_cam = ReadIaiCalibration(dir, "kinect0").depth_camera;
   const cv::Mat ir = cv::imread((dir / "0001_sync_ir.png").string(), cv::IMREAD_UNCHANGED);
   const cv::Mat depth = cv::imread((dir / "0001_sync_depth.png").string(), cv::IMREAD_UNCHANGED);
   ASSERT_EQ(depth.type(), CV_16UC1);
@@ -190,7 +173,7 @@ TEST(CalibrateRigReal, IaiDepthOffsetAgainstDepthShift) {
   ASSERT_TRUE(e.ok);
   // The board pose from the color camera (4x the IR's resolution) through
   // calib_pose.yaml's color_from_ir.
-  const CameraModel color_cam = ReadIaiCamera(dir / "calib_color.yaml", 1920, 1080);
+  const CameraModel color_cam = ReadIaiCalibration(dir, "kinect0").color_camera;
   const cv::Mat color = cv::imread((dir / "0001_sync_color.png").string(), cv::IMREAD_GRAYSCALE);
   const BoardDetection dc = DetectBoard(color, Board(), detect);
   ASSERT_TRUE(dc.found);
