@@ -18,23 +18,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-template <class Fn>
-std::string ErrorOf(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
-#define EXPECT_ERROR_HAS(stmt, needle)                                          \
-  do {                                                                          \
-    const std::string message_ = ErrorOf([&] { stmt; });                        \
-    EXPECT_NE(message_.find(needle), std::string::npos)                         \
-        << "expected an error containing '" << (needle) << "', got '" << message_ << "'"; \
-  } while (0)
-
 // A small two-sensor capture: reduced sizes keep the test fast.
 CaptureInfo TwoSensorInfo() {
   CaptureInfo info;
@@ -195,7 +178,7 @@ void ExpectBadJson(const fs::path& dir, const std::function<void(Json*)>& edit,
   Json j = CaptureInfoToJson(TwoSensorInfo());
   edit(&j);
   WriteJsonFile(dir / "capture.json", j);
-  const std::string message = ErrorOf([&] { ReadCaptureInfo(dir); });
+  const std::string message = testing::ErrorOf([&] { ReadCaptureInfo(dir); });
   EXPECT_NE(message.find("capture.json"), std::string::npos) << message;
   EXPECT_NE(message.find(needle), std::string::npos) << "expected '" << needle << "', got '" << message << "'";
 }

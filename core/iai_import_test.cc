@@ -21,23 +21,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-template <class Fn>
-std::string ErrorOf(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
-#define EXPECT_ERROR_HAS(stmt, needle)                                                   \
-  do {                                                                                   \
-    const std::string message_ = ErrorOf([&] { stmt; });                                 \
-    EXPECT_NE(message_.find(needle), std::string::npos)                                  \
-        << "expected an error containing '" << (needle) << "', got '" << message_ << "'"; \
-  } while (0)
-
 fs::path RealRecording() { return testing::SharedDataDir() / "kinect" / "iai_alberttjc"; }
 
 // ---- a synthetic recording, for the bad-input corpus ----

@@ -36,16 +36,6 @@ bool Equal(const cv::Mat& a, const cv::Mat& b) {
 }
 
 // The error message of `fn`, or "" when it did not throw hairlab::Error.
-template <class Fn>
-std::string ErrorOf(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
 void Truncate(const fs::path& from, const fs::path& to, double share) {
   const std::string bytes = ReadFileBytes(from);
   AtomicWriteFile(to, std::string_view(bytes).substr(0, static_cast<size_t>(bytes.size() * share)));
@@ -122,7 +112,7 @@ TEST(ImageIo, ExrFloatChannels) {
   const cv::Mat rgb_back = ReadExr(dir / "rgb.exr");
   ASSERT_EQ(rgb_back.channels(), 3);
   EXPECT_EQ(rgb_back.at<cv::Vec3f>(1, 1), cv::Vec3f(1, 2, 3));
-  EXPECT_NE(ErrorOf([&] { ReadExr(dir / "two.exr", {}, {"missing"}); }).find("no channel 'missing'"),
+  EXPECT_NE(testing::ErrorOf([&] { ReadExr(dir / "two.exr", {}, {"missing"}); }).find("no channel 'missing'"),
             std::string::npos);
 }
 
@@ -137,8 +127,8 @@ TEST(ImageIo, ExrUintBitForBit) {
   EXPECT_EQ(static_cast<uint32_t>(back.at<int32_t>(0, 0)), 0xFFFFFFFFu);
   // A float file is not an id file, and the other way round.
   WriteExr(dir / "f.exr", cv::Mat(4, 4, CV_32FC1, cv::Scalar(1)), {"id"});
-  EXPECT_NE(ErrorOf([&] { ReadExrUint(dir / "f.exr"); }).find("expected uint32"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ReadExr(dir / "id.exr"); }).find("expected float32"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf([&] { ReadExrUint(dir / "f.exr"); }).find("expected uint32"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf([&] { ReadExr(dir / "id.exr"); }).find("expected float32"), std::string::npos);
 }
 
 // Bad inputs: every one an Error naming the file, none a crash.
@@ -197,7 +187,7 @@ TEST(ImageIo, BadInputCorpus) {
   };
   for (const Case& c : cases) {
     const fs::path path = dir / c.file;
-    const std::string message = ErrorOf([&] { c.read(path); });
+    const std::string message = testing::ErrorOf([&] { c.read(path); });
     EXPECT_NE(message.find(path.string()), std::string::npos) << c.file << ": " << message;
     EXPECT_NE(message.find(c.needle), std::string::npos) << c.file << ": " << message;
   }

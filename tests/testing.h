@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/error.h"
+
 namespace hairlab::testing {
 
 // ../shared/data beside the checkout (or $HAIRLAB_DATA); empty when absent.
@@ -17,6 +19,26 @@ std::filesystem::path SharedDataDir();
   do {                                                                                \
     if (::hairlab::testing::SharedDataDir().empty())                                  \
       GTEST_SKIP() << "../shared/data is absent (set HAIRLAB_DATA to point at it)";   \
+  } while (0)
+
+// The message of the hairlab::Error that fn() throws; empty when it throws none.
+template <class Fn>
+std::string ErrorOf(Fn&& fn) {
+  try {
+    fn();
+  } catch (const ::hairlab::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// Expects `stmt` to throw a hairlab::Error whose message contains `needle`
+// (errors must name the file or option, so tests check the words, not just the throw).
+#define EXPECT_ERROR_HAS(stmt, needle)                                                      \
+  do {                                                                                      \
+    const std::string message_ = ::hairlab::testing::ErrorOf([&] { stmt; });                \
+    EXPECT_NE(message_.find(needle), std::string::npos)                                     \
+        << "expected an error containing '" << (needle) << "', got '" << message_ << "'";   \
   } while (0)
 
 // The project's source folder (for scenes/ and other bundled files).
