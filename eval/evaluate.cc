@@ -46,6 +46,9 @@ TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& option
   }
   for (const Sensor& s : t.info.sensors) t.images.push_back(ReadTruthSensor(truth_dir, s));
   if (fs::exists(truth_dir / "rig.json")) t.rig = ReadRigPoses(truth_dir / "rig.json");
+  if (options.strands.enabled)
+    t.strand_truth =
+        std::make_shared<const StrandMetricsTruth>(t.truth.strands, t.visible, options.strands);
   return t;
 }
 
@@ -55,8 +58,12 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
   // No reference into *evaluation is held across insertions: ordered_json
   // keeps its members in a vector, and adding a key may move them all.
   if (!(*evaluation)["details"].is_object()) (*evaluation)["details"] = Json::object();
-  const StrandMetrics m = ComputeStrandMetrics(pred, truth.truth.strands, truth.visible,
-                                               options.strands);
+  // The truth prepared at load, unless it was prepared with another step.
+  std::shared_ptr<const StrandMetricsTruth> prepared = truth.strand_truth;
+  if (!prepared || prepared->resample_step_mm() != options.strands.resample_step_mm)
+    prepared = std::make_shared<const StrandMetricsTruth>(truth.truth.strands, truth.visible,
+                                                          options.strands);
+  const StrandMetrics m = ComputeStrandMetrics(pred, *prepared, options.strands);
   LogInfo(m.BriefReport());
   (*evaluation)["strands"] = m.ToJson();
   (*evaluation)["details"]["visible_true_points"] =
@@ -71,8 +78,7 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
   NullModelSummary ns;
   const HairModel null_hair = BuildNullModel(views, lengths, options.null_model, &ns);
   LogInfo(ns.BriefReport());
-  const StrandMetrics nm = ComputeStrandMetrics(null_hair, truth.truth.strands, truth.visible,
-                                                options.strands);
+  const StrandMetrics nm = ComputeStrandMetrics(null_hair, *prepared, options.strands);
   (*evaluation)["null_model"] = nm.ToJson();
   (*evaluation)["details"]["null_model"] = {{"strands_asked", ns.strands_asked},
                            {"strands_built", ns.strands_built},

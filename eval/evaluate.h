@@ -24,6 +24,7 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -65,6 +66,10 @@ struct TruthCapture {
   std::vector<uint8_t> visible;              // per true point (any sensor); empty: unknown
   std::vector<TruthSensorImages> images;     // per info.sensors
   std::optional<RigPoses> rig;               // truth/rig.json
+  // The true strands resampled and indexed for the strand metrics, shared by
+  // every strand set scored against this truth (the prediction, the null
+  // model, ...); null when the 3D metrics were switched off at load.
+  std::shared_ptr<const StrandMetricsTruth> strand_truth;
 };
 
 // Throws Error when the folder has no truth/ or the truth has no strands.

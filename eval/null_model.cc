@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 #include "core/options.h"
@@ -20,6 +21,7 @@ void NullModelOptions::Check() const {
                 "depth_median_px must be odd in [1, 31], got ", depth_median_px);
   CheckRange("max_jump_mm", max_jump_mm, 0.01, 1000.0);
   CheckRange("attempts", attempts, 1, 1000);
+  CheckRange("occlusion_tolerance_mm", occlusion_tolerance_mm, 0.1, 1000.0);
 }
 
 std::string NullModelSummary::BriefReport() const {
@@ -39,7 +41,30 @@ struct PreparedView {
   std::vector<int> hair_pixels;       // y * width + x
 };
 
-PreparedView Prepare(const NullModelView& view, int median_px) {
+// A depth point seen through the color camera: where it lands and how far.
+struct ColorHit {
+  int cx = -1, cy = -1;  // rounded color pixel; -1: outside the color image
+  float z = 0;           // color-camera depth, metres
+};
+
+// The color-space z-buffer of libfreenect2's registration filter: every
+// mapped point lowers the minimum depth over a window of +-2 x +-1 color
+// pixels around its pixel (one depth pixel covers about three color pixels
+// at 0.8 m, so the window closes the gaps between neighbouring points).
+cv::Mat ColorZBuffer(const std::vector<ColorHit>& hits, int width, int height) {
+  cv::Mat zmin(height, width, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  for (const ColorHit& h : hits) {
+    if (h.cx < 0) continue;
+    for (int y = std::max(0, h.cy - 1); y <= std::min(height - 1, h.cy + 1); ++y) {
+      float* row = zmin.ptr<float>(y);
+      for (int x = std::max(0, h.cx - 2); x <= std::min(width - 1, h.cx + 2); ++x)
+        row[x] = std::min(row[x], h.z);
+    }
+  }
+  return zmin;
+}
+
+PreparedView Prepare(const NullModelView& view, int median_px, double occlusion_tolerance_m) {
   const Sensor& s = view.sensor;
   const CameraModel& dc = s.depth_camera;
   HAIRLAB_CHECK(view.depth_mm.type() == CV_16UC1 && view.depth_mm.cols == dc.width &&
@@ -55,9 +80,9 @@ PreparedView Prepare(const NullModelView& view, int median_px) {
   p.depth_from_world = s.world_from_depth.Inverse();
   p.rays = dc.PixelRays();
   const int w = dc.width, h = dc.height;
-  // Corrected depth and the hair test per pixel.
+  // Corrected depth per pixel and where each point lands in the color image.
   cv::Mat z(h, w, CV_32F, cv::Scalar(0));
-  cv::Mat hair(h, w, CV_8U, cv::Scalar(0));
+  std::vector<ColorHit> hits(static_cast<size_t>(w) * h);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const uint16_t raw = view.depth_mm.at<uint16_t>(y, x);
@@ -70,8 +95,21 @@ PreparedView Prepare(const NullModelView& view, int median_px) {
       if (pc.z() <= 0) continue;
       const Eigen::Vector2d c = s.color_camera.Project(pc);
       if (!s.color_camera.Contains(c)) continue;
-      const int cx = static_cast<int>(std::lround(c.x())), cy = static_cast<int>(std::lround(c.y()));
-      if (view.hair_mask.at<uint8_t>(cy, cx) >= 128) hair.at<uint8_t>(y, x) = 1;
+      ColorHit& hit = hits[static_cast<size_t>(y) * w + x];
+      hit.cx = static_cast<int>(std::lround(c.x()));
+      hit.cy = static_cast<int>(std::lround(c.y()));
+      hit.z = static_cast<float>(pc.z());
+    }
+  }
+  // The hair test: on the true hair mask and not hidden there.
+  const cv::Mat zmin = ColorZBuffer(hits, s.color_camera.width, s.color_camera.height);
+  cv::Mat hair(h, w, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const ColorHit& hit = hits[static_cast<size_t>(y) * w + x];
+      if (hit.cx < 0 || view.hair_mask.at<uint8_t>(hit.cy, hit.cx) < 128) continue;
+      if (hit.z > zmin.at<float>(hit.cy, hit.cx) + occlusion_tolerance_m) continue;
+      hair.at<uint8_t>(y, x) = 1;
     }
   }
   // Median of the valid hair depths in the window.
@@ -139,7 +177,8 @@ HairModel BuildNullModel(const std::vector<NullModelView>& views, std::span<cons
   const auto start = std::chrono::steady_clock::now();
   std::vector<PreparedView> prepared(views.size());
   ParallelFor(0, static_cast<int64_t>(views.size()),
-              [&](int64_t i) { prepared[i] = Prepare(views[i], options.depth_median_px); });
+              [&](int64_t i) { prepared[i] = Prepare(views[i], options.depth_median_px,
+                                                      options.occlusion_tolerance_mm * 1e-3); });
   // Seed pixels of all views, in view order.
   std::vector<int64_t> first_pixel = {0};
   for (const auto& p : prepared)

@@ -10,7 +10,13 @@
 //  1. Per sensor, the hair depth pixels: depth pixels whose depth (depth.png
 //     + depth_offset_mm, the capture's calibration, not the truth's) is valid
 //     and whose point, mapped into the color camera through color_from_depth,
-//     lands on the true hair mask (truth/<sensor>/hair_mask.png). Their depth
+//     lands on the true hair mask (truth/<sensor>/hair_mask.png) and is not
+//     hidden there from the color camera: the color camera, 52 mm beside the
+//     depth camera, sees hair where the depth camera looks past a silhouette
+//     onto the wall, so without this test wall points 1 m behind the hair
+//     pass for hair. The test is libfreenect2's z-buffer filter (REFERENCE.md):
+//     a point farther than `occlusion_tolerance_mm` behind the nearest point
+//     mapped near its color pixel is occluded. Their depth
 //     is median-filtered over the valid hair depths of a `depth_median_px`
 //     window (the Kinect's ~1.5 mm noise would otherwise make the walk below
 //     zig-zag in depth and lose its tangents, weakening the baseline unfairly).
@@ -52,6 +58,7 @@ struct NullModelOptions {
   int depth_median_px = 5;                       // odd window; 1 = no filter
   double max_jump_mm = 10.0;                     // a depth edge ends the walk
   int attempts = 10;                             // seeds tried per strand
+  double occlusion_tolerance_mm = 10.0;          // libfreenect2's filter_tolerance (1 cm)
 
   template <class V>
   void Fields(V& v) {
@@ -62,6 +69,8 @@ struct NullModelOptions {
     v("depth_median_px", depth_median_px, "median window over hair depths, pixels (odd)");
     v("max_jump_mm", max_jump_mm, "a snap moving the point farther than this ends the walk");
     v("attempts", attempts, "seed pixels tried per strand before keeping the longest walk");
+    v("occlusion_tolerance_mm", occlusion_tolerance_mm,
+      "a depth point this far behind the nearest one near its color pixel is hidden there, mm");
   }
   void Check() const;
 };

@@ -63,6 +63,27 @@ TEST(NullModel, VerticalStrandsOfTheAskedLengthsOnTheDepthSurfaceInsideTheMask) 
   EXPECT_GE(full, 36);
 }
 
+// A board at 0.5 m in front of the wall (depth columns 30..49) and a color
+// camera 0.1 m to the depth camera's right: the color camera sees the board
+// where the depth camera sees wall columns 20..29 (the similar triangles:
+// the board's edges x = +-0.0475 m seen from x = 0.1 m hit the wall at
+// x = -0.195 and -0.005 m). With the whole color image called hair, those
+// wall points must not count as hair; columns 0..9 map outside the color image.
+TEST(NullModel, DepthPointsHiddenFromTheColorCameraAreNotHair) {
+  NullModelView v = WallView();
+  v.sensor.color_from_depth.translation = Eigen::Vector3d(-0.1, 0, 0);
+  v.hair_mask.setTo(255);
+  v.depth_mm.colRange(30, 50).setTo(500);
+  NullModelSummary with, without;
+  const std::vector<double> lengths(4, 0.01);
+  BuildNullModel({v}, lengths, {}, &with);
+  NullModelOptions no_test;
+  no_test.occlusion_tolerance_mm = 1000;
+  BuildNullModel({v}, lengths, no_test, &without);
+  EXPECT_NEAR(without.hair_pixels, 70 * 64, 2 * 64);
+  EXPECT_NEAR(with.hair_pixels, 60 * 64, 2 * 64);
+}
+
 TEST(NullModel, UsesTheCapturesDepthOffset) {
   // depth.png reads 1020 mm, the calibration says -20 mm: the wall at 1 m.
   const HairModel hair = BuildNullModel({WallView(-20.0, 1020)}, std::vector<double>(5, 0.02), {});

@@ -61,14 +61,19 @@ class MatchCollector {
   using DistanceType = float;
   using IndexType = uint32_t;
 
+  // `nearest_bound2`: a squared distance the nearest target is known not to
+  // exceed (+inf: unknown). It only narrows the search; flags and the nearest
+  // distance are those of targets actually visited.
   MatchCollector(const Tests& tests, const Eigen::Vector3f& tangent,
                  const std::vector<Eigen::Vector3f>& target_tangents,
-                 const std::vector<int32_t>& target_strand, bool collect_strand)
+                 const std::vector<int32_t>& target_strand, bool collect_strand,
+                 float nearest_bound2)
       : tests_(tests),
         tangent_(tangent),
         target_tangents_(target_tangents),
         target_strand_(target_strand),
-        collect_(collect_strand) {
+        collect_(collect_strand),
+        limit_(nearest_bound2) {
     UpdateNeeded();
   }
 
@@ -79,7 +84,9 @@ class MatchCollector {
   bool addPoint(float d2, uint32_t index) {
     if (d2 < best_) {
       best_ = d2;
-      worst_ = std::max(needed_, best_);
+      best_index_ = index;
+      limit_ = std::min(limit_, d2);
+      worst_ = std::max(needed_, limit_);
     }
     if (d2 > needed_) return true;
     const float dot = tangent_.dot(target_tangents_[index]);
@@ -111,7 +118,9 @@ class MatchCollector {
   }
 
   uint16_t flags() const { return flags_; }
+  bool found() const { return best_ < std::numeric_limits<float>::infinity(); }
   float nearest() const { return std::sqrt(best_); }
+  uint32_t nearest_index() const { return best_index_; }
   int32_t match_strand() const { return match_strand_; }
 
  private:
@@ -127,7 +136,7 @@ class MatchCollector {
     needed_ = flags_ == kAllTests && !collect_
                   ? -1.0f
                   : std::nextafter(need, std::numeric_limits<float>::infinity());
-    worst_ = std::max(needed_, best_);
+    worst_ = std::max(needed_, limit_);
   }
 
   const Tests& tests_;
@@ -139,6 +148,8 @@ class MatchCollector {
   float match_d2_ = std::numeric_limits<float>::infinity();
   int32_t match_strand_ = -1;
   float best_ = std::numeric_limits<float>::infinity();
+  uint32_t best_index_ = 0;
+  float limit_;  // min(best_, the bound given): the nearest search's radius
   float needed_ = 0;
   float worst_ = std::numeric_limits<float>::infinity();
 };
@@ -179,17 +190,37 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
   if (collect_strands) out.best_strand_share.assign(query.NumStrands(), 0.0f);
   if (index.points.empty()) return out;
   const nanoflann::SearchParams params(32, 0.0f, false);
+  constexpr float kInf = std::numeric_limits<float>::infinity();
   ParallelForRange(0, query.NumStrands(), 8, [&](int64_t s_begin, int64_t s_end) {
     std::vector<int32_t> strand_hits;
+    uint32_t previous_nearest = 0;
     for (int64_t s = s_begin; s < s_end; ++s) {
       strand_hits.clear();
       for (int64_t i = query.offsets[s]; i < query.offsets[s + 1]; ++i) {
-        MatchCollector collector(tests, query.tangents[i], index.tangents, index.strand,
-                                 collect_strands);
-        index.tree.findNeighbors(collector, query.points[i].data(), params);
-        out.flags[i] = collector.flags();
-        out.nearest_m[i] = collector.nearest();
-        if (collector.match_strand() >= 0) strand_hits.push_back(collector.match_strand());
+        // Consecutive samples of a strand are a step apart, so the previous
+        // sample's nearest target is within (its distance + the step) of this
+        // one: starting the search at this sample's distance to it (slightly
+        // widened against rounding) keeps a sample far from every target (most
+        // true samples against a sparse prediction) from opening half the
+        // tree. The answer is the same exact nearest.
+        float bound2 = kInf;
+        if (i > query.offsets[s]) {
+          const float d2 = (query.points[i] - index.points[previous_nearest]).squaredNorm();
+          bound2 = d2 * (1 + 1e-5f) + 1e-12f;
+        }
+        auto search = [&](float limit2) {
+          MatchCollector collector(tests, query.tangents[i], index.tangents, index.strand,
+                                   collect_strands, limit2);
+          index.tree.findNeighbors(collector, query.points[i].data(), params);
+          if (!collector.found()) return false;
+          out.flags[i] = collector.flags();
+          out.nearest_m[i] = collector.nearest();
+          previous_nearest = collector.nearest_index();
+          if (collector.match_strand() >= 0) strand_hits.push_back(collector.match_strand());
+          return true;
+        };
+        // Rounding beating the margin would leave nothing found: search again unbounded.
+        if (!search(bound2)) search(kInf);
       }
       if (!collect_strands || strand_hits.empty()) continue;
       std::sort(strand_hits.begin(), strand_hits.end());

@@ -143,32 +143,53 @@ Json PerThresholdToJson(const StrandMetrics::PerThreshold& values) {
 
 }  // namespace
 
+StrandMetricsTruth::StrandMetricsTruth(const HairModel& truth, std::span<const uint8_t> visible,
+                                       const StrandMetricsOptions& options) {
+  options.Check();
+  HAIRLAB_CHECK(truth.NumStrands() > 0, "the true strand set is empty: nothing to score against");
+  HAIRLAB_CHECK(visible.empty() || static_cast<int64_t>(visible.size()) == truth.NumPoints(),
+                "truth visibility has ", visible.size(), " entries for ", truth.NumPoints(),
+                " true points");
+  resample_step_mm_ = options.resample_step_mm;
+  has_visibility_ = !visible.empty();
+  num_strands_ = truth.NumStrands();
+  LengthStats(truth, &mean_length_mm_, &median_length_mm_, &total_length_mm_);
+  samples_ = SampleStrands(truth, resample_step_mm_ * 1e-3, visible);
+  HAIRLAB_CHECK(samples_.NumPoints() > 0,
+                "the true strand set has no strand of positive length: nothing to score against");
+  index_ = std::make_unique<StrandSampleIndex>(samples_.points, samples_.tangents, samples_.strand);
+}
+
+StrandMetricsTruth::~StrandMetricsTruth() = default;
+
 StrandMetrics ComputeStrandMetrics(const HairModel& pred, const HairModel& truth,
                                    std::span<const uint8_t> truth_visible,
                                    const StrandMetricsOptions& options) {
-  options.Check();
   const auto start = std::chrono::steady_clock::now();
-  HAIRLAB_CHECK(truth.NumStrands() > 0, "the true strand set is empty: nothing to score against");
-  HAIRLAB_CHECK(truth_visible.empty() ||
-                    static_cast<int64_t>(truth_visible.size()) == truth.NumPoints(),
-                "truth visibility has ", truth_visible.size(), " entries for ", truth.NumPoints(),
-                " true points");
+  const StrandMetricsTruth prepared(truth, truth_visible, options);
+  StrandMetrics m = ComputeStrandMetrics(pred, prepared, options);
+  m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return m;
+}
+
+StrandMetrics ComputeStrandMetrics(const HairModel& pred, const StrandMetricsTruth& truth,
+                                   const StrandMetricsOptions& options) {
+  options.Check();
+  HAIRLAB_CHECK(options.resample_step_mm == truth.resample_step_mm(),
+                "strands.resample_step_mm is ", options.resample_step_mm,
+                " but the truth was resampled at ", truth.resample_step_mm(), " mm");
+  const auto start = std::chrono::steady_clock::now();
   const double step = options.resample_step_mm * 1e-3;
   StrandMetrics m;
   m.pred_strands = pred.NumStrands();
-  m.true_strands = truth.NumStrands();
+  m.true_strands = truth.num_strands();
   LengthStats(pred, &m.pred_mean_length_mm, &m.pred_median_length_mm, &m.pred_total_length_mm);
-  LengthStats(truth, &m.true_mean_length_mm, &m.true_median_length_mm, &m.true_total_length_mm);
+  m.true_mean_length_mm = truth.mean_length_mm();
+  m.true_median_length_mm = truth.median_length_mm();
+  m.true_total_length_mm = truth.total_length_mm();
 
-  StrandSamples ps, ts;
-  ParallelFor(0, 2, [&](int64_t which) {
-    if (which == 0)
-      ps = SampleStrands(pred, step);
-    else
-      ts = SampleStrands(truth, step, truth_visible);
-  });
-  HAIRLAB_CHECK(ts.NumPoints() > 0,
-                "the true strand set has no strand of positive length: nothing to score against");
+  const StrandSamples ps = SampleStrands(pred, step);
+  const StrandSamples& ts = truth.samples();
   m.pred_points = ps.NumPoints();
   m.true_points = ts.NumPoints();
 
@@ -177,15 +198,9 @@ StrandMetrics ComputeStrandMetrics(const HairModel& pred, const HairModel& truth
   mo.consistency_threshold = MatchThresholdIndex(options.consistency_threshold);
   SampleMatches pm, tm;
   {
-    std::unique_ptr<StrandSampleIndex> pred_index, true_index;
-    ParallelFor(0, 2, [&](int64_t which) {
-      if (which == 0)
-        pred_index = std::make_unique<StrandSampleIndex>(ps.points, ps.tangents, ps.strand);
-      else
-        true_index = std::make_unique<StrandSampleIndex>(ts.points, ts.tangents, ts.strand);
-    });
-    pm = MatchStrandSamples(ps, *true_index, mo, /*collect_strands=*/false);
-    tm = MatchStrandSamples(ts, *pred_index, mo, /*collect_strands=*/true);
+    const StrandSampleIndex pred_index(ps.points, ps.tangents, ps.strand);
+    pm = MatchStrandSamples(ps, truth.index(), mo, /*collect_strands=*/false);
+    tm = MatchStrandSamples(ts, pred_index, mo, /*collect_strands=*/true);
   }
 
   // Precision: predicted samples matched by the truth.
@@ -205,7 +220,7 @@ StrandMetrics ComputeStrandMetrics(const HairModel& pred, const HairModel& truth
     total_weight += ts.weights[i];
     if (f & kCoverageBit) covered += ts.weights[i];
   }
-  const bool has_visibility = !truth_visible.empty();
+  const bool has_visibility = truth.has_visibility();
   m.visible_true_points = has_visibility ? visible : -1;
   for (int k = 0; k < kNumThresholds; ++k) {
     m.precision[k] = Ratio(pred_hits[k], m.pred_points);

@@ -40,6 +40,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -128,8 +129,48 @@ struct StrandMetrics {
   std::string BriefReport() const;
 };
 
-// `truth_visible`: empty, or one entry per true input point, non-zero when
-// some sensor sees it. Throws Error when the truth has no scorable strand.
+class StrandSampleIndex;  // eval/point_matcher.h
+
+// The truth side of the metrics, resampled and indexed once, so that scoring
+// several predictions against one truth (a reconstruction and its null model,
+// perturbed copies, a sweep's points) costs only their own queries: on the
+// default scene the truth is 9M samples, whose resampling and KD-tree take
+// longer than scoring a reconstruction's guides against them.
+class StrandMetricsTruth {
+ public:
+  // `visible`: empty, or one entry per true input point, non-zero when some
+  // sensor sees it. Throws Error when the truth has no scorable strand or the
+  // visibility has the wrong size. Keeps no reference to `truth`.
+  StrandMetricsTruth(const HairModel& truth, std::span<const uint8_t> visible,
+                     const StrandMetricsOptions& options = {});
+  ~StrandMetricsTruth();
+  StrandMetricsTruth(const StrandMetricsTruth&) = delete;
+  StrandMetricsTruth& operator=(const StrandMetricsTruth&) = delete;
+
+  const StrandSamples& samples() const { return samples_; }
+  const StrandSampleIndex& index() const { return *index_; }
+  double resample_step_mm() const { return resample_step_mm_; }
+  bool has_visibility() const { return has_visibility_; }
+  int64_t num_strands() const { return num_strands_; }
+  double mean_length_mm() const { return mean_length_mm_; }
+  double median_length_mm() const { return median_length_mm_; }
+  double total_length_mm() const { return total_length_mm_; }
+
+ private:
+  StrandSamples samples_;
+  std::unique_ptr<StrandSampleIndex> index_;
+  double resample_step_mm_ = 0;
+  bool has_visibility_ = false;
+  int64_t num_strands_ = 0;
+  double mean_length_mm_ = 0, median_length_mm_ = 0, total_length_mm_ = 0;
+};
+
+// Scores `pred` against a prepared truth. `options.resample_step_mm` must be
+// the one the truth was prepared with (else Error).
+StrandMetrics ComputeStrandMetrics(const HairModel& pred, const StrandMetricsTruth& truth,
+                                   const StrandMetricsOptions& options = {});
+
+// The same, preparing the truth for this one call.
 StrandMetrics ComputeStrandMetrics(const HairModel& pred, const HairModel& truth,
                                    std::span<const uint8_t> truth_visible,
                                    const StrandMetricsOptions& options = {});

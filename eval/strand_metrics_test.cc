@@ -1,12 +1,15 @@
 #include "eval/strand_metrics.h"
 
+#include <array>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/rng.h"
 
 namespace hairlab {
 namespace {
@@ -286,6 +289,88 @@ TEST(StrandMetrics, SamplesAtEqualArcLengthWithUnitTangents) {
   double total = 0;
   for (float w : s.weights) total += w;
   EXPECT_NEAR(total, 0.0155, 1e-7);
+}
+
+// Random wandering strands in a 6 cm box: some samples near others, most far.
+HairModel RandomWalks(int strands, uint64_t seed) {
+  HairModel hair;
+  for (int s = 0; s < strands; ++s) {
+    Rng rng(seed, {static_cast<uint64_t>(s)});
+    auto normal3 = [&rng] {
+      return Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).cast<float>().eval();
+    };
+    Eigen::Vector3f p =
+        Eigen::Vector3d(rng.Uniform(0, 0.06), rng.Uniform(0, 0.06), rng.Uniform(0, 0.06))
+            .cast<float>();
+    Eigen::Vector3f d = normal3();
+    std::vector<Eigen::Vector3f> pts;
+    const int n = 20 + static_cast<int>(rng.Uniform(0, 60));
+    for (int k = 0; k < n; ++k) {
+      pts.push_back(p);
+      d = (d.normalized() + 0.3f * normal3()).normalized();
+      p += d * static_cast<float>(rng.Uniform(0.3e-3, 1.5e-3));
+    }
+    hair.AddStrand(pts);
+  }
+  return hair;
+}
+
+// The nearest distances (searched with a radius carried along each strand,
+// point_matcher.cc) and the matches agree with brute force.
+TEST(StrandMetrics, NearestDistancesAndMatchesEqualBruteForce) {
+  const HairModel truth = RandomWalks(120, 3), pred = RandomWalks(40, 4);
+  const StrandMetrics m = ComputeStrandMetrics(pred, truth, {});
+  const StrandSamples ps = SampleStrands(pred, 1e-3), ts = SampleStrands(truth, 1e-3);
+  auto brute = [](const StrandSamples& q, const StrandSamples& t, double* mean_mm,
+                  std::array<int64_t, kNumThresholds>* hits) {
+    double sum = 0;
+    hits->fill(0);
+    for (int64_t i = 0; i < q.NumPoints(); ++i) {
+      double best = std::numeric_limits<double>::infinity();
+      std::array<bool, kNumThresholds> hit{};
+      for (int64_t j = 0; j < t.NumPoints(); ++j) {
+        const double d = (q.points[i] - t.points[j]).cast<double>().norm();
+        best = std::min(best, d);
+        const double c = std::abs(q.tangents[i].dot(t.tangents[j]));
+        for (int k = 0; k < kNumThresholds; ++k) {
+          const double a = kMatchThresholds[k].angle_deg;
+          const bool angle_ok = a >= 90 || c > std::cos(a * kPi / 180);
+          hit[k] = hit[k] || (d <= kMatchThresholds[k].distance_mm * 1e-3 && angle_ok);
+        }
+      }
+      sum += best;
+      for (int k = 0; k < kNumThresholds; ++k) (*hits)[k] += hit[k];
+    }
+    *mean_mm = 1e3 * sum / q.NumPoints();
+  };
+  double mean_pt = 0, mean_tp = 0;
+  std::array<int64_t, kNumThresholds> pred_hits, true_hits;
+  brute(ps, ts, &mean_pt, &pred_hits);
+  brute(ts, ps, &mean_tp, &true_hits);
+  ASSERT_GT(true_hits[3], 0);
+  ASSERT_LT(true_hits[3], ts.NumPoints());  // some true samples far from every prediction
+  EXPECT_NEAR(*m.mean_error_pred_to_true_mm, mean_pt, 1e-4);
+  EXPECT_NEAR(*m.mean_error_true_to_pred_mm, mean_tp, 1e-4);
+  for (int k = 0; k < kNumThresholds; ++k) {
+    EXPECT_NEAR(*m.precision[k], static_cast<double>(pred_hits[k]) / ps.NumPoints(), 1e-12);
+    EXPECT_NEAR(*m.recall[k], static_cast<double>(true_hits[k]) / ts.NumPoints(), 1e-12);
+  }
+}
+
+// A truth prepared once scores each prediction as a one-off call does.
+TEST(StrandMetrics, PreparedTruthGivesTheSameScores) {
+  const HairModel truth = SparseCurves();
+  std::vector<uint8_t> visible(truth.NumPoints(), 0);
+  for (size_t i = 0; i < visible.size(); i += 3) visible[i] = 1;
+  const StrandMetricsTruth prepared(truth, visible);
+  for (const HairModel& pred : {Shifted(truth, {2.5e-3f, 0, 0}), CutInto(truth, 3)}) {
+    const Json once = ComputeStrandMetrics(pred, truth, visible).ToJson();
+    const Json shared = ComputeStrandMetrics(pred, prepared).ToJson();
+    EXPECT_EQ(once.dump(), shared.dump());
+  }
+  StrandMetricsOptions other;
+  other.resample_step_mm = 2;
+  EXPECT_THROW(ComputeStrandMetrics(truth, prepared, other), Error);
 }
 
 TEST(StrandMetrics, OptionsAreChecked) {
