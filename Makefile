@@ -1,14 +1,15 @@
 # The two commands of the README, over CMake and the set-up script:
 #   make demo   set-up if needed, build, then the main job on the bundled default scene
 #   make test   set-up if needed, build, the whole test suite
-# and the CI extra:
+# and the extras:
 #   make asan   the core and eval suites under AddressSanitizer + UBSan (build-asan/)
+#   make results, make paper-figures   regenerate results/ (slow: studies, not tests)
 BUILD ?= build
 JOBS ?= $(shell nproc)
 export CCACHE_BASEDIR := $(CURDIR)
 GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 
-.PHONY: all setup build test demo asan bench clean
+.PHONY: all setup build test demo asan bench results paper-figures clean
 
 all: build
 
@@ -41,6 +42,13 @@ asan: setup
 
 bench: build
 	@for b in $(BUILD)/bench/bench_*; do echo "== $$b"; $$b --benchmark_min_time=0.5; done
+
+# The committed study tables and plots (results/README.md), and the paper's figures.
+results: build
+	bash scripts/run_studies.sh $(BUILD)
+
+paper-figures: build
+	bash scripts/paper_figures.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD) build-asan

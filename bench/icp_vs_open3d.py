@@ -1,10 +1,12 @@
 #!/usr/bin/python3
 """hairlab's point-to-plane ICP against Open3D's on the same clouds and start.
 
-Runs `hairlab reconstruct` twice on a synthetic capture: once with
+Runs `hairlab reconstruct` three times on a synthetic capture: once with
 icp.enabled=false (its clouds/<sensor>.ply are then the clouds in the frame of
 the capture's calibration: the common start), once with ICP (its rig.json holds
-hairlab's estimate, summary.json its ICP time). Open3D's
+hairlab's estimate, summary.json its ICP time), and once with ICP restricted to
+what session 1 did ("points only": no room planes, no pixel selection, 25
+iterations), so the table shows what the planes add. Open3D's
 registration_icp (point-to-plane, Huber loss, the same two correspondence
 gates) then aligns the same start clouds, every 2nd point as hairlab's
 source_stride. Both are scored against truth/rig.json relative to the
@@ -51,6 +53,10 @@ def main():
     subprocess.run(common + ["--out", start, "--set", "icp.enabled=false"], check=True,
                    stdout=subprocess.DEVNULL)
     subprocess.run(common + ["--out", ours], check=True, stdout=subprocess.DEVNULL)
+    points_only = os.path.join(args.work, "points_only")
+    subprocess.run(common + ["--out", points_only, "--set", "icp.use_planes=false",
+                             "--set", "icp.max_iterations=25", "--set", "icp.max_incidence_deg=90",
+                             "--set", "icp.edge_margin_px=0"], check=True, stdout=subprocess.DEVNULL)
 
     cap = json.load(open(os.path.join(args.capture, "capture.json")))
     truth = json.load(open(os.path.join(args.capture, "truth", "rig.json")))["sensors"]
@@ -58,6 +64,8 @@ def main():
     ref = cap["reference_sensor"]
     calib = {s["name"]: rigid(s["world_from_depth"]) for s in cap["sensors"]}
     icp_s = json.load(open(os.path.join(ours, "summary.json")))["stages"]["icp"]["seconds"]
+    icp_p = json.load(open(os.path.join(points_only, "summary.json")))["stages"]["icp"]["seconds"]
+    est_p = json.load(open(os.path.join(points_only, "rig.json")))["sensors"]
 
     target = o3d.io.read_point_cloud(os.path.join(start, "clouds", ref + ".ply"))
     rows = []
@@ -83,11 +91,16 @@ def main():
         o3d_err = errors(calib[ref], est_t @ calib[name], true_ref, true_s)
         our_err = errors(rigid(est[ref]["world_from_depth"]), rigid(est[name]["world_from_depth"]),
                          true_ref, true_s)
-        rows.append((name, start_err, our_err, o3d_err, dt, r.fitness))
-    print(f"{'sensor':10s} {'start deg/mm':>16s} {'hairlab deg/mm':>16s} {'open3d deg/mm':>16s}  open3d s")
-    for name, s, h, o, dt, fit in rows:
-        print(f"{name:10s} {s[0]:7.3f}/{s[1]:7.2f} {h[0]:7.3f}/{h[1]:7.2f} {o[0]:7.3f}/{o[1]:7.2f}  {dt:.3f}")
-    print(f"time: hairlab icp stage {icp_s:.3f} s (all sensors), open3d {o3d_total:.3f} s (all sensors)")
+        pts_err = errors(rigid(est_p[ref]["world_from_depth"]), rigid(est_p[name]["world_from_depth"]),
+                         true_ref, true_s)
+        rows.append((name, start_err, our_err, pts_err, o3d_err, dt, r.fitness))
+    print(f"{'sensor':8s} {'start deg/mm':>15s} {'hairlab deg/mm':>15s} {'points-only':>15s} "
+          f"{'open3d deg/mm':>15s}  open3d s")
+    for name, s, h, p, o, dt, fit in rows:
+        print(f"{name:8s} {s[0]:6.3f}/{s[1]:7.2f} {h[0]:6.3f}/{h[1]:7.2f} {p[0]:6.3f}/{p[1]:7.2f} "
+              f"{o[0]:6.3f}/{o[1]:7.2f}  {dt:.3f}")
+    print(f"time (wall): hairlab icp stage {icp_s:.3f} s (all sensors; points-only {icp_p:.3f} s), "
+          f"open3d {o3d_total:.3f} s (all sensors); load {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -28,8 +28,10 @@ void BM_CalibrateThreeSensorsTwelveViews(benchmark::State& state) {
   double worst_deg = 0, worst_mm = 0, worst_offset_mm = 0;
   for (const Sensor& t : rig.truth) {
     const SensorPose& p = result.rig.sensors.at(t.name);
-    worst_deg = std::max(worst_deg, RotationDistance(p.world_from_depth, t.world_from_depth) * 180 / M_PI);
-    worst_mm = std::max(worst_mm, TranslationDistance(p.world_from_depth, t.world_from_depth) * 1e3);
+    worst_deg =
+        std::max(worst_deg, RotationDistance(p.world_from_depth, t.world_from_depth) * 180 / M_PI);
+    worst_mm =
+        std::max(worst_mm, TranslationDistance(p.world_from_depth, t.world_from_depth) * 1e3);
     worst_offset_mm = std::max(worst_offset_mm, std::abs(p.depth_offset_mm - t.depth_offset_mm));
   }
   state.counters["rms_px"] = result.summary.rms_px;

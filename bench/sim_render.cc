@@ -1,12 +1,19 @@
 // bench_sim_render: the depth (ToF) and color renders of the default scene's
-// reference sensor next to raw Embree closest-hit throughput on the same scene
-// and the same rays, in one run (issue 3, "Measured"). Counters: rays/s of each,
-// and traversal_share = the time raw traversal of the render's rays would take
-// divided by the render's time (the rest is sampling, shading and the ToF model;
-// target: that rest <= 30 %). Also raw throughput of the curve types
-// (flat_linear, round_linear) on the same wig, for the choice in scene.h.
+// reference sensor next to raw Embree closest-hit throughput on the same scene,
+// in one run (issue 3, "Measured"), and the truth visibility pass. The render
+// benchmarks run on one thread, so times are per-thread CPU-like figures and
+// the shares exact. Counters:
+//   rays_per_s       the render's rays (primary, shadow, truth) per second
+//   raw_rays_per_s   raw Embree closest-hit (rtcIntersect16, no hit record) on
+//                    the same camera with the same rays per pixel
+//   traversal_share  time inside Embree during the render (timed around every
+//                    rtcIntersect/rtcOccluded call) / render time
+//   other_share      1 - traversal_share: sampling, shading, the ToF model
+//                    (issue 3 target: <= 0.30)
+// Also raw throughput of the curve types (flat_linear, round_linear) on the
+// same wig, for the choice in scene.h.
 //
-//   build/bench/bench_sim_render --benchmark_min_time=1
+//   build/bench/bench_sim_render --benchmark_min_time=0.1
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -23,6 +30,7 @@
 #include "sim/head.h"
 #include "sim/scene.h"
 #include "sim/tof_depth.h"
+#include "sim/truth_render.h"
 #include "sim/wig.h"
 
 namespace hairlab {
@@ -104,49 +112,86 @@ void BM_RawClosestHit(benchmark::State& state, const std::string& curve) {
 BENCHMARK_CAPTURE(BM_RawClosestHit, flat_linear, std::string("flat_linear"))->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_RawClosestHit, round_linear, std::string("round_linear"))->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Runs `render` (which returns its rays and seconds) on one thread with
+// traversal timing on, and sets the counters of the file comment.
+template <class Render>
+void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const CameraModel& cam,
+                    const Rigid3& world_from_cam, int raw_per_pixel, Render&& render) {
+  const int threads = ThreadCount();
+  SetThreadCount(1);
+  int64_t rays = 0;
+  double seconds = 0;
+  scene.ResetTraversalSeconds();
+  scene.SetTraversalTiming(true);
+  for (auto _ : state) {
+    const auto [r, s] = render();
+    rays += r;
+    seconds += s;
+  }
+  scene.SetTraversalTiming(false);
+  const double traversal = scene.traversal_seconds();
+  int64_t raw_rays = 0;
+  const double raw = TraceRawSeconds(scene, cam, world_from_cam, raw_per_pixel, &raw_rays);
+  SetThreadCount(threads);
+  state.counters["rays_per_s"] = rays / seconds;
+  state.counters["raw_rays_per_s"] = raw_rays / raw;
+  state.counters["traversal_share"] = traversal / seconds;
+  state.counters["other_share"] = 1.0 - traversal / seconds;
+}
+
 void BM_DepthRender(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0};
-  int64_t rays = 0;
-  double seconds = 0;
-  for (auto _ : state) {
-    const DepthFrame f = RenderDepth(scene, view, w.scene.options.depth, 1);
-    rays += f.rays;
-    seconds += f.seconds;
-  }
-  int64_t raw_rays = 0;
-  const double raw = TraceRawSeconds(scene, view.camera, view.world_from_depth,
-                                     w.scene.options.depth.sub_rays, &raw_rays);
-  const double render_rate = rays / seconds, raw_rate = raw_rays / raw;
-  state.counters["rays_per_s"] = render_rate;
-  state.counters["raw_rays_per_s"] = raw_rate;
-  state.counters["traversal_share"] = render_rate / raw_rate;
+  const DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0};
+  RenderCounters(state, scene, view.camera, view.world_from_depth, w.scene.options.depth.sub_rays,
+                 [&] {
+                   const DepthFrame f = RenderDepth(scene, view, w.scene.options.depth, 1);
+                   return std::pair<int64_t, double>(f.rays, f.seconds);
+                 });
 }
-BENCHMARK(BM_DepthRender)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DepthRender)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 void BM_ColorRender(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0};
-  int64_t rays = 0;
+  const ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0};
+  // Raw closest-hit on the color camera with the first pass's rays per pixel.
+  const ColorModelOptions& color = w.scene.options.color;
+  RenderCounters(state, scene, view.camera, view.world_from_color,
+                 color.adaptive ? color.initial_samples : color.samples_per_pixel, [&] {
+                   const ColorFrame f = RenderColor(scene, view, color, 1);
+                   state.counters["refined_px"] = static_cast<double>(f.refined_pixels);
+                   return std::pair<int64_t, double>(f.rays(), f.seconds);
+                 });
+}
+BENCHMARK(BM_ColorRender)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// The truth visibility pass of the three sensors (all threads).
+void BM_Visibility(benchmark::State& state) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
+  std::vector<std::string> names;
+  std::vector<ColorView> views;
+  for (const SimSensor& s : w.rig) {
+    names.push_back(s.truth.name);
+    views.push_back({s.truth.color_camera, s.truth.world_from_color(), s.index});
+  }
+  int64_t rays = 0, culled = 0;
   double seconds = 0;
   for (auto _ : state) {
-    const ColorFrame f = RenderColor(scene, view, w.scene.options.color, 1);
-    rays += f.rays();
-    seconds += f.seconds;
+    VisibilitySummary vs;
+    ComputeVisibility(scene, w.wig.strands, names, views,
+                      w.scene.options.truth.visibility_tolerance_m, &vs);
+    rays += vs.rays;
+    culled += vs.culled_by_solids;
+    seconds += vs.seconds;
   }
-  // Raw throughput on the color camera's rays (4 per pixel, the first pass).
-  int64_t raw_rays = 0;
-  const double raw = TraceRawSeconds(scene, view.camera, view.world_from_color, 4, &raw_rays);
-  const double render_rate = rays / seconds, raw_rate = raw_rays / raw;
-  state.counters["rays_per_s"] = render_rate;
-  state.counters["raw_rays_per_s"] = raw_rate;
-  state.counters["traversal_share"] = render_rate / raw_rate;
+  state.counters["rays_per_s"] = rays / seconds;
+  state.counters["settled_by_solids"] = static_cast<double>(culled) / state.iterations();
 }
-BENCHMARK(BM_ColorRender)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Visibility)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 }  // namespace hairlab

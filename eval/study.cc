@@ -16,7 +16,8 @@ namespace {
 
 void CheckKeys(const Json& object, const std::vector<std::string>& valid, const std::string& path,
                const std::string& where) {
-  if (!object.is_object()) Fail(where, ": '", path.empty() ? "the study" : path, "' must be an object");
+  if (!object.is_object())
+    Fail(where, ": '", path.empty() ? "the study" : path, "' must be an object");
   for (auto it = object.begin(); it != object.end(); ++it) {
     if (std::find(valid.begin(), valid.end(), it.key()) == valid.end())
       FailUnknownKey(it.key(), path, valid, where);
@@ -35,9 +36,11 @@ std::vector<Json> AxisValues(const Json& spec, const std::string& path, const st
     return std::vector<Json>(spec.begin(), spec.end());
   }
   if (!spec.is_object())
-    Fail(where, ": '", name, "' must be a list of values or {\"from\", \"to\", \"step\"|\"count\"}");
+    Fail(where, ": '", name,
+         "' must be a list of values or {\"from\", \"to\", \"step\"|\"count\"}");
   CheckKeys(spec, {"from", "to", "step", "count"}, name, where);
-  const double from = JsonNumber(JsonAt(spec, "from", where + " " + name), where + " " + name + ".from");
+  const double from =
+      JsonNumber(JsonAt(spec, "from", where + " " + name), where + " " + name + ".from");
   const double to = JsonNumber(JsonAt(spec, "to", where + " " + name), where + " " + name + ".to");
   const bool integers = spec["from"].is_number_integer() && spec["to"].is_number_integer() &&
                         (!spec.contains("step") || spec["step"].is_number_integer());
@@ -48,14 +51,16 @@ std::vector<Json> AxisValues(const Json& spec, const std::string& path, const st
     const double step = JsonNumber(spec["step"], where + " " + name + ".step");
     if (!(step > 0)) Fail(where, ": '", name, ".step' must be positive, got ", step);
     const double n = std::floor((to - from) / step + 1e-9) + 1;
-    if (!(n >= 1 && n <= 100000)) Fail(where, ": '", name, "' gives ", n, " values; expected 1..100000");
+    if (!(n >= 1 && n <= 100000))
+      Fail(where, ": '", name, "' gives ", n, " values; expected 1..100000");
     for (int64_t i = 0; i < static_cast<int64_t>(n); ++i) {
       const double v = from + i * step;
       values.push_back(integers ? Json(static_cast<int64_t>(std::llround(v))) : Json(v));
     }
   } else {
     const int64_t count = JsonInt(spec["count"], where + " " + name + ".count");
-    if (count < 1 || count > 100000) Fail(where, ": '", name, ".count' must be in [1, 100000], got ", count);
+    if (count < 1 || count > 100000)
+      Fail(where, ": '", name, ".count' must be in [1, 100000], got ", count);
     for (int64_t i = 0; i < count; ++i) {
       const double v = count == 1 ? from : from + (to - from) * i / (count - 1);
       values.push_back(Json(v));
@@ -73,7 +78,9 @@ void SortedDump(const Json& j, std::string* out) {
     std::sort(keys.begin(), keys.end());
     *out += "{";
     for (size_t i = 0; i < keys.size(); ++i) {
-      *out += (i ? "," : "") + Json(keys[i]).dump() + ":";
+      if (i) *out += ",";
+      *out += Json(keys[i]).dump();
+      *out += ":";
       SortedDump(j[keys[i]], out);
     }
     *out += "}";
@@ -116,25 +123,30 @@ std::string HashHex(const std::string& bytes) {
 
 Study StudyFromJson(const Json& j, const fs::path& file) {
   const std::string where = file.string();
-  CheckKeys(j, {"format", "version", "name", "scenes", "seeds", "base_config", "set", "until", "axes",
-                "sampling"},
+  CheckKeys(j,
+            {"format", "version", "name", "scenes", "seeds", "base_config", "set", "evaluate_set",
+             "until", "axes", "design", "center", "sampling"},
             "", where);
   if (j.contains("format") && j["format"] != "hairlab.study")
     Fail(where, ": 'format' must be \"hairlab.study\", got ", j["format"].dump());
   if (j.contains("version") && j["version"] != 1)
-    Fail(where, ": 'version' ", j["version"].dump(), " is not supported (this hairlab reads version 1)");
+    Fail(where, ": 'version' ", j["version"].dump(),
+         " is not supported (this hairlab reads version 1)");
   Study study;
   study.file = fs::absolute(file);
   const fs::path base = study.file.parent_path();
   study.name = j.contains("name") ? JsonString(j["name"], where + ": name") : file.stem().string();
 
   const Json& scenes = JsonAt(j, "scenes", where);
-  if (!scenes.is_array() || scenes.empty()) Fail(where, ": 'scenes' must be a non-empty list of scene files");
+  if (!scenes.is_array() || scenes.empty())
+    Fail(where, ": 'scenes' must be a non-empty list of scene files");
   for (size_t i = 0; i < scenes.size(); ++i)
-    study.scenes.push_back(Resolve(base, JsonString(scenes[i], StrCat(where, ": scenes[", i, "]"))));
+    study.scenes.push_back(
+        Resolve(base, JsonString(scenes[i], StrCat(where, ": scenes[", i, "]"))));
 
   const Json& seeds = JsonAt(j, "seeds", where);
-  if (!seeds.is_array() || seeds.empty()) Fail(where, ": 'seeds' must be a non-empty list of integers");
+  if (!seeds.is_array() || seeds.empty())
+    Fail(where, ": 'seeds' must be a non-empty list of integers");
   for (size_t i = 0; i < seeds.size(); ++i) {
     const int64_t s = JsonInt(seeds[i], StrCat(where, ": seeds[", i, "]"));
     if (s < 0) Fail(where, ": seeds[", i, "] must be non-negative, got ", s);
@@ -151,6 +163,15 @@ Study StudyFromJson(const Json& j, const fs::path& file) {
       study.sets.push_back(s.get<std::string>());
     }
   }
+  if (j.contains("evaluate_set")) {
+    if (!j["evaluate_set"].is_array())
+      Fail(where, ": 'evaluate_set' must be a list of \"key=value\" strings");
+    for (const auto& s : j["evaluate_set"]) {
+      std::string key, value;
+      SplitAssignment(JsonString(s, where + ": evaluate_set"), &key, &value);
+      study.evaluate_sets.push_back(s.get<std::string>());
+    }
+  }
   if (j.contains("until")) {
     study.until = JsonString(j["until"], where + ": until");
     if (study.until != "2d" && study.until != "3d")
@@ -165,19 +186,49 @@ Study StudyFromJson(const Json& j, const fs::path& file) {
       study.axes.push_back({it.key(), AxisValues(it.value(), it.key(), where)});
     }
   }
+  if (j.contains("design")) {
+    study.design = JsonString(j["design"], where + ": design");
+    if (study.design != "grid" && study.design != "one_at_a_time")
+      Fail(where, ": 'design' must be \"grid\" or \"one_at_a_time\", got \"", study.design, "\"");
+  }
+  if (j.contains("center")) {
+    if (study.design != "one_at_a_time")
+      Fail(where, ": 'center' needs \"design\": \"one_at_a_time\"");
+    const Json& c = j["center"];
+    if (!c.is_object()) Fail(where, ": 'center' must be an object: axis path -> value");
+    for (auto it = c.begin(); it != c.end(); ++it) {
+      const auto axis = std::find_if(study.axes.begin(), study.axes.end(),
+                                     [&](const StudyAxis& a) { return a.path == it.key(); });
+      if (axis == study.axes.end())
+        Fail(where, ": 'center." + it.key() + "' is not one of the axes");
+      if (std::find(axis->values.begin(), axis->values.end(), it.value()) == axis->values.end())
+        Fail(where, ": 'center." + it.key() + "' = ", it.value().dump(),
+             " is not one of the axis's values");
+      study.center[it.key()] = it.value();
+    }
+  }
+  if (study.design == "one_at_a_time") {
+    if (study.axes.empty()) Fail(where, ": 'design' \"one_at_a_time\" needs 'axes'");
+    for (const auto& a : study.axes)
+      if (!study.center.contains(a.path)) study.center[a.path] = a.values.front();
+  }
   if (j.contains("sampling")) {
     const Json& s = j["sampling"];
     CheckKeys(s, {"method", "count", "seed", "ranges"}, "sampling", where);
-    study.sampling.method = JsonString(JsonAt(s, "method", where + ": sampling"), where + ": sampling.method");
+    study.sampling.method =
+        JsonString(JsonAt(s, "method", where + ": sampling"), where + ": sampling.method");
     if (study.sampling.method != "random" && study.sampling.method != "latin_hypercube")
       Fail(where, ": 'sampling.method' must be \"random\" or \"latin_hypercube\", got \"",
            study.sampling.method, "\"");
-    study.sampling.count = static_cast<int>(JsonInt(JsonAt(s, "count", where + ": sampling"), where + ": sampling.count"));
+    study.sampling.count = static_cast<int>(
+        JsonInt(JsonAt(s, "count", where + ": sampling"), where + ": sampling.count"));
     if (study.sampling.count < 1 || study.sampling.count > 1000000)
       Fail(where, ": 'sampling.count' must be in [1, 1000000], got ", study.sampling.count);
-    if (s.contains("seed")) study.sampling.seed = static_cast<uint64_t>(JsonInt(s["seed"], where + ": sampling.seed"));
+    if (s.contains("seed"))
+      study.sampling.seed = static_cast<uint64_t>(JsonInt(s["seed"], where + ": sampling.seed"));
     const Json& ranges = JsonAt(s, "ranges", where + ": sampling");
-    if (!ranges.is_object() || ranges.empty()) Fail(where, ": 'sampling.ranges' must be a non-empty object");
+    if (!ranges.is_object() || ranges.empty())
+      Fail(where, ": 'sampling.ranges' must be a non-empty object");
     for (auto it = ranges.begin(); it != ranges.end(); ++it) {
       SampledRange r;
       r.path = it.key();
@@ -186,7 +237,8 @@ Study StudyFromJson(const Json& j, const fs::path& file) {
       if (range.is_object()) {
         CheckKeys(range, {"range", "integer"}, name, where);
         if (range.contains("integer")) {
-          if (!range["integer"].is_boolean()) Fail(where, ": '", name, ".integer' must be true or false");
+          if (!range["integer"].is_boolean())
+            Fail(where, ": '", name, ".integer' must be true or false");
           r.integer = range["integer"].get<bool>();
         }
         range = JsonAt(range, "range", where + " " + name);
@@ -195,13 +247,31 @@ Study StudyFromJson(const Json& j, const fs::path& file) {
         Fail(where, ": '", name, "' must be [lo, hi] or {\"range\": [lo, hi], \"integer\": true}");
       r.lo = JsonNumber(range[0], where + " " + name + "[0]");
       r.hi = JsonNumber(range[1], where + " " + name + "[1]");
-      if (!(r.lo <= r.hi)) Fail(where, ": '", name, "' must have lo <= hi, got [", r.lo, ", ", r.hi, "]");
+      if (!(r.lo <= r.hi))
+        Fail(where, ": '", name, "' must have lo <= hi, got [", r.lo, ", ", r.hi, "]");
       for (const auto& axis : study.axes)
-        if (axis.path == r.path) Fail(where, ": '", r.path, "' is both a grid axis and a sampled range");
+        if (axis.path == r.path)
+          Fail(where, ": '", r.path, "' is both a grid axis and a sampled range");
       study.sampling.ranges.push_back(r);
     }
   }
   return study;
+}
+
+Json Study::Describe() const {
+  Json d;
+  d["name"] = name;
+  d["file"] = file.string();
+  d["design"] = design;
+  d["evaluate_set"] = evaluate_sets;
+  d["center"] = center;
+  Json axes_json = Json::object();
+  for (const auto& a : axes) axes_json[a.path] = a.values;
+  d["axes"] = axes_json;
+  Json sampled = Json::array();
+  for (const auto& r : sampling.ranges) sampled.push_back(r.path);
+  d["sampled"] = sampled;
+  return d;
 }
 
 Study ReadStudy(const fs::path& file) { return StudyFromJson(ReadJsonFile(file), file); }
@@ -209,14 +279,16 @@ Study ReadStudy(const fs::path& file) { return StudyFromJson(ReadJsonFile(file),
 std::vector<std::string> SweepPoint::ReconSets(const Study& study) const {
   std::vector<std::string> sets = study.sets;
   for (auto it = options.begin(); it != options.end(); ++it)
-    sets.push_back(it.key() + "=" + (it.value().is_string() ? it.value().get<std::string>() : it.value().dump()));
+    sets.push_back(it.key() + "=" +
+                   (it.value().is_string() ? it.value().get<std::string>() : it.value().dump()));
   return sets;
 }
 
 std::vector<std::string> SweepPoint::SceneSets() const {
   std::vector<std::string> sets;
   for (auto it = scene_options.begin(); it != scene_options.end(); ++it)
-    sets.push_back(it.key() + "=" + (it.value().is_string() ? it.value().get<std::string>() : it.value().dump()));
+    sets.push_back(it.key() + "=" +
+                   (it.value().is_string() ? it.value().get<std::string>() : it.value().dump()));
   return sets;
 }
 
@@ -238,10 +310,11 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
         for (int i = n - 1; i > 0; --i) std::swap(strata[i], strata[rng.UniformInt(i + 1)]);
       }
       for (int i = 0; i < n; ++i) {
-        const double u = sampling.method == "latin_hypercube" ? (strata[i] + rng.Uniform()) / n : rng.Uniform();
+        const double u =
+            sampling.method == "latin_hypercube" ? (strata[i] + rng.Uniform()) / n : rng.Uniform();
         const double v = r.lo + (r.hi - r.lo) * u;
-        samples[i][d] = r.integer ? Json(static_cast<int64_t>(std::min(r.hi, std::floor(v + 0.5))))
-                                  : Json(v);
+        samples[i][d] =
+            r.integer ? Json(static_cast<int64_t>(std::min(r.hi, std::floor(v + 0.5)))) : Json(v);
       }
     }
   } else {
@@ -251,11 +324,46 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
   std::string base_config_text;
   if (!study.base_config.empty()) base_config_text = Canonical(ReadJsonFile(study.base_config));
 
-  std::vector<SweepPoint> points;
-  int64_t grid_size = 1;
-  for (const auto& axis : study.axes) grid_size *= static_cast<int64_t>(axis.values.size());
-  if (grid_size * static_cast<int64_t>(samples.size() * study.scenes.size() * study.seeds.size()) > 10000000)
+  // The axis values of each design point: [design point][axis] -> value index.
+  std::vector<std::vector<size_t>> picks;
+  if (study.design == "one_at_a_time") {
+    std::vector<size_t> centre(study.axes.size());
+    for (size_t a = 0; a < study.axes.size(); ++a) {
+      const auto& v = study.axes[a].values;
+      centre[a] = static_cast<size_t>(
+          std::find(v.begin(), v.end(), study.center[study.axes[a].path]) - v.begin());
+    }
+    picks.push_back(centre);
+    for (size_t a = 0; a < study.axes.size(); ++a) {
+      for (size_t i = 0; i < study.axes[a].values.size(); ++i) {
+        if (i == centre[a]) continue;
+        picks.push_back(centre);
+        picks.back()[a] = i;
+      }
+    }
+  } else {
+    int64_t grid_size = 1;
+    for (const auto& axis : study.axes) {
+      grid_size *= static_cast<int64_t>(axis.values.size());
+      if (grid_size > 10000000)
+        Fail(study.file.string(), ": the study has more than 10 million points");
+    }
+    for (int64_t g = 0; g < grid_size; ++g) {
+      int64_t rest = g;
+      // The last axis varies fastest.
+      std::vector<size_t> pick(study.axes.size());
+      for (size_t a = study.axes.size(); a-- > 0;) {
+        pick[a] = static_cast<size_t>(rest % static_cast<int64_t>(study.axes[a].values.size()));
+        rest /= static_cast<int64_t>(study.axes[a].values.size());
+      }
+      picks.push_back(std::move(pick));
+    }
+  }
+  const int64_t grid_size = static_cast<int64_t>(picks.size());
+  if (grid_size * static_cast<int64_t>(samples.size() * study.scenes.size() * study.seeds.size()) >
+      10000000)
     Fail(study.file.string(), ": the study has more than 10 million points");
+  std::vector<SweepPoint> points;
   for (const auto& scene : study.scenes) {
     const std::string scene_text = Canonical(ReadJsonFile(scene));
     for (const int64_t seed : study.seeds) {
@@ -271,14 +379,9 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
             else
               p.options[path] = value;
           };
-          int64_t rest = g;
-          // The last axis varies fastest.
-          std::vector<size_t> pick(study.axes.size());
-          for (size_t a = study.axes.size(); a-- > 0;) {
-            pick[a] = static_cast<size_t>(rest % static_cast<int64_t>(study.axes[a].values.size()));
-            rest /= static_cast<int64_t>(study.axes[a].values.size());
-          }
-          for (size_t a = 0; a < study.axes.size(); ++a) put(study.axes[a].path, study.axes[a].values[pick[a]]);
+          const std::vector<size_t>& pick = picks[g];
+          for (size_t a = 0; a < study.axes.size(); ++a)
+            put(study.axes[a].path, study.axes[a].values[pick[a]]);
           for (size_t d = 0; d < sample.size(); ++d) put(sampling.ranges[d].path, sample[d]);
 
           Json capture;
@@ -292,6 +395,8 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
           config["set"] = study.sets;
           config["options"] = p.options;
           config["until"] = study.until;
+          // Only when given, so the hashes of studies without it stay as they were.
+          if (!study.evaluate_sets.empty()) config["evaluate_set"] = study.evaluate_sets;
           p.config_hash = HashHex(Canonical(config));
           points.push_back(std::move(p));
         }

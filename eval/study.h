@@ -9,6 +9,7 @@
 //     "seeds": [1, 2, 3],
 //     "base_config": "base.json",                        optional reconstruct --config
 //     "set": ["icp.enabled=true"],                       optional fixed --set for every point
+//     "evaluate_set": ["null_model.enabled=false"],      optional `evaluate --set` for every point
 //     "until": "3d",                                     optional: "2d" or "3d" (default)
 //     "axes": {                                          the grid: every combination
 //       "connect3d.cone_angle_deg": [20, 30, 40],        a value list
@@ -16,6 +17,9 @@
 //       "connect3d.b": {"from": 10, "to": 80, "count": 8},  evenly spaced
 //       "scene.depth.noise_scale": [0.5, 1, 2]           "scene." = a simulator option
 //     },
+//     "design": "grid" | "one_at_a_time",                optional (default "grid")
+//     "center": {"connect3d.a": 5},                      one_at_a_time: the centre point
+//                                                        (default: each axis's first value)
 //     "sampling": {                                      optional: random designs
 //       "method": "random" | "latin_hypercube",
 //       "count": 20, "seed": 1,
@@ -23,6 +27,10 @@
 //                  "orientation.num_orientations": {"range": [8, 64], "integer": true}}
 //     }
 //   }
+//
+// "one_at_a_time" (for ablations and coefficient slices) runs the centre, then
+// each axis's other values with every other axis at the centre: 1 + sum(n_i - 1)
+// points per (scene, seed) instead of prod(n_i).
 //
 // Every key is checked: an unknown one is an error naming the file and the
 // valid keys. Points are scenes x seeds x grid x samples, in that fixed order,
@@ -42,7 +50,7 @@
 namespace hairlab {
 
 struct StudyAxis {
-  std::string path;         // dotted option path
+  std::string path;  // dotted option path
   std::vector<Json> values;
 };
 
@@ -66,9 +74,16 @@ struct Study {
   std::vector<int64_t> seeds;
   std::filesystem::path base_config;  // absolute, or empty
   std::vector<std::string> sets;
+  std::vector<std::string> evaluate_sets;
   std::string until = "3d";
   std::vector<StudyAxis> axes;
+  std::string design = "grid";   // or "one_at_a_time"
+  Json center = Json::object();  // one_at_a_time: axis path -> centre value (every axis)
   StudySampling sampling;
+
+  // What a sweep folder keeps of its study (OUT/study.json) for summaries:
+  // name, file, design, centre and the axis paths with their values.
+  Json Describe() const;
 };
 
 Study ReadStudy(const std::filesystem::path& file);
@@ -77,9 +92,9 @@ Study StudyFromJson(const Json& j, const std::filesystem::path& file);
 // One point of a sweep: a capture (scene, seed, scene options) and a
 // reconstruction config (base config plus `recon_sets`).
 struct SweepPoint {
-  int64_t index = 0;             // position in the study's fixed order
-  std::string config_hash;       // over scene, seed and every option: unique per point
-  std::string capture_key;       // shared by points with the same capture
+  int64_t index = 0;        // position in the study's fixed order
+  std::string config_hash;  // over scene, seed and every option: unique per point
+  std::string capture_key;  // shared by points with the same capture
   std::filesystem::path scene;
   int64_t seed = 0;
   Json options = Json::object();        // dotted path -> value (recon), in axis order

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/file.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -11,6 +12,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -87,13 +89,42 @@ std::string TailOfFile(const fs::path& path, size_t bytes) {
   return nl == std::string::npos ? text : text.substr(nl + 1);
 }
 
-void RunOrFail(const std::vector<std::string>& argv, const fs::path& log, const std::string& what) {
-  const int code = RunProcess(argv, log);
+ProcessTimes RunOrFail(const std::vector<std::string>& argv, const fs::path& log,
+                       const std::string& what) {
+  ProcessTimes times;
+  const int code = RunProcess(argv, log, &times);
   if (code != 0) {
     const std::string last = TailOfFile(log, 4000);
     Fail(what, code < 0 ? StrCat(" killed by signal ", -code) : StrCat(" exited with ", code),
          last.empty() ? "" : ": " + last);
   }
+  return times;
+}
+
+fs::path CaptureRoot(const SweepOptions& options) {
+  return options.capture_cache.empty() ? options.out_dir / "captures" : options.capture_cache;
+}
+
+// True when every value `part` sets equals the one in `whole` (objects by key,
+// arrays element by element, numbers to 1e-9 relative).
+bool SubsetMatches(const Json& part, const Json& whole) {
+  if (part.is_object()) {
+    if (!whole.is_object()) return false;
+    for (auto it = part.begin(); it != part.end(); ++it)
+      if (!whole.contains(it.key()) || !SubsetMatches(it.value(), whole[it.key()])) return false;
+    return true;
+  }
+  if (part.is_array()) {
+    if (!whole.is_array() || whole.size() != part.size()) return false;
+    for (size_t i = 0; i < part.size(); ++i)
+      if (!SubsetMatches(part[i], whole[i])) return false;
+    return true;
+  }
+  if (part.is_number() && whole.is_number()) {
+    const double a = part.get<double>(), b = whole.get<double>();
+    return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(a));
+  }
+  return part == whole;
 }
 
 }  // namespace
@@ -108,22 +139,26 @@ void SweepOptions::Check() const {
 
 std::string SweepSummary::BriefReport() const {
   std::ostringstream os;
-  os << "sweep: " << total_points << " points, " << ran << " run (" << failed << " failed), " << skipped
-     << " already done, " << captures_simulated << " captures simulated, " << seconds << " s";
+  os << "sweep: " << total_points << " points, " << ran << " run (" << failed << " failed), "
+     << skipped << " already done, " << captures_simulated << " captures simulated, " << seconds
+     << " s";
   if (ran > 0 && seconds > 0) {
-    os << ", " << 60.0 * ran / seconds << " points/min, engine overhead "
-       << std::max(0.0, seconds - point_seconds / 1.0) / ran << " s/point (wall, upper bound)";
+    os << ", " << 60.0 * ran / seconds << " points/min (simulation included), commands "
+       << command_seconds / ran << " s wall / " << command_cpu_seconds / ran
+       << " s CPU per point, engine overhead " << engine_seconds_per_point << " s/point";
   }
   return os.str();
 }
 
-int RunProcess(const std::vector<std::string>& argv, const fs::path& log) {
+int RunProcess(const std::vector<std::string>& argv, const fs::path& log, ProcessTimes* times) {
+  const double start = Now();
   HAIRLAB_CHECK(!argv.empty(), "RunProcess: empty command");
   if (log.has_parent_path()) fs::create_directories(log.parent_path());
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -133,8 +168,14 @@ int RunProcess(const std::vector<std::string>& argv, const fs::path& log) {
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) Fail(argv[0], ": cannot start: ", std::strerror(rc));
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
+  struct rusage usage {};
+  while (::wait4(pid, &status, 0, &usage) < 0) {
     if (errno != EINTR) Fail(argv[0], ": waitpid failed: ", std::strerror(errno));
+  }
+  if (times != nullptr) {
+    times->wall_seconds = Now() - start;
+    times->cpu_seconds = usage.ru_utime.tv_sec + 1e-6 * usage.ru_utime.tv_usec +
+                         usage.ru_stime.tv_sec + 1e-6 * usage.ru_stime.tv_usec;
   }
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   if (WIFSIGNALED(status)) return -WTERMSIG(status);
@@ -170,10 +211,12 @@ std::vector<Json> ReadRows(const fs::path& rows_jsonl) {
     if (line.empty()) continue;
     try {
       Json row = Json::parse(line);
-      if (!complete || !row.is_object() || !row.contains("config_hash")) throw std::runtime_error("torn");
+      if (!complete || !row.is_object() || !row.contains("config_hash"))
+        throw std::runtime_error("torn");
       rows.push_back(std::move(row));
     } catch (const std::exception&) {
-      LogWarning(rows_jsonl.string(), ":", line_no, ": skipping an incomplete row (a sweep was killed mid-write)");
+      LogWarning(rows_jsonl.string(), ":", line_no,
+                 ": skipping an incomplete row (a sweep was killed mid-write)");
     }
   }
   return rows;
@@ -206,7 +249,8 @@ void AppendRow(const fs::path& rows_jsonl, const Json& row) {
 }
 
 void WriteRowsCsv(const fs::path& csv, const std::vector<Json>& rows) {
-  const std::vector<std::string> fixed = {"config_hash", "status", "error", "scene", "seed", "seconds"};
+  const std::vector<std::string> fixed = {"config_hash", "status", "error",
+                                          "scene",       "seed",   "seconds"};
   std::vector<std::string> option_cols, metric_cols;
   std::vector<Json> flat;
   for (const auto& row : rows) {
@@ -214,9 +258,11 @@ void WriteRowsCsv(const fs::path& csv, const std::vector<Json>& rows) {
     for (auto it = row.begin(); it != row.end(); ++it) {
       if (it.key() == "options" || it.key() == "scene_options") {
         const std::string prefix = it.key() == "options" ? "option:" : "scene_option:";
-        for (auto o = it.value().begin(); o != it.value().end(); ++o) f[prefix + o.key()] = o.value();
+        for (auto o = it.value().begin(); o != it.value().end(); ++o)
+          f[prefix + o.key()] = o.value();
       } else if (it.key() == "timings") {
-        for (auto o = it.value().begin(); o != it.value().end(); ++o) f["timing:" + o.key()] = o.value();
+        for (auto o = it.value().begin(); o != it.value().end(); ++o)
+          f["timing:" + o.key()] = o.value();
       } else {
         f[it.key()] = it.value();
       }
@@ -224,7 +270,8 @@ void WriteRowsCsv(const fs::path& csv, const std::vector<Json>& rows) {
     for (auto it = f.begin(); it != f.end(); ++it) {
       const std::string& k = it.key();
       if (std::find(fixed.begin(), fixed.end(), k) != fixed.end()) continue;
-      auto& cols = (k.rfind("option:", 0) == 0 || k.rfind("scene_option:", 0) == 0) ? option_cols : metric_cols;
+      auto& cols = (k.rfind("option:", 0) == 0 || k.rfind("scene_option:", 0) == 0) ? option_cols
+                                                                                    : metric_cols;
       if (std::find(cols.begin(), cols.end(), k) == cols.end()) cols.push_back(k);
     }
     flat.push_back(std::move(f));
@@ -247,15 +294,45 @@ void WriteRowsCsv(const fs::path& csv, const std::vector<Json>& rows) {
   AtomicWriteFile(csv, out);
 }
 
-fs::path ProcessPointRunner::EnsureCapture(const SweepPoint& point, const Study&, const SweepOptions& options) {
-  const fs::path dir = options.out_dir / "captures" / point.capture_key;
+fs::path FindReusableCapture(const SweepPoint& point, const fs::path& reuse_dir) {
+  std::error_code ec;
+  if (reuse_dir.empty() || !point.scene_options.empty()) return {};
+  const fs::path dir = reuse_dir / point.scene.stem();
+  if (!fs::exists(dir / "capture.json", ec) || !fs::is_directory(dir / "truth", ec)) return {};
+  const Json capture = ReadJsonFile(dir / "capture.json");
+  if (!capture.contains("source") || !capture["source"].is_object()) return {};
+  const Json& source = capture["source"];
+  if (!source.contains("seed") || source["seed"] != point.seed || !source.contains("scene_options"))
+    return {};
+  Json scene = ReadJsonFile(point.scene);
+  if (scene.is_object()) scene.erase("seed");
+  if (!SubsetMatches(scene, source["scene_options"])) {
+    LogWarning((dir / "capture.json").string(), ": its scene options differ from ",
+               point.scene.string(), "; simulating instead of reusing it");
+    return {};
+  }
+  return fs::absolute(dir);
+}
+
+fs::path ProcessPointRunner::EnsureCapture(const SweepPoint& point, const Study&,
+                                           const SweepOptions& options) {
+  const fs::path reused = FindReusableCapture(point, options.reuse_captures);
+  if (!reused.empty()) return reused;
+  const fs::path dir = CaptureRoot(options) / point.capture_key;
   // A lock per capture: shards on other processes (or nodes) wait rather than
   // simulate the same capture twice or replace it under a reader.
   FileLock lock(dir.string() + ".lock");
   std::error_code ec;
   if (fs::exists(dir / "capture.json", ec)) return dir;
-  std::vector<std::string> argv = {options.hairlab_binary.string(), "simulate", "--scene", point.scene.string(),
-                                   "--out", dir.string(), "--seed", std::to_string(point.seed), "--quiet"};
+  std::vector<std::string> argv = {options.hairlab_binary.string(),
+                                   "simulate",
+                                   "--scene",
+                                   point.scene.string(),
+                                   "--out",
+                                   dir.string(),
+                                   "--seed",
+                                   std::to_string(point.seed),
+                                   "--quiet"};
   if (options.threads_per_point > 0) {
     argv.push_back("--threads");
     argv.push_back(std::to_string(options.threads_per_point));
@@ -264,19 +341,29 @@ fs::path ProcessPointRunner::EnsureCapture(const SweepPoint& point, const Study&
     argv.push_back("--set");
     argv.push_back(s);
   }
-  const fs::path log = options.out_dir / "captures" / (point.capture_key + ".log");
+  const fs::path log = CaptureRoot(options) / (point.capture_key + ".log");
   RunOrFail(argv, log, "hairlab simulate");
   return dir;
 }
 
-Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study, const fs::path& capture,
-                                  const fs::path& point_dir, const SweepOptions& options) {
+Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study,
+                                  const fs::path& capture, const fs::path& point_dir,
+                                  const SweepOptions& options) {
   const fs::path recon = point_dir / "recon";
   const fs::path log = point_dir / "log.txt";
   const std::string threads = std::to_string(std::max(1, options.threads_per_point));
-  std::vector<std::string> argv = {options.hairlab_binary.string(), "reconstruct", "--capture", capture.string(),
-                                   "--out", recon.string(), "--until", study.until, "--no-figures",
-                                   "--quiet", "--threads", threads};
+  std::vector<std::string> argv = {options.hairlab_binary.string(),
+                                   "reconstruct",
+                                   "--capture",
+                                   capture.string(),
+                                   "--out",
+                                   recon.string(),
+                                   "--until",
+                                   study.until,
+                                   "--no-figures",
+                                   "--quiet",
+                                   "--threads",
+                                   threads};
   if (!study.base_config.empty()) {
     argv.push_back("--config");
     argv.push_back(study.base_config.string());
@@ -286,21 +373,35 @@ Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study, c
     argv.push_back(s);
   }
   Json timings = Json::object();
-  double t0 = Now();
-  RunOrFail(argv, log, "hairlab reconstruct");
-  timings["reconstruct_s"] = Now() - t0;
+  const ProcessTimes recon_times = RunOrFail(argv, log, "hairlab reconstruct");
+  timings["reconstruct_s"] = recon_times.wall_seconds;
+  timings["reconstruct_cpu_s"] = recon_times.cpu_seconds;
 
   const fs::path eval_json = point_dir / "evaluation.json";
-  t0 = Now();
-  RunOrFail({options.hairlab_binary.string(), "evaluate", "--truth", capture.string(), "--recon", recon.string(),
-             "--json", eval_json.string(), "--threads", threads},
-            log, "hairlab evaluate");
-  timings["evaluate_s"] = Now() - t0;
+  std::vector<std::string> eval_argv = {options.hairlab_binary.string(),
+                                        "evaluate",
+                                        "--truth",
+                                        capture.string(),
+                                        "--recon",
+                                        recon.string(),
+                                        "--json",
+                                        eval_json.string(),
+                                        "--threads",
+                                        threads,
+                                        "--quiet"};
+  for (const auto& s : study.evaluate_sets) {
+    eval_argv.push_back("--set");
+    eval_argv.push_back(s);
+  }
+  const ProcessTimes eval_times = RunOrFail(eval_argv, log, "hairlab evaluate");
+  timings["evaluate_s"] = eval_times.wall_seconds;
+  timings["evaluate_cpu_s"] = eval_times.cpu_seconds;
 
   std::error_code ec;
   if (fs::exists(recon / "summary.json", ec)) {
     const Json summary = ReadJsonFile(recon / "summary.json");
-    if (summary.contains("compute_seconds")) timings["compute_seconds"] = summary["compute_seconds"];
+    if (summary.contains("compute_seconds"))
+      timings["compute_seconds"] = summary["compute_seconds"];
   }
   Json result;
   result["metrics"] = FlattenJson(ReadJsonFile(eval_json));
@@ -317,6 +418,8 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
   fs::create_directories(rows_path.parent_path());
 
   const std::vector<SweepPoint> all = ExpandStudy(study);
+  // What summaries need to know of the study (its design and centre).
+  AtomicWriteFile(options.out_dir / "study.json", study.Describe().dump(2) + "\n");
   std::set<std::string> done;
   for (const auto& row : ReadRows(rows_path)) {
     if (options.retry_failed && row.value("status", "") != "ok") continue;
@@ -334,9 +437,10 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
       todo.push_back(&p);
     }
   }
-  LogInfo("sweep ", study.name, ": ", summary.total_points, " points in this shard, ", summary.skipped,
-          " already done, ", todo.size(), " to run with ", options.jobs, " jobs");
+  LogInfo("sweep ", study.name, ": ", summary.total_points, " points in this shard, ",
+          summary.skipped, " already done, ", todo.size(), " to run with ", options.jobs, " jobs");
 
+  const double setup_seconds = Now() - start;  // expanding the study, reading the rows
   // Captures first, each once; a failed simulation fails its points.
   std::map<std::string, const SweepPoint*> captures;
   for (const auto* p : todo) captures.emplace(p->capture_key, p);
@@ -353,7 +457,8 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
       for (size_t i; (i = next++) < list.size();) {
         const SweepPoint* p = list[i];
         try {
-          const bool existed = fs::exists(options.out_dir / "captures" / p->capture_key / "capture.json");
+          const bool existed = fs::exists(CaptureRoot(options) / p->capture_key / "capture.json") ||
+                               !FindReusableCapture(*p, options.reuse_captures).empty();
           const fs::path dir = runner->EnsureCapture(*p, study, options);
           if (!existed) ++simulated;
           std::lock_guard<std::mutex> lock(mutex);
@@ -366,14 +471,15 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
       }
     };
     std::vector<std::thread> threads;
-    for (int j = 0; j < std::min<int>(options.jobs, std::max<size_t>(1, list.size())); ++j) threads.emplace_back(worker);
+    for (int j = 0; j < std::min<int>(options.jobs, std::max<size_t>(1, list.size())); ++j)
+      threads.emplace_back(worker);
     for (auto& t : threads) t.join();
   }
   summary.captures_simulated = simulated;
 
   std::atomic<size_t> next{0};
   std::atomic<int64_t> ran{0}, failed{0};
-  double point_seconds = 0;
+  double point_seconds = 0, command_seconds = 0, command_cpu_seconds = 0, engine_seconds = 0;
   Progress progress("sweep", static_cast<int64_t>(todo.size()));
   auto worker = [&] {
     for (size_t i; (i = next++) < todo.size();) {
@@ -404,7 +510,8 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
         fs::create_directories(point_dir);
         Json result = runner->RunPoint(p, study, capture, point_dir, options);
         row["timings"] = result.value("timings", Json::object());
-        for (auto it = result["metrics"].begin(); it != result["metrics"].end(); ++it) row[it.key()] = it.value();
+        for (auto it = result["metrics"].begin(); it != result["metrics"].end(); ++it)
+          row[it.key()] = it.value();
       } catch (const std::exception& e) {
         row["status"] = "failed";
         row["error"] = e.what();
@@ -412,25 +519,47 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
       }
       const double seconds = Now() - t0;
       row["seconds"] = seconds;
+      double commands = 0, cpu = 0;
+      if (row.contains("timings")) {
+        const Json& t = row["timings"];
+        commands = t.value("reconstruct_s", 0.0) + t.value("evaluate_s", 0.0);
+        cpu = t.value("reconstruct_cpu_s", 0.0) + t.value("evaluate_cpu_s", 0.0);
+        // Everything but the commands: the engine's own time for this point
+        // (the row's append, after this, is timed into the summary only).
+        row["timings"]["engine_s"] = std::max(0.0, seconds - commands);
+      }
+      const double t_append = Now();
       AppendRow(rows_path, row);
+      const double append = Now() - t_append;
       ++ran;
       {
         std::lock_guard<std::mutex> lock(mutex);
         point_seconds += seconds;
+        command_seconds += commands;
+        command_cpu_seconds += cpu;
+        engine_seconds += std::max(0.0, seconds - commands) + append;
       }
       progress.Add();
     }
   };
   std::vector<std::thread> threads;
-  for (int j = 0; j < std::min<int>(options.jobs, std::max<size_t>(1, todo.size())); ++j) threads.emplace_back(worker);
+  for (int j = 0; j < std::min<int>(options.jobs, std::max<size_t>(1, todo.size())); ++j)
+    threads.emplace_back(worker);
   for (auto& t : threads) t.join();
   progress.Finish();
 
+  const double t_csv = Now();
   WriteRowsCsv(rows_path.parent_path() / (rows_path.stem().string() + ".csv"), ReadRows(rows_path));
+  const double csv_seconds = Now() - t_csv;
   summary.ran = ran;
   summary.failed = failed;
   summary.seconds = Now() - start;
   summary.point_seconds = point_seconds / std::max(1, options.jobs);
+  summary.command_seconds = command_seconds;
+  summary.command_cpu_seconds = command_cpu_seconds;
+  if (ran > 0) {
+    summary.engine_seconds_per_point = (engine_seconds + setup_seconds + csv_seconds) / ran;
+  }
   return summary;
 }
 
@@ -471,9 +600,18 @@ int64_t MergeSweep(const fs::path& dir) {
   return static_cast<int64_t>(rows.size());
 }
 
+namespace {
+std::string ShellQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+}  // namespace
+
 fs::path EmitSlurm(const fs::path& study_file, const SweepOptions& options, int shards,
-                   const std::string& extra_sbatch) {
-  HAIRLAB_CHECK(shards >= 1 && shards <= 100000, "--emit-slurm shard count must be in [1, 100000], got ", shards);
+                   const std::string& extra_sbatch, const std::vector<std::string>& extra_args) {
+  HAIRLAB_CHECK(shards >= 1 && shards <= 100000,
+                "--emit-slurm shard count must be in [1, 100000], got ", shards);
   const fs::path out = fs::absolute(options.out_dir);
   const fs::path script = out / "slurm" / "sweep.sbatch";
   std::ostringstream s;
@@ -483,10 +621,26 @@ fs::path EmitSlurm(const fs::path& study_file, const SweepOptions& options, int 
     << "#SBATCH --array=0-" << shards - 1 << "\n"
     << "#SBATCH --output=" << (out / "slurm" / "task-%a.log").string() << "\n";
   if (!extra_sbatch.empty()) s << "#SBATCH " << extra_sbatch << "\n";
+  std::vector<std::string> args = extra_args;
+  if (!options.capture_cache.empty()) {
+    args.push_back("--capture-cache");
+    args.push_back(fs::absolute(options.capture_cache).string());
+  }
+  if (!options.reuse_captures.empty()) {
+    args.push_back("--reuse-captures");
+    args.push_back(fs::absolute(options.reuse_captures).string());
+  }
+  if (options.threads_per_point > 0) {
+    args.push_back("--threads-per-point");
+    args.push_back(std::to_string(options.threads_per_point));
+  }
   s << "set -euo pipefail\n"
-    << "exec '" << fs::absolute(options.hairlab_binary).string() << "' sweep --study '"
-    << fs::absolute(study_file).string() << "' --out '" << out.string() << "' --shard "
-    << "\"${SLURM_ARRAY_TASK_ID}/" << shards << "\" --jobs " << options.jobs << " --quiet\n";
+    << "exec " << ShellQuote(fs::absolute(options.hairlab_binary).string()) << " sweep --study "
+    << ShellQuote(fs::absolute(study_file).string()) << " --out " << ShellQuote(out.string())
+    << " --shard "
+    << "\"${SLURM_ARRAY_TASK_ID}/" << shards << "\" --jobs " << options.jobs;
+  for (const auto& a : args) s << " " << ShellQuote(a);
+  s << " --quiet\n";
   AtomicWriteFile(script, s.str());
   fs::permissions(script, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
   return script;

@@ -34,25 +34,41 @@ namespace hairlab {
 
 struct SweepOptions {
   std::filesystem::path out_dir;
-  int jobs = 1;            // points run at once
-  int shard_index = 0;     // this process runs shard I of N
+  int jobs = 1;         // points run at once
+  int shard_index = 0;  // this process runs shard I of N
   int shard_count = 1;
-  int threads_per_point = 0;  // 0: the machine's cores divided among the jobs
-  bool retry_failed = false;  // re-run points recorded as failed
-  bool keep_outputs = false;  // keep each point's reconstruction folder
+  int threads_per_point = 0;             // 0: the machine's cores divided among the jobs
+  bool retry_failed = false;             // re-run points recorded as failed
+  bool keep_outputs = false;             // keep each point's reconstruction folder
   std::filesystem::path hairlab_binary;  // the executable the points run
+  // Where simulated captures live, one folder per capture_key; empty: OUT/captures.
+  // Studies sharing one cache simulate a (scene, seed, scene options) capture once.
+  std::filesystem::path capture_cache;
+  // A read-only folder of existing captures (e.g. the shared captures simulated
+  // at session start): DIR/<scene file stem>/capture.json is used, instead of
+  // simulating, for a point without scene options whose seed equals the
+  // capture's source seed and whose scene file agrees with the capture's
+  // recorded scene options (every key the scene file sets, "seed" aside).
+  std::filesystem::path reuse_captures;
 
   void Check() const;
 };
 
 struct SweepSummary {
-  int64_t total_points = 0;     // in this shard
-  int64_t skipped = 0;          // already had a row
+  int64_t total_points = 0;  // in this shard
+  int64_t skipped = 0;       // already had a row
   int64_t ran = 0;
   int64_t failed = 0;
   int64_t captures_simulated = 0;
   double seconds = 0;
-  double point_seconds = 0;     // summed wall time inside the points' commands
+  double point_seconds = 0;        // summed wall time of the points, divided by jobs
+  double command_seconds = 0;      // summed wall time of the reconstruct/evaluate processes
+  double command_cpu_seconds = 0;  // their summed CPU time (user + system, children included)
+  // The engine's own time per point run: each point's wall time minus its
+  // commands' wall time (folder set-up, process start, reading the evaluation,
+  // appending the row), plus the sweep's set-up and final CSV divided among the
+  // points. Simulation is not counted (captures are shared).
+  double engine_seconds_per_point = 0;
   std::string BriefReport() const;
 };
 
@@ -67,7 +83,8 @@ class PointRunner {
                                               const SweepOptions& options) = 0;
   // Runs the point into `point_dir` and returns its row's metrics and timings
   // ({"metrics": {flattened}, "timings": {...}}); throws Error on failure.
-  virtual Json RunPoint(const SweepPoint& point, const Study& study, const std::filesystem::path& capture,
+  virtual Json RunPoint(const SweepPoint& point, const Study& study,
+                        const std::filesystem::path& capture,
                         const std::filesystem::path& point_dir, const SweepOptions& options) = 0;
 };
 
@@ -99,12 +116,29 @@ int64_t MergeSweep(const std::filesystem::path& dir);
 
 // Writes DIR/slurm/sweep.sbatch: a job array of `shards` tasks, each running
 // this study's shard with `hairlab sweep --shard $SLURM_ARRAY_TASK_ID/N`.
-// Returns the script's path; `sbatch` it, then `hairlab sweep merge DIR`.
-std::filesystem::path EmitSlurm(const std::filesystem::path& study_file, const SweepOptions& options,
-                                int shards, const std::string& extra_sbatch);
+// `extra_args` are appended to each task's `hairlab sweep` command line
+// (e.g. {"--seeds", "1,2"}); the capture cache, reused captures and threads
+// per point of `options` are passed on. Returns the script's path; `sbatch`
+// it, then `hairlab sweep merge --out DIR`.
+std::filesystem::path EmitSlurm(const std::filesystem::path& study_file,
+                                const SweepOptions& options, int shards,
+                                const std::string& extra_sbatch,
+                                const std::vector<std::string>& extra_args = {});
+
+// Wall and CPU seconds of a finished child process.
+struct ProcessTimes {
+  double wall_seconds = 0;
+  double cpu_seconds = 0;  // user + system of the child and its waited-for children
+};
 
 // Runs argv (argv[0] a path), output appended to `log`; returns the exit code
 // (-signal when killed by a signal).
-int RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& log);
+int RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& log,
+               ProcessTimes* times = nullptr);
+
+// The capture folder under `reuse_dir` that a point may use instead of
+// simulating (see SweepOptions::reuse_captures), or empty.
+std::filesystem::path FindReusableCapture(const SweepPoint& point,
+                                          const std::filesystem::path& reuse_dir);
 
 }  // namespace hairlab

@@ -1,18 +1,19 @@
 #include "eval/sweep.h"
 
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <set>
 #include <thread>
 
-#include <gtest/gtest.h>
-
 #include "core/error.h"
 #include "core/fs.h"
+#include "eval/report.h"
 #include "tests/testing.h"
 
 namespace fs = std::filesystem;
@@ -32,7 +33,8 @@ class FakeRunner : public PointRunner {
     AtomicWriteFile(dir / "capture.json", "{}");
     return dir;
   }
-  Json RunPoint(const SweepPoint& p, const Study&, const fs::path&, const fs::path&, const SweepOptions&) override {
+  Json RunPoint(const SweepPoint& p, const Study&, const fs::path&, const fs::path&,
+                const SweepOptions&) override {
     ++points;
     if (sleep_ms) std::this_thread::sleep_for(std::chrono::milliseconds(sleep_ms));
     const double a = p.options.value("connect3d.a", 0.0);
@@ -52,7 +54,8 @@ struct StudyFixture {
     AtomicWriteFile(dir / "base.json", R"({"connect3d": {"g": 0.5}})");
     study_file = dir / "study.json";
     AtomicWriteFile(study_file, R"({"scenes": ["scenes/tiny.json"], "seeds": [1, 2],
-                                    "base_config": "base.json", "axes": )" + axes_json + extra + "}");
+                                    "base_config": "base.json", "axes": )" +
+                                    axes_json + extra + "}");
   }
 };
 
@@ -116,9 +119,11 @@ TEST(Study, BadStudiesNameTheProblem) {
   expect_error(R"({"scenes": [], "seeds": [1]})", "'scenes'");
   expect_error(R"({"scenes": ["missing.json"], "seeds": [1]})", "missing.json");
   expect_error(R"({"scenes": ["s.json"], "seeds": [1.5]})", "seeds[0]");
-  expect_error(R"({"scenes": ["s.json"], "seeds": [1], "axes": {"a": {"from": 1, "to": 2}}})", "exactly one");
-  expect_error(R"({"scenes": ["s.json"], "seeds": [1], "sampling": {"method": "sobol", "count": 2, "ranges": {"a": [0, 1]}}})",
-               "sampling.method");
+  expect_error(R"({"scenes": ["s.json"], "seeds": [1], "axes": {"a": {"from": 1, "to": 2}}})",
+               "exactly one");
+  expect_error(
+      R"({"scenes": ["s.json"], "seeds": [1], "sampling": {"method": "sobol", "count": 2, "ranges": {"a": [0, 1]}}})",
+      "sampling.method");
 }
 
 SweepOptions Options(const fs::path& out) {
@@ -163,7 +168,8 @@ TEST(Sweep, RunsRecordsFailuresAndResumes) {
   EXPECT_EQ(s.ran, 2);
   const std::string csv = ReadFileBytes(f.dir / "out" / "rows.csv");
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
-            "config_hash,status,error,scene,seed,seconds,option:connect3d.a,strands.f1.2mm_20deg");
+            "config_hash,status,error,scene,seed,seconds,option:connect3d.a,strands.f1.2mm_20deg,"
+            "timing:engine_s");
 }
 
 TEST(Sweep, TornLastLineIsIgnoredAndFenced) {
@@ -195,8 +201,10 @@ TEST(Sweep, ShardsMergeToTheFullRun) {
   }
   EXPECT_EQ(MergeSweep(f.dir / "sharded"), 10);
   std::map<std::string, double> a, b;
-  for (const auto& r : ReadRows(f.dir / "full" / "rows.jsonl")) a[r["config_hash"]] = r["strands.f1.2mm_20deg"];
-  for (const auto& r : ReadRows(f.dir / "sharded" / "rows.jsonl")) b[r["config_hash"]] = r["strands.f1.2mm_20deg"];
+  for (const auto& r : ReadRows(f.dir / "full" / "rows.jsonl"))
+    a[r["config_hash"]] = r["strands.f1.2mm_20deg"];
+  for (const auto& r : ReadRows(f.dir / "sharded" / "rows.jsonl"))
+    b[r["config_hash"]] = r["strands.f1.2mm_20deg"];
   EXPECT_EQ(a, b);
 }
 
@@ -228,6 +236,190 @@ TEST(Sweep, SigkillLosesNothingAndDuplicatesNothing) {
   EXPECT_LT(finish.points.load(), 20);  // the killed runs did part of the work
 }
 
+TEST(Study, OneAtATimeVariesEachAxisAloneAroundTheCentre) {
+  StudyFixture f(
+      R"({"connect3d.a": [0, 5, 20], "connect3d.b": [10, 40], "icp.enabled": [true, false]})",
+      R"(, "design": "one_at_a_time", "center": {"connect3d.a": 5, "connect3d.b": 40})");
+  const Study study = ReadStudy(f.study_file);
+  EXPECT_EQ(study.center["icp.enabled"], true);  // unnamed axes centre on their first value
+  const auto points = ExpandStudy(study);
+  ASSERT_EQ(points.size(), 2u * (1 + 2 + 1 + 1));  // seeds x (centre + other values)
+  EXPECT_EQ(points[0].options,
+            Json::parse(R"({"connect3d.a": 5, "connect3d.b": 40, "icp.enabled": true})"));
+  EXPECT_EQ(points[1].options,
+            Json::parse(R"({"connect3d.a": 0, "connect3d.b": 40, "icp.enabled": true})"));
+  EXPECT_EQ(points[3].options,
+            Json::parse(R"({"connect3d.a": 5, "connect3d.b": 10, "icp.enabled": true})"));
+  EXPECT_EQ(points[4].options,
+            Json::parse(R"({"connect3d.a": 5, "connect3d.b": 40, "icp.enabled": false})"));
+  // The same configuration hashes the same in a grid: rows are shared between designs.
+  StudyFixture g(R"({"connect3d.a": [5], "connect3d.b": [40], "icp.enabled": [true]})");
+  EXPECT_EQ(ExpandStudy(ReadStudy(g.study_file))[0].config_hash, points[0].config_hash);
+
+  auto expect_error = [](const std::string& extra, const std::string& needle) {
+    StudyFixture bad(R"({"connect3d.a": [0, 5]})", extra);
+    try {
+      ReadStudy(bad.study_file);
+      ADD_FAILURE() << "no error for " << extra;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_error(R"(, "design": "one_at_a_time", "center": {"connect3d.a": 7})",
+               "not one of the axis's values");
+  expect_error(R"(, "design": "one_at_a_time", "center": {"connect3d.q": 0})",
+               "not one of the axes");
+  expect_error(R"(, "center": {"connect3d.a": 0})", "needs \"design\"");
+  expect_error(R"(, "design": "sobol")", "'design'");
+}
+
+// Hand-made rows: f1 by (a, b, seed); error = 10 * f1 (lower is better).
+std::vector<Json> HandRows() {
+  const double f1[2][2][2] = {{{0.1, 0.2}, {0.3, 0.4}},
+                              {{0.5, 0.6}, {0.7, 1.0}}};  // [a][b false?][seed]
+  std::vector<Json> rows;
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b)
+      for (int seed = 0; seed < 2; ++seed) {
+        Json r;
+        r["config_hash"] = StrCat("h", a, b, seed);
+        r["status"] = "ok";
+        r["scene"] = "tiny.json";
+        r["seed"] = seed + 1;
+        r["options"] = {{"connect3d.a", a + 1}, {"icp.enabled", b == 0}};
+        r["scene_options"] = Json::object();
+        r["strands.f1.3mm_30deg"] = f1[a][b][seed];
+        r["strands.mean_error_mm.pred_to_true"] = 10 * f1[a][b][seed];
+        r["timings"] = {{"reconstruct_s", 2.0 * (seed + 1)}, {"engine_s", 0.01}};
+        rows.push_back(r);
+      }
+  Json failed = rows[0];
+  failed["config_hash"] = "failed";
+  failed["status"] = "failed";
+  failed["seed"] = 3;
+  failed["strands.f1.3mm_30deg"] = 100.0;
+  rows.push_back(failed);
+  return rows;
+}
+
+const Json* Effect(const Json& summary, const std::string& factor, const Json& value,
+                   const std::string& metric) {
+  for (const auto& e : summary["effects"])
+    if (e["factor"] == factor && e["value"] == value && e["metric"] == metric) return &e;
+  return nullptr;
+}
+
+TEST(SweepSummary, MarginalMeansOverSeedsAndBestPoints) {
+  const Json s = SummarizeSweepRows(HandRows(), Json(), {});
+  EXPECT_EQ(s["ok"], 8);
+  EXPECT_EQ(s["failed"], 1);
+  EXPECT_EQ(s["seeds"], Json::parse("[1, 2]"));
+  EXPECT_EQ(s["metrics"],
+            Json::parse(R"(["strands.f1.3mm_30deg", "strands.mean_error_mm.pred_to_true"])"));
+  EXPECT_EQ(s["factors"], Json::parse(R"(["connect3d.a", "icp.enabled"])"));
+  const std::string f1 = "strands.f1.3mm_30deg";
+  // a = 1: per seed (0.1 + 0.3) / 2 = 0.2 and (0.2 + 0.4) / 2 = 0.3.
+  const Json* e = Effect(s, "connect3d.a", 1, f1);
+  ASSERT_NE(e, nullptr);
+  EXPECT_NEAR((*e)["mean"].get<double>(), 0.25, 1e-12);
+  EXPECT_NEAR((*e)["sd"].get<double>(), std::sqrt(2 * 0.05 * 0.05), 1e-12);
+  EXPECT_EQ((*e)["rows"], 4);
+  EXPECT_EQ((*e)["seeds"], 2);
+  EXPECT_NEAR((*e)["per_seed"]["2"].get<double>(), 0.3, 1e-12);
+  EXPECT_NEAR((*e)["min"].get<double>(), 0.1, 1e-12);
+  EXPECT_NEAR((*e)["max"].get<double>(), 0.4, 1e-12);
+  e = Effect(s, "connect3d.a", 2, f1);
+  ASSERT_NE(e, nullptr);
+  EXPECT_NEAR((*e)["mean"].get<double>(), 0.7, 1e-12);
+  EXPECT_NEAR((*e)["sd"].get<double>(), std::sqrt(2 * 0.1 * 0.1), 1e-12);
+  e = Effect(s, "icp.enabled", false, f1);  // (0.3 + 0.7) / 2, (0.4 + 1.0) / 2
+  ASSERT_NE(e, nullptr);
+  EXPECT_NEAR((*e)["mean"].get<double>(), 0.6, 1e-12);
+  // Best: f1 high, error low; each configuration averaged over its seeds.
+  const Json& best_f1 = s["best"][f1];
+  ASSERT_EQ(best_f1.size(), 4u);
+  EXPECT_EQ(best_f1[0]["label"], "connect3d.a=2, icp.enabled=false");
+  EXPECT_NEAR(best_f1[0]["mean"].get<double>(), 0.85, 1e-12);
+  EXPECT_NEAR(best_f1[0]["sd"].get<double>(), 0.15 * std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(best_f1[1]["label"], "connect3d.a=2, icp.enabled=true");
+  const Json& best_err = s["best"]["strands.mean_error_mm.pred_to_true"];
+  EXPECT_EQ(best_err[0]["label"], "connect3d.a=1, icp.enabled=true");
+  EXPECT_NEAR(best_err[0]["mean"].get<double>(), 1.5, 1e-12);
+  EXPECT_TRUE(s["lower_is_better"]["strands.mean_error_mm.pred_to_true"].get<bool>());
+  EXPECT_NEAR(s["timings"]["reconstruct_s"].get<double>(), 3.0, 1e-12);
+  // A single seed has no spread.
+  std::vector<Json> one_seed;
+  for (const auto& r : HandRows())
+    if (r["seed"] == 1) one_seed.push_back(r);
+  EXPECT_TRUE(
+      Effect(SummarizeSweepRows(one_seed, Json(), {f1}), "connect3d.a", 1, f1)->at("sd").is_null());
+}
+
+TEST(SweepSummary, OneAtATimeEffectsUseOnlyRowsAtTheCentre) {
+  // Rows of a centre (a=1, icp on), a=2 and icp off; a=1's effect must not
+  // include the icp-off rows.
+  std::vector<Json> rows;
+  for (const auto& r : HandRows())
+    if (r["status"] == "ok" &&
+        !(r["options"]["connect3d.a"] == 2 && r["options"]["icp.enabled"] == false))
+      rows.push_back(r);
+  const Json study =
+      Json::parse(R"({"design": "one_at_a_time", "center": {"connect3d.a": 1, "icp.enabled": true},
+                                     "axes": {"connect3d.a": [1, 2], "icp.enabled": [true, false]}})");
+  const Json s = SummarizeSweepRows(rows, study, {"strands.f1.3mm_30deg"});
+  const Json* centre = Effect(s, "connect3d.a", 1, "strands.f1.3mm_30deg");
+  ASSERT_NE(centre, nullptr);
+  EXPECT_EQ((*centre)["rows"], 2);
+  EXPECT_NEAR((*centre)["mean"].get<double>(), 0.15, 1e-12);
+  const Json* off = Effect(s, "icp.enabled", false, "strands.f1.3mm_30deg");
+  ASSERT_NE(off, nullptr);
+  EXPECT_NEAR((*off)["mean"].get<double>(), 0.35, 1e-12);
+}
+
+TEST(SweepSummary, WritesMarkdownAndCsvFromRowsJsonl) {
+  testing::ScratchDir dir;
+  for (const auto& r : HandRows()) AppendRow(dir / "rows.jsonl", r);
+  SweepSummaryOptions options;
+  options.plots = false;
+  const fs::path out = WriteSweepSummary(dir.path(), options);
+  const std::string effects = ReadFileBytes(out / "effects.csv");
+  EXPECT_EQ(effects.substr(0, effects.find('\n')),
+            "factor,value,metric,mean,sd_over_seeds,seeds,rows,min,max,per_seed");
+  EXPECT_NE(effects.find("connect3d.a,1,strands.f1.3mm_30deg,0.25,"), std::string::npos) << effects;
+  const std::string best = ReadFileBytes(out / "best.csv");
+  EXPECT_NE(best.find("strands.f1.3mm_30deg,higher,1,\"connect3d.a=2, icp.enabled=false\",0.85"),
+            std::string::npos)
+      << best;
+  const std::string md = ReadFileBytes(out / "summary.md");
+  EXPECT_NE(md.find("| 1 | 0.25 ± 0.07071 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("### icp.enabled"), std::string::npos) << md;
+  EXPECT_NE(md.find("1 failed"), std::string::npos) << md;
+  testing::ScratchDir empty;
+  EXPECT_THROW(WriteSweepSummary(empty.path(), options), Error);
+}
+
+TEST(Sweep, ReusesAMatchingCaptureOnly) {
+  testing::ScratchDir dir;
+  AtomicWriteFile(dir / "scenes" / "tiny.json",
+                  R"({"name": "tiny", "seed": 9, "wig": {"count": 10}})");
+  AtomicWriteFile(dir / "study.json", R"({"scenes": ["scenes/tiny.json"], "seeds": [1, 2],
+                                          "axes": {"scene.wig.count": [10], "connect3d.a": [1]}})");
+  AtomicWriteFile(dir / "plain.json", R"({"scenes": ["scenes/tiny.json"], "seeds": [1, 2]})");
+  AtomicWriteFile(dir / "captures" / "tiny" / "capture.json",
+                  R"({"source": {"seed": 1, "scene_options": {"name": "tiny", "seed": 1,
+                      "wig": {"count": 10, "length_m": 0.3}}}})");
+  fs::create_directories(dir / "captures" / "tiny" / "truth");
+  const auto plain = ExpandStudy(ReadStudy(dir / "plain.json"));
+  EXPECT_EQ(FindReusableCapture(plain[0], dir / "captures"),
+            fs::absolute(dir / "captures" / "tiny"));
+  EXPECT_TRUE(FindReusableCapture(plain[1], dir / "captures").empty());  // seed 2
+  const auto with_scene_axis = ExpandStudy(ReadStudy(dir / "study.json"));
+  EXPECT_TRUE(FindReusableCapture(with_scene_axis[0], dir / "captures").empty());  // scene options
+  AtomicWriteFile(dir / "scenes" / "tiny.json", R"({"name": "tiny", "wig": {"count": 11}})");
+  EXPECT_TRUE(
+      FindReusableCapture(ExpandStudy(ReadStudy(dir / "plain.json"))[0], dir / "captures").empty());
+}
+
 TEST(Sweep, EmitSlurmWritesAnArrayJob) {
   testing::ScratchDir dir;
   SweepOptions o = Options(dir / "out");
@@ -237,6 +429,11 @@ TEST(Sweep, EmitSlurmWritesAnArrayJob) {
   EXPECT_NE(text.find("#SBATCH --array=0-3"), std::string::npos);
   EXPECT_NE(text.find("--shard \"${SLURM_ARRAY_TASK_ID}/4\""), std::string::npos);
   EXPECT_NE(text.find("#SBATCH --time=01:00:00"), std::string::npos);
+  o.capture_cache = "/cache";
+  const std::string with_args =
+      ReadFileBytes(EmitSlurm(dir / "study.json", o, 2, "", {"--seeds", "1,2"}));
+  EXPECT_NE(with_args.find("'--seeds' '1,2' '--capture-cache' '/cache'"), std::string::npos)
+      << with_args;
 }
 
 }  // namespace

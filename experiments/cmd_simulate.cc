@@ -68,6 +68,10 @@ void RunSimulate(const SimulateArgs& args) {
               summary.seconds, summary.seconds_scene, summary.seconds_bvh, summary.seconds_depth,
               summary.seconds_color, summary.seconds_visibility, summary.seconds_write);
   std::printf("rays/s: %.2f M (while rendering)\n", summary.RaysPerSecond() / 1e6);
+  std::printf(
+      "cpu: %.2f s (scene %.2f, bvh %.2f, depth %.2f, color %.2f, visibility %.2f, write %.2f)\n",
+              summary.cpu_seconds, summary.cpu_scene, summary.cpu_bvh, summary.cpu_depth,
+              summary.cpu_color, summary.cpu_visibility, summary.cpu_write);
   SetLogFile({});
 }
 

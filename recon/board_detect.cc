@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -27,8 +26,8 @@ std::string BoardSpec::Name() const { return StrCat(cols, "x", rows, "x", square
 void BoardSpec::Check() const {
   HAIRLAB_CHECK(cols >= 2 && rows >= 2, "board: at least 2x2 inner corners expected, got ", cols,
                 "x", rows);
-  HAIRLAB_CHECK(cols <= 100 && rows <= 100, "board: at most 100x100 inner corners, got ", cols,
-                "x", rows);
+  HAIRLAB_CHECK(cols <= 100 && rows <= 100, "board: at most 100x100 inner corners, got ", cols, "x",
+                rows);
   HAIRLAB_CHECK(std::isfinite(square_m) && square_m > 1e-4 && square_m < 1.0,
                 "board: square size must be in (0.0001, 1) metres, got ", square_m);
 }
@@ -75,8 +74,8 @@ void IrToneMapOptions::Check() const {
   CheckRange("low_percentile", low_percentile, 0.0, 50.0);
   CheckRange("high_percentile", high_percentile, 50.0, 100.0);
   HAIRLAB_CHECK(low_percentile < high_percentile,
-                "low_percentile must be below high_percentile, got ", low_percentile, " >= ",
-                high_percentile);
+                "low_percentile must be below high_percentile, got ", low_percentile,
+                " >= ", high_percentile);
   CheckRange("clahe_clip_limit", clahe_clip_limit, 0.1, 100.0);
   CheckRange("clahe_tiles", clahe_tiles, 1, 64);
 }
@@ -84,14 +83,24 @@ void IrToneMapOptions::Check() const {
 void BoardDetectOptions::Check() const {
   CheckRange("max_grid_rms_px", max_grid_rms_px, 0.01, 100.0);
   CheckRange("ir_upscale", ir_upscale, 1, 4);
-  HAIRLAB_CHECK(color_search_width == 0 || (color_search_width >= 320 && color_search_width <= 8192),
-                "color_search_width must be 0 or in [320, 8192], got ", color_search_width);
+  HAIRLAB_CHECK(
+      color_search_width == 0 || (color_search_width >= 320 && color_search_width <= 8192),
+      "color_search_width must be 0 or in [320, 8192], got ", color_search_width);
   CheckRange("subpix_half_window", subpix_half_window, 1, 30);
+  HAIRLAB_CHECK(ir_retry_mapping.empty() || ir_retry_mapping == "log" ||
+                    ir_retry_mapping == "gamma" || ir_retry_mapping == "linear",
+                "ir_retry_mapping must be empty, log, gamma or linear, got '", ir_retry_mapping,
+                "'");
+  HAIRLAB_CHECK(ir_refine == "subpix" || ir_refine == "sb", "ir_refine must be subpix or sb, got '",
+                ir_refine, "'");
+  HAIRLAB_CHECK(color_refine == "subpix" || color_refine == "sb",
+                "color_refine must be subpix or sb, got '", color_refine, "'");
   CheckOptions(ir);
 }
 
 cv::Mat ToneMapIr(const cv::Mat& ir, const IrToneMapOptions& options) {
-  HAIRLAB_CHECK(!ir.empty() && ir.type() == CV_16UC1, "ToneMapIr: expected a CV_16UC1 IR image, got ",
+  HAIRLAB_CHECK(!ir.empty() && ir.type() == CV_16UC1,
+                "ToneMapIr: expected a CV_16UC1 IR image, got ",
                 ir.empty() ? std::string("an empty image") : StrCat("type ", ir.type()));
   // Histogram of the valid pixels (0 = no return / invalid).
   std::vector<int64_t> hist(65536, 0);
@@ -136,8 +145,8 @@ cv::Mat ToneMapIr(const cv::Mat& ir, const IrToneMapOptions& options) {
     for (int x = 0; x < ir.cols; ++x) o[x] = lut[in[x]];
   }
   if (options.clahe) {
-    cv::Ptr<cv::CLAHE> clahe =
-        cv::createCLAHE(options.clahe_clip_limit, cv::Size(options.clahe_tiles, options.clahe_tiles));
+    cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE(options.clahe_clip_limit,
+                                               cv::Size(options.clahe_tiles, options.clahe_tiles));
     cv::Mat equalised;
     clahe->apply(out, equalised);
     out = equalised;
@@ -164,7 +173,8 @@ void RefineCorners(const cv::Mat& gray, const BoardSpec& board, int max_half_win
                    std::vector<cv::Point2f>* pts) {
   // The window must stay inside the corner's own four squares.
   const double spacing = MinCornerSpacing(*pts, board.cols, board.rows);
-  const int half = std::max(2, std::min(max_half_window, static_cast<int>(std::floor(0.4 * spacing))));
+  const int half =
+      std::max(2, std::min(max_half_window, static_cast<int>(std::floor(0.4 * spacing))));
   cv::cornerSubPix(gray, *pts, cv::Size(half, half), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
 }
@@ -198,13 +208,58 @@ Found FindSectorBased(const cv::Mat& gray, const BoardSpec& board) {
   return {};
 }
 
+// Mean distance between neighbouring corners (rows of `cols`).
+double MeanCornerSpacing(const std::vector<cv::Point2f>& pts, int cols, int rows) {
+  double sum = 0;
+  int n = 0;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const cv::Point2f p = pts[r * cols + c];
+      if (c + 1 < cols) sum += cv::norm(pts[r * cols + c + 1] - p), ++n;
+      if (r + 1 < rows) sum += cv::norm(pts[(r + 1) * cols + c] - p), ++n;
+    }
+  }
+  return n > 0 ? sum / n : 0.0;
+}
+
+// The sector-based detector in a crop of `gray` around corners found
+// elsewhere (in `gray`'s pixels): its accuracy at a fraction of the cost of a
+// whole-image search. The crop holds the outer squares and the white border
+// (two corner spacings beyond the outer corners). Not found when it fails.
+Found FindSectorBasedAround(const cv::Mat& gray, const BoardSpec& board,
+                            const std::vector<cv::Point2f>& around) {
+  cv::Rect box = cv::boundingRect(around);
+  const int pad = static_cast<int>(2.0 * MeanCornerSpacing(around, board.cols, board.rows)) + 8;
+  box = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) &
+        cv::Rect(0, 0, gray.cols, gray.rows);
+  if (box.width < 16 || box.height < 16) return {};
+  Found f = FindSectorBased(gray(box), board);
+  for (auto& p : f.pts) p += cv::Point2f(static_cast<float>(box.x), static_cast<float>(box.y));
+  return f;
+}
+
+// Refinement of corners found by the classic detector (`refine`: "subpix" or
+// "sb", BoardDetectOptions); "sb" falls back to cornerSubPix when the
+// sector-based detector does not find the board in the crop.
+void RefineClassic(const cv::Mat& gray, const BoardSpec& board, const std::string& refine,
+                   int max_half_window, Found* f) {
+  if (refine == "sb") {
+    Found sb = FindSectorBasedAround(gray, board, f->pts);
+    if (sb.found) {
+      f->pts = std::move(sb.pts);
+      f->detector = "classic+sb";
+      return;
+    }
+  }
+  RefineCorners(gray, board, max_half_window, &f->pts);
+}
+
 cv::Mat ToGray8(const cv::Mat& image) {
-  HAIRLAB_CHECK(!image.empty() && image.depth() == CV_8U &&
-                    (image.channels() == 1 || image.channels() == 3),
-                "DetectBoard: expected an 8-bit grey or BGR image, got ",
-                image.empty() ? std::string("an empty image")
-                              : StrCat("depth ", image.depth(), " with ", image.channels(),
-                                       " channels"));
+  HAIRLAB_CHECK(
+      !image.empty() && image.depth() == CV_8U && (image.channels() == 1 || image.channels() == 3),
+      "DetectBoard: expected an 8-bit grey or BGR image, got ",
+      image.empty() ? std::string("an empty image")
+                    : StrCat("depth ", image.depth(), " with ", image.channels(), " channels"));
   if (image.channels() == 1) return image;
   cv::Mat gray;
   cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
@@ -249,7 +304,9 @@ BoardDetection RunDetectors(const BoardDetectOptions& options, Classic classic,
   best.grid_rms_px = std::numeric_limits<double>::infinity();
   for (int k = 0; k < (options.fallback ? 2 : 1); ++k) {
     const bool sb = (k == 0) == options.sector_based_first;
-    BoardDetection d = sb ? sector_based() : classic();
+    // A board the classic detector found but that failed the grid check (a
+    // blurred one) needs no quick check.
+    BoardDetection d = sb ? sector_based(!std::isfinite(best.grid_rms_px)) : classic();
     if (!d.found) continue;
     if (d.grid_rms_px <= options.max_grid_rms_px) return d;
     if (d.grid_rms_px < best.grid_rms_px) best = std::move(d);
@@ -259,6 +316,11 @@ BoardDetection RunDetectors(const BoardDetectOptions& options, Classic classic,
   none.grid_rms_px = std::isfinite(rms) ? rms : 0.0;
   none.detector = best.detector;
   return none;
+}
+
+// False when the options ask for the quick check and it sees no board.
+bool QuickCheck(const cv::Mat& gray, const BoardSpec& board, const BoardDetectOptions& options) {
+  return !options.sb_quick_check || cv::checkChessboard(gray, cv::Size(board.cols, board.rows));
 }
 
 double SecondsSince(std::chrono::steady_clock::time_point t0) {
@@ -281,23 +343,26 @@ BoardDetection DetectBoard(const cv::Mat& image, const BoardSpec& board,
       Found f = FindClassic(small, board);
       if (f.found) {
         for (auto& p : f.pts) p = Rescale(p, static_cast<double>(gray.cols) / small.cols);
-        RefineCorners(gray, board, options.subpix_half_window, &f.pts);
+        RefineClassic(gray, board, options.color_refine, options.subpix_half_window, &f);
         return Finish(f, board, options, gray.size(), 1.0);
       }
       // A board that is small in the image may vanish at reduced size.
     }
     Found f = FindClassic(gray, board);
-    if (f.found) RefineCorners(gray, board, options.subpix_half_window, &f.pts);
+    if (f.found) RefineClassic(gray, board, options.color_refine, options.subpix_half_window, &f);
     return Finish(f, board, options, gray.size(), 1.0);
   };
-  auto sector_based = [&]() {
-    if (options.color_search_width <= 0 || gray.cols <= options.color_search_width)
+  auto sector_based = [&](bool check) {
+    if (options.color_search_width <= 0 || gray.cols <= options.color_search_width) {
+      if (check && !QuickCheck(gray, board, options)) return BoardDetection();
       return Finish(FindSectorBased(gray, board), board, options, gray.size(), 1.0);
+    }
     // Find at reduced size, then again at full size in a crop around the board
     // (full-size accuracy at a fraction of the full-size search).
     const double s = static_cast<double>(options.color_search_width) / gray.cols;
     cv::Mat small;
     cv::resize(gray, small, cv::Size(), s, s, cv::INTER_AREA);
+    if (check && !QuickCheck(small, board, options)) return BoardDetection();
     Found f = FindSectorBased(small, board);
     if (!f.found) return BoardDetection();
     for (auto& p : f.pts) p = Rescale(p, static_cast<double>(gray.cols) / small.cols);
@@ -307,7 +372,8 @@ BoardDetection DetectBoard(const cv::Mat& image, const BoardSpec& board,
           cv::Rect(0, 0, gray.cols, gray.rows);
     Found fine = FindSectorBased(gray(box), board);
     if (fine.found) {
-      for (auto& p : fine.pts) p += cv::Point2f(static_cast<float>(box.x), static_cast<float>(box.y));
+      for (auto& p : fine.pts)
+        p += cv::Point2f(static_cast<float>(box.x), static_cast<float>(box.y));
       f = fine;
     }
     return Finish(f, board, options, gray.size(), 1.0);
@@ -321,19 +387,33 @@ BoardDetection DetectBoardIr(const cv::Mat& ir, const BoardSpec& board,
                              const BoardDetectOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   board.Check();
-  const cv::Mat mapped = ToneMapIr(ir, options.ir);
-  cv::Mat search = mapped;
-  if (options.ir_upscale > 1) {
+  auto upscaled = [&](const IrToneMapOptions& tone) {
+    const cv::Mat mapped = ToneMapIr(ir, tone);
+    if (options.ir_upscale <= 1) return mapped;
+    cv::Mat search;
     cv::resize(mapped, search, cv::Size(), options.ir_upscale, options.ir_upscale, cv::INTER_CUBIC);
-  }
+    return search;
+  };
+  const cv::Mat search = upscaled(options.ir);
+  const cv::Size size = ir.size();
   const double back = 1.0 / options.ir_upscale;
   auto classic = [&]() {
     Found f = FindClassic(search, board);
-    if (f.found) RefineCorners(search, board, options.subpix_half_window, &f.pts);
-    return Finish(f, board, options, mapped.size(), back);
+    if (f.found) {
+      RefineClassic(search, board, options.ir_refine, options.subpix_half_window, &f);
+    } else if (!options.ir_retry_mapping.empty() &&
+               options.ir_retry_mapping != options.ir.mapping) {
+      IrToneMapOptions retry = options.ir;
+      retry.mapping = options.ir_retry_mapping;
+      const cv::Mat other = upscaled(retry);
+      f = FindClassic(other, board);
+      if (f.found) RefineClassic(other, board, options.ir_refine, options.subpix_half_window, &f);
+    }
+    return Finish(f, board, options, size, back);
   };
-  auto sector_based = [&]() {
-    return Finish(FindSectorBased(search, board), board, options, mapped.size(), back);
+  auto sector_based = [&](bool check) {
+    if (check && !QuickCheck(search, board, options)) return BoardDetection();
+    return Finish(FindSectorBased(search, board), board, options, size, back);
   };
   BoardDetection d = RunDetectors(options, classic, sector_based);
   d.seconds = SecondsSince(t0);
@@ -369,8 +449,7 @@ Axes BoardAxes(const BoardSpec& board, const std::vector<Eigen::Vector2d>& c) {
   Axes a{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   for (int r = 0; r < board.rows; ++r)
     a.row_dir += c[r * board.cols + board.cols - 1] - c[r * board.cols];
-  for (int k = 0; k < board.cols; ++k)
-    a.col_dir += c[(board.rows - 1) * board.cols + k] - c[k];
+  for (int k = 0; k < board.cols; ++k) a.col_dir += c[(board.rows - 1) * board.cols + k] - c[k];
   return a;
 }
 
@@ -393,9 +472,8 @@ void CanonicalizeCornerOrder(const BoardSpec& board, bool mirrored,
   }
   if (rows != cols) {
     const Axes a = BoardAxes(board, c);
-    const bool col_more_vertical =
-        std::abs(a.col_dir.y()) / std::max(a.col_dir.norm(), 1e-12) >=
-        std::abs(a.row_dir.y()) / std::max(a.row_dir.norm(), 1e-12);
+    const bool col_more_vertical = std::abs(a.col_dir.y()) / std::max(a.col_dir.norm(), 1e-12) >=
+                                   std::abs(a.row_dir.y()) / std::max(a.row_dir.norm(), 1e-12);
     const double down = col_more_vertical ? a.col_dir.y() : a.row_dir.y();
     if (down < 0) std::reverse(c.begin(), c.end());
     return;
@@ -458,8 +536,9 @@ BoardPose EstimateBoardPose(const CameraModel& camera, const BoardSpec& board,
                              cv::SOLVEPNP_IPPE),
                 "EstimateBoardPose: planar PnP failed");
   const std::vector<double> dist = camera.DistCoeffs();
-  cv::solvePnPRefineLM(object, pixels, camera.K(), dist, rvec, tvec,
-                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-12));
+  cv::solvePnPRefineLM(
+      object, pixels, camera.K(), dist, rvec, tvec,
+      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-12));
   BoardPose pose;
   const Eigen::Vector3d aa(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
   const Eigen::Vector3d t(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));

@@ -26,14 +26,15 @@
 //    image points down (for square boards: board +y points most downward).
 // For upright sensors around a subject this gives every camera the same
 // labels; the rig calibration re-checks each view's labels against the joint
-// solution and flips those that fit better turned (a board held near 45°).
+// solution and relabels those that fit better turned (a board held near 45°)
+// or mirrored (a board seen from behind: a two-sided or translucent board
+// shows its pattern mirrored, which the handedness rule reverses).
 #pragma once
-
-#include <string>
-#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
+#include <vector>
 
 #include "core/camera.h"
 #include "core/transform.h"
@@ -41,9 +42,9 @@
 namespace hairlab {
 
 struct BoardSpec {
-  int cols = 5;           // inner corners along a row (the "5" of "5x7x0.030")
-  int rows = 7;           // inner corners down a column
-  double square_m = 0.03; // side of one square, metres
+  int cols = 5;            // inner corners along a row (the "5" of "5x7x0.030")
+  int rows = 7;            // inner corners down a column
+  double square_m = 0.03;  // side of one square, metres
 
   int NumCorners() const { return cols * rows; }
   // Board-frame corners (z = 0), index r * cols + c -> (c, r, 0) * square_m.
@@ -59,9 +60,13 @@ BoardSpec ParseBoardSpec(const std::string& text);
 
 // Tone mapping of 16-bit IR amplitude to 8 bits for detection.
 struct IrToneMapOptions {
-  // "log": log(1 + a) (the amplitude's dynamic range is decades; default),
-  // "gamma": a^gamma, "linear": a.
-  std::string mapping = "log";
+  // "gamma": a^gamma (default), "log": log(1 + a) (the amplitude's dynamic
+  // range is decades), "linear": a. The board's black squares reflect ~1/10
+  // of its white ones at 850 nm; log compresses that to a mid grey between a
+  // dim room and the bright board, and the classic detector missed 12 of 18
+  // IR views of the simulator's calibration_board scene with it, none with
+  // gamma. BoardDetectOptions::ir_retry_mapping tries the other.
+  std::string mapping = "gamma";
   double gamma = 0.5;  // for "gamma"; 0.5 ~ the square root of the 1/z^2 falloff
   // Percentiles of the valid (non-zero) pixels mapped to 0 and 255, so a few
   // saturated or dead pixels do not set the scale.
@@ -75,7 +80,7 @@ struct IrToneMapOptions {
 
   template <class V>
   void Fields(V& v) {
-    v("mapping", mapping, "log | gamma | linear");
+    v("mapping", mapping, "gamma | log | linear");
     v("gamma", gamma, "exponent of the gamma mapping");
     v("low_percentile", low_percentile, "percentile of valid pixels mapped to 0");
     v("high_percentile", high_percentile, "percentile of valid pixels mapped to 255");
@@ -96,6 +101,11 @@ struct BoardDetectOptions {
   // 0001 color image has 6 px RMS with it, 0.18 px with the sector-based one).
   bool sector_based_first = false;
   bool fallback = true;
+  // The whole-image sector-based search (~1 s of CPU per image) runs only
+  // where cv::checkChessboard (the classic detector's quick check, ~ms) sees a
+  // board-like pattern: a rig calibration has many images without a board (a
+  // sensor behind it), and every one would pay that second.
+  bool sb_quick_check = true;
   // Grid check: RMS (pixels of the image) of the corners about the best
   // homography of the board plane. Lens distortion over a board adds well
   // under 0.5 px for Kinect v2 cameras; a wrong or smeared detection adds more.
@@ -104,6 +114,18 @@ struct BoardDetectOptions {
   // 30 mm squares are only 5-11 IR pixels wide, below what the detectors find
   // reliably. 1 = off.
   int ir_upscale = 2;
+  // IR tone mapping the classic detector tries when it finds nothing with
+  // ir.mapping (before the slow sector-based search); "" = none.
+  std::string ir_retry_mapping = "log";
+  // How corners found by the classic detector are refined: "subpix"
+  // (cv::cornerSubPix) or "sb" (the sector-based detector run again in a crop
+  // around the board: its corners fit the board's squares as a whole instead
+  // of one window each). Measured on the calibration_board scene against the
+  // true corners: IR 0.3-0.6 px RMS with cornerSubPix (the IR pixel noise and
+  // jitter on 8-12 px squares), 0.10-0.16 px with "sb", at ~0.1 s per view;
+  // color 0.08-0.20 px with cornerSubPix, 0.05-0.23 px with "sb" (~0.3 s).
+  std::string ir_refine = "sb";
+  std::string color_refine = "subpix";
   // Color images wider than this are searched at reduced size by the classic
   // detector, and the corners refined at full resolution with cornerSubPix
   // (the search is ~4x faster, the accuracy that of full size). 0 = full size.
@@ -119,10 +141,16 @@ struct BoardDetectOptions {
 
   template <class V>
   void Fields(V& v) {
-    v("sector_based_first", sector_based_first, "try findChessboardCornersSB before the classic detector");
+    v("sector_based_first", sector_based_first,
+      "try findChessboardCornersSB before the classic detector");
     v("fallback", fallback, "try the other detector when the first fails");
+    v("sb_quick_check", sb_quick_check,
+      "run the whole-image sector-based search only where cv::checkChessboard passes");
     v("max_grid_rms_px", max_grid_rms_px, "corner RMS about the board homography, pixels");
     v("ir_upscale", ir_upscale, "IR upscale factor before detection (1 = off)");
+    v("ir_retry_mapping", ir_retry_mapping, "IR tone mapping tried when ir.mapping finds nothing");
+    v("ir_refine", ir_refine, "refinement of classic IR corners: subpix | sb");
+    v("color_refine", color_refine, "refinement of classic color corners: subpix | sb");
     v("color_search_width", color_search_width,
       "search color images at this width, refine at full size (0 = full size)");
     v("subpix_half_window", subpix_half_window, "cornerSubPix half window, pixels");
@@ -135,8 +163,10 @@ struct BoardDetectOptions {
 struct BoardDetection {
   bool found = false;
   std::vector<Eigen::Vector2d> corners;  // pixels, BoardSpec::ObjectPoints order
-  std::string detector;                  // "sb", "classic" or "" when not found
-  double grid_rms_px = 0.0;              // the grid check's RMS (see BoardDetectOptions)
+  // "classic" (cornerSubPix corners), "classic+sb" (found by the classic
+  // detector, corners by the sector-based one in a crop), "sb", or "".
+  std::string detector;
+  double grid_rms_px = 0.0;  // the grid check's RMS (see BoardDetectOptions)
   double seconds = 0.0;
 };
 

@@ -1,13 +1,13 @@
 #include "recon/board_detect.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "core/iai_import.h"
 #include "core/error.h"
+#include "core/iai_import.h"
 #include "recon/calibration_synth_testing.h"
 #include "tests/testing.h"
 
@@ -25,10 +25,12 @@ const calib_testing::RayGrid& ColorGrid(const CameraModel& cam) {
   return grid;
 }
 
-double MaxCornerError(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+double MaxCornerError(const std::vector<Eigen::Vector2d>& a,
+                      const std::vector<Eigen::Vector2d>& b) {
   EXPECT_EQ(a.size(), b.size());
   double worst = 0;
-  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
+  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    worst = std::max(worst, (a[i] - b[i]).norm());
   return worst;
 }
 
@@ -42,8 +44,8 @@ TEST(BoardSpec, ParsesIaiNames) {
   EXPECT_EQ(c.rows, 6);
   EXPECT_DOUBLE_EQ(c.square_m, 0.108);
   EXPECT_EQ(ParseBoardSpec(b.Name()).cols, 5);
-  for (const char* bad : {"5x7", "5x7x", "ax7x0.03", "5x7x0.03m", "1x7x0.03", "5x7x-0.03",
-                          "5x7x2", "circle5x7x0.03", ""}) {
+  for (const char* bad : {"5x7", "5x7x", "ax7x0.03", "5x7x0.03m", "1x7x0.03", "5x7x-0.03", "5x7x2",
+                          "circle5x7x0.03", ""}) {
     EXPECT_THROW(ParseBoardSpec(bad), Error) << bad;
   }
 }
@@ -124,7 +126,8 @@ TEST(DetectBoard, CanonicalOrderUndoesA180Turn) {
   const CameraModel cam = CameraModel::KinectV2Color();
   for (double roll_deg : {10.0, 170.0, -100.0, 80.0}) {
     const Rigid3 pose = BoardFacing(board, {0, 0, 1.0}, roll_deg * kDeg, {0.2, 0.1, 0});
-    const BoardDetection d = DetectBoard(calib_testing::RenderColor(ColorGrid(cam), pose, board), board, {});
+    const BoardDetection d =
+        DetectBoard(calib_testing::RenderColor(ColorGrid(cam), pose, board), board, {});
     ASSERT_TRUE(d.found) << roll_deg;
     const auto truth = ProjectBoard(cam, board, pose);
     // The labels of the physical board turned upside down when it is.
@@ -138,7 +141,8 @@ TEST(DetectBoard, SquareBoardTurnsToYDown) {
   const BoardSpec board = ParseBoardSpec("6x6x0.030");
   const CameraModel cam = CameraModel::KinectV2Color();
   const Rigid3 pose = BoardFacing(board, {0, 0, 1.0}, 100 * kDeg);
-  const BoardDetection d = DetectBoard(calib_testing::RenderColor(ColorGrid(cam), pose, board), board, {});
+  const BoardDetection d =
+      DetectBoard(calib_testing::RenderColor(ColorGrid(cam), pose, board), board, {});
   ASSERT_TRUE(d.found);
   // Board +y (corner 0 -> corner 30) points down the image.
   const Eigen::Vector2d y = d.corners[30] - d.corners[0];
@@ -184,14 +188,13 @@ TEST(DetectBoardReal, IaiColorAndIrPosesAgreeWithCalibPose) {
   const CameraModel& color_cam = iai.color_camera;
   const CameraModel& ir_cam = iai.depth_camera;
   for (const char* frame : {"0000", "0001"}) {
-    const cv::Mat color = cv::imread((dir / (std::string(frame) + "_sync_color.png")).string(),
-                                     cv::IMREAD_GRAYSCALE);
+    const cv::Mat color =
+        cv::imread((dir / (std::string(frame) + "_sync_color.png")).string(), cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(color.empty());
     const BoardDetection d = DetectBoard(color, board, options);
     EXPECT_TRUE(d.found) << "color " << frame;
   }
-  const cv::Mat color =
-      cv::imread((dir / "0001_sync_color.png").string(), cv::IMREAD_GRAYSCALE);
+  const cv::Mat color = cv::imread((dir / "0001_sync_color.png").string(), cv::IMREAD_GRAYSCALE);
   const cv::Mat ir = cv::imread((dir / "0001_sync_ir.png").string(), cv::IMREAD_UNCHANGED);
   ASSERT_EQ(ir.type(), CV_16UC1);
   const BoardDetection dc = DetectBoard(color, board, options);
@@ -216,10 +219,11 @@ TEST(DetectBoardReal, IaiColorAndIrPosesAgreeWithCalibPose) {
   const Rigid3 measured = pc.camera_from_board * pi.camera_from_board.Inverse();
   const double rot_deg = RotationDistance(measured, color_from_ir) / kDeg;
   const double trans_mm = TranslationDistance(measured, color_from_ir) * 1e3;
-  std::printf("iai frame 0001: color rms %.3f px, IR rms %.3f px; color_from_ir vs "
-              "calib_pose.yaml: %.3f deg, %.2f mm (measured t = %.1f %.1f %.1f mm)\n",
-              pc.rms_px, pi.rms_px, rot_deg, trans_mm, measured.translation.x() * 1e3,
-              measured.translation.y() * 1e3, measured.translation.z() * 1e3);
+  std::printf(
+      "iai frame 0001: color rms %.3f px, IR rms %.3f px; color_from_ir vs "
+      "calib_pose.yaml: %.3f deg, %.2f mm (measured t = %.1f %.1f %.1f mm)\n",
+      pc.rms_px, pi.rms_px, rot_deg, trans_mm, measured.translation.x() * 1e3,
+      measured.translation.y() * 1e3, measured.translation.z() * 1e3);
   // Found: ~2.6° and ~76 mm in frame 0000, ~4.4° and ~126 mm in frame 0001
   // (mostly along y). The frames come from a hand-held, moving sensor (the
   // color image of 0001 is motion-blurred) and Kinect v2 color and IR are not

@@ -10,34 +10,37 @@
 // so images are identical on every run and thread count.
 #pragma once
 
+#include <Eigen/Core>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
-#include <vector>
-
-#include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "core/camera.h"
-#include "core/transform.h"
 #include "core/capture.h"
 #include "core/error.h"
+#include "core/transform.h"
 #include "recon/board_detect.h"
 #include "recon/rig_calibration.h"
 
 namespace hairlab::calib_testing {
 
 struct SynthBoardLook {
-  double margin_squares = 1.5;  // white border beyond the outer squares
+  double margin_squares = 1.5;                     // white border beyond the outer squares
   double black = 0.08, white = 0.85, wall = 0.45;  // albedo (color: x 255)
-  double wall_z_m = 3.0;        // planar depth of the wall behind the board
-  double color_noise = 2.0;     // uniform noise amplitude, 8-bit levels
-  double ir_noise = 0.02;       // relative IR amplitude noise
-  double ir_white_at_1m = 3000; // IR amplitude of the white squares at 1 m
+  double wall_z_m = 3.0;                           // planar depth of the wall behind the board
+  double color_noise = 2.0;                        // uniform noise amplitude, 8-bit levels
+  double ir_noise = 0.02;                          // relative IR amplitude noise
+  double ir_white_at_1m = 3000;                    // IR amplitude of the white squares at 1 m
   bool ir_hot_spot = true;      // a saturated specular blob (breaks linear scaling)
   double depth_noise_mm = 1.0;  // uniform noise amplitude, mm
   double blur_px = 0.6;         // Gaussian optics blur (sigma, pixels) of color and IR; 0 = off
+  // The pattern shows from behind too (mirrored, as through a translucent
+  // print; the simulator's calibration_board renders its board so).
+  bool two_sided = false;
 };
 
 inline double HashNoise(uint64_t a, uint64_t b, uint64_t c) {
@@ -72,7 +75,7 @@ inline double ShadeRay(const Eigen::Vector3d& ray, const Rigid3& camera_from_boa
       if (b.x() >= -s - m && b.x() <= board.cols * s + m && b.y() >= -s - m &&
           b.y() <= board.rows * s + m) {
         *z_out = z;
-        if (back) return look.wall;
+        if (back && !look.two_sided) return look.wall;
         const int i = static_cast<int>(std::floor(b.x() / s)) + 1;
         const int j = static_cast<int>(std::floor(b.y() / s)) + 1;
         if (i >= 0 && i <= board.cols && j >= 0 && j <= board.rows && (i + j) % 2 == 0)
@@ -101,8 +104,8 @@ inline cv::Rect BoardBox(const CameraModel& camera, const Rigid3& camera_from_bo
   for (int i = 0; i <= 8; ++i) {
     for (int j = 0; j <= 8; ++j) {
       if (i != 0 && i != 8 && j != 0 && j != 8) continue;
-      const Eigen::Vector3d p = camera_from_board *
-                                Eigen::Vector3d(x0 + (x1 - x0) * i / 8, y0 + (y1 - y0) * j / 8, 0);
+      const Eigen::Vector3d p =
+          camera_from_board * Eigen::Vector3d(x0 + (x1 - x0) * i / 8, y0 + (y1 - y0) * j / 8, 0);
       if (p.z() < 0.05) return cv::Rect(0, 0, camera.width, camera.height);
       const Eigen::Vector2d q = camera.Project(p);
       minx = std::min(minx, q.x());
@@ -112,8 +115,9 @@ inline cv::Rect BoardBox(const CameraModel& camera, const Rigid3& camera_from_bo
     }
   }
   const int pad = 8;
-  const cv::Rect box(static_cast<int>(std::floor(minx)) - pad, static_cast<int>(std::floor(miny)) - pad,
-                     static_cast<int>(maxx - minx) + 2 * pad + 2, static_cast<int>(maxy - miny) + 2 * pad + 2);
+  const cv::Rect box(
+      static_cast<int>(std::floor(minx)) - pad, static_cast<int>(std::floor(miny)) - pad,
+      static_cast<int>(maxx - minx) + 2 * pad + 2, static_cast<int>(maxy - miny) + 2 * pad + 2);
   return box & cv::Rect(0, 0, camera.width, camera.height);
 }
 
@@ -150,7 +154,8 @@ inline void RenderAlbedo(const RayGrid& grid, const Rigid3& camera_from_board,
           const Eigen::Vector3d r = (1 - ax) * (1 - ay) * r00 + ax * (1 - ay) * ray_at(nx, y) +
                                     (1 - ax) * ay * ray_at(x, ny) + ax * ay * ray_at(nx, ny);
           double z;
-          sum += supersample == 1 ? center : ShadeRay(r / r.z(), camera_from_board, board, look, &z);
+          sum +=
+              supersample == 1 ? center : ShadeRay(r / r.z(), camera_from_board, board, look, &z);
         }
       }
       albedo->at<double>(y, x) = sum / (supersample * supersample);
@@ -205,8 +210,8 @@ inline cv::Mat RenderDepth(const RayGrid& grid, const Rigid3& camera_from_board,
   for (int y = 0; y < out.rows; ++y)
     for (int x = 0; x < out.cols; ++x) {
       double z;
-      ShadeRay(rays[static_cast<size_t>(y) * out.cols + x].cast<double>(), camera_from_board,
-               board, look, &z);
+      ShadeRay(rays[static_cast<size_t>(y) * out.cols + x].cast<double>(), camera_from_board, board,
+               look, &z);
       const double raw = z * 1000.0 - depth_offset_mm + look.depth_noise_mm * HashNoise(seed, x, y);
       out.at<uint16_t>(y, x) = static_cast<uint16_t>(std::clamp(std::lround(raw), 0l, 65535l));
     }
@@ -220,8 +225,9 @@ inline Rigid3 BoardFacing(const BoardSpec& board, const Eigen::Vector3d& center,
                           const Eigen::Vector3d& tilt = Eigen::Vector3d::Zero()) {
   const Eigen::Vector3d half((board.cols - 1) * board.square_m / 2,
                              (board.rows - 1) * board.square_m / 2, 0);
-  const Rigid3 rot = Rigid3::FromAxisAngle(tilt, Eigen::Vector3d::Zero()) *
-                     Rigid3::FromAxisAngle(Eigen::Vector3d(0, 0, roll_rad), Eigen::Vector3d::Zero());
+  const Rigid3 rot =
+      Rigid3::FromAxisAngle(tilt, Eigen::Vector3d::Zero()) *
+      Rigid3::FromAxisAngle(Eigen::Vector3d(0, 0, roll_rad), Eigen::Vector3d::Zero());
   Rigid3 out;
   out.rotation = rot.rotation;
   out.translation = center - rot.rotation * half;
@@ -230,9 +236,12 @@ inline Rigid3 BoardFacing(const BoardSpec& board, const Eigen::Vector3d& center,
 
 // A synthetic rig seeing a board in `num_views` poses: the simulator's world
 // frame (+y up, head at the origin, reference "back" behind it at -z) with
-// "left" and "right" 70° to either side, 1.3 m out. `recorded` holds what a
-// capture would record: exact reference pose, the others' off by ~3° and
-// ~5 cm, color_from_depth off by ~0.3° and 2 mm, depth offsets 0.
+// "left" and "right" 70° to either side, `distance_m` out (0.8 m: the paper's
+// rig and the simulator's; `azimuth_deg`: the three sensors' azimuths, 0 =
+// behind the head, positive toward +x). The board faces
+// azimuths of 15 to 45° in even views, -45 to -15° in odd ones. `recorded` holds
+// what a capture would record: exact reference pose, the others' off by ~3°
+// and ~5 cm, color_from_depth off by ~0.3° and 2 mm, depth offsets 0.
 struct SynthRig {
   CaptureInfo recorded;
   std::vector<Sensor> truth;  // true poses, color_from_depth and depth offsets
@@ -241,34 +250,37 @@ struct SynthRig {
 };
 
 inline SynthRig MakeSynthRig(const BoardSpec& board, int num_views, uint64_t seed = 7,
-                             const SynthBoardLook& look = {}) {
+                             const SynthBoardLook& look = {},
+                             const std::array<double, 3>& azimuth_deg = {0.0, 70.0, -70.0},
+                             double distance_m = 0.8) {
   SynthRig rig;
   const CameraModel depth_cam = CameraModel::KinectV2Depth();
   const CameraModel color_cam = CameraModel::KinectV2Color();
   const double deg = M_PI / 180.0;
   const char* names[3] = {"back", "left", "right"};
-  const double azimuth[3] = {0.0, 70.0, -70.0};
   const double offsets[3] = {-20.0, 15.0, -8.0};
   for (int k = 0; k < 3; ++k) {
-    const double a = azimuth[k] * deg;
-    const Eigen::Vector3d eye(1.3 * std::sin(a), 0.05 + 0.03 * k, -1.3 * std::cos(a));
+    const double a = azimuth_deg[k] * deg;
+    const Eigen::Vector3d eye(distance_m * std::sin(a), 0.05 + 0.03 * k, -distance_m * std::cos(a));
     Sensor s;
     s.name = names[k];
     s.depth_camera = depth_cam;
     s.color_camera = color_cam;
     s.world_from_depth =
         Rigid3::CameraLookAt(eye, Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 1, 0)).Inverse();
-    s.color_from_depth = Rigid3::FromAxisAngle(Eigen::Vector3d(0.002, 0.007, -0.003) * (1 + 0.2 * k),
-                                               Eigen::Vector3d(-0.052, -0.0005, 0.0009));
+    s.color_from_depth =
+        Rigid3::FromAxisAngle(Eigen::Vector3d(0.002, 0.007, -0.003) * (1 + 0.2 * k),
+                              Eigen::Vector3d(-0.052, -0.0005, 0.0009));
     s.depth_offset_mm = offsets[k];
     rig.truth.push_back(s);
     Sensor r = s;
     if (k > 0) {
-      r.world_from_depth = r.world_from_depth *
-                           Rigid3::FromAxisAngle(Eigen::Vector3d(0.03, -0.04, 0.02),
-                                                 Eigen::Vector3d(0.03, -0.02, 0.04));
+      r.world_from_depth =
+          r.world_from_depth * Rigid3::FromAxisAngle(Eigen::Vector3d(0.03, -0.04, 0.02),
+                                                     Eigen::Vector3d(0.03, -0.02, 0.04));
     }
-    r.color_from_depth = Rigid3::FromAxisAngle(Eigen::Vector3d(0.004, -0.003, 0.002), Eigen::Vector3d(0.001, -0.0015, 0.001)) *
+    r.color_from_depth = Rigid3::FromAxisAngle(Eigen::Vector3d(0.004, -0.003, 0.002),
+                                               Eigen::Vector3d(0.001, -0.0015, 0.001)) *
                          s.color_from_depth;
     r.depth_offset_mm = 0.0;
     rig.recorded.sensors.push_back(r);
@@ -285,7 +297,8 @@ inline SynthRig MakeSynthRig(const BoardSpec& board, int num_views, uint64_t see
     // The board faces a direction between the back and a side sensor.
     const double az = (v % 2 == 0 ? 1 : -1) * (15 + 30 * (0.5 + 0.5 * HashNoise(seed, v, 1))) * deg;
     const double el = 12 * HashNoise(seed, v, 2) * deg;
-    const Eigen::Vector3d toward(std::sin(az) * std::cos(el), std::sin(el), -std::cos(az) * std::cos(el));
+    const Eigen::Vector3d toward(std::sin(az) * std::cos(el), std::sin(el),
+                                 -std::cos(az) * std::cos(el));
     const Eigen::Vector3d z = -toward;
     Eigen::Vector3d y = Eigen::Vector3d(0, -1, 0);
     y = (y - y.dot(z) * z).normalized();

@@ -54,7 +54,7 @@ struct Connect3DOptions {
   bool enabled = true;
   bool short_enabled = true;
   bool long_enabled = true;
-  double short_distance_m = 0.004;          // ~2 lifting samples
+  double short_distance_m = 0.006;          // ~4 lifting samples (the paper leaves d open)
   double short_max_tangent_angle_deg = 35;  // ends must run the same way
   double missed_angle_deg = 45;
   int delete_points = 3;                    // the paper's "delete three points"
@@ -64,7 +64,9 @@ struct Connect3DOptions {
   double g = 0.5;
   double cone_angle_deg = 30.0;  // the paper's cone (full apex angle)
   double angle_test_deg = 15.0;  // the paper's angle test
-  double long_max_distance_m = 0.03;
+  // The paper gives no limit; 8 cm bridges occlusions and on `default` gave
+  // longer guides (163 mm mean) at the same precision as 3 cm.
+  double long_max_distance_m = 0.08;
   int end_points = 4;            // points over which slope and curvature are measured
   double eps_slope = 0.01;       // radians
   double eps_distance = 0.1;     // millimetres

@@ -261,10 +261,20 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
     gc.setTo(cv::GC_PR_BGD, fg_box);
     gc.setTo(cv::GC_PR_FGD, textured);
     cv::Mat bgd, fgd;
+    // GrabCut seeds its colour models with cv::kmeans, which draws from the
+    // calling thread's cv::theRNG(): left alone, the mask of a view depends
+    // on which thread ran it and on what that thread drew before (the right
+    // sensor's mask changed by 112 pixels between 1 and 2 threads). A fixed
+    // state per call makes it a function of the image only; the thread's own
+    // state is put back afterwards.
+    const cv::RNG saved_rng = cv::theRNG();
+    cv::theRNG() = cv::RNG(0x6861697266u);
     try {
       cv::grabCut(small, gc, cv::Rect(), bgd, fgd, o.grabcut_iterations, cv::GC_INIT_WITH_MASK);
+      cv::theRNG() = saved_rng;
       result_s = ((gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD)) & fg_box;
     } catch (const cv::Exception& e) {
+      cv::theRNG() = saved_rng;
       LogWarning("mask: GrabCut failed on sensor '", sensor.name, "' (", e.what(), "); using texture");
       result_s = textured;
     }

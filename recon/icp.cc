@@ -4,14 +4,17 @@
 #include <cmath>
 #include <memory>
 
+#include <Eigen/Eigenvalues>
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 #include <nanoflann.hpp>
+#include <opencv2/core.hpp>
 
 #include "core/error.h"
 #include "core/log.h"
 #include "core/options.h"
 #include "core/parallel.h"
+#include "core/rng.h"
 
 namespace hairlab {
 
@@ -104,13 +107,25 @@ void IcpOptions::Check() const {
   CheckRange("min_rotation_update_deg", min_rotation_update_deg, 0.0, 10.0);
   CheckRange("min_translation_update_m", min_translation_update_m, 0.0, 1.0);
   CheckRange("min_correspondences", min_correspondences, 6, 100000000);
+  CheckRange("max_incidence_deg", max_incidence_deg, 1.0, 90.0);
+  CheckRange("edge_margin_px", edge_margin_px, 0, 32);
+  CheckPositive("edge_jump_m", edge_jump_m);
+  CheckRange("max_planes", max_planes, 0, 16);
+  CheckPositive("plane_inlier_m", plane_inlier_m);
+  CheckRange("min_plane_points", min_plane_points, 3, 100000000);
+  CheckRange("min_plane_extent_m", min_plane_extent_m, 0.0, 100.0);
+  CheckRange("plane_match_angle_deg", plane_match_angle_deg, 0.0, 90.0);
+  CheckPositive("plane_match_offset_m", plane_match_offset_m);
+  CheckRange("plane_points", plane_points, 1, 100000000);
+  CheckRange("plane_weight", plane_weight, 0.0, 1000.0);
 }
 
 IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,
                             const std::vector<Eigen::Vector3f>& target,
                             const std::vector<Eigen::Vector3f>& target_normals,
-                            const CloudKdTree& index, const IcpOptions& options) {
+                            const CloudKdTree& index, const IcpOptions& options,
+                            const std::vector<PlaneConstraint>& planes) {
   HAIRLAB_CHECK(source.size() == source_normals.size() && target.size() == target_normals.size(),
                 "ICP: points and normals must have equal sizes");
   IcpResult result;
@@ -180,6 +195,27 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
         sq += r * r;
         ++used;
       }
+      for (const PlaneConstraint& pc : planes) {
+        // A source plane moved by `total`: normal m, offset d + m . t.
+        const Eigen::Vector3d m = pc.on_source_plane ? Eigen::Vector3d(total.rotation * pc.normal)
+                                                     : pc.normal;
+        const double d = pc.on_source_plane ? pc.offset + m.dot(total.translation) : pc.offset;
+        for (const Eigen::Vector3f& q : pc.points) {
+          const Eigen::Vector3d p =
+              pc.on_source_plane ? Eigen::Vector3d(q.cast<double>()) : total * Eigen::Vector3d(q.cast<double>());
+          const double r = m.dot(p) - d;
+          if (std::abs(r) > gate) continue;
+          double w = options.plane_weight;
+          if (options.loss == "huber") w *= std::abs(r) <= k_loss ? 1.0 : k_loss / std::abs(r);
+          else if (options.loss == "cauchy") w /= 1.0 + (r / k_loss) * (r / k_loss);
+          Eigen::Matrix<double, 6, 1> J;
+          // Moving the plane by the update is moving the point by its inverse.
+          if (pc.on_source_plane) J << -p.cross(m), -m;
+          else J << p.cross(m), m;
+          A.noalias() += w * J * J.transpose();
+          g.noalias() += w * r * J;
+        }
+      }
       const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(-g);
       omega = x.head<3>();
       dt = x.tail<3>();
@@ -199,6 +235,21 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
             loss, pose);
         sq += resid[k] * resid[k];
         ++used;
+      }
+      for (const PlaneConstraint& pc : planes) {
+        if (pc.on_source_plane) continue;  // Gauss-Newton only
+        for (const Eigen::Vector3f& q : pc.points) {
+          const Eigen::Vector3d p = total * Eigen::Vector3d(q.cast<double>());
+          if (std::abs(pc.normal.dot(p) - pc.offset) > gate) continue;
+          ceres::LossFunction* loss = nullptr;
+          if (options.loss == "huber") loss = new ceres::HuberLoss(k_loss);
+          else if (options.loss == "cauchy") loss = new ceres::CauchyLoss(k_loss);
+          if (options.plane_weight != 1.0)
+            loss = new ceres::ScaledLoss(loss, options.plane_weight, ceres::TAKE_OWNERSHIP);
+          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PointToPlaneCost, 1, 6>(
+                                       new PointToPlaneCost(p, pc.normal * pc.offset, pc.normal)),
+                                   loss, pose);
+        }
       }
       ceres::Solver::Options so;
       so.max_num_iterations = 5;
@@ -236,6 +287,139 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
   return AlignPointToPlane(source, source_normals, target, target_normals, index, options);
 }
 
+std::vector<Plane> DetectPlanes(const std::vector<Eigen::Vector3f>& points,
+                                const std::vector<Eigen::Vector3f>& normals,
+                                const std::vector<int>& candidates, const IcpOptions& options) {
+  std::vector<Plane> out;
+  std::vector<int> left = candidates;
+  Rng rng(0x91a2e5);
+  const double cos_normal = std::cos(20.0 * M_PI / 180.0);
+  const double tol = options.plane_inlier_m;
+  for (int round = 0; round < options.max_planes; ++round) {
+    if (static_cast<int>(left.size()) < options.min_plane_points) break;
+    // Score hypotheses on a subsample; a hypothesis is one point's tangent plane.
+    const int sub_step = std::max<int>(1, static_cast<int>(left.size() / 20000));
+    int best_count = 0;
+    Eigen::Vector3d best_n = Eigen::Vector3d::UnitZ();
+    double best_d = 0;
+    for (int hyp = 0; hyp < 200; ++hyp) {
+      const int i = left[rng.UniformInt(left.size())];
+      const Eigen::Vector3d n = normals[i].cast<double>();
+      const double d = n.dot(points[i].cast<double>());
+      int count = 0;
+      for (size_t k = 0; k < left.size(); k += sub_step) {
+        const int j = left[k];
+        if (std::abs(n.dot(points[j].cast<double>()) - d) < tol &&
+            std::abs(n.dot(normals[j].cast<double>())) > cos_normal)
+          ++count;
+      }
+      if (count > best_count) best_count = count, best_n = n, best_d = d;
+    }
+    // Refine: least squares over the inliers (twice, the second with the refit plane).
+    Plane plane;
+    Eigen::Vector3d n = best_n;
+    double d = best_d;
+    for (int refine = 0; refine < 3; ++refine) {
+      plane.inliers.clear();
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (int j : left)
+        if (std::abs(n.dot(points[j].cast<double>()) - d) < tol &&
+            std::abs(n.dot(normals[j].cast<double>())) > cos_normal) {
+          plane.inliers.push_back(j);
+          mean += points[j].cast<double>();
+        }
+      if (static_cast<int>(plane.inliers.size()) < 3) break;
+      mean /= plane.inliers.size();
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (int j : plane.inliers) {
+        const Eigen::Vector3d e = points[j].cast<double>() - mean;
+        cov.noalias() += e * e.transpose();
+      }
+      cov /= plane.inliers.size();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+      Eigen::Vector3d nn = es.eigenvectors().col(0);
+      if (nn.dot(n) < 0) nn = -nn;
+      n = nn;
+      d = n.dot(mean);
+      plane.extent_m = 2.0 * std::sqrt(std::max(0.0, es.eigenvalues()(2)));
+    }
+    if (static_cast<int>(plane.inliers.size()) < options.min_plane_points) break;
+    plane.normal = n;
+    plane.offset = d;
+    std::vector<uint8_t> used(points.size(), 0);
+    for (int j : plane.inliers) used[j] = 1;
+    std::vector<int> rest;
+    for (int j : left)
+      if (!used[j]) rest.push_back(j);
+    left.swap(rest);
+    if (plane.extent_m >= options.min_plane_extent_m) out.push_back(std::move(plane));
+  }
+  return out;
+}
+
+std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_from_depth,
+                                 const IcpOptions& options) {
+  const cv::Mat& pd = cloud.points_depth;
+  const int w = pd.cols, h = pd.rows;
+  // Distance (in pixels, chessboard) to the nearest hole or depth jump.
+  cv::Mat bad(h, w, CV_8UC1, cv::Scalar(0));
+  const float jump = static_cast<float>(options.edge_jump_m);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float z = pd.at<cv::Vec3f>(y, x)[2];
+      if (std::isnan(z)) {
+        bad.at<uint8_t>(y, x) = 1;
+        continue;
+      }
+      for (int dy = -1; dy <= 1 && !bad.at<uint8_t>(y, x); ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int qx = x + dx, qy = y + dy;
+          if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+          const float zq = pd.at<cv::Vec3f>(qy, qx)[2];
+          if (!std::isnan(zq) && std::abs(zq - z) > jump) {
+            bad.at<uint8_t>(y, x) = 1;
+            break;
+          }
+        }
+    }
+  // Grow the bad set by the margin (separable max filter).
+  const int m = options.edge_margin_px;
+  cv::Mat grown = bad;
+  if (m > 0) {
+    cv::Mat tmp(h, w, CV_8UC1, cv::Scalar(0));
+    grown = cv::Mat(h, w, CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        uint8_t v = 0;
+        for (int d = -m; d <= m && !v; ++d) {
+          const int qx = x + d;
+          if (qx >= 0 && qx < w) v = bad.at<uint8_t>(y, qx);
+        }
+        tmp.at<uint8_t>(y, x) = v;
+      }
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        uint8_t v = 0;
+        for (int d = -m; d <= m && !v; ++d) {
+          const int qy = y + d;
+          if (qy >= 0 && qy < h) v = tmp.at<uint8_t>(qy, x);
+        }
+        grown.at<uint8_t>(y, x) = v;
+      }
+  }
+  const double cos_max = std::cos(options.max_incidence_deg * M_PI / 180.0);
+  const Eigen::Vector3f eye = world_from_depth.translation.cast<float>();
+  std::vector<int> out;
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    const int y = cloud.pixel[i] / w, x = cloud.pixel[i] % w;
+    if (grown.at<uint8_t>(y, x)) continue;
+    const Eigen::Vector3f ray = (cloud.points[i] - eye).normalized();
+    if (-ray.dot(cloud.normals[i]) < cos_max) continue;
+    out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
 AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>* sensors,
                               std::vector<SensorCloud>* clouds, const IcpOptions& options) {
   AlignmentSummary summary;
@@ -247,13 +431,49 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     if ((*sensors)[i].name == reference) ref = static_cast<int>(i);
   HAIRLAB_CHECK(ref >= 0, "AlignSensors: reference sensor '", reference, "' is not in the capture");
   if (!options.enabled || sensors->size() < 2) return summary;
-  const SensorCloud& target = (*clouds)[ref];
-  CloudKdTree index(&target.points);
-  for (size_t i = 0; i < sensors->size(); ++i) {
-    if (static_cast<int>(i) == ref) continue;
+  // Reliable points and room planes per sensor, in the calibration's world frame.
+  const int ns = static_cast<int>(sensors->size());
+  std::vector<std::vector<Eigen::Vector3f>> pts(ns), nrm(ns);
+  std::vector<std::vector<Plane>> planes(ns);
+  ParallelFor(0, ns, [&](int64_t i) {
+    const SensorCloud& c = (*clouds)[i];
+    std::vector<int> sel = SelectIcpPoints(c, (*sensors)[i].world_from_depth, options);
+    if (options.use_planes) planes[i] = DetectPlanes(c.points, c.normals, sel, options);
+    for (int k : sel) pts[i].push_back(c.points[k]), nrm[i].push_back(c.normals[k]);
+    for (Plane& p : planes[i])  // inliers as indices into pts[i]
+      for (int& k : p.inliers) k = static_cast<int>(std::lower_bound(sel.begin(), sel.end(), k) - sel.begin());
+  });
+  for (int i = 0; i < ns; ++i) summary.stage.Count(StrCat((*sensors)[i].name, ".planes"), planes[i].size());
+  CloudKdTree index(&pts[ref]);
+  const double cos_match = std::cos(options.plane_match_angle_deg * M_PI / 180.0);
+  for (int i = 0; i < ns; ++i) {
+    if (i == ref) continue;
+    // Every plane of either cloud pulls the other cloud's points that lie
+    // near it (within the match offset and angle; the angle is loose as a
+    // room plane's points near a corner have mixed normals).
+    std::vector<PlaneConstraint> constraints;
+    auto gather = [&](const Plane& plane, int other, bool on_source) {
+      PlaneConstraint pc;
+      pc.normal = plane.normal;
+      pc.offset = plane.offset;
+      pc.on_source_plane = on_source;
+      std::vector<int> near;
+      for (size_t k = 0; k < pts[other].size(); ++k)
+        if (std::abs(plane.normal.dot(pts[other][k].cast<double>()) - plane.offset) <
+                options.plane_match_offset_m &&
+            std::abs(plane.normal.dot(nrm[other][k].cast<double>())) > cos_match)
+          near.push_back(static_cast<int>(k));
+      if (static_cast<int>(near.size()) < options.min_plane_points / 4) return;
+      const size_t step = std::max<size_t>(1, near.size() / options.plane_points);
+      for (size_t k = 0; k < near.size(); k += step) pc.points.push_back(pts[other][near[k]]);
+      constraints.push_back(std::move(pc));
+    };
+    for (const Plane& tp : planes[ref]) gather(tp, i, false);
+    if (options.solver == "gauss_newton")
+      for (const Plane& sp : planes[i]) gather(sp, ref, true);
+    summary.stage.Count(StrCat((*sensors)[i].name, ".matched_planes"), constraints.size());
+    IcpResult r = AlignPointToPlane(pts[i], nrm[i], pts[ref], nrm[ref], index, options, constraints);
     SensorCloud& src = (*clouds)[i];
-    IcpResult r = AlignPointToPlane(src.points, src.normals, target.points, target.normals, index,
-                                    options);
     Sensor& s = (*sensors)[i];
     s.world_from_depth = r.target_from_source * s.world_from_depth;
     s.world_from_depth.Orthonormalize();

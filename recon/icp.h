@@ -15,6 +15,16 @@
 // `max_correspondence_m` down to `final_correspondence_m`) or with normals
 // more than `max_normal_angle_deg` apart are dropped, and the worst
 // `trim_fraction` of the remaining residuals are trimmed (trimmed ICP).
+//
+// What the sensors share (measured on the simulated captures with the true
+// poses): back and side sensors overlap on hair (ToF depth biased ~1.3 mm
+// into the hair volume, rms 3.5 mm) and on the wall behind the head (rms
+// 1.8 mm, unbiased); left and right share almost nothing. The wall alone
+// fixes only its normal translation and two rotations, so AlignSensors also
+// detects room planes per cloud (DetectPlanes) and uses them as infinite
+// planes: the back sensor's thin floor strip and a side sensor's large floor
+// patch do not overlap, yet they fix the roll. Points at grazing incidence and
+// next to depth jumps (flying pixels) are left out (SelectIcpPoints).
 #pragma once
 
 #include <string>
@@ -35,7 +45,7 @@ struct IcpOptions {
   std::string loss = "huber";           // "none", "huber" or "cauchy"
   // Robust loss scale: about 2 sigmas of Kinect v2 depth noise at 1 m (1.3 mm).
   double loss_scale_m = 0.003;
-  int max_iterations = 25;
+  int max_iterations = 30;  // 25 and 60 agree within 0.002 deg / 0.1 mm on the simulated scenes
   // Correspondence gate, annealed linearly from max to final over the first
   // half of the iterations. 1 degree at 1 m is ~17 mm, plus 10 mm of
   // calibration translation error: the start gate covers both.
@@ -44,10 +54,32 @@ struct IcpOptions {
   double trim_fraction = 0.1;          // share of the worst residuals dropped
   double max_normal_angle_deg = 60.0;  // normals this far apart are not the same surface
   int source_stride = 4;               // use every n-th source point (~25k of a 100k cloud)
+  // Reliable pixels only (AlignSensors): ToF depth is worst at grazing
+  // incidence (Fankhauser et al.: +6.4 mm at 80 deg) and next to depth
+  // discontinuities (flying pixels mixing foreground and background).
+  double max_incidence_deg = 70.0;     // angle between the normal and the view ray
+  int edge_margin_px = 3;              // drop pixels this close to a hole or depth jump
+  double edge_jump_m = 0.03;           // a neighbour this much farther/closer is a jump
   // Stop when an update is smaller than both (after the gate has annealed).
   double min_rotation_update_deg = 1e-4;
   double min_translation_update_m = 1e-7;
   int min_correspondences = 50;
+  // Room planes (walls, floor) as infinite planes: the sensors see different
+  // patches of them, which nearest-neighbour correspondences cannot pair, yet
+  // a plane fixes its normal translation and two rotations. Around a head
+  // they are the only rigid non-hair surfaces the sensors share (the hair's
+  // ToF depth is biased into the hair volume).
+  bool use_planes = true;
+  int max_planes = 4;                  // per sensor cloud
+  double plane_inlier_m = 0.01;        // RANSAC inlier distance (several noise sigmas at 2 m)
+  int min_plane_points = 400;          // fewer inliers: not a plane
+  double min_plane_extent_m = 0.4;     // a plane's larger spread (2 sigmas); excludes head patches
+  // The other cloud's points near a plane: within this distance (calibration
+  // error ~10 mm, plus margin) and normal angle (loose: normals mix at corners).
+  double plane_match_angle_deg = 30.0;
+  double plane_match_offset_m = 0.03;
+  int plane_points = 3000;             // points used per plane constraint
+  double plane_weight = 1.0;           // weight of a plane residual relative to a point pair
 
   template <class V>
   void Fields(V& v) {
@@ -61,9 +93,21 @@ struct IcpOptions {
     v("trim_fraction", trim_fraction, "share of worst residuals trimmed each iteration");
     v("max_normal_angle_deg", max_normal_angle_deg, "normal compatibility of a correspondence");
     v("source_stride", source_stride, "use every n-th source point");
+    v("max_incidence_deg", max_incidence_deg, "drop points seen at more than this incidence");
+    v("edge_margin_px", edge_margin_px, "drop points this close (pixels) to a hole or depth jump");
+    v("edge_jump_m", edge_jump_m, "depth difference that counts as a jump");
     v("min_rotation_update_deg", min_rotation_update_deg, "convergence: rotation update");
     v("min_translation_update_m", min_translation_update_m, "convergence: translation update");
     v("min_correspondences", min_correspondences, "fewer: keep the calibration, warn");
+    v("use_planes", use_planes, "add room planes (walls, floor) as infinite-plane constraints");
+    v("max_planes", max_planes, "planes detected per sensor cloud");
+    v("plane_inlier_m", plane_inlier_m, "plane RANSAC inlier distance");
+    v("min_plane_points", min_plane_points, "fewest inliers of a plane");
+    v("min_plane_extent_m", min_plane_extent_m, "smallest larger spread of a plane");
+    v("plane_match_angle_deg", plane_match_angle_deg, "points near a plane: normal angle");
+    v("plane_match_offset_m", plane_match_offset_m, "points near a plane: distance");
+    v("plane_points", plane_points, "points used per plane constraint");
+    v("plane_weight", plane_weight, "weight of a plane residual");
   }
   void Check() const;
 };
@@ -94,11 +138,35 @@ class CloudKdTree {
   Impl* impl_;
 };
 
+// A plane n . x = offset (unit n) and the indices of its inliers.
+struct Plane {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double offset = 0;
+  double extent_m = 0;  // 2 sigmas along the plane's larger spread
+  std::vector<int> inliers;
+};
+// Up to options.max_planes large planes among points[candidates] (normal-guided
+// RANSAC, then least squares), largest first. Deterministic.
+std::vector<Plane> DetectPlanes(const std::vector<Eigen::Vector3f>& points,
+                                const std::vector<Eigen::Vector3f>& normals,
+                                const std::vector<int>& candidates, const IcpOptions& options);
+// Points that must lie on a plane (n . x = offset): source points on a
+// target plane (they move with the estimate), or, with `on_source_plane`,
+// target points on a plane of the source cloud (the plane moves with it;
+// normal and offset in the source's starting world frame).
+struct PlaneConstraint {
+  std::vector<Eigen::Vector3f> points;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double offset = 0;
+  bool on_source_plane = false;
+};
+
 IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,
                             const std::vector<Eigen::Vector3f>& target,
                             const std::vector<Eigen::Vector3f>& target_normals,
-                            const CloudKdTree& target_index, const IcpOptions& options);
+                            const CloudKdTree& target_index, const IcpOptions& options,
+                            const std::vector<PlaneConstraint>& planes = {});
 // Convenience: builds the index.
 IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,
@@ -111,6 +179,10 @@ struct AlignmentSummary {
   std::vector<std::pair<std::string, IcpResult>> per_sensor;
   std::string BriefReport() const { return stage.BriefReport(); }
 };
+
+// Indices into cloud.points of the points ICP uses (reliable pixels).
+std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_from_depth,
+                                 const IcpOptions& options);
 
 // Aligns every non-reference sensor onto `reference`: updates
 // sensors[i].world_from_depth and re-transforms clouds[i] (same order).

@@ -86,6 +86,108 @@ TEST(Icp, TrimmingIgnoresNonOverlappingParts) {
   EXPECT_LT(residual.translation.norm() * 1e3, 0.5);
 }
 
+// Points on the plane n . x = d, uniform over a rectangle around `centre`.
+void SamplePlane(uint64_t seed, int n, const Eigen::Vector3d& normal, const Eigen::Vector3d& centre,
+                 double half_a, double half_b, std::vector<Eigen::Vector3f>* pts,
+                 std::vector<Eigen::Vector3f>* nrm) {
+  Rng rng(seed);
+  const Eigen::Vector3d a = normal.unitOrthogonal(), b = normal.cross(a);
+  for (int i = 0; i < n; ++i) {
+    pts->push_back((centre + rng.Uniform(-half_a, half_a) * a + rng.Uniform(-half_b, half_b) * b)
+                       .cast<float>());
+    nrm->push_back(normal.cast<float>());
+  }
+}
+
+TEST(Icp, DetectPlanesFindsRoomPlanesNotTheHead) {
+  std::vector<Eigen::Vector3f> pts, nrm;
+  SamplePlane(1, 20000, Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(0, 0, 1.0), 0.8, 0.6, &pts, &nrm);
+  SamplePlane(2, 6000, Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, -1.25, 0.5), 0.8, 0.4, &pts, &nrm);
+  Rng rng(3);  // a head: a sphere of radius 0.1 m, no plane
+  for (int i = 0; i < 8000; ++i) {
+    Eigen::Vector3d d(rng.Normal(), rng.Normal(), -std::abs(rng.Normal()));
+    d.normalize();
+    pts.push_back((Eigen::Vector3d(0, 0, 0) + 0.1 * d).cast<float>());
+    nrm.push_back(d.cast<float>());
+  }
+  std::vector<int> all(pts.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const std::vector<Plane> planes = DetectPlanes(pts, nrm, all, IcpOptions());
+  ASSERT_EQ(planes.size(), 2u);
+  EXPECT_GT(std::abs(planes[0].normal.z()), 0.9999);
+  EXPECT_NEAR(planes[0].offset * planes[0].normal.z(), 1.0, 1e-4);
+  EXPECT_EQ(planes[0].inliers.size(), 20000u);
+  EXPECT_GT(std::abs(planes[1].normal.y()), 0.9999);
+  EXPECT_NEAR(planes[1].offset * planes[1].normal.y(), -1.25, 1e-4);
+}
+
+// A sphere and a wall leave the roll about the wall's normal through the
+// sphere's centre free; each cloud sees a different patch of the floor (no
+// nearest-neighbour overlap there). Infinite-plane constraints in both
+// directions (source points on the target's floor, target points on the
+// source's floor) recover the roll.
+TEST(Icp, PlaneConstraintsFixWhatTheOverlapLeavesFree) {
+  std::vector<Eigen::Vector3f> target, tn, source, sn;
+  auto head_and_wall = [](uint64_t seed, std::vector<Eigen::Vector3f>* p,
+                          std::vector<Eigen::Vector3f>* n) {
+    Rng rng(seed);
+    for (int i = 0; i < 10000; ++i) {
+      Eigen::Vector3d d(rng.Normal(), rng.Normal(), -std::abs(rng.Normal()));
+      d.normalize();
+      p->push_back((Eigen::Vector3d(0, 0, 1.0) + 0.1 * d).cast<float>());
+      n->push_back(d.cast<float>());
+    }
+    SamplePlane(seed + 10, 10000, Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(0, 0, 2.0), 0.6, 0.6,
+                p, n);
+  };
+  head_and_wall(1, &target, &tn);
+  head_and_wall(2, &source, &sn);
+  SamplePlane(3, 3000, Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-0.5, -0.6, 1.5), 0.2, 0.3, &target,
+              &tn);
+  SamplePlane(4, 3000, Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0.5, -0.6, 1.5), 0.2, 0.3, &source,
+              &sn);
+  // Roll 0.5 deg about the z axis through the sphere's centre.
+  const Rigid3 about = Rigid3::FromAxisAngle(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 1.0));
+  const Rigid3 error = about * Rigid3::FromAxisAngle(Eigen::Vector3d(0, 0, 0.5 * M_PI / 180.0),
+                                                     Eigen::Vector3d::Zero()) *
+                       about.Inverse();
+  for (size_t i = 0; i < source.size(); ++i) {
+    source[i] = error * source[i];
+    sn[i] = (error.rotation * sn[i].cast<double>()).cast<float>();
+  }
+  IcpOptions options;
+  options.min_plane_points = 1000;
+  options.min_plane_extent_m = 0.3;
+  auto all = [](size_t n) {
+    std::vector<int> v(n);
+    for (size_t i = 0; i < n; ++i) v[i] = static_cast<int>(i);
+    return v;
+  };
+  const std::vector<Plane> tp = DetectPlanes(target, tn, all(target.size()), options);
+  const std::vector<Plane> sp = DetectPlanes(source, sn, all(source.size()), options);
+  ASSERT_EQ(tp.size(), 2u);
+  ASSERT_EQ(sp.size(), 2u);
+  const Plane& target_floor = std::abs(tp[0].normal.y()) > 0.9 ? tp[0] : tp[1];
+  const Plane& source_floor = std::abs(sp[0].normal.y()) > 0.9 ? sp[0] : sp[1];
+  std::vector<PlaneConstraint> planes(2);
+  planes[0].normal = target_floor.normal;
+  planes[0].offset = target_floor.offset;
+  for (int k : source_floor.inliers) planes[0].points.push_back(source[k]);
+  planes[1].normal = source_floor.normal;
+  planes[1].offset = source_floor.offset;
+  planes[1].on_source_plane = true;
+  for (int k : target_floor.inliers) planes[1].points.push_back(target[k]);
+
+  CloudKdTree index(&target);
+  const IcpResult without = AlignPointToPlane(source, sn, target, tn, index, options);
+  const IcpResult with = AlignPointToPlane(source, sn, target, tn, index, options, planes);
+  const double roll_without = RotationDistance(without.target_from_source * error, Rigid3());
+  const double roll_with = RotationDistance(with.target_from_source * error, Rigid3());
+  EXPECT_GT(roll_without * 180 / M_PI, 0.3);  // the overlap alone cannot see the roll
+  EXPECT_LT(roll_with * 180 / M_PI, 0.02);
+  EXPECT_LT((with.target_from_source * error).translation.norm() * 1e3, 0.3);
+}
+
 TEST(Icp, TooFewCorrespondencesKeepsCalibration) {
   std::vector<Eigen::Vector3f> target{{0, 0, 1}}, tn{{0, 0, -1}}, source{{5, 5, 5}}, sn{{0, 0, -1}};
   const IcpResult r = AlignPointToPlane(source, sn, target, tn, IcpOptions());

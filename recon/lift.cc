@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "core/options.h"
@@ -21,7 +22,11 @@ void LiftOptions::Check() const {
   CheckRange("median_window", median_window, 1, 101);
   CheckPositive("max_depth_deviation_m", max_depth_deviation_m);
   CheckPositive("max_jump_m", max_jump_m);
+  CheckRange("max_gap_samples", max_gap_samples, 1, 100000);
+  CheckRange("smooth_xy_px", smooth_xy_px, 0.0, 100.0);
   CheckRange("smooth_window", smooth_window, 1, 101);
+  CheckPositive("component_jump_m", component_jump_m);
+  CheckRange("min_component_share", min_component_share, 0.0, 1.0);
   HAIRLAB_CHECK(smooth_window % 2 == 1, "smooth_window must be odd, got ", smooth_window);
   CheckRange("min_points", min_points, 2, 100000);
   CheckRange("min_length_m", min_length_m, 0.0, 10.0);
@@ -57,6 +62,53 @@ std::vector<Eigen::Vector2d> SamplePolyline(const std::vector<Eigen::Vector2f>& 
   return out;
 }
 
+// Gaussian smoothing of positions along the samples (sigma in samples); the
+// window shrinks symmetrically at the ends, so the end points stay put.
+std::vector<Eigen::Vector2d> SmoothPositions(const std::vector<Eigen::Vector2d>& p, double sigma) {
+  if (sigma <= 0 || p.size() < 3) return p;
+  const int half = static_cast<int>(std::ceil(3 * sigma));
+  std::vector<double> w(half + 1);
+  for (int j = 0; j <= half; ++j) w[j] = std::exp(-0.5 * j * j / (sigma * sigma));
+  const int n = static_cast<int>(p.size());
+  std::vector<Eigen::Vector2d> out(p.size());
+  for (int k = 0; k < n; ++k) {
+    const int h = std::min({half, k, n - 1 - k});
+    Eigen::Vector2d acc = w[0] * p[k];
+    double ws = w[0];
+    for (int j = 1; j <= h; ++j) {
+      acc += w[j] * (p[k - j] + p[k + j]);
+      ws += 2 * w[j];
+    }
+    out[k] = acc / ws;
+  }
+  return out;
+}
+
+// Local straight-line fit of z over a window of `window` consecutive entries
+// (by sample index), shifted inward at the ends so it keeps its size.
+std::vector<double> LineFitSmooth(const std::vector<double>& z, const std::vector<size_t>& idx,
+                                  int window) {
+  const int n = static_cast<int>(idx.size());
+  std::vector<double> out(n);
+  if (window <= 1 || n < 3) {
+    for (int k = 0; k < n; ++k) out[k] = z[idx[k]];
+    return out;
+  }
+  const int w = std::min(window, n);
+  for (int k = 0; k < n; ++k) {
+    int b = std::clamp(k - w / 2, 0, n - w);
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (int j = b; j < b + w; ++j) {
+      const double x = static_cast<double>(idx[j]) - static_cast<double>(idx[k]), y = z[idx[j]];
+      sx += x, sy += y, sxx += x * x, sxy += x * y;
+    }
+    const double det = w * sxx - sx * sx;
+    // Value of the fitted line at x = 0 (the sample itself).
+    out[k] = det > 1e-12 ? (sy * sxx - sx * sxy) / det : sy / w;
+  }
+  return out;
+}
+
 double Median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
@@ -64,34 +116,96 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
+cv::Mat HairSurfaceDepth(const cv::Mat& color_depth, const cv::Mat& hair_mask,
+                         const LiftOptions& options, int64_t* dropped) {
+  HAIRLAB_CHECK(color_depth.type() == CV_32FC1, "HairSurfaceDepth: color_depth must be CV_32FC1");
+  HAIRLAB_CHECK(hair_mask.type() == CV_8UC1 && hair_mask.size() == color_depth.size(),
+                "HairSurfaceDepth: hair mask must be CV_8UC1 of the color size ", color_depth.cols,
+                "x", color_depth.rows, ", got ", hair_mask.cols, "x", hair_mask.rows);
+  cv::Mat out(color_depth.size(), CV_32FC1, cv::Scalar(0));
+  // Only the mask's bounding box is labelled (the hair is a small part of the image).
+  const cv::Rect box = cv::boundingRect(hair_mask);
+  const int w = box.width, h = box.height;
+  const cv::Mat cd = color_depth(box), mask = hair_mask(box);
+  std::vector<int> label(static_cast<size_t>(w) * h, -1);
+  std::vector<int64_t> sizes;
+  std::vector<int> stack;
+  const float jump = static_cast<float>(options.component_jump_m);
+  auto valid = [&](int x, int y) { return mask.at<uint8_t>(y, x) != 0 && cd.at<float>(y, x) > 0; };
+  for (int y0 = 0; y0 < h; ++y0)
+    for (int x0 = 0; x0 < w; ++x0) {
+      if (label[y0 * w + x0] >= 0 || !valid(x0, y0)) continue;
+      const int id = static_cast<int>(sizes.size());
+      sizes.push_back(0);
+      label[y0 * w + x0] = id;
+      stack.push_back(y0 * w + x0);
+      while (!stack.empty()) {
+        const int q = stack.back();
+        stack.pop_back();
+        ++sizes[id];
+        const int x = q % w, y = q / w;
+        const float z = cd.at<float>(y, x);
+        const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+        for (int k = 0; k < 4; ++k) {
+          if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
+          const int r = ny[k] * w + nx[k];
+          if (label[r] >= 0 || !valid(nx[k], ny[k])) continue;
+          if (std::abs(cd.at<float>(ny[k], nx[k]) - z) > jump) continue;
+          label[r] = id;
+          stack.push_back(r);
+        }
+      }
+    }
+  const int64_t largest = sizes.empty() ? 0 : *std::max_element(sizes.begin(), sizes.end());
+  const double min_size = options.min_component_share * static_cast<double>(largest);
+  int64_t drop = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int l = label[y * w + x];
+      if (l < 0) continue;
+      if (static_cast<double>(sizes[l]) >= min_size)
+        out.at<float>(y + box.y, x + box.x) = cd.at<float>(y, x);
+      else
+        ++drop;
+    }
+  if (dropped) *dropped = drop;
+  return out;
+}
+
 Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud& cloud,
                       const Strands2D& strands2d, const Eigen::Vector3f& up,
-                      const LiftOptions& options, LiftSummary* summary) {
+                      const LiftOptions& options, LiftSummary* summary, const cv::Mat& hair_mask) {
   LiftSummary local;
   LiftSummary& sum = summary ? *summary : local;
   sum.stage.enabled = options.enabled;
   StageTimer timer(&sum.stage);
   Strands3D out;
   if (!options.enabled) return out;
-  const cv::Mat& cd = cloud.color_depth;
+  cv::Mat surface;
+  if (!hair_mask.empty() && options.surface_components)
+    surface = HairSurfaceDepth(cloud.color_depth, hair_mask, options, &sum.off_hair_pixels);
+  const cv::Mat& cd = surface.empty() ? cloud.color_depth : surface;
   const Rigid3 world_from_color = sensor.world_from_color();
   const int r = options.search_radius_px;
   for (size_t si = 0; si < strands2d.strands.size(); ++si) {
     ++sum.strands_in;
-    const std::vector<Eigen::Vector2d> px = SamplePolyline(strands2d.strands[si].polyline,
-                                                           options.sample_step_px);
+    const std::vector<Eigen::Vector2d> px =
+        SmoothPositions(SamplePolyline(strands2d.strands[si].polyline, options.sample_step_px),
+                        options.smooth_xy_px / options.sample_step_px);
     std::vector<double> z(px.size(), 0.0);
     for (size_t k = 0; k < px.size(); ++k) {
       ++sum.samples;
       double zk = SampleColorDepth(cd, px[k]);
       if (zk <= 0 && r > 0) {
         // Nearest mapped pixel in the window.
-        const int cx = static_cast<int>(std::lround(px[k].x())), cy = static_cast<int>(std::lround(px[k].y()));
+        const int cx = static_cast<int>(std::lround(px[k].x())),
+                  cy = static_cast<int>(std::lround(px[k].y()));
         int best = r * r + 1;
         for (int dy = -r; dy <= r; ++dy)
           for (int dx = -r; dx <= r; ++dx) {
             const int x = cx + dx, y = cy + dy;
-            if (dx * dx + dy * dy >= best || x < 0 || y < 0 || x >= cd.cols || y >= cd.rows) continue;
+            if (dx * dx + dy * dy >= best || x < 0 || y < 0 || x >= cd.cols || y >= cd.rows)
+              continue;
             const float zz = cd.at<float>(y, x);
             if (zz > 0) {
               best = dx * dx + dy * dy;
@@ -113,15 +227,18 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
         const int64_t q = static_cast<int64_t>(k) + j;
         if (q >= 0 && q < static_cast<int64_t>(px.size()) && z[q] > 0) win.push_back(z[q]);
       }
-      if (std::abs(z[k] - Median(win)) <= options.max_depth_deviation_m) keep[k] = 1;
-      else ++sum.outliers;
+      if (std::abs(z[k] - Median(win)) <= options.max_depth_deviation_m)
+        keep[k] = 1;
+      else
+        ++sum.outliers;
     }
     // Split into runs at depth jumps and gaps, smooth depth per run, unproject.
     std::vector<std::vector<size_t>> runs;
     std::vector<size_t> run;
     for (size_t k = 0; k < px.size(); ++k) {
       if (!keep[k]) continue;
-      if (!run.empty() && std::abs(z[k] - z[run.back()]) > options.max_jump_m) {
+      if (!run.empty() && (std::abs(z[k] - z[run.back()]) > options.max_jump_m ||
+                           static_cast<int>(k - run.back()) > options.max_gap_samples)) {
         runs.push_back(run);
         run.clear();
         ++sum.splits;
@@ -129,19 +246,14 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
       run.push_back(k);
     }
     if (!run.empty()) runs.push_back(run);
-    const int sw = options.smooth_window / 2;
     for (const auto& rr : runs) {
       if (static_cast<int>(rr.size()) < options.min_points) continue;
       Strand3D s;
       s.sensor = sensor_index;
       s.source_strand = static_cast<int>(si);
+      const std::vector<double> zs = LineFitSmooth(z, rr, options.smooth_window);
       for (size_t k = 0; k < rr.size(); ++k) {
-        // Shrinking symmetric window at the ends keeps the ends unbiased.
-        const int h = std::min<int>({sw, static_cast<int>(k), static_cast<int>(rr.size() - 1 - k)});
-        double zs = 0;
-        for (int j = -h; j <= h; ++j) zs += z[rr[k + j]];
-        zs /= (2 * h + 1);
-        const Eigen::Vector3d pc = sensor.color_camera.Unproject(px[rr[k]], zs);
+        const Eigen::Vector3d pc = sensor.color_camera.Unproject(px[rr[k]], zs[k]);
         s.points.push_back((world_from_color * pc).cast<float>());
       }
       double len = 0;
@@ -160,6 +272,7 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
   sum.stage.Count("unmapped", sum.unmapped);
   sum.stage.Count("outliers", sum.outliers);
   sum.stage.Count("splits", sum.splits);
+  sum.stage.Count("off_hair_pixels", sum.off_hair_pixels);
   return out;
 }
 

@@ -1,8 +1,8 @@
 #include "recon/lift.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace hairlab {
 namespace {
@@ -13,7 +13,8 @@ Sensor TestSensor() {
   s.depth_camera = CameraModel::KinectV2Depth();
   s.color_camera = CameraModel::KinectV2Color();
   s.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
-  s.world_from_depth = Rigid3::FromAxisAngle(Eigen::Vector3d(0.1, 0.4, 0), Eigen::Vector3d(0.1, 0, 0.2));
+  s.world_from_depth =
+      Rigid3::FromAxisAngle(Eigen::Vector3d(0.1, 0.4, 0), Eigen::Vector3d(0.1, 0, 0.2));
   return s;
 }
 
@@ -37,7 +38,8 @@ TEST(Lift, LineOnAPlaneLandsOnIt) {
   LiftOptions o;
   o.orient_roots_up = false;
   LiftSummary sum;
-  const Strands3D out = LiftStrands(s, 0, cloud, OneLine({700, 400}, {1200, 700}), {0, 1, 0}, o, &sum);
+  const Strands3D out =
+      LiftStrands(s, 0, cloud, OneLine({700, 400}, {1200, 700}), {0, 1, 0}, o, &sum);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_GT(out[0].points.size(), 250u);
   const Rigid3 depth_from_world = s.world_from_depth.Inverse();
@@ -46,8 +48,10 @@ TEST(Lift, LineOnAPlaneLandsOnIt) {
     const Eigen::Vector3d pd = depth_from_world * Eigen::Vector3d(p.cast<double>());
     EXPECT_NEAR(pd.z(), 1.1, 2e-4);
     // On the 2D line: the projection satisfies the line equation.
-    const Eigen::Vector2d px = s.color_camera.Project(color_from_world * Eigen::Vector3d(p.cast<double>()));
-    const double dist = std::abs((px.x() - 700) * 300 - (px.y() - 400) * 500) / std::hypot(500, 300);
+    const Eigen::Vector2d px =
+        s.color_camera.Project(color_from_world * Eigen::Vector3d(p.cast<double>()));
+    const double dist =
+        std::abs((px.x() - 700) * 300 - (px.y() - 400) * 500) / std::hypot(500, 300);
     EXPECT_LT(dist, 0.05);
   }
   EXPECT_GT(sum.holes_filled, 0);
@@ -80,12 +84,82 @@ TEST(Lift, DepthOutliersAreRejected) {
   LiftSummary sum;
   LiftOptions o;
   o.orient_roots_up = false;
-  const Strands3D out = LiftStrands(s, 0, cloud, OneLine({800, 523}, {1100, 523}), {0, 1, 0}, o, &sum);
+  const Strands3D out =
+      LiftStrands(s, 0, cloud, OneLine({800, 523}, {1100, 523}), {0, 1, 0}, o, &sum);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_GT(sum.outliers, 0);
   const Rigid3 depth_from_world = s.world_from_depth.Inverse();
   for (const auto& p : out[0].points)
     EXPECT_NEAR((depth_from_world * Eigen::Vector3d(p.cast<double>())).z(), 1.0, 2e-3);
+}
+
+TEST(Lift, StaircaseTraceGivesSmoothTangents) {
+  // A skeleton trace of a shallow line is a pixel staircase (one step down
+  // every 6 px); lifted onto a plane its tangents must follow the line.
+  const Sensor s = TestSensor();
+  SensorFrames f;
+  f.depth_mm = cv::Mat(424, 512, CV_16UC1, cv::Scalar(1000));
+  const SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  Strands2D st;
+  st.image_width = 1920;
+  st.image_height = 1080;
+  Strand2D line;
+  for (int x = 0; x <= 300; ++x)
+    line.polyline.emplace_back(static_cast<float>(800 + x), static_cast<float>(400 + x / 6));
+  st.strands.push_back(line);
+  LiftOptions o;
+  o.orient_roots_up = false;
+  const Strands3D out = LiftStrands(s, 0, cloud, st, {0, 1, 0}, o);
+  ASSERT_EQ(out.size(), 1u);
+  const auto& p = out[0].points;
+  const Eigen::Vector3f chord = (p.back() - p.front()).normalized();
+  double worst = 0;
+  // Tangents at 1 mm-ish spacing, as the metrics see them (central
+  // differences), away from the ends where the smoothing window shrinks.
+  for (size_t k = 8; k + 8 < p.size(); ++k) {
+    const Eigen::Vector3f t = (p[k + 1] - p[k - 1]).normalized();
+    worst = std::max(worst, std::acos(std::min(1.0f, std::abs(t.dot(chord)))) * 180 / M_PI);
+  }
+  EXPECT_LT(worst, 4.0);
+  o.smooth_xy_px = 0;  // without smoothing the staircase shows
+  const Strands3D raw = LiftStrands(s, 0, cloud, st, {0, 1, 0}, o);
+  double worst_raw = 0;
+  for (size_t k = 8; k + 8 < raw[0].points.size(); ++k) {
+    const Eigen::Vector3f t = (raw[0].points[k + 1] - raw[0].points[k - 1]).normalized();
+    worst_raw = std::max(worst_raw, std::acos(std::min(1.0f, std::abs(t.dot(chord)))) * 180 / M_PI);
+  }
+  EXPECT_GT(worst_raw, 7.0);
+}
+
+TEST(Lift, OffHairDepthComponentsAreDropped) {
+  // Hair on a plane at 1 m; its lower end hangs in front of a "floor" patch
+  // 30 cm farther that the mask covers too (the depth camera sees through
+  // sparse tips). The lifted strand must stop at the hair.
+  const Sensor s = TestSensor();
+  SensorFrames f;
+  f.depth_mm = cv::Mat(424, 512, CV_16UC1, cv::Scalar(1000));
+  SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  cloud.color_depth(cv::Rect(850, 700, 200, 60)).setTo(1.3f);
+  cv::Mat mask(1080, 1920, CV_8UC1, cv::Scalar(0));
+  mask(cv::Rect(700, 200, 500, 560)).setTo(255);
+  int64_t dropped = 0;
+  LiftOptions o;
+  const cv::Mat hair = HairSurfaceDepth(cloud.color_depth, mask, o, &dropped);
+  EXPECT_EQ(dropped, 200 * 60);
+  EXPECT_FLOAT_EQ(hair.at<float>(730, 900), 0.0f);
+  EXPECT_GT(hair.at<float>(600, 900), 0.9f);
+  EXPECT_FLOAT_EQ(hair.at<float>(100, 900), 0.0f);  // off the mask
+  o.orient_roots_up = false;
+  LiftSummary sum;
+  const Strands3D out =
+      LiftStrands(s, 0, cloud, OneLine({950, 300}, {950, 750}), {0, 1, 0}, o, &sum, mask);
+  ASSERT_EQ(out.size(), 1u);
+  const Rigid3 depth_from_world = s.world_from_depth.Inverse();
+  for (const auto& p : out[0].points)
+    EXPECT_NEAR((depth_from_world * Eigen::Vector3d(p.cast<double>())).z(), 1.0, 3e-3);
+  // Without the mask the floor part is lifted as a second piece.
+  const Strands3D all = LiftStrands(s, 0, cloud, OneLine({950, 300}, {950, 750}), {0, 1, 0}, o);
+  EXPECT_EQ(all.size(), 2u);
 }
 
 }  // namespace

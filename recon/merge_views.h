@@ -6,12 +6,11 @@
 // Takes the lifted strands of every sensor (world frame, root first); gives
 // one set. Strands are taken longest first; a point of a later strand is
 // "covered" when an accepted point lies within `distance_m` with an
-// undirected tangent angle below `angle_deg`. Covered points are averaged
-// into the accepted point they match (when `average`), so overlapping views
-// refine one strand instead of duplicating it; a strand whose covered share
-// is at least `drop_covered_share` is dropped, otherwise its uncovered runs
-// of at least `min_run_points` points are kept as new strands (3D connection
-// then joins them to their continuations).
+// undirected tangent angle below `angle_deg`. Covered points can be averaged
+// into the accepted point they match (`average`, off by default: see there);
+// a strand whose covered share is at least `drop_covered_share` is dropped,
+// otherwise its uncovered runs of at least `min_run_points` points are kept
+// as new strands (3D connection then joins them to their continuations).
 #pragma once
 
 #include <string>
@@ -27,7 +26,10 @@ struct MergeOptions {
   double angle_deg = 25.0;
   double drop_covered_share = 0.6;
   int min_run_points = 5;
-  bool average = true;
+  // Off: averaging moved only the covered points of a strand, which put kinks
+  // (tangent errors) at the ends of the covered runs and pulled points between
+  // two different hairs; on `default` it cost 2 points of precision at 2mm_20deg.
+  bool average = false;
 
   template <class V>
   void Fields(V& v) {

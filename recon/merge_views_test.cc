@@ -19,9 +19,15 @@ TEST(MergeViews, TwoCopiesOfAStrandGiveOne) {
   const Strands3D out = MergeViews(in, MergeOptions(), &sum);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(sum.dropped, 1);
-  // The kept copy is the average of the two.
-  EXPECT_NEAR(out[0].points[5].x(), 0.0003f, 1e-5);
+  // By default the kept copy is the first (longest-first, stable) as it was.
+  EXPECT_NEAR(out[0].points[5].x(), 0.0f, 1e-6);
   EXPECT_NEAR(out[1].points[0].x(), 0.02f, 1e-6);
+  // With averaging on it is the mean of the two.
+  MergeOptions avg;
+  avg.average = true;
+  const Strands3D out_avg = MergeViews(in, avg);
+  ASSERT_EQ(out_avg.size(), 2u);
+  EXPECT_NEAR(out_avg[0].points[5].x(), 0.0003f, 1e-5);
 }
 
 TEST(MergeViews, CrossingStrandsAreNotMerged) {

@@ -96,6 +96,7 @@ void OrientationOptions::Check() const {
   CheckRange("presmooth_sigma_px", presmooth_sigma_px, 0.0, 10.0);
   CheckRange("separable_tolerance", separable_tolerance, 0.0, 0.2);
   CheckRange("downsample", downsample, 1, 4);
+  CheckRange("pool_sigma_px", pool_sigma_px, 0.0, 50.0);
   if (downsample > 1 && lambda_px / downsample < 2.5)
     Fail("lambda_px / downsample must be at least 2.5 px (above Nyquist), got ", lambda_px, " / ",
          downsample);
@@ -179,7 +180,7 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
   const int half = HalfSize(options);
   const int n = options.num_orientations;
 
-  // Kernels and their separable forms, shared by every band.
+  // Kernels and their separable forms.
   std::vector<SeparableKernel> even(n), odd(n);
   std::vector<double> cos2(n), sin2(n);
   int terms = 0;
@@ -197,109 +198,109 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
     sin2[i] = std::sin(2 * theta);
   }
 
-  // Row bands of the box, each with `half` rows of real image data around it.
-  const int band_rows = std::max(32, std::min(128, box.height / std::max(1, 2 * ThreadCount()) + 1));
-  const int bands = (box.height + band_rows - 1) / band_rows;
-  const float tiny = 1e-12f;
-  ParallelFor(0, bands, [&](int64_t b) {
-    const int y0 = box.y + static_cast<int>(b) * band_rows;
-    const int y1 = std::min(box.y + box.height, y0 + band_rows);
-    const int py0 = std::max(0, y0 - half), py1 = std::min(H, y1 + half);
-    const int px0 = std::max(0, box.x - half), px1 = std::min(W, box.x + box.width + half);
-    cv::Mat src = grey(cv::Rect(px0, py0, px1 - px0, py1 - py0));
-    if (options.presmooth_sigma_px > 0) {
-      cv::Mat smooth;
-      cv::GaussianBlur(src, smooth, cv::Size(), options.presmooth_sigma_px, 0,
-                       cv::BORDER_REPLICATE);
-      src = smooth;
-    }
-    cv::Mat local_mean;
-    cv::blur(src, local_mean, cv::Size(2 * half + 1, 2 * half + 1), cv::Point(-1, -1),
-             cv::BORDER_REPLICATE);
-    // Inner rectangle (the band within the box) in src coordinates.
-    const cv::Rect inner(box.x - px0, y0 - py0, box.width, y1 - y0);
-    const int bw = inner.width, bh = inner.height;
-    cv::Mat best(bh, bw, CV_32F, cv::Scalar(-1.f)), best_idx(bh, bw, CV_32S, cv::Scalar(0));
-    cv::Mat prev_of_best(bh, bw, CV_32F, cv::Scalar(0.f)), next_of_best(bh, bw, CV_32F, cv::Scalar(0.f));
-    cv::Mat first(bh, bw, CV_32F), last_r(bh, bw, CV_32F);
-    cv::Mat minr(bh, bw, CV_32F, cv::Scalar(std::numeric_limits<float>::max()));
-    cv::Mat sum_r = cv::Mat::zeros(bh, bw, CV_32F), sum_c = cv::Mat::zeros(bh, bw, CV_32F),
-            sum_s = cv::Mat::zeros(bh, bw, CV_32F);
-    cv::Mat re, ro, r(bh, bw, CV_32F), prev(bh, bw, CV_32F);
-    for (int i = 0; i < n; ++i) {
-      Apply(src, even[i], local_mean, &re);
-      if (options.quadrature) Apply(src, odd[i], local_mean, &ro);
-      const float c2 = static_cast<float>(cos2[i]), s2 = static_cast<float>(sin2[i]);
-      for (int y = 0; y < bh; ++y) {
-        const float* pe = re.ptr<float>(y + inner.y) + inner.x;
-        const float* po = options.quadrature ? ro.ptr<float>(y + inner.y) + inner.x : nullptr;
-        float* pr = r.ptr<float>(y);
-        float* pb = best.ptr<float>(y);
-        int* pi = best_idx.ptr<int>(y);
-        float* ppb = prev_of_best.ptr<float>(y);
-        float* pnb = next_of_best.ptr<float>(y);
-        const float* pprev = prev.ptr<float>(y);
-        float* pmin = minr.ptr<float>(y);
-        float* psr = sum_r.ptr<float>(y);
-        float* psc = sum_c.ptr<float>(y);
-        float* pss = sum_s.ptr<float>(y);
-        for (int x = 0; x < bw; ++x) {
-          const float v = po ? std::sqrt(pe[x] * pe[x] + po[x] * po[x]) : std::abs(pe[x]);
-          pr[x] = v;
-          if (i > 0 && pi[x] == i - 1) pnb[x] = v;  // the neighbour after the running best
-          if (v > pb[x]) {
-            pb[x] = v;
-            pi[x] = i;
-            ppb[x] = i > 0 ? pprev[x] : 0.f;  // fixed below for i == 0
-          }
-          pmin[x] = std::min(pmin[x], v);
-          psr[x] += v;
-          psc[x] += v * c2;
-          pss[x] += v * s2;
-        }
-      }
-      if (i == 0) r.copyTo(first);
-      if (i == n - 1) r.copyTo(last_r);
-      std::swap(r, prev);
-    }
-    // Write out; wrap-around neighbours: bin 0's previous is bin n-1, bin n-1's next is bin 0.
+  // The box with `half` pixels of real image data around it (border
+  // replicated only at the image's edge).
+  const int py0 = std::max(0, box.y - half), py1 = std::min(H, box.y + box.height + half);
+  const int px0 = std::max(0, box.x - half), px1 = std::min(W, box.x + box.width + half);
+  cv::Mat src = grey(cv::Rect(px0, py0, px1 - px0, py1 - py0));
+  if (options.presmooth_sigma_px > 0) {
+    cv::Mat smooth;
+    cv::GaussianBlur(src, smooth, cv::Size(), options.presmooth_sigma_px, 0, cv::BORDER_REPLICATE);
+    src = smooth;
+  }
+  cv::Mat local_mean;
+  cv::blur(src, local_mean, cv::Size(2 * half + 1, 2 * half + 1), cv::Point(-1, -1),
+           cv::BORDER_REPLICATE);
+  const cv::Rect inner(box.x - px0, box.y - py0, box.width, box.height);
+  const int bw = box.width, bh = box.height;
+  // One energy image per orientation over the box, orientations in parallel;
+  // then (pool_sigma_px) each is averaged over a Gaussian window: energy
+  // pooling, which averages the noise of the quadrature energy down without
+  // blurring the orientation itself.
+  std::vector<cv::Mat> energy(n), raw(options.pool_sigma_px > 0 ? n : 0);
+  ParallelFor(0, n, [&](int64_t i) {
+    cv::Mat re, ro;
+    Apply(src, even[i], local_mean, &re);
+    if (options.quadrature) Apply(src, odd[i], local_mean, &ro);
+    cv::Mat e(bh, bw, CV_32F);
     for (int y = 0; y < bh; ++y) {
-      const int gy = y0 + y;
-      const uchar* pm = mask.empty() ? nullptr : mask.ptr<uchar>(gy) + box.x;
-      float* out_o = field.orientation.ptr<float>(gy) + box.x;
-      float* out_c = field.confidence.ptr<float>(gy) + box.x;
-      float* out_r = field.response.ptr<float>(gy) + box.x;
-      for (int x = 0; x < bw; ++x) {
-        if (pm && !pm[x]) continue;
-        const int bi = best_idx.at<int>(y, x);
-        const float rb = best.at<float>(y, x);
-        out_r[x] = rb;
-        double theta = bi * kPi / n;
-        if (options.continuous) {
-          const float rm = bi == 0 ? last_r.at<float>(y, x) : prev_of_best.at<float>(y, x);
-          const float rp = bi == n - 1 ? first.at<float>(y, x) : next_of_best.at<float>(y, x);
-          const double lm = std::log(std::max(rm, tiny)), l0 = std::log(std::max(rb, tiny)),
-                       lp = std::log(std::max(rp, tiny));
-          const double denom = lm - 2 * l0 + lp;
-          if (denom < 0) {
-            const double delta = std::clamp(0.5 * (lm - lp) / denom, -0.5, 0.5);
-            theta += delta * kPi / n;
-          }
+      const float* pe = re.ptr<float>(y + inner.y) + inner.x;
+      const float* po = options.quadrature ? ro.ptr<float>(y + inner.y) + inner.x : nullptr;
+      float* pr = e.ptr<float>(y);
+      for (int x = 0; x < bw; ++x)
+        pr[x] = po ? std::sqrt(pe[x] * pe[x] + po[x] * po[x]) : std::abs(pe[x]);
+    }
+    if (options.pool_sigma_px > 0) {
+      // Pool the power (squared energy), then back to an amplitude: for a
+      // kernel off the grating's orientation the even and odd answers differ
+      // in gain, so the energy ripples across the ridges; the power's mean is
+      // the ripple-free value (pooling amplitudes or log amplitudes biased the
+      // sub-bin refinement more on gratings, and scored worse on the default
+      // capture: right view 6.9 and 9.6 deg against 5.7).
+      raw[i] = e;
+      cv::Mat power = e.mul(e);
+      cv::GaussianBlur(power, power, cv::Size(), options.pool_sigma_px, 0, cv::BORDER_REPLICATE);
+      cv::sqrt(power, energy[i]);
+    } else {
+      energy[i] = e;
+    }
+  });
+  const float tiny = 1e-12f;
+  ParallelFor(0, bh, [&](int64_t yy) {
+    const int y = static_cast<int>(yy);
+    const int gy = box.y + y;
+    const uchar* pm = mask.empty() ? nullptr : mask.ptr<uchar>(gy) + box.x;
+    float* out_o = field.orientation.ptr<float>(gy) + box.x;
+    float* out_c = field.confidence.ptr<float>(gy) + box.x;
+    float* out_r = field.response.ptr<float>(gy) + box.x;
+    std::vector<const float*> rows(n), raw_rows(raw.size());
+    for (int i = 0; i < n; ++i) rows[i] = energy[i].ptr<float>(y);
+    for (size_t i = 0; i < raw.size(); ++i) raw_rows[i] = raw[i].ptr<float>(y);
+    for (int x = 0; x < bw; ++x) {
+      if (pm && !pm[x]) continue;
+      int bi = 0;
+      float rb = -1.f, mn = std::numeric_limits<float>::max();
+      double sr = 0, sc = 0, ss = 0;
+      for (int i = 0; i < n; ++i) {
+        const float v = rows[i][x];
+        if (v > rb) {
+          rb = v;
+          bi = i;
         }
-        theta = std::fmod(theta, kPi);
-        if (theta < 0) theta += kPi;
-        if (theta >= kPi) theta -= kPi;
-        out_o[x] = static_cast<float>(theta);
-        // Confidence: resultant length of the min-subtracted responses over doubled angles.
-        const double mn = minr.at<float>(y, x);
-        const double total = sum_r.at<float>(y, x) - n * mn;
-        if (total > 1e-12) {
-          // sum(cos2) and sum(sin2) over equidistant bins vanish, so the minimum
-          // drops out of the vector sum.
-          const double c = sum_c.at<float>(y, x), s = sum_s.at<float>(y, x);
-          out_c[x] = static_cast<float>(std::min(1.0, std::sqrt(c * c + s * s) / total));
+        mn = std::min(mn, v);
+        sr += v;
+        sc += v * cos2[i];
+        ss += v * sin2[i];
+      }
+      // The response image is the paper's: the largest (unpooled) response.
+      if (raw_rows.empty()) {
+        out_r[x] = rb;
+      } else {
+        float r = 0.f;
+        for (const float* row : raw_rows) r = std::max(r, row[x]);
+        out_r[x] = r;
+      }
+      double theta = bi * kPi / n;
+      if (options.continuous) {
+        // Wrap-around neighbours: bin 0's previous is bin n-1.
+        const float rm = rows[(bi + n - 1) % n][x], rp = rows[(bi + 1) % n][x];
+        const double lm = std::log(std::max(rm, tiny)), l0 = std::log(std::max(rb, tiny)),
+                     lp = std::log(std::max(rp, tiny));
+        const double denom = lm - 2 * l0 + lp;
+        if (denom < 0) {
+          const double delta = std::clamp(0.5 * (lm - lp) / denom, -0.5, 0.5);
+          theta += delta * kPi / n;
         }
       }
+      theta = std::fmod(theta, kPi);
+      if (theta < 0) theta += kPi;
+      if (theta >= kPi) theta -= kPi;
+      out_o[x] = static_cast<float>(theta);
+      // Confidence: resultant length of the min-subtracted responses over
+      // doubled angles; sum(cos2) and sum(sin2) over equidistant bins vanish,
+      // so the minimum drops out of the vector sum.
+      const double total = sr - n * static_cast<double>(mn);
+      if (total > 1e-12) out_c[x] = static_cast<float>(std::min(1.0, std::sqrt(sc * sc + ss * ss) / total));
     }
   });
   int64_t pixels = mask.empty() ? static_cast<int64_t>(W) * H : cv::countNonZero(mask);
@@ -335,6 +336,7 @@ OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
   small.downsample = 1;
   small.sigma_px /= d;
   small.lambda_px /= d;
+  small.pool_sigma_px /= d;
   // Real data around the box for the kernel, aligned to the grid.
   const int margin = d * (static_cast<int>(std::ceil(small.half_size_sigmas * small.sigma_px / small.gamma)) + 2);
   cv::Rect outer(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin);

@@ -20,6 +20,11 @@
 // distance from the best orientation, relative to that of a flat response
 // (1 = one sharp orientation, 0 = no preference).
 //
+// Energy pooling (`pool_sigma_px`, hairlab's addition): each orientation's
+// energy is averaged over a Gaussian window before the argmax, so the choice
+// rests on a neighbourhood's evidence rather than one noisy response; the
+// output stays the paper's (the argmax bin, or its sub-bin refinement).
+//
 // Continuous mode (`continuous`): the log responses of the best bin and its two
 // neighbours are fitted with a parabola (a Gaussian orientation tuning curve is
 // a parabola in log space, so this is exact for it), removing the
@@ -28,7 +33,7 @@
 // Speed: work is restricted to the mask's bounding box, at half resolution by
 // default (`downsample`, the kernel scaled with it); each kernel is applied
 // as a sum of separable rank-1 terms (SVD of the kernel, truncated where the
-// residual is below `separable_tolerance`), in float32, rows in parallel.
+// residual is below `separable_tolerance`), in float32, orientations in parallel.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -65,6 +70,18 @@ struct OrientationOptions {
   // (doubled-angle vectors, bilinear). 2 = 1/4 the pixels and 1/4 the taps: a
   // lambda 8 px kernel is still 4 px at half size, above Nyquist.
   int downsample = 2;
+  // Energy pooling: each orientation's quadrature energy is averaged over a
+  // Gaussian window of this sigma (full-resolution px; 0 = none) before the
+  // argmax. It averages the noise of the energies down (the default
+  // capture's shaded hair has a texture far below its pixel noise) at the
+  // cost of one small blur per orientation; the orientation is not blurred.
+  // 16 px: on the default capture (straight hair, mostly shaded in the right
+  // view) median errors fell from 14.7 / 11.9 / 34.0 deg (back / left /
+  // right, continuous, no pooling) to 1.4 / 1.5 / 5.7 (pooled power; 8 px:
+  // 2.6 / 2.4 / 18); on the curly capture's back view from 21 to 12 deg. The
+  // response image stays the paper's (the unpooled maximum); the confidence
+  // is that of the pooled energies.
+  double pool_sigma_px = 16.0;
 
   template <class V>
   void Fields(V& v) {
@@ -78,6 +95,7 @@ struct OrientationOptions {
     v("presmooth_sigma_px", presmooth_sigma_px, "Gaussian pre-smoothing, px (0: none)");
     v("separable_tolerance", separable_tolerance, "rank-1 split tolerance (0: plain filter2D)");
     v("downsample", downsample, "filter at 1/downsample resolution (1: full)");
+    v("pool_sigma_px", pool_sigma_px, "Gaussian energy pooling before the argmax, px (0: none)");
   }
   void Check() const;
 };

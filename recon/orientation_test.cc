@@ -52,12 +52,13 @@ OrientationOptions Chai() {
 }
 
 TEST(Orientation, ContinuousGratingUnderOneDegreeDefaultKernel) {
-  OrientationOptions o;  // sigma 3.2, lambda 8, at half resolution
+  OrientationOptions o;  // sigma 3.2, lambda 8, at half resolution, pooled over 16 px
   o.continuous = true;
   EXPECT_EQ(o.downsample, 2);
   for (double deg : {0.0, 13.0, 47.5, 90.0, 101.0, 166.0}) {
     const double theta = deg * kPi / 180;
-    OrientationField f = ComputeOrientationField(Grating(120, 120, theta, 8.0), cv::Mat(), o);
+    // Large enough that the pooling window stays clear of the image border.
+    OrientationField f = ComputeOrientationField(Grating(200, 200, theta, 8.0), cv::Mat(), o);
     double med, mx;
     Errors(f, theta, &med, &mx);
     EXPECT_LT(mx * 180 / kPi, 1.0) << "grating at " << deg << " deg";
@@ -67,6 +68,9 @@ TEST(Orientation, ContinuousGratingUnderOneDegreeDefaultKernel) {
 TEST(Orientation, ContinuousGratingUnderOneDegree) {
   OrientationOptions o = Chai();
   o.continuous = true;
+  // Pointwise (the pooled default kernel is the test above): pooling this
+  // small kernel's rippling energies biases the refinement to ~1.1 deg.
+  o.pool_sigma_px = 0;
   for (double deg : {0.0, 7.0, 23.0, 30.0, 47.5, 90.0, 101.0, 133.0, 171.0}) {
     const double theta = deg * kPi / 180;
     OrientationField f = ComputeOrientationField(Grating(96, 96, theta, 4.0), cv::Mat(), o);
@@ -115,6 +119,27 @@ TEST(Orientation, MaskRestrictsAndConfidenceRanks) {
   EXPECT_GT(f.confidence.at<float>(50, 30), 0.5f);
   EXPECT_GT(f.response.at<float>(50, 30), 0.1f);
   EXPECT_LT(f.response.at<float>(50, 100), 1e-4f);
+}
+
+// A grating far below its pixel noise (amplitude 0.4, noise sigma 2: the
+// shaded side of the default capture's hair is like this): energy pooling
+// recovers the orientation that single responses lose.
+TEST(Orientation, PoolingRecoversANoisyGrating) {
+  const double theta = 100 * kPi / 180;
+  cv::Mat img = Grating(200, 200, theta, 8.0);
+  cv::Mat noise(img.size(), CV_32F);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
+  img += noise;
+  OrientationOptions o;
+  o.continuous = true;
+  ASSERT_EQ(o.pool_sigma_px, 16.0);
+  double pooled_median, pooled_max, raw_median, raw_max;
+  Errors(ComputeOrientationField(img, cv::Mat(), o), theta, &pooled_median, &pooled_max);
+  o.pool_sigma_px = 0;
+  Errors(ComputeOrientationField(img, cv::Mat(), o), theta, &raw_median, &raw_max);
+  EXPECT_LT(pooled_median * 180 / kPi, 4.0);
+  EXPECT_GT(raw_median * 180 / kPi, 10.0);
 }
 
 TEST(Orientation, MatchesOpenCVBankArgmax) {

@@ -209,16 +209,16 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     t = Clock::now();
     ParallelFor(0, ns, [&](int64_t i) {
       lifted[i] = LiftStrands(sensors[i], static_cast<int>(i), clouds[i], views[i].strands, up,
-                              options.lift, &ls[i]);
+                              options.lift, &ls[i], views[i].mask);
     });
     StageSummary lift_stage{"lift"};
     lift_stage.enabled = options.lift.enabled;
     lift_stage.seconds = Since(t);
     Strands3D all;
-    int64_t in = 0, outliers = 0, holes = 0, splits = 0;
+    int64_t in = 0, outliers = 0, holes = 0, splits = 0, off_hair = 0;
     for (int i = 0; i < ns; ++i) {
       in += ls[i].strands_in, outliers += ls[i].outliers, holes += ls[i].holes_filled,
-          splits += ls[i].splits;
+          splits += ls[i].splits, off_hair += ls[i].off_hair_pixels;
       for (auto& s : lifted[i]) all.push_back(std::move(s));
     }
     lift_stage.Count("strands_in", in);
@@ -226,6 +226,7 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     lift_stage.Count("holes_filled", holes);
     lift_stage.Count("outliers", outliers);
     lift_stage.Count("splits", splits);
+    lift_stage.Count("off_hair_pixels", off_hair);
     stages["lift"] = lift_stage.ToJson();
     result.lines.push_back(lift_stage.BriefReport());
     compute += lift_stage.seconds;

@@ -1,16 +1,16 @@
 #include "recon/rig_calibration.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <iomanip>
 #include <limits>
 #include <map>
-#include <sstream>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -39,33 +39,70 @@ double Median(std::vector<double> v) {
   return m;
 }
 
-// board_from_turned: the board's labels turned by 180° about its centre
-// (corner i of the turned labels is corner N-1-i).
-Rigid3 BoardTurn(const BoardSpec& board) {
+// The board's labelings that a detection can return for the same physical
+// corners, beyond the canonical order's choice (recon/board_detect.h): the
+// 180° turn about the board's normal, and the mirror (the board seen from
+// behind: a two-sided or translucent board shows its pattern mirrored, and
+// the handedness rule then reverses every row). Each is a rigid symmetry S of
+// the corner grid, S * p_i = p_relabel(i), an involution; a PnP pose of labels
+// taken through it is camera_from_board * S.
+struct Labeling {
+  bool turned = false;
+  bool mirrored = false;
+};
+constexpr Labeling kLabelings[4] = {{false, false}, {true, false}, {false, true}, {true, true}};
+
+Rigid3 BoardSymmetry(const BoardSpec& board, Labeling l) {
+  const double w = (board.cols - 1) * board.square_m, h = (board.rows - 1) * board.square_m;
+  // Mirror: x -> w - x about the board's vertical axis (rotation diag(-1, 1, -1));
+  // turn: x -> w - x, y -> h - y (diag(-1, -1, 1)); both: y -> h - y (diag(1, -1, -1)).
+  const double sx = l.turned != l.mirrored ? -1 : 1;
+  const double sy = l.turned ? -1 : 1;
+  const double sz = l.mirrored ? -1 : 1;
   Rigid3 t;
-  t.rotation = Eigen::Vector3d(-1, -1, 1).asDiagonal();
-  t.translation = Eigen::Vector3d((board.cols - 1) * board.square_m, (board.rows - 1) * board.square_m, 0);
+  t.rotation = Eigen::Vector3d(sx, sy, sz).asDiagonal();
+  t.translation = Eigen::Vector3d(sx < 0 ? w : 0, sy < 0 ? h : 0, 0);
   return t;
 }
 
-// The candidate most others agree with (within the angle and distance), ties
-// broken by the summed distance; `support` is how many agree (itself included).
-int ModeCandidate(const std::vector<Rigid3>& c, double max_rad, double max_m, int* support) {
-  int best = -1, best_support = 0;
+// Corner labels taken through a labeling: new[i] = old[relabel(i)].
+std::vector<Eigen::Vector2d> Relabeled(const BoardSpec& board,
+                                       const std::vector<Eigen::Vector2d>& corners, Labeling l) {
+  std::vector<Eigen::Vector2d> out(corners.size());
+  const bool flip_c = l.turned != l.mirrored, flip_r = l.turned;
+  for (int r = 0; r < board.rows; ++r)
+    for (int c = 0; c < board.cols; ++c)
+      out[r * board.cols + c] = corners[(flip_r ? board.rows - 1 - r : r) * board.cols +
+                                        (flip_c ? board.cols - 1 - c : c)];
+  return out;
+}
+
+// The candidate most others agree with (within the angle and distance); ties
+// broken by the most `preferred` ones among those that agree (when given),
+// then by the summed distance; `support` is how many agree (itself included).
+int ModeCandidate(const std::vector<Rigid3>& c, double max_rad, double max_m, int* support,
+                  const std::vector<bool>* preferred = nullptr) {
+  int best = -1, best_support = 0, best_preferred = 0;
   double best_cost = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < c.size(); ++i) {
-    int n = 0;
+    int n = 0, n_preferred = 0;
     double cost = 0;
     for (size_t j = 0; j < c.size(); ++j) {
       const double a = RotationDistance(c[i], c[j]), d = TranslationDistance(c[i], c[j]);
       if (a <= max_rad && d <= max_m) {
         ++n;
+        n_preferred += preferred != nullptr && (*preferred)[j] ? 1 : 0;
         cost += a / max_rad + d / max_m;
       }
     }
-    if (n > best_support || (n == best_support && cost < best_cost)) {
+    const bool better =
+        n > best_support ||
+        (n == best_support &&
+         (n_preferred > best_preferred || (n_preferred == best_preferred && cost < best_cost)));
+    if (better) {
       best = static_cast<int>(i);
       best_support = n;
+      best_preferred = n_preferred;
       best_cost = cost;
     }
   }
@@ -81,11 +118,11 @@ constexpr double kAgreeM = 0.03;
 struct Observation {
   int view = 0, sensor = 0, cam = kIr;
   BoardDetection detection;
-  std::vector<Eigen::Vector2d> corners;  // labels as used (possibly turned)
+  std::vector<Eigen::Vector2d> corners;  // labels as used (the detection's, relabeled)
   BoardPose pnp;                         // camera_from_board of `corners`
   Rigid3 depth_from_board;               // through the capture's color_from_depth
   bool used = false;
-  bool turned = false;
+  Labeling labeling;  // of `corners` against the detection's
   std::string dropped;
   double rms_px = 0, max_px = 0;
 };
@@ -99,7 +136,8 @@ void ToParams(const Rigid3& t, double* p) {
   }
 }
 Rigid3 FromParams(const double* p) {
-  return Rigid3::FromAxisAngle(Eigen::Vector3d(p[0], p[1], p[2]), Eigen::Vector3d(p[3], p[4], p[5]));
+  return Rigid3::FromAxisAngle(Eigen::Vector3d(p[0], p[1], p[2]),
+                               Eigen::Vector3d(p[3], p[4], p[5]));
 }
 
 template <class T>
@@ -123,43 +161,34 @@ void ProjectTo(const CameraModel& c, const T* p, T* uv) {
   uv[1] = T(c.fy) * yd + T(c.cy);
 }
 
-// A board corner seen by a depth (IR) camera: board pose (world_from_board),
-// sensor pose (depth_from_world).
-struct IrCornerCost {
-  IrCornerCost(const CameraModel& c, const Eigen::Vector3d& p, const Eigen::Vector2d& o, double w)
+// A board corner seen by a camera at the end of a chain of rigid transforms,
+// each a 6-vector (axis-angle, translation) parameter block applied in turn to
+// the board point: world_from_board, depth_from_world for an IR (depth camera)
+// corner, and color_from_depth after them for a color corner. Ceres calls the
+// operator() of the block count it is declared with (2 or 3 blocks).
+struct CornerCost {
+  CornerCost(const CameraModel& c, const Eigen::Vector3d& p, const Eigen::Vector2d& o, double w)
       : camera(c), point(p), observed(o), weight(w) {}
   template <class T>
   bool operator()(const T* world_from_board, const T* depth_from_world, T* r) const {
-    const T p[3] = {T(point.x()), T(point.y()), T(point.z())};
-    T w[3], d[3], uv[2];
-    Transform(world_from_board, p, w);
-    Transform(depth_from_world, w, d);
-    if (!(d[2] > T(1e-6))) return false;
-    ProjectTo(camera, d, uv);
-    r[0] = T(weight) * (uv[0] - T(observed.x()));
-    r[1] = T(weight) * (uv[1] - T(observed.y()));
-    return true;
+    const T* chain[] = {world_from_board, depth_from_world};
+    return Reproject(chain, r);
   }
-  CameraModel camera;
-  Eigen::Vector3d point;
-  Eigen::Vector2d observed;
-  double weight;
-};
-
-// A board corner seen by a color camera: also the sensor's color_from_depth.
-struct ColorCornerCost {
-  ColorCornerCost(const CameraModel& c, const Eigen::Vector3d& p, const Eigen::Vector2d& o, double w)
-      : camera(c), point(p), observed(o), weight(w) {}
   template <class T>
   bool operator()(const T* world_from_board, const T* depth_from_world, const T* color_from_depth,
                   T* r) const {
-    const T p[3] = {T(point.x()), T(point.y()), T(point.z())};
-    T w[3], d[3], c[3], uv[2];
-    Transform(world_from_board, p, w);
-    Transform(depth_from_world, w, d);
-    Transform(color_from_depth, d, c);
-    if (!(c[2] > T(1e-6))) return false;
-    ProjectTo(camera, c, uv);
+    const T* chain[] = {world_from_board, depth_from_world, color_from_depth};
+    return Reproject(chain, r);
+  }
+  template <class T, size_t N>
+  bool Reproject(const T* const (&chain)[N], T* r) const {
+    T p[3] = {T(point.x()), T(point.y()), T(point.z())}, q[3], uv[2];
+    for (size_t k = 0; k < N; ++k) {
+      Transform(chain[k], p, q);
+      std::copy(q, q + 3, p);
+    }
+    if (!(p[2] > T(1e-6))) return false;
+    ProjectTo(camera, p, uv);
     r[0] = T(weight) * (uv[0] - T(observed.x()));
     r[1] = T(weight) * (uv[1] - T(observed.y()));
     return true;
@@ -174,8 +203,8 @@ const CameraModel& CameraOf(const Sensor& s, int cam) {
   return cam == kIr ? s.depth_camera : s.color_camera;
 }
 
-void Residual(const std::vector<Eigen::Vector2d>& predicted, const std::vector<Eigen::Vector2d>& seen,
-              double* rms, double* max) {
+void Residual(const std::vector<Eigen::Vector2d>& predicted,
+              const std::vector<Eigen::Vector2d>& seen, double* rms, double* max) {
   double sum = 0, worst = 0;
   for (size_t i = 0; i < seen.size(); ++i) {
     const double e = (predicted[i] - seen[i]).norm();
@@ -201,7 +230,8 @@ class Solver {
     world_from_board_.assign(num_views, std::array<double, 6>{});
     board_known_.assign(num_views, false);
     refine_color_.assign(n, false);
-    for (int s = 0; s < n; ++s) ToParams(rig.sensors[s].color_from_depth, color_from_depth_[s].data());
+    for (int s = 0; s < n; ++s)
+      ToParams(rig.sensors[s].color_from_depth, color_from_depth_[s].data());
     object_ = board.ObjectPoints();
   }
 
@@ -230,7 +260,8 @@ class Solver {
       };
       if (b < 0 || angular(o) < angular((*obs)[b])) b = i;
     }
-    const Rigid3 turn = BoardTurn(board_);
+    std::vector<Rigid3> symmetry;
+    for (const Labeling& l : kLabelings) symmetry.push_back(BoardSymmetry(board_, l));
     // rel[s][t] = s_depth_from_t_depth and its support.
     std::vector<std::vector<Rigid3>> rel(n, std::vector<Rigid3>(n));
     std::vector<std::vector<int>> support(n, std::vector<int>(n, 0));
@@ -242,8 +273,8 @@ class Solver {
           if (best[v][s] < 0 || best[v][t] < 0) continue;
           const Rigid3& ds = (*obs)[best[v][s]].depth_from_board;
           const Rigid3& dt = (*obs)[best[v][t]].depth_from_board;
-          cand.push_back(ds * dt.Inverse());
-          cand.push_back(ds * turn * dt.Inverse());  // the two disagree on the labels
+          // The two may disagree on the labels (a turn, one seeing the board from behind).
+          for (const Rigid3& sym : symmetry) cand.push_back(ds * sym * dt.Inverse());
         }
         if (cand.empty()) continue;
         const int m = ModeCandidate(cand, kAgreeRad, kAgreeM, &support[s][t]);
@@ -269,7 +300,8 @@ class Solver {
           if (!in_tree[t]) missing += (missing.empty() ? "" : ", ") + rig_.sensors[t].name;
         Fail("calibrate: sensor(s) ", missing,
              " never saw the board in a capture together with a sensor connected to the "
-             "reference '", rig_.reference_sensor, "'; add captures where they share the board");
+             "reference '",
+             rig_.reference_sensor, "'; add captures where they share the board");
       }
       in_tree[bt] = true;
       // t_from_world = (s_from_t)^-1 * s_from_world.
@@ -279,35 +311,47 @@ class Solver {
                                     support[bs][bt], " agreeing views)"));
     }
     // Board pose per view: the candidate most cameras of the view agree with.
+    // Every consistent set of labels comes with its images under the
+    // symmetries (as many cameras agree on each), so the one that relabels the
+    // fewest cameras is taken.
     for (int v = 0; v < num_views_; ++v) {
       std::vector<Rigid3> cand;
+      std::vector<bool> as_detected;
       for (const Observation& o : *obs) {
         if (o.view != v || !o.used) continue;
         const Rigid3 w = DepthFromWorld(o.sensor).Inverse() * o.depth_from_board;
-        cand.push_back(w);
-        cand.push_back(w * turn);
+        for (size_t k = 0; k < symmetry.size(); ++k) {
+          cand.push_back(w * symmetry[k]);
+          as_detected.push_back(k == 0);
+        }
       }
       if (cand.empty()) continue;
-      ToParams(cand[ModeCandidate(cand, kAgreeRad, kAgreeM, nullptr)], world_from_board_[v].data());
+      ToParams(cand[ModeCandidate(cand, kAgreeRad, kAgreeM, nullptr, &as_detected)],
+               world_from_board_[v].data());
       board_known_[v] = true;
     }
     Relabel(obs);
   }
 
-  // Turns the labels of observations that fit the current solution better turned.
+  // Relabels observations that fit the current solution better turned or
+  // mirrored (kLabelings).
   void Relabel(std::vector<Observation>* obs) {
     for (Observation& o : *obs) {
       if (!o.used || !board_known_[o.view]) continue;
       const CameraModel& cam = CameraOf(rig_.sensors[o.sensor], o.cam);
       const auto predicted =
           ProjectBoard(cam, board_, CameraFromWorld(o.sensor, o.cam) * WorldFromBoard(o.view));
-      double rms, max, rms_turned, max_turned;
-      Residual(predicted, o.corners, &rms, &max);
-      const auto turned = TurnCornerOrder180(o.corners);
-      Residual(predicted, turned, &rms_turned, &max_turned);
-      if (rms_turned < rms) {
-        o.corners = turned;
-        o.turned = !o.turned;
+      double best_rms = std::numeric_limits<double>::infinity();
+      Labeling best;
+      for (const Labeling& l : kLabelings) {
+        double rms, max;
+        Residual(predicted, Relabeled(board_, o.corners, l), &rms, &max);
+        if (rms < best_rms) best_rms = rms, best = l;
+      }
+      if (best.turned || best.mirrored) {
+        o.corners = Relabeled(board_, o.corners, best);
+        o.labeling.turned = o.labeling.turned != best.turned;
+        o.labeling.mirrored = o.labeling.mirrored != best.mirrored;
         o.pnp = EstimateBoardPose(cam, board_, o.corners);
       }
     }
@@ -331,13 +375,13 @@ class Solver {
       const Sensor& sensor = rig_.sensors[o.sensor];
       for (size_t i = 0; i < o.corners.size(); ++i) {
         if (o.cam == kIr) {
-          auto* cost = new ceres::AutoDiffCostFunction<IrCornerCost, 2, 6, 6>(
-              new IrCornerCost(sensor.depth_camera, object_[i], o.corners[i], options_.ir_weight));
+          auto* cost = new ceres::AutoDiffCostFunction<CornerCost, 2, 6, 6>(
+              new CornerCost(sensor.depth_camera, object_[i], o.corners[i], options_.ir_weight));
           problem.AddResidualBlock(cost, loss, world_from_board_[o.view].data(),
                                    depth_from_world_[o.sensor].data());
         } else {
-          auto* cost = new ceres::AutoDiffCostFunction<ColorCornerCost, 2, 6, 6, 6>(
-              new ColorCornerCost(sensor.color_camera, object_[i], o.corners[i], 1.0));
+          auto* cost = new ceres::AutoDiffCostFunction<CornerCost, 2, 6, 6, 6>(
+              new CornerCost(sensor.color_camera, object_[i], o.corners[i], 1.0));
           problem.AddResidualBlock(cost, loss, world_from_board_[o.view].data(),
                                    depth_from_world_[o.sensor].data(),
                                    color_from_depth_[o.sensor].data());
@@ -360,8 +404,8 @@ class Solver {
     so.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
-    HAIRLAB_CHECK(summary.IsSolutionUsable(), "calibrate: the joint solve failed: ",
-                  summary.BriefReport());
+    HAIRLAB_CHECK(summary.IsSolutionUsable(),
+                  "calibrate: the joint solve failed: ", summary.BriefReport());
     return static_cast<int>(summary.iterations.size());
   }
 
@@ -426,7 +470,8 @@ DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const c
     // Subdivide the edges so a distorted edge is followed.
     for (int j = 0; j < 8; ++j) {
       const Eigen::Vector3d a = quad[k] + (quad[(k + 1) % 4] - quad[k]) * (j / 8.0);
-      const Eigen::Vector3d q = depth_from_board * (centre + (1 - options.depth_roi_shrink) * (a - centre));
+      const Eigen::Vector3d q =
+          depth_from_board * (centre + (1 - options.depth_roi_shrink) * (a - centre));
       if (!(q.z() > 0.05)) return out;
       const Eigen::Vector2d px = depth_camera.Project(q);
       poly.emplace_back(static_cast<int>(std::lround(px.x() * (1 << kShift))),
@@ -434,7 +479,8 @@ DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const c
     }
   }
   cv::Mat mask(depth_mm.size(), CV_8UC1, cv::Scalar(0));
-  cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(255), cv::LINE_8, kShift);
+  cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(255), cv::LINE_8,
+               kShift);
   const Eigen::Vector3d normal = depth_from_board.rotation.col(2);
   const double dist = normal.dot(depth_from_board.translation);
   std::vector<double> diff;
@@ -598,8 +644,10 @@ CalibrationResult CalibrateRig(const CaptureInfo& rig, const std::vector<Calibra
     pose.color_from_depth.Orthonormalize();
     r.color_from_depth_change_deg =
         RotationDistance(pose.color_from_depth, sensor.color_from_depth) * kRadToDeg;
-    r.color_from_depth_change_mm = TranslationDistance(pose.color_from_depth, sensor.color_from_depth) * 1e3;
-    r.pose_change_deg = RotationDistance(pose.world_from_depth, sensor.world_from_depth) * kRadToDeg;
+    r.color_from_depth_change_mm =
+        TranslationDistance(pose.color_from_depth, sensor.color_from_depth) * 1e3;
+    r.pose_change_deg =
+        RotationDistance(pose.world_from_depth, sensor.world_from_depth) * kRadToDeg;
     r.pose_change_mm = TranslationDistance(pose.world_from_depth, sensor.world_from_depth) * 1e3;
     r.capture_depth_offset_mm = sensor.depth_offset_mm;
     r.depth_offset_mm = sensor.depth_offset_mm;
@@ -650,7 +698,8 @@ CalibrationResult CalibrateRig(const CaptureInfo& rig, const std::vector<Calibra
     r.detector = o.detection.detector;
     r.grid_rms_px = o.detection.grid_rms_px;
     r.used = o.used;
-    r.turned = o.turned;
+    r.turned = o.labeling.turned;
+    r.mirrored = o.labeling.mirrored;
     r.dropped_because = o.dropped;
     r.rms_px = o.rms_px;
     r.max_px = o.max_px;
@@ -724,8 +773,8 @@ std::string CalibrationSummary::FullReport() const {
        << std::setw(11) << std::setprecision(3) << s.ir_rms_px << std::setw(13) << s.color_views
        << std::setw(14) << s.color_rms_px << std::setw(11) << std::setprecision(2)
        << s.depth_offset_mm << " (" << s.capture_depth_offset_mm << ")"
-       << (s.depth_offset_measured ? "" : " not measured") << std::setw(14)
-       << std::setprecision(3) << s.color_from_depth_change_deg << " / " << std::setprecision(2)
+       << (s.depth_offset_measured ? "" : " not measured") << std::setw(14) << std::setprecision(3)
+       << s.color_from_depth_change_deg << " / " << std::setprecision(2)
        << s.color_from_depth_change_mm << (s.color_from_depth_refined ? "" : " (kept)") << "\n";
   }
   os << "  per view rms px (sensor/camera):";
@@ -794,6 +843,7 @@ Json CalibrationSummary::ToJson() const {
       e["grid_rms_px"] = o.grid_rms_px;
       e["used"] = o.used;
       e["turned"] = o.turned;
+      e["mirrored"] = o.mirrored;
       e["rms_px"] = o.rms_px;
       e["max_px"] = o.max_px;
       if (!o.dropped_because.empty()) e["dropped_because"] = o.dropped_because;

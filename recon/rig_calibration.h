@@ -11,7 +11,8 @@
 //     sensor relative to the reference from a spanning tree of the pairs of
 //     sensors that saw the board in the same captures (the relative pose of an
 //     edge is the one most captures agree with, so a wrong detection does not
-//     set it);
+//     set it; cameras may label the board turned by 180°, or mirrored when
+//     they see a two-sided board from behind, and every labeling is tried);
 //  3. refines jointly with Ceres: the board pose of every capture, every
 //     non-reference sensor's world_from_depth, and every sensor's
 //     color_from_depth, minimising the reprojection error of the board corners
@@ -54,8 +55,10 @@ struct CalibrationOptions {
   // few pixels are outliers whose pull the loss bounds.
   double huber_px = 1.0;
   // Weight of an IR corner residual relative to a color one (both in their
-  // own pixels; 1 makes an IR corner count ~1/3 of a color one in angle,
-  // about their relative precision).
+  // own pixels). Against the calibration_board scene's true corners both
+  // cameras' corners are good to 0.08-0.20 px RMS in their own pixels (IR
+  // through the sector-based refinement), so equal weights are the maximum
+  // likelihood ones; an IR corner then counts ~1/3 of a color one in angle.
   double ir_weight = 1.0;
   // After a solve, a view (one camera in one capture) with a larger RMS is
   // treated as a wrong detection, dropped, and the solve repeated.
@@ -80,11 +83,13 @@ struct CalibrationOptions {
     v("estimate_depth_offset", estimate_depth_offset, "measure depth_offset_mm on the board plane");
     v("huber_px", huber_px, "Huber loss scale, pixels");
     v("ir_weight", ir_weight, "weight of IR corner residuals relative to color ones");
-    v("max_view_rms_px", max_view_rms_px, "views with a larger RMS are dropped as wrong detections");
+    v("max_view_rms_px", max_view_rms_px,
+      "views with a larger RMS are dropped as wrong detections");
     v("max_outlier_rounds", max_outlier_rounds, "drop-and-resolve rounds");
     v("max_iterations", max_iterations, "Ceres iterations per solve");
     v("depth_roi_shrink", depth_roi_shrink, "shrink of the board quad for depth samples");
-    v("max_plane_distance_mm", max_plane_distance_mm, "depth samples farther from the plane are dropped");
+    v("max_plane_distance_mm", max_plane_distance_mm,
+      "depth samples farther from the plane are dropped");
     v("min_depth_samples", min_depth_samples, "fewest depth samples for a view's offset");
   }
   void Check() const;
@@ -100,14 +105,18 @@ struct CalibrationView {
 struct ObservationReport {
   std::string view;
   std::string sensor;
-  std::string camera;    // "ir" or "color"
+  std::string camera;  // "ir" or "color"
   bool detected = false;
   std::string detector;  // "classic", "sb"
   double grid_rms_px = 0.0;
-  bool used = false;     // in the final solve
-  bool turned = false;   // its corner labels were turned by 180° to agree with the others
+  bool used = false;  // in the final solve
+  // Its corner labels were changed to agree with the other cameras': turned by
+  // 180°, mirrored (the board seen from behind: a two-sided or translucent
+  // board shows its pattern mirrored), or both.
+  bool turned = false;
+  bool mirrored = false;
   std::string dropped_because;  // when detected but not used
-  double rms_px = 0.0;   // reprojection error in the final solution (also for dropped views)
+  double rms_px = 0.0;          // reprojection error in the final solution (also for dropped views)
   double max_px = 0.0;
 };
 

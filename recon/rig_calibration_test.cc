@@ -1,14 +1,14 @@
 #include "recon/rig_calibration.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "core/iai_import.h"
 #include "core/error.h"
+#include "core/iai_import.h"
 #include "core/options.h"
 #include "recon/calibration_synth_testing.h"
 #include "tests/testing.h"
@@ -33,27 +33,29 @@ const calib_testing::SynthRig& Rig() {
 // the sector-based fallback finds, and three views per side sensor need it).
 CalibrationOptions TestOptions() { return CalibrationOptions(); }
 
+// Issue 7 asks 0.1° and 1 mm (met on the simulator's calibration_board scene:
+// 0.084°/0.51 mm and 0.086°/0.85 mm for the side sensors, each seeing all six
+// views). These synthetic rigs give each side sensor three views, and the
+// bounds are what those meet (measured numbers beside each call), not the goal.
 void ExpectMatchesTruth(const CalibrationResult& result, const calib_testing::SynthRig& rig,
-                        double slack = 1.0) {
+                        double max_deg, double max_mm) {
   for (const Sensor& truth : rig.truth) {
     SCOPED_TRACE(truth.name);
     ASSERT_TRUE(result.rig.sensors.count(truth.name));
     const SensorPose& p = result.rig.sensors.at(truth.name);
     const double rot_deg = RotationDistance(p.world_from_depth, truth.world_from_depth) / kDeg;
     const double trans_mm = TranslationDistance(p.world_from_depth, truth.world_from_depth) * 1e3;
-    // Issue 7 asks 0.1° and 1 mm. Measured with 12 views (bench): side
-    // sensors 0.07-0.13° and 1.8-3.2 mm, limited by the IR corners (0.2-0.5 px
-    // RMS on 5-11 px squares); the bound here is what is met, not the goal.
-    EXPECT_LT(rot_deg, 0.25 * slack);
-    EXPECT_LT(trans_mm, 6.0 * slack);
-    EXPECT_NEAR(p.depth_offset_mm, truth.depth_offset_mm, 2.0);
-    EXPECT_LT(RotationDistance(p.color_from_depth, truth.color_from_depth) / kDeg, 0.25 * slack);
-    EXPECT_LT(TranslationDistance(p.color_from_depth, truth.color_from_depth) * 1e3, 6.0 * slack);
-    std::printf("%s: pose error %.4f deg %.3f mm, depth offset %.2f mm (true %.2f), "
-                "color_from_depth error %.4f deg %.3f mm\n",
-                truth.name.c_str(), rot_deg, trans_mm, p.depth_offset_mm, truth.depth_offset_mm,
-                RotationDistance(p.color_from_depth, truth.color_from_depth) / kDeg,
-                TranslationDistance(p.color_from_depth, truth.color_from_depth) * 1e3);
+    EXPECT_LT(rot_deg, max_deg);
+    EXPECT_LT(trans_mm, max_mm);
+    EXPECT_NEAR(p.depth_offset_mm, truth.depth_offset_mm, 2.0);  // issue 7: within 2 mm
+    EXPECT_LT(RotationDistance(p.color_from_depth, truth.color_from_depth) / kDeg, max_deg);
+    EXPECT_LT(TranslationDistance(p.color_from_depth, truth.color_from_depth) * 1e3, max_mm);
+    std::printf(
+        "%s: pose error %.4f deg %.3f mm, depth offset %.2f mm (true %.2f), "
+        "color_from_depth error %.4f deg %.3f mm\n",
+        truth.name.c_str(), rot_deg, trans_mm, p.depth_offset_mm, truth.depth_offset_mm,
+        RotationDistance(p.color_from_depth, truth.color_from_depth) / kDeg,
+        TranslationDistance(p.color_from_depth, truth.color_from_depth) * 1e3);
   }
 }
 
@@ -61,7 +63,9 @@ TEST(CalibrateRig, SyntheticRigRecoversPosesAndDepthOffsets) {
   const auto& rig = Rig();
   const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), TestOptions());
   std::printf("%s", result.summary.FullReport().c_str());
-  ExpectMatchesTruth(result, rig);
+  // Measured: side sensors 0.073°/1.24 mm and 0.188°/2.36 mm (color_from_depth
+  // 0.076°/1.14 mm, 0.115°/1.66 mm), the reference's color_from_depth 0.013°/0.29 mm.
+  ExpectMatchesTruth(result, rig, 0.25, 3.0);
   EXPECT_LT(result.summary.rms_px, 0.3);
   EXPECT_EQ(result.rig.reference_sensor, "back");
   // The reference's pose is the capture's (it defines the world frame).
@@ -90,8 +94,9 @@ TEST(CalibrateRig, MissedDetectionsStillCalibrate) {
   rig.views[3].frames[0].color = blank_color;
   rig.views[5].frames[0].ir = blank_ir;
   const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), TestOptions());
-  // Two to three views left per side sensor: a looser bound.
-  ExpectMatchesTruth(result, rig, 3.0);
+  // Two to three views left per side sensor: a looser bound (measured: worst
+  // 0.286°/3.58 mm, color_from_depth 0.243°/3.40 mm).
+  ExpectMatchesTruth(result, rig, 0.4, 5.0);
   int missed = 0;
   for (const auto& o : result.summary.observations_report) {
     if ((o.view == "view3" && o.sensor == "right" && o.camera == "color") ||
@@ -101,6 +106,33 @@ TEST(CalibrateRig, MissedDetectionsStillCalibrate) {
     missed += o.detected ? 0 : 1;
   }
   EXPECT_GE(missed, 12 + 5);  // 12 never facing the camera, 5 taken away
+}
+
+// A board whose pattern shows from behind (the simulator's calibration_board
+// renders its board so): "right" stands at -110°, on the far side of the
+// boards that face "back" and "left", and sees them from behind, mirrored;
+// the handedness rule then labels its corners mirrored, and the solve must
+// recognise that to use them (it is the only way "right" connects).
+TEST(CalibrateRig, BoardSeenFromBehindIsRelabeledMirrored) {
+  calib_testing::SynthBoardLook look;
+  look.two_sided = true;
+  const calib_testing::SynthRig rig =
+      calib_testing::MakeSynthRig(Board(), 6, 7, look, {0.0, 70.0, -110.0});
+  const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), TestOptions());
+  std::printf("%s", result.summary.FullReport().c_str());
+  // Measured: worst 0.075°/1.19 mm, color_from_depth 0.083°/1.15 mm.
+  ExpectMatchesTruth(result, rig, 0.15, 2.0);
+  int right_used = 0;
+  for (const auto& o : result.summary.observations_report) {
+    if (o.sensor == "right" && o.used) {
+      ++right_used;
+      EXPECT_TRUE(o.mirrored) << o.view << " " << o.camera;
+    }
+    if (o.sensor != "right" && o.used) {
+      EXPECT_FALSE(o.mirrored) << o.view << " " << o.sensor;
+    }
+  }
+  EXPECT_GE(right_used, 4);
 }
 
 TEST(CalibrateRig, SensorNeverSharingTheBoardIsAnError) {
@@ -190,9 +222,10 @@ TEST(CalibrateRigReal, IaiDepthOffsetAgainstDepthShift) {
       color_from_ir.Inverse() * EstimateBoardPose(color_cam, Board(), dc.corners).camera_from_board;
   const DepthOffsetEstimate ec = EstimateDepthOffset(ir_cam, depth, Board(), ir_from_board, {});
   ASSERT_TRUE(ec.ok);
-  std::printf("iai frame 0001: depth offset from the IR pose %.2f mm (MAD %.2f mm, %d samples), "
-              "from the color pose %.2f mm (MAD %.2f mm); calib_depth.yaml depthShift %.2f mm\n",
-              e.offset_mm, e.mad_mm, e.samples, ec.offset_mm, ec.mad_mm, depth_shift);
+  std::printf(
+      "iai frame 0001: depth offset from the IR pose %.2f mm (MAD %.2f mm, %d samples), "
+      "from the color pose %.2f mm (MAD %.2f mm); calib_depth.yaml depthShift %.2f mm\n",
+      e.offset_mm, e.mad_mm, e.samples, ec.offset_mm, ec.mad_mm, depth_shift);
   // Found: 58.4 mm from the IR pose (MAD 6.0 mm: the single-frame IR plane is
   // off in distance and tilt), 30.0 mm from the color pose (MAD 3.5 mm),
   // against iai_kinect2's 25.5 mm averaged over its whole session. The sign

@@ -8,7 +8,12 @@ packages=(
   libeigen3-dev libopencv-dev libopencv-contrib-dev libopenexr-dev libembree-dev
   libceres-dev libnanoflann-dev nlohmann-json3-dev libtbb-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3 python3-matplotlib
 )
+# CI extras: the real Slurm test of the sweep engine (tests/slurm/).
+if [ "${HAIRLAB_SETUP_EXTRAS:-0}" = 1 ]; then
+  packages+=(slurm-wlm munge)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

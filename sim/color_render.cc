@@ -125,22 +125,51 @@ std::string ColorFrame::BriefReport() const {
                 refined_pixels, " refined px, ", seconds, " s");
 }
 
-float ProjectedOrientation(const CameraModel& camera, const Rigid3& camera_from_world,
-                           const Eigen::Vector3f& point, const Eigen::Vector3f& tangent) {
+namespace {
+
+// The image direction (pixels, not unit) of a 3D tangent at a point, through
+// the camera's projection with distortion: a central difference. Zero when the
+// point is not in front of the camera.
+Eigen::Vector2d ProjectedTangent(const CameraModel& camera, const Rigid3& camera_from_world,
+                                 const Eigen::Vector3f& point, const Eigen::Vector3f& tangent) {
   const Eigen::Vector3d pw = point.cast<double>();
   const Eigen::Vector3d tw = tangent.cast<double>();
   const Eigen::Vector3d p = camera_from_world * pw;
   const double eps = 1e-4 * std::max(0.1, p.z());
   const Eigen::Vector3d q = camera_from_world * Eigen::Vector3d(pw + eps * tw);
   const Eigen::Vector3d r = camera_from_world * Eigen::Vector3d(pw - eps * tw);
-  if (q.z() <= 0 || r.z() <= 0) return std::numeric_limits<float>::quiet_NaN();
-  const Eigen::Vector2d d = camera.Project(q) - camera.Project(r);
+  if (q.z() <= 0 || r.z() <= 0) return Eigen::Vector2d::Zero();
+  return camera.Project(q) - camera.Project(r);
+}
+
+}  // namespace
+
+float ProjectedOrientation(const CameraModel& camera, const Rigid3& camera_from_world,
+                           const Eigen::Vector3f& point, const Eigen::Vector3f& tangent) {
+  const Eigen::Vector2d d = ProjectedTangent(camera, camera_from_world, point, tangent);
+  if (d.squaredNorm() == 0) return std::numeric_limits<float>::quiet_NaN();
   double a = std::atan2(d.y(), d.x());
   if (a < 0) a += M_PI;
   if (a >= M_PI) a -= M_PI;
   const float f = static_cast<float>(a);
   return f >= static_cast<float>(M_PI) ? 0.0f : f;
 }
+
+namespace {
+
+// What the gather needs of one traced sample: its radiance, where in the pixel
+// it fell, and the hair truth (projected orientation, strand).
+struct SampleResult {
+  Eigen::Vector3f radiance = Eigen::Vector3f::Zero();
+  float sx = 0, sy = 0;
+  // Hair: the projected tangent's doubled angle as a unit vector (cos 2a,
+  // sin 2a), what the orientation mean sums; zero when unprojectable.
+  float c2 = 0, s2 = 0;
+  int32_t strand = -1;
+  Surface surface = Surface::kNone;
+};
+
+}  // namespace
 
 ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
                        const ColorModelOptions& options, uint64_t seed, cv::Rect roi,
@@ -156,7 +185,7 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
   frame.orientation =
       cv::Mat(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   frame.strand_id = cv::Mat(h, w, CV_32SC1, cv::Scalar(static_cast<int32_t>(kNoStrand)));
-  if (!options.enabled) return frame;
+  if (!options.enabled || roi.area() == 0) return frame;
 
   const CameraRays rays(cam, view.world_from_color);
   const Eigen::Vector3f origin = rays.origin();
@@ -165,124 +194,173 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
   const bool shadows = scene.options().lights.shadows;
   const float exposure = static_cast<float>(options.exposure);
   const int spp = options.samples_per_pixel;
-  const int first = options.adaptive ? options.initial_samples : spp;
+  const bool adaptive = options.adaptive && spp > options.initial_samples;
+  const int first = adaptive ? options.initial_samples : spp;
+  const float threshold = static_cast<float>(options.adaptive_threshold);
+  const uint64_t sensor = static_cast<uint64_t>(view.sensor_index);
+  const int row_w = roi.width;
   std::atomic<int64_t> primary{0}, shadow{0}, refined{0};
 
-  ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
-    std::vector<Sample> samples;
-    std::vector<int> pixel_begin, pixel_count;
-    int64_t local_primary = 0, local_shadow = 0;
-
-    // Traces samples[b, e) (rays already set): hits, shadow rays, radiance.
-    auto trace = [&](size_t b, size_t e, std::vector<Rng>& light_rngs) {
-      Eigen::Vector3f orgs[16], dirs[16];
-      Hit hits[16];
-      float tfar[16];
-      bool occ[16];
-      for (size_t c = b; c < e; c += 16) {
-        const int m = static_cast<int>(std::min<size_t>(16, e - c));
-        for (int i = 0; i < m; ++i) {
-          orgs[i] = origin;
-          dirs[i] = samples[c + i].dir;
+  // Traces `samples` (rays set): hits, a shadow ray each, radiance; then keeps
+  // what the gather needs in `out` (same order). `light_rng(i)` is sample i's
+  // light-sampling stream.
+  auto trace = [&](std::vector<Sample>& samples, auto&& light_rng, std::vector<SampleResult>* out,
+                   int64_t* n_primary, int64_t* n_shadow) {
+    Eigen::Vector3f orgs[16], dirs[16];
+    Hit hits[16];
+    float tfar[16];
+    bool occ[16];
+    int idx[16];
+    const size_t e = samples.size();
+    out->resize(e);
+    for (size_t c = 0; c < e; c += 16) {
+      const int m = static_cast<int>(std::min<size_t>(16, e - c));
+      for (int i = 0; i < m; ++i) {
+        orgs[i] = origin;
+        dirs[i] = samples[c + i].dir;
+      }
+      scene.Intersect16(m, orgs, dirs, 0.0f, hits);
+      *n_primary += m;
+      int ns = 0;
+      for (int i = 0; i < m; ++i) {
+        Sample& smp = samples[c + i];
+        smp.hit = hits[i];
+        if (!smp.hit.Valid()) continue;
+        shader.LightSample(smp.hit, light_rng(c + i), &smp);
+        smp.lit = true;
+        if (shadows) {
+          // Start off the surface: a fibre radius or two beyond it for hair.
+          const float offset =
+              smp.hit.surface == Surface::kHair ? 3 * scene.geometry().fibre_radius_m : 1e-4f;
+          orgs[ns] = smp.hit.position + smp.to_light * offset;
+          if (smp.hit.surface != Surface::kHair) orgs[ns] += smp.hit.normal * 1e-4f;
+          dirs[ns] = smp.to_light;
+          tfar[ns] = smp.light_dist - offset;
+          idx[ns++] = i;
         }
-        scene.Intersect16(m, orgs, dirs, 0.0f, hits);
-        local_primary += m;
-        int ns = 0;
-        int idx[16];
-        for (int i = 0; i < m; ++i) {
-          Sample& s = samples[c + i];
-          s.hit = hits[i];
-          if (!s.hit.Valid()) continue;
-          shader.LightSample(s.hit, light_rngs[s.x - roi.x], &s);
-          s.lit = true;
-          if (shadows) {
-            // Start off the surface: a fibre radius or two beyond it for hair.
-            const float offset = s.hit.surface == Surface::kHair ? 3 * scene.geometry().fibre_radius_m
-                                                                : 1e-4f;
-            orgs[ns] = s.hit.position + s.to_light * offset;
-            if (s.hit.surface != Surface::kHair) orgs[ns] += s.hit.normal * 1e-4f;
-            dirs[ns] = s.to_light;
-            tfar[ns] = s.light_dist - offset;
-            idx[ns++] = i;
+      }
+      if (ns > 0) {
+        scene.Occluded16(ns, orgs, dirs, 0.0f, tfar, occ);
+        *n_shadow += ns;
+        for (int j = 0; j < ns; ++j) samples[c + idx[j]].lit = !occ[j];
+      }
+      for (int i = 0; i < m; ++i) {
+        const Sample& smp = samples[c + i];
+        SampleResult& r = (*out)[c + i];
+        r.radiance = shader.Shade(smp);
+        r.sx = smp.sx;
+        r.sy = smp.sy;
+        r.surface = smp.hit.surface;
+        if (smp.hit.surface == Surface::kHair) {
+          r.strand = smp.hit.strand;
+          const Eigen::Vector2d d =
+              ProjectedTangent(cam, color_from_world, smp.hit.position, smp.hit.tangent);
+          const double n2 = d.squaredNorm();
+          if (n2 > 0 && std::isfinite(n2)) {
+            r.c2 = static_cast<float>((d.x() * d.x() - d.y() * d.y()) / n2);
+            r.s2 = static_cast<float>(2 * d.x() * d.y() / n2);
           }
         }
-        if (ns > 0) {
-          scene.Occluded16(ns, orgs, dirs, 0.0f, tfar, occ);
-          local_shadow += ns;
-          for (int j = 0; j < ns; ++j) samples[c + idx[j]].lit = !occ[j];
-        }
-        for (int i = 0; i < m; ++i) samples[c + i].radiance = shader.Shade(samples[c + i]);
       }
-    };
+    }
+  };
 
-    auto add_samples = [&](int x, int count, Rng& rng) {
-      const int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(count))));
-      const int rows = (count + cols - 1) / cols;
-      for (int s = 0; s < count; ++s) {
-        Sample smp;
-        smp.x = x;
-        smp.sx = ((s % cols) + static_cast<float>(rng.Uniform())) / cols - 0.5f;
-        smp.sy = ((s / cols) + static_cast<float>(rng.Uniform())) / rows - 0.5f;
-        smp.dir = rays.WorldDirection(x + smp.sx, static_cast<float>(y) + smp.sy);
-        samples.push_back(smp);
-      }
-    };
+  // `count` stratified samples of pixel (x, y).
+  auto add_samples = [&](int x, int y, int count, Rng& rng, std::vector<Sample>* samples) {
+    const int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(count))));
+    const int rows = (count + cols - 1) / cols;
+    for (int s = 0; s < count; ++s) {
+      Sample smp;
+      smp.x = x;
+      smp.sx = ((s % cols) + static_cast<float>(rng.Uniform())) / cols - 0.5f;
+      smp.sy = ((s / cols) + static_cast<float>(rng.Uniform())) / rows - 0.5f;
+      smp.dir = rays.WorldDirection(x + smp.sx, static_cast<float>(y) + smp.sy);
+      samples->push_back(smp);
+    }
+  };
 
-    const int row_w = roi.width;
-    std::vector<Rng> pass_rngs, light_rngs;
-    pass_rngs.reserve(row_w);
+  // Pass 1: `first` samples in every pixel of the roi, kept for the second pass
+  // (which looks at each pixel's 3x3 neighbourhood).
+  std::vector<SampleResult> first_pass(static_cast<size_t>(roi.area()) * first);
+  ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
+    std::vector<Sample> samples;
+    samples.reserve(static_cast<size_t>(row_w) * first);
+    std::vector<Rng> light_rngs;
     light_rngs.reserve(row_w);
     for (int x = roi.x; x < roi.x + roi.width; ++x) {
       const uint64_t pixel = static_cast<uint64_t>(y) * w + x;
-      pass_rngs.emplace_back(seed, std::initializer_list<uint64_t>{
-                                       static_cast<uint64_t>(view.sensor_index), kColorStream, pixel});
-      light_rngs.emplace_back(seed, std::initializer_list<uint64_t>{
-                                        static_cast<uint64_t>(view.sensor_index), kColorStream + 100,
-                                        pixel});
+      Rng rng(seed, {sensor, kColorStream, pixel});
+      add_samples(x, static_cast<int>(y), first, rng, &samples);
+      light_rngs.emplace_back(seed,
+                              std::initializer_list<uint64_t>{sensor, kColorStream + 100, pixel});
     }
-    // First pass.
-    samples.reserve(static_cast<size_t>(row_w) * first);
-    for (int x = roi.x; x < roi.x + roi.width; ++x) add_samples(x, first, pass_rngs[x - roi.x]);
-    trace(0, samples.size(), light_rngs);
-    // Which pixels refine.
+    std::vector<SampleResult> results;
+    int64_t n_primary = 0, n_shadow = 0;
+    trace(samples, [&](size_t i) -> Rng& { return light_rngs[i / first]; }, &results, &n_primary,
+          &n_shadow);
+    std::copy(results.begin(), results.end(),
+              first_pass.begin() + static_cast<size_t>(y - roi.y) * row_w * first);
+    primary += n_primary;
+    shadow += n_shadow;
+  });
+
+  // Pass 2, per row: which pixels refine (adaptive: the pixel or a neighbour
+  // sees hair, the pixel sees the board, or the first-pass samples of the pixel
+  // and its 8 neighbours disagree by more than the threshold), spp more samples
+  // there, then the gather, sensor noise and the tone curve.
+  ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
+    auto first_of = [&](int64_t yy, int px) {
+      return &first_pass[(static_cast<size_t>(yy - roi.y) * row_w + px) * first];
+    };
     std::vector<char> refine(row_w, 0);
-    if (options.adaptive && spp > first) {
+    if (adaptive) {
       for (int px = 0; px < row_w; ++px) {
+        const SampleResult* own = first_of(y, px);
         Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
-        bool special = false;
-        for (int s = 0; s < first; ++s) {
-          const Sample& smp = samples[static_cast<size_t>(px) * first + s];
-          lo = lo.cwiseMin(smp.radiance);
-          hi = hi.cwiseMax(smp.radiance);
-          special = special || smp.hit.surface == Surface::kHair ||
-                    smp.hit.surface == Surface::kBoard;
+        bool need = false;
+        for (int s = 0; s < first && !need; ++s) {
+          need = own[s].surface == Surface::kHair || own[s].surface == Surface::kBoard;
+          lo = lo.cwiseMin(own[s].radiance);
+          hi = hi.cwiseMax(own[s].radiance);
         }
-        refine[px] = special || (hi - lo).maxCoeff() * exposure > options.adaptive_threshold;
+        for (int dy = -1; dy <= 1 && !need; ++dy) {
+          const int64_t yy = y + dy;
+          if (yy < roi.y || yy >= roi.y + roi.height) continue;
+          for (int dx = -1; dx <= 1 && !need; ++dx) {
+            const int xx = px + dx;
+            if ((dx == 0 && dy == 0) || xx < 0 || xx >= row_w) continue;
+            const SampleResult* nb = first_of(yy, xx);
+            for (int s = 0; s < first && !need; ++s) {
+              need = nb[s].surface == Surface::kHair;
+              lo = lo.cwiseMin(nb[s].radiance);
+              hi = hi.cwiseMax(nb[s].radiance);
+            }
+          }
+        }
+        refine[px] = need || (hi - lo).maxCoeff() * exposure > threshold;
       }
-      const size_t before = samples.size();
-      int64_t nref = 0;
-      for (int px = 0; px < row_w; ++px) {
-        if (!refine[px]) continue;
-        ++nref;
-        Rng rng(seed, {static_cast<uint64_t>(view.sensor_index), kRefineStream,
-                       static_cast<uint64_t>(y) * w + roi.x + px});
-        add_samples(roi.x + px, spp, rng);
-      }
-      trace(before, samples.size(), light_rngs);
-      refined += nref;
     }
-    // Gather per pixel: first-pass samples are [px*first, ...), refine samples follow in order.
+    std::vector<Sample> samples;
+    std::vector<Rng> light_rngs;
     std::vector<size_t> refine_begin(row_w, 0);
-    {
-      size_t cursor = static_cast<size_t>(row_w) * first;
-      for (int px = 0; px < row_w; ++px)
-        if (refine[px]) {
-          refine_begin[px] = cursor;
-          cursor += spp;
-        }
+    int64_t nref = 0;
+    for (int px = 0; px < row_w; ++px) {
+      if (!refine[px]) continue;
+      ++nref;
+      const uint64_t pixel = static_cast<uint64_t>(y) * w + roi.x + px;
+      refine_begin[px] = samples.size();
+      Rng rng(seed, {sensor, kRefineStream, pixel});
+      add_samples(roi.x + px, static_cast<int>(y), spp, rng, &samples);
+      light_rngs.emplace_back(seed,
+                              std::initializer_list<uint64_t>{sensor, kRefineStream + 100, pixel});
     }
-    Rng noise_rng(seed, {static_cast<uint64_t>(view.sensor_index), kNoiseStream,
-                         static_cast<uint64_t>(y)});
+    std::vector<SampleResult> results;
+    int64_t n_primary = 0, n_shadow = 0;
+    if (!samples.empty())
+      trace(samples, [&](size_t i) -> Rng& { return light_rngs[i / spp]; }, &results, &n_primary,
+            &n_shadow);
+
+    Rng noise_rng(seed, {sensor, kNoiseStream, static_cast<uint64_t>(y)});
     for (int px = 0; px < row_w; ++px) {
       const int x = roi.x + px;
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();
@@ -290,25 +368,23 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
       double c2 = 0, s2 = 0;
       float best_r2 = 1e30f;
       int32_t best_strand = -1;
-      auto visit = [&](const Sample& smp) {
+      auto visit = [&](const SampleResult& smp) {
         sum += smp.radiance;
         ++count;
-        if (smp.hit.surface != Surface::kHair) return;
+        if (smp.surface != Surface::kHair) return;
         ++hair;
-        const float a = ProjectedOrientation(cam, color_from_world, smp.hit.position, smp.hit.tangent);
-        if (std::isfinite(a)) {
-          c2 += std::cos(2.0 * a);
-          s2 += std::sin(2.0 * a);
-        }
+        c2 += smp.c2;
+        s2 += smp.s2;
         const float r2 = smp.sx * smp.sx + smp.sy * smp.sy;
         if (r2 < best_r2) {
           best_r2 = r2;
-          best_strand = smp.hit.strand;
+          best_strand = smp.strand;
         }
       };
-      for (int s = 0; s < first; ++s) visit(samples[static_cast<size_t>(px) * first + s]);
+      const SampleResult* own = first_of(y, px);
+      for (int s = 0; s < first; ++s) visit(own[s]);
       if (refine[px])
-        for (int s = 0; s < spp; ++s) visit(samples[refine_begin[px] + s]);
+        for (int s = 0; s < spp; ++s) visit(results[refine_begin[px] + s]);
       Eigen::Vector3f rgb = sum / static_cast<float>(count) * exposure;
       cv::Vec3b& out = frame.color.at<cv::Vec3b>(y, x);
       for (int ch = 0; ch < 3; ++ch) {
@@ -328,8 +404,9 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
         frame.strand_id.at<int32_t>(y, x) = best_strand;
       }
     }
-    primary += local_primary;
-    shadow += local_shadow;
+    primary += n_primary;
+    shadow += n_shadow;
+    refined += nref;
     if (progress) progress->Add(1);
   });
   frame.primary_rays = primary;

@@ -2,11 +2,13 @@
 // ground truth that falls out of the same samples.
 //
 // 1920x1080 through the distorted color camera at world_from_color. Stratified
-// supersampling: with `adaptive`, a first pass of initial_samples per pixel,
-// then samples_per_pixel more where the first pass disagrees (max channel
-// spread > adaptive_threshold), sees hair or the board; otherwise
-// samples_per_pixel everywhere. Shading (linear RGB): diffuse surfaces (skin,
-// walls, floor, the checkerboard's texture) lit by the key light and the fill;
+// supersampling: with `adaptive`, a first pass of initial_samples per pixel
+// over the whole image, then samples_per_pixel more in every pixel whose first
+// pass sees hair or the board, that has a hair neighbour, or whose 3x3
+// neighbourhood's first-pass radiances spread by more than adaptive_threshold
+// (edges, penumbrae); otherwise samples_per_pixel everywhere. Shading (linear
+// RGB): diffuse surfaces (skin, walls, floor, the checkerboard's texture) lit
+// by the key light and the fill;
 // hair fibres with Kajiya-Kay diffuse (sin of the fibre-light angle) plus two
 // Marschner-style longitudinal lobes around the half angle: the primary (R,
 // white, shifted by highlight_shift_deg, times the cos(phi/2) azimuthal term)

@@ -95,6 +95,21 @@ void FillRayPacket16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* d
   }
 }
 
+// Runs an Embree call, adding its wall time to traversal_ns while timing is on.
+template <class Fn>
+void TimedTraversal(const std::atomic<bool>& on, std::atomic<int64_t>& traversal_ns, Fn&& fn) {
+  if (!on.load(std::memory_order_relaxed)) {
+    fn();
+    return;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  fn();
+  traversal_ns.fetch_add(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
+          .count(),
+      std::memory_order_relaxed);
+}
+
 }  // namespace
 
 CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camera)
@@ -128,10 +143,12 @@ Eigen::Vector3f CameraRays::CameraRay(float x, float y) const {
 struct EmbreeScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  RTCScene solid_scene = nullptr;  // the solids alone
   unsigned hair_geom = RTC_INVALID_GEOMETRY_ID;
   std::vector<unsigned> solid_of_geom;  // geomID -> solid index (or -1)
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
+    if (solid_scene) rtcReleaseScene(solid_scene);
     if (device) rtcReleaseDevice(device);
   }
 };
@@ -223,27 +240,37 @@ EmbreeScene::EmbreeScene(SceneGeometry geometry, const SceneOptions& options)
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
   rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
 
+  // Solids go into the full scene and into a solids-only scene (a cheap first
+  // occlusion test for visibility: a head or wall in the way settles it).
+  impl_->solid_scene = rtcNewScene(impl_->device);
+  rtcSetSceneBuildQuality(impl_->solid_scene, RTC_BUILD_QUALITY_MEDIUM);
+  rtcSetSceneFlags(impl_->solid_scene, RTC_SCENE_FLAG_ROBUST);
+  auto add_triangles = [&](RTCScene scene, const TriangleMesh& mesh) {
+    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+        mesh.vertices.size()));
+    ThrowIfEmbreeError(impl_->device, "allocating triangle vertices");
+    for (size_t i = 0; i < mesh.vertices.size(); ++i)
+      std::memcpy(v + 3 * i, mesh.vertices[i].data(), 3 * sizeof(float));
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+        mesh.triangles.size()));
+    ThrowIfEmbreeError(impl_->device, "allocating triangle indices");
+    for (size_t i = 0; i < mesh.triangles.size(); ++i)
+      for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
+    rtcCommitGeometry(geom);
+    const unsigned id = rtcAttachGeometry(scene, geom);
+    rtcReleaseGeometry(geom);
+    return id;
+  };
   vertex_normals_.resize(geometry_.solids.size());
   for (size_t s = 0; s < geometry_.solids.size(); ++s) {
     const SolidPart& part = geometry_.solids[s];
     if (part.mesh.NumTriangles() == 0) continue;
     part.mesh.Validate(StrCat("solid ", s));
-    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-        part.mesh.vertices.size()));
-    ThrowIfEmbreeError(impl_->device, "allocating triangle vertices");
-    for (size_t i = 0; i < part.mesh.vertices.size(); ++i)
-      std::memcpy(v + 3 * i, part.mesh.vertices[i].data(), 3 * sizeof(float));
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-        part.mesh.triangles.size()));
-    ThrowIfEmbreeError(impl_->device, "allocating triangle indices");
-    for (size_t i = 0; i < part.mesh.triangles.size(); ++i)
-      for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(part.mesh.triangles[i][k]);
-    rtcCommitGeometry(geom);
-    const unsigned id = rtcAttachGeometry(impl_->scene, geom);
-    rtcReleaseGeometry(geom);
+    const unsigned id = add_triangles(impl_->scene, part.mesh);
+    add_triangles(impl_->solid_scene, part.mesh);
     if (impl_->solid_of_geom.size() <= id) impl_->solid_of_geom.resize(id + 1, ~0u);
     impl_->solid_of_geom[id] = static_cast<unsigned>(s);
     if (part.smooth_normals) vertex_normals_[s] = part.mesh.VertexNormals();
@@ -282,6 +309,7 @@ EmbreeScene::EmbreeScene(SceneGeometry geometry, const SceneOptions& options)
     rtcReleaseGeometry(geom);
   }
   rtcCommitScene(impl_->scene);
+  rtcCommitScene(impl_->solid_scene);
   ThrowIfEmbreeError(impl_->device, "building the BVH");
 
   // Per true strand albedo multiplier (strand texture), one stream per strand.
@@ -351,7 +379,8 @@ Hit EmbreeScene::Intersect(const Eigen::Vector3f& org, const Eigen::Vector3f& di
   rh.ray.flags = 0;
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(impl_->scene, &context, &rh);
+  TimedTraversal(time_traversal_, traversal_ns_,
+                 [&] { rtcIntersect1(impl_->scene, &context, &rh); });
   Hit hit;
   FillHit(rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v,
           Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z), rh.ray.tfar, org, dir, &hit);
@@ -367,7 +396,8 @@ void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Ve
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   FillRayPacket16(n, org, dir, tnear, &rh, valid);
-  rtcIntersect16(valid, impl_->scene, &context, &rh);
+  TimedTraversal(time_traversal_, traversal_ns_,
+                 [&] { rtcIntersect16(valid, impl_->scene, &context, &rh); });
   for (int i = 0; i < n; ++i)
     FillHit(rh.hit.geomID[i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i],
             Eigen::Vector3f(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]), rh.ray.tfar[i],
@@ -381,7 +411,8 @@ int EmbreeScene::TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vect
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   FillRayPacket16(n, org, dir, 0.0f, &rh, valid);
-  rtcIntersect16(valid, impl_->scene, &context, &rh);
+  TimedTraversal(time_traversal_, traversal_ns_,
+                 [&] { rtcIntersect16(valid, impl_->scene, &context, &rh); });
   int hits = 0;
   for (int i = 0; i < n; ++i) hits += rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
   return hits;
@@ -404,12 +435,24 @@ bool EmbreeScene::Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& di
   ray.mask = ~0u;
   ray.id = 0;
   ray.flags = 0;
-  rtcOccluded1(impl_->scene, &context, &ray);
+  TimedTraversal(time_traversal_, traversal_ns_,
+                 [&] { rtcOccluded1(impl_->scene, &context, &ray); });
   return ray.tfar < 0;  // Embree sets tfar = -inf on a hit
 }
 
 void EmbreeScene::Occluded16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir,
                              float tnear, const float* tfar, bool* occluded) const {
+  OccludedIn16(false, n, org, dir, tnear, tfar, occluded);
+}
+
+void EmbreeScene::SolidsOccluded16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir,
+                                   float tnear, const float* tfar, bool* occluded) const {
+  OccludedIn16(true, n, org, dir, tnear, tfar, occluded);
+}
+
+void EmbreeScene::OccludedIn16(bool solids_only, int n, const Eigen::Vector3f* org,
+                               const Eigen::Vector3f* dir, float tnear, const float* tfar,
+                               bool* occluded) const {
   HAIRLAB_CHECK(n >= 0 && n <= 16, "Occluded16: n must be in [0, 16]");
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
@@ -431,7 +474,9 @@ void EmbreeScene::Occluded16(int n, const Eigen::Vector3f* org, const Eigen::Vec
     ray.id[i] = i;
     ray.flags[i] = 0;
   }
-  rtcOccluded16(valid, impl_->scene, &context, &ray);
+  RTCScene target = solids_only ? impl_->solid_scene : impl_->scene;
+  TimedTraversal(time_traversal_, traversal_ns_,
+                 [&] { rtcOccluded16(valid, target, &context, &ray); });
   for (int i = 0; i < n; ++i) occluded[i] = ray.tfar[i] < 0;
 }
 

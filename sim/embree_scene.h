@@ -12,6 +12,7 @@
 // interpolated, for the head) normal, the fibre tangent and strand index.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -79,10 +80,22 @@ class EmbreeScene {
                 float tfar) const;
   void Occluded16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
                   const float* tfar, bool* occluded) const;
+  // The same against the solids alone (no hair): cheap, and where it finds an
+  // occluder the full scene would too.
+  void SolidsOccluded16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
+                        const float* tfar, bool* occluded) const;
 
   // Closest-hit traversal only (no hit record): the raw Embree throughput the
   // benchmark compares the renders with. Returns how many of the n rays hit.
   int TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir) const;
+
+  // Traversal timing (bench_sim_render): while on, every query adds the wall
+  // time its thread spends inside Embree, so a render's share of time in
+  // traversal is traversal_seconds() / (render seconds x threads). Off by
+  // default (two clock reads per packet).
+  void SetTraversalTiming(bool on) const { time_traversal_ = on; }
+  void ResetTraversalSeconds() const { traversal_ns_ = 0; }
+  double traversal_seconds() const { return traversal_ns_.load() * 1e-9; }
 
   HitMaterial Material(const Hit& hit) const;
   // Per true strand, the albedo multiplier (strand texture): 1 +- variation.
@@ -95,6 +108,9 @@ class EmbreeScene {
 
  private:
   struct Impl;
+  void OccludedIn16(bool solids_only, int n, const Eigen::Vector3f* org,
+                    const Eigen::Vector3f* dir, float tnear, const float* tfar,
+                    bool* occluded) const;
   void FillHit(unsigned geom, unsigned prim, float u, float v, const Eigen::Vector3f& ng, float t,
                const Eigen::Vector3f& org, const Eigen::Vector3f& dir, Hit* hit) const;
 
@@ -107,6 +123,8 @@ class EmbreeScene {
   std::vector<float> strand_albedo_;      // per true strand
   int64_t num_segments_ = 0;
   double build_seconds_ = 0;
+  mutable std::atomic<bool> time_traversal_{false};
+  mutable std::atomic<int64_t> traversal_ns_{0};
 };
 
 // Rays of a camera through its distortion, tabulated at pixel centres (with a

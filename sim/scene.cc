@@ -1,5 +1,6 @@
 #include "sim/scene.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <set>
@@ -86,6 +87,8 @@ void RigOptions::Check() const {
     has_reference = has_reference || s.name == reference;
   }
   if (!has_reference) Fail("reference '", reference, "' is not one of the sensors");
+  CheckRange("sensor_count", sensor_count, 0, static_cast<int>(sensors.size()));
+  if (distance_m != 0.0) CheckRange("distance_m", distance_m, 0.1, 18.75);
 }
 
 void DepthModelOptions::Check() const {
@@ -190,15 +193,37 @@ std::vector<Eigen::Vector3d> BoardCorners(const BoardOptions& board) {
   return corners;
 }
 
+std::vector<std::pair<int, SensorPlacement>> ActiveSensorPlacements(const RigOptions& rig) {
+  const int n = static_cast<int>(rig.sensors.size());
+  const int keep = rig.sensor_count > 0 ? std::min(rig.sensor_count, n) : n;
+  std::vector<std::pair<int, SensorPlacement>> out;
+  int others = 0;  // non-reference sensors kept so far
+  for (int i = 0; i < n; ++i) {
+    const bool is_reference = rig.sensors[i].name == rig.reference;
+    if (!is_reference) {
+      if (others >= keep - 1) continue;
+      ++others;
+    }
+    SensorPlacement p = rig.sensors[i];
+    if (rig.distance_m > 0) {
+      const Eigen::Vector3d target = Vec(p.target_m);
+      const Eigen::Vector3d eye = target + (Vec(p.eye_m) - target).normalized() * rig.distance_m;
+      p.eye_m = {eye.x(), eye.y(), eye.z()};
+    }
+    out.emplace_back(i, std::move(p));
+  }
+  return out;
+}
+
 std::vector<SimSensor> BuildRig(const SceneOptions& options) {
   std::vector<SimSensor> rig;
   const auto& cal = options.calibration;
   Rigid3 color_from_depth = Rigid3::FromAxisAngle(
       Vec(options.rig.color_from_depth_rotation_deg) * kDegToRad,
       Vec(options.rig.color_from_depth_translation_m));
-  for (size_t i = 0; i < options.rig.sensors.size(); ++i) {
-    const SensorPlacement& p = options.rig.sensors[i];
+  for (const auto& [i, p] : ActiveSensorPlacements(options.rig)) {
     SimSensor s;
+    s.index = i;
     Sensor& t = s.truth;
     t.name = p.name;
     t.depth_camera = CameraModel::KinectV2Depth();

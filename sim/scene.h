@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/camera.h"
@@ -169,11 +170,24 @@ struct RigOptions {
   // +0.9) mm, the translation of color_from_depth), rotation ~identity.
   std::array<double, 3> color_from_depth_translation_m{-0.0520, -0.0005, 0.0009};
   std::array<double, 3> color_from_depth_rotation_deg{0.0, 0.0, 0.0};  // axis-angle, deg
+  // Rig ablations (experiments): how many sensors, how far. sensor_count N > 0
+  // keeps N sensors: the reference plus the first N - 1 others in the order of
+  // `sensors` (so 1 = the reference alone, 2 = back + left by default). Each
+  // kept sensor keeps its random streams (noise, calibration error) of the full
+  // rig, so an N-sensor capture is the full capture minus the dropped sensors.
+  int sensor_count = 0;    // 0 = all sensors
+  // distance_m > 0 moves every sensor's eye along the line target -> eye to this
+  // distance from its target (the paper's rig: ~0.8 m); 0 = as placed.
+  double distance_m = 0.0;
 
   template <class V>
   void Fields(V& v) {
     v("reference", reference, "reference sensor (its pose defines the world frame)");
     v("sensors", sensors, "sensors with their poses");
+    v("sensor_count", sensor_count,
+      "keep this many sensors: the reference and the first others in order (0: all)");
+    v("distance_m", distance_m,
+      "move every eye along target->eye to this distance from its target, metres (0: as placed)");
     v("color_from_depth_translation_m", color_from_depth_translation_m,
       "color_from_depth translation, metres");
     v("color_from_depth_rotation_deg", color_from_depth_rotation_deg,
@@ -231,8 +245,12 @@ struct ColorModelOptions {
   bool enabled = true;
   int samples_per_pixel = 16;  // where a pixel needs it (issue 3: at least 16)
   bool adaptive = true;        // first pass, then the full count only where needed
-  int initial_samples = 4;     // first pass of adaptive sampling
-  double adaptive_threshold = 0.02;  // max channel spread of the first pass that refines
+  // First pass of adaptive sampling. One sample suffices because the refinement
+  // test looks at the 3x3 neighbourhood: flat background (most of a 1920x1080
+  // frame) costs one ray (and its shadow ray) per pixel, every hair, board,
+  // silhouette and penumbra pixel gets samples_per_pixel more.
+  int initial_samples = 1;
+  double adaptive_threshold = 0.02;  // radiance spread over the 3x3 first pass that refines
   double exposure = 1.0;
   double noise_sigma = 0.01;    // sensor noise (of full scale, before gamma) per channel
   double shot_noise = 0.004;    // signal-dependent part: sigma^2 += shot_noise * value
@@ -243,7 +261,7 @@ struct ColorModelOptions {
   void Fields(V& v) {
     v("enabled", enabled, "false: color.jpg is black");
     v("samples_per_pixel", samples_per_pixel, "samples per pixel where needed (stratified)");
-    v("adaptive", adaptive, "refine only pixels whose first pass disagrees or that see hair");
+    v("adaptive", adaptive, "refine only pixels whose 3x3 first pass disagrees or sees hair");
     v("initial_samples", initial_samples, "first-pass samples of adaptive sampling");
     v("adaptive_threshold", adaptive_threshold, "first-pass spread that triggers refinement");
     v("exposure", exposure, "multiplies radiance before the tone curve");
@@ -401,10 +419,16 @@ struct SimSensor {
   Sensor truth;    // true world_from_depth and depth_offset_mm (= -true offset)
   Sensor written;  // what capture.json holds
   double true_offset_mm = 0;  // the sensor reads this much too far
+  int index = 0;   // index in rig.sensors: its random streams (kept by sensor_count)
 };
 
+// The placements rig.sensor_count and rig.distance_m select, in rig order,
+// with each one's index in rig.sensors.
+std::vector<std::pair<int, SensorPlacement>> ActiveSensorPlacements(const RigOptions& rig);
+
 // Builds the sensors (Kinect v2 factory cameras), their true poses and the
-// calibration to write (see the header comment). Deterministic in the seed.
+// calibration to write (see the header comment), for the sensors
+// ActiveSensorPlacements selects. Deterministic in the seed.
 std::vector<SimSensor> BuildRig(const SceneOptions& options);
 
 // The board's world_from_board for a pose.

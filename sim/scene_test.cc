@@ -92,6 +92,75 @@ TEST(Scene, WrittenCalibrationDiffersFromTruthByTheConfiguredError) {
   EXPECT_NE(other[1].written.world_from_depth.translation, rig[1].written.world_from_depth.translation);
 }
 
+TEST(Scene, SensorCountKeepsTheReferenceAndTheFirstOthers) {
+  SceneOptions o;  // back (reference), left, right
+  const std::vector<SimSensor> full = BuildRig(o);
+  ASSERT_EQ(full.size(), 3u);
+  ASSERT_NO_THROW(SetOption(&o, "rig.sensor_count=1"));
+  std::vector<SimSensor> rig = BuildRig(o);
+  ASSERT_EQ(rig.size(), 1u);
+  EXPECT_EQ(rig[0].truth.name, "back");
+  EXPECT_EQ(rig[0].index, 0);
+  o.rig.sensor_count = 2;
+  rig = BuildRig(o);
+  ASSERT_EQ(rig.size(), 2u);
+  EXPECT_EQ(rig[0].truth.name, "back");
+  EXPECT_EQ(rig[1].truth.name, "left");
+  // A kept sensor keeps its calibration error (its random stream) of the full rig.
+  EXPECT_EQ(rig[1].written.world_from_depth.translation,
+            full[1].written.world_from_depth.translation);
+  EXPECT_EQ(rig[1].written.depth_offset_mm, full[1].written.depth_offset_mm);
+  // The reference is kept wherever it stands in the list.
+  o.rig.reference = "right";
+  o.rig.sensor_count = 1;
+  rig = BuildRig(o);
+  ASSERT_EQ(rig.size(), 1u);
+  EXPECT_EQ(rig[0].truth.name, "right");
+  EXPECT_EQ(rig[0].index, 2);
+  o.rig.sensor_count = 2;
+  rig = BuildRig(o);
+  ASSERT_EQ(rig.size(), 2u);
+  EXPECT_EQ(rig[0].truth.name, "back");
+  EXPECT_EQ(rig[1].truth.name, "right");
+  o.rig.sensor_count = 0;
+  EXPECT_EQ(BuildRig(o).size(), 3u);
+  o.rig.sensor_count = 4;
+  EXPECT_ERROR_HAS(CheckOptions(o), "sensor_count");
+  o.rig.sensor_count = -1;
+  EXPECT_ERROR_HAS(CheckOptions(o), "sensor_count");
+}
+
+TEST(Scene, DistanceMovesEveryEyeAlongItsLineOfSight) {
+  SceneOptions o;
+  const std::vector<SimSensor> placed = BuildRig(o);
+  ASSERT_NO_THROW(SetOption(&o, "rig.distance_m=1.5"));
+  ASSERT_NO_THROW(CheckOptions(o));
+  const std::vector<SimSensor> moved = BuildRig(o);
+  ASSERT_EQ(moved.size(), placed.size());
+  for (size_t i = 0; i < moved.size(); ++i) {
+    SCOPED_TRACE(moved[i].truth.name);
+    const SensorPlacement& p = o.rig.sensors[i];
+    const Eigen::Vector3d target(p.target_m[0], p.target_m[1], p.target_m[2]);
+    const Eigen::Vector3d eye(p.eye_m[0], p.eye_m[1], p.eye_m[2]);
+    const Eigen::Vector3d c = moved[i].truth.world_from_depth.translation;
+    EXPECT_NEAR((c - target).norm(), 1.5, 1e-9);
+    // Same line of sight, same orientation: only the eye moved.
+    EXPECT_NEAR((c - target).normalized().dot((eye - target).normalized()), 1.0, 1e-12);
+    EXPECT_NEAR(RotationDistance(moved[i].truth.world_from_depth, placed[i].truth.world_from_depth), 0.0,
+                1e-9);
+    // The written calibration error is the same relative error.
+    EXPECT_NEAR(RotationDistance(moved[i].truth.world_from_depth, moved[i].written.world_from_depth),
+                RotationDistance(placed[i].truth.world_from_depth, placed[i].written.world_from_depth),
+                1e-9);
+  }
+  o.rig.distance_m = 0.0;  // as placed
+  EXPECT_EQ(BuildRig(o)[1].truth.world_from_depth.translation, placed[1].truth.world_from_depth.translation);
+  o.rig.distance_m = -1.0;
+  EXPECT_ERROR_HAS(CheckOptions(o), "distance_m");
+  o.rig.distance_m = 0.01;
+  EXPECT_ERROR_HAS(CheckOptions(o), "distance_m");
+}
+
 TEST(Scene, BoardCornersAreOnTheBoardPlane) {
   BoardOptions b;
   const auto corners = BoardCorners(b);

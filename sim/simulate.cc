@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <optional>
 
 #include <opencv2/imgproc.hpp>
@@ -26,6 +27,13 @@ namespace {
 
 double Since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// CPU time of the whole process (all threads), seconds.
+double CpuNow() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 uint64_t Fnv1a(const std::string& s) {
@@ -100,7 +108,9 @@ std::string SimulateSummary::BriefReport() const {
                 ") in ", seconds, " s; ", RaysPerSecond() / 1e6, " M rays/s while rendering; scene ",
                 seconds_scene, " s, bvh ", seconds_bvh, " s, depth ", seconds_depth, " s, color ",
                 seconds_color, " s, visibility ", seconds_visibility, " s, write ", seconds_write,
-                " s; depth valid ", depth_valid_pixels, "/", depth_pixels);
+                " s; depth valid ", depth_valid_pixels, "/", depth_pixels, "; cpu ", cpu_seconds,
+                " s (scene ", cpu_scene, ", bvh ", cpu_bvh, ", depth ", cpu_depth, ", color ",
+                cpu_color, ", visibility ", cpu_visibility, ", write ", cpu_write, ")");
 }
 
 Json SimulateSummary::ToJson() const {
@@ -121,6 +131,13 @@ Json SimulateSummary::ToJson() const {
   j["seconds_color"] = seconds_color;
   j["seconds_visibility"] = seconds_visibility;
   j["seconds_write"] = seconds_write;
+  j["cpu_seconds"] = cpu_seconds;
+  j["cpu_scene"] = cpu_scene;
+  j["cpu_bvh"] = cpu_bvh;
+  j["cpu_depth"] = cpu_depth;
+  j["cpu_color"] = cpu_color;
+  j["cpu_visibility"] = cpu_visibility;
+  j["cpu_write"] = cpu_write;
   j["depth_valid_pixels"] = depth_valid_pixels;
   j["depth_pixels"] = depth_pixels;
   return j;
@@ -136,6 +153,8 @@ std::string SceneCaptureId(const SceneOptions& options, int board_pose) {
 SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_dir,
                          const SimulateOptions& sim_options) {
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = CpuNow();
+  double c0 = cpu_start;
   const SceneOptions& opt = scene.options;
   CheckOptions(opt);
   SimulateSummary summary;
@@ -157,6 +176,7 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
   summary.strands = wig.strands.NumStrands();
   summary.strand_points = wig.strands.NumPoints();
   summary.seconds_scene = Since(t0);
+  summary.cpu_scene = CpuNow() - c0;
   LogInfo("scene '", opt.name, "': ", summary.strands, " strands, ", summary.strand_points,
           " points (", summary.seconds_scene, " s)");
 
@@ -172,10 +192,12 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
       dir = out_dir / name;
     }
     t0 = std::chrono::steady_clock::now();
+    c0 = CpuNow();
     SceneGeometry geometry = MakeSceneGeometry(opt, head ? &head->mesh() : nullptr,
                                                opt.wig.enabled ? &wig.strands : nullptr, pose);
     const EmbreeScene embree(std::move(geometry), opt);
     summary.seconds_bvh += Since(t0);
+    summary.cpu_bvh += CpuNow() - c0;
     summary.curve_segments = embree.num_curve_segments();
 
     CaptureWriter writer(dir);
@@ -190,33 +212,38 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
       dv.camera = truth.depth_camera;
       dv.world_from_depth = truth.world_from_depth;
       dv.true_offset_mm = rig[i].true_offset_mm;
-      dv.sensor_index = static_cast<int>(i);
+      dv.sensor_index = rig[i].index;  // the full rig's streams (rig.sensor_count)
       ColorView cv_view;
       cv_view.camera = truth.color_camera;
       cv_view.world_from_color = truth.world_from_color();
-      cv_view.sensor_index = static_cast<int>(i);
+      cv_view.sensor_index = rig[i].index;
       color_views.push_back(cv_view);
       names.push_back(truth.name);
 
+      c0 = CpuNow();
       std::optional<Progress> pd;
       if (sim_options.progress) pd.emplace(StrCat(truth.name, " depth"), dv.camera.height);
       const DepthFrame depth = RenderDepth(embree, dv, opt.depth, seed, {}, pd ? &*pd : nullptr);
       if (pd) pd->Finish();
       summary.seconds_depth += depth.seconds;
+      summary.cpu_depth += CpuNow() - c0;
       summary.depth_rays += depth.rays;
       summary.depth_valid_pixels += depth.valid;
       summary.depth_pixels += depth.pixels;
       LogInfo(truth.name, " ", depth.BriefReport());
 
+      c0 = CpuNow();
       std::optional<Progress> pc;
       if (sim_options.progress) pc.emplace(StrCat(truth.name, " color"), cv_view.camera.height);
       const ColorFrame color = RenderColor(embree, cv_view, opt.color, seed, {}, pc ? &*pc : nullptr);
       if (pc) pc->Finish();
       summary.seconds_color += color.seconds;
+      summary.cpu_color += CpuNow() - c0;
       summary.color_rays += color.rays();
       LogInfo(truth.name, " ", color.BriefReport());
 
       t0 = std::chrono::steady_clock::now();
+      c0 = CpuNow();
       SensorFrames frames;
       frames.depth_mm = depth.depth_mm;
       frames.ir = depth.ir;
@@ -232,16 +259,20 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
         WriteTruthSensor(writer.TruthDir(), truth.name, images);
       }
       summary.seconds_write += Since(t0);
+      summary.cpu_write += CpuNow() - c0;
     }
 
     if (opt.truth.enabled) {
+      c0 = CpuNow();
       VisibilitySummary vs;
       const Visibility vis = ComputeVisibility(embree, wig.strands, names, color_views,
                                                opt.truth.visibility_tolerance_m, &vs);
       summary.seconds_visibility += vs.seconds;
+      summary.cpu_visibility += CpuNow() - c0;
       summary.visibility_rays += vs.rays;
       LogInfo(vs.BriefReport());
       t0 = std::chrono::steady_clock::now();
+      c0 = CpuNow();
       TruthStrands ts;
       ts.strands = wig.strands;
       ts.wisp_id = wig.wisp_id;
@@ -277,9 +308,11 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
         WriteJsonFile(writer.TruthDir() / "board.json", board);
       }
       summary.seconds_write += Since(t0);
+      summary.cpu_write += CpuNow() - c0;
     }
 
     t0 = std::chrono::steady_clock::now();
+    c0 = CpuNow();
     CaptureInfo info;
     info.capture_id = SceneCaptureId(opt, pose);
     info.provenance = "synthetic";
@@ -293,9 +326,11 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
     info.source["scene_options"] = OptionsToJson(opt);
     writer.Commit(info);
     summary.seconds_write += Since(t0);
+    summary.cpu_write += CpuNow() - c0;
     summary.captures.push_back(dir);
   }
   summary.seconds = Since(start);
+  summary.cpu_seconds = CpuNow() - cpu_start;
   return summary;
 }
 

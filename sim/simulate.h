@@ -42,6 +42,10 @@ struct SimulateSummary {
   double seconds_scene = 0;   // head and wig
   double seconds_bvh = 0;
   double seconds_depth = 0, seconds_color = 0, seconds_visibility = 0, seconds_write = 0;
+  // Process CPU time (all threads) of the same stages: comparable across machine
+  // loads where the wall times above are not.
+  double cpu_seconds = 0, cpu_scene = 0, cpu_bvh = 0, cpu_depth = 0, cpu_color = 0,
+         cpu_visibility = 0, cpu_write = 0;
   int64_t rays() const { return depth_rays + color_rays + visibility_rays; }
   double RaysPerSecond() const {
     const double render = seconds_depth + seconds_color + seconds_visibility;

@@ -102,8 +102,10 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   const int rows = (n + cols - 1) / cols;
   const double noise = options.noise_scale;
   const float gain = static_cast<float>(options.amplitude_gain);
-  std::array<double, 3> k{};
-  for (int f = 0; f < 3; ++f) k[f] = 4.0 * M_PI * kKinectV2FrequenciesHz[f] / kSpeedOfLight;
+  static_assert(kKinectV2FrequenciesHz[0] == 10 * 8e6 && kKinectV2FrequenciesHz[1] == 2 * 8e6 &&
+                    kKinectV2FrequenciesHz[2] == 15 * 8e6,
+                "the phasor powers below assume 80 = 10 x 8, 16 = 2 x 8, 120 = 15 x 8 MHz");
+  const double k8 = 4.0 * M_PI * 8e6 / kSpeedOfLight;
   const float fibre_factor = static_cast<float>(M_PI / 4.0);
 
   // Amplitude sum per pixel, for the edge filter.
@@ -145,10 +147,14 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
             shading = std::abs(hit.normal.dot(dirs[i]));
           }
           const double a = gain * mat.ir_reflectance * shading / (hit.t * hit.t);
-          for (int f = 0; f < 3; ++f) {
-            const double phi = k[f] * hit.t;
-            sum[f] += std::polar(a, phi);
-          }
+          // The three phasors from one sincos: 80, 16 and 120 MHz are 10, 2 and
+          // 15 times 8 MHz, so exp(i k_f t) = z^10, z^2, z^15 with z = exp(i k_8 t).
+          const std::complex<double> z = std::polar(1.0, k8 * hit.t);
+          const std::complex<double> z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
+          const std::complex<double> z10 = z8 * z2;
+          sum[0] += a * z10;
+          sum[1] += a * z2;
+          sum[2] += a * (z10 * z4 * z);
         }
       }
       for (int f = 0; f < 3; ++f) {

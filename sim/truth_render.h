@@ -6,8 +6,10 @@
 // A true point is visible from a sensor when it projects into that sensor's
 // color image and the first surface along the color camera's ray toward it lies
 // within `tolerance_m` of it (DESIGN.md): an occlusion ray from the camera
-// centre that stops tolerance_m short of the point finds nothing. One ray per
-// point per sensor, traced as Embree packets of 16.
+// centre that stops tolerance_m short of the point finds nothing. Per point and
+// sensor, an occlusion ray against the solids alone (head, room: a small BVH)
+// first, and only where no solid is in the way one against the whole scene;
+// both in Embree packets of 16. The answer is the whole-scene test's.
 #pragma once
 
 #include <cstdint>
@@ -23,7 +25,8 @@ namespace hairlab {
 
 struct VisibilitySummary {
   int64_t points = 0;
-  int64_t rays = 0;
+  int64_t rays = 0;              // solids-only and whole-scene occlusion rays
+  int64_t culled_by_solids = 0;  // points a solid hides (no whole-scene ray)
   std::vector<int64_t> visible_per_sensor;
   double seconds = 0;
   std::string BriefReport() const;
