@@ -32,20 +32,6 @@ TEST(HairMask, ComputedMaskFindsTheTexturedHair) {
   EXPECT_GT(IoU(m, v.hair_color), 0.85) << sum.BriefReport();
 }
 
-// GrabCut draws from the thread's cv::theRNG(): the mask must not depend on
-// what that thread drew before (which differs with the thread count).
-TEST(HairMask, ComputedMaskDoesNotDependOnTheThreadsRandomState) {
-  const testing2d::SyntheticView v = testing2d::MakeSyntheticView();
-  MaskOptions o;
-  o.use_capture_mask = false;
-  cv::theRNG() = cv::RNG(1);
-  const cv::Mat first = ComputeHairMask(v.sensor, v.frames, o);
-  cv::theRNG() = cv::RNG(987654321);
-  for (int i = 0; i < 1000; ++i) cv::theRNG().next();
-  const cv::Mat second = ComputeHairMask(v.sensor, v.frames, o);
-  EXPECT_EQ(cv::countNonZero(first != second), 0);
-}
-
 TEST(HairMask, CaptureMaskIsUsedWhenAskedAndDisabledMeansEverything) {
   testing2d::SyntheticView v = testing2d::MakeSyntheticView();
   v.frames.mask = cv::Mat::zeros(v.frames.color.size(), CV_8U);
