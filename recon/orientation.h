@@ -16,9 +16,9 @@
 // its size (sigma 3.2 px, lambda 8 px; see OrientationOptions);
 // response = the quadrature energy |even + i odd| (phase-invariant, so a
 // pixel between a ridge and a valley still answers; `quadrature` false uses
-// |even| as Chai does); confidence = 1 - the response-weighted RMS angular
-// distance from the best orientation, relative to that of a flat response
-// (1 = one sharp orientation, 0 = no preference).
+// |even| as Chai does); confidence = the resultant length of the responses
+// (minus their minimum) as weights on the doubled orientation angles, over
+// their sum: 1 = one sharp orientation, 0 = no preference (a flat response).
 //
 // Energy pooling (`pool_sigma_px`, hairlab's addition): each orientation's
 // energy is averaged over a Gaussian window before the argmax, so the choice
