@@ -39,7 +39,9 @@ for s in "${studies[@]}"; do
   rm -rf "$dest"
   mkdir -p "$dest/plots"
   cp "$out/$s/summary/summary.md" "$out/$s/summary/best.csv" "$out/$s/summary/effects.csv" "$dest/"
-  cp "$out/$s/rows.csv" "$dest/rows.csv"
+  # The rows name each point's output folders; commit them relative to OUT
+  # (large outputs stay out of git, and machine paths with them).
+  sed "s#$out/#OUT/#g" "$out/$s/rows.csv" > "$dest/rows.csv"
   if compgen -G "$out/$s/summary/plots/*.png" >/dev/null; then
     cp "$out/$s/summary/plots/"*.png "$dest/plots/"
   else
