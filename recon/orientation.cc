@@ -82,6 +82,28 @@ int HalfSize(const OrientationOptions& o) {
   return std::max(1, static_cast<int>(std::ceil(o.half_size_sigmas * o.sigma_px / o.gamma)));
 }
 
+// A field of the image size with nothing on it: NaN orientation, zero
+// confidence and response.
+OrientationField EmptyField(int width, int height) {
+  OrientationField field;
+  field.orientation =
+      cv::Mat(height, width, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  field.confidence = cv::Mat::zeros(height, width, CV_32F);
+  field.response = cv::Mat::zeros(height, width, CV_32F);
+  return field;
+}
+
+// The bounding box of the mask's pixels into *box (left as given, the whole
+// image, when there is no mask); false when the mask has no pixel.
+bool MaskBox(const cv::Mat& mask, cv::Rect* box) {
+  if (mask.empty()) return true;
+  std::vector<cv::Point> pts;
+  cv::findNonZero(mask, pts);
+  if (pts.empty()) return false;
+  *box = cv::boundingRect(pts);
+  return true;
+}
+
 OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
                              const OrientationOptions& options, StageSummary* sum);
 
@@ -162,21 +184,13 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
   cv::Mat grey = grey_in.type() == CV_32FC1 ? grey_in : GreyFloat(grey_in);
   const int W = grey.cols, H = grey.rows;
   if (options.downsample > 1) return Downsampled(grey, mask, options, sum);
-  OrientationField field;
-  field.orientation = cv::Mat(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  field.confidence = cv::Mat::zeros(H, W, CV_32F);
-  field.response = cv::Mat::zeros(H, W, CV_32F);
-
+  OrientationField field = EmptyField(W, H);
   cv::Rect box(0, 0, W, H);
-  if (!mask.empty()) {
-    std::vector<cv::Point> pts;
-    cv::findNonZero(mask, pts);
-    if (pts.empty()) {
-      sum->Count("pixels", 0);
-      return field;
-    }
-    box = cv::boundingRect(pts);
+  if (!MaskBox(mask, &box)) {
+    sum->Count("pixels", 0);
+    return field;
   }
+
   const int half = HalfSize(options);
   const int n = options.num_orientations;
 
@@ -318,19 +332,11 @@ OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
                              const OrientationOptions& options, StageSummary* sum) {
   const int d = options.downsample;
   const int W = grey.cols, H = grey.rows;
-  OrientationField field;
-  field.orientation = cv::Mat(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  field.confidence = cv::Mat::zeros(H, W, CV_32F);
-  field.response = cv::Mat::zeros(H, W, CV_32F);
+  OrientationField field = EmptyField(W, H);
   cv::Rect box(0, 0, W, H);
-  if (!mask.empty()) {
-    std::vector<cv::Point> pts;
-    cv::findNonZero(mask, pts);
-    if (pts.empty()) {
-      sum->Count("pixels", 0);
-      return field;
-    }
-    box = cv::boundingRect(pts);
+  if (!MaskBox(mask, &box)) {
+    sum->Count("pixels", 0);
+    return field;
   }
   OrientationOptions small = options;
   small.downsample = 1;
