@@ -12,6 +12,7 @@ hairlab_add_library(NAME hairlab_core
     log.cc
     options.cc
     parallel.cc
+    ply.cc
     progress.cc
     rng.cc
     sensor.cc
@@ -35,6 +36,7 @@ hairlab_add_tests(MODULE core
     iai_import_test.cc
     image_io_test.cc
     options_test.cc
+    ply_test.cc
     rng_test.cc
     transform_test.cc
     util_test.cc

@@ -17,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/ply.h"
 
 // The binary formats are little-endian; the readers memcpy file bytes straight
 // into the point arrays, which is only right on a little-endian host.
@@ -464,200 +465,6 @@ HairModel ReadTressFx(const Bytes& b) {
 
 // ------------------------------------------------------------------- PLY --
 
-enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
-
-size_t PlyTypeSize(PlyType t) {
-  switch (t) {
-    case PlyType::kInt8:
-    case PlyType::kUint8:
-      return 1;
-    case PlyType::kInt16:
-    case PlyType::kUint16:
-      return 2;
-    case PlyType::kInt32:
-    case PlyType::kUint32:
-    case PlyType::kFloat32:
-      return 4;
-    case PlyType::kFloat64:
-      return 8;
-  }
-  return 0;
-}
-
-bool ParsePlyType(std::string_view s, PlyType* t) {
-  static const std::pair<std::string_view, PlyType> kTypes[] = {
-      {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
-      {"uint8", PlyType::kUint8},    {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16},  {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
-      {"int32", PlyType::kInt32},    {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
-      {"float64", PlyType::kFloat64}};
-  for (const auto& [name, type] : kTypes) {
-    if (s == name) {
-      *t = type;
-      return true;
-    }
-  }
-  return false;
-}
-
-template <class T>
-T LoadSwapped(const char* p, bool swap) {
-  T v;
-  if (!swap) {
-    CopyBytes(&v, p, sizeof(T));
-  } else {
-    char tmp[sizeof(T)];
-    for (size_t i = 0; i < sizeof(T); ++i) tmp[i] = p[sizeof(T) - 1 - i];
-    CopyBytes(&v, tmp, sizeof(T));
-  }
-  return v;
-}
-
-double LoadPly(PlyType t, const char* p, bool swap) {
-  switch (t) {
-    case PlyType::kInt8:
-      return static_cast<int8_t>(*p);
-    case PlyType::kUint8:
-      return static_cast<uint8_t>(*p);
-    case PlyType::kInt16:
-      return LoadSwapped<int16_t>(p, swap);
-    case PlyType::kUint16:
-      return LoadSwapped<uint16_t>(p, swap);
-    case PlyType::kInt32:
-      return LoadSwapped<int32_t>(p, swap);
-    case PlyType::kUint32:
-      return LoadSwapped<uint32_t>(p, swap);
-    case PlyType::kFloat32:
-      return LoadSwapped<float>(p, swap);
-    case PlyType::kFloat64:
-      return LoadSwapped<double>(p, swap);
-  }
-  return 0;
-}
-
-bool IsIntegerType(PlyType t) { return t != PlyType::kFloat32 && t != PlyType::kFloat64; }
-
-struct PlyProperty {
-  std::string name;
-  PlyType type = PlyType::kFloat32;
-  bool is_list = false;
-  PlyType count_type = PlyType::kUint8;
-  size_t offset = 0;  // in a fixed-size row
-};
-
-struct PlyElement {
-  std::string name;
-  int64_t count = 0;
-  std::vector<PlyProperty> props;
-  bool fixed = true;  // no list properties
-  size_t stride = 0;  // bytes a row when fixed
-  int Find(std::string_view n) const {
-    for (size_t i = 0; i < props.size(); ++i)
-      if (props[i].name == n) return static_cast<int>(i);
-    return -1;
-  }
-};
-
-enum class PlyFormat { kAscii, kBinaryLe, kBinaryBe };
-
-struct PlyHeader {
-  PlyFormat format = PlyFormat::kAscii;
-  std::vector<PlyElement> elements;
-  size_t data_start = 0;
-};
-
-std::vector<std::string_view> SplitWords(std::string_view line) {
-  std::vector<std::string_view> words;
-  size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-    size_t j = i;
-    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-    if (j > i) words.push_back(line.substr(i, j - i));
-    i = j;
-  }
-  return words;
-}
-
-PlyHeader ParsePlyHeader(const Bytes& b) {
-  const std::string& w = b.where();
-  HAIRLAB_CHECK(b.size() > 0, w, ": empty file; expected a PLY file starting with \"ply\"");
-  const std::string_view all(b.ptr(0), b.size());
-  HAIRLAB_CHECK(all.starts_with("ply\n") || all.starts_with("ply\r\n"), w,
-                ": wrong magic; expected a PLY file starting with the line \"ply\"");
-  PlyHeader hdr;
-  bool have_format = false;
-  size_t pos = all.find('\n') + 1;
-  int line_no = 1;
-  while (true) {
-    const size_t eol = all.find('\n', pos);
-    HAIRLAB_CHECK(eol != std::string_view::npos, w,
-                  ": truncated PLY header (no \"end_header\" line)");
-    const std::string_view line = all.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
-    const std::vector<std::string_view> words = SplitWords(line);
-    if (words.empty()) continue;
-    auto bad = [&](std::string_view what) {
-      Fail(w, ": PLY header line ", line_no, " \"", line, "\": ", what);
-    };
-    if (words[0] == "end_header") break;
-    if (words[0] == "comment" || words[0] == "obj_info") continue;
-    if (words[0] == "format") {
-      if (words.size() != 3)
-        bad("expected \"format <ascii|binary_little_endian|binary_big_endian> 1.0\"");
-      if (words[1] == "ascii")
-        hdr.format = PlyFormat::kAscii;
-      else if (words[1] == "binary_little_endian")
-        hdr.format = PlyFormat::kBinaryLe;
-      else if (words[1] == "binary_big_endian")
-        hdr.format = PlyFormat::kBinaryBe;
-      else
-        bad("unknown format (expected ascii, binary_little_endian or binary_big_endian)");
-      have_format = true;
-    } else if (words[0] == "element") {
-      if (words.size() != 3) bad("expected \"element <name> <count>\"");
-      PlyElement e;
-      e.name = std::string(words[1]);
-      auto res = std::from_chars(words[2].data(), words[2].data() + words[2].size(), e.count);
-      if (res.ec != std::errc() || res.ptr != words[2].data() + words[2].size() || e.count < 0)
-        bad("expected a non-negative element count");
-      hdr.elements.push_back(std::move(e));
-    } else if (words[0] == "property") {
-      if (hdr.elements.empty()) bad("property before any element");
-      PlyProperty p;
-      if (words.size() == 5 && words[1] == "list") {
-        p.is_list = true;
-        if (!ParsePlyType(words[2], &p.count_type) || !IsIntegerType(p.count_type))
-          bad("expected an integer list count type");
-        if (!ParsePlyType(words[3], &p.type)) bad("unknown property type");
-        p.name = std::string(words[4]);
-      } else if (words.size() == 3) {
-        if (!ParsePlyType(words[1], &p.type)) bad("unknown property type");
-        p.name = std::string(words[2]);
-      } else {
-        bad("expected \"property <type> <name>\" or \"property list <type> <type> <name>\"");
-      }
-      hdr.elements.back().props.push_back(std::move(p));
-    } else {
-      bad("unknown header keyword");
-    }
-  }
-  HAIRLAB_CHECK(have_format, w, ": PLY header has no \"format\" line");
-  hdr.data_start = pos;
-  for (PlyElement& e : hdr.elements) {
-    size_t off = 0;
-    for (PlyProperty& p : e.props) {
-      if (p.is_list) e.fixed = false;
-      p.offset = off;
-      off += PlyTypeSize(p.type);
-    }
-    e.stride = off;
-  }
-  return hdr;
-}
-
 // What the strand reader wants from the elements, gathered row by row.
 struct PlyTargets {
   const PlyElement* vertex = nullptr;
@@ -741,61 +548,14 @@ PlyTargets FindPlyTargets(const PlyHeader& hdr, const std::string& w) {
   } else {
     Fail(w, ": PLY element ", s.name, " needs an integer property nsegs (segments a strand)");
   }
-  HAIRLAB_CHECK(!s.props[t.count].is_list && IsIntegerType(s.props[t.count].type), w,
+  HAIRLAB_CHECK(!s.props[t.count].is_list && IsIntegerPlyType(s.props[t.count].type), w,
                 ": PLY strand property ", s.props[t.count].name, " must be an integer scalar");
   return t;
 }
 
-// Parses a number token from ASCII PLY data.
-class AsciiTokens {
- public:
-  AsciiTokens(const Bytes& b, size_t start)
-      : b_(b), p_(b.ptr(0) + start), end_(b.ptr(0) + b.size()) {}
-  // Parses as float for float properties, so a shortest float text reads back
-  // bit-exact (no double rounding).
-  double Next(std::string_view what, bool as_float = false) {
-    while (p_ < end_ && (*p_ == ' ' || *p_ == '\n' || *p_ == '\r' || *p_ == '\t')) ++p_;
-    HAIRLAB_CHECK(p_ < end_, b_.where(), ": truncated PLY data: expected ", what,
-                  " but the file ended");
-    double v = 0;
-    const char* start = p_;
-    std::from_chars_result res;
-    if (as_float) {
-      float f = 0;
-      res = std::from_chars(p_, end_, f);
-      v = f;
-    } else {
-      res = std::from_chars(p_, end_, v);
-    }
-    if (res.ec == std::errc::result_out_of_range) {
-      Fail(b_.where(), ": PLY value \"",
-           std::string_view(start, std::min<size_t>(end_ - start, 20)), "\" for ", what,
-           " is out of range; expected a finite number");
-    }
-    if (res.ec != std::errc() ||
-        (res.ptr < end_ && !std::isspace(static_cast<unsigned char>(*res.ptr)))) {
-      size_t n = 0;
-      while (start + n < end_ && n < 20 && !std::isspace(static_cast<unsigned char>(start[n]))) ++n;
-      Fail(b_.where(), ": PLY value \"", std::string_view(start, n), "\" for ", what,
-           " is not a number");
-    }
-    p_ = res.ptr;
-    return v;
-  }
-  bool AtEnd() {
-    while (p_ < end_ && std::isspace(static_cast<unsigned char>(*p_))) ++p_;
-    return p_ >= end_;
-  }
-
- private:
-  const Bytes& b_;
-  const char* p_;
-  const char* end_;
-};
-
 HairModel ReadPly(const Bytes& b) {
   const std::string& w = b.where();
-  const PlyHeader hdr = ParsePlyHeader(b);
+  const PlyHeader hdr = ParsePlyHeader(std::string_view(b.ptr(0), b.size()), w);
   const PlyTargets t = FindPlyTargets(hdr, w);
   const uint64_t remaining = b.size() - hdr.data_start;
   // Guard allocations: every row takes at least one byte (binary: its stride;
@@ -820,7 +580,7 @@ HairModel ReadPly(const Bytes& b) {
   std::vector<double> vals;
 
   if (hdr.format == PlyFormat::kAscii) {
-    AsciiTokens tok(b, hdr.data_start);
+    PlyValueReader tok(std::string_view(b.ptr(0), b.size()), hdr, w);
     for (const PlyElement& e : hdr.elements) {
       vals.assign(e.props.size(), 0.0);
       const bool is_vertex = &e == t.vertex, is_strand = &e == t.strand;
@@ -829,11 +589,11 @@ HairModel ReadPly(const Bytes& b) {
         for (size_t k = 0; k < e.props.size(); ++k) {
           const PlyProperty& p = e.props[k];
           if (p.is_list) {
-            const double n = tok.Next("a list count");
+            const double n = tok.Next(p.count_type, "a list count");
             HAIRLAB_CHECK(n >= 0 && n < 1e9, w, ": PLY list ", p.name, " has an invalid count ", n);
-            for (int64_t j = 0; j < static_cast<int64_t>(n); ++j) tok.Next("a list item");
+            for (int64_t j = 0; j < static_cast<int64_t>(n); ++j) tok.Next(p.type, "a list item");
           } else {
-            vals[k] = tok.Next(p.name, p.type == PlyType::kFloat32);
+            vals[k] = tok.Next(p.type, p.name);
           }
         }
         if (is_vertex) sink.Vertex(i, vals.data());
@@ -842,7 +602,7 @@ HairModel ReadPly(const Bytes& b) {
     }
     HAIRLAB_CHECK(tok.AtEnd(), w, ": unexpected data after the last PLY element");
   } else {
-    const bool swap = hdr.format == PlyFormat::kBinaryBe;
+    const bool swap = hdr.NeedsSwap();
     uint64_t pos = hdr.data_start;
     for (const PlyElement& e : hdr.elements) {
       const bool is_vertex = &e == t.vertex, is_strand = &e == t.strand;
@@ -868,7 +628,7 @@ HairModel ReadPly(const Bytes& b) {
           for (int64_t i = 0; i < e.count; ++i) {
             const char* row = base + i * e.stride;
             for (size_t k = 0; k < pr.size(); ++k)
-              vals[k] = LoadPly(pr[k].type, row + pr[k].offset, swap);
+              vals[k] = LoadPlyValue(pr[k].type, row + pr[k].offset, swap);
             if (is_vertex)
               sink.Vertex(i, vals.data());
             else
@@ -883,7 +643,7 @@ HairModel ReadPly(const Bytes& b) {
             const PlyProperty& p = e.props[k];
             if (p.is_list) {
               b.Need(pos, PlyTypeSize(p.count_type), "a list count of ", e.name);
-              const double n = LoadPly(p.count_type, b.ptr(pos), swap);
+              const double n = LoadPlyValue(p.count_type, b.ptr(pos), swap);
               HAIRLAB_CHECK(n >= 0, w, ": PLY list ", p.name, " has a negative count");
               pos += PlyTypeSize(p.count_type);
               const uint64_t bytes = static_cast<uint64_t>(n) * PlyTypeSize(p.type);
@@ -891,7 +651,7 @@ HairModel ReadPly(const Bytes& b) {
               pos += bytes;
             } else {
               b.Need(pos, PlyTypeSize(p.type), "property ", p.name, " of ", e.name);
-              vals[k] = LoadPly(p.type, b.ptr(pos), swap);
+              vals[k] = LoadPlyValue(p.type, b.ptr(pos), swap);
               pos += PlyTypeSize(p.type);
             }
           }

@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/parallel.h"
+#include "core/ply.h"
 
 namespace hairlab {
 
@@ -174,230 +175,34 @@ TriangleMesh ReadObj(const std::filesystem::path& path, double metres_per_unit) 
 
 // ---------------------------------------------------------------- PLY
 
-enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
-
-bool PlyTypeFromName(const std::string& name, PlyType* t) {
-  static const std::array<std::pair<const char*, PlyType>, 16> kNames = {{
-      {"char", PlyType::kInt8},
-      {"int8", PlyType::kInt8},
-      {"uchar", PlyType::kUint8},
-      {"uint8", PlyType::kUint8},
-      {"short", PlyType::kInt16},
-      {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16},
-      {"uint16", PlyType::kUint16},
-      {"int", PlyType::kInt32},
-      {"int32", PlyType::kInt32},
-      {"uint", PlyType::kUint32},
-      {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32},
-      {"float32", PlyType::kFloat32},
-      {"double", PlyType::kFloat64},
-      {"float64", PlyType::kFloat64},
-  }};
-  for (const auto& [n, type] : kNames)
-    if (name == n) {
-      *t = type;
-      return true;
-    }
-  return false;
-}
-
-int PlyTypeSize(PlyType t) {
-  switch (t) {
-    case PlyType::kInt8:
-    case PlyType::kUint8:
-      return 1;
-    case PlyType::kInt16:
-    case PlyType::kUint16:
-      return 2;
-    case PlyType::kInt32:
-    case PlyType::kUint32:
-    case PlyType::kFloat32:
-      return 4;
-    case PlyType::kFloat64:
-      return 8;
-  }
-  return 0;
-}
-
-struct PlyProperty {
-  std::string name;
-  bool is_list = false;
-  PlyType count_type = PlyType::kUint8;
-  PlyType type = PlyType::kFloat32;
-};
-
-struct PlyElement {
-  std::string name;
-  int64_t count = 0;
-  std::vector<PlyProperty> properties;
-};
-
-// Reads values from the body of a PLY file (ASCII tokens or binary).
-class PlyBody {
- public:
-  PlyBody(const std::string& bytes, size_t pos, int format, const std::string& where)
-      : bytes_(bytes), pos_(pos), format_(format), where_(where) {}
-
-  double Read(PlyType t) {
-    if (format_ == 0) return ReadAscii();
-    const int size = PlyTypeSize(t);
-    HAIRLAB_CHECK(pos_ + size <= bytes_.size(), where_,
-                  ": truncated (file ends inside the data; expected more elements)");
-    unsigned char buf[8];
-    std::memcpy(buf, bytes_.data() + pos_, size);
-    pos_ += size;
-    const bool file_big = format_ == 2;
-    const bool host_big = std::endian::native == std::endian::big;
-    if (file_big != host_big) std::reverse(buf, buf + size);
-    switch (t) {
-      case PlyType::kInt8: {
-        int8_t v;
-        std::memcpy(&v, buf, 1);
-        return v;
-      }
-      case PlyType::kUint8: {
-        uint8_t v;
-        std::memcpy(&v, buf, 1);
-        return v;
-      }
-      case PlyType::kInt16: {
-        int16_t v;
-        std::memcpy(&v, buf, 2);
-        return v;
-      }
-      case PlyType::kUint16: {
-        uint16_t v;
-        std::memcpy(&v, buf, 2);
-        return v;
-      }
-      case PlyType::kInt32: {
-        int32_t v;
-        std::memcpy(&v, buf, 4);
-        return v;
-      }
-      case PlyType::kUint32: {
-        uint32_t v;
-        std::memcpy(&v, buf, 4);
-        return v;
-      }
-      case PlyType::kFloat32: {
-        float v;
-        std::memcpy(&v, buf, 4);
-        return v;
-      }
-      case PlyType::kFloat64: {
-        double v;
-        std::memcpy(&v, buf, 8);
-        return v;
-      }
-    }
-    return 0;
-  }
-
- private:
-  double ReadAscii() {
-    while (pos_ < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[pos_]))) ++pos_;
-    HAIRLAB_CHECK(pos_ < bytes_.size(), where_,
-                  ": truncated (file ends inside the data; expected more elements)");
-    size_t end = pos_;
-    while (end < bytes_.size() && !std::isspace(static_cast<unsigned char>(bytes_[end]))) ++end;
-    std::string token = bytes_.substr(pos_, end - pos_);
-    pos_ = end;
-    char* stop = nullptr;
-    const double v = std::strtod(token.c_str(), &stop);
-    HAIRLAB_CHECK(stop != nullptr && *stop == '\0', where_, ": bad number '", token, "'");
-    return v;
-  }
-
-  const std::string& bytes_;
-  size_t pos_;
-  int format_;  // 0 ascii, 1 binary little endian, 2 binary big endian
-  const std::string& where_;
-};
-
 TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) {
   const std::string bytes = ReadFileBytes(path);
   const std::string where = path.string();
-  HAIRLAB_CHECK(bytes.compare(0, 3, "ply") == 0, where, ": not a PLY file (expected 'ply' magic)");
-  int format = -1;
-  std::vector<PlyElement> elements;
-  size_t pos = 0;
-  bool header_done = false;
-  while (pos < bytes.size()) {
-    size_t end = bytes.find('\n', pos);
-    HAIRLAB_CHECK(end != std::string::npos, where, ": truncated header (no 'end_header')");
-    std::string line = bytes.substr(pos, end - pos);
-    pos = end + 1;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::istringstream in(line);
-    std::string word;
-    in >> word;
-    if (word == "format") {
-      std::string f;
-      in >> f;
-      if (f == "ascii")
-        format = 0;
-      else if (f == "binary_little_endian")
-        format = 1;
-      else if (f == "binary_big_endian")
-        format = 2;
-      else
-        Fail(where, ": unknown PLY format '", f, "'");
-    } else if (word == "element") {
-      PlyElement e;
-      in >> e.name >> e.count;
-      HAIRLAB_CHECK(!in.fail() && e.count >= 0, where, ": bad element line '", line, "'");
-      elements.push_back(e);
-    } else if (word == "property") {
-      HAIRLAB_CHECK(!elements.empty(), where, ": property before any element");
-      PlyProperty p;
-      std::string t;
-      in >> t;
-      if (t == "list") {
-        std::string ct, vt;
-        in >> ct >> vt >> p.name;
-        p.is_list = true;
-        HAIRLAB_CHECK(PlyTypeFromName(ct, &p.count_type) && PlyTypeFromName(vt, &p.type), where,
-                      ": bad property line '", line, "'");
-      } else {
-        in >> p.name;
-        HAIRLAB_CHECK(PlyTypeFromName(t, &p.type), where, ": bad property type '", t, "'");
-      }
-      elements.back().properties.push_back(p);
-    } else if (word == "end_header") {
-      header_done = true;
-      break;
-    }
-    // comment, obj_info: ignored.
-  }
-  HAIRLAB_CHECK(header_done, where, ": truncated header (no 'end_header')");
-  HAIRLAB_CHECK(format >= 0, where, ": no 'format' line in the header");
-
+  const PlyHeader header = ParsePlyHeader(bytes, where);
+  const std::vector<PlyElement>& elements = header.elements;
   TriangleMesh mesh;
-  PlyBody body(bytes, pos, format, where);
+  PlyValueReader body(bytes, header, where);
   bool have_vertices = false, have_faces = false;
   for (const auto& e : elements) {
     if (e.name == "vertex") {
       int ix = -1, iy = -1, iz = -1;
-      for (size_t k = 0; k < e.properties.size(); ++k) {
-        if (e.properties[k].name == "x") ix = static_cast<int>(k);
-        if (e.properties[k].name == "y") iy = static_cast<int>(k);
-        if (e.properties[k].name == "z") iz = static_cast<int>(k);
+      for (size_t k = 0; k < e.props.size(); ++k) {
+        if (e.props[k].name == "x") ix = static_cast<int>(k);
+        if (e.props[k].name == "y") iy = static_cast<int>(k);
+        if (e.props[k].name == "z") iz = static_cast<int>(k);
       }
       HAIRLAB_CHECK(ix >= 0 && iy >= 0 && iz >= 0, where, ": vertex element lacks x, y or z");
       mesh.vertices.resize(e.count);
       for (int64_t i = 0; i < e.count; ++i) {
         Eigen::Vector3d v = Eigen::Vector3d::Zero();
-        for (size_t k = 0; k < e.properties.size(); ++k) {
-          const auto& p = e.properties[k];
+        for (size_t k = 0; k < e.props.size(); ++k) {
+          const auto& p = e.props[k];
           if (p.is_list) {
-            const int64_t n = static_cast<int64_t>(body.Read(p.count_type));
-            for (int64_t j = 0; j < n; ++j) body.Read(p.type);
+            const int64_t n = static_cast<int64_t>(body.Next(p.count_type, "a list count"));
+            for (int64_t j = 0; j < n; ++j) body.Next(p.type, p.name);
             continue;
           }
-          const double value = body.Read(p.type);
+          const double value = body.Next(p.type, p.name);
           if (static_cast<int>(k) == ix) v.x() = value;
           if (static_cast<int>(k) == iy) v.y() = value;
           if (static_cast<int>(k) == iz) v.z() = value;
@@ -408,32 +213,32 @@ TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) 
       have_vertices = true;
     } else if (e.name == "face") {
       int il = -1;
-      for (size_t k = 0; k < e.properties.size(); ++k)
-        if (e.properties[k].is_list &&
-            (e.properties[k].name == "vertex_indices" || e.properties[k].name == "vertex_index"))
+      for (size_t k = 0; k < e.props.size(); ++k)
+        if (e.props[k].is_list &&
+            (e.props[k].name == "vertex_indices" || e.props[k].name == "vertex_index"))
           il = static_cast<int>(k);
       HAIRLAB_CHECK(il >= 0, where, ": face element lacks a vertex_indices list");
       HAIRLAB_CHECK(have_vertices, where, ": faces come before the vertices");
       const int64_t nv = static_cast<int64_t>(mesh.vertices.size());
       std::vector<int> face;
       for (int64_t i = 0; i < e.count; ++i) {
-        for (size_t k = 0; k < e.properties.size(); ++k) {
-          const auto& p = e.properties[k];
+        for (size_t k = 0; k < e.props.size(); ++k) {
+          const auto& p = e.props[k];
           if (!p.is_list) {
-            body.Read(p.type);
+            body.Next(p.type, p.name);
             continue;
           }
-          const double nd = body.Read(p.count_type);
+          const double nd = body.Next(p.count_type, "a list count");
           HAIRLAB_CHECK(nd >= 0 && nd < 1e6, where, ": face ", i, " has a bad vertex count ", nd);
           const int64_t n = static_cast<int64_t>(nd);
           if (static_cast<int>(k) != il) {
-            for (int64_t j = 0; j < n; ++j) body.Read(p.type);
+            for (int64_t j = 0; j < n; ++j) body.Next(p.type, p.name);
             continue;
           }
           HAIRLAB_CHECK(n >= 3, where, ": face ", i, " has ", n, " vertices (expected >= 3)");
           face.clear();
           for (int64_t j = 0; j < n; ++j) {
-            const double idx = body.Read(p.type);
+            const double idx = body.Next(p.type, p.name);
             HAIRLAB_CHECK(idx >= 0 && idx < nv && idx == std::floor(idx), where, ": face ", i,
                           " has vertex index ", idx, " out of range [0, ", nv, ")");
             face.push_back(static_cast<int>(idx));
@@ -446,12 +251,12 @@ TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) 
     } else {
       // Other elements (edges, materials): skip their values.
       for (int64_t i = 0; i < e.count; ++i)
-        for (const auto& p : e.properties) {
+        for (const auto& p : e.props) {
           if (p.is_list) {
-            const int64_t n = static_cast<int64_t>(body.Read(p.count_type));
-            for (int64_t j = 0; j < n; ++j) body.Read(p.type);
+            const int64_t n = static_cast<int64_t>(body.Next(p.count_type, "a list count"));
+            for (int64_t j = 0; j < n; ++j) body.Next(p.type, p.name);
           } else {
-            body.Read(p.type);
+            body.Next(p.type, p.name);
           }
         }
     }
