@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "eval/study.h"
 #include "eval/sweep.h"
 
 namespace fs = std::filesystem;
@@ -373,7 +374,8 @@ Json SummarizeSweepRows(const std::vector<Json>& rows, const Json& study,
   };
   // Axis order of the study first, then whatever the rows add.
   if (study.is_object() && study.contains("axes"))
-    for (auto it = study["axes"].begin(); it != study["axes"].end(); ++it) add_factor(it.key());
+    for (auto it = study["axes"].begin(); it != study["axes"].end(); ++it)
+      for (const std::string& path : LinkedAxisPaths(it.key())) add_factor(path);
   if (study.is_object() && study.contains("sampled"))
     for (const auto& p : study["sampled"]) add_factor(p.get<std::string>());
   for (const auto& r : rows) {

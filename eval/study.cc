@@ -104,6 +104,15 @@ std::string Canonical(const Json& j) {
 
 }  // namespace
 
+std::vector<std::string> LinkedAxisPaths(const std::string& axis) {
+  std::vector<std::string> paths;
+  size_t start = 0;
+  for (size_t plus; (plus = axis.find('+', start)) != std::string::npos; start = plus + 1)
+    paths.push_back(axis.substr(start, plus - start));
+  paths.push_back(axis.substr(start));
+  return paths;
+}
+
 std::string HashHex(const std::string& bytes) {
   uint64_t fnv = 0xcbf29ce484222325ull;
   for (unsigned char c : bytes) fnv = (fnv ^ c) * 0x100000001b3ull;
@@ -181,9 +190,18 @@ Study StudyFromJson(const Json& j, const fs::path& file) {
     const Json& axes = j["axes"];
     if (!axes.is_object()) Fail(where, ": 'axes' must be an object: dotted path -> values");
     for (auto it = axes.begin(); it != axes.end(); ++it) {
-      if (it.key().empty() || it.key().front() == '.' || it.key().back() == '.')
-        Fail(where, ": axis '", it.key(), "' is not a dotted option path");
-      study.axes.push_back({it.key(), AxisValues(it.value(), it.key(), where)});
+      const std::vector<std::string> paths = LinkedAxisPaths(it.key());
+      for (const std::string& path : paths)
+        if (path.empty() || path.front() == '.' || path.back() == '.')
+          Fail(where, ": axis '", it.key(), "' is not a dotted option path",
+               paths.size() > 1 ? " (or several joined by '+')" : "");
+      std::vector<Json> values = AxisValues(it.value(), it.key(), where);
+      if (paths.size() > 1)
+        for (const Json& v : values)
+          if (!v.is_array() || v.size() != paths.size())
+            Fail(where, ": every value of the linked axis '", it.key(), "' must be a list of ",
+                 paths.size(), " values, one per path; got ", v.dump());
+      study.axes.push_back({it.key(), std::move(values)});
     }
   }
   if (j.contains("design")) {
@@ -380,8 +398,15 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
               p.options[path] = value;
           };
           const std::vector<size_t>& pick = picks[g];
-          for (size_t a = 0; a < study.axes.size(); ++a)
-            put(study.axes[a].path, study.axes[a].values[pick[a]]);
+          for (size_t a = 0; a < study.axes.size(); ++a) {
+            const Json& value = study.axes[a].values[pick[a]];
+            const std::vector<std::string> paths = LinkedAxisPaths(study.axes[a].path);
+            if (paths.size() == 1) {
+              put(paths[0], value);
+            } else {
+              for (size_t k = 0; k < paths.size(); ++k) put(paths[k], value[k]);
+            }
+          }
           for (size_t d = 0; d < sample.size(); ++d) put(sampling.ranges[d].path, sample[d]);
 
           Json capture;

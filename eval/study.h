@@ -15,8 +15,10 @@
 //       "connect3d.cone_angle_deg": [20, 30, 40],        a value list
 //       "connect3d.a": {"from": 1, "to": 9, "step": 2},  a range (inclusive)
 //       "connect3d.b": {"from": 10, "to": 80, "count": 8},  evenly spaced
-//       "scene.depth.noise_scale": [0.5, 1, 2]           "scene." = a simulator option
-//     },
+//       "scene.depth.noise_scale": [0.5, 1, 2],          "scene." = a simulator option
+//       "scene.calibration.rotation_error_deg+scene.calibration.translation_error_mm":
+//           [[0, 0], [1, 10], [2, 20]]                   a linked axis: paths joined by
+//     },                                                 '+' take one value list together
 //     "design": "grid" | "one_at_a_time",                optional (default "grid")
 //     "center": {"connect3d.a": 5},                      one_at_a_time: the centre point
 //                                                        (default: each axis's first value)
@@ -50,9 +52,14 @@
 namespace hairlab {
 
 struct StudyAxis {
-  std::string path;  // dotted option path
-  std::vector<Json> values;
+  std::string path;  // dotted option path, or several joined by '+' (a linked axis)
+  std::vector<Json> values;  // a linked axis: each value a list, one entry per path
 };
+
+// The option paths of an axis: "a.b" -> {"a.b"}; a linked axis "a.b+c.d" ->
+// {"a.b", "c.d"}, whose values move together (e.g. rotation and translation
+// error scaled as one).
+std::vector<std::string> LinkedAxisPaths(const std::string& axis);
 
 struct SampledRange {
   std::string path;

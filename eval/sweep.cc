@@ -140,8 +140,9 @@ void SweepOptions::Check() const {
 std::string SweepSummary::BriefReport() const {
   std::ostringstream os;
   os << "sweep: " << total_points << " points, " << ran << " run (" << failed << " failed), "
-     << skipped << " already done, " << captures_simulated << " captures simulated, " << seconds
-     << " s";
+     << skipped << " already done, " << captures_simulated << " captures simulated";
+  if (captures_failed > 0) os << " (" << captures_failed << " failed)";
+  os << ", " << seconds << " s";
   if (ran > 0 && seconds > 0) {
     os << ", " << 60.0 * ran / seconds << " points/min (simulation included), commands "
        << command_seconds / ran << " s wall / " << command_cpu_seconds / ran
@@ -476,6 +477,12 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
     for (auto& t : threads) t.join();
   }
   summary.captures_simulated = simulated;
+  summary.captures_failed = static_cast<int64_t>(capture_errors.size());
+  for (const auto& [key, error] : capture_errors) LogWarning("capture ", key, ": ", error);
+  if (options.captures_only) {
+    summary.seconds = Now() - start;
+    return summary;
+  }
 
   std::atomic<size_t> next{0};
   std::atomic<int64_t> ran{0}, failed{0};

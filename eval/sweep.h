@@ -50,6 +50,9 @@ struct SweepOptions {
   // capture's source seed and whose scene file agrees with the capture's
   // recorded scene options (every key the scene file sets, "seed" aside).
   std::filesystem::path reuse_captures;
+  // Simulate the captures this shard's points need, then stop without running
+  // a point (pre-simulating on a cluster, or before timing the points alone).
+  bool captures_only = false;
 
   void Check() const;
 };
@@ -60,6 +63,7 @@ struct SweepSummary {
   int64_t ran = 0;
   int64_t failed = 0;
   int64_t captures_simulated = 0;
+  int64_t captures_failed = 0;
   double seconds = 0;
   double point_seconds = 0;        // summed wall time of the points, divided by jobs
   double command_seconds = 0;      // summed wall time of the reconstruct/evaluate processes

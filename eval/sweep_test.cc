@@ -172,6 +172,20 @@ TEST(Sweep, RunsRecordsFailuresAndResumes) {
             "timing:engine_s");
 }
 
+TEST(Sweep, CapturesOnlySimulatesEachCaptureOnceAndRunsNoPoint) {
+  StudyFixture f(R"({"connect3d.a": [1, 2], "scene.wig.count": [10, 20]})");
+  const Study study = ReadStudy(f.study_file);
+  FakeRunner runner;
+  SweepOptions o = Options(f.dir / "out");
+  o.captures_only = true;
+  const SweepSummary s = RunSweep(study, o, &runner);
+  EXPECT_EQ(runner.captures.load(), 2 * 2);  // seeds x scene axis, not x a
+  EXPECT_EQ(s.captures_simulated, 2 * 2);
+  EXPECT_EQ(runner.points.load(), 0);
+  EXPECT_EQ(s.ran, 0);
+  EXPECT_TRUE(ReadRows(f.dir / "out" / "rows.jsonl").empty());
+}
+
 TEST(Sweep, TornLastLineIsIgnoredAndFenced) {
   testing::ScratchDir dir;
   const fs::path rows = dir / "rows.jsonl";
@@ -234,6 +248,37 @@ TEST(Sweep, SigkillLosesNothingAndDuplicatesNothing) {
   std::set<std::string> unique(hashes.begin(), hashes.end());
   EXPECT_EQ(unique.size(), 20u);
   EXPECT_LT(finish.points.load(), 20);  // the killed runs did part of the work
+}
+
+TEST(Study, LinkedAxisMovesItsPathsTogether) {
+  StudyFixture f(
+      R"({"scene.calibration.rotation_error_deg+scene.calibration.translation_error_mm":
+             [[0, 0], [1, 10], [4, 40]],
+          "icp.enabled": [true, false]})");
+  const Study study = ReadStudy(f.study_file);
+  const auto points = ExpandStudy(study);
+  ASSERT_EQ(points.size(), 2u * 3 * 2);  // seeds x linked values x icp, not x 3 again
+  EXPECT_EQ(points[2].scene_options,
+            Json::parse(R"({"calibration.rotation_error_deg": 1,
+                            "calibration.translation_error_mm": 10})"));
+  EXPECT_EQ(points[2].options, Json::parse(R"({"icp.enabled": true})"));
+  EXPECT_EQ(points[2].capture_key, points[3].capture_key);  // icp does not re-simulate
+  EXPECT_NE(points[0].capture_key, points[2].capture_key);
+  EXPECT_EQ(LinkedAxisPaths("a.b+c.d"), (std::vector<std::string>{"a.b", "c.d"}));
+  EXPECT_EQ(LinkedAxisPaths("a.b"), (std::vector<std::string>{"a.b"}));
+
+  auto expect_error = [](const std::string& axes, const std::string& needle) {
+    StudyFixture bad(axes);
+    try {
+      ReadStudy(bad.study_file);
+      ADD_FAILURE() << "no error for " << axes;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_error(R"({"connect3d.a+connect3d.b": [[1, 2], [3]]})", "a list of 2 values");
+  expect_error(R"({"connect3d.a+connect3d.b": [5]})", "a list of 2 values");
+  expect_error(R"({"connect3d.a+": [[1, 2]]})", "joined by '+'");
 }
 
 TEST(Study, OneAtATimeVariesEachAxisAloneAroundTheCentre) {

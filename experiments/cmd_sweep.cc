@@ -36,6 +36,7 @@ struct SweepArgs {
   std::string reuse_captures;
   std::string seeds;  // "1,2": overrides the study's seeds
   bool no_summary = false;
+  bool captures_only = false;
   CommonArgs common;
 };
 
@@ -106,6 +107,7 @@ void RunSweepCommand(const SweepArgs& args) {
   options.hairlab_binary = SelfExecutable();
   options.capture_cache = args.capture_cache;
   options.reuse_captures = args.reuse_captures;
+  options.captures_only = args.captures_only;
   options.Check();
   Study study = ReadStudy(args.study);
   if (!args.seeds.empty()) study.seeds = ParseSeeds(args.seeds);
@@ -137,6 +139,12 @@ void RunSweepCommand(const SweepArgs& args) {
   }
   ProcessPointRunner runner;
   const SweepSummary summary = RunSweep(study, options, &runner);
+  if (options.captures_only) {
+    std::printf("%s\n", summary.BriefReport().c_str());
+    if (summary.captures_failed > 0)
+      Fail(summary.captures_failed, " captures failed to simulate; see the warnings above");
+    return;
+  }
   std::printf("%s\nrows: %s\n", summary.BriefReport().c_str(), RowsPath(options).c_str());
   if (options.shard_count == 1) {
     WriteSweepReport(options.out_dir, options.out_dir / "report.html");
@@ -171,6 +179,8 @@ void SetupSweep(CLI::App* app) {
       ->check(CLI::ExistingDirectory);
   app->add_option("--seeds", args->seeds, "run these seeds instead of the study's (e.g. 1,2)");
   app->add_flag("--no-summary", args->no_summary, "do not write OUT/summary/ after the run");
+  app->add_flag("--captures-only", args->captures_only,
+                "simulate the captures the points need (into the capture cache), then stop");
   AddCommonArgs(app, &args->common, /*with_options=*/false);
   app->callback([app, args] {
     if (!app->get_subcommands().empty()) return;  // `sweep merge` / `sweep summary`
