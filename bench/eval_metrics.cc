@@ -10,7 +10,8 @@
 //
 // With HAIRLAB_EVAL_CAPTURE=<capture folder> the benchmark BM_PerturbedTruth
 // also scores that capture's truth against perturbed copies of itself (1 mm
-// jitter; 5 % of strands dropped; 3 cm pieces) and against the null model
+// jitter; 5 % of strands dropped; 3 cm pieces; only its visible runs, the
+// ceiling of a surface method) and against the null model
 // (eval/null_model.h) of the same strand count and lengths, and prints the
 // table to stdout once (issue 4 "Also").
 #include <cmath>
@@ -103,6 +104,8 @@ void BM_PerturbedTruth(benchmark::State& state) {
         {"jitter_1mm", JitterStrands(t, 1.0, 10.0, 11)},
         {"drop_5pct", DropStrands(t, 0.05, 12)},
         {"cut_30mm", CutStrands(t, 30.0)},
+        // Every visible true point, exactly: the ceiling of a surface method.
+        {"visible_only", truth.visible.empty() ? HairModel() : VisibleRuns(t, truth.visible)},
     };
     for (const auto& [name, hair] : perturbed) {
       Json p = Json::object();

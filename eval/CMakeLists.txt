@@ -23,6 +23,7 @@ hairlab_add_tests(MODULE eval
     evaluate_test.cc
     metrics2d_test.cc
     null_model_test.cc
+    perturb_test.cc
     regress_test.cc
     strand_metrics_test.cc
     sweep_test.cc

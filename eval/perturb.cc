@@ -69,4 +69,23 @@ HairModel CutStrands(const HairModel& hair, double piece_mm) {
   return out;
 }
 
+HairModel VisibleRuns(const HairModel& hair, std::span<const uint8_t> visible, int min_points) {
+  HAIRLAB_CHECK(static_cast<int64_t>(visible.size()) == hair.NumPoints(), "VisibleRuns: ",
+                visible.size(), " visibility flags for ", hair.NumPoints(), " points");
+  HAIRLAB_CHECK(min_points >= 1, "VisibleRuns: min_points must be at least 1, got ", min_points);
+  HairModel out;
+  for (int64_t s = 0; s < hair.NumStrands(); ++s) {
+    auto strand = hair.Strand(s);
+    const int64_t base = hair.offsets[s];
+    size_t k = 0;
+    while (k < strand.size()) {
+      while (k < strand.size() && !visible[base + k]) ++k;
+      const size_t begin = k;
+      while (k < strand.size() && visible[base + k]) ++k;
+      if (k - begin >= static_cast<size_t>(min_points)) out.AddStrand(strand.subspan(begin, k - begin));
+    }
+  }
+  return out;
+}
+
 }  // namespace hairlab

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 
 #include "core/hair.h"
 
@@ -26,5 +27,13 @@ HairModel DropStrands(const HairModel& hair, double share, uint64_t seed);
 // cut point (taken at an input point: pieces are as long as the input
 // sampling allows).
 HairModel CutStrands(const HairModel& hair, double piece_mm);
+
+// Keeps only what the sensors see: every run of consecutive points with
+// visible[point] != 0 (one flag per point of `hair`, e.g. TruthCapture::visible)
+// becomes a strand of its own; runs of fewer than `min_points` are dropped.
+// Scored against the truth, it is the ceiling of any method that reconstructs
+// the visible surface of the hair exactly (its recall is the share of the
+// hair a rig can see at all).
+HairModel VisibleRuns(const HairModel& hair, std::span<const uint8_t> visible, int min_points = 2);
 
 }  // namespace hairlab
