@@ -288,8 +288,13 @@ void WigOptions::Check() const {
   CheckRange<int64_t>("wisp_size", wisp_size, 1, 1'000'000);
   CheckRange("kmeans_iterations", kmeans_iterations, 0, 1000);
   CheckRange("wisp_direction_weight_m", wisp_direction_weight_m, 0.0, 1.0);
+  CheckRange("wisp_elongation", wisp_elongation, 1.0, 100.0);
   CheckRange("clump_strength", clump_strength, 0.0, 1.0);
   CheckPositive("clump_power", clump_power);
+  CheckRange("clump_onset_m", clump_onset_m, 0.0, 1.0);
+  CheckRange("clump_normal_strength", clump_normal_strength, -1.0, 1.0);
+  CheckRange("wisp_radius_m", wisp_radius_m, 0.0, 0.1);
+  CheckRange("wisp_thickness_m", wisp_thickness_m, 0.0, 0.1);
   CheckRange("wave_amplitude_m", wave_amplitude_m, 0.0, 0.2);
   CheckPositive("wave_period_m", wave_period_m);
   CheckRange("curl_radius_m", curl_radius_m, 0.0, 0.1);
@@ -344,7 +349,7 @@ std::string WigSummary::BriefReport() const {
 std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots,
                                   const std::vector<Eigen::Vector3f>& directions,
                                   double direction_weight_m, int64_t wisp_size, int iterations,
-                                  uint64_t seed) {
+                                  uint64_t seed, double elongation) {
   const int64_t n = static_cast<int64_t>(roots.size());
   std::vector<int32_t> id(n, 0);
   if (n == 0) return id;
@@ -354,6 +359,9 @@ std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots,
   std::vector<Feature> features(n);
   for (int64_t i = 0; i < n; ++i) {
     features[i].head<3>() = roots[i];
+    if (elongation > 1 && !directions.empty())
+      features[i].head<3>() -=
+          static_cast<float>(1 - 1 / elongation) * roots[i].dot(directions[i]) * directions[i];
     features[i].tail<3>() = directions.empty()
                                 ? Eigen::Vector3f::Zero()
                                 : Eigen::Vector3f(directions[i] * direction_weight_m);
@@ -448,7 +456,8 @@ Wig ExternalWig(const WigOptions& o, const Head& head, uint64_t seed,
     dirs[i] = d.norm() > 0 ? Eigen::Vector3f(d.normalized()) : Eigen::Vector3f::Zero();
   }
   wig.wisp_id =
-      ClusterRoots(roots, dirs, o.wisp_direction_weight_m, o.wisp_size, o.kmeans_iterations, seed);
+      ClusterRoots(roots, dirs, o.wisp_direction_weight_m, o.wisp_size, o.kmeans_iterations, seed,
+                   o.wisp_elongation);
   return wig;
 }
 
@@ -475,7 +484,7 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
   }
   Wig wig;
   wig.wisp_id = ClusterRoots(root_pos, root_dir, o.wisp_direction_weight_m, o.wisp_size,
-                             o.kmeans_iterations, seed);
+                             o.kmeans_iterations, seed, o.wisp_elongation);
   const int32_t num_wisps =
       n > 0 ? *std::max_element(wig.wisp_id.begin(), wig.wisp_id.end()) + 1 : 0;
   std::vector<Eigen::Vector3d> centroid(num_wisps, Eigen::Vector3d::Zero());
@@ -542,8 +551,22 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
         // 4. Clumping: pull toward the closest point of the centre strand's axis
         // (a lateral pull, so the arc length and the tip's place along the wisp
         // stay; pulling toward the same arc length would also drag along the wisp).
-        if (centre[w] != i && o.clump_strength > 0) {
+        if (centre[w] != i && (o.clump_strength > 0 || o.clump_normal_strength > 0 ||
+                               o.wisp_radius_m > 0 || o.wisp_thickness_m > 0)) {
           const auto& c = centre_axis[w];
+          const float strength = static_cast<float>(o.clump_strength);
+          const float power = static_cast<float>(o.clump_power);
+          const float onset = static_cast<float>(o.clump_onset_m);
+          const float radius = static_cast<float>(o.wisp_radius_m);
+          const float thickness = static_cast<float>(o.wisp_thickness_m);
+          const float normal_strength = static_cast<float>(
+              o.clump_normal_strength < 0 ? o.clump_strength : o.clump_normal_strength);
+          // The head's vertical axis through the cranium centre, at p's height
+          // (the centre itself above it): "out of the hair layer" points away from it.
+          const Eigen::Vector3f hc = head.cranium_centre();
+          auto head_axis = [&](const Eigen::Vector3f& q) {
+            return Eigen::Vector3f(hc.x(), std::min(q.y(), hc.y()), hc.z());
+          };
           size_t j = 0;  // the match moves monotonically along the centre strand
           for (size_t k = 1; k < axis.size(); ++k) {
             const Eigen::Vector3f p = axis[k];
@@ -568,9 +591,34 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
               target = c[j] + (p - c[j]).dot(t) * t;
             }
             const float s = step * k;
-            const float pull = static_cast<float>(
-                o.clump_strength * std::pow(std::min(1.0f, s / d.length), o.clump_power));
-            axis[k] += pull * (target - p);
+            // The profile: "wisp" holds the pull from clump_onset_m on, "tip" grows it to the tip.
+            const float ramp = onset > 0 ? SmoothStep(0.0f, onset, s)
+                                         : std::pow(std::min(1.0f, s / d.length), power);
+            // Split the offset into across the hair layer (along the outward
+            // direction from the head's vertical axis, normal to the centre's
+            // tangent) and along it: wisps flatten into ribbons that lie on the
+            // layer below them, rather than round bundles with gaps between.
+            const Eigen::Vector3f off = p - target;
+            Eigen::Vector3f out = target - head_axis(target);
+            const Eigen::Vector3f tc =
+                (j + 1 < c.size() ? c[j + 1] - c[j] : c[j] - c[j - 1]).normalized();
+            out = Tangential(out, tc);
+            const float on = out.norm();
+            out = on > 1e-6f ? Eigen::Vector3f(out / on) : Perpendicular(tc);
+            float across = off.dot(out);
+            Eigen::Vector3f along = off - across * out;
+            across *= 1 - normal_strength * ramp;
+            along *= 1 - strength * ramp;
+            // Soft caps: offsets well inside stay, farther ones approach the cap.
+            if (radius > 0) {
+              const float r = along.norm();
+              if (r > 1e-9f) along *= 1 - ramp + ramp * radius * std::tanh(r / radius) / r;
+            }
+            if (thickness > 0) {
+              const float r = std::abs(across);
+              if (r > 1e-9f) across *= 1 - ramp + ramp * thickness * std::tanh(r / thickness) / r;
+            }
+            axis[k] = target + along + across * out;
           }
         }
         // 5. Wave and curl.

@@ -47,7 +47,11 @@
 // roots, k = ceil(strands / wisp_size). A root's feature is its position and its
 // unit root direction times wisp_direction_weight_m (6D), so that roots side by
 // side across a parting or a whorl, whose hair flows apart, fall in different
-// wisps. The root direction is the combing direction at the root for the
+// wisps. With wisp_elongation e > 1 the position's component along the root
+// direction is divided by e, so wisps are e times longer along the flow than
+// across it: combed down, such a wisp lies as one ribbon of all its strands
+// (optically thick, so its strands hide the wisps below it) instead of rows of
+// its roots stacked under one another. The root direction is the combing direction at the root for the
 // procedural wig, and the unit vector from point 0 to the point ~2 cm along the
 // strand for a strand file. Initial centres: k distinct roots drawn with
 // Rng(seed, {3}); empty clusters are dropped and the rest renumbered in order,
@@ -123,8 +127,13 @@ struct WigOptions {
   int64_t wisp_size = 60;  // strands per wisp (k-means k = strands / wisp_size)
   int kmeans_iterations = 8;
   double wisp_direction_weight_m = 0.02;  // root direction's weight in the clustering
-  double clump_strength = 0.6;            // pull toward the wisp centre at the tip, [0, 1]
-  double clump_power = 1.5;               // falloff: pull = strength * (s / L)^power
+  double wisp_elongation = 1.0;           // wisp roots' extent along the flow / across it
+  double clump_strength = 0.6;            // pull toward the wisp centre, [0, 1]
+  double clump_power = 1.5;               // "tip" profile: pull = strength * (s / L)^power
+  double clump_onset_m = 0.0;             // > 0: "wisp" profile, pull grows in over this arc
+  double clump_normal_strength = -1;      // pull across the hair layer; < 0: clump_strength
+  double wisp_radius_m = 0.0;             // > 0: soft cap of the offset along the layer
+  double wisp_thickness_m = 0.0;          // > 0: soft cap of the offset across the layer
 
   // Wave and curl.
   double wave_amplitude_m = 0.0;
@@ -171,8 +180,19 @@ struct WigOptions {
     v("kmeans_iterations", kmeans_iterations, "Lloyd iterations of the wisp clustering");
     v("wisp_direction_weight_m", wisp_direction_weight_m,
       "weight (metres) of the root direction in the wisp clustering");
-    v("clump_strength", clump_strength, "pull toward the wisp centre strand at the tip, [0, 1]");
-    v("clump_power", clump_power, "clumping falloff exponent along the length");
+    v("wisp_elongation", wisp_elongation,
+      "extent of a wisp's roots along the combing direction over that across it (>= 1)");
+    v("clump_strength", clump_strength, "pull toward the wisp centre strand, [0, 1]");
+    v("clump_power", clump_power,
+      "tip profile (clump_onset_m = 0): pull = strength * (s / L)^power");
+    v("clump_onset_m", clump_onset_m,
+      "wisp profile (> 0): pull = strength after this arc from the root, metres");
+    v("clump_normal_strength", clump_normal_strength,
+      "pull toward the wisp centre across the hair layer, [0, 1]; < 0: clump_strength");
+    v("wisp_radius_m", wisp_radius_m,
+      "soft cap on a strand's offset from its wisp centre along the hair layer, m (0: none)");
+    v("wisp_thickness_m", wisp_thickness_m,
+      "soft cap on a strand's offset from its wisp centre across the hair layer, m (0: none)");
     v("wave_amplitude_m", wave_amplitude_m, "wave amplitude, metres (0: no wave)");
     v("wave_period_m", wave_period_m, "wave period along the strand, metres");
     v("curl_radius_m", curl_radius_m, "curl helix radius, metres (0: no curl)");
@@ -211,6 +231,6 @@ Wig GenerateWig(const WigOptions& options, const Head& head, uint64_t seed,
 std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots,
                                   const std::vector<Eigen::Vector3f>& directions,
                                   double direction_weight_m, int64_t wisp_size, int iterations,
-                                  uint64_t seed);
+                                  uint64_t seed, double elongation = 1.0);
 
 }  // namespace hairlab

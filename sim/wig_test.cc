@@ -187,6 +187,78 @@ TEST(Wig, WispIdsAndClumping) {
   EXPECT_LT(WispSpread(clumped, 0.0), 0.02);
 }
 
+// The "wisp" clumping profile (clump_onset_m > 0, as in scenes/default.json):
+// from clump_onset_m on, every member stays near its wisp's centre strand along
+// the whole length, within about wisp_radius_m along the hair layer (the soft
+// cap) and wisp_thickness_m across it, so wisps are ribbons a person can see.
+TEST(Wig, WispProfileHoldsStrandsNearTheCentreStrand) {
+  WigOptions o = SmallWig(3000);
+  o.wisp_size = 200;
+  o.clump_strength = 0.6;
+  o.clump_normal_strength = 0.98;
+  o.clump_onset_m = 0.04;
+  o.wisp_radius_m = 0.008;
+  o.wisp_thickness_m = 0.0007;
+  const Wig wig = GenerateWig(o, TestHead(), 4, ".");
+  // Loose: the same roots and growth, no clumping at all.
+  WigOptions lo = o;
+  lo.clump_strength = 0;
+  lo.clump_normal_strength = 0;
+  lo.wisp_radius_m = 0;
+  lo.wisp_thickness_m = 0;
+  const Wig loose = GenerateWig(lo, TestHead(), 4, ".");
+  // The centre strand of each wisp, as the generator picks it: the member whose
+  // root is closest to the wisp's root centroid.
+  const int32_t wisps = wig.summary.wisps;
+  ASSERT_GE(wisps, 13);
+  std::vector<Eigen::Vector3d> centroid(wisps, Eigen::Vector3d::Zero());
+  std::vector<int> members(wisps, 0);
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    centroid[wig.wisp_id[i]] += wig.strands.Strand(i)[0].cast<double>();
+    ++members[wig.wisp_id[i]];
+  }
+  std::vector<int64_t> centre(wisps, -1);
+  std::vector<double> best(wisps, 1e9);
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const int32_t w = wig.wisp_id[i];
+    const double d = (wig.strands.Strand(i)[0].cast<double>() - centroid[w] / members[w]).norm();
+    if (d < best[w]) {
+      best[w] = d;
+      centre[w] = i;
+    }
+  }
+  // Distance of each member's point at arc fraction t to its centre strand's polyline.
+  auto distances = [&](const Wig& g, double t) {
+    std::vector<float> out;
+    for (int64_t i = 0; i < g.strands.NumStrands(); ++i) {
+      const int64_t c = centre[g.wisp_id[i]];
+      if (c == i) continue;
+      const auto s = g.strands.Strand(i);
+      const auto cs = g.strands.Strand(c);
+      const Eigen::Vector3f p = s[static_cast<size_t>(std::lround(t * (s.size() - 1)))];
+      float d = 1e9f;
+      for (size_t k = 0; k + 1 < cs.size(); ++k)
+        d = std::min(d, (ClosestPointOnTriangle(p, cs[k], cs[k + 1], cs[k + 1]) - p).norm());
+      out.push_back(d);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  for (double t : {0.25, 0.5, 0.75}) {
+    const std::vector<float> d = distances(wig, t), dl = distances(loose, t);
+    const float median = d[d.size() / 2], p95 = d[d.size() * 95 / 100];
+    const float loose_median = dl[dl.size() / 2];
+    // The soft cap: nearly every member within the wisp radius (plus the thickness).
+    EXPECT_LT(p95, o.wisp_radius_m + o.wisp_thickness_m) << "t " << t;
+    EXPECT_LT(median, 0.75 * o.wisp_radius_m) << "t " << t;
+    // Unclumped, the same members spread over the wisp's root footprint (~2 cm).
+    EXPECT_GT(loose_median, 1.5 * median) << "t " << t;
+  }
+  // Roots do not move.
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i)
+    ASSERT_EQ(wig.strands.Strand(i)[0], loose.strands.Strand(i)[0]);
+}
+
 TEST(Wig, LengthDistribution) {
   for (const char* preset : {"long_straight", "short", "curly"}) {
     WigOptions o = WigPreset(preset);
