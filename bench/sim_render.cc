@@ -13,10 +13,15 @@
 // Also raw throughput of the curve types (flat_linear, round_linear) on the
 // same wig, for the choice in scene.h.
 //
+// BM_VisibilitySubset runs the visibility pass on one thread over every 20th
+// strand, for quick comparisons. HAIRLAB_BENCH_SCENE=FILE benchmarks another
+// scene file than scenes/default.json (e.g. a frozen copy for before/after).
+//
 //   build/bench/bench_sim_render --benchmark_min_time=0.1
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <string>
 #include <memory>
@@ -47,7 +52,11 @@ const World& GetWorld() {
   static const World* world = [] {
     auto* w = new World;
     SetProgressEnabled(false);
-    w->scene = LoadScene(std::filesystem::path(HAIRLAB_SOURCE_DIR) / "scenes" / "default.json");
+    // HAIRLAB_BENCH_SCENE: another scene file (e.g. a frozen copy for before/after runs).
+    const char* scene_file = std::getenv("HAIRLAB_BENCH_SCENE");
+    w->scene = LoadScene(scene_file != nullptr && *scene_file
+                             ? std::filesystem::path(scene_file)
+                             : std::filesystem::path(HAIRLAB_SOURCE_DIR) / "scenes" / "default.json");
     w->head = std::make_unique<Head>(Head::Build(w->scene.options.head, w->scene.base_dir));
     w->wig = GenerateWig(w->scene.options.wig, *w->head, w->scene.options.seed, w->scene.base_dir);
     w->rig = BuildRig(w->scene.options);
@@ -192,6 +201,44 @@ void BM_Visibility(benchmark::State& state) {
   state.counters["settled_by_solids"] = static_cast<double>(culled) / state.iterations();
 }
 BENCHMARK(BM_Visibility)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// The visibility pass on one thread over every 20th strand (quick comparisons).
+void BM_VisibilitySubset(benchmark::State& state) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
+  HairModel subset;
+  for (int64_t i = 0; i < w.wig.strands.NumStrands(); i += 20) {
+    std::vector<Eigen::Vector3f> pts(w.wig.strands.points.begin() + w.wig.strands.offsets[i],
+                                     w.wig.strands.points.begin() + w.wig.strands.offsets[i + 1]);
+    subset.AddStrand(pts);
+  }
+  std::vector<std::string> names;
+  std::vector<ColorView> views;
+  for (const SimSensor& s : w.rig) {
+    names.push_back(s.truth.name);
+    views.push_back({s.truth.color_camera, s.truth.world_from_color(), s.index});
+  }
+  const int threads = ThreadCount();
+  SetThreadCount(1);
+  int64_t rays = 0, visible = 0;
+  double seconds = 0;
+  scene.ResetTraversalSeconds();
+  scene.SetTraversalTiming(true);
+  for (auto _ : state) {
+    VisibilitySummary vs;
+    ComputeVisibility(scene, subset, names, views, w.scene.options.truth.visibility_tolerance_m,
+                      &vs);
+    rays += vs.rays;
+    seconds += vs.seconds;
+    for (int64_t v : vs.visible_per_sensor) visible += v;
+  }
+  scene.SetTraversalTiming(false);
+  SetThreadCount(threads);
+  state.counters["rays_per_s"] = rays / seconds;
+  state.counters["visible"] = static_cast<double>(visible) / state.iterations();
+  state.counters["traversal_share"] = scene.traversal_seconds() / seconds;
+}
+BENCHMARK(BM_VisibilitySubset)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 }  // namespace hairlab

@@ -276,15 +276,36 @@ EmbreeScene::EmbreeScene(SceneGeometry geometry, const SceneOptions& options)
     if (part.smooth_normals) vertex_normals_[s] = part.mesh.VertexNormals();
   }
 
+  // Per true strand albedo multiplier (strand texture), one stream per strand.
+  int32_t max_id = -1;
+  for (int32_t id : geometry_.strand_ids) max_id = std::max(max_id, id);
+  strand_albedo_.assign(max_id + 1, 1.0f);
+  const double var = options_.hair.albedo_variation;
+  for (int32_t id = 0; id <= max_id; ++id) {
+    Rng rng(options_.seed, {200, static_cast<uint64_t>(id)});
+    strand_albedo_[id] = static_cast<float>(std::max(0.05, 1.0 + var * rng.Uniform(-1.0, 1.0)));
+  }
+
   const HairModel& hair = geometry_.hair;
   if (hair.NumStrands() > 0) {
     hair.Validate("render strands");
-    for (int64_t i = 0; i < hair.NumStrands(); ++i)
+    std::vector<uint32_t> segment_start;  // per curve segment: first point index
+    segment_start.reserve(hair.NumPoints());
+    segments_.reserve(hair.NumPoints());
+    for (int64_t i = 0; i < hair.NumStrands(); ++i) {
+      const int32_t strand = geometry_.strand_ids[i];
       for (int64_t k = hair.offsets[i]; k + 1 < hair.offsets[i + 1]; ++k) {
-        segment_start_.push_back(static_cast<uint32_t>(k));
-        segment_strand_.push_back(static_cast<int32_t>(i));
+        segment_start.push_back(static_cast<uint32_t>(k));
+        const Eigen::Vector3f d = hair.points[k + 1] - hair.points[k];
+        const float n = d.norm();
+        SegmentRecord r;
+        r.tangent = n > 0 ? Eigen::Vector3f(d / n) : Eigen::Vector3f::UnitX();
+        r.strand = strand;
+        r.albedo_scale = StrandAlbedoScale(strand);
+        segments_.push_back(r);
       }
-    num_segments_ = static_cast<int64_t>(segment_start_.size());
+    }
+    num_segments_ = static_cast<int64_t>(segment_start.size());
     HAIRLAB_CHECK(hair.NumPoints() < (int64_t{1} << 32), "too many hair points for Embree");
     const RTCGeometryType type = options.render.hair_curve == "round_linear"
                                      ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
@@ -301,26 +322,18 @@ EmbreeScene::EmbreeScene(SceneGeometry geometry, const SceneOptions& options)
       v[4 * i + 3] = geometry_.fibre_radius_m;
     }
     auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), segment_start_.size()));
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), segment_start.size()));
     ThrowIfEmbreeError(impl_->device, "allocating curve indices");
-    std::memcpy(idx, segment_start_.data(), segment_start_.size() * sizeof(unsigned));
+    std::memcpy(idx, segment_start.data(), segment_start.size() * sizeof(unsigned));
     rtcCommitGeometry(geom);
     impl_->hair_geom = rtcAttachGeometry(impl_->scene, geom);
     rtcReleaseGeometry(geom);
+
   }
   rtcCommitScene(impl_->scene);
   rtcCommitScene(impl_->solid_scene);
   ThrowIfEmbreeError(impl_->device, "building the BVH");
 
-  // Per true strand albedo multiplier (strand texture), one stream per strand.
-  int32_t max_id = -1;
-  for (int32_t id : geometry_.strand_ids) max_id = std::max(max_id, id);
-  strand_albedo_.assign(max_id + 1, 1.0f);
-  const double var = options_.hair.albedo_variation;
-  for (int32_t id = 0; id <= max_id; ++id) {
-    Rng rng(options_.seed, {200, static_cast<uint64_t>(id)});
-    strand_albedo_[id] = static_cast<float>(std::max(0.05, 1.0 + var * rng.Uniform(-1.0, 1.0)));
-  }
   build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
@@ -335,11 +348,10 @@ void EmbreeScene::FillHit(unsigned geom, unsigned prim, float u, float v,
   hit->position = org + t * dir;
   if (geom == impl_->hair_geom) {
     hit->surface = Surface::kHair;
-    const uint32_t k = segment_start_[prim];
-    const Eigen::Vector3f d = geometry_.hair.points[k + 1] - geometry_.hair.points[k];
-    const float n = d.norm();
-    hit->tangent = n > 0 ? Eigen::Vector3f(d / n) : Eigen::Vector3f::UnitX();
-    hit->strand = geometry_.strand_ids[segment_strand_[prim]];
+    const SegmentRecord& r = segments_[prim];
+    hit->tangent = r.tangent;
+    hit->strand = r.strand;
+    hit->albedo_scale = r.albedo_scale;
     hit->normal = -dir;
     return;
   }
@@ -484,7 +496,7 @@ HitMaterial EmbreeScene::Material(const Hit& hit) const {
   HitMaterial m;
   if (hit.surface == Surface::kHair) {
     const auto& a = options_.hair.albedo_rgb;
-    const float s = StrandAlbedoScale(hit.strand);
+    const float s = hit.albedo_scale;
     m.albedo = Eigen::Vector3f(a[0], a[1], a[2]) * s;
     m.albedo = m.albedo.cwiseMin(1.0f);
     m.ir_reflectance = static_cast<float>(std::min(1.0, options_.hair.ir_reflectance * s));
@@ -509,6 +521,12 @@ HitMaterial EmbreeScene::Material(const Hit& hit) const {
   m.albedo = Eigen::Vector3f(mat->albedo_rgb[0], mat->albedo_rgb[1], mat->albedo_rgb[2]);
   m.ir_reflectance = static_cast<float>(mat->ir_reflectance);
   return m;
+}
+
+float EmbreeScene::IrReflectance(const Hit& hit) const {
+  if (hit.surface == Surface::kHair)
+    return static_cast<float>(std::min(1.0, options_.hair.ir_reflectance * hit.albedo_scale));
+  return Material(hit).ir_reflectance;
 }
 
 float EmbreeScene::StrandAlbedoScale(int32_t strand) const {

@@ -52,6 +52,7 @@ struct Hit {
   Eigen::Vector3f tangent = Eigen::Vector3f::UnitX();  // hair: unit fibre tangent (root to tip)
   int32_t strand = -1;               // hair: true strand index
   int32_t part = -1;                 // solids: index into SceneGeometry::solids
+  float albedo_scale = 1;            // hair: StrandAlbedoScale(strand)
   bool Valid() const { return surface != Surface::kNone; }
 };
 
@@ -98,6 +99,8 @@ class EmbreeScene {
   double traversal_seconds() const { return traversal_ns_.load() * 1e-9; }
 
   HitMaterial Material(const Hit& hit) const;
+  // Material(hit).ir_reflectance alone (the depth render needs no albedo).
+  float IrReflectance(const Hit& hit) const;
   // Per true strand, the albedo multiplier (strand texture): 1 +- variation.
   float StrandAlbedoScale(int32_t strand) const;
 
@@ -117,8 +120,15 @@ class EmbreeScene {
   SceneGeometry geometry_;
   SceneOptions options_;
   std::unique_ptr<Impl> impl_;
-  std::vector<int32_t> segment_strand_;   // per curve segment: render strand
-  std::vector<uint32_t> segment_start_;   // per curve segment: first point index
+  // What a hit on a curve segment needs, in one record per segment (one cache
+  // line touched per hit instead of the index, two points, the strand maps and
+  // the albedo table): the unit tangent, the true strand and its albedo scale.
+  struct SegmentRecord {
+    Eigen::Vector3f tangent;
+    int32_t strand;
+    float albedo_scale;
+  };
+  std::vector<SegmentRecord> segments_;
   std::vector<std::vector<Eigen::Vector3f>> vertex_normals_;  // per solid (smooth ones)
   std::vector<float> strand_albedo_;      // per true strand
   int64_t num_segments_ = 0;

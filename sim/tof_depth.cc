@@ -19,6 +19,11 @@ constexpr std::array<int, 3> kWraps{10, 2, 15};
 // Stream tags of Rng(seed, {sensor, tag, pixel}).
 constexpr uint64_t kDepthStream = 1;
 
+struct Cplx {
+  double re, im;
+};
+inline Cplx Mul(Cplx a, Cplx b) { return {a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re}; }
+
 }  // namespace
 
 std::string DepthFrame::BriefReport() const {
@@ -50,28 +55,61 @@ TofResolve ResolveTofPhasors(const std::array<std::complex<double>, 3>& phasors)
   std::array<double, 3> k{};
   for (int f = 0; f < 3; ++f) k[f] = 4.0 * M_PI * kKinectV2FrequenciesHz[f] / kSpeedOfLight;
   const double knorm = std::sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2]);
-  double best_perp2 = 1e300, best_proj = 0;
+  // The search over the 10 x 2 wrap counts of 80 and 16 MHz (and three 120 MHz
+  // counts each) is pruned exactly: the squared distance of (p0, p1) from the
+  // line's projection onto those two axes is a lower bound of the 3D squared
+  // distance (an orthogonal projection never lengthens a distance), so a pair
+  // whose bound exceeds the smallest 3D distance found cannot win. The
+  // threshold comes from the pair with the smallest bound; the pairs are then
+  // visited in the full search's order, so the winner (and its tie-breaking)
+  // is the full search's, bit for bit.
+  const double wn = std::sqrt(u[0] * u[0] + u[1] * u[1]);
+  const double w0 = u[0] / wn, w1 = u[1] / wn;
+  // Far above the rounding error of perp2 (|p|^2 < 1.3e4, so ~1e-11).
+  constexpr double kMargin = 1e-6;
+  double bound[kWraps[1]][kWraps[0]];
+  int best_n0 = 0, best_n1 = 0;
+  double min_bound = 1e300;
   for (int n1 = 0; n1 < kWraps[1]; ++n1) {
     for (int n0 = 0; n0 < kWraps[0]; ++n0) {
       const double p0 = phase[0] + kTwoPi * n0;
       const double p1 = phase[1] + kTwoPi * n1;
-      // The 120 MHz wrap count nearest the 80 MHz estimate.
-      const double d0 = p0 / k[0];
-      int n2 = static_cast<int>(std::lround((d0 * k[2] - phase[2]) / kTwoPi));
-      n2 = std::clamp(n2, 0, kWraps[2] - 1);
-      for (int dn = -1; dn <= 1; ++dn) {
-        const int m2 = n2 + dn;
-        if (m2 < 0 || m2 >= kWraps[2]) continue;
-        const double p2 = phase[2] + kTwoPi * m2;
-        const double proj = p0 * u[0] + p1 * u[1] + p2 * u[2];
-        const double perp2 = p0 * p0 + p1 * p1 + p2 * p2 - proj * proj;
-        if (perp2 < best_perp2) {
-          best_perp2 = perp2;
-          best_proj = proj;
-        }
+      const double q = p0 * w0 + p1 * w1;
+      const double lb = p0 * p0 + p1 * p1 - q * q;
+      bound[n1][n0] = lb;
+      if (lb < min_bound) {
+        min_bound = lb;
+        best_n0 = n0;
+        best_n1 = n1;
       }
     }
   }
+  // The full search's candidate (n0, n1, n0's three 120 MHz counts).
+  auto visit = [&](int n0, int n1, double* best_perp2, double* best_proj) {
+    const double p0 = phase[0] + kTwoPi * n0;
+    const double p1 = phase[1] + kTwoPi * n1;
+    // The 120 MHz wrap count nearest the 80 MHz estimate.
+    const double d0 = p0 / k[0];
+    int n2 = static_cast<int>(std::lround((d0 * k[2] - phase[2]) / kTwoPi));
+    n2 = std::clamp(n2, 0, kWraps[2] - 1);
+    for (int dn = -1; dn <= 1; ++dn) {
+      const int m2 = n2 + dn;
+      if (m2 < 0 || m2 >= kWraps[2]) continue;
+      const double p2 = phase[2] + kTwoPi * m2;
+      const double proj = p0 * u[0] + p1 * u[1] + p2 * u[2];
+      const double perp2 = p0 * p0 + p1 * p1 + p2 * p2 - proj * proj;
+      if (perp2 < *best_perp2) {
+        *best_perp2 = perp2;
+        *best_proj = proj;
+      }
+    }
+  };
+  double threshold = 1e300, unused = 0;
+  visit(best_n0, best_n1, &threshold, &unused);
+  double best_perp2 = 1e300, best_proj = 0;
+  for (int n1 = 0; n1 < kWraps[1]; ++n1)
+    for (int n0 = 0; n0 < kWraps[0]; ++n0)
+      if (bound[n1][n0] <= threshold + kMargin) visit(n0, n1, &best_perp2, &best_proj);
   r.dealias_distance_rad = std::sqrt(std::max(0.0, best_perp2));
   r.distance_m = best_proj / knorm;
   const double amax = std::max({r.amplitude[0], r.amplitude[1], r.amplitude[2]});
@@ -123,7 +161,7 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
       // Lateral noise: the footprint of this frame's pixel jitters.
       const float jx = static_cast<float>(rng.Normal() * options.lateral_jitter_px * noise);
       const float jy = static_cast<float>(rng.Normal() * options.lateral_jitter_px * noise);
-      std::array<std::complex<double>, 3> sum{};
+      double sum_re[3] = {0, 0, 0}, sum_im[3] = {0, 0, 0};
       for (int base = 0; base < n; base += 16) {
         const int m = std::min(16, n - base);
         for (int i = 0; i < m; ++i) {
@@ -138,7 +176,7 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
         for (int i = 0; i < m; ++i) {
           const Hit& hit = hits[i];
           if (!hit.Valid()) continue;
-          const HitMaterial mat = scene.Material(hit);
+          const float ir_reflectance = scene.IrReflectance(hit);
           float shading;
           if (hit.surface == Surface::kHair) {
             const float c = hit.tangent.dot(dirs[i]);
@@ -146,17 +184,26 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
           } else {
             shading = std::abs(hit.normal.dot(dirs[i]));
           }
-          const double a = gain * mat.ir_reflectance * shading / (hit.t * hit.t);
+          const double a = gain * ir_reflectance * shading / (hit.t * hit.t);
           // The three phasors from one sincos: 80, 16 and 120 MHz are 10, 2 and
           // 15 times 8 MHz, so exp(i k_f t) = z^10, z^2, z^15 with z = exp(i k_8 t).
-          const std::complex<double> z = std::polar(1.0, k8 * hit.t);
-          const std::complex<double> z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
-          const std::complex<double> z10 = z8 * z2;
-          sum[0] += a * z10;
-          sum[1] += a * z2;
-          sum[2] += a * (z10 * z4 * z);
+          // Products written out as std::complex computes them for finite
+          // values (re = ac - bd, im = ad + bc), without its NaN recovery branch.
+          const double phi = k8 * hit.t;
+          const Cplx z{std::cos(phi), std::sin(phi)};
+          const Cplx z2 = Mul(z, z), z4 = Mul(z2, z2), z8 = Mul(z4, z4);
+          const Cplx z10 = Mul(z8, z2);
+          const Cplx z15 = Mul(Mul(z10, z4), z);
+          sum_re[0] += a * z10.re;
+          sum_im[0] += a * z10.im;
+          sum_re[1] += a * z2.re;
+          sum_im[1] += a * z2.im;
+          sum_re[2] += a * z15.re;
+          sum_im[2] += a * z15.im;
         }
       }
+      std::array<std::complex<double>, 3> sum;
+      for (int f = 0; f < 3; ++f) sum[f] = {sum_re[f], sum_im[f]};
       for (int f = 0; f < 3; ++f) {
         sum[f] /= static_cast<double>(n);
         // Additive phasor noise, then phase jitter.
@@ -205,34 +252,46 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   // defaults): drop a pixel whose 3x3 amplitude spread is >= 5 % of the mean and
   // whose depth is far from both the nearest (> 50 mm) and the farthest (> 30 mm)
   // valid neighbour, the largest difference exceeding 100 mm.
-  int64_t dropped_edge = 0;
+  // The depth tests come first (cheap, and they drop almost every pixel from
+  // consideration); the amplitude spread is computed only where they pass. Rows
+  // run in parallel: each reads raw_depth and amp_sum and writes its own row of out.
+  std::atomic<int64_t> dropped_edge{0};
   cv::Mat out = raw_depth.clone();
   if (options.edge_filter) {
-    for (int y = std::max(1, roi.y); y < std::min(h - 1, roi.y + roi.height); ++y)
-      for (int x = std::max(1, roi.x); x < std::min(w - 1, roi.x + roi.width); ++x) {
+    const int y0 = std::max(1, roi.y), y1 = std::min(h - 1, roi.y + roi.height);
+    const int x0 = std::max(1, roi.x), x1 = std::min(w - 1, roi.x + roi.width);
+    ParallelFor(y0, std::max(y0, y1), [&](int64_t y) {
+      int64_t local = 0;
+      for (int x = x0; x < x1; ++x) {
         const float d = raw_depth.at<float>(y, x);
         if (d <= 0) continue;
-        double s = 0, s2 = 0;
         float dmin = d, dmax = d;
         for (int dy = -1; dy <= 1; ++dy)
           for (int dx = -1; dx <= 1; ++dx) {
-            const double a = amp_sum.at<float>(y + dy, x + dx);
-            s += a;
-            s2 += a * a;
             const float nd = raw_depth.at<float>(y + dy, x + dx);
             if (nd > 0) {
               dmin = std::min(dmin, nd);
               dmax = std::max(dmax, nd);
             }
           }
+        const double dn = std::abs(d - dmin), df = std::abs(d - dmax);
+        if (!(dn > 50 && df > 30 && std::max(dn, df) > 100)) continue;
+        double s = 0, s2 = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const double a = amp_sum.at<float>(y + dy, x + dx);
+            s += a;
+            s2 += a * a;
+          }
         const double spread = std::sqrt(std::max(0.0, 9 * s2 - s * s)) / 9.0;
         const double rel = spread / std::max(s / 9.0, 50.0 / options.ir_output_scale);
-        const double dn = std::abs(d - dmin), df = std::abs(d - dmax);
-        if (rel >= 0.05 && dn > 50 && df > 30 && std::max(dn, df) > 100) {
+        if (rel >= 0.05) {
           out.at<float>(y, x) = 0;
-          ++dropped_edge;
+          ++local;
         }
       }
+      dropped_edge += local;
+    });
   }
   int64_t valid = 0;
   for (int y = roi.y; y < roi.y + roi.height; ++y)
