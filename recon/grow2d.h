@@ -23,6 +23,13 @@
 // directions at less than 90 deg): such a join folds a strand back on itself
 // (the two upper arms of a crossing, a "V"), which growing toward each other
 // cannot produce.
+//
+// Measured on the default capture with visible wisps (bench/sim_wisps.cc
+// "joins"): wrong joins (different wisps) come from segments that straddle
+// wisps (a segment whose pixels are < 60 % one wisp), not from the join's
+// geometry: the turn, the lateral offset and the segments' lengths of right and
+// wrong joins overlap, so check_direction or a tighter distance cut removes
+// both alike. connect_distance_px = 3-4 adds joins at about the same share.
 #pragma once
 
 #include <vector>

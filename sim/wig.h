@@ -24,8 +24,19 @@
 //     root by up to volume_thickness_m with the root's height on the scalp (crown
 //     strands lie over nape strands: the hair volume has thickness).
 //  4. Clumping: a member's axis point at arc length s moves toward the closest
-//     point of its wisp centre strand's axis by clump_strength * (s / L)^clump_power
-//     (a lateral pull: the arc length and the tip's place along the wisp stay).
+//     point of its wisp centre strand's axis (a lateral pull: the arc length and
+//     the tip's place along the wisp stay). The offset from that point is split
+//     into its part across the hair layer (out of the head's vertical axis) and
+//     along it, pulled by clump_normal_strength and clump_strength times a
+//     profile: "tip" (clump_onset_m = 0, the old model) (s / L)^clump_power, so
+//     strands gather only toward the tips; "wisp" (clump_onset_m > 0)
+//     SmoothStep(0, clump_onset_m, s), so a wisp holds together along its whole
+//     length as real wisps do. Then soft caps (tanh) bound the offsets by
+//     wisp_radius_m along and wisp_thickness_m across the layer. The bundled
+//     scenes use the wisp profile with elongated wisps (wisp_elongation): flat
+//     ribbons of ~600 strands, ~1-2 cm wide, that a 1080p view resolves (the
+//     truth strand-id map then shows one wisp over runs of many pixels along a
+//     strand; bench/sim_wisps.cc measures that).
 //  5. Wave (a sine of wave_amplitude_m, wave_period_m across the strand, tangent
 //     to the hair layer) and curl (a helix of curl_radius_m, curl_period_m around
 //     the axis), both ramped in over the first style_ramp_m and phase-locked per

@@ -359,6 +359,35 @@ TEST(Wig, ClusterRootsIsKMeans) {
   EXPECT_NE(id[0], id[50]);
 }
 
+TEST(Wig, ClusterRootsElongatesWispsAlongTheFlow) {
+  // A 20 x 20 cm grid of roots (2 mm pitch) whose flow is +y: with elongation 4
+  // the wisps' root extent along y is several times that along x; without, about equal.
+  std::vector<Eigen::Vector3f> roots, dirs;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) {
+      roots.emplace_back(0.002f * i, 0.002f * j, 0.0f);
+      dirs.emplace_back(0.0f, 1.0f, 0.0f);
+    }
+  auto aspect = [&](double elongation) {
+    const std::vector<int32_t> id = ClusterRoots(roots, dirs, 0.0, 400, 20, 5, elongation);
+    const int k = *std::max_element(id.begin(), id.end()) + 1;
+    std::vector<Eigen::Vector2d> mean(k, Eigen::Vector2d::Zero()), var(k, Eigen::Vector2d::Zero());
+    std::vector<int> count(k, 0);
+    for (size_t i = 0; i < roots.size(); ++i) {
+      mean[id[i]] += roots[i].head<2>().cast<double>();
+      ++count[id[i]];
+    }
+    for (int c = 0; c < k; ++c) mean[c] /= std::max(1, count[c]);
+    for (size_t i = 0; i < roots.size(); ++i)
+      var[id[i]] += (roots[i].head<2>().cast<double>() - mean[id[i]]).cwiseAbs2();
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    for (int c = 0; c < k; ++c) sum += var[c];
+    return std::sqrt(sum.y() / sum.x());  // RMS extent along y over that along x
+  };
+  EXPECT_NEAR(aspect(1.0), 1.0, 0.3);
+  EXPECT_GT(aspect(4.0), 2.5);
+}
+
 TEST(Wig, ExternalStrandFileFromSharedData) {
   HAIRLAB_REQUIRE_SHARED_DATA();
   const auto data = testing::SharedDataDir();

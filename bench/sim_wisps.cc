@@ -1,0 +1,312 @@
+// Wisp visibility diagnostic (issues 3 and 5): are the simulated wisps visible
+// as wisps in the color image, so that "a 2D connection joins two segments of
+// the same wisp" (eval/metrics2d.cc) can be right or wrong? Not a timing
+// benchmark: it reads a simulated capture's truth and prints, per sensor,
+//  - run: the median run length (pixels) of one wisp id along image rows and
+//    along image columns, over true hair pixels;
+//  - purity: paths of --len pixels traced along the true 2D orientation field
+//    from a grid of starting pixels; the share of a path's pixels in its most
+//    frequent wisp (mean over paths), and the mean number of distinct strands;
+//  - oracle: two adjacent such paths (2 * len pixels traced, cut in two), each
+//    labelled like eval labels a segment (the wisp of its most frequent strand
+//    id); the share of pairs with the same wisp. That is the connection score
+//    of a perfect tracer that joins pieces of one true curve, the best a 2D
+//    grow-and-connect can do on this capture.
+// Run: bench/bench_sim_wisps CAPTURE [len=40] [grid=9]
+// Also: bench/bench_sim_wisps joins CAPTURE RECON: each 2D connection of
+// RECON/<sensor>/strands2d.json scored as eval does, with its segments' wisp
+// purity, its gap and its turn, so one sees what wrong joins look like.
+// Also: bench/bench_sim_wisps crop IN OUT.png X Y W H [scale] (a PNG crop of an
+// image, for looking at a capture's color.jpg beside the paper's figures).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <numbers>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/capture.h"
+#include "core/strands2d.h"
+#include "core/error.h"
+#include "core/truth.h"
+
+namespace hairlab {
+namespace {
+
+struct Path {
+  std::vector<uint32_t> strands;  // per pixel visited (kNoStrand skipped)
+};
+
+// Traces up to `len` distinct pixels from (x0, y0) along the orientation field,
+// keeping the sign of the direction consistent (the first step goes along +dir
+// given by `sign`). Stops off hair.
+Path Trace(const cv::Mat& orientation, const cv::Mat& ids, double x0, double y0, int len,
+           double sign) {
+  Path path;
+  double x = x0, y = y0;
+  double px = std::cos(orientation.at<float>(std::lround(y0), std::lround(x0))) * sign;
+  double py = std::sin(orientation.at<float>(std::lround(y0), std::lround(x0))) * sign;
+  int lx = -1, ly = -1;
+  for (int guard = 0; guard < 4 * len && static_cast<int>(path.strands.size()) < len; ++guard) {
+    const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
+    if (ix < 0 || iy < 0 || ix >= ids.cols || iy >= ids.rows) break;
+    const float a = orientation.at<float>(iy, ix);
+    const uint32_t id = static_cast<uint32_t>(ids.at<int32_t>(iy, ix));
+    if (!std::isfinite(a) || id == kNoStrand) break;
+    if (ix != lx || iy != ly) {
+      path.strands.push_back(id);
+      lx = ix;
+      ly = iy;
+    }
+    double dx = std::cos(a), dy = std::sin(a);
+    if (dx * px + dy * py < 0) {
+      dx = -dx;
+      dy = -dy;
+    }
+    px = dx;
+    py = dy;
+    x += 0.7 * dx;
+    y += 0.7 * dy;
+  }
+  return path;
+}
+
+uint32_t MajorityStrand(const std::vector<uint32_t>& s, size_t b, size_t e) {
+  std::map<uint32_t, int> votes;
+  for (size_t i = b; i < e; ++i) ++votes[s[i]];
+  uint32_t best = kNoStrand;
+  int n = 0;
+  for (const auto& [id, v] : votes)
+    if (v > n) {
+      best = id;
+      n = v;
+    }
+  return best;
+}
+
+double MedianRun(const cv::Mat& ids, const std::vector<int32_t>& wisp, bool rows) {
+  std::vector<int> runs;
+  const int outer = rows ? ids.rows : ids.cols, inner = rows ? ids.cols : ids.rows;
+  for (int o = 0; o < outer; ++o) {
+    int run = 0, last = -2;
+    for (int i = 0; i <= inner; ++i) {
+      int w = -1;
+      if (i < inner) {
+        const uint32_t id =
+            static_cast<uint32_t>(rows ? ids.at<int32_t>(o, i) : ids.at<int32_t>(i, o));
+        if (id != kNoStrand && id < wisp.size()) w = wisp[id];
+      }
+      if (w == last && w >= 0) {
+        ++run;
+      } else {
+        if (last >= 0 && run > 0) runs.push_back(run);
+        run = w >= 0 ? 1 : 0;
+        last = w;
+      }
+    }
+  }
+  if (runs.empty()) return 0;
+  std::nth_element(runs.begin(), runs.begin() + runs.size() / 2, runs.end());
+  return runs[runs.size() / 2];
+}
+
+int Crop(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 8, "usage: bench_sim_wisps crop IN OUT.png X Y W H [scale]");
+  const cv::Mat in = cv::imread(argv[2], cv::IMREAD_COLOR);
+  HAIRLAB_CHECK(!in.empty(), "cannot read ", argv[2]);
+  const cv::Rect r(std::atoi(argv[4]), std::atoi(argv[5]), std::atoi(argv[6]), std::atoi(argv[7]));
+  cv::Mat out = in(r & cv::Rect(0, 0, in.cols, in.rows)).clone();
+  const double scale = argc > 8 ? std::atof(argv[8]) : 1.0;
+  if (scale != 1.0) cv::resize(out, out, cv::Size(), scale, scale, cv::INTER_AREA);
+  HAIRLAB_CHECK(cv::imwrite(argv[3], out), "cannot write ", argv[3]);
+  return 0;
+}
+
+// Pixels of a polyline (rounded, consecutive duplicates dropped; dense enough
+// for skeleton polylines, whose points are neighbouring pixels).
+std::vector<uint32_t> PolylineStrands(const std::vector<Eigen::Vector2f>& line, const cv::Mat& ids) {
+  std::vector<uint32_t> out;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const Eigen::Vector2f a = i ? line[i - 1] : line[i], b = line[i];
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm())));
+    for (int k = i ? 1 : 0; k <= steps; ++k) {
+      const Eigen::Vector2f p = a + (b - a) * (static_cast<float>(k) / steps);
+      const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+      if (x < 0 || y < 0 || x >= ids.cols || y >= ids.rows) continue;
+      const uint32_t id = static_cast<uint32_t>(ids.at<int32_t>(y, x));
+      if (id != kNoStrand) out.push_back(id);
+    }
+  }
+  return out;
+}
+
+int Joins(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps joins CAPTURE RECON");
+  const std::filesystem::path dir = argv[2], recon = argv[3];
+  const CaptureInfo info = ReadCaptureInfo(dir);
+  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const std::vector<int32_t>& wisp = truth.wisp_id;
+  for (const Sensor& sensor : info.sensors) {
+    const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+    const Strands2D s2 = ReadStrands2D(recon / sensor.name / "strands2d.json");
+    struct Info {
+      int32_t wisp = -1;
+      double purity = 0;
+      const Segment2D* seg = nullptr;
+    };
+    std::map<int, Info> seg;
+    for (const Segment2D& sg : s2.segments) {
+      const std::vector<uint32_t> st = PolylineStrands(sg.polyline, t.strand_id);
+      Info in;
+      in.seg = &sg;
+      if (!st.empty()) {
+        const uint32_t m = MajorityStrand(st, 0, st.size());
+        in.wisp = m < wisp.size() ? wisp[m] : -1;
+        int same = 0;
+        for (uint32_t id : st) same += id < wisp.size() && wisp[id] == in.wisp;
+        in.purity = static_cast<double>(same) / st.size();
+      }
+      seg[sg.id] = in;
+    }
+    // Bins: min purity of the two segments; turn angle of the join.
+    int n = 0, ok = 0;
+    std::map<int, std::pair<int, int>> by_purity, by_turn, by_lateral, by_length, by_y;
+    auto length = [](const Segment2D& sg) {
+      double l = 0;
+      for (size_t i = 1; i < sg.polyline.size(); ++i) l += (sg.polyline[i] - sg.polyline[i - 1]).norm();
+      return l;
+    };
+    for (const Strand2D& st : s2.strands)
+      for (size_t k = 1; k < st.segment_ids.size(); ++k) {
+        const Info& a = seg[st.segment_ids[k - 1]];
+        const Info& b = seg[st.segment_ids[k]];
+        const bool good = a.wisp >= 0 && a.wisp == b.wisp;
+        ++n;
+        ok += good;
+        const double pmin = std::min(a.purity, b.purity);
+        auto& bp = by_purity[std::min(4, static_cast<int>(pmin * 5))];
+        ++bp.first;
+        bp.second += good;
+        // Segments run head to tail within the strand: a's tail joins b's head.
+        const auto& ca = a.seg->control_points;
+        const auto& cb = b.seg->control_points;
+        const Eigen::Vector2f da = (ca[9] - ca[7]).normalized(), db = (cb[2] - cb[0]).normalized();
+        const double turn =
+            std::acos(std::clamp(static_cast<double>(da.dot(db)), -1.0, 1.0)) * 180 / std::numbers::pi;
+        auto& bt = by_turn[std::min(4, static_cast<int>(turn / 5))];
+        ++bt.first;
+        bt.second += good;
+        const Eigen::Vector2f gap = cb[0] - ca[9];
+        const double lateral = std::abs(gap.x() * da.y() - gap.y() * da.x());
+        auto& bl = by_lateral[std::min(4, static_cast<int>(lateral))];
+        ++bl.first;
+        bl.second += good;
+        auto& bn = by_length[std::min(5, static_cast<int>(std::min(length(*a.seg), length(*b.seg)) / 20))];
+        ++bn.first;
+        bn.second += good;
+        auto& by = by_y[static_cast<int>(ca[9].y() / 108)];
+        ++by.first;
+        by.second += good;
+      }
+    std::printf("%s: %d connections, %d correct (%.3f)\n", sensor.name.c_str(), n, ok,
+                n ? static_cast<double>(ok) / n : 0.0);
+    auto show = [](const char* what, const std::map<int, std::pair<int, int>>& m, double w) {
+      std::printf("  %s:", what);
+      for (const auto& [b, c] : m)
+        std::printf("  [%g,%g) %d/%d", b * w, (b + 1) * w, c.second, c.first);
+      std::printf("\n");
+    };
+    show("min segment purity", by_purity, 0.2);
+    show("turn deg", by_turn, 5);
+    show("lateral px", by_lateral, 1);
+    show("min segment length px", by_length, 20);
+    show("join y px", by_y, 108);
+  }
+  return 0;
+}
+
+int Run(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "crop") return Crop(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "joins") return Joins(argc, argv);
+  HAIRLAB_CHECK(argc >= 2, "usage: bench_sim_wisps CAPTURE [len=40] [grid=9]");
+  const std::filesystem::path dir = argv[1];
+  const int len = argc > 2 ? std::atoi(argv[2]) : 40;
+  const int grid = argc > 3 ? std::atoi(argv[3]) : 9;
+  const CaptureInfo info = ReadCaptureInfo(dir);
+  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const std::vector<int32_t>& wisp = truth.wisp_id;
+  std::printf("%s: %lld strands, %d wisps\n", dir.string().c_str(),
+              static_cast<long long>(truth.strands.NumStrands()),
+              wisp.empty() ? 0 : *std::max_element(wisp.begin(), wisp.end()) + 1);
+  std::printf("%-8s %6s %6s %8s %8s %8s %8s %7s\n", "sensor", "runR", "runC", "purity",
+              "strands", "oracle", "pairs", "hairpx");
+  for (const Sensor& sensor : info.sensors) {
+    const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+    const cv::Mat& ids = t.strand_id;
+    int64_t hair = 0;
+    for (int y = 0; y < ids.rows; ++y)
+      for (int x = 0; x < ids.cols; ++x)
+        hair += static_cast<uint32_t>(ids.at<int32_t>(y, x)) != kNoStrand;
+    constexpr int kBands = 6;  // purity by image row band (where wisps mix)
+    std::vector<double> band_sum(kBands, 0);
+    std::vector<int64_t> band_n(kBands, 0);
+    double purity_sum = 0, strands_sum = 0;
+    int64_t paths = 0, pairs = 0, same = 0;
+    for (int y = grid / 2; y < ids.rows; y += grid)
+      for (int x = grid / 2; x < ids.cols; x += grid) {
+        const uint32_t id0 = static_cast<uint32_t>(ids.at<int32_t>(y, x));
+        if (id0 == kNoStrand || !std::isfinite(t.orientation.at<float>(y, x))) continue;
+        const Path p = Trace(t.orientation, ids, x, y, 2 * len, 1.0);
+        if (static_cast<int>(p.strands.size()) < len) continue;
+        std::map<int32_t, int> votes;
+        std::set<uint32_t> distinct;
+        for (int i = 0; i < len; ++i) {
+          ++votes[p.strands[i] < wisp.size() ? wisp[p.strands[i]] : -1];
+          distinct.insert(p.strands[i]);
+        }
+        int top = 0;
+        for (const auto& [w, n] : votes) top = std::max(top, n);
+        purity_sum += static_cast<double>(top) / len;
+        band_sum[y * kBands / ids.rows] += static_cast<double>(top) / len;
+        ++band_n[y * kBands / ids.rows];
+        strands_sum += static_cast<double>(distinct.size());
+        ++paths;
+        if (static_cast<int>(p.strands.size()) == 2 * len) {
+          const uint32_t a = MajorityStrand(p.strands, 0, len);
+          const uint32_t b = MajorityStrand(p.strands, len, 2 * len);
+          ++pairs;
+          same += a < wisp.size() && b < wisp.size() && wisp[a] == wisp[b];
+        }
+      }
+    std::printf("%-8s %6.1f %6.1f %8.3f %8.1f %8.3f %8lld %7lld\n", sensor.name.c_str(),
+                MedianRun(ids, wisp, true), MedianRun(ids, wisp, false),
+                paths ? purity_sum / paths : 0.0, paths ? strands_sum / paths : 0.0,
+                pairs ? static_cast<double>(same) / pairs : 0.0, static_cast<long long>(pairs),
+                static_cast<long long>(hair));
+    std::printf("  purity by row band:");
+    for (int b = 0; b < kBands; ++b)
+      std::printf(" %.2f(%lld)", band_n[b] ? band_sum[b] / band_n[b] : 0.0,
+                  static_cast<long long>(band_n[b]));
+    std::printf("\n");
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace hairlab
+
+int main(int argc, char** argv) {
+  try {
+    return hairlab::Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+}
