@@ -6,7 +6,8 @@ icp.enabled=false (its clouds/<sensor>.ply are then the clouds in the frame of
 the capture's calibration: the common start), once with ICP (its rig.json holds
 hairlab's estimate, summary.json its ICP time), and once with ICP restricted to
 what session 1 did ("points only": no room planes, no pixel selection, 25
-iterations), so the table shows what the planes add. Open3D's
+iterations, no hair-bias removal), so the table shows what the planes and
+the hair handling add. Open3D's
 registration_icp (point-to-plane, Huber loss, the same two correspondence
 gates) then aligns the same start clouds, every 2nd point as hairlab's
 source_stride. Both are scored against truth/rig.json relative to the
@@ -55,6 +56,7 @@ def main():
     subprocess.run(common + ["--out", ours], check=True, stdout=subprocess.DEVNULL)
     points_only = os.path.join(args.work, "points_only")
     subprocess.run(common + ["--out", points_only, "--set", "icp.use_planes=false",
+                             "--set", "icp.hair_bias=none",
                              "--set", "icp.max_iterations=25", "--set", "icp.max_incidence_deg=90",
                              "--set", "icp.edge_margin_px=0"], check=True, stdout=subprocess.DEVNULL)
 

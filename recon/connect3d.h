@@ -64,9 +64,11 @@ struct Connect3DOptions {
   double g = 0.5;
   double cone_angle_deg = 30.0;  // the paper's cone (full apex angle)
   double angle_test_deg = 15.0;  // the paper's angle test
-  // The paper gives no limit; 8 cm bridges occlusions and on `default` gave
-  // longer guides (163 mm mean) at the same precision as 3 cm.
-  double long_max_distance_m = 0.08;
+  // The paper gives no limit; 8 cm bridged occlusions and on `default` gave
+  // longer guides (163 mm mean) at the same precision as 3 cm; with the
+  // denser streamline guides 12 cm gave F1 2mm_20deg +0.016 and longer guides
+  // (219 against 196 mm mean) at the same precision as 8 cm.
+  double long_max_distance_m = 0.12;
   int end_points = 4;            // points over which slope and curvature are measured
   double eps_slope = 0.01;       // radians
   double eps_distance = 0.1;     // millimetres

@@ -118,6 +118,13 @@ void IcpOptions::Check() const {
   CheckPositive("plane_match_offset_m", plane_match_offset_m);
   CheckRange("plane_points", plane_points, 1, 100000000);
   CheckRange("plane_weight", plane_weight, 0.0, 1000.0);
+  CheckRange("hair_weight", hair_weight, 0.0, 1000.0);
+  HAIRLAB_CHECK(hair_bias == "none" || hair_bias == "fixed" || hair_bias == "shared" ||
+                    hair_bias == "per_sensor",
+                "hair_bias must be none, fixed, shared or per_sensor, got '", hair_bias, "'");
+  HAIRLAB_CHECK(solver == "gauss_newton" || hair_bias == "none" || hair_bias == "fixed",
+                "hair_bias '", hair_bias, "' is estimated by the gauss_newton solver only");
+  CheckRange("hair_bias_m", hair_bias_m, -0.05, 0.05);
 }
 
 IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
@@ -125,7 +132,8 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& target,
                             const std::vector<Eigen::Vector3f>& target_normals,
                             const CloudKdTree& index, const IcpOptions& options,
-                            const std::vector<PlaneConstraint>& planes) {
+                            const std::vector<PlaneConstraint>& planes,
+                            const IcpPointTags& source_tags, const IcpPointTags& target_tags) {
   HAIRLAB_CHECK(source.size() == source_normals.size() && target.size() == target_normals.size(),
                 "ICP: points and normals must have equal sizes");
   IcpResult result;
@@ -135,6 +143,28 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
   std::vector<int> match(n);
   std::vector<double> resid(n);
   const double cos_normal = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
+  HAIRLAB_CHECK(source_tags.hair.empty() || (source_tags.hair.size() == source.size() &&
+                                              source_tags.ray.size() == source.size()),
+                "ICP: source tags must have one hair flag and one ray per point");
+  HAIRLAB_CHECK(target_tags.hair.empty() || (target_tags.hair.size() == target.size() &&
+                                              target_tags.ray.size() == target.size()),
+                "ICP: target tags must have one hair flag and one ray per point");
+  const bool src_hair = !source_tags.hair.empty();
+  const bool tgt_hair = !target_tags.hair.empty();
+  // Estimated hair bias (on top of whatever the caller removed already): a
+  // hair point sits `bias` too far along its own sensor's ray, so the
+  // corrected point is p - bias * ray (one bias per cloud, metres).
+  const bool estimate_bias = options.hair_bias == "shared" || options.hair_bias == "per_sensor";
+  double bias_s = 0, bias_t = 0;
+  auto src_point = [&](int i) -> Eigen::Vector3f {
+    Eigen::Vector3f p = source[i];
+    if (src_hair && source_tags.hair[i]) p -= static_cast<float>(bias_s) * source_tags.ray[i];
+    return p;
+  };
+  auto tgt_point = [&](int j) -> Eigen::Vector3f {
+    if (tgt_hair && target_tags.hair[j]) return target[j] - static_cast<float>(bias_t) * target_tags.ray[j];
+    return target[j];
+  };
   Rigid3 total;
   const int anneal = std::max(1, options.max_iterations / 2);
   for (int it = 0; it < options.max_iterations; ++it) {
@@ -146,7 +176,7 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
     ParallelForRange(0, n, 512, [&](int64_t b, int64_t e) {
       for (int64_t k = b; k < e; ++k) {
         const int i = src_ids[k];
-        const Eigen::Vector3f p = rot * source[i] + tr;
+        const Eigen::Vector3f p = rot * src_point(i) + tr;
         float d2 = 0;
         const int j = index.Nearest(p, &d2);
         match[k] = -1;
@@ -154,7 +184,7 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
         const Eigen::Vector3f np = rot * source_normals[i];
         if (np.dot(target_normals[j]) < cos_normal) continue;
         match[k] = j;
-        resid[k] = target_normals[j].dot(p - target[j]);
+        resid[k] = target_normals[j].dot(p - tgt_point(j));
       }
     });
     std::vector<double> abs_r;
@@ -178,18 +208,29 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
     int used = 0;
     double sq = 0;
     if (options.solver == "gauss_newton") {
-      Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-      Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+      // Unknowns: rotation (3), translation (3), source and target hair bias.
+      using Vec8 = Eigen::Matrix<double, 8, 1>;
+      Eigen::Matrix<double, 8, 8> A = Eigen::Matrix<double, 8, 8>::Zero();
+      Vec8 g = Vec8::Zero();
       for (int k = 0; k < n; ++k) {
         if (match[k] < 0 || std::abs(resid[k]) > trim_at) continue;
         const double r = resid[k];
         double w = 1.0;
-        if (options.loss == "huber") w = std::abs(r) <= k_loss ? 1.0 : k_loss / std::abs(r);
-        else if (options.loss == "cauchy") w = 1.0 / (1.0 + (r / k_loss) * (r / k_loss));
-        const Eigen::Vector3d p = total * Eigen::Vector3d(source[src_ids[k]].cast<double>());
-        const Eigen::Vector3d nq = target_normals[match[k]].cast<double>();
-        Eigen::Matrix<double, 6, 1> J;
-        J << p.cross(nq), nq;
+        if (src_hair && source_tags.hair[src_ids[k]]) w = options.hair_weight;
+        if (options.loss == "huber") w *= std::abs(r) <= k_loss ? 1.0 : k_loss / std::abs(r);
+        else if (options.loss == "cauchy") w /= 1.0 + (r / k_loss) * (r / k_loss);
+        const int i = src_ids[k], j = match[k];
+        const Eigen::Vector3d p = total * Eigen::Vector3d(src_point(i).cast<double>());
+        const Eigen::Vector3d nq = target_normals[j].cast<double>();
+        Vec8 J = Vec8::Zero();
+        J.head<3>() = p.cross(nq);
+        J.segment<3>(3) = nq;
+        if (estimate_bias) {
+          if (src_hair && source_tags.hair[i])
+            J[6] = -nq.dot(total.rotation * source_tags.ray[i].cast<double>());
+          if (tgt_hair && target_tags.hair[j]) J[7] = nq.dot(target_tags.ray[j].cast<double>());
+          if (options.hair_bias == "shared") J[6] += J[7], J[7] = 0;
+        }
         A.noalias() += w * J * J.transpose();
         g.noalias() += w * r * J;
         sq += r * r;
@@ -208,29 +249,36 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
           double w = options.plane_weight;
           if (options.loss == "huber") w *= std::abs(r) <= k_loss ? 1.0 : k_loss / std::abs(r);
           else if (options.loss == "cauchy") w /= 1.0 + (r / k_loss) * (r / k_loss);
-          Eigen::Matrix<double, 6, 1> J;
+          Vec8 J = Vec8::Zero();
           // Moving the plane by the update is moving the point by its inverse.
-          if (pc.on_source_plane) J << -p.cross(m), -m;
-          else J << p.cross(m), m;
+          if (pc.on_source_plane) J.head<6>() << -p.cross(m), -m;
+          else J.head<6>() << p.cross(m), m;
           A.noalias() += w * J * J.transpose();
           g.noalias() += w * r * J;
         }
       }
-      const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(-g);
+      // Bias unknowns that are not estimated (or unseen) stay put.
+      const double scale = std::max(1e-12, A.trace() / 8.0);
+      for (int c = 6; c < 8; ++c) A(c, c) += 1e-6 * scale + (A(c, c) == 0 ? 1.0 : 0.0);
+      const Vec8 x = A.ldlt().solve(-g);
       omega = x.head<3>();
-      dt = x.tail<3>();
+      dt = x.segment<3>(3);
+      if (options.hair_bias == "shared") bias_s += x[6], bias_t += x[6];
+      else if (options.hair_bias == "per_sensor") bias_s += x[6], bias_t += x[7];
     } else {
       double pose[6] = {0, 0, 0, 0, 0, 0};
       ceres::Problem problem;
       for (int k = 0; k < n; ++k) {
         if (match[k] < 0 || std::abs(resid[k]) > trim_at) continue;
-        const Eigen::Vector3d p = total * Eigen::Vector3d(source[src_ids[k]].cast<double>());
+        const Eigen::Vector3d p = total * Eigen::Vector3d(src_point(src_ids[k]).cast<double>());
         ceres::LossFunction* loss = nullptr;
         if (options.loss == "huber") loss = new ceres::HuberLoss(k_loss);
         else if (options.loss == "cauchy") loss = new ceres::CauchyLoss(k_loss);
+        if (src_hair && source_tags.hair[src_ids[k]] && options.hair_weight != 1.0)
+          loss = new ceres::ScaledLoss(loss, options.hair_weight, ceres::TAKE_OWNERSHIP);
         problem.AddResidualBlock(
             new ceres::AutoDiffCostFunction<PointToPlaneCost, 1, 6>(new PointToPlaneCost(
-                p, Eigen::Vector3d(target[match[k]].cast<double>()),
+                p, Eigen::Vector3d(tgt_point(match[k]).cast<double>()),
                 Eigen::Vector3d(target_normals[match[k]].cast<double>()))),
             loss, pose);
         sq += resid[k] * resid[k];
@@ -275,6 +323,8 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
     }
   }
   result.target_from_source = total;
+  result.source_hair_bias_m = bias_s;
+  result.target_hair_bias_m = bias_t;
   return result;
 }
 
@@ -420,8 +470,42 @@ std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_f
   return out;
 }
 
+std::vector<uint8_t> HairFlags(const Sensor& sensor, const SensorCloud& cloud,
+                               const std::vector<int>& indices, const cv::Mat& hair_mask) {
+  std::vector<uint8_t> out(indices.size(), 0);
+  if (hair_mask.empty()) return out;
+  HAIRLAB_CHECK(hair_mask.type() == CV_8UC1 && hair_mask.cols == sensor.color_camera.width &&
+                    hair_mask.rows == sensor.color_camera.height,
+                "ICP: sensor '", sensor.name, "': the hair mask must be CV_8UC1 at color size ",
+                sensor.color_camera.width, "x", sensor.color_camera.height);
+  const int w = cloud.points_depth.cols;
+  for (size_t s = 0; s < indices.size(); ++s) {
+    const int pix = cloud.pixel[indices[s]];
+    const cv::Vec3f& pd = cloud.points_depth.at<cv::Vec3f>(pix / w, pix % w);
+    const Eigen::Vector3d pc = sensor.color_from_depth * Eigen::Vector3d(pd[0], pd[1], pd[2]);
+    if (pc.z() <= 1e-3) continue;
+    const Eigen::Vector2d px = sensor.color_camera.Project(pc);
+    const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
+    if (x < 0 || y < 0 || x >= hair_mask.cols || y >= hair_mask.rows) continue;
+    out[s] = hair_mask.at<uint8_t>(y, x) != 0;
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3f> RemoveHairBias(const std::vector<Eigen::Vector3f>& points,
+                                            const IcpPointTags& tags, double bias_m) {
+  std::vector<Eigen::Vector3f> out = points;
+  if (tags.hair.empty()) return out;
+  HAIRLAB_CHECK(tags.hair.size() == points.size() && tags.ray.size() == points.size(),
+                "RemoveHairBias: tags must have one hair flag and one ray per point");
+  for (size_t k = 0; k < out.size(); ++k)
+    if (tags.hair[k]) out[k] -= static_cast<float>(bias_m) * tags.ray[k];
+  return out;
+}
+
 AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>* sensors,
-                              std::vector<SensorCloud>* clouds, const IcpOptions& options) {
+                              std::vector<SensorCloud>* clouds, const IcpOptions& options,
+                              const std::vector<cv::Mat>& hair_masks) {
   AlignmentSummary summary;
   summary.stage.enabled = options.enabled;
   StageTimer timer(&summary.stage);
@@ -433,13 +517,30 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
   if (!options.enabled || sensors->size() < 2) return summary;
   // Reliable points and room planes per sensor, in the calibration's world frame.
   const int ns = static_cast<int>(sensors->size());
+  HAIRLAB_CHECK(hair_masks.empty() || static_cast<int>(hair_masks.size()) == ns,
+                "AlignSensors: ", hair_masks.size(), " hair masks for ", ns, " sensors");
   std::vector<std::vector<Eigen::Vector3f>> pts(ns), nrm(ns);
   std::vector<std::vector<Plane>> planes(ns);
+  std::vector<IcpPointTags> tags(ns);
   ParallelFor(0, ns, [&](int64_t i) {
     const SensorCloud& c = (*clouds)[i];
     std::vector<int> sel = SelectIcpPoints(c, (*sensors)[i].world_from_depth, options);
     if (options.use_planes) planes[i] = DetectPlanes(c.points, c.normals, sel, options);
-    for (int k : sel) pts[i].push_back(c.points[k]), nrm[i].push_back(c.normals[k]);
+    const std::vector<uint8_t> hair =
+        hair_masks.empty() ? std::vector<uint8_t>(sel.size(), 0)
+                           : HairFlags((*sensors)[i], c, sel, hair_masks[i]);
+    const Eigen::Vector3f eye = (*sensors)[i].world_from_depth.translation.cast<float>();
+    for (size_t s = 0; s < sel.size(); ++s) {
+      const int k = sel[s];
+      const Eigen::Vector3f u = (c.points[k] - eye).normalized();
+      pts[i].push_back(c.points[k]), nrm[i].push_back(c.normals[k]);
+      tags[i].ray.push_back(u);
+    }
+    if (!hair_masks.empty()) tags[i].hair = hair;
+    else tags[i].ray.clear();
+    // The prior bias is removed before the target's KD-tree is built (the
+    // estimated modes refine it from there).
+    if (options.hair_bias != "none") pts[i] = RemoveHairBias(pts[i], tags[i], options.hair_bias_m);
     for (Plane& p : planes[i])  // inliers as indices into pts[i]
       for (int& k : p.inliers) k = static_cast<int>(std::lower_bound(sel.begin(), sel.end(), k) - sel.begin());
   });
@@ -472,7 +573,12 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     if (options.solver == "gauss_newton")
       for (const Plane& sp : planes[i]) gather(sp, ref, true);
     summary.stage.Count(StrCat((*sensors)[i].name, ".matched_planes"), constraints.size());
-    IcpResult r = AlignPointToPlane(pts[i], nrm[i], pts[ref], nrm[ref], index, options, constraints);
+    IcpResult r = AlignPointToPlane(pts[i], nrm[i], pts[ref], nrm[ref], index, options, constraints,
+                                    tags[i], tags[ref]);
+    if (options.hair_bias != "none") {
+      r.source_hair_bias_m += options.hair_bias_m;
+      r.target_hair_bias_m += options.hair_bias_m;
+    }
     SensorCloud& src = (*clouds)[i];
     Sensor& s = (*sensors)[i];
     s.world_from_depth = r.target_from_source * s.world_from_depth;
@@ -485,6 +591,10 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     summary.stage.Count(StrCat(s.name, ".rmse_mm"), r.rmse_m * 1e3);
     summary.stage.Count(StrCat(s.name, ".correspondences"), r.correspondences);
     summary.stage.Count(StrCat(s.name, ".iterations"), r.iterations);
+    if (options.hair_bias != "none") {
+      summary.stage.Count(StrCat(s.name, ".hair_bias_mm"), r.source_hair_bias_m * 1e3);
+      summary.stage.Count(StrCat(s.name, ".reference_hair_bias_mm"), r.target_hair_bias_m * 1e3);
+    }
     summary.per_sensor.emplace_back(s.name, r);
   }
   return summary;

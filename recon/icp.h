@@ -25,12 +25,18 @@
 // planes: the back sensor's thin floor strip and a side sensor's large floor
 // patch do not overlap, yet they fix the roll. Points at grazing incidence and
 // next to depth jumps (flying pixels) are left out (SelectIcpPoints).
+// Given the 2D hair masks, the hair's ToF bias along each sensor's rays is
+// removed (a fixed amount, optionally refined in the solve) and hair
+// residuals can be weighted (IcpOptions hair_*); hair_bias=none with
+// use_planes=false, max_incidence_deg=90 and edge_margin_px=0 is the paper's
+// plain point-to-plane ICP.
 #pragma once
 
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include "core/sensor.h"
 #include "core/stage.h"
@@ -80,6 +86,28 @@ struct IcpOptions {
   double plane_match_offset_m = 0.03;
   int plane_points = 3000;             // points used per plane constraint
   double plane_weight = 1.0;           // weight of a plane residual relative to a point pair
+  // Hair points (those on the 2D hair mask, when AlignSensors is given the
+  // masks). ToF depth on hair mixes returns from fibres behind the first one,
+  // so each sensor's hair lies too far along its own rays. With the true
+  // poses and depth offsets of the simulated captures, a side sensor's hair
+  // sits 0.7-1.9 mm inside the back sensor's along the normal where they
+  // overlap, which pulls the side sensors 2-4 mm out along their viewing
+  // axes: the only rigid surfaces they share with the back (wall, floor)
+  // cannot fix that axis.
+  //  "none"       the paper's ICP: hair points as they are;
+  //  "fixed"      every hair point moves hair_bias_m back toward its sensor;
+  //  "shared"     that, then one more bias for all hair, estimated in the solve;
+  //  "per_sensor" that, then one estimated bias per cloud. Measured: nearly
+  //               degenerate with the translation along the viewing axis (the
+  //               left bias ran to 15 mm on default), so not the default.
+  // hair_bias_m = 4 mm: on the five simulated captures and regress_small (true
+  // offsets and mask) 3-8 mm all cut the along-axis error, 4 mm by 0.5-2 mm
+  // where hair decides it; "shared" estimated only 0.2-0.9 mm more and did
+  // not help. It is a simulator-measured value; a real rig should set it
+  // from its own data (Kinect v2 on hair, none published that we know).
+  std::string hair_bias = "fixed";
+  double hair_bias_m = 0.004;
+  double hair_weight = 1.0;  // weight of a source hair point's residual (1: as any point)
 
   template <class V>
   void Fields(V& v) {
@@ -108,6 +136,9 @@ struct IcpOptions {
     v("plane_match_offset_m", plane_match_offset_m, "points near a plane: distance");
     v("plane_points", plane_points, "points used per plane constraint");
     v("plane_weight", plane_weight, "weight of a plane residual");
+    v("hair_bias", hair_bias, "hair depth bias along the rays: none, fixed, shared, per_sensor");
+    v("hair_bias_m", hair_bias_m, "hair depth bias removed before the solve (metres)");
+    v("hair_weight", hair_weight, "weight of hair residuals (needs the hair masks)");
   }
   void Check() const;
 };
@@ -119,6 +150,10 @@ struct IcpResult {
   double rmse_m = 0.0;  // point-to-plane, over the kept correspondences
   bool converged = false;
   bool failed = false;  // too few correspondences: identity returned
+  // Hair bias estimated by the solve (options.hair_bias shared/per_sensor;
+  // AlignSensors adds the removed hair_bias_m to both).
+  double source_hair_bias_m = 0;
+  double target_hair_bias_m = 0;
 };
 
 // A KD-tree over a fixed set of points (nanoflann); built once per target.
@@ -161,12 +196,21 @@ struct PlaneConstraint {
   bool on_source_plane = false;
 };
 
+// Per-point tags of a cloud for the hair handling (AlignSensors fills them).
+// Empty: no point is hair; else one entry per point in both vectors.
+struct IcpPointTags {
+  std::vector<uint8_t> hair;         // 1 = on the 2D hair mask
+  std::vector<Eigen::Vector3f> ray;  // unit view ray from the sensor, same frame as the points
+};
+
 IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,
                             const std::vector<Eigen::Vector3f>& target,
                             const std::vector<Eigen::Vector3f>& target_normals,
                             const CloudKdTree& target_index, const IcpOptions& options,
-                            const std::vector<PlaneConstraint>& planes = {});
+                            const std::vector<PlaneConstraint>& planes = {},
+                            const IcpPointTags& source_tags = {},
+                            const IcpPointTags& target_tags = {});
 // Convenience: builds the index.
 IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& source_normals,
@@ -184,9 +228,22 @@ struct AlignmentSummary {
 std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_from_depth,
                                  const IcpOptions& options);
 
+// Hair points moved `bias_m` back toward their sensor (p - bias_m * ray).
+std::vector<Eigen::Vector3f> RemoveHairBias(const std::vector<Eigen::Vector3f>& points,
+                                            const IcpPointTags& tags, double bias_m);
+
+// 1 where the point cloud.points[indices[s]] maps (through color_from_depth)
+// onto a hair pixel of `hair_mask` (CV_8UC1, color size); all 0 when empty.
+std::vector<uint8_t> HairFlags(const Sensor& sensor, const SensorCloud& cloud,
+                               const std::vector<int>& indices, const cv::Mat& hair_mask);
+
 // Aligns every non-reference sensor onto `reference`: updates
 // sensors[i].world_from_depth and re-transforms clouds[i] (same order).
+// `hair_masks` (empty, or one per sensor: the 2D stage's CV_8UC1 color-size
+// masks) mark the hair points for the hair options; without them every point
+// is treated alike (the paper's ICP).
 AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>* sensors,
-                              std::vector<SensorCloud>* clouds, const IcpOptions& options);
+                              std::vector<SensorCloud>* clouds, const IcpOptions& options,
+                              const std::vector<cv::Mat>& hair_masks = {});
 
 }  // namespace hairlab

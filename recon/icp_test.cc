@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/sensor.h"
 
 #include "core/rng.h"
 
@@ -188,6 +189,96 @@ TEST(Icp, PlaneConstraintsFixWhatTheOverlapLeavesFree) {
   EXPECT_LT((with.target_from_source * error).translation.norm() * 1e3, 0.3);
 }
 
+// Two sensors like the rig's back and left: a sphere of "hair" both see in
+// part, a wall (z normal) and a floor (y normal) that cannot fix x. Each
+// sensor's hair points are pushed `bias` along its own rays (the ToF bias).
+struct HairScene {
+  std::vector<Eigen::Vector3f> pts, nrm;
+  IcpPointTags tags;
+};
+HairScene SampleHairScene(uint64_t seed, const Eigen::Vector3d& eye, double bias) {
+  Rng rng(seed);
+  HairScene s;
+  const Eigen::Vector3d c(0, 0, 1.0);
+  auto add = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, bool hair) {
+    const Eigen::Vector3d ray = (p - eye).normalized();
+    if (-ray.dot(n) < 0.3) return;  // the sensor does not see it (or only at grazing)
+    s.pts.push_back((p + (hair ? bias : 0.0) * ray).cast<float>());
+    s.nrm.push_back(n.cast<float>());
+    s.tags.hair.push_back(hair);
+    s.tags.ray.push_back(ray.cast<float>());
+  };
+  for (int i = 0; i < 60000; ++i) {
+    const double u = rng.Uniform();
+    if (u < 0.5) {
+      Eigen::Vector3d d(rng.Normal(), rng.Normal(), rng.Normal());
+      d.normalize();
+      add(c + 0.1 * d, d, true);
+    } else if (u < 0.8) {
+      add(Eigen::Vector3d(rng.Uniform(-0.5, 0.5), rng.Uniform(-0.4, 0.3), 1.4), Eigen::Vector3d(0, 0, -1),
+          false);
+    } else {
+      add(Eigen::Vector3d(rng.Uniform(-0.5, 0.5), 0.3, rng.Uniform(0.6, 1.4)), Eigen::Vector3d(0, -1, 0),
+          false);
+    }
+  }
+  return s;
+}
+
+TEST(Icp, FixedHairBiasIsRemoved) {
+  const double bias = 0.004;
+  const HairScene target = SampleHairScene(11, Eigen::Vector3d(0, -0.1, 0.2), bias);  // "back"
+  HairScene source = SampleHairScene(12, Eigen::Vector3d(0.8, -0.1, 1.0), bias);       // "left"
+  const Rigid3 error = Rigid3::FromAxisAngle(Eigen::Vector3d(0.2, 1, -0.3).normalized() * (0.5 * M_PI / 180.0),
+                                             Eigen::Vector3d(0.006, -0.004, 0.005));
+  for (size_t i = 0; i < source.pts.size(); ++i) {
+    source.pts[i] = error * source.pts[i];
+    source.nrm[i] = (error.rotation * source.nrm[i].cast<double>()).cast<float>();
+    source.tags.ray[i] = (error.rotation * source.tags.ray[i].cast<double>()).cast<float>();
+  }
+  IcpOptions options;
+  options.hair_bias = "none";
+  options.max_iterations = 100;
+  const CloudKdTree raw_index(&target.pts);
+  const IcpResult plain = AlignPointToPlane(source.pts, source.nrm, target.pts, target.nrm, raw_index,
+                                            options, {}, source.tags, target.tags);
+  const std::vector<Eigen::Vector3f> tc = RemoveHairBias(target.pts, target.tags, bias);
+  const std::vector<Eigen::Vector3f> sc = RemoveHairBias(source.pts, source.tags, bias);
+  const CloudKdTree index(&tc);
+  const IcpResult fixed = AlignPointToPlane(sc, source.nrm, tc, target.nrm, index, options, {},
+                                            source.tags, target.tags);
+  ASSERT_FALSE(plain.failed);
+  ASSERT_FALSE(fixed.failed);
+  const double plain_mm = (plain.target_from_source * error).translation.norm() * 1e3;
+  const double fixed_mm = (fixed.target_from_source * error).translation.norm() * 1e3;
+  EXPECT_GT(plain_mm, 1.0);  // the biased hair alone decides x
+  EXPECT_LT(fixed_mm, 0.3);
+  EXPECT_LT(RotationDistance(fixed.target_from_source * error, Rigid3()) * 180 / M_PI, 0.03);
+}
+
+TEST(Icp, HairMaskMarksHairPoints) {
+  auto pinhole = [](int w, int h, double f, double cx, double cy) {
+    CameraModel m;
+    m.width = w, m.height = h, m.fx = m.fy = f, m.cx = cx, m.cy = cy;
+    return m;
+  };
+  Sensor sensor;
+  sensor.depth_camera = pinhole(8, 6, 10, 3.5, 2.5);
+  sensor.color_camera = pinhole(16, 12, 20, 7.5, 5.5);  // color_from_depth = identity
+  SensorCloud cloud;
+  cloud.points_depth = cv::Mat(6, 8, CV_32FC3, cv::Scalar(0, 0, 1));
+  // (-0.24, -0.04, 1) projects to color pixel (7.5 - 4.8, 5.5 - 0.8) = (2.7, 4.7) -> (3, 5).
+  cloud.points_depth.at<cv::Vec3f>(2, 1) = cv::Vec3f(-0.24f, -0.04f, 1.0f);
+  cloud.pixel = {2 * 8 + 1, 0};
+  cv::Mat mask(12, 16, CV_8UC1, cv::Scalar(0));
+  mask(cv::Rect(1, 3, 4, 4)).setTo(255);
+  const std::vector<uint8_t> hair = HairFlags(sensor, cloud, {0, 1}, mask);
+  ASSERT_EQ(hair.size(), 2u);
+  EXPECT_EQ(hair[0], 1);
+  EXPECT_EQ(hair[1], 0);  // pixel 0 at (0, 0, 1) maps to color (7.5, 5.5): not hair
+  EXPECT_THROW(HairFlags(sensor, cloud, {0}, cv::Mat(3, 3, CV_8UC1)), Error);
+}
+
 TEST(Icp, TooFewCorrespondencesKeepsCalibration) {
   std::vector<Eigen::Vector3f> target{{0, 0, 1}}, tn{{0, 0, -1}}, source{{5, 5, 5}}, sn{{0, 0, -1}};
   const IcpResult r = AlignPointToPlane(source, sn, target, tn, IcpOptions());
@@ -201,6 +292,13 @@ TEST(Icp, BadOptionsAreRejected) {
   EXPECT_THROW(o.Check(), Error);
   o = IcpOptions();
   o.final_correspondence_m = 1.0;
+  EXPECT_THROW(o.Check(), Error);
+  o = IcpOptions();
+  o.hair_bias = "guess";
+  EXPECT_THROW(o.Check(), Error);
+  o = IcpOptions();
+  o.hair_bias = "shared";
+  o.solver = "ceres";
   EXPECT_THROW(o.Check(), Error);
 }
 

@@ -30,6 +30,7 @@ void LiftOptions::Check() const {
   HAIRLAB_CHECK(smooth_window % 2 == 1, "smooth_window must be odd, got ", smooth_window);
   CheckRange("min_points", min_points, 2, 100000);
   CheckRange("min_length_m", min_length_m, 0.0, 10.0);
+  streamlines.Check();
 }
 
 Eigen::Vector3f EstimateUp(const std::vector<Sensor>& sensors) {

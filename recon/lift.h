@@ -36,6 +36,7 @@
 #include "core/stage.h"
 #include "core/strands2d.h"
 #include "recon/point_cloud.h"
+#include "recon/trace.h"
 
 namespace hairlab {
 
@@ -66,6 +67,9 @@ struct LiftOptions {
   int min_points = 5;  // shorter pieces are dropped
   double min_length_m = 0.008;
   bool orient_roots_up = true;  // root = the end higher along the rig's up
+  // Orientation-field streamlines added to the 2D strands before lifting
+  // (reconstruct.cc; see TraceStreamlines in trace.h for why).
+  StreamlineOptions streamlines;
 
   template <class V>
   void Fields(V& v) {
@@ -88,6 +92,7 @@ struct LiftOptions {
     v("min_points", min_points, "drop lifted pieces with fewer points");
     v("min_length_m", min_length_m, "drop lifted pieces shorter than this");
     v("orient_roots_up", orient_roots_up, "point 0 = the end higher along the rig's up");
+    v("streamlines", streamlines);
   }
   void Check() const;
 };

@@ -16,6 +16,7 @@ void MergeOptions::Check() const {
   CheckRange("angle_deg", angle_deg, 0.0, 90.0);
   CheckRange("drop_covered_share", drop_covered_share, 0.0, 1.0);
   CheckRange("min_run_points", min_run_points, 2, 100000);
+  CheckRange("join_end_points", join_end_points, 0, 1000);
 }
 
 namespace {
@@ -46,7 +47,8 @@ class HashGrid {
   }
   static uint64_t Key(const Eigen::Vector3i& c) {
     return (static_cast<uint64_t>(c.x() & 0x1FFFFF) << 42) |
-           (static_cast<uint64_t>(c.y() & 0x1FFFFF) << 21) | static_cast<uint64_t>(c.z() & 0x1FFFFF);
+           (static_cast<uint64_t>(c.y() & 0x1FFFFF) << 21) |
+           static_cast<uint64_t>(c.z() & 0x1FFFFF);
   }
   double inv_;
   std::unordered_map<uint64_t, std::vector<int>> cells_;
@@ -79,8 +81,11 @@ Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, Merg
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return len[a] > len[b]; });
 
   Strands3D out;
-  // Accepted points: (strand in out, point index), with running sums for averaging.
+  // Accepted points: (strand in out, raw point index), with running sums for
+  // averaging. A point's index in its strand is raw + shift[strand]: points
+  // prepended to a strand (an extension joined at its head) shift the others.
   std::vector<std::pair<int, int>> owner;
+  std::vector<int> shift;
   std::vector<Eigen::Vector3d> sums;
   std::vector<int> counts;
   std::vector<Eigen::Vector3f> tangents_of;  // per accepted point
@@ -88,6 +93,22 @@ Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, Merg
   const float d2max = static_cast<float>(options.distance_m * options.distance_m);
   const double cos_max = std::cos(options.angle_deg * M_PI / 180.0);
   std::vector<Eigen::Vector3f> tangents;
+  auto index_of = [&](int id) { return owner[id].second + shift[owner[id].first]; };
+  auto add_point = [&](int os, int index, const Eigen::Vector3f& p, const Eigen::Vector3f& t) {
+    const int id = static_cast<int>(owner.size());
+    owner.emplace_back(os, index - shift[os]);
+    sums.push_back(p.cast<double>());
+    counts.push_back(1);
+    tangents_of.push_back(t);
+    grid.Add(p, id);
+  };
+  // Direction a strand leaves by at its tail (or, head = true, at its head).
+  auto end_direction = [&](const std::vector<Eigen::Vector3f>& p, bool head) {
+    const size_t n = p.size(), k = std::min<size_t>(n - 1, 3);
+    const Eigen::Vector3f d =
+        head ? Eigen::Vector3f(p[0] - p[k]) : Eigen::Vector3f(p[n - 1] - p[n - 1 - k]);
+    return d.norm() > 0 ? Eigen::Vector3f(d.normalized()) : d;
+  };
   for (int si : order) {
     const Strand3D& s = strands[si];
     if (s.points.size() < 2) continue;
@@ -99,7 +120,8 @@ Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, Merg
       float best = d2max;
       grid.ForNear(s.points[k], [&](int id) {
         const auto [os, ok] = owner[id];
-        const float d2 = (out[os].points[ok] - s.points[k]).squaredNorm();
+        if (options.other_sensors_only && out[os].sensor == s.sensor) return;
+        const float d2 = (out[os].points[ok + shift[os]] - s.points[k]).squaredNorm();
         if (d2 > best) return;
         if (std::abs(tangents[k].dot(tangents_of[id])) < cos_max) return;
         best = d2;
@@ -120,30 +142,61 @@ Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, Merg
       piece.source_strand = s.source_strand;
       piece.points.assign(s.points.begin() + b, s.points.begin() + e);
       const int os = static_cast<int>(out.size());
-      for (size_t k = 0; k < piece.points.size(); ++k) {
-        const int id = static_cast<int>(owner.size());
-        owner.emplace_back(os, static_cast<int>(k));
-        sums.push_back(piece.points[k].cast<double>());
-        counts.push_back(1);
-        tangents_of.push_back(tangents[b + k]);
-        grid.Add(piece.points[k], id);
-      }
       out.push_back(std::move(piece));
+      shift.push_back(0);
+      for (size_t k = b; k < e; ++k)
+        add_point(os, static_cast<int>(k - b), s.points[k], tangents[k]);
+    };
+    // An uncovered run [b, e) next to a covered point matched at an end of an
+    // accepted strand, and going on beyond that end, continues that strand:
+    // it is appended to its tail (or prepended to its head) instead of
+    // becoming a piece of its own. Returns whether it was joined.
+    auto join_run = [&](size_t b, size_t e) {
+      if (!options.join_extensions) return false;
+      const int slack = options.join_end_points;
+      if (b > 0 && match[b - 1] >= 0) {
+        const int os = owner[match[b - 1]].first;
+        auto& pts = out[os].points;
+        const int idx = index_of(match[b - 1]);
+        if (idx >= static_cast<int>(pts.size()) - 1 - slack &&
+            (s.points[b] - pts.back()).dot(end_direction(pts, false)) > 0) {
+          for (size_t k = b; k < e; ++k) {
+            pts.push_back(s.points[k]);
+            add_point(os, static_cast<int>(pts.size()) - 1, s.points[k], tangents[k]);
+          }
+          return true;
+        }
+      }
+      if (e < m && match[e] >= 0) {
+        const int os = owner[match[e]].first;
+        auto& pts = out[os].points;
+        const int idx = index_of(match[e]);
+        if (idx <= slack && (s.points[e - 1] - pts.front()).dot(end_direction(pts, true)) > 0) {
+          const int k_new = static_cast<int>(e - b);
+          pts.insert(pts.begin(), s.points.begin() + b, s.points.begin() + e);
+          shift[os] += k_new;
+          for (size_t k = b; k < e; ++k)
+            add_point(os, static_cast<int>(k - b), s.points[k], tangents[k]);
+          return true;
+        }
+      }
+      return false;
     };
     if (covered == 0) {
       add_run(0, m);
       continue;
     }
-    if (covered >= options.drop_covered_share * m) {
-      ++sum.dropped;
-      continue;
-    }
+    const bool drop = covered >= options.drop_covered_share * m;
+    if (drop) ++sum.dropped;
     size_t k = 0;
     while (k < m) {
       while (k < m && match[k] >= 0) ++k;
       const size_t b = k;
       while (k < m && match[k] < 0) ++k;
-      if (k - b >= static_cast<size_t>(options.min_run_points)) {
+      if (k - b < static_cast<size_t>(options.min_run_points)) continue;
+      if (join_run(b, k)) {
+        ++sum.joined;
+      } else if (!drop) {
         add_run(b, k);
         ++sum.split_pieces;
       }
@@ -151,12 +204,14 @@ Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, Merg
   }
   if (options.average)
     for (size_t id = 0; id < owner.size(); ++id)
-      out[owner[id].first].points[owner[id].second] = (sums[id] / counts[id]).cast<float>();
+      out[owner[id].first].points[index_of(static_cast<int>(id))] =
+          (sums[id] / counts[id]).cast<float>();
   sum.strands_out = static_cast<int64_t>(out.size());
   sum.stage.Count("strands_in", sum.strands_in);
   sum.stage.Count("strands_out", sum.strands_out);
   sum.stage.Count("dropped", sum.dropped);
   sum.stage.Count("split_pieces", sum.split_pieces);
+  sum.stage.Count("joined", sum.joined);
   sum.stage.Count("points_averaged", sum.points_averaged);
   return out;
 }

@@ -8,9 +8,12 @@
 // "covered" when an accepted point lies within `distance_m` with an
 // undirected tangent angle below `angle_deg`. Covered points can be averaged
 // into the accepted point they match (`average`, off by default: see there);
-// a strand whose covered share is at least `drop_covered_share` is dropped,
-// otherwise its uncovered runs of at least `min_run_points` points are kept
-// as new strands (3D connection then joins them to their continuations).
+// an uncovered run of at least `min_run_points` points that goes on beyond
+// an end of the accepted strand it touches is joined onto that end
+// (`join_extensions`); the other uncovered runs are kept as new strands (3D
+// connection then joins them to their continuations), unless the strand's
+// covered share is at least `drop_covered_share`. Only strands of other
+// sensors cover a point (`other_sensors_only`).
 #pragma once
 
 #include <string>
@@ -30,6 +33,15 @@ struct MergeOptions {
   // (tangent errors) at the ends of the covered runs and pulled points between
   // two different hairs; on `default` it cost 2 points of precision at 2mm_20deg.
   bool average = false;
+  // Only strands of other sensors cover a point: neighbouring strands of one
+  // view are different hairs by construction (the streamlines lie 3 px from
+  // the traced ridges, about 2 mm, inside `distance_m`).
+  bool other_sensors_only = true;
+  // An uncovered run of a strand that goes on beyond an end of the strand it
+  // overlaps (another view saw the hair farther) is joined onto that end, so
+  // overlapping views give one longer strand, not a strand and a piece.
+  bool join_extensions = true;
+  int join_end_points = 3;  // "at the end": the match within this many points of it
 
   template <class V>
   void Fields(V& v) {
@@ -39,6 +51,11 @@ struct MergeOptions {
     v("drop_covered_share", drop_covered_share, "drop a strand covered at least this much");
     v("min_run_points", min_run_points, "uncovered runs shorter than this are dropped");
     v("average", average, "average covered points into the strand they match");
+    v("other_sensors_only", other_sensors_only, "only strands of other sensors cover a point");
+    v("join_extensions", join_extensions,
+      "join uncovered runs beyond an overlapped strand's end onto it");
+    v("join_end_points", join_end_points,
+      "a match this many points from an end counts as at the end");
   }
   void Check() const;
 };
@@ -46,6 +63,7 @@ struct MergeOptions {
 struct MergeSummary {
   StageSummary stage{"merge"};
   int64_t strands_in = 0, strands_out = 0, dropped = 0, split_pieces = 0, points_averaged = 0;
+  int64_t joined = 0;  // runs joined onto the strand they extend
   std::string BriefReport() const { return stage.BriefReport(); }
 };
 

@@ -197,7 +197,10 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     compute += cloud_stage.seconds;
 
     // ---- ICP ----
-    const AlignmentSummary align = AlignSensors(info.reference_sensor, &sensors, &clouds, options.icp);
+    std::vector<cv::Mat> hair_masks(ns);  // the 2D masks mark hair points for ICP
+    for (int i = 0; i < ns; ++i) hair_masks[i] = views[i].mask;
+    const AlignmentSummary align =
+        AlignSensors(info.reference_sensor, &sensors, &clouds, options.icp, hair_masks);
     stages["icp"] = align.stage.ToJson();
     result.lines.push_back(align.stage.BriefReport());
     compute += align.stage.seconds;
@@ -207,8 +210,35 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     std::vector<LiftSummary> ls(ns);
     std::vector<Strands3D> lifted(ns);
     t = Clock::now();
+    std::vector<StageSummary> stream_sums(ns);
     ParallelFor(0, ns, [&](int64_t i) {
-      lifted[i] = LiftStrands(sensors[i], static_cast<int>(i), clouds[i], views[i].strands, up,
+      // The traced strands plus orientation-field streamlines between them.
+      Strands2D to_lift = views[i].strands;
+      const StreamlineOptions& so = options.lift.streamlines;
+      if (options.lift.enabled && so.enabled) {
+        std::vector<std::vector<Eigen::Vector2f>> traced;
+        for (const Strand2D& s : to_lift.strands) traced.push_back(s.polyline);
+        double cut_px = 0;
+        const std::vector<std::vector<Eigen::Vector2f>> kept =
+            SplitAtFieldDisagreement(traced, views[i].orientation, so.max_field_deviation_deg,
+                                     so.field_tangent_px, so.min_piece_px, &cut_px);
+        to_lift.strands.clear();
+        for (const auto& line : kept) {
+          Strand2D s;
+          s.id = static_cast<int>(to_lift.strands.size());
+          s.polyline = line;
+          to_lift.strands.push_back(std::move(s));
+        }
+        stream_sums[i].Count("cut_px", cut_px);
+        for (auto& line : TraceStreamlines(views[i].orientation, views[i].confidence, views[i].mask,
+                                           kept, so, &stream_sums[i])) {
+          Strand2D s;
+          s.id = static_cast<int>(to_lift.strands.size());
+          s.polyline = std::move(line);
+          to_lift.strands.push_back(std::move(s));
+        }
+      }
+      lifted[i] = LiftStrands(sensors[i], static_cast<int>(i), clouds[i], to_lift, up,
                               options.lift, &ls[i], views[i].mask);
     });
     StageSummary lift_stage{"lift"};
@@ -227,6 +257,16 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     lift_stage.Count("outliers", outliers);
     lift_stage.Count("splits", splits);
     lift_stage.Count("off_hair_pixels", off_hair);
+    double stream_lines = 0, stream_px = 0, cut_total = 0;
+    for (const StageSummary& ss : stream_sums)
+      for (const auto& [k, v] : ss.counts) {
+        if (k == "lines") stream_lines += v;
+        if (k == "length_px") stream_px += v;
+        if (k == "cut_px") cut_total += v;
+      }
+    lift_stage.Count("streamlines", stream_lines);
+    lift_stage.Count("streamline_length_px", stream_px);
+    lift_stage.Count("field_cut_px", cut_total);
     stages["lift"] = lift_stage.ToJson();
     result.lines.push_back(lift_stage.BriefReport());
     compute += lift_stage.seconds;

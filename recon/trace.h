@@ -10,11 +10,10 @@
 // gives the skeleton (CV_8UC1 255) and polylines in pixel coordinates.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
+#include <vector>
 
 #include "core/options.h"
 #include "core/stage.h"
@@ -51,6 +50,95 @@ struct TraceResult {
   int isolated = 0;
   int dropped_short = 0;
 };
+
+// Evenly spaced streamlines of a 2D orientation field (Jobard & Lefer,
+// "Creating evenly-spaced streamlines of arbitrary density", 1997), used to
+// fill the hair between and around the traced ridges before lifting.
+//
+// Why: the ridge skeleton holds one line per ridge of the enhanced image
+// (about 6 px apart on `default`) and loses the short pieces between
+// junctions, so the lifted guides lie about 4 mm apart and cover only a fifth
+// of the visible hair within 2 mm. Dense tracing of the orientation field is
+// the common way hair capture fills a view (Paris et al. 2004, Luo et al.
+// 2013); the field (pooled Gabor, orientation.h) is also more accurate than
+// the skeleton where the strand texture is faint (the right view of
+// `default`: 20 deg median error of the skeleton strands, 6 deg of the field).
+//
+// Seeds on a grid of `separation_px` inside the (eroded) hair mask, at least
+// `separation_px` from every line (the given lines and those traced so far);
+// from each seed a line is traced both ways by midpoint (RK2) steps of
+// `step_px`, the direction interpolated bilinearly in doubled angles (an
+// orientation is defined mod 180 deg) and kept on the sense of the previous
+// step. A line stops where it leaves the mask, the field is undefined or
+// below `min_confidence`, it turns by more than `max_turn_deg` in one step,
+// comes closer than `test_share` * separation_px to another line, or reaches
+// `max_length_px`. Lines shorter than `min_length_px` are dropped.
+struct StreamlineOptions {
+  bool enabled = true;
+  // Before the streamlines: cut the traced strands where they disagree with
+  // the field by more than this (SplitAtFieldDisagreement; 0 = off).
+  double max_field_deviation_deg = 20.0;  // the metrics' 2mm_20deg angle
+  double field_tangent_px = 6.0;          // chord for the strands' tangents
+  double min_piece_px = 15.0;             // the ridge tracer's min_length_px
+  // ~2 mm at 0.8 m: the ridges' half-period on `default`, so one streamline
+  // fits between two traced ridges.
+  double separation_px = 3.0;
+  // Jobard & Lefer's d_test is d_sep / 2; 0.3 lets converging lines run
+  // closer before one stops (longer lines: on `default` F1 2mm_20deg
+  // +0.013, precision +0.015 against 0.5).
+  double test_share = 0.3;
+  double step_px = 1.0;
+  double min_confidence = 0.0;  // 0: any defined orientation
+  double max_turn_deg = 10.0;   // per step: a sharper turn is a crossing, not a hair
+  double min_length_px = 20.0;  // shorter than the ridge tracer's 15 px: a line needs a tangent
+  double max_length_px = 2000.0;
+  int mask_erode_px = 2;  // as TraceOptions: the mask's rim is not reliable
+
+  template <class V>
+  void Fields(V& v) {
+    v("enabled", enabled, "add evenly spaced orientation-field streamlines before lifting");
+    v("max_field_deviation_deg", max_field_deviation_deg,
+      "cut traced strands where they differ from the orientation field by more, deg (0: off)");
+    v("field_tangent_px", field_tangent_px, "arc length of the traced strands' tangent chords, px");
+    v("min_piece_px", min_piece_px, "pieces of cut strands shorter than this are dropped, px");
+    v("separation_px", separation_px, "distance between streamlines and from the ridge lines, px");
+    v("test_share", test_share,
+      "a streamline stops this share of the separation from another line");
+    v("step_px", step_px, "integration step, px");
+    v("min_confidence", min_confidence, "stop where the orientation confidence is lower");
+    v("max_turn_deg", max_turn_deg, "stop where one step turns more than this, deg");
+    v("min_length_px", min_length_px, "drop streamlines shorter than this, px");
+    v("max_length_px", max_length_px, "longest streamline, px");
+    v("mask_erode_px", mask_erode_px, "erode the hair mask by this much first, px");
+  }
+  void Check() const;
+};
+
+// `orientation`: CV_32FC1 radians [0, pi) (image x toward image y), NaN where
+// undefined; `confidence`: CV_32FC1 of the same size or empty; `mask`: CV_8UC1
+// or empty (then the defined orientations are the mask); `existing`: lines
+// the streamlines keep their distance from (not returned). `summary`: name
+// "streamlines", seeds, lines, length_px.
+std::vector<std::vector<Eigen::Vector2f>> TraceStreamlines(
+    const cv::Mat& orientation, const cv::Mat& confidence, const cv::Mat& mask,
+    const std::vector<std::vector<Eigen::Vector2f>>& existing, const StreamlineOptions& options,
+    StageSummary* summary = nullptr);
+
+// The ridge skeleton and the orientation field are two estimates of the same
+// directions (Hong's block orientation against the pooled Gabor field). Where
+// they disagree by more than `max_deviation_deg` the skeleton is mostly the
+// wrong one (on `default`, 80-88 % of such samples are more than 20 deg off
+// the truth, against a 2-10 % base rate off the right view): it follows a
+// crossing, a junction's stub or the noise of a shadowed view. The polylines
+// are cut out there: each point's tangent is the chord over `tangent_px` of
+// arc around it, a point disagreeing with the field at its pixel is removed,
+// and the remaining pieces of at least `min_length_px` are returned (the
+// streamlines then fill the gaps along the field). 0 or NaN field: kept.
+// `removed_px` (optional) adds the arc length removed.
+std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
+    const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& orientation,
+    double max_deviation_deg, double tangent_px, double min_length_px,
+    double* removed_px = nullptr);
 
 // Crossing number of pixel (x, y) of a 0/1 CV_8UC1 image (outside = 0).
 int CrossingNumber(const cv::Mat& binary01, int x, int y);
