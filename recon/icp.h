@@ -25,9 +25,9 @@
 // planes: the back sensor's thin floor strip and a side sensor's large floor
 // patch do not overlap, yet they fix the roll. Points at grazing incidence and
 // next to depth jumps (flying pixels) are left out (SelectIcpPoints).
-// Given the 2D hair masks, the hair's ToF bias along each sensor's rays is
-// removed (a fixed amount, optionally refined in the solve) and hair
-// residuals can be weighted (IcpOptions hair_*); hair_bias=none with
+// Given the 2D hair masks, the hair's ToF bias along each sensor's rays can
+// be removed (a fixed amount, optionally refined in the solve) and hair
+// residuals weighted (IcpOptions hair_*; off by default); hair_bias=none with
 // use_planes=false, max_incidence_deg=90 and edge_margin_px=0 is the paper's
 // plain point-to-plane ICP.
 #pragma once
@@ -100,12 +100,14 @@ struct IcpOptions {
   //  "per_sensor" that, then one estimated bias per cloud. Measured: nearly
   //               degenerate with the translation along the viewing axis (the
   //               left bias ran to 15 mm on default), so not the default.
-  // hair_bias_m = 4 mm: on the five simulated captures and regress_small (true
-  // offsets and mask) 3-8 mm all cut the along-axis error, 4 mm by 0.5-2 mm
-  // where hair decides it; "shared" estimated only 0.2-0.9 mm more and did
-  // not help. It is a simulator-measured value; a real rig should set it
-  // from its own data (Kinect v2 on hair, none published that we know).
-  std::string hair_bias = "fixed";
+  // hair_bias_m = 4 mm: on the session-2 captures (interleaved wisps) 3-8 mm
+  // all cut the along-axis error, 4 mm by 0.5-2 mm where hair decides it;
+  // "shared" estimated only 0.2-0.9 mm more and did not help. On the ribbon
+  // wisps of the bundled scenes since, "fixed" was worse than "none" (default
+  // seed 1: left 4.34 / right 2.18 mm against 4.22 / 1.89), so the default is
+  // the paper's "none": the amount depends on the hair and is no constant a
+  // real rig could take from us (Kinect v2 on hair: none published we know).
+  std::string hair_bias = "none";
   double hair_bias_m = 0.004;
   double hair_weight = 1.0;  // weight of a source hair point's residual (1: as any point)
 
