@@ -522,22 +522,20 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
   std::vector<std::vector<Eigen::Vector3f>> pts(ns), nrm(ns);
   std::vector<std::vector<Plane>> planes(ns);
   std::vector<IcpPointTags> tags(ns);
+  // The masks only matter when hair is treated apart; the paper's ICP (the
+  // default) skips projecting every point into the color image.
+  const bool use_hair =
+      !hair_masks.empty() && (options.hair_bias != "none" || options.hair_weight != 1.0);
   ParallelFor(0, ns, [&](int64_t i) {
     const SensorCloud& c = (*clouds)[i];
     std::vector<int> sel = SelectIcpPoints(c, (*sensors)[i].world_from_depth, options);
     if (options.use_planes) planes[i] = DetectPlanes(c.points, c.normals, sel, options);
-    const std::vector<uint8_t> hair =
-        hair_masks.empty() ? std::vector<uint8_t>(sel.size(), 0)
-                           : HairFlags((*sensors)[i], c, sel, hair_masks[i]);
     const Eigen::Vector3f eye = (*sensors)[i].world_from_depth.translation.cast<float>();
-    for (size_t s = 0; s < sel.size(); ++s) {
-      const int k = sel[s];
-      const Eigen::Vector3f u = (c.points[k] - eye).normalized();
+    for (const int k : sel) {
       pts[i].push_back(c.points[k]), nrm[i].push_back(c.normals[k]);
-      tags[i].ray.push_back(u);
+      if (use_hair) tags[i].ray.push_back((c.points[k] - eye).normalized());
     }
-    if (!hair_masks.empty()) tags[i].hair = hair;
-    else tags[i].ray.clear();
+    if (use_hair) tags[i].hair = HairFlags((*sensors)[i], c, sel, hair_masks[i]);
     // The prior bias is removed before the target's KD-tree is built (the
     // estimated modes refine it from there).
     if (options.hair_bias != "none") pts[i] = RemoveHairBias(pts[i], tags[i], options.hair_bias_m);

@@ -90,7 +90,7 @@ struct StreamlineOptions {
   double step_px = 1.0;
   double min_confidence = 0.0;  // 0: any defined orientation
   double max_turn_deg = 10.0;   // per step: a sharper turn is a crossing, not a hair
-  double min_length_px = 20.0;  // shorter than the ridge tracer's 15 px: a line needs a tangent
+  double min_length_px = 20.0;  // longer than the ridge tracer's 15 px: a line needs a tangent
   double max_length_px = 2000.0;
   int mask_erode_px = 2;  // as TraceOptions: the mask's rim is not reliable
 
