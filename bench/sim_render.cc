@@ -1,15 +1,31 @@
 // bench_sim_render: the depth (ToF) and color renders of the default scene's
 // reference sensor next to raw Embree closest-hit throughput on the same scene,
 // in one run (issue 3, "Measured"), and the truth visibility pass. The render
-// benchmarks run on one thread, so times are per-thread CPU-like figures and
-// the shares exact. Counters:
-//   rays_per_s       the render's rays (primary, shadow, truth) per second
+// benchmarks run on one thread; times are process CPU time (so load on the
+// machine changes them little). Counters:
+//   cpu_ms           CPU time of one render (nothing timed inside it)
+//   rays_per_s       the render's rays (primary, shadow, truth) per CPU second
 //   raw_rays_per_s   raw Embree closest-hit (rtcIntersect16, no hit record) on
-//                    the same camera with the same rays per pixel
-//   traversal_share  time inside Embree during the render (timed around every
-//                    rtcIntersect/rtcOccluded call) / render time
+//                    the same camera with the same rays per pixel (wall time)
+//   traversal_share  time in Embree / render time, measured without a clock in
+//                    the render: the render runs once more recording every
+//                    Embree call it makes (EmbreeScene::RayRecording); those
+//                    exact calls are replayed, and the CPU time of the replay
+//                    minus that of a replay that only fills the same packets
+//                    is the Embree time. Packet filling, hit records (FillHit)
+//                    and everything else count as render overhead. The replay
+//                    runs with warmer caches than the render did, so if
+//                    anything this undercounts traversal.
 //   other_share      1 - traversal_share: sampling, shading, the ToF model
 //                    (issue 3 target: <= 0.30)
+//   traversal_share_clock  the older measure: steady_clock around every
+//                    rtcIntersect/rtcOccluded call / render time, both in a
+//                    third render with that clock on
+//                    (wall / wall: under load both include waiting)
+//   clock_overhead   that render's CPU time / the plain render's - 1: what the
+//                    two clock reads per call cost (noisy under load)
+//   clock_read_ns    CPU cost of one steady_clock read; clock_reads_share =
+//                    2 x that x Embree calls per render / render CPU time
 // Also raw throughput of the curve types (flat_linear, round_linear) on the
 // same wig, for the choice in scene.h.
 //
@@ -22,6 +38,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
 #include <map>
 #include <string>
 #include <memory>
@@ -121,31 +138,73 @@ void BM_RawClosestHit(benchmark::State& state, const std::string& curve) {
 BENCHMARK_CAPTURE(BM_RawClosestHit, flat_linear, std::string("flat_linear"))->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_RawClosestHit, round_linear, std::string("round_linear"))->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// Runs `render` (which returns its rays and seconds) on one thread with
-// traversal timing on, and sets the counters of the file comment.
+double CpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// Runs `render` (which returns its rays) on one thread, three times: plain
+// (the render time), recording its rays (RayRecording), and with the per-call
+// clock on; then replays the recording with and without Embree. Sets the
+// counters of the file comment.
 template <class Render>
 void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const CameraModel& cam,
                     const Rigid3& world_from_cam, int raw_per_pixel, Render&& render) {
   const int threads = ThreadCount();
   SetThreadCount(1);
-  int64_t rays = 0;
-  double seconds = 0;
-  scene.ResetTraversalSeconds();
-  scene.SetTraversalTiming(true);
+  int64_t rays = 0, calls = 0;
+  double cpu = 0, cpu_clocked = 0, wall_clocked = 0, traversal_clock = 0, replay = 0, fill = 0;
   for (auto _ : state) {
-    const auto [r, s] = render();
-    rays += r;
-    seconds += s;
+    double t0 = CpuSeconds();
+    rays += render();
+    cpu += CpuSeconds() - t0;
+
+    EmbreeScene::RayRecording rec;
+    scene.SetRayRecording(&rec);
+    render();
+    scene.SetRayRecording(nullptr);
+
+    scene.ResetTraversalSeconds();
+    scene.SetTraversalTiming(true);
+    t0 = CpuSeconds();
+    const auto w0 = std::chrono::steady_clock::now();
+    render();
+    wall_clocked += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    cpu_clocked += CpuSeconds() - t0;
+    scene.SetTraversalTiming(false);
+    traversal_clock += scene.traversal_seconds();
+
+    t0 = CpuSeconds();
+    benchmark::DoNotOptimize(scene.Replay(rec, true));
+    replay += CpuSeconds() - t0;
+    t0 = CpuSeconds();
+    benchmark::DoNotOptimize(scene.Replay(rec, false));
+    fill += CpuSeconds() - t0;
+    state.counters["recorded_rays"] = static_cast<double>(rec.rays());
+    calls += static_cast<int64_t>(rec.batches.size());
   }
-  scene.SetTraversalTiming(false);
-  const double traversal = scene.traversal_seconds();
+  // The cost of one steady_clock read (CPU time over a million reads).
+  double t0 = CpuSeconds();
+  int64_t sink = 0;
+  for (int i = 0; i < 1000000; ++i)
+    sink += std::chrono::steady_clock::now().time_since_epoch().count() & 1;
+  benchmark::DoNotOptimize(sink);
+  const double per_read = (CpuSeconds() - t0) * 1e-6;
   int64_t raw_rays = 0;
   const double raw = TraceRawSeconds(scene, cam, world_from_cam, raw_per_pixel, &raw_rays);
   SetThreadCount(threads);
-  state.counters["rays_per_s"] = rays / seconds;
+  const double n = static_cast<double>(state.iterations());
+  const double share = (replay - fill) / cpu;
+  state.counters["cpu_ms"] = 1e3 * cpu / n;
+  state.counters["rays_per_s"] = rays / cpu;
   state.counters["raw_rays_per_s"] = raw_rays / raw;
-  state.counters["traversal_share"] = traversal / seconds;
-  state.counters["other_share"] = 1.0 - traversal / seconds;
+  state.counters["traversal_share"] = share;
+  state.counters["other_share"] = 1.0 - share;
+  state.counters["traversal_share_clock"] = traversal_clock / wall_clocked;
+  state.counters["clock_overhead"] = cpu_clocked / cpu - 1.0;
+  state.counters["clock_read_ns"] = per_read * 1e9;
+  state.counters["clock_reads_share"] = 2 * per_read * calls / cpu;
 }
 
 void BM_DepthRender(benchmark::State& state) {
@@ -156,7 +215,7 @@ void BM_DepthRender(benchmark::State& state) {
   RenderCounters(state, scene, view.camera, view.world_from_depth, w.scene.options.depth.sub_rays,
                  [&] {
                    const DepthFrame f = RenderDepth(scene, view, w.scene.options.depth, 1);
-                   return std::pair<int64_t, double>(f.rays, f.seconds);
+                   return f.rays;
                  });
 }
 BENCHMARK(BM_DepthRender)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
@@ -172,7 +231,7 @@ void BM_ColorRender(benchmark::State& state) {
                  color.adaptive ? color.initial_samples : color.samples_per_pixel, [&] {
                    const ColorFrame f = RenderColor(scene, view, color, 1);
                    state.counters["refined_px"] = static_cast<double>(f.refined_pixels);
-                   return std::pair<int64_t, double>(f.rays(), f.seconds);
+                   return f.rays();
                  });
 }
 BENCHMARK(BM_ColorRender)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);

@@ -8,6 +8,7 @@
 #include "core/fs.h"
 #include "core/options.h"
 #include "core/rng.h"
+#include "core/simulator_version.h"
 
 namespace fs = std::filesystem;
 
@@ -414,6 +415,7 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
           capture["scene"] = scene_text;
           capture["seed"] = seed;
           capture["scene_options"] = p.scene_options;
+          capture["simulator_model"] = kSimulatorModelVersion;
           p.capture_key = HashHex(Canonical(capture));
           Json config = capture;
           config["base_config"] = base_config_text;

@@ -16,6 +16,7 @@ hairlab_add_library(NAME hairlab_sim
 hairlab_add_tests(MODULE sim
   SOURCES
     color_render_test.cc
+    embree_scene_test.cc
     head_test.cc
     mesh_test.cc
     scene_test.cc

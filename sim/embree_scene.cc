@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <mutex>
 #include <string>
 
@@ -95,6 +96,43 @@ void FillRayPacket16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* d
   }
 }
 
+// The same for an occlusion packet (per-ray tfar).
+void FillOcclusionPacket16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir,
+                           float tnear, const float* tfar, RTCRay16* ray, int* valid) {
+  for (int i = 0; i < 16; ++i) {
+    const int j = i < n ? i : 0;
+    valid[i] = i < n ? -1 : 0;
+    ray->org_x[i] = org[j].x();
+    ray->org_y[i] = org[j].y();
+    ray->org_z[i] = org[j].z();
+    ray->dir_x[i] = dir[j].x();
+    ray->dir_y[i] = dir[j].y();
+    ray->dir_z[i] = dir[j].z();
+    ray->tnear[i] = tnear;
+    ray->tfar[i] = tfar[j];
+    ray->time[i] = 0;
+    ray->mask[i] = ~0u;
+    ray->id[i] = i;
+    ray->flags[i] = 0;
+  }
+}
+
+void FillRay1(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear, float tfar,
+              RTCRay* ray) {
+  ray->org_x = org.x();
+  ray->org_y = org.y();
+  ray->org_z = org.z();
+  ray->dir_x = dir.x();
+  ray->dir_y = dir.y();
+  ray->dir_z = dir.z();
+  ray->tnear = tnear;
+  ray->tfar = tfar;
+  ray->time = 0;
+  ray->mask = ~0u;
+  ray->id = 0;
+  ray->flags = 0;
+}
+
 // Runs an Embree call, adding its wall time to traversal_ns while timing is on.
 template <class Fn>
 void TimedTraversal(const std::atomic<bool>& on, std::atomic<int64_t>& traversal_ns, Fn&& fn) {
@@ -119,25 +157,43 @@ CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camer
   tw_ = camera.width + 2;
   th_ = camera.height + 2;
   table_.resize(static_cast<size_t>(tw_) * th_);
+  // The undistortion of each table pixel, by Newton from its left neighbour's
+  // solution (one or two steps instead of CameraModel::Undistort's three to
+  // five from the radial guess: the table's cost was a tenth of a depth
+  // render's overhead). The same model and the same 1e-12 stopping step;
+  // CameraModel::Undistort where the warm start does not converge quickly.
+  const Distortion& d = camera.distortion;
   ParallelFor(0, th_, [&](int64_t y) {
+    Eigen::Vector2d p(0, 0);
+    bool warm = false;
     for (int x = 0; x < tw_; ++x) {
-      const Eigen::Vector3d r = camera.PixelToRay(Eigen::Vector2d(x - 1, static_cast<double>(y) - 1));
-      table_[static_cast<size_t>(y) * tw_ + x] = Eigen::Vector2f(r.x() / r.z(), r.y() / r.z());
+      const Eigen::Vector2d target((x - 1 - camera.cx) / camera.fx,
+                                   (static_cast<double>(y) - 1 - camera.cy) / camera.fy);
+      bool done = false;
+      if (warm && !d.IsZero()) {
+        for (int it = 0; it < 8 && !done; ++it) {
+          const double px = p.x(), py = p.y();
+          const double x2 = px * px, y2 = py * py, xy = px * py, r2 = x2 + y2;
+          const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+          const double dradial = d.k1 + r2 * (2 * d.k2 + r2 * 3 * d.k3);
+          const double fx = px * radial + 2 * d.p1 * xy + d.p2 * (r2 + 2 * x2) - target.x();
+          const double fy = py * radial + d.p1 * (r2 + 2 * y2) + 2 * d.p2 * xy - target.y();
+          const double j00 = radial + 2 * x2 * dradial + 2 * d.p1 * py + 6 * d.p2 * px;
+          const double j01 = 2 * xy * dradial + 2 * d.p1 * px + 2 * d.p2 * py;
+          const double j11 = radial + 2 * y2 * dradial + 6 * d.p1 * py + 2 * d.p2 * px;
+          const double det = j00 * j11 - j01 * j01;
+          if (!(std::abs(det) > 1e-300)) break;
+          const Eigen::Vector2d step((j11 * fx - j01 * fy) / det, (-j01 * fx + j00 * fy) / det);
+          p -= step;
+          if (!p.allFinite()) break;
+          done = step.norm() < 1e-12;
+        }
+      }
+      if (!done) p = camera.Undistort(target);
+      warm = p.allFinite();
+      table_[static_cast<size_t>(y) * tw_ + x] = p.cast<float>();
     }
   });
-}
-
-Eigen::Vector3f CameraRays::CameraRay(float x, float y) const {
-  const float gx = std::clamp(x + 1.0f, 0.0f, tw_ - 1.001f);
-  const float gy = std::clamp(y + 1.0f, 0.0f, th_ - 1.001f);
-  const int ix = static_cast<int>(gx);
-  const int iy = static_cast<int>(gy);
-  const float fx = gx - ix, fy = gy - iy;
-  const Eigen::Vector2f* row0 = &table_[static_cast<size_t>(iy) * tw_ + ix];
-  const Eigen::Vector2f* row1 = row0 + tw_;
-  const Eigen::Vector2f p = (1 - fy) * ((1 - fx) * row0[0] + fx * row0[1]) +
-                            fy * ((1 - fx) * row1[0] + fx * row1[1]);
-  return {p.x(), p.y(), 1.0f};
 }
 
 struct EmbreeScene::Impl {
@@ -289,42 +345,45 @@ EmbreeScene::EmbreeScene(SceneGeometry geometry, const SceneOptions& options)
   const HairModel& hair = geometry_.hair;
   if (hair.NumStrands() > 0) {
     hair.Validate("render strands");
-    std::vector<uint32_t> segment_start;  // per curve segment: first point index
-    segment_start.reserve(hair.NumPoints());
-    segments_.reserve(hair.NumPoints());
-    for (int64_t i = 0; i < hair.NumStrands(); ++i) {
-      const int32_t strand = geometry_.strand_ids[i];
-      for (int64_t k = hair.offsets[i]; k + 1 < hair.offsets[i + 1]; ++k) {
-        segment_start.push_back(static_cast<uint32_t>(k));
-        const Eigen::Vector3f d = hair.points[k + 1] - hair.points[k];
-        const float n = d.norm();
-        SegmentRecord r;
-        r.tangent = n > 0 ? Eigen::Vector3f(d / n) : Eigen::Vector3f::UnitX();
-        r.strand = strand;
-        r.albedo_scale = StrandAlbedoScale(strand);
-        segments_.push_back(r);
-      }
-    }
-    num_segments_ = static_cast<int64_t>(segment_start.size());
-    HAIRLAB_CHECK(hair.NumPoints() < (int64_t{1} << 32), "too many hair points for Embree");
+    // Vertices: the strands one after another, a NaN vertex between two.
+    const int64_t num_vertices = hair.NumPoints() + hair.NumStrands() - 1;
+    HAIRLAB_CHECK(num_vertices < (int64_t{1} << 32), "too many hair points for Embree");
     const RTCGeometryType type = options.render.hair_curve == "round_linear"
                                      ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
                                      : RTC_GEOMETRY_TYPE_FLAT_LINEAR_CURVE;
     RTCGeometry geom = rtcNewGeometry(impl_->device, type);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                          RTC_FORMAT_FLOAT4, 4 * sizeof(float),
-                                                          hair.points.size()));
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4,
+                                kCurveStride * sizeof(float), static_cast<size_t>(num_vertices)));
     ThrowIfEmbreeError(impl_->device, "allocating curve vertices");
-    for (size_t i = 0; i < hair.points.size(); ++i) {
-      v[4 * i + 0] = hair.points[i].x();
-      v[4 * i + 1] = hair.points[i].y();
-      v[4 * i + 2] = hair.points[i].z();
-      v[4 * i + 3] = geometry_.fibre_radius_m;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    int64_t vi = 0;
+    num_segments_ = 0;
+    for (int64_t i = 0; i < hair.NumStrands(); ++i) {
+      if (i > 0) {
+        float* sep = v + kCurveStride * vi++;
+        for (int c = 0; c < kCurveStride; ++c) sep[c] = nan;
+      }
+      const int32_t strand = geometry_.strand_ids[i];
+      const float albedo = StrandAlbedoScale(strand);
+      for (int64_t k = hair.offsets[i]; k < hair.offsets[i + 1]; ++k) {
+        float* p = v + kCurveStride * vi++;
+        p[0] = hair.points[k].x();
+        p[1] = hair.points[k].y();
+        p[2] = hair.points[k].z();
+        p[3] = geometry_.fibre_radius_m;
+        p[4] = albedo;
+        std::memcpy(&p[5], &strand, sizeof(strand));
+        p[6] = p[7] = 0;
+      }
+      num_segments_ += hair.offsets[i + 1] - hair.offsets[i] - 1;
     }
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), segment_start.size()));
+    curve_vertices_ = v;
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned),
+                                static_cast<size_t>(num_vertices - 1)));
     ThrowIfEmbreeError(impl_->device, "allocating curve indices");
-    std::memcpy(idx, segment_start.data(), segment_start.size() * sizeof(unsigned));
+    for (int64_t k = 0; k + 1 < num_vertices; ++k) idx[k] = static_cast<unsigned>(k);
     rtcCommitGeometry(geom);
     impl_->hair_geom = rtcAttachGeometry(impl_->scene, geom);
     rtcReleaseGeometry(geom);
@@ -348,10 +407,14 @@ void EmbreeScene::FillHit(unsigned geom, unsigned prim, float u, float v,
   hit->position = org + t * dir;
   if (geom == impl_->hair_geom) {
     hit->surface = Surface::kHair;
-    const SegmentRecord& r = segments_[prim];
-    hit->tangent = r.tangent;
-    hit->strand = r.strand;
-    hit->albedo_scale = r.albedo_scale;
+    // The segment's unit tangent from its two vertices (just read by Embree).
+    const float* p = curve_vertices_ + static_cast<size_t>(kCurveStride) * prim;
+    const Eigen::Vector3f d(p[kCurveStride] - p[0], p[kCurveStride + 1] - p[1],
+                            p[kCurveStride + 2] - p[2]);
+    const float len = d.norm();
+    hit->tangent = len > 0 ? Eigen::Vector3f(d * (1.0f / len)) : Eigen::Vector3f::UnitX();
+    std::memcpy(&hit->strand, &p[5], sizeof(int32_t));
+    hit->albedo_scale = p[4];
     hit->normal = -dir;
     return;
   }
@@ -377,18 +440,8 @@ Hit EmbreeScene::Intersect(const Eigen::Vector3f& org, const Eigen::Vector3f& di
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
-  rh.ray.org_x = org.x();
-  rh.ray.org_y = org.y();
-  rh.ray.org_z = org.z();
-  rh.ray.dir_x = dir.x();
-  rh.ray.dir_y = dir.y();
-  rh.ray.dir_z = dir.z();
-  rh.ray.tnear = tnear;
-  rh.ray.tfar = tfar;
-  rh.ray.time = 0;
-  rh.ray.mask = ~0u;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
+  FillRay1(org, dir, tnear, tfar, &rh.ray);
+  if (recording_) Record(RayRecording::kIntersect1, 1, &org, &dir, tnear, nullptr, tfar);
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   TimedTraversal(time_traversal_, traversal_ns_,
@@ -408,6 +461,7 @@ void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Ve
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   FillRayPacket16(n, org, dir, tnear, &rh, valid);
+  if (recording_) Record(RayRecording::kIntersect16, n, org, dir, tnear, nullptr, 1e30f);
   TimedTraversal(time_traversal_, traversal_ns_,
                  [&] { rtcIntersect16(valid, impl_->scene, &context, &rh); });
   for (int i = 0; i < n; ++i)
@@ -435,18 +489,8 @@ bool EmbreeScene::Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& di
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRay ray;
-  ray.org_x = org.x();
-  ray.org_y = org.y();
-  ray.org_z = org.z();
-  ray.dir_x = dir.x();
-  ray.dir_y = dir.y();
-  ray.dir_z = dir.z();
-  ray.tnear = tnear;
-  ray.tfar = tfar;
-  ray.time = 0;
-  ray.mask = ~0u;
-  ray.id = 0;
-  ray.flags = 0;
+  FillRay1(org, dir, tnear, tfar, &ray);
+  if (recording_) Record(RayRecording::kOccluded1, 1, &org, &dir, tnear, nullptr, tfar);
   TimedTraversal(time_traversal_, traversal_ns_,
                  [&] { rtcOccluded1(impl_->scene, &context, &ray); });
   return ray.tfar < 0;  // Embree sets tfar = -inf on a hit
@@ -470,26 +514,75 @@ void EmbreeScene::OccludedIn16(bool solids_only, int n, const Eigen::Vector3f* o
   rtcInitIntersectContext(&context);
   alignas(64) RTCRay16 ray;
   alignas(64) int valid[16];
-  for (int i = 0; i < 16; ++i) {
-    const int j = i < n ? i : 0;
-    valid[i] = i < n ? -1 : 0;
-    ray.org_x[i] = org[j].x();
-    ray.org_y[i] = org[j].y();
-    ray.org_z[i] = org[j].z();
-    ray.dir_x[i] = dir[j].x();
-    ray.dir_y[i] = dir[j].y();
-    ray.dir_z[i] = dir[j].z();
-    ray.tnear[i] = tnear;
-    ray.tfar[i] = tfar[j];
-    ray.time[i] = 0;
-    ray.mask[i] = ~0u;
-    ray.id[i] = i;
-    ray.flags[i] = 0;
-  }
+  FillOcclusionPacket16(n, org, dir, tnear, tfar, &ray, valid);
+  if (recording_)
+    Record(solids_only ? RayRecording::kSolidsOccluded16 : RayRecording::kOccluded16, n, org, dir,
+           tnear, tfar, 0);
   RTCScene target = solids_only ? impl_->solid_scene : impl_->scene;
   TimedTraversal(time_traversal_, traversal_ns_,
                  [&] { rtcOccluded16(valid, target, &context, &ray); });
   for (int i = 0; i < n; ++i) occluded[i] = ray.tfar[i] < 0;
+}
+
+void EmbreeScene::Record(RayRecording::Kind kind, int n, const Eigen::Vector3f* org,
+                         const Eigen::Vector3f* dir, float tnear, const float* tfar,
+                         float tfar1) const {
+  RayRecording& r = *recording_;
+  r.batches.push_back({kind, static_cast<uint8_t>(n), tnear, static_cast<uint32_t>(r.org.size())});
+  for (int i = 0; i < n; ++i) {
+    r.org.push_back(org[i]);
+    r.dir.push_back(dir[i]);
+    r.tfar.push_back(tfar ? tfar[i] : tfar1);
+  }
+}
+
+int64_t EmbreeScene::Replay(const RayRecording& rec, bool trace) const {
+  int64_t check = 0;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCIntersectContext coherent = context;
+  coherent.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) RTCRay16 ray16;
+  alignas(64) int valid[16];
+  for (const RayRecording::Batch& b : rec.batches) {
+    const Eigen::Vector3f* org = &rec.org[b.first];
+    const Eigen::Vector3f* dir = &rec.dir[b.first];
+    const float* tfar = &rec.tfar[b.first];
+    switch (b.kind) {
+      case RayRecording::kIntersect1: {
+        RTCRayHit h;
+        FillRay1(*org, *dir, b.tnear, *tfar, &h.ray);
+        h.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        h.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        if (trace) rtcIntersect1(impl_->scene, &context, &h);
+        check += h.hit.geomID;
+        break;
+      }
+      case RayRecording::kIntersect16:
+        FillRayPacket16(b.n, org, dir, b.tnear, &rh, valid);
+        if (trace) rtcIntersect16(valid, impl_->scene, &coherent, &rh);
+        for (int i = 0; i < b.n; ++i) check += rh.hit.geomID[i];
+        break;
+      case RayRecording::kOccluded1: {
+        RTCRay r;
+        FillRay1(*org, *dir, b.tnear, *tfar, &r);
+        if (trace) rtcOccluded1(impl_->scene, &context, &r);
+        check += r.tfar < 0;
+        break;
+      }
+      case RayRecording::kOccluded16:
+      case RayRecording::kSolidsOccluded16:
+        FillOcclusionPacket16(b.n, org, dir, b.tnear, tfar, &ray16, valid);
+        if (trace)
+          rtcOccluded16(valid,
+                        b.kind == RayRecording::kOccluded16 ? impl_->scene : impl_->solid_scene,
+                        &context, &ray16);
+        for (int i = 0; i < b.n; ++i) check += ray16.tfar[i] < 0;
+        break;
+    }
+  }
+  return check;
 }
 
 HitMaterial EmbreeScene::Material(const Hit& hit) const {

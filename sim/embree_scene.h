@@ -12,6 +12,7 @@
 // interpolated, for the head) normal, the fibre tangent and strand index.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -98,6 +99,29 @@ class EmbreeScene {
   void ResetTraversalSeconds() const { traversal_ns_ = 0; }
   double traversal_seconds() const { return traversal_ns_.load() * 1e-9; }
 
+  // Ray recording (bench_sim_render's traversal share without a clock per
+  // call): while a recording is set, every query appends the rays it hands to
+  // Embree, packet by packet. Not thread-safe: record with one thread only.
+  // Replay() issues exactly those Embree calls again (trace = true), or only
+  // fills the same ray packets (trace = false), so the Embree share of a
+  // render is (replay with trace - replay without) / render time.
+  struct RayRecording {
+    enum Kind : uint8_t { kIntersect1, kIntersect16, kOccluded1, kOccluded16, kSolidsOccluded16 };
+    struct Batch {
+      Kind kind;
+      uint8_t n;
+      float tnear;
+      uint32_t first;  // index of the first ray in org/dir/tfar
+    };
+    std::vector<Batch> batches;
+    std::vector<Eigen::Vector3f> org, dir;
+    std::vector<float> tfar;
+    int64_t rays() const { return static_cast<int64_t>(org.size()); }
+  };
+  void SetRayRecording(RayRecording* recording) const { recording_ = recording; }
+  // Returns a checksum of the results (so the work cannot be optimised away).
+  int64_t Replay(const RayRecording& recording, bool trace) const;
+
   HitMaterial Material(const Hit& hit) const;
   // Material(hit).ir_reflectance alone (the depth render needs no albedo).
   float IrReflectance(const Hit& hit) const;
@@ -120,19 +144,23 @@ class EmbreeScene {
   SceneGeometry geometry_;
   SceneOptions options_;
   std::unique_ptr<Impl> impl_;
-  // What a hit on a curve segment needs, in one record per segment (one cache
-  // line touched per hit instead of the index, two points, the strand maps and
-  // the albedo table): the unit tangent, the true strand and its albedo scale.
-  struct SegmentRecord {
-    Eigen::Vector3f tangent;
-    int32_t strand;
-    float albedo_scale;
-  };
-  std::vector<SegmentRecord> segments_;
+  // The curve vertices live in Embree's buffer at a stride of 8 floats: x, y,
+  // z, radius (what Embree reads), then the vertex's strand albedo scale and
+  // true strand id (its bits), so a hit reads what it needs from the two
+  // vertices Embree has just loaded (no other cache line). Strands are laid
+  // out one after another with one NaN vertex between them, and the index
+  // buffer lists every vertex pair: pairs touching a NaN vertex are invalid
+  // and left out of the BVH by Embree, so a segment's primID is its first
+  // vertex's index.
+  static constexpr int kCurveStride = 8;
+  const float* curve_vertices_ = nullptr;
   std::vector<std::vector<Eigen::Vector3f>> vertex_normals_;  // per solid (smooth ones)
   std::vector<float> strand_albedo_;      // per true strand
   int64_t num_segments_ = 0;
   double build_seconds_ = 0;
+  void Record(RayRecording::Kind kind, int n, const Eigen::Vector3f* org,
+              const Eigen::Vector3f* dir, float tnear, const float* tfar, float tfar1) const;
+  mutable RayRecording* recording_ = nullptr;
   mutable std::atomic<bool> time_traversal_{false};
   mutable std::atomic<int64_t> traversal_ns_{0};
 };
@@ -147,11 +175,24 @@ class CameraRays {
   const CameraModel& camera() const { return camera_; }
   const Rigid3& world_from_camera() const { return world_from_camera_; }
   Eigen::Vector3f origin() const { return origin_; }
-  // Camera-frame ray (z = 1) through pixel position (x, y).
-  Eigen::Vector3f CameraRay(float x, float y) const;
+  // Camera-frame ray (z = 1) through pixel position (x, y). Inline: the
+  // renders call it once per sample.
+  Eigen::Vector3f CameraRay(float x, float y) const {
+    const float gx = std::clamp(x + 1.0f, 0.0f, tw_ - 1.001f);
+    const float gy = std::clamp(y + 1.0f, 0.0f, th_ - 1.001f);
+    const int ix = static_cast<int>(gx);
+    const int iy = static_cast<int>(gy);
+    const float fx = gx - ix, fy = gy - iy;
+    const Eigen::Vector2f* row0 = &table_[static_cast<size_t>(iy) * tw_ + ix];
+    const Eigen::Vector2f* row1 = row0 + tw_;
+    const Eigen::Vector2f p = (1 - fy) * ((1 - fx) * row0[0] + fx * row0[1]) +
+                              fy * ((1 - fx) * row1[0] + fx * row1[1]);
+    return {p.x(), p.y(), 1.0f};
+  }
   // Unit world direction through pixel position (x, y).
   Eigen::Vector3f WorldDirection(float x, float y) const {
-    return (rotation_ * CameraRay(x, y)).normalized();
+    const Eigen::Vector3f d = rotation_ * CameraRay(x, y);
+    return d * (1.0f / d.norm());  // one division, not three (d is never zero: z = 1)
   }
   const Eigen::Matrix3f& rotation() const { return rotation_; }
 

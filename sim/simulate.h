@@ -10,6 +10,9 @@
 // board moves between poses) and shared by every sensor and pass. Every random
 // choice is a per-item stream of the scene's seed, so a capture is byte-identical
 // at any thread count; the capture holds no timings (they go in the summary).
+// A change that makes the simulator write a different capture for the same
+// scene and seed must bump kSimulatorModelVersion (core/simulator_version.h),
+// or sweeps keep scoring the old captures in their caches.
 #pragma once
 
 #include <cstdint>

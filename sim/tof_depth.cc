@@ -24,6 +24,71 @@ struct Cplx {
 };
 inline Cplx Mul(Cplx a, Cplx b) { return {a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re}; }
 
+// sin and cos of x (|x| up to ~1e5) to about 1e-15 absolute: reduction to
+// [-pi/4, pi/4] by quadrant (pi/2 in two parts) and Taylor polynomials. About
+// a quarter of libm's sincos here, where it ran once per return; the phases it
+// feeds carry noise of ~1e-3 rad, so the last bits do not matter, but the
+// result is a pure function of x (identical at any thread count).
+inline void SinCos(double x, double* sin_x, double* cos_x) {
+  constexpr double kPio2Hi = 1.57079632673412561417e+00;  // first 33 bits of pi/2
+  constexpr double kPio2Lo = 6.07710050650619224932e-11;  // pi/2 - kPio2Hi
+  const double q = std::floor(x * (2.0 / M_PI) + 0.5);
+  const double r = (x - q * kPio2Hi) - q * kPio2Lo;
+  const double r2 = r * r;
+  const double s =
+      r + r * r2 *
+              (-1.0 / 6 +
+               r2 * (1.0 / 120 +
+                     r2 * (-1.0 / 5040 +
+                           r2 * (1.0 / 362880 + r2 * (-1.0 / 39916800 + r2 * (1.0 / 6227020800.0))))));
+  const double c =
+      1 + r2 * (-0.5 +
+                r2 * (1.0 / 24 +
+                      r2 * (-1.0 / 720 +
+                            r2 * (1.0 / 40320 +
+                                  r2 * (-1.0 / 3628800 +
+                                        r2 * (1.0 / 479001600 + r2 * (-1.0 / 87178291200.0)))))));
+  switch (static_cast<int64_t>(q) & 3) {
+    case 0: *sin_x = s; *cos_x = c; break;
+    case 1: *sin_x = c; *cos_x = -s; break;
+    case 2: *sin_x = -s; *cos_x = -c; break;
+    default: *sin_x = -c; *cos_x = s; break;
+  }
+}
+
+// The draws of one pixel, from its Rng stream: two 24-bit uniforms per 64-bit
+// draw (sub-ray positions need no more), and normals by Box-Muller with the
+// SinCos above (both values used).
+class PixelDraws {
+ public:
+  explicit PixelDraws(Rng& rng) : rng_(rng) {}
+  void Uniform2(float* a, float* b) {
+    const uint64_t u = rng_.NextU64();
+    *a = static_cast<float>(u >> 40) * 0x1.0p-24f;
+    *b = static_cast<float>((u >> 16) & 0xFFFFFF) * 0x1.0p-24f;
+  }
+  double Normal() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    // u1 in (0, 1): the half offset keeps it off zero.
+    const double u1 = (static_cast<double>(rng_.NextU64() >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = static_cast<double>(rng_.NextU64() >> 11) * 0x1.0p-53;
+    const double r = std::sqrt(-2.0 * std::log(u1));
+    double s, c;
+    SinCos(kTwoPi * u2, &s, &c);
+    spare_ = r * s;
+    has_spare_ = true;
+    return r * c;
+  }
+
+ private:
+  Rng& rng_;
+  double spare_ = 0;
+  bool has_spare_ = false;
+};
+
 }  // namespace
 
 std::string DepthFrame::BriefReport() const {
@@ -44,7 +109,7 @@ TofResolve ResolveTofPhasors(const std::array<std::complex<double>, 3>& phasors)
   TofResolve r;
   std::array<double, 3> phase{};
   for (int f = 0; f < 3; ++f) {
-    r.amplitude[f] = std::abs(phasors[f]);
+    r.amplitude[f] = std::sqrt(std::norm(phasors[f]));  // no hypot: no overflow here
     double p = std::arg(phasors[f]);
     if (p < 0) p += kTwoPi;
     phase[f] = p;
@@ -145,6 +210,7 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
                 "the phasor powers below assume 80 = 10 x 8, 16 = 2 x 8, 120 = 15 x 8 MHz");
   const double k8 = 4.0 * M_PI * 8e6 / kSpeedOfLight;
   const float fibre_factor = static_cast<float>(M_PI / 4.0);
+  const double hair_ir = scene.options().hair.ir_reflectance;
 
   // Amplitude sum per pixel, for the edge filter.
   cv::Mat amp_sum = cv::Mat::zeros(h, w, CV_32FC1);
@@ -158,16 +224,19 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
     for (int x = roi.x; x < roi.x + roi.width; ++x) {
       const uint64_t pixel = static_cast<uint64_t>(y) * w + x;
       Rng rng(seed, {static_cast<uint64_t>(view.sensor_index), kDepthStream, pixel});
+      PixelDraws draw(rng);
       // Lateral noise: the footprint of this frame's pixel jitters.
-      const float jx = static_cast<float>(rng.Normal() * options.lateral_jitter_px * noise);
-      const float jy = static_cast<float>(rng.Normal() * options.lateral_jitter_px * noise);
+      const float jx = static_cast<float>(draw.Normal() * options.lateral_jitter_px * noise);
+      const float jy = static_cast<float>(draw.Normal() * options.lateral_jitter_px * noise);
       double sum_re[3] = {0, 0, 0}, sum_im[3] = {0, 0, 0};
       for (int base = 0; base < n; base += 16) {
         const int m = std::min(16, n - base);
         for (int i = 0; i < m; ++i) {
           const int s = base + i;
-          const float sx = ((s % cols) + static_cast<float>(rng.Uniform())) / cols - 0.5f;
-          const float sy = ((s / cols) + static_cast<float>(rng.Uniform())) / rows - 0.5f;
+          float ux, uy;
+          draw.Uniform2(&ux, &uy);
+          const float sx = ((s % cols) + ux) / cols - 0.5f;
+          const float sy = ((s / cols) + uy) / rows - 0.5f;
           dirs[i] = rays.WorldDirection(x + jx + sx, static_cast<float>(y) + jy + sy);
           orgs[i] = origin;
         }
@@ -176,21 +245,20 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
         for (int i = 0; i < m; ++i) {
           const Hit& hit = hits[i];
           if (!hit.Valid()) continue;
-          const float ir_reflectance = scene.IrReflectance(hit);
-          float shading;
+          float ir_reflectance, shading;
           if (hit.surface == Surface::kHair) {
+            ir_reflectance = static_cast<float>(std::min(1.0, hair_ir * hit.albedo_scale));
             const float c = hit.tangent.dot(dirs[i]);
             shading = fibre_factor * std::sqrt(std::max(0.0f, 1.0f - c * c));
           } else {
+            ir_reflectance = scene.IrReflectance(hit);
             shading = std::abs(hit.normal.dot(dirs[i]));
           }
           const double a = gain * ir_reflectance * shading / (hit.t * hit.t);
           // The three phasors from one sincos: 80, 16 and 120 MHz are 10, 2 and
           // 15 times 8 MHz, so exp(i k_f t) = z^10, z^2, z^15 with z = exp(i k_8 t).
-          // Products written out as std::complex computes them for finite
-          // values (re = ac - bd, im = ad + bc), without its NaN recovery branch.
-          const double phi = k8 * hit.t;
-          const Cplx z{std::cos(phi), std::sin(phi)};
+          Cplx z;
+          SinCos(k8 * hit.t, &z.im, &z.re);
           const Cplx z2 = Mul(z, z), z4 = Mul(z2, z2), z8 = Mul(z4, z4);
           const Cplx z10 = Mul(z8, z2);
           const Cplx z15 = Mul(Mul(z10, z4), z);
@@ -203,13 +271,14 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
         }
       }
       std::array<std::complex<double>, 3> sum;
-      for (int f = 0; f < 3; ++f) sum[f] = {sum_re[f], sum_im[f]};
       for (int f = 0; f < 3; ++f) {
-        sum[f] /= static_cast<double>(n);
-        // Additive phasor noise, then phase jitter.
-        sum[f] += std::complex<double>(rng.Normal() * options.phasor_noise * noise,
-                                       rng.Normal() * options.phasor_noise * noise);
-        sum[f] *= std::polar(1.0, rng.Normal() * options.phase_jitter_rad * noise);
+        // Additive phasor noise, then phase jitter (a rotation by cos + i sin).
+        const double re = sum_re[f] / n + draw.Normal() * options.phasor_noise * noise;
+        const double im = sum_im[f] / n + draw.Normal() * options.phasor_noise * noise;
+        Cplx rot;
+        SinCos(draw.Normal() * options.phase_jitter_rad * noise, &rot.im, &rot.re);
+        const Cplx p = Mul({re, im}, rot);
+        sum[f] = {p.re, p.im};
       }
       // Noise-free planar depth of the pixel-centre ray (truth).
       {
