@@ -14,18 +14,41 @@
 // ceiling of a surface method) and against the null model
 // (eval/null_model.h) of the same strand count and lengths, and prints the
 // table to stdout once (issue 4 "Also").
+//
+// Evaluation speed on that capture (issue 8: evaluation dominated a sweep
+// point), before and after in one run, medians of 3 (CPU = the whole
+// process, TBB workers included):
+//   BM_SampleTruth/0 and /1: the truth's resampling, the session-3 sequential
+//     pass (kept below as SampleStrandsSequential) against SampleStrands'
+//     parallel two-pass fill; the first run checks that both give the same
+//     samples bit for bit (else the benchmark fails).
+//   BM_NullModelDepth/0 and /1: the null model's depth frames, through
+//     ReadSensorFrames (which decodes color, IR and mask too) against depth.png
+//     alone.
+//   BM_LoadTruthCapture: the whole truth load (strands, visibility, images,
+//     resampled and indexed truth).
+//   BM_EvaluateReconstruction/0 and /1 (also HAIRLAB_EVAL_RECON=<a
+//     reconstruction folder of that capture>): `hairlab evaluate --recon`
+//     without and with the null model.
+// Threads: HAIRLAB_BENCH_THREADS (default: all cores).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <numbers>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
+#include "core/capture.h"
 #include "core/hair.h"
+#include "core/image_io.h"
 #include "core/json_io.h"
+#include "core/parallel.h"
 #include "core/rng.h"
 #include "eval/evaluate.h"
 #include "eval/perturb.h"
@@ -144,6 +167,174 @@ void BM_PerturbedTruth(benchmark::State& state) {
   std::fflush(stdout);
 }
 BENCHMARK(BM_PerturbedTruth)->Unit(benchmark::kSecond)->Iterations(1);
+
+// --- Evaluation speed on a capture (see the top of this file) ---
+
+const char* EnvOrNull(const char* name) {
+  const char* v = std::getenv(name);
+  return v != nullptr && *v != '\0' ? v : nullptr;
+}
+
+void SetBenchThreads() {
+  const char* t = EnvOrNull("HAIRLAB_BENCH_THREADS");
+  SetThreadCount(t != nullptr ? std::atoi(t) : 0);
+}
+
+// SampleStrands as it was before issue 8 (one sequential pass growing the
+// vectors), kept as the benchmark's "before" and as the reference the
+// parallel version must equal.
+StrandSamples SampleStrandsSequential(const HairModel& hair, double step_m,
+                                      std::span<const uint8_t> point_flags) {
+  StrandSamples out;
+  out.points.reserve(hair.NumPoints());
+  std::vector<double> cum;
+  std::vector<double> arc;
+  for (int64_t s = 0; s < hair.NumStrands(); ++s) {
+    const int64_t n = hair.StrandSize(s);
+    if (n < 2) continue;
+    const int64_t o = hair.offsets[s];
+    cum.assign(n, 0.0);
+    for (int64_t k = 1; k < n; ++k)
+      cum[k] = cum[k - 1] + (hair.points[o + k] - hair.points[o + k - 1]).cast<double>().norm();
+    const double total = cum[n - 1];
+    if (!(total > 0)) continue;
+    arc.clear();
+    const double tol = 1e-9 * step_m;
+    for (int64_t k = 0;; ++k) {
+      const double target = static_cast<double>(k) * step_m;
+      if (target > total + tol) break;
+      arc.push_back(std::min(target, total));
+    }
+    if (total - arc.back() > 0.1 * step_m || arc.size() < 2) arc.push_back(total);
+    const size_t first = out.points.size();
+    int64_t seg = 0;
+    for (double target : arc) {
+      while (seg < n - 2 && cum[seg + 1] < target) ++seg;
+      const double len = cum[seg + 1] - cum[seg];
+      const double t = len > 0 ? std::clamp((target - cum[seg]) / len, 0.0, 1.0) : 0.0;
+      const Eigen::Vector3d p = hair.points[o + seg].cast<double>() * (1 - t) +
+                                hair.points[o + seg + 1].cast<double>() * t;
+      out.points.push_back(p.cast<float>());
+      out.strand.push_back(static_cast<int32_t>(s));
+      out.flag.push_back(point_flags.empty() ? 0 : point_flags[o + seg + (t < 0.5 ? 0 : 1)]);
+    }
+    const size_t m = arc.size();
+    for (size_t i = 0; i < m; ++i) {
+      const size_t a = first + (i > 0 ? i - 1 : 0);
+      const size_t b = first + std::min(i + 1, m - 1);
+      Eigen::Vector3f d = out.points[b] - out.points[a];
+      const float norm = d.norm();
+      out.tangents.push_back(norm > 0 ? Eigen::Vector3f(d / norm) : Eigen::Vector3f::Zero());
+      const double before = i > 0 ? arc[i] - arc[i - 1] : 0.0;
+      const double after = i + 1 < m ? arc[i + 1] - arc[i] : 0.0;
+      out.weights.push_back(static_cast<float>(0.5 * (before + after)));
+    }
+    out.offsets.push_back(static_cast<int64_t>(out.points.size()));
+  }
+  return out;
+}
+
+template <class T>
+bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+bool SameSamples(const StrandSamples& a, const StrandSamples& b) {
+  return SameBits(a.points, b.points) && SameBits(a.tangents, b.tangents) &&
+         SameBits(a.weights, b.weights) && SameBits(a.strand, b.strand) &&
+         SameBits(a.flag, b.flag) && a.offsets == b.offsets;
+}
+
+void BM_SampleTruth(benchmark::State& state) {
+  const char* dir = EnvOrNull("HAIRLAB_EVAL_CAPTURE");
+  if (dir == nullptr) {
+    state.SkipWithError("set HAIRLAB_EVAL_CAPTURE to a synthetic capture folder");
+    return;
+  }
+  SetBenchThreads();
+  EvaluateOptions options;
+  options.strands.enabled = false;  // the load without the prepared truth
+  const TruthCapture truth = LoadTruthCapture(dir, options);
+  const double step = options.strands.resample_step_mm * 1e-3;
+  const bool parallel = state.range(0) == 1;
+  if (!SameSamples(SampleStrandsSequential(truth.truth.strands, step, truth.visible),
+                   SampleStrands(truth.truth.strands, step, truth.visible))) {
+    state.SkipWithError("SampleStrands differs from the sequential reference");
+    return;
+  }
+  int64_t samples = 0;
+  for (auto _ : state) {
+    const StrandSamples s = parallel ? SampleStrands(truth.truth.strands, step, truth.visible)
+                                     : SampleStrandsSequential(truth.truth.strands, step,
+                                                               truth.visible);
+    samples = s.NumPoints();
+    benchmark::DoNotOptimize(samples);
+  }
+  state.counters["samples"] = static_cast<double>(samples);
+  state.SetLabel(parallel ? "after: parallel two-pass" : "before: sequential push_back");
+}
+BENCHMARK(BM_SampleTruth)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1)
+    ->Repetitions(3)->MeasureProcessCPUTime()->UseRealTime();
+
+void BM_NullModelDepth(benchmark::State& state) {
+  const char* dir = EnvOrNull("HAIRLAB_EVAL_CAPTURE");
+  if (dir == nullptr) {
+    state.SkipWithError("set HAIRLAB_EVAL_CAPTURE to a synthetic capture folder");
+    return;
+  }
+  SetBenchThreads();
+  const CaptureInfo info = ReadCaptureInfo(dir);
+  const bool depth_only = state.range(0) == 1;
+  for (auto _ : state) {
+    for (const Sensor& s : info.sensors) {
+      const cv::Mat depth =
+          depth_only ? ReadPng16(std::filesystem::path(dir) / s.name / "depth.png",
+                                 ExpectedSize{s.depth_camera.width, s.depth_camera.height})
+                     : ReadSensorFrames(dir, s).depth_mm;
+      benchmark::DoNotOptimize(depth.data);
+    }
+  }
+  state.SetLabel(depth_only ? "after: depth.png only" : "before: ReadSensorFrames");
+}
+BENCHMARK(BM_NullModelDepth)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1)
+    ->Repetitions(3)->MeasureProcessCPUTime()->UseRealTime();
+
+void BM_LoadTruthCapture(benchmark::State& state) {
+  const char* dir = EnvOrNull("HAIRLAB_EVAL_CAPTURE");
+  if (dir == nullptr) {
+    state.SkipWithError("set HAIRLAB_EVAL_CAPTURE to a synthetic capture folder");
+    return;
+  }
+  SetBenchThreads();
+  for (auto _ : state) {
+    const TruthCapture truth = LoadTruthCapture(dir, EvaluateOptions{});
+    benchmark::DoNotOptimize(truth.strand_truth.get());
+  }
+}
+BENCHMARK(BM_LoadTruthCapture)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)
+    ->MeasureProcessCPUTime()->UseRealTime();
+
+void BM_EvaluateReconstruction(benchmark::State& state) {
+  const char* dir = EnvOrNull("HAIRLAB_EVAL_CAPTURE");
+  const char* recon = EnvOrNull("HAIRLAB_EVAL_RECON");
+  if (dir == nullptr || recon == nullptr) {
+    state.SkipWithError("set HAIRLAB_EVAL_CAPTURE and HAIRLAB_EVAL_RECON (a reconstruction of it)");
+    return;
+  }
+  SetBenchThreads();
+  EvaluateOptions options;
+  options.null_model.enabled = state.range(0) == 1;
+  double f1 = 0;
+  for (auto _ : state) {
+    const EvaluationResult r = EvaluateReconstruction(dir, recon, options);
+    f1 = r.json["strands"]["f1"]["2mm_20deg"].get<double>();
+  }
+  state.counters["F1_2mm_20deg"] = f1;
+  state.SetLabel(options.null_model.enabled ? "null model on" : "null model off");
+}
+BENCHMARK(BM_EvaluateReconstruction)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)
+    ->Iterations(1)->Repetitions(3)->MeasureProcessCPUTime()->UseRealTime();
 
 }  // namespace
 }  // namespace hairlab

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <sstream>
 
 #include "core/error.h"
@@ -9,6 +10,7 @@
 #include "core/image_io.h"
 #include "core/log.h"
 #include "core/options.h"
+#include "core/parallel.h"
 #include "core/strands2d.h"
 #include "eval/alignment_metrics.h"
 #include "eval/metrics2d.h"
@@ -44,7 +46,19 @@ TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& option
   } else {
     LogWarning(vis_path.string(), " is absent: recall_visible and f1_visible are null");
   }
-  for (const Sensor& s : t.info.sensors) t.images.push_back(ReadTruthSensor(truth_dir, s));
+  // The sensors' truth images are independent: decode them side by side,
+  // carrying exceptions out of the workers.
+  t.images.resize(t.info.sensors.size());
+  std::vector<std::exception_ptr> errors(t.info.sensors.size());
+  ParallelFor(0, static_cast<int64_t>(t.info.sensors.size()), [&](int64_t i) {
+    try {
+      t.images[i] = ReadTruthSensor(truth_dir, t.info.sensors[i]);
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
   if (fs::exists(truth_dir / "rig.json")) t.rig = ReadRigPoses(truth_dir / "rig.json");
   if (options.strands.enabled)
     t.strand_truth =
@@ -72,7 +86,11 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
   std::vector<NullModelView> views;
   for (size_t i = 0; i < truth.info.sensors.size(); ++i) {
     const Sensor& s = truth.info.sensors[i];
-    views.push_back({s, ReadSensorFrames(truth.dir, s).depth_mm, truth.images[i].hair_mask});
+    // Only the depth frame: ReadSensorFrames would decode the color, IR and
+    // mask images too, for nothing.
+    views.push_back({s, ReadPng16(truth.dir / s.name / "depth.png",
+                               ExpectedSize{s.depth_camera.width, s.depth_camera.height}),
+                     truth.images[i].hair_mask});
   }
   const std::vector<double> lengths = pred.StrandLengths();
   NullModelSummary ns;

@@ -39,6 +39,33 @@ Json OptionalToJson(const std::optional<double>& value) {
   return Json(*value);
 }
 
+namespace {
+
+// Arc lengths of one strand's samples (see SampleStrands); `cum` is scratch.
+// Empty when the strand is skipped (fewer than two points, zero length).
+void StrandSampleArcs(const HairModel& hair, int64_t s, double step_m, std::vector<double>* cum,
+                      std::vector<double>* arc) {
+  arc->clear();
+  const int64_t n = hair.StrandSize(s);
+  if (n < 2) return;
+  const int64_t o = hair.offsets[s];
+  cum->assign(n, 0.0);
+  for (int64_t k = 1; k < n; ++k)
+    (*cum)[k] =
+        (*cum)[k - 1] + (hair.points[o + k] - hair.points[o + k - 1]).cast<double>().norm();
+  const double total = (*cum)[n - 1];
+  if (!(total > 0)) return;
+  const double tol = 1e-9 * step_m;
+  for (int64_t k = 0;; ++k) {
+    const double target = static_cast<double>(k) * step_m;
+    if (target > total + tol) break;
+    arc->push_back(std::min(target, total));
+  }
+  if (total - arc->back() > 0.1 * step_m || arc->size() < 2) arc->push_back(total);
+}
+
+}  // namespace
+
 StrandSamples SampleStrands(const HairModel& hair, double step_m,
                             std::span<const uint8_t> point_flags) {
   HAIRLAB_CHECK(std::isfinite(step_m) && step_m > 0, "SampleStrands: step must be positive, got ",
@@ -46,52 +73,63 @@ StrandSamples SampleStrands(const HairModel& hair, double step_m,
   HAIRLAB_CHECK(point_flags.empty() || static_cast<int64_t>(point_flags.size()) == hair.NumPoints(),
                 "SampleStrands: ", point_flags.size(), " point flags for ", hair.NumPoints(),
                 " points");
+  // Two passes over the strands, each in parallel: count every strand's
+  // samples, then fill them in place. Each strand's arithmetic is the same as
+  // in one sequential pass, so the samples do not depend on the thread count
+  // (the truth's 9M samples were a tenth of an evaluation, sequentially).
+  const int64_t num_strands = hair.NumStrands();
+  std::vector<int64_t> first(num_strands + 1, 0);
+  ParallelForRange(0, num_strands, 256, [&](int64_t b, int64_t e) {
+    std::vector<double> cum, arc;
+    for (int64_t s = b; s < e; ++s) {
+      StrandSampleArcs(hair, s, step_m, &cum, &arc);
+      first[s + 1] = static_cast<int64_t>(arc.size());
+    }
+  });
   StrandSamples out;
-  out.points.reserve(hair.NumPoints());
-  std::vector<double> cum;
-  std::vector<double> arc;  // arc length of each sample of the current strand
-  for (int64_t s = 0; s < hair.NumStrands(); ++s) {
-    const int64_t n = hair.StrandSize(s);
-    if (n < 2) continue;
-    const int64_t o = hair.offsets[s];
-    cum.assign(n, 0.0);
-    for (int64_t k = 1; k < n; ++k)
-      cum[k] = cum[k - 1] + (hair.points[o + k] - hair.points[o + k - 1]).cast<double>().norm();
-    const double total = cum[n - 1];
-    if (!(total > 0)) continue;
-    arc.clear();
-    const double tol = 1e-9 * step_m;
-    for (int64_t k = 0;; ++k) {
-      const double target = static_cast<double>(k) * step_m;
-      if (target > total + tol) break;
-      arc.push_back(std::min(target, total));
-    }
-    if (total - arc.back() > 0.1 * step_m || arc.size() < 2) arc.push_back(total);
-    const size_t first = out.points.size();
-    int64_t seg = 0;
-    for (double target : arc) {
-      while (seg < n - 2 && cum[seg + 1] < target) ++seg;
-      const double len = cum[seg + 1] - cum[seg];
-      const double t = len > 0 ? std::clamp((target - cum[seg]) / len, 0.0, 1.0) : 0.0;
-      const Eigen::Vector3d p = hair.points[o + seg].cast<double>() * (1 - t) +
-                                hair.points[o + seg + 1].cast<double>() * t;
-      out.points.push_back(p.cast<float>());
-      out.strand.push_back(static_cast<int32_t>(s));
-      out.flag.push_back(point_flags.empty() ? 0 : point_flags[o + seg + (t < 0.5 ? 0 : 1)]);
-    }
-    const size_t m = arc.size();
-    for (size_t i = 0; i < m; ++i) {
-      const size_t a = first + (i > 0 ? i - 1 : 0);
-      const size_t b = first + std::min(i + 1, m - 1);
-      Eigen::Vector3f d = out.points[b] - out.points[a];
-      const float norm = d.norm();
-      out.tangents.push_back(norm > 0 ? Eigen::Vector3f(d / norm) : Eigen::Vector3f::Zero());
-      const double before = i > 0 ? arc[i] - arc[i - 1] : 0.0;
-      const double after = i + 1 < m ? arc[i + 1] - arc[i] : 0.0;
-      out.weights.push_back(static_cast<float>(0.5 * (before + after)));
-    }
-    out.offsets.push_back(static_cast<int64_t>(out.points.size()));
+  for (int64_t s = 0; s < num_strands; ++s) {
+    if (first[s + 1] > 0) out.offsets.push_back(out.offsets.back() + first[s + 1]);
+    first[s + 1] += first[s];
   }
+  const size_t total_samples = static_cast<size_t>(first[num_strands]);
+  out.points.resize(total_samples);
+  out.tangents.resize(total_samples);
+  out.weights.resize(total_samples);
+  out.strand.resize(total_samples);
+  out.flag.resize(total_samples);
+  ParallelForRange(0, num_strands, 256, [&](int64_t b, int64_t e) {
+    std::vector<double> cum, arc;
+    for (int64_t s = b; s < e; ++s) {
+      if (first[s + 1] == first[s]) continue;
+      StrandSampleArcs(hair, s, step_m, &cum, &arc);
+      const int64_t n = hair.StrandSize(s);
+      const int64_t o = hair.offsets[s];
+      const size_t begin = static_cast<size_t>(first[s]);
+      int64_t seg = 0;
+      for (size_t i = 0; i < arc.size(); ++i) {
+        const double target = arc[i];
+        while (seg < n - 2 && cum[seg + 1] < target) ++seg;
+        const double len = cum[seg + 1] - cum[seg];
+        const double t = len > 0 ? std::clamp((target - cum[seg]) / len, 0.0, 1.0) : 0.0;
+        const Eigen::Vector3d p = hair.points[o + seg].cast<double>() * (1 - t) +
+                                  hair.points[o + seg + 1].cast<double>() * t;
+        out.points[begin + i] = p.cast<float>();
+        out.strand[begin + i] = static_cast<int32_t>(s);
+        out.flag[begin + i] = point_flags.empty() ? 0 : point_flags[o + seg + (t < 0.5 ? 0 : 1)];
+      }
+      const size_t m = arc.size();
+      for (size_t i = 0; i < m; ++i) {
+        const size_t a = begin + (i > 0 ? i - 1 : 0);
+        const size_t c = begin + std::min(i + 1, m - 1);
+        Eigen::Vector3f d = out.points[c] - out.points[a];
+        const float norm = d.norm();
+        out.tangents[begin + i] = norm > 0 ? Eigen::Vector3f(d / norm) : Eigen::Vector3f::Zero();
+        const double before = i > 0 ? arc[i] - arc[i - 1] : 0.0;
+        const double after = i + 1 < m ? arc[i + 1] - arc[i] : 0.0;
+        out.weights[begin + i] = static_cast<float>(0.5 * (before + after));
+      }
+    }
+  });
   return out;
 }
 

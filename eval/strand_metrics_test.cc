@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "core/rng.h"
 
 namespace hairlab {
@@ -317,6 +318,51 @@ HairModel RandomWalks(int strands, uint64_t seed) {
 
 // The nearest distances (searched with a radius carried along each strand,
 // point_matcher.cc) and the matches agree with brute force.
+// SampleStrands fills its samples in parallel (issue 8): the samples, with the
+// skipped strands left out of the offsets, must not depend on the thread count.
+TEST(StrandMetrics, SamplesAreTheSameAtOneAndTwoThreadsAndSkipDegenerateStrands) {
+  HairModel hair;
+  std::vector<uint8_t> flags;
+  for (int s = 0; s < 600; ++s) {
+    Rng rng(5, {static_cast<uint64_t>(s)});
+    std::vector<Eigen::Vector3f> pts;
+    const int n = s % 97 == 0 ? 1 : 2 + static_cast<int>(rng.UniformInt(40));
+    Eigen::Vector3f p(rng.Uniform(-0.1, 0.1), rng.Uniform(-0.1, 0.1), rng.Uniform(-0.1, 0.1));
+    for (int k = 0; k < n; ++k) {
+      pts.push_back(p);
+      // Strand 5 has zero length; the others take uneven steps of 0-3 mm.
+      if (s != 5)
+        p += Eigen::Vector3f(rng.Uniform(-1e-3, 1e-3), -rng.Uniform(0, 2e-3),
+                             rng.Uniform(-1e-3, 1e-3));
+    }
+    hair.AddStrand(pts);
+    for (int k = 0; k < n; ++k) flags.push_back(static_cast<uint8_t>(rng.UniformInt(2)));
+  }
+  SetThreadCount(1);
+  const StrandSamples one = SampleStrands(hair, 1e-3, flags);
+  SetThreadCount(2);
+  const StrandSamples two = SampleStrands(hair, 1e-3, flags);
+  SetThreadCount(0);
+  // Strands 0, 97, ... (one point) and 5 (zero length) are skipped.
+  const int64_t skipped = 1 + (599 / 97 + 1);
+  EXPECT_EQ(one.NumStrands(), 600 - skipped);
+  ASSERT_EQ(one.NumPoints(), two.NumPoints());
+  EXPECT_EQ(one.offsets, two.offsets);
+  EXPECT_EQ(one.strand, two.strand);
+  EXPECT_EQ(one.flag, two.flag);
+  for (int64_t i = 0; i < one.NumPoints(); ++i) {
+    ASSERT_EQ(one.points[i], two.points[i]) << i;
+    ASSERT_EQ(one.tangents[i], two.tangents[i]) << i;
+    ASSERT_EQ(one.weights[i], two.weights[i]) << i;
+  }
+  for (int64_t s = 0; s < one.NumStrands(); ++s) {
+    const int32_t input = one.strand[one.offsets[s]];
+    EXPECT_NE(input % 97, 0);
+    EXPECT_NE(input, 5);
+    for (int64_t i = one.offsets[s]; i < one.offsets[s + 1]; ++i) EXPECT_EQ(one.strand[i], input);
+  }
+}
+
 TEST(StrandMetrics, NearestDistancesAndMatchesEqualBruteForce) {
   const HairModel truth = RandomWalks(120, 3), pred = RandomWalks(40, 4);
   const StrandMetrics m = ComputeStrandMetrics(pred, truth, {});
