@@ -58,7 +58,8 @@ def main():
     subprocess.run(common + ["--out", points_only, "--set", "icp.use_planes=false",
                              "--set", "icp.hair_bias=none",
                              "--set", "icp.max_iterations=25", "--set", "icp.max_incidence_deg=90",
-                             "--set", "icp.edge_margin_px=0"], check=True, stdout=subprocess.DEVNULL)
+                             "--set", "icp.edge_margin_px=0", "--set", "icp.max_fit_rms_m=0",
+                             "--set", "icp.plane_normals=false"], check=True, stdout=subprocess.DEVNULL)
 
     cap = json.load(open(os.path.join(args.capture, "capture.json")))
     truth = json.load(open(os.path.join(args.capture, "truth", "rig.json")))["sensors"]

@@ -36,6 +36,8 @@
 #include "core/strands2d.h"
 #include "core/error.h"
 #include "core/truth.h"
+#include "core/image_io.h"
+#include "recon/hair_mask.h"
 
 namespace hairlab {
 namespace {
@@ -156,6 +158,23 @@ int Joins(int argc, char** argv) {
   for (const Sensor& sensor : info.sensors) {
     const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
     const Strands2D s2 = ReadStrands2D(recon / sensor.name / "strands2d.json");
+    const SensorFrames frames = ReadSensorFrames(dir, sensor);
+    cv::Mat cdepth;
+    DepthForegroundInColor(sensor, frames.depth_mm, MaskOptions(), &cdepth);
+    // Median depth (mm) of the first (head) or last 10 points of a polyline.
+    auto end_depth = [&](const std::vector<Eigen::Vector2f>& l, bool last) {
+      std::vector<float> v;
+      const int n = static_cast<int>(l.size());
+      for (int k = 0; k < std::min(n, 10); ++k) {
+        const Eigen::Vector2f& p = l[last ? n - 1 - k : k];
+        const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, cdepth.cols - 1);
+        const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, cdepth.rows - 1);
+        if (cdepth.at<float>(y, x) > 0) v.push_back(cdepth.at<float>(y, x));
+      }
+      if (v.empty()) return -1.f;
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return 1000 * v[v.size() / 2];
+    };
     struct Info {
       int32_t wisp = -1;
       double purity = 0;
@@ -177,7 +196,7 @@ int Joins(int argc, char** argv) {
     }
     // Bins: min purity of the two segments; turn angle of the join.
     int n = 0, ok = 0;
-    std::map<int, std::pair<int, int>> by_purity, by_turn, by_lateral, by_length, by_y;
+    std::map<int, std::pair<int, int>> by_purity, by_turn, by_lateral, by_length, by_y, by_depth;
     auto length = [](const Segment2D& sg) {
       double l = 0;
       for (size_t i = 1; i < sg.polyline.size(); ++i) l += (sg.polyline[i] - sg.polyline[i - 1]).norm();
@@ -211,6 +230,10 @@ int Joins(int argc, char** argv) {
         auto& bn = by_length[std::min(5, static_cast<int>(std::min(length(*a.seg), length(*b.seg)) / 20))];
         ++bn.first;
         bn.second += good;
+        const float za = end_depth(a.seg->polyline, true), zb = end_depth(b.seg->polyline, false);
+        auto& bz = by_depth[za < 0 || zb < 0 ? -1 : std::min(5, static_cast<int>(std::abs(za - zb) / 3))];
+        ++bz.first;
+        bz.second += good;
         auto& by = by_y[static_cast<int>(ca[9].y() / 108)];
         ++by.first;
         by.second += good;
@@ -228,11 +251,211 @@ int Joins(int argc, char** argv) {
     show("lateral px", by_lateral, 1);
     show("min segment length px", by_length, 20);
     show("join y px", by_y, 108);
+    show("depth step mm", by_depth, 3);
+  }
+  return 0;
+}
+
+// bench_sim_wisps maskdiff TRUTH_MASK RECON_MASK COLOR OUT.png: false positives
+// (blue) and misses (red) of a computed hair mask over the color image.
+int MaskDiff(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 6, "usage: bench_sim_wisps maskdiff TRUTH_MASK RECON_MASK COLOR OUT.png");
+  const cv::Mat t = cv::imread(argv[2], cv::IMREAD_GRAYSCALE) > 127;
+  const cv::Mat r = cv::imread(argv[3], cv::IMREAD_GRAYSCALE) > 127;
+  cv::Mat c = cv::imread(argv[4], cv::IMREAD_COLOR);
+  HAIRLAB_CHECK(!t.empty() && !r.empty() && !c.empty(), "cannot read the inputs");
+  const int inter = cv::countNonZero(t & r), fp = cv::countNonZero(r & ~t),
+            fn = cv::countNonZero(t & ~r);
+  std::printf("truth %d recon %d inter %d fp %d fn %d iou %.4f\n", cv::countNonZero(t),
+              cv::countNonZero(r), inter, fp, fn, double(inter) / (inter + fp + fn));
+  c.setTo(cv::Scalar(255, 0, 0), r & ~t);
+  c.setTo(cv::Scalar(0, 0, 255), t & ~r);
+  HAIRLAB_CHECK(cv::imwrite(argv[5], c), "cannot write ", argv[5]);
+  return 0;
+}
+
+// bench_sim_wisps segcues CAPTURE RECON: per segment of RECON/<sensor>/strands2d.json,
+// its wisp purity beside image cues that could tell a straddling segment: the
+// largest along-line colour jump (mean colour of 8 px before against 8 px
+// after a point) and the mean colour difference between the two sides of the
+// line (3 px off it), binned by purity.
+int SegCues(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps segcues CAPTURE RECON");
+  const std::filesystem::path dir = argv[2], recon = argv[3];
+  const CaptureInfo info = ReadCaptureInfo(dir);
+  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const std::vector<int32_t>& wisp = truth.wisp_id;
+  for (const Sensor& sensor : info.sensors) {
+    const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+    const Strands2D s2 = ReadStrands2D(recon / sensor.name / "strands2d.json");
+    cv::Mat color = cv::imread((dir / sensor.name / "color.jpg").string(), cv::IMREAD_COLOR), cf;
+    color.convertTo(cf, CV_32FC3);
+    const SensorFrames frames = ReadSensorFrames(dir, sensor);
+    const cv::Mat conf = ReadExr(recon / sensor.name / "confidence.exr");
+    const cv::Mat field = ReadExr(recon / sensor.name / "orientation.exr");
+    cv::Mat cdepth;
+    DepthForegroundInColor(sensor, frames.depth_mm, MaskOptions(), &cdepth);
+    auto dat = [&](Eigen::Vector2f p) {
+      const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, cf.cols - 1);
+      const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, cf.rows - 1);
+      return cdepth.at<float>(y, x);
+    };
+    cv::GaussianBlur(cf, cf, cv::Size(), 1.0);
+    auto at = [&](Eigen::Vector2f p) {
+      const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, cf.cols - 1);
+      const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, cf.rows - 1);
+      return cf.at<cv::Vec3f>(y, x);
+    };
+    // bins by purity: count, sum jump, sum side
+    const int kB = 5;
+    std::vector<std::vector<double>> jumps(kB), sides(kB), djumps(kB), confs(kB), devs(kB), bright(kB);
+    for (const Segment2D& sg : s2.segments) {
+      const auto& l = sg.polyline;
+      const int n = static_cast<int>(l.size());
+      if (n < 20) continue;
+      const std::vector<uint32_t> st = PolylineStrands(l, t.strand_id);
+      if (st.empty()) continue;
+      const uint32_t m = MajorityStrand(st, 0, st.size());
+      const int32_t w = m < wisp.size() ? wisp[m] : -1;
+      int same = 0;
+      for (uint32_t id : st) same += id < wisp.size() && wisp[id] == w;
+      const double purity = static_cast<double>(same) / st.size();
+      std::vector<cv::Vec3f> c(n);
+      for (int i = 0; i < n; ++i) c[i] = at(l[i]);
+      double best = 0;
+      const int W = 8;
+      for (int i = W; i + W < n; ++i) {
+        cv::Vec3f a(0, 0, 0), b(0, 0, 0);
+        for (int k = 1; k <= W; ++k) a += c[i - k], b += c[i + k];
+        best = std::max(best, cv::norm(a - b) / W);
+      }
+      double dbest = 0;
+      const int WD = 10;
+      for (int i = WD; i + WD < n; ++i) {
+        std::vector<float> a, b;
+        for (int k = 1; k <= WD; ++k) {
+          if (dat(l[i - k]) > 0) a.push_back(dat(l[i - k]));
+          if (dat(l[i + k]) > 0) b.push_back(dat(l[i + k]));
+        }
+        if (a.size() < 4 || b.size() < 4) continue;
+        std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+        std::nth_element(b.begin(), b.begin() + b.size() / 2, b.end());
+        dbest = std::max(dbest, 1000.0 * std::abs(a[a.size() / 2] - b[b.size() / 2]));
+      }
+      double cs = 0, dv = 0, br = 0;
+      int nc = 0, nd = 0;
+      for (int i = 0; i < n; ++i) {
+        const int x = std::clamp(static_cast<int>(std::lround(l[i].x())), 0, cf.cols - 1);
+        const int y = std::clamp(static_cast<int>(std::lround(l[i].y())), 0, cf.rows - 1);
+        cs += conf.at<float>(y, x);
+        const cv::Vec3f cc = cf.at<cv::Vec3f>(y, x);
+        br += (cc[0] + cc[1] + cc[2]) / 3;
+        ++nc;
+        if (i >= 3 && i + 3 < n && std::isfinite(field.at<float>(y, x))) {
+          const Eigen::Vector2f d = (l[i + 3] - l[i - 3]).normalized();
+          const float th = field.at<float>(y, x);
+          dv += std::acos(std::min(1.f, std::abs(d.x() * std::cos(th) + d.y() * std::sin(th)))) * 180 / M_PI;
+          ++nd;
+        }
+      }
+      confs[std::min(kB - 1, static_cast<int>(0))].size();
+      double side = 0;
+      int ns = 0;
+      for (int i = 2; i + 2 < n; ++i) {
+        Eigen::Vector2f d = (l[i + 2] - l[i - 2]).normalized(), nn(-d.y(), d.x());
+        side += cv::norm(at(l[i] + 3 * nn) - at(l[i] - 3 * nn));
+        ++ns;
+      }
+      const int b = std::min(kB - 1, static_cast<int>(purity * kB));
+      jumps[b].push_back(best);
+      sides[b].push_back(ns ? side / ns : 0);
+      djumps[b].push_back(dbest);
+      confs[b].push_back(nc ? cs / nc : 0);
+      devs[b].push_back(nd ? dv / nd : 0);
+      bright[b].push_back(nc ? br / nc : 0);
+    }
+    std::printf("%s\n", sensor.name.c_str());
+    for (int b = 0; b < kB; ++b) {
+      auto q = [](std::vector<double> v, double f) {
+        if (v.empty()) return 0.0;
+        std::sort(v.begin(), v.end());
+        return v[static_cast<size_t>(f * (v.size() - 1))];
+      };
+      std::printf("  purity [%.1f,%.1f) n=%3zu jump q25/50/75 %5.1f %5.1f %5.1f  side %5.1f %5.1f %5.1f  depth mm %5.1f %5.1f %5.1f\n",
+                  b / 5.0, (b + 1) / 5.0, jumps[b].size(), q(jumps[b], .25), q(jumps[b], .5),
+                  q(jumps[b], .75), q(sides[b], .25), q(sides[b], .5), q(sides[b], .75), q(djumps[b], .25),
+                  q(djumps[b], .5), q(djumps[b], .75));
+      std::printf("        conf %.3f %.3f %.3f  field dev %4.1f %4.1f %4.1f  bright %5.1f %5.1f %5.1f\n",
+                  q(confs[b], .25), q(confs[b], .5), q(confs[b], .75), q(devs[b], .25),
+                  q(devs[b], .5), q(devs[b], .75), q(bright[b], .25), q(bright[b], .5),
+                  q(bright[b], .75));
+    }
+  }
+  return 0;
+}
+
+// bench_sim_wisps showseg CAPTURE RECON SENSOR OUTPREFIX [max_purity=0.6] [count=4]:
+// crops (colour with the segment in red | true wisp map) of impure segments.
+int ShowSeg(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 6, "usage: bench_sim_wisps showseg CAPTURE RECON SENSOR OUTPREFIX");
+  const std::filesystem::path dir = argv[2], recon = argv[3];
+  const std::string name = argv[4], prefix = argv[5];
+  const double maxp = argc > 6 ? std::atof(argv[6]) : 0.6;
+  const int count = argc > 7 ? std::atoi(argv[7]) : 4;
+  const CaptureInfo info = ReadCaptureInfo(dir);
+  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const std::vector<int32_t>& wisp = truth.wisp_id;
+  for (const Sensor& sensor : info.sensors) {
+    if (sensor.name != name) continue;
+    const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+    const Strands2D s2 = ReadStrands2D(recon / sensor.name / "strands2d.json");
+    cv::Mat color = cv::imread((dir / sensor.name / "color.jpg").string(), cv::IMREAD_COLOR);
+    cv::Mat wm(color.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+    for (int y = 0; y < wm.rows; ++y)
+      for (int x = 0; x < wm.cols; ++x) {
+        const uint32_t id = static_cast<uint32_t>(t.strand_id.at<int32_t>(y, x));
+        if (id == kNoStrand || id >= wisp.size()) continue;
+        uint32_t h = static_cast<uint32_t>(wisp[id]) * 2654435761u;
+        wm.at<cv::Vec3b>(y, x) = cv::Vec3b(64 + h % 192, 64 + (h >> 8) % 192, 64 + (h >> 16) % 192);
+      }
+    int shown = 0;
+    for (const Segment2D& sg : s2.segments) {
+      const std::vector<uint32_t> st = PolylineStrands(sg.polyline, t.strand_id);
+      if (st.size() < 20) continue;
+      const uint32_t m = MajorityStrand(st, 0, st.size());
+      const int32_t w = m < wisp.size() ? wisp[m] : -1;
+      int same = 0;
+      for (uint32_t id : st) same += id < wisp.size() && wisp[id] == w;
+      const double purity = static_cast<double>(same) / st.size();
+      if (purity >= maxp) continue;
+      std::vector<cv::Point> pts;
+      for (const auto& p : sg.polyline) pts.emplace_back(std::lround(p.x()), std::lround(p.y()));
+      cv::Rect r = cv::boundingRect(pts);
+      r.x -= 15, r.y -= 15, r.width += 30, r.height += 30;
+      r &= cv::Rect(0, 0, color.cols, color.rows);
+      cv::Mat a = color(r).clone(), b = wm(r).clone(), a2 = a.clone();
+      for (const auto& p : pts) {
+        const cv::Point q = p - r.tl();
+        if (q.inside(cv::Rect(0, 0, a.cols, a.rows))) {
+          a.at<cv::Vec3b>(q) = cv::Vec3b(0, 0, 255);
+          b.at<cv::Vec3b>(q) = cv::Vec3b(255, 255, 255);
+        }
+      }
+      cv::Mat out;
+      cv::hconcat(std::vector<cv::Mat>{a2, a, b}, out);
+      cv::resize(out, out, cv::Size(), 3, 3, cv::INTER_NEAREST);
+      std::printf("segment %d purity %.2f box %d %d %d %d\n", sg.id, purity, r.x, r.y, r.width, r.height);
+      cv::imwrite(prefix + std::to_string(shown) + ".png", out);
+      if (++shown >= count) break;
+    }
   }
   return 0;
 }
 
 int Run(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "showseg") return ShowSeg(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "segcues") return SegCues(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "maskdiff") return MaskDiff(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "crop") return Crop(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "joins") return Joins(argc, argv);
   HAIRLAB_CHECK(argc >= 2, "usage: bench_sim_wisps CAPTURE [len=40] [grid=9]");

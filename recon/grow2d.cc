@@ -65,6 +65,8 @@ void Grow2DOptions::Check() const {
   CheckRange("iterations", iterations, 0, 1000);
   CheckRange("tangent_length_px", tangent_length_px, 1.0, 1000.0);
   CheckRange("max_turn_deg", max_turn_deg, 0.0, 180.0);
+  CheckRange("max_gap_angle_deg", max_gap_angle_deg, 0.0, 180.0);
+  CheckRange("gap_angle_min_px", gap_angle_min_px, 0.0, 1000.0);
 }
 
 std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
@@ -95,6 +97,7 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
   };
   int connections = 0;
   const double max_turn = options.max_turn_deg * kPi / 180;
+  const double max_gap = options.max_gap_angle_deg * kPi / 180;
   for (int round = 1; options.enabled && round <= options.iterations; ++round) {
     const double reach = round * options.grow_step_px;  // Step 1
     // Ends of live chains, hashed into a grid.
@@ -141,6 +144,12 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
             const double d = std::max(PointToPiece(b.point, a, reach), PointToPiece(a.point, b, reach));
             if (d >= options.connect_distance_px) continue;  // Step 4
             if (options.require_facing && a.dir.dot(b.dir) > 0) continue;
+            if (options.max_gap_angle_deg > 0) {
+              const Eigen::Vector2f gap = b.point - a.point;
+              if (gap.norm() >= options.gap_angle_min_px &&
+                  (Angle(a.dir, gap) > max_gap || Angle(-b.dir, gap) > max_gap))
+                continue;
+            }
             if (options.check_direction) {
               // Ends must face each other, and the gap must continue both.
               if (Angle(a.dir, -b.dir) > max_turn) continue;

@@ -110,10 +110,13 @@ void IcpOptions::Check() const {
   CheckRange("max_incidence_deg", max_incidence_deg, 1.0, 90.0);
   CheckRange("edge_margin_px", edge_margin_px, 0, 32);
   CheckPositive("edge_jump_m", edge_jump_m);
+  CheckRange("max_fit_rms_m", max_fit_rms_m, 0.0, 1.0);
+  CheckRange("fit_radius_px", fit_radius_px, 1, 16);
   CheckRange("max_planes", max_planes, 0, 16);
   CheckPositive("plane_inlier_m", plane_inlier_m);
   CheckRange("min_plane_points", min_plane_points, 3, 100000000);
   CheckRange("min_plane_extent_m", min_plane_extent_m, 0.0, 100.0);
+  CheckRange("min_plane_width_m", min_plane_width_m, 0.0, 100.0);
   CheckRange("plane_match_angle_deg", plane_match_angle_deg, 0.0, 90.0);
   CheckPositive("plane_match_offset_m", plane_match_offset_m);
   CheckRange("plane_points", plane_points, 1, 100000000);
@@ -392,6 +395,7 @@ std::vector<Plane> DetectPlanes(const std::vector<Eigen::Vector3f>& points,
       n = nn;
       d = n.dot(mean);
       plane.extent_m = 2.0 * std::sqrt(std::max(0.0, es.eigenvalues()(2)));
+      plane.width_m = 2.0 * std::sqrt(std::max(0.0, es.eigenvalues()(1)));
     }
     if (static_cast<int>(plane.inliers.size()) < options.min_plane_points) break;
     plane.normal = n;
@@ -402,9 +406,19 @@ std::vector<Plane> DetectPlanes(const std::vector<Eigen::Vector3f>& points,
     for (int j : left)
       if (!used[j]) rest.push_back(j);
     left.swap(rest);
-    if (plane.extent_m >= options.min_plane_extent_m) out.push_back(std::move(plane));
+    if (plane.extent_m >= options.min_plane_extent_m && plane.width_m >= options.min_plane_width_m)
+      out.push_back(std::move(plane));
   }
   return out;
+}
+
+void AssignPlaneNormals(const std::vector<Plane>& planes, std::vector<Eigen::Vector3f>* normals) {
+  for (const Plane& p : planes)
+    for (const int k : p.inliers) {
+      HAIRLAB_CHECK(k >= 0 && k < static_cast<int>(normals->size()),
+                    "AssignPlaneNormals: inlier ", k, " outside the ", normals->size(), " normals");
+      (*normals)[k] = p.normal.cast<float>();
+    }
 }
 
 std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_from_depth,
@@ -460,11 +474,37 @@ std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_f
   const double cos_max = std::cos(options.max_incidence_deg * M_PI / 180.0);
   const Eigen::Vector3f eye = world_from_depth.translation.cast<float>();
   std::vector<int> out;
+  const int fr = options.fit_radius_px;
+  const double max_rms2 = options.max_fit_rms_m * options.max_fit_rms_m;
   for (size_t i = 0; i < cloud.points.size(); ++i) {
     const int y = cloud.pixel[i] / w, x = cloud.pixel[i] % w;
     if (grown.at<uint8_t>(y, x)) continue;
     const Eigen::Vector3f ray = (cloud.points[i] - eye).normalized();
     if (-ray.dot(cloud.normals[i]) < cos_max) continue;
+    if (options.max_fit_rms_m > 0) {
+      // Mixed pixels: a window whose points are no plane within the noise
+      // (a depth pixel mixing hair with the neck or wall behind it).
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+      int count = 0;
+      for (int dy = -fr; dy <= fr; ++dy)
+        for (int dx = -fr; dx <= fr; ++dx) {
+          const int qx = x + dx, qy = y + dy;
+          if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+          const cv::Vec3f& q = pd.at<cv::Vec3f>(qy, qx);
+          if (std::isnan(q[2])) continue;
+          const Eigen::Vector3d e(q[0], q[1], q[2]);
+          mean += e;
+          outer.noalias() += e * e.transpose();
+          ++count;
+        }
+      if (count < 4) continue;
+      mean /= count;
+      const Eigen::Matrix3d cov = outer / count - mean * mean.transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(cov, Eigen::EigenvaluesOnly);  // closed form: ~10x the iterative solver
+      if (es.eigenvalues()(0) > max_rms2) continue;
+    }
     out.push_back(static_cast<int>(i));
   }
   return out;
@@ -541,6 +581,10 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     if (options.hair_bias != "none") pts[i] = RemoveHairBias(pts[i], tags[i], options.hair_bias_m);
     for (Plane& p : planes[i])  // inliers as indices into pts[i]
       for (int& k : p.inliers) k = static_cast<int>(std::lower_bound(sel.begin(), sel.end(), k) - sel.begin());
+    // A plane's normal is far better than a point's (noise over a few
+    // pixels): noisy wall normals would couple wall noise into motions the
+    // wall cannot constrain (a side sensor's viewing axis).
+    if (options.plane_normals) AssignPlaneNormals(planes[i], &nrm[i]);
   });
   for (int i = 0; i < ns; ++i) summary.stage.Count(StrCat((*sensors)[i].name, ".planes"), planes[i].size());
   CloudKdTree index(&pts[ref]);

@@ -24,11 +24,12 @@
 // detects room planes per cloud (DetectPlanes) and uses them as infinite
 // planes: the back sensor's thin floor strip and a side sensor's large floor
 // patch do not overlap, yet they fix the roll. Points at grazing incidence and
-// next to depth jumps (flying pixels) are left out (SelectIcpPoints).
+// next to depth jumps (flying pixels) are left out, and so are mixed-depth
+// pixels whose neighbourhood fits no plane (SelectIcpPoints).
 // Given the 2D hair masks, the hair's ToF bias along each sensor's rays can
 // be removed (a fixed amount, optionally refined in the solve) and hair
 // residuals weighted (IcpOptions hair_*; off by default); hair_bias=none with
-// use_planes=false, max_incidence_deg=90 and edge_margin_px=0 is the paper's
+// use_planes=false, max_incidence_deg=90, edge_margin_px=0 and max_fit_rms_m=0 is the paper's
 // plain point-to-plane ICP.
 #pragma once
 
@@ -64,8 +65,22 @@ struct IcpOptions {
   // incidence (Fankhauser et al.: +6.4 mm at 80 deg) and next to depth
   // discontinuities (flying pixels mixing foreground and background).
   double max_incidence_deg = 70.0;     // angle between the normal and the view ray
-  int edge_margin_px = 3;              // drop pixels this close to a hole or depth jump
-  double edge_jump_m = 0.03;           // a neighbour this much farther/closer is a jump
+  // Pixels next to a hole or a depth jump (a 3x3 neighbour this much
+  // farther/closer) are dropped, and those within the margin of one.
+  int edge_margin_px = 0;
+  double edge_jump_m = 0.03;
+  // Mixed-depth pixels: a window of (2 fit_radius_px + 1)^2 depth pixels
+  // whose points fit no plane within max_fit_rms_m (rms distance; 0 = off).
+  // Where ribbons of hair leave gaps, the neck and the wall show through and
+  // the ToF phasor sum mixes them with the hair, depths differing by less
+  // than a jump. Kinect v2 noise at 1 m is ~1.3 mm (Fankhauser et al.), so a
+  // surface fits within ~1.5 mm; 2.5 mm keeps smooth hair. Measured on the
+  // ribbon scenes (default seeds 1/2, from the calibration): this rule in
+  // place of the old 3 px edge margin, with the two plane rules below, took
+  // the side sensors from 4.2/1.9 and 7.9/18.8 mm to 3.3/1.5 and 0.8/1.4 mm;
+  // 2.0 mm or a 1-2 px margin on top were worse (up to 11 mm on seed 2).
+  double max_fit_rms_m = 0.0025;
+  int fit_radius_px = 2;
   // Stop when an update is smaller than both (after the gate has annealed).
   double min_rotation_update_deg = 1e-4;
   double min_translation_update_m = 1e-7;
@@ -80,6 +95,16 @@ struct IcpOptions {
   double plane_inlier_m = 0.01;        // RANSAC inlier distance (several noise sigmas at 2 m)
   int min_plane_points = 400;          // fewer inliers: not a plane
   double min_plane_extent_m = 0.4;     // a plane's larger spread (2 sigmas); excludes head patches
+  // Its smaller in-plane spread (2 sigmas). A narrow strip's normal is poorly
+  // fixed about its long axis: the back sensor sees the floor only as a 6 cm
+  // sliver at the wall corner, whose fit tilts 0.5 deg, 8 mm off under the
+  // head; as a plane it put 0.1-0.3 deg into the side sensors' pitch. Its
+  // points still pair with a side sensor's wide floor plane.
+  double min_plane_width_m = 0.1;
+  // Plane inliers take their plane's normal in the point pairs: noisy point
+  // normals on a wall give pairs a spurious grip on motions along the wall
+  // (a side sensor's viewing axis), which held seed 2's right sensor 15 mm off.
+  bool plane_normals = true;
   // The other cloud's points near a plane: within this distance (calibration
   // error ~10 mm, plus margin) and normal angle (loose: normals mix at corners).
   double plane_match_angle_deg = 30.0;
@@ -124,8 +149,12 @@ struct IcpOptions {
     v("max_normal_angle_deg", max_normal_angle_deg, "normal compatibility of a correspondence");
     v("source_stride", source_stride, "use every n-th source point");
     v("max_incidence_deg", max_incidence_deg, "drop points seen at more than this incidence");
-    v("edge_margin_px", edge_margin_px, "drop points this close (pixels) to a hole or depth jump");
+    v("edge_margin_px", edge_margin_px,
+      "also drop points this close (pixels) to a hole or depth jump");
     v("edge_jump_m", edge_jump_m, "depth difference that counts as a jump");
+    v("max_fit_rms_m", max_fit_rms_m,
+      "mixed depth: largest plane-fit rms of a point's window (0 = off)");
+    v("fit_radius_px", fit_radius_px, "mixed depth: window radius (depth pixels)");
     v("min_rotation_update_deg", min_rotation_update_deg, "convergence: rotation update");
     v("min_translation_update_m", min_translation_update_m, "convergence: translation update");
     v("min_correspondences", min_correspondences, "fewer: keep the calibration, warn");
@@ -134,6 +163,8 @@ struct IcpOptions {
     v("plane_inlier_m", plane_inlier_m, "plane RANSAC inlier distance");
     v("min_plane_points", min_plane_points, "fewest inliers of a plane");
     v("min_plane_extent_m", min_plane_extent_m, "smallest larger spread of a plane");
+    v("min_plane_width_m", min_plane_width_m, "smallest smaller in-plane spread of a plane");
+    v("plane_normals", plane_normals, "plane inliers take their plane's normal in point pairs");
     v("plane_match_angle_deg", plane_match_angle_deg, "points near a plane: normal angle");
     v("plane_match_offset_m", plane_match_offset_m, "points near a plane: distance");
     v("plane_points", plane_points, "points used per plane constraint");
@@ -180,6 +211,7 @@ struct Plane {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
   double offset = 0;
   double extent_m = 0;  // 2 sigmas along the plane's larger spread
+  double width_m = 0;   // 2 sigmas along its smaller in-plane spread
   std::vector<int> inliers;
 };
 // Up to options.max_planes large planes among points[candidates] (normal-guided
@@ -226,7 +258,11 @@ struct AlignmentSummary {
   std::string BriefReport() const { return stage.BriefReport(); }
 };
 
-// Indices into cloud.points of the points ICP uses (reliable pixels).
+// Sets normals[k] to the plane's normal for every inlier k of every plane.
+void AssignPlaneNormals(const std::vector<Plane>& planes, std::vector<Eigen::Vector3f>* normals);
+
+// Indices into cloud.points of the points ICP uses (reliable pixels: not at
+// grazing incidence, not at a hole or depth jump, not mixed depth).
 std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_from_depth,
                                  const IcpOptions& options);
 

@@ -1,6 +1,8 @@
 #include "recon/icp.h"
 
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -8,6 +10,7 @@
 #include "core/sensor.h"
 
 #include "core/rng.h"
+#include "recon/point_cloud.h"
 
 namespace hairlab {
 namespace {
@@ -277,6 +280,149 @@ TEST(Icp, HairMaskMarksHairPoints) {
   EXPECT_EQ(hair[0], 1);
   EXPECT_EQ(hair[1], 0);  // pixel 0 at (0, 0, 1) maps to color (7.5, 5.5): not hair
   EXPECT_THROW(HairFlags(sensor, cloud, {0}, cv::Mat(3, 3, CV_8UC1)), Error);
+}
+
+// The back sensor's floor: a 6 cm sliver at the wall corner. Its normal is
+// poorly fixed about the long axis, so it is not a plane constraint.
+TEST(Icp, DetectPlanesSkipsNarrowStrips) {
+  std::vector<Eigen::Vector3f> pts, nrm;
+  SamplePlane(1, 20000, Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(0, 0, 1.0), 0.8, 0.6, &pts, &nrm);
+  // The floor's in-plane axes are x (half 1 m) and z (half 3 cm): width 2 sigmas = 3.5 cm.
+  SamplePlane(2, 2000, Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, -1.25, 0.97), 1.0, 0.03, &pts, &nrm);
+  std::vector<int> all(pts.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  IcpOptions options;
+  const std::vector<Plane> planes = DetectPlanes(pts, nrm, all, options);
+  ASSERT_EQ(planes.size(), 1u);
+  EXPECT_GT(std::abs(planes[0].normal.z()), 0.9999);
+  EXPECT_NEAR(planes[0].width_m, 2 * 0.6 / std::sqrt(3.0), 0.02);
+  options.min_plane_width_m = 0;
+  const std::vector<Plane> both = DetectPlanes(pts, nrm, all, options);
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_NEAR(both[1].width_m, 2 * 0.03 / std::sqrt(3.0), 0.003);
+}
+
+TEST(Icp, PlaneInliersTakeThePlaneNormal) {
+  Plane plane;
+  plane.normal = Eigen::Vector3d(0, 0.6, -0.8);
+  plane.inliers = {0, 2};
+  std::vector<Eigen::Vector3f> normals(3, Eigen::Vector3f(1, 0, 0));
+  AssignPlaneNormals({plane}, &normals);
+  EXPECT_FLOAT_EQ(normals[0].y(), 0.6f);
+  EXPECT_FLOAT_EQ(normals[2].z(), -0.8f);
+  EXPECT_FLOAT_EQ(normals[1].x(), 1.0f);  // not an inlier: its own normal
+  plane.inliers = {3};
+  EXPECT_THROW(AssignPlaneNormals({plane}, &normals), Error);
+}
+
+// A Kinect v2 depth sensor at `world_from_depth` (no color image needed).
+Sensor DepthSensor(const std::string& name, const Rigid3& world_from_depth) {
+  Sensor s;
+  s.name = name;
+  s.depth_camera = CameraModel::KinectV2Depth();
+  s.color_camera = CameraModel::KinectV2Color();
+  s.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
+  s.world_from_depth = world_from_depth;
+  return s;
+}
+
+// Depth (mm) of a room corner and a head: a wall z = 1.5 m, a floor y = 0.3 m
+// (y down), a sphere of radius 0.15 m at (0, 0, 1) (the "head"). Pixels on
+// the sphere in rows [band_y0, band_y1) are mixed depth, as where hair mixes
+// with what is behind it: all lie band_mm / 4 too far, every other one
+// (checkerboard) band_mm more.
+SensorFrames RenderRoom(const Sensor& s, int band_y0, int band_y1, double band_mm) {
+  const CameraModel& dc = s.depth_camera;
+  const std::vector<Eigen::Vector3f> rays = dc.PixelRays();
+  SensorFrames f;
+  f.depth_mm = cv::Mat(dc.height, dc.width, CV_16UC1, cv::Scalar(0));
+  const Eigen::Vector3d eye = s.world_from_depth.translation, c(0, 0, 1.0);
+  for (int y = 0; y < dc.height; ++y)
+    for (int x = 0; x < dc.width; ++x) {
+      const Eigen::Vector3d r = rays[y * dc.width + x].cast<double>();  // z = 1 in the depth frame
+      const Eigen::Vector3d d = s.world_from_depth.rotation * r;       // world, length |r|
+      double t = std::numeric_limits<double>::infinity();
+      if (d.z() > 1e-9) t = std::min(t, (1.5 - eye.z()) / d.z());
+      if (d.y() > 1e-9) t = std::min(t, (0.3 - eye.y()) / d.y());
+      // Sphere: |eye + t d - c|^2 = r^2, nearest root.
+      const Eigen::Vector3d oc = eye - c;
+      const double a = d.squaredNorm(), b = oc.dot(d), cc = oc.squaredNorm() - 0.15 * 0.15;
+      const double disc = b * b - a * cc;
+      bool sphere = false;
+      if (disc > 0) {
+        const double ts = (-b - std::sqrt(disc)) / a;
+        if (ts > 0 && ts < t) t = ts, sphere = true;
+      }
+      if (!std::isfinite(t)) continue;
+      double z_mm = t * 1e3;  // planar depth: the ray's depth-frame z is 1
+      if (sphere && y >= band_y0 && y < band_y1) z_mm += band_mm * ((x + y) % 2 == 1 ? 1.25 : 0.25);
+      if (z_mm < 4500) f.depth_mm.at<uint16_t>(y, x) = static_cast<uint16_t>(std::lround(z_mm));
+    }
+  return f;
+}
+
+// A depth pixel that mixes two surfaces: its window fits no plane, so it is
+// not an ICP point, though no neighbour is a depth jump.
+TEST(Icp, SelectIcpPointsDropsMixedDepth) {
+  const Sensor s = DepthSensor("a", Rigid3());
+  SensorFrames f;
+  f.depth_mm = cv::Mat(s.depth_camera.height, s.depth_camera.width, CV_16UC1, cv::Scalar(1000));
+  for (int y = 0; y < f.depth_mm.rows; ++y)
+    for (int x = 240; x < 272; ++x)
+      if ((x + y) % 2) f.depth_mm.at<uint16_t>(y, x) = 1012;  // 12 mm: below the 30 mm jump
+  const SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  auto count = [&](const IcpOptions& o, int x0, int x1) {
+    int n = 0;
+    for (const int k : SelectIcpPoints(cloud, s.world_from_depth, o)) {
+      const int w = cloud.points_depth.cols;
+      const int x = cloud.pixel[k] % w, y = cloud.pixel[k] / w;
+      n += x >= x0 && x < x1 && y >= 100 && y < 300;
+    }
+    return n;
+  };
+  IcpOptions without;
+  without.max_fit_rms_m = 0;
+  EXPECT_GT(count(without, 240, 272), 32 * 200 * 8 / 10);  // the band is kept without the rule
+  const IcpOptions with;
+  EXPECT_EQ(count(with, 238, 274), 0);              // the band and the 2 px around it
+  EXPECT_EQ(count(with, 150, 230), 80 * 200);       // the plane beside it
+}
+
+// Two sensors 35 degrees apart see a room corner and a head; the upper half
+// of the second's head is mixed depth (2 or 8 mm too far) and its
+// calibration is 0.5 deg and 5 mm off. With the mixed-depth rule ICP
+// recovers the true pose (measured 0.42 mm, 0.001 deg; the rest is the 1 mm
+// depth quantisation); without, the band pulls it 1.67 mm off.
+TEST(Icp, MixedDepthBandDoesNotPullTheAlignment) {
+  const Rigid3 back_pose;
+  const Rigid3 side_pose = Rigid3::FromAxisAngle(Eigen::Vector3d(0, -35 * M_PI / 180, 0),
+                                                 Eigen::Vector3d(0.57, 0, 0.18));
+  std::vector<Sensor> truth{DepthSensor("back", back_pose), DepthSensor("side", side_pose)};
+  const SensorFrames back = RenderRoom(truth[0], 0, 0, 0);
+  const SensorFrames side = RenderRoom(truth[1], 0, 212, 6.0);
+  const Rigid3 error =
+      Rigid3::FromAxisAngle(Eigen::Vector3d(0.3, 1, -0.2).normalized() * (0.5 * M_PI / 180),
+                            Eigen::Vector3d(0.003, -0.002, 0.0035));
+  auto align = [&](const IcpOptions& options) {
+    std::vector<Sensor> sensors = truth;
+    sensors[1].world_from_depth = error * side_pose;
+    PointCloudOptions co;
+    co.stride = 2;
+    std::vector<SensorCloud> clouds{BuildSensorCloud(sensors[0], back, co),
+                                    BuildSensorCloud(sensors[1], side, co)};
+    AlignSensors("back", &sensors, &clouds, options);
+    return sensors[1].world_from_depth * side_pose.Inverse();  // remaining error
+  };
+  const IcpOptions with;
+  IcpOptions without = with;
+  without.max_fit_rms_m = 0;
+  const Rigid3 e_with = align(with), e_without = align(without);
+  const double mm_with = (side_pose.translation - e_with * side_pose.translation).norm() * 1e3;
+  const double mm_without =
+      (side_pose.translation - e_without * side_pose.translation).norm() * 1e3;
+  EXPECT_LT(RotationDistance(e_with, Rigid3()) * 180 / M_PI, 0.05);
+  EXPECT_LT(mm_with, 0.5);
+  EXPECT_GT(mm_without, 0.5);
 }
 
 TEST(Icp, TooFewCorrespondencesKeepsCalibration) {

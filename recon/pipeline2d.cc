@@ -1,6 +1,7 @@
 #include "recon/pipeline2d.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -62,6 +63,15 @@ View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Opt
 
   StageSummary trace_sum;
   TraceResult traced = TraceRidges(enh.binary, view.mask, options.trace, &trace_sum);
+  if (options.trace.max_field_deviation_deg > 0) {
+    // Pieces that follow a crossing or another wisp's edge leave the field (TraceOptions).
+    const auto t0 = std::chrono::steady_clock::now();
+    double cut_px = 0;
+    traced.polylines = CutAtField(traced.polylines, field.orientation, options.trace, &cut_px);
+    trace_sum.Count("field_cut_px", cut_px);
+    trace_sum.Count("polylines_after_field_cut", static_cast<double>(traced.polylines.size()));
+    trace_sum.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   view.stages.push_back(trace_sum);
   view.skeleton = traced.skeleton;
 

@@ -36,6 +36,8 @@ void TraceOptions::Check() const {
   CheckRange("mask_erode_px", mask_erode_px, 0, 100);
   CheckRange("junction_clear_radius_px", junction_clear_radius_px, 0, 10);
   CheckRange("min_length_px", min_length_px, 0.0, 10000.0);
+  CheckRange("max_field_deviation_deg", max_field_deviation_deg, 0.0, 90.0);
+  CheckRange("field_tangent_px", field_tangent_px, 1.0, 1000.0);
 }
 
 int CrossingNumber(const cv::Mat& b, int x, int y) {
@@ -173,6 +175,14 @@ void StreamlineOptions::Check() const {
   CheckRange("streamlines.max_field_deviation_deg", max_field_deviation_deg, 0.0, 90.0);
   CheckRange("streamlines.field_tangent_px", field_tangent_px, 1.0, 1000.0);
   CheckRange("streamlines.min_piece_px", min_piece_px, 0.0, 100000.0);
+}
+
+std::vector<std::vector<Eigen::Vector2f>> CutAtField(
+    const std::vector<std::vector<Eigen::Vector2f>>& polylines, const cv::Mat& orientation,
+    const TraceOptions& options, double* cut_px) {
+  options.Check();
+  return SplitAtFieldDisagreement(polylines, orientation, options.max_field_deviation_deg,
+                                  options.field_tangent_px, options.min_length_px, cut_px);
 }
 
 std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(

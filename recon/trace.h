@@ -32,6 +32,23 @@ struct TraceOptions {
   // Polylines shorter than this (arc length, px) are dropped (the paper's
   // "predefined length threshold").
   double min_length_px = 15.0;
+  // Cut the traced polylines where they disagree with the orientation field
+  // by more than this (SplitAtFieldDisagreement, applied by pipeline2d before
+  // the segments; 0 = off), over tangent chords of `field_tangent_px`; pieces
+  // shorter than min_length_px are dropped. Why: on the ribbon-wisp `default`
+  // capture the segments that straddle two wisps (< 60 % one wisp), which make
+  // most wrong 2D joins, deviate from the field by a median 16-23 deg on the
+  // right view against 7 deg for the pure ones (bench_sim_wisps segcues);
+  // 20 deg and 6 px are the 3D stage's values (StreamlineOptions).
+  // Off by default (the paper has no such cut). Measured at 20 deg on the
+  // session-4 captures, back / left / right: on `default` seed 1 the correct
+  // share of 2D joins rises from 0.76 / 0.65 / 0.62 to 0.82 / 0.72 / 0.73 but
+  // the right view falls to 95 joins (from 152); on `wavy` seed 1 the cut
+  // removes 4x more of the traced lines, the joins fall from 135 / 147 / 132 to
+  // 68 / 62 / 39, and the 3D F1 2mm_20deg moves 0.125 -> 0.122 (default
+  // 0.391 -> 0.390). A cue that helps one hairstyle and costs another.
+  double max_field_deviation_deg = 0.0;
+  double field_tangent_px = 6.0;
 
   template <class V>
   void Fields(V& v) {
@@ -39,6 +56,9 @@ struct TraceOptions {
     v("mask_erode_px", mask_erode_px, "erode the hair mask before applying it, px");
     v("junction_clear_radius_px", junction_clear_radius_px, "radius cleared around junctions, px");
     v("min_length_px", min_length_px, "drop polylines shorter than this, px");
+    v("max_field_deviation_deg", max_field_deviation_deg,
+      "cut polylines where they differ from the orientation field by more, deg (0: off)");
+    v("field_tangent_px", field_tangent_px, "arc length of the tangent chords of that test, px");
   }
   void Check() const;
 };
@@ -139,6 +159,14 @@ std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
     const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& orientation,
     double max_deviation_deg, double tangent_px, double min_length_px,
     double* removed_px = nullptr);
+
+// TraceOptions' field test on traced polylines (pipeline2d applies it after
+// TraceRidges): SplitAtFieldDisagreement with max_field_deviation_deg,
+// field_tangent_px and min_length_px; the polylines unchanged when that is 0.
+// `cut_px` (optional) adds the arc length removed.
+std::vector<std::vector<Eigen::Vector2f>> CutAtField(
+    const std::vector<std::vector<Eigen::Vector2f>>& polylines, const cv::Mat& orientation,
+    const TraceOptions& options, double* cut_px = nullptr);
 
 // Crossing number of pixel (x, y) of a 0/1 CV_8UC1 image (outside = 0).
 int CrossingNumber(const cv::Mat& binary01, int x, int y);

@@ -91,6 +91,43 @@ TEST(Trace, JunctionsSplitIsolatedAndShortDropMaskApplies) {
   for (const auto& p : m.polylines[0]) EXPECT_LT(p.x(), 90 - o.mask_erode_px);
 }
 
+TEST(Trace, TracedLineLeavingTheFieldIsCutAtTheKink) {
+  // A drawn ridge: vertical from (50, 20) to (50, 80), then at 45 deg to (90, 120).
+  cv::Mat img = cv::Mat::zeros(140, 140, CV_8U);
+  cv::line(img, {50, 20}, {50, 80}, 255, 1);
+  cv::line(img, {50, 80}, {90, 120}, 255, 1);
+  const TraceResult t = TraceRidges(img, cv::Mat(), TraceOptions());
+  ASSERT_EQ(t.polylines.size(), 1u);
+  // A vertical field: the diagonal is 45 deg off and goes; the vertical run
+  // stays up to half a tangent chord (3 px) before the kink.
+  cv::Mat vertical(img.size(), CV_32F, cv::Scalar(static_cast<float>(M_PI / 2)));
+  TraceOptions o;
+  o.max_field_deviation_deg = 20;  // the cut is off by default
+  double cut = 0;
+  auto pieces = CutAtField(t.polylines, vertical, o, &cut);
+  ASSERT_EQ(pieces.size(), 1u);
+  EXPECT_LT(EndError(pieces[0], {50, 20}, {50, 80}), 4.0);
+  EXPECT_NEAR(cut, 40 * std::sqrt(2.0), 6.0);
+  // The field turning to 45 deg right of x = 52 (the kink's side): both runs
+  // agree with it and stay, as two pieces cut at the kink (within 3 px of
+  // arc, 3 diagonal pixels = 4.2 px on the diagonal side).
+  cv::Mat turning = vertical.clone();
+  turning.colRange(53, 140).setTo(static_cast<float>(M_PI / 4));
+  pieces = CutAtField(t.polylines, turning, o);
+  ASSERT_EQ(pieces.size(), 2u);
+  std::sort(pieces.begin(), pieces.end(),
+            [](const auto& a, const auto& b) {
+              return a.front().x() + a.back().x() < b.front().x() + b.back().x();
+            });
+  EXPECT_LT(EndError(pieces[0], {50, 20}, {50, 80}), 4.0);
+  EXPECT_LT(EndError(pieces[1], {50, 80}, {90, 120}), 4.5);
+  // Off: the traced line comes back whole.
+  o.max_field_deviation_deg = 0;
+  pieces = CutAtField(t.polylines, vertical, o);
+  ASSERT_EQ(pieces.size(), 1u);
+  EXPECT_EQ(pieces[0].size(), t.polylines[0].size());
+}
+
 TEST(Trace, CrossingNumber) {
   cv::Mat b = cv::Mat::zeros(5, 5, CV_8U);
   b.at<uchar>(2, 2) = 1;
