@@ -10,7 +10,7 @@
 //           are hair, truth depth max |difference| (m)
 // and the share of identical bytes of truth/visibility.bin.
 //
-//   bench_sim_capture_diff /work/captures3/default_s1 /tmp/new_capture
+//   bench_sim_capture_diff OLD_CAPTURE NEW_CAPTURE   (two captures of one scene and seed)
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
