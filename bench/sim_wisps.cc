@@ -16,6 +16,11 @@
 // Also: bench/bench_sim_wisps joins CAPTURE RECON: each 2D connection of
 // RECON/<sensor>/strands2d.json scored as eval does, with its segments' wisp
 // purity, its gap and its turn, so one sees what wrong joins look like.
+// Also: bench/bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...: the
+// computed hair mask against the truth, per sensor (issue 5).
+// Also: bench/bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]: the wrong
+// connections, scored exactly as eval scores them, in classes (mixed segment,
+// pure segments of two wisps, off hair, evaluation artefact); see JoinClass.
 // Also: bench/bench_sim_wisps crop IN OUT.png X Y W H [scale] (a PNG crop of an
 // image, for looking at a capture's color.jpg beside the paper's figures).
 #include <algorithm>
@@ -37,6 +42,9 @@
 #include "core/error.h"
 #include "core/truth.h"
 #include "core/image_io.h"
+#include "core/options.h"
+#include "core/stage.h"
+#include "eval/metrics2d.h"
 #include "recon/hair_mask.h"
 
 namespace hairlab {
@@ -274,6 +282,96 @@ int MaskDiff(int argc, char** argv) {
   return 0;
 }
 
+// bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...: the computed hair
+// mask (use_capture_mask off; k=v are MaskOptions keys) of every sensor of
+// every capture against the truth mask: IoU, false positives, misses, time,
+// the errors by distance to the mask's outline (rim or gap), what the depth
+// foreground alone covers; writes OUTDIR/<capture>_<sensor>_{diff,mask,fg,
+// cdepth}.png (diff, fg: blue false, red missed; cdepth: 0.65-0.95 m).
+int MaskEval(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...");
+  const std::filesystem::path out = argv[2];
+  std::vector<std::filesystem::path> captures;
+  MaskOptions o;
+  o.use_capture_mask = false;
+  for (int i = 3; i < argc; ++i) {
+    if (std::string(argv[i]) == "--set" && i + 1 < argc) {
+      SetOption(&o, argv[++i]);
+    } else {
+      captures.emplace_back(argv[i]);
+    }
+  }
+  std::filesystem::create_directories(out);
+  double sum_iou = 0;
+  int n = 0;
+  for (const std::filesystem::path& dir : captures) {
+    const CaptureInfo info = ReadCaptureInfo(dir);
+    for (const Sensor& sensor : info.sensors) {
+      const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+      const SensorFrames frames = ReadSensorFrames(dir, sensor);
+      StageSummary sum;
+      const cv::Mat r = ComputeHairMask(sensor, frames, o, &sum);
+      const cv::Mat tm = t.hair_mask > 127;
+      const int inter = cv::countNonZero(tm & r), fp = cv::countNonZero(r & ~tm),
+                fn = cv::countNonZero(tm & ~r);
+      const double iou = double(inter) / std::max(1, inter + fp + fn);
+      sum_iou += iou;
+      ++n;
+      std::printf("%-12s %-6s iou %.4f truth %7d fp %6d fn %6d  %.0f ms (refine %.0f ms)\n",
+                  dir.filename().string().c_str(), sensor.name.c_str(), iou, cv::countNonZero(tm),
+                  fp, fn, sum.seconds * 1e3,
+                  [&] {
+                    for (const auto& [k, v] : sum.counts)
+                      if (k == "refine_s") return v * 1e3;
+                    return 0.0;
+                  }());
+      // Errors by distance (px) to the computed mask's outline: a rim or a gap.
+      {
+        cv::Mat din, dout;
+        cv::distanceTransform(r, din, cv::DIST_L2, 3);
+        cv::distanceTransform(~r, dout, cv::DIST_L2, 3);
+        const float edges[] = {0, 2.5f, 5.5f, 10.5f, 20.5f, 1e9f};
+        std::printf("%-12s %-6s   by distance to outline (<=2,<=5,<=10,<=20,>20): fp", "", "");
+        for (int pass = 0; pass < 2; ++pass) {
+          const cv::Mat& d = pass == 0 ? din : dout;
+          const cv::Mat err = pass == 0 ? (r & ~tm) : (tm & ~r);
+          if (pass == 1) std::printf("  fn");
+          for (int b = 0; b < 5; ++b)
+            std::printf(" %d", cv::countNonZero(err & (d > edges[b]) & (d <= edges[b + 1])));
+        }
+        std::printf("\n");
+      }
+      cv::Mat c = frames.color.clone();
+      c.setTo(cv::Scalar(255, 0, 0), r & ~tm);
+      c.setTo(cv::Scalar(0, 0, 255), tm & ~r);
+      const std::string stem = dir.filename().string() + "_" + sensor.name;
+      const std::string diff_path = (out / (stem + "_diff.png")).string();
+      HAIRLAB_CHECK(cv::imwrite(diff_path, c), "cannot write ", diff_path);
+      const std::string mask_path = (out / (stem + "_mask.png")).string();
+      HAIRLAB_CHECK(cv::imwrite(mask_path, r), "cannot write ", mask_path);
+      // The depth foreground alone, against the truth (how much of the truth it covers).
+      cv::Mat cdepth;
+      const cv::Mat fg = DepthForegroundInColor(sensor, frames.depth_mm, o, &cdepth);
+      std::printf("%-12s %-6s   depth foreground %7d, truth outside it %6d; no layer depth:"
+                  " fp %d tp %d\n",
+                  "", "", cv::countNonZero(fg), cv::countNonZero(tm & ~fg),
+                  cv::countNonZero(r & ~tm & (cdepth == 0)),
+                  cv::countNonZero(r & tm & (cdepth == 0)));
+      cv::Mat f = frames.color.clone();
+      f.setTo(cv::Scalar(255, 0, 0), fg & ~tm);
+      f.setTo(cv::Scalar(0, 0, 255), tm & ~fg);
+      const std::string fg_path = (out / (stem + "_fg.png")).string();
+      HAIRLAB_CHECK(cv::imwrite(fg_path, f), "cannot write ", fg_path);
+      cv::Mat d8;
+      cdepth.convertTo(d8, CV_8U, 255.0 / 0.3, -255.0 / 0.3 * 0.65);  // 0.65-0.95 m
+      const std::string cdepth_path = (out / (stem + "_cdepth.png")).string();
+      HAIRLAB_CHECK(cv::imwrite(cdepth_path, d8), "cannot write ", cdepth_path);
+    }
+  }
+  std::printf("mean iou %.4f over %d views\n", n ? sum_iou / n : 0.0, n);
+  return 0;
+}
+
 // bench_sim_wisps segcues CAPTURE RECON: per segment of RECON/<sensor>/strands2d.json,
 // its wisp purity beside image cues that could tell a straddling segment: the
 // largest along-line colour jump (mean colour of 8 px before against 8 px
@@ -452,10 +550,199 @@ int ShowSeg(int argc, char** argv) {
   return 0;
 }
 
+// bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]: the 2D connections scored
+// exactly as eval scores them (eval/metrics2d.cc: a segment's wisp is the wisp
+// of its most frequent true strand), the wrong ones put in classes (issue 5):
+//   c: a joined segment has no strand id (off the hair);
+//   d: an evaluation artefact: both segments' most frequent *wisp* (pixel
+//      vote) is the same, only their most frequent strand's wisp differs;
+//   a: a joined segment is mixed (< 80 % of its pixels in one wisp);
+//   b: both pure (>= 80 %) but of different wisps: a jump across a ribbon
+//      boundary, with its gap (end to end, px) and lateral offset (the other
+//      end's distance from the grown end's line, px).
+// For class a, where the wisp changes along the mixed segment (the best single
+// change point), as arc length from the joined end. OUT.csv: one row per join.
+struct JoinSeg {
+  int32_t eval_wisp = -1;  // wisp of the most frequent strand
+  int32_t vote_wisp = -1;  // most frequent wisp
+  double purity = 0;       // share of pixels in vote_wisp
+  double length = 0;
+  double change_from_head = -1;  // arc length of the wisp change point, -1 none
+  double max_dev = 0, median_dev = 0;
+  const Segment2D* seg = nullptr;
+};
+
+JoinSeg ClassifySegment(const Segment2D& sg, const cv::Mat& ids, const std::vector<int32_t>& wisp,
+                        const cv::Mat& field) {
+  JoinSeg out;
+  out.seg = &sg;
+  const auto& l = sg.polyline;
+  for (size_t i = 1; i < l.size(); ++i) out.length += (l[i] - l[i - 1]).norm();
+  const std::vector<cv::Point> px = RasterizePolyline(l, ids.cols, ids.rows);
+  std::map<uint32_t, int> sv;
+  std::map<int32_t, int> wv;
+  std::vector<int32_t> seq;  // wisp per pixel (-1 none), in order
+  for (const cv::Point& p : px) {
+    const uint32_t id = static_cast<uint32_t>(ids.at<int32_t>(p.y, p.x));
+    if (id == kNoStrand) continue;
+    ++sv[id];
+    const int32_t w = id < wisp.size() ? wisp[id] : -1;
+    ++wv[w];
+    seq.push_back(w);
+  }
+  int best = 0;
+  for (const auto& [id, n] : sv)
+    if (n > best) {
+      best = n;
+      out.eval_wisp = id < wisp.size() ? wisp[id] : -1;
+    }
+  best = 0;
+  for (const auto& [w, n] : wv)
+    if (n > best) {
+      best = n;
+      out.vote_wisp = w;
+    }
+  if (!seq.empty()) out.purity = static_cast<double>(best) / seq.size();
+  // Best single change point: prefix majority + suffix majority.
+  if (out.purity < 0.8 && seq.size() >= 4) {
+    int best_score = -1, best_k = -1;
+    for (size_t k = 2; k + 2 <= seq.size(); ++k) {
+      std::map<int32_t, int> a, b;
+      for (size_t i = 0; i < k; ++i) ++a[seq[i]];
+      for (size_t i = k; i < seq.size(); ++i) ++b[seq[i]];
+      int ma = 0, mb = 0;
+      for (auto& [w, n] : a) ma = std::max(ma, n);
+      for (auto& [w, n] : b) mb = std::max(mb, n);
+      if (ma + mb > best_score) {
+        best_score = ma + mb;
+        best_k = static_cast<int>(k);
+      }
+    }
+    out.change_from_head = out.length * best_k / seq.size();
+  }
+  // Field deviation along the line (6 px chords, as the trace field test).
+  std::vector<double> dev;
+  const int n = static_cast<int>(l.size());
+  for (int i = 3; i + 3 < n; ++i) {
+    const Eigen::Vector2f t = l[i + 3] - l[i - 3];
+    const int x = std::lround(l[i].x()), y = std::lround(l[i].y());
+    if (x < 0 || y < 0 || x >= field.cols || y >= field.rows || t.norm() == 0) continue;
+    const float th = field.at<float>(y, x);
+    if (!std::isfinite(th)) continue;
+    dev.push_back(OrientationDifferenceDeg(std::atan2(t.y(), t.x()), th));
+  }
+  if (!dev.empty()) {
+    std::vector<double> d = dev;
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    out.median_dev = d[d.size() / 2];
+    // Sustained maximum: the largest 5-point running mean.
+    for (size_t i = 0; i + 5 <= dev.size(); ++i) {
+      double s = 0;
+      for (size_t k = 0; k < 5; ++k) s += dev[i + k];
+      out.max_dev = std::max(out.max_dev, s / 5);
+    }
+  }
+  return out;
+}
+
+int JoinClass(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]");
+  const std::filesystem::path dir = argv[2], recon = argv[3];
+  FILE* csv = argc > 4 ? std::fopen(argv[4], "w") : nullptr;
+  if (csv)
+    std::fprintf(csv,
+                 "sensor,a,b,good,cls,pa,pb,la,lb,gap,lateral,turn,ca,cb,devmaxa,devmaxb,"
+                 "devmeda,devmedb,fa,fb,fgap\n");
+  const CaptureInfo info = ReadCaptureInfo(dir);
+  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const std::vector<int32_t>& wisp = truth.wisp_id;
+  for (const Sensor& sensor : info.sensors) {
+    const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+    const Strands2D s2 = ReadStrands2D(recon / sensor.name / "strands2d.json");
+    const cv::Mat field = ReadExr(recon / sensor.name / "orientation.exr");
+    std::map<int, JoinSeg> segs;
+    for (const Segment2D& sg : s2.segments) segs[sg.id] = ClassifySegment(sg, t.strand_id, wisp, field);
+    int n = 0, ok = 0;
+    std::map<char, int> cls;
+    std::vector<std::pair<double, double>> b_gap_lat;
+    std::vector<double> a_change;
+    for (const Strand2D& st : s2.strands)
+      for (size_t k = 1; k < st.segment_ids.size(); ++k) {
+        const JoinSeg& a = segs[st.segment_ids[k - 1]];
+        const JoinSeg& b = segs[st.segment_ids[k]];
+        const bool good = a.eval_wisp >= 0 && a.eval_wisp == b.eval_wisp;
+        ++n;
+        ok += good;
+        const auto& ca = a.seg->control_points;
+        const auto& cb = b.seg->control_points;
+        const Eigen::Vector2f da = (ca[9] - ca[7]).normalized(), db = (cb[2] - cb[0]).normalized();
+        const double turn = std::acos(std::clamp(static_cast<double>(da.dot(db)), -1.0, 1.0)) *
+                            180 / std::numbers::pi;
+        const Eigen::Vector2f g = cb[0] - ca[9];
+        const double gap = g.norm();
+        const double lateral = std::max(std::abs(g.x() * da.y() - g.y() * da.x()),
+                                        std::abs(g.x() * db.y() - g.y() * db.x()));
+        char c = '+';
+        if (!good) {
+          if (a.eval_wisp < 0 || b.eval_wisp < 0)
+            c = 'c';
+          else if (a.vote_wisp == b.vote_wisp)
+            c = 'd';
+          else if (a.purity < 0.8 || b.purity < 0.8)
+            c = 'a';
+          else
+            c = 'b';
+          ++cls[c];
+          if (c == 'b') b_gap_lat.push_back({gap, lateral});
+          if (c == 'a') {
+            // a's joined end is its tail, b's its head.
+            if (a.purity < 0.8) a_change.push_back(a.length - a.change_from_head);
+            if (b.purity < 0.8) a_change.push_back(b.change_from_head);
+          }
+        }
+        // Field agreement at the join: each end's tangent and the gap.
+        auto field_dev = [&](Eigen::Vector2f p, Eigen::Vector2f d) {
+          const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, field.cols - 1);
+          const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, field.rows - 1);
+          const float th = field.at<float>(y, x);
+          if (!std::isfinite(th) || d.norm() < 1e-6) return -1.0;
+          return OrientationDifferenceDeg(std::atan2(d.y(), d.x()), th);
+        };
+        const double fa = field_dev(ca[9], da), fb = field_dev(cb[0], db);
+        const double fgap = gap < 2 ? -1 : field_dev(0.5f * (ca[9] + cb[0]), g);
+        if (csv)
+          std::fprintf(csv, "%s,%d,%d,%d,%c,%.3f,%.3f,%.1f,%.1f,%.2f,%.2f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f\n",
+                       sensor.name.c_str(), a.seg->id, b.seg->id, good, c, a.purity, b.purity,
+                       a.length, b.length, gap, lateral, turn,
+                       a.change_from_head < 0 ? -1 : a.length - a.change_from_head,
+                       b.change_from_head, a.max_dev, b.max_dev, a.median_dev, b.median_dev, fa, fb, fgap);
+      }
+    std::printf("%s: %d connections, %d correct (%.3f); wrong: a(mixed) %d  b(pure, different) %d  "
+                "c(off hair) %d  d(eval artefact) %d\n",
+                sensor.name.c_str(), n, ok, n ? static_cast<double>(ok) / n : 0.0, cls['a'],
+                cls['b'], cls['c'], cls['d']);
+    if (!b_gap_lat.empty()) {
+      std::printf("  b gap/lateral px:");
+      for (auto [gp, lt] : b_gap_lat) std::printf(" %.1f/%.1f", gp, lt);
+      std::printf("\n");
+    }
+    if (!a_change.empty()) {
+      std::sort(a_change.begin(), a_change.end());
+      std::printf("  a: wisp change at px from the joined end:");
+      for (double v : a_change) std::printf(" %.0f", v);
+      std::printf("\n");
+    }
+  }
+  if (csv) std::fclose(csv);
+  return 0;
+}
+
 int Run(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "joinclass") return JoinClass(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "showseg") return ShowSeg(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "segcues") return SegCues(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "maskdiff") return MaskDiff(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "maskeval") return MaskEval(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "crop") return Crop(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "joins") return Joins(argc, argv);
   HAIRLAB_CHECK(argc >= 2, "usage: bench_sim_wisps CAPTURE [len=40] [grid=9]");

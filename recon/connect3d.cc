@@ -21,6 +21,7 @@ void Connect3DOptions::Check() const {
   CheckRange("cone_angle_deg", cone_angle_deg, 0.0, 180.0);
   CheckRange("angle_test_deg", angle_test_deg, 0.0, 180.0);
   CheckPositive("long_max_distance_m", long_max_distance_m);
+  CheckRange("bridge_step_m", bridge_step_m, 0.0, 1.0);
   CheckRange("end_points", end_points, 2, 1000);
   CheckPositive("eps_slope", eps_slope);
   CheckPositive("eps_distance", eps_distance);
@@ -118,6 +119,22 @@ int Find(std::vector<int>& parent, int x) {
 
 }  // namespace
 
+std::vector<Eigen::Vector3f> HermiteBridge(const Eigen::Vector3f& from, const Eigen::Vector3f& from_tangent,
+                                           const Eigen::Vector3f& to, const Eigen::Vector3f& to_tangent,
+                                           double step) {
+  std::vector<Eigen::Vector3f> out;
+  const float len = (to - from).norm();
+  if (!(step > 0) || len <= step) return out;
+  const int n = static_cast<int>(std::ceil(len / step));
+  const Eigen::Vector3f m0 = from_tangent * len, m1 = to_tangent * len;
+  for (int k = 1; k < n; ++k) {
+    const float t = static_cast<float>(k) / n, t2 = t * t, t3 = t2 * t;
+    out.push_back((2 * t3 - 3 * t2 + 1) * from + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * to +
+                  (t3 - t2) * m1);
+  }
+  return out;
+}
+
 Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
                     Connect3DSummary* summary) {
   Connect3DSummary local;
@@ -143,6 +160,7 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
   std::vector<int> next(n, -1), prev(n, -1), parent(n);
   std::iota(parent.begin(), parent.end(), 0);
   std::vector<int> del_tail(n, 0), del_head(n, 0);
+  std::vector<uint8_t> long_next(n, 0);  // the link to next[i] is a long connection
   auto accept = [&](std::vector<Link>& links) {
     std::sort(links.begin(), links.end(), [](const Link& x, const Link& y) {
       return x.score != y.score ? x.score > y.score
@@ -158,6 +176,7 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
       if (left_t < 2 || left_r < 2) continue;
       next[l.target] = l.reference;
       prev[l.reference] = l.target;
+      long_next[l.target] = l.is_long;
       parent[Find(parent, l.reference)] = Find(parent, l.target);
       del_tail[l.target] = l.delete_tail;
       del_head[l.reference] = l.delete_head;
@@ -223,6 +242,13 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
       const auto& p = strands[c].points;
       const int b = del_head[c], e = static_cast<int>(p.size()) - del_tail[c];
       for (int k = b; k < e; ++k) s.points.push_back(p[k]);
+      if (next[c] >= 0 && long_next[c] && options.bridge_step_m > 0) {
+        const int r = next[c];
+        for (const Eigen::Vector3f& q : HermiteBridge(tails[c].point, tails[c].tangent,
+                                                      heads[r].point, heads[r].tangent,
+                                                      options.bridge_step_m))
+          s.points.push_back(q);
+      }
     }
     out.push_back(std::move(s));
   }

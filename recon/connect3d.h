@@ -70,6 +70,19 @@ struct Connect3DOptions {
   // (219 against 196 mm mean) at the same precision as 8 cm.
   double long_max_distance_m = 0.12;
   int end_points = 4;            // points over which slope and curvature are measured
+  // Long connections bridge gaps of up to long_max_distance_m; a straight
+  // chord across a curved head cuts through the hair layer (after the
+  // lifting tests, bridges were 38 % of the guides' length on default seed 1
+  // at 2.8 mm mean error, against 1.6 mm for lifted points). With
+  // bridge_step_m > 0 the bridge is a cubic Hermite curve from the target's
+  // tail to the reference's head with the two end tangents (each scaled by
+  // the gap length), sampled every bridge_step_m; 0 = the straight chord.
+  // Measured with the lifting tests on (mean error / F1 2mm_20deg, chord
+  // against Hermite at 2 mm): default s1 2.25 / 0.434 against 2.28 / 0.426,
+  // s2 2.10 / 0.464 against 2.11 / 0.460, wavy s1 1.52 / 0.127 against
+  // 1.56 / 0.123: the end tangents (chords over 4 points) are too noisy to
+  // extrapolate over centimetres, so the default stays the paper's chord.
+  double bridge_step_m = 0.0;
   double eps_slope = 0.01;       // radians
   double eps_distance = 0.1;     // millimetres
   double eps_curvature = 0.1;    // 1/m
@@ -90,6 +103,8 @@ struct Connect3DOptions {
     v("angle_test_deg", angle_test_deg, "angle test between AB and V (paper: 15)");
     v("long_max_distance_m", long_max_distance_m, "long connection: max head-tail distance");
     v("end_points", end_points, "points used for end slope and curvature");
+    v("bridge_step_m", bridge_step_m,
+      "long connections: Hermite bridge sample step (0 = straight chord)");
     v("eps_slope", eps_slope, "added to |dS| (radians)");
     v("eps_distance", eps_distance, "added to d (mm)");
     v("eps_curvature", eps_curvature, "added to |dK| (1/m)");
@@ -121,6 +136,13 @@ struct Connect3DSummary {
   int64_t overlapped = 0, missed = 0, regular = 0, long_connections = 0;
   std::string BriefReport() const { return stage.BriefReport(); }
 };
+
+// The inner points of a cubic Hermite bridge from `from` to `to` with unit
+// tangents (scaled by the gap), about every `step` (none when the gap is
+// shorter than a step).
+std::vector<Eigen::Vector3f> HermiteBridge(const Eigen::Vector3f& from, const Eigen::Vector3f& from_tangent,
+                                           const Eigen::Vector3f& to, const Eigen::Vector3f& to_tangent,
+                                           double step);
 
 Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
                     Connect3DSummary* summary = nullptr);

@@ -68,6 +68,7 @@ TEST(Connect3D, WeightFollowsThePaperFormula) {
 TEST(Connect3D, LongConnectionPicksTheHighestWeight) {
   Connect3DOptions o;
   o.short_enabled = false;
+  o.bridge_step_m = 0;  // the joined strand is the two pieces' points
   Strands3D s;
   s.push_back(Line({0, 0, 0}, kDown));  // reference
   // Candidate 1: in the cone, 20 mm up, tilted 25 degrees.
@@ -131,6 +132,42 @@ TEST(Connect3D, NearestTailWinsAndEachEndIsUsedOnce) {
     }
   o.a = -1;
   EXPECT_THROW(o.Check(), Error);
+}
+
+TEST(Connect3D, LongBridgesFollowTheEndTangents) {
+  // Two pieces of one strand on a circle of radius 10 cm (hair over a
+  // head), a 20 degree gap between them: the straight chord across the gap
+  // runs 1.5 mm inside the circle at its middle, the Hermite bridge from the
+  // two end tangents stays on it (within the end tangents' error, the chord
+  // over the last 4 points: ~0.03 rad).
+  const float R = 0.1f, d = 0.02f;  // 2 mm steps
+  auto arc = [&](float from_deg, int n) {
+    Strand3D s;
+    for (int k = 0; k < n; ++k) {
+      const float a = from_deg * static_cast<float>(M_PI) / 180 - d * k;
+      s.points.emplace_back(R * std::cos(a), R * std::sin(a), 0.0f);
+    }
+    return s;
+  };
+  const int n = 18;  // 20 degrees of arc
+  const Strands3D in{arc(60, n), arc(20, n)};
+  Connect3DOptions o;
+  o.bridge_step_m = 0.002;
+  Connect3DSummary sum;
+  const Strands3D out = Connect3D(in, o, &sum);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(sum.long_connections, 1);
+  const auto& p = out[0].points;
+  // 34.7 mm of gap at 2 mm: 17 inner points.
+  EXPECT_EQ(p.size(), 2u * n + 17u);
+  for (const auto& q : p) EXPECT_NEAR(q.norm(), R, 0.5e-3);
+  // The straight chord: no inner points, and its middle 1.5 mm inside.
+  o.bridge_step_m = 0;
+  const Strands3D chord = Connect3D(in, o);
+  ASSERT_EQ(chord.size(), 1u);
+  EXPECT_EQ(chord[0].points.size(), 2u * n);
+  const Eigen::Vector3f mid = 0.5f * (chord[0].points[n - 1] + chord[0].points[n]);
+  EXPECT_NEAR(R - mid.norm(), R * (1 - std::cos(10 * M_PI / 180)), 0.2e-3);
 }
 
 }  // namespace

@@ -57,6 +57,25 @@ double Angle(const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
   return std::acos(c);
 }
 
+// Undirected angle (rad, [0, pi/2]) between direction d and the field at p;
+// -1 where the field is undefined or absent.
+double FieldDeviation(const cv::Mat& orientation, const Eigen::Vector2f& p,
+                      const Eigen::Vector2f& d) {
+  if (orientation.empty() || d.norm() < 1e-6f) return -1;
+  const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+  if (x < 0 || y < 0 || x >= orientation.cols || y >= orientation.rows) return -1;
+  const float th = orientation.at<float>(y, x);
+  if (!std::isfinite(th)) return -1;
+  const double c = std::abs(d.x() * std::cos(th) + d.y() * std::sin(th)) / d.norm();
+  return std::acos(std::clamp(c, 0.0, 1.0));
+}
+
+// Distance of p from the line through e along its direction.
+double Lateral(const Eigen::Vector2f& p, const End& e) {
+  const Eigen::Vector2f v = p - e.point;
+  return std::abs(v.x() * e.dir.y() - v.y() * e.dir.x());
+}
+
 }  // namespace
 
 void Grow2DOptions::Check() const {
@@ -67,13 +86,23 @@ void Grow2DOptions::Check() const {
   CheckRange("max_turn_deg", max_turn_deg, 0.0, 180.0);
   CheckRange("max_gap_angle_deg", max_gap_angle_deg, 0.0, 180.0);
   CheckRange("gap_angle_min_px", gap_angle_min_px, 0.0, 1000.0);
+  CheckRange("max_lateral_px", max_lateral_px, 0.0, 1000.0);
+  CheckRange("max_end_field_deg", max_end_field_deg, 0.0, 90.0);
+  CheckRange("max_gap_field_deg", max_gap_field_deg, 0.0, 90.0);
 }
 
 std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
                                      const Grow2DOptions& options,
-                                     const SegmentOptions& segment_options,
-                                     StageSummary* summary) {
+                                     const SegmentOptions& segment_options, StageSummary* summary) {
+  return GrowAndConnect(segments, mask, cv::Mat(), options, segment_options, summary);
+}
+
+std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
+                                     const cv::Mat& orientation, const Grow2DOptions& options,
+                                     const SegmentOptions& segment_options, StageSummary* summary) {
   options.Check();
+  HAIRLAB_CHECK(orientation.empty() || orientation.type() == CV_32FC1,
+                "grow2d: the orientation field must be CV_32FC1");
   segment_options.Check();
   StageSummary local;
   StageSummary* sum = summary ? summary : &local;
@@ -155,6 +184,22 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
               if (Angle(a.dir, -b.dir) > max_turn) continue;
               const Eigen::Vector2f gap = b.point - a.point;
               if (gap.norm() > 1.5f && (Angle(a.dir, gap) > max_turn || Angle(-b.dir, gap) > max_turn))
+                continue;
+            }
+            if (options.max_lateral_px > 0 &&
+                std::max(Lateral(b.point, a), Lateral(a.point, b)) >= options.max_lateral_px)
+              continue;
+            if (options.max_end_field_deg > 0) {
+              const double lim = options.max_end_field_deg * kPi / 180;
+              if (FieldDeviation(orientation, a.point, a.dir) > lim ||
+                  FieldDeviation(orientation, b.point, b.dir) > lim)
+                continue;
+            }
+            if (options.max_gap_field_deg > 0) {
+              const Eigen::Vector2f gap = b.point - a.point;
+              if (gap.norm() >= options.gap_angle_min_px &&
+                  FieldDeviation(orientation, 0.5f * (a.point + b.point), gap) >
+                      options.max_gap_field_deg * kPi / 180)
                 continue;
             }
             pairs.push_back({d, i, j});

@@ -25,12 +25,14 @@
 // cannot produce.
 //
 // Measured on the default capture with visible wisps (bench/sim_wisps.cc
-// "joins"): wrong joins (different wisps) come from segments that straddle
-// wisps (a segment whose pixels are < 60 % one wisp), not from the join's
-// geometry: the turn, the lateral offset and the segments' lengths of right and
-// wrong joins overlap, so check_direction or a tighter distance cut removes
-// both alike. connect_distance_px = 3-4 adds joins at about the same share on
-// `default` (hence the default 4; on `wavy` it costs 0.03-0.08 of the share).
+// "joins", "joinclass"): wrong joins (different wisps) come mostly from
+// segments that straddle wisps, not from the join's geometry: the turn, the
+// lateral offset and the segments' lengths of right and wrong joins overlap,
+// so check_direction or a tighter distance cut removes both alike. What does
+// separate them a little is the orientation field: a gap that crosses the
+// field (max_gap_field_deg, on by default since session 5).
+// connect_distance_px = 3-4 adds joins at about the same share on `default`
+// (hence the default 4; on `wavy` it costs 0.03-0.08 of the share).
 #pragma once
 
 #include <vector>
@@ -70,6 +72,33 @@ struct Grow2DOptions {
   double gap_angle_min_px = 4.0;  // the connect distance
   bool check_direction = false;
   double max_turn_deg = 30.0;
+  // Session-5 rules (issue 5), each 0 = off. Measured with session 5's trace
+  // defaults (field cut at the peak, min_length_px 10), correct share back /
+  // left / right, and joins:
+  // Lateral offset: the other end's perpendicular distance from each grown
+  // end's line must be below this (px). Not the direction check: parallel
+  // lines side by side (two ribbons' ridges) are as straight as a broken line
+  // but lie apart across it. Off: on `default` the wrong joins between pure
+  // segments of two wisps lie 0.3-4.6 px off laterally, as the right ones do
+  // (2 px cut a third of all joins, session-4 build: 162 / 111 / 145 -> 111 /
+  // 86 / 102, share 0.70 / 0.69 / 0.63 -> 0.71 / 0.72 / 0.66).
+  double max_lateral_px = 0.0;
+  // With the orientation field (GrowAndConnect's `orientation`): each end's
+  // tangent within this of the field at the end (deg); an end that leaves
+  // the field is a hook onto a wisp boundary or a junction's stub. Off: at 30
+  // deg `default` seed 1 0.752 / 0.781 / 0.708 -> 0.752 / 0.781 / 0.729, seed 2
+  // 0.757 / 0.711 / 0.759 -> 0.757 / 0.709 / 0.777, but it adds nothing to the
+  // gap test below.
+  double max_end_field_deg = 0.0;
+  // The gap (for gaps of at least gap_angle_min_px) within this of the field
+  // at its midpoint (deg): a join should follow the hair, and one that
+  // crosses it jumps to the next line. 20 deg (the trace field cut's value):
+  // `default` seed 1 0.752 / 0.782 / 0.708 -> 0.779 / 0.793 / 0.735 (joins
+  // 242 / 193 / 219 -> 226 / 184 / 204), seed 2 0.757 / 0.711 / 0.759 ->
+  // 0.763 / 0.708 / 0.777 (226 / 173 / 203 -> 219 / 161 / 184), `wavy` seed 1
+  // 0.640 / 0.605 / 0.584 -> 0.654 / 0.602 / 0.610 (178 / 210 / 125 -> 153 /
+  // 181 / 105).
+  double max_gap_field_deg = 20.0;
 
   template <class V>
   void Fields(V& v) {
@@ -84,6 +113,12 @@ struct Grow2DOptions {
     v("gap_angle_min_px", gap_angle_min_px, "gaps shorter than this skip the gap angle test, px");
     v("check_direction", check_direction, "reject joins that turn by more than max_turn_deg");
     v("max_turn_deg", max_turn_deg, "largest turn of a join when check_direction, deg");
+    v("max_lateral_px", max_lateral_px,
+      "largest offset of the other end from a grown end's line, px (0: off)");
+    v("max_end_field_deg", max_end_field_deg,
+      "largest deviation of an end's tangent from the orientation field, deg (0: off)");
+    v("max_gap_field_deg", max_gap_field_deg,
+      "largest deviation of the gap from the orientation field, deg (0: off)");
   }
   void Check() const;
 };
@@ -92,6 +127,13 @@ struct Grow2DOptions {
 // tail in their strand) into strands. `summary`: name "grow2d", connections.
 std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
                                      const Grow2DOptions& options,
+                                     const SegmentOptions& segment_options,
+                                     StageSummary* summary = nullptr);
+
+// The same with the orientation field (CV_32FC1 radians [0, pi), NaN where
+// undefined; empty = none) for max_end_field_deg and max_gap_field_deg.
+std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
+                                     const cv::Mat& orientation, const Grow2DOptions& options,
                                      const SegmentOptions& segment_options,
                                      StageSummary* summary = nullptr);
 

@@ -88,6 +88,55 @@ TEST(Grow2D, CrossingLinesAreNotMerged) {
   }
 }
 
+TEST(Grow2D, LateralOffsetTestSeparatesParallelLinesFromABrokenLine) {
+  cv::Mat mask = cv::Mat(200, 200, CV_8U, cv::Scalar(255));
+  // Two vertical lines 3 px apart, the second's head 10 px below the first's
+  // tail: straight enough for the gap-angle test (17 deg), and the mutual
+  // reach is the 3 px offset, under the 4 px connect distance.
+  const std::vector<std::vector<Eigen::Vector2f>> parallel = {Piece({50, 10}, kPi / 2, 0, 50),
+                                                              Piece({53, 70}, kPi / 2, 0, 50)};
+  // A broken line: the same gap, no offset.
+  const std::vector<std::vector<Eigen::Vector2f>> broken = {Piece({50, 10}, kPi / 2, 0, 50),
+                                                            Piece({50, 70}, kPi / 2, 0, 50)};
+  Grow2DOptions o;
+  auto segs = Segs(parallel, mask);
+  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 1u);  // joined: wrong
+  o.max_lateral_px = 2;
+  segs = Segs(parallel, mask);
+  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 2u);
+  segs = Segs(broken, mask);
+  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 1u);
+}
+
+TEST(Grow2D, EndsAndGapsMustFollowTheOrientationField) {
+  cv::Mat mask = cv::Mat(200, 200, CV_8U, cv::Scalar(255));
+  // A broken vertical line, gap 8 px.
+  const std::vector<std::vector<Eigen::Vector2f>> broken = {Piece({50, 10}, kPi / 2, 0, 50),
+                                                            Piece({50, 68}, kPi / 2, 0, 50)};
+  cv::Mat vertical(200, 200, CV_32F, cv::Scalar(static_cast<float>(kPi / 2)));
+  cv::Mat tilted(200, 200, CV_32F, cv::Scalar(static_cast<float>(kPi / 2 - 40 * kPi / 180)));
+  Grow2DOptions o;
+  o.max_end_field_deg = 20;
+  o.max_gap_field_deg = 0;
+  auto segs = Segs(broken, mask);
+  EXPECT_EQ(GrowAndConnect(&segs, mask, vertical, o, SegmentOptions()).size(), 1u);
+  segs = Segs(broken, mask);  // the ends are 40 deg off this field
+  EXPECT_EQ(GrowAndConnect(&segs, mask, tilted, o, SegmentOptions()).size(), 2u);
+  segs = Segs(broken, mask);  // no field: the test does not apply
+  EXPECT_EQ(GrowAndConnect(&segs, mask, cv::Mat(), o, SegmentOptions()).size(), 1u);
+  // The gap test alone (on by default, 20 deg): the field tilted 40 deg only around the gap.
+  o = Grow2DOptions();
+  EXPECT_EQ(o.max_gap_field_deg, 20.0);
+  cv::Mat local = vertical.clone();
+  local(cv::Rect(40, 55, 20, 20)).setTo(static_cast<float>(kPi / 2 - 40 * kPi / 180));
+  segs = Segs(broken, mask);
+  EXPECT_EQ(GrowAndConnect(&segs, mask, vertical, o, SegmentOptions()).size(), 1u);
+  segs = Segs(broken, mask);
+  EXPECT_EQ(GrowAndConnect(&segs, mask, local, o, SegmentOptions()).size(), 2u);
+  o.max_gap_field_deg = 100;
+  EXPECT_THROW(o.Check(), Error);
+}
+
 TEST(Grow2D, DisabledKeepsOneStrandPerSegment) {
   cv::Mat mask = cv::Mat(100, 100, CV_8U, cv::Scalar(255));
   auto segs = Segs({Piece({50, 10}, kPi / 2, 0, 30), Piece({50, 10}, kPi / 2, 34, 70)}, mask);

@@ -1,12 +1,12 @@
 #include "recon/hair_mask.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <mutex>
-#include <vector>
-
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -69,6 +69,162 @@ std::vector<Eigen::Vector3f> CachedRays(const CameraModel& c) {
   return *rays;
 }
 
+// Flips connected components (8-connected) of `value` smaller than `min_px`.
+void RemoveSmallBlobs(cv::Mat* bin, int min_px, bool value) {
+  cv::Mat sel = value ? (*bin > 0) : (*bin == 0);
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(sel, labels, stats, centroids, 8, CV_32S);
+  std::vector<uchar> flip(n, 0);
+  for (int i = 1; i < n; ++i) flip[i] = stats.at<int>(i, cv::CC_STAT_AREA) < min_px;
+  for (int y = 0; y < bin->rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* b = bin->ptr<uchar>(y);
+    for (int x = 0; x < bin->cols; ++x)
+      if (flip[l[x]]) b[x] = value ? 0 : 255;
+  }
+}
+
+// BGR colour of each pixel as a bin of a dims[0] x dims[1] x dims[2] grid
+// (chromaticity bins were worse: MaskOptions::refine).
+cv::Mat ColorBins(const cv::Mat& color, const int dims[3]) {
+  cv::Mat idx(color.size(), CV_32S);
+  for (int y = 0; y < color.rows; ++y) {
+    const cv::Vec3b* c = color.ptr<cv::Vec3b>(y);
+    int* o = idx.ptr<int>(y);
+    for (int x = 0; x < color.cols; ++x)
+      o[x] = ((c[x][0] * dims[0] / 256) * dims[1] + c[x][1] * dims[1] / 256) * dims[2] +
+             c[x][2] * dims[2] / 256;
+  }
+  return idx;
+}
+
+// Normalised histogram of the bins `idx` under `sel`, smoothed by a Gaussian
+// of `sigma` bins along each axis of the dims grid.
+std::vector<float> BinHistogram(const cv::Mat& idx, const cv::Mat& sel, const int dims[3],
+                                double sigma) {
+  std::vector<float> h(static_cast<size_t>(dims[0]) * dims[1] * dims[2], 0.f);
+  for (int y = 0; y < idx.rows; ++y) {
+    const int* i = idx.ptr<int>(y);
+    const uchar* s = sel.ptr<uchar>(y);
+    for (int x = 0; x < idx.cols; ++x)
+      if (s[x]) h[i[x]] += 1.f;
+  }
+  if (sigma > 0) {
+    const int rad = std::max(1, static_cast<int>(std::ceil(2.5 * sigma)));
+    std::vector<float> k(2 * rad + 1);
+    for (int i = -rad; i <= rad; ++i)
+      k[i + rad] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+    const ptrdiff_t strides[3] = {static_cast<ptrdiff_t>(dims[1]) * dims[2], dims[2], 1};
+    std::vector<float> tmp(h.size());
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int a = 0; a < dims[0]; ++a)
+        for (int b = 0; b < dims[1]; ++b)
+          for (int c = 0; c < dims[2]; ++c) {
+            const int at3[3] = {a, b, c};
+            const ptrdiff_t at = a * strides[0] + b * strides[1] + c * strides[2];
+            float acc = 0;
+            for (int i = -rad; i <= rad; ++i) {
+              const int q = at3[axis] + i;
+              if (q >= 0 && q < dims[axis]) acc += k[i + rad] * h[at + i * strides[axis]];
+            }
+            tmp[at] = acc;
+          }
+      h.swap(tmp);
+    }
+  }
+  double sum = 0;
+  for (float v : h) sum += v;
+  if (sum > 0)
+    for (float& v : h) v = static_cast<float>(v / sum);
+  return h;
+}
+
+// Step 2d: full-resolution colour refinement of `mask` (see MaskOptions::refine).
+void RefineMask(const cv::Mat& color, const MaskOptions& o, cv::Mat* mask) {
+  std::vector<cv::Point> pts;
+  cv::findNonZero(*mask, pts);
+  if (pts.empty()) return;
+  const int margin = o.refine_band_px + o.refine_ring_px + 2;
+  cv::Rect roi = cv::boundingRect(pts);
+  roi.x -= margin;
+  roi.y -= margin;
+  roi.width += 2 * margin;
+  roi.height += 2 * margin;
+  roi &= cv::Rect(0, 0, color.cols, color.rows);
+  const cv::Mat m = (*mask)(roi), c = color(roi);
+  cv::Mat din, dout;
+  cv::distanceTransform(m, din, cv::DIST_L2, 3);
+  cv::distanceTransform(m == 0, dout, cv::DIST_L2, 3);
+  const cv::Mat sure_hair = din > o.refine_inset_px;
+  const cv::Mat sure_bg = (dout > o.refine_band_px) & (dout <= o.refine_band_px + o.refine_ring_px);
+  if (cv::countNonZero(sure_hair) < 100 || cv::countNonZero(sure_bg) < 100) return;
+  const int dims[3] = {o.refine_bins, o.refine_bins, o.refine_bins};
+  const cv::Mat bins = ColorBins(c, dims);
+  const std::vector<float> hh = BinHistogram(bins, sure_hair, dims, o.refine_bin_sigma);
+  const std::vector<float> hb = BinHistogram(bins, sure_bg, dims, o.refine_bin_sigma);
+  const float eps = 1e-6f;
+  std::vector<float> llr(hh.size());
+  for (size_t i = 0; i < hh.size(); ++i) llr[i] = std::log((hh[i] + eps) / (hb[i] + eps));
+  // Coherence of the structure tensor at a few fibres' scale, in [0, 1].
+  constexpr int kCohBins = 32;
+  cv::Mat coh;
+  std::vector<float> coh_llr(kCohBins, 0.f);
+  if (o.refine_texture_weight > 0) {
+    cv::Mat grey, gx, gy, jxx, jyy, jxy;
+    cv::cvtColor(c, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(grey, CV_32F, 1.0 / 255);
+    cv::Sobel(grey, gx, CV_32F, 1, 0, 3, 0.125);
+    cv::Sobel(grey, gy, CV_32F, 0, 1, 3, 0.125);
+    const double sg = o.refine_texture_sigma_px;
+    cv::GaussianBlur(gx.mul(gx), jxx, cv::Size(), sg);
+    cv::GaussianBlur(gy.mul(gy), jyy, cv::Size(), sg);
+    cv::GaussianBlur(gx.mul(gy), jxy, cv::Size(), sg);
+    cv::Mat diff = jxx - jyy;
+    cv::sqrt(diff.mul(diff) + 4 * jxy.mul(jxy), coh);
+    coh = coh / (jxx + jyy + 1e-9f);
+    std::vector<double> ch(kCohBins, 1.0), cb(kCohBins, 1.0);  // +1: no empty bin
+    double nh = kCohBins, nb = kCohBins;
+    for (int y = 0; y < roi.height; ++y) {
+      const float* cp = coh.ptr<float>(y);
+      const uchar* sh = sure_hair.ptr<uchar>(y);
+      const uchar* sb = sure_bg.ptr<uchar>(y);
+      for (int x = 0; x < roi.width; ++x) {
+        const int b = std::clamp(static_cast<int>(cp[x] * kCohBins), 0, kCohBins - 1);
+        if (sh[x]) ch[b] += 1, nh += 1;
+        if (sb[x]) cb[b] += 1, nb += 1;
+      }
+    }
+    for (int b = 0; b < kCohBins; ++b)
+      coh_llr[b] =
+          static_cast<float>(o.refine_texture_weight * std::log((ch[b] / nh) / (cb[b] / nb)));
+  }
+  cv::Mat score(roi.size(), CV_32F);
+  const float prior = static_cast<float>(o.refine_prior),
+              prior_px = static_cast<float>(o.refine_prior_px);
+  const float bias = static_cast<float>(o.refine_bias);
+  for (int y = 0; y < roi.height; ++y) {
+    const int* bp = bins.ptr<int>(y);
+    const float* di = din.ptr<float>(y);
+    const float* dd = dout.ptr<float>(y);
+    float* s = score.ptr<float>(y);
+    for (int x = 0; x < roi.width; ++x) {
+      const int bin = bp[x];
+      const float sd = di[x] > 0 ? di[x] : -dd[x];
+      s[x] = llr[bin] + prior * std::clamp(sd / prior_px, -1.f, 1.f) - bias;
+      if (!coh.empty())
+        s[x] +=
+            coh_llr[std::clamp(static_cast<int>(coh.at<float>(y, x) * kCohBins), 0, kCohBins - 1)];
+    }
+  }
+  if (o.refine_smooth_px > 0) cv::GaussianBlur(score, score, cv::Size(), o.refine_smooth_px);
+  cv::Mat refined = (score > 0) & (dout <= o.refine_band_px);
+  if (o.refine_min_blob_px > 0) {
+    RemoveSmallBlobs(&refined, o.refine_min_blob_px, true);
+    RemoveSmallBlobs(&refined, o.refine_min_blob_px, false);
+  }
+  refined.copyTo((*mask)(roi));
+}
+
 }  // namespace
 
 void MaskOptions::Check() const {
@@ -84,6 +240,28 @@ void MaskOptions::Check() const {
   CheckRange("grabcut_iterations", grabcut_iterations, 1, 20);
   CheckRange("min_component_share", min_component_share, 0.0, 1.0);
   CheckRange("clean_radius_px", clean_radius_px, 0, 50);
+  CheckRange("refine_band_px", refine_band_px, 0, 200);
+  CheckRange("refine_inset_px", refine_inset_px, 0, 200);
+  CheckRange("refine_ring_px", refine_ring_px, 1, 400);
+  CheckRange("refine_prior", refine_prior, 0.0, 100.0);
+  CheckRange("refine_prior_px", refine_prior_px, 0.5, 200.0);
+  CheckRange("refine_bias", refine_bias, -50.0, 50.0);
+  HAIRLAB_CHECK(refine_bins == 8 || refine_bins == 16 || refine_bins == 32 || refine_bins == 64,
+                "mask.refine_bins: expected 8, 16, 32 or 64, got ", refine_bins);
+  CheckRange("refine_bin_sigma", refine_bin_sigma, 0.0, 10.0);
+  CheckRange("refine_smooth_px", refine_smooth_px, 0.0, 20.0);
+  CheckRange("refine_min_blob_px", refine_min_blob_px, 0, 100000);
+  CheckRange("refine_texture_weight", refine_texture_weight, 0.0, 10.0);
+  CheckRange("refine_texture_sigma_px", refine_texture_sigma_px, 0.5, 20.0);
+}
+
+void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask) {
+  options.Check();
+  HAIRLAB_CHECK(color.type() == CV_8UC3, "mask refinement: color must be CV_8UC3");
+  HAIRLAB_CHECK(mask != nullptr && mask->type() == CV_8UC1 && mask->size() == color.size(),
+                "mask refinement: mask must be CV_8UC1 of the color image's size");
+  *mask = *mask > 127;
+  RefineMask(color, options, mask);
 }
 
 cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
@@ -292,6 +470,12 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   if (o.clean_radius_px > 0) {
     cv::morphologyEx(mask, mask, cv::MORPH_OPEN, Disc(o.clean_radius_px));
     cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, Disc(o.clean_radius_px));
+  }
+  if (o.refine) {
+    const auto t0 = std::chrono::steady_clock::now();
+    RefineMask(frames.color, o, &mask);
+    sum->Count("refine_s",
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   sum->Count("foreground_share", cv::countNonZero(fg) / (static_cast<double>(fg.cols) * fg.rows));
   return finish(mask, 2);

@@ -18,7 +18,11 @@
 //    to the foreground's 90th percentile), which seeds (c) a GrabCut (color
 //    GMMs; outside the foreground is sure background) at reduced resolution (full-size GrabCut
 //    costs ~10 s per 1080p view); the result is upsampled, restricted to the
-//    depth foreground, cleaned by morphology and small-component removal.
+//    depth foreground, cleaned by morphology and small-component removal;
+//    (d) a full-resolution colour refinement in a band around that mask
+//    recovers the rim the reduced resolution loses and carves gaps between
+//    wisps where the background shows (MaskOptions::refine). The refined mask
+//    may leave the depth foreground by at most `refine_band_px`.
 #pragma once
 
 #include <string>
@@ -66,6 +70,53 @@ struct MaskOptions {
   double min_component_share = 0.05;
   // Final morphological opening/closing radius (full-resolution px).
   int clean_radius_px = 3;
+  // (d) Full-resolution colour refinement in a band around the mask: the
+  // reduced-resolution GrabCut misses a rim of 1-20 px at the outline (dark,
+  // shadowed hair against a dark wall) and fills the gaps between wisps where
+  // the wall shows through (session 4 `bench_sim_wisps maskdiff`: 10-20k false
+  // and 4-20k missed pixels per 1080p view). Colour histograms of sure hair
+  // (deeper than `refine_inset_px` inside the mask) and of sure background (a
+  // ring `refine_ring_px` wide beyond `refine_band_px` outside it) give each
+  // pixel within the band a log-likelihood ratio; a prior growing with the
+  // signed distance to the outline (+-`refine_prior` log-odds, reached at
+  // `refine_prior_px`) keeps the outcome near the mask where colour is
+  // ambiguous, and `refine_bias` leans against hair, whose sample holds the
+  // gaps too. Values: `bench_sim_wisps maskeval` over default s1, s2 and wavy
+  // s1 (9 views): mean IoU 0.865 without, 0.920 with these defaults. On the
+  // way (band 24 px, prior_px 12, no bias): prior 0 / 0.5 / 1 / 2 / 4: 0.915
+  // / 0.916 / 0.915 / 0.909 / 0.891; at prior 2, bins 16: 0.896, smoothing
+  // 0 / 2 px: 0.911 / 0.903; then band 40: 0.918, bias 0.5 / 1: 0.918 /
+  // 0.917, prior_px 24: 0.920.
+  // Not better: a second pass on its own result (0.918 -> 0.911); a guided
+  // filter of the score instead of the blur (0.918 -> 0.919 at r 2, 0.913 at
+  // r 8); a sure-hair sample cut to its 70 % most textured pixels, to drop the
+  // gaps (0.920 -> 0.912); brightness + chromaticity bins, so that a shadowed
+  // wall falls where the lit one does (0.918 -> 0.903); a separate model of
+  // the rest of the depth foreground (default s1 + wavy s1: 0.919 -> 0.913).
+  // What remains is mostly interior: skin, scalp or a shadowed wall seen
+  // through gaps, whose colour is in no sure-background sample.
+  bool refine = true;
+  int refine_band_px = 40;
+  int refine_inset_px = 8;
+  int refine_ring_px = 40;
+  double refine_prior = 1.0;
+  double refine_prior_px = 24.0;
+  double refine_bias = 0.5;
+  // Bins per BGR channel of the histograms, and their smoothing (bins).
+  int refine_bins = 32;
+  double refine_bin_sigma = 1.0;
+  // Spatial smoothing of the score (px): gaps of 2 px survive 1.0.
+  double refine_smooth_px = 1.0;
+  // Hair or background blobs smaller than this (px) are flipped (noise).
+  int refine_min_blob_px = 30;
+  // Texture term, off: the coherence of the structure tensor ((l1 - l2) /
+  // (l1 + l2), window sigma in px), histogrammed over the same samples, its
+  // log-likelihood ratio times this weight added to the colour's. Skin or
+  // wall seen through a gap is not coherent, but a gap's edges are, and the
+  // term turned misses into false positives: mean IoU 0.918 -> 0.897 at
+  // weight 1, 0.910 at 0.5, 0.877 at sigma 4 px.
+  double refine_texture_weight = 0.0;
+  double refine_texture_sigma_px = 2.0;
 
   template <class V>
   void Fields(V& v) {
@@ -83,6 +134,22 @@ struct MaskOptions {
     v("grabcut_iterations", grabcut_iterations, "GrabCut iterations");
     v("min_component_share", min_component_share, "drop components smaller than this share of the largest");
     v("clean_radius_px", clean_radius_px, "final open/close radius, px");
+    v("refine", refine,
+      "full-resolution colour refinement near the mask's outline and in its gaps");
+    v("refine_band_px", refine_band_px, "refinement reaches this far outside the mask, px");
+    v("refine_inset_px", refine_inset_px, "sure hair is this far inside the mask, px");
+    v("refine_ring_px", refine_ring_px, "width of the sure-background ring beyond the band, px");
+    v("refine_prior", refine_prior,
+      "log-odds prior at refine_prior_px inside (+) or outside (-) the mask");
+    v("refine_prior_px", refine_prior_px, "distance to the outline where the prior saturates, px");
+    v("refine_bias", refine_bias, "log-odds against hair everywhere in the band");
+    v("refine_bins", refine_bins, "histogram bins per colour channel");
+    v("refine_bin_sigma", refine_bin_sigma, "histogram smoothing, bins");
+    v("refine_smooth_px", refine_smooth_px, "spatial smoothing of the score, px (0: none)");
+    v("refine_min_blob_px", refine_min_blob_px, "smaller hair or background blobs are flipped, px");
+    v("refine_texture_weight", refine_texture_weight,
+      "weight of the coherence term (0: colour only)");
+    v("refine_texture_sigma_px", refine_texture_sigma_px, "window sigma of the coherence term, px");
   }
   void Check() const;
 };
@@ -93,6 +160,12 @@ struct MaskOptions {
 // given.
 cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
                                const MaskOptions& options, cv::Mat* color_depth = nullptr);
+
+// Step 2d alone: refines `mask` (CV_8UC1 255 = hair, the size of the CV_8UC3
+// `color`) in place by colour in a band around it (MaskOptions::refine_*;
+// runs whatever `options.refine` says). Leaves it unchanged when either sure
+// sample has under 100 pixels.
+void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask);
 
 // The hair mask (CV_8UC1, color size, 255 = hair). `summary` gets
 // name "mask", source (0 whole image, 1 capture mask, 2 computed), pixels, share.

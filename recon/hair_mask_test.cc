@@ -47,5 +47,89 @@ TEST(HairMask, CaptureMaskIsUsedWhenAskedAndDisabledMeansEverything) {
   EXPECT_THROW(bad.Check(), Error);
 }
 
+// A hair disc (radius 150 px, fine bright-on-dark strands, softened by a
+// 1 px blur) on a grey wall with sensor noise; a 12 px wide vertical gap
+// through the hair shows the wall. `hair` is the true hair region.
+struct GapScene {
+  cv::Mat color, hair, gap;
+  cv::Point centre{320, 300};
+  int radius = 150;
+};
+
+GapScene MakeGapScene() {
+  GapScene s;
+  s.color = cv::Mat(600, 640, CV_8UC3, cv::Scalar(150, 155, 160));
+  s.hair = cv::Mat::zeros(s.color.size(), CV_8U);
+  s.gap = cv::Mat::zeros(s.color.size(), CV_8U);
+  for (int y = 0; y < s.color.rows; ++y)
+    for (int x = 0; x < s.color.cols; ++x) {
+      if (std::hypot(x - s.centre.x, y - s.centre.y) >= s.radius) continue;
+      if (std::abs(x - (s.centre.x + 40)) < 6) {
+        s.gap.at<uchar>(y, x) = 255;
+        continue;
+      }
+      s.hair.at<uchar>(y, x) = 255;
+      const double stripe = 0.5 + 0.5 * std::cos(2 * 3.14159265 * x / 6.0);
+      const int g = static_cast<int>(30 + 60 * stripe);
+      s.color.at<cv::Vec3b>(y, x) = cv::Vec3b(g / 3, g / 2, g);
+    }
+  cv::GaussianBlur(s.color, s.color, cv::Size(), 1.0);
+  cv::Mat noise(s.color.size(), CV_16SC3);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
+  cv::Mat c16;
+  s.color.convertTo(c16, CV_16SC3);
+  cv::Mat(c16 + noise).convertTo(s.color, CV_8UC3);
+  return s;
+}
+
+// Distance (px) from the centre along a ray to the last mask pixel.
+double OutlineRadius(const cv::Mat& m, cv::Point c, double angle) {
+  double last = 0;
+  for (double r = 0; r < 300; r += 0.5) {
+    const int x = static_cast<int>(std::lround(c.x + r * std::cos(angle)));
+    const int y = static_cast<int>(std::lround(c.y + r * std::sin(angle)));
+    if (x < 0 || y < 0 || x >= m.cols || y >= m.rows) break;
+    if (m.at<uchar>(y, x)) last = r;
+  }
+  return last;
+}
+
+TEST(HairMask, RefinementRecoversAMissedRimWithin2Px) {
+  const GapScene s = MakeGapScene();
+  // The coarse mask misses a 12 px rim (what the quarter-size GrabCut loses).
+  cv::Mat m = cv::Mat::zeros(s.color.size(), CV_8U);
+  cv::circle(m, s.centre, s.radius - 12, 255, -1);
+  MaskOptions o;
+  RefineHairMask(s.color, o, &m);
+  // Along rays away from the gap, the outline is back at the true radius.
+  for (double a : {0.3, 1.2, 2.0, 2.8, 3.6, 4.4, 5.2}) {
+    EXPECT_NEAR(OutlineRadius(m, s.centre, a), s.radius, 2.0) << "angle " << a;
+  }
+  EXPECT_GT(IoU(m, s.hair), 0.95);
+}
+
+TEST(HairMask, RefinementCarvesABackgroundGapThroughTheHair) {
+  const GapScene s = MakeGapScene();
+  // The coarse mask is the whole disc: the gap filled, as FillHoles and the
+  // closing leave it.
+  cv::Mat m = cv::Mat::zeros(s.color.size(), CV_8U);
+  cv::circle(m, s.centre, s.radius, 255, -1);
+  const double gap_px = cv::countNonZero(s.gap);
+  EXPECT_EQ(cv::countNonZero(m & s.gap), gap_px);
+  MaskOptions o;
+  RefineHairMask(s.color, o, &m);
+  // The 11 px gap is carved to within the 1 px blur of its edges: its 7 px
+  // core entirely, its whole width for the most part.
+  cv::Mat core;
+  cv::erode(s.gap, core, cv::getStructuringElement(cv::MORPH_RECT, {5, 1}));
+  EXPECT_LT(cv::countNonZero(m & core), 0.02 * cv::countNonZero(core));
+  EXPECT_LT(cv::countNonZero(m & s.gap), 0.25 * gap_px);
+  EXPECT_GT(cv::countNonZero(m & s.hair), 0.97 * cv::countNonZero(s.hair));
+  MaskOptions bad;
+  bad.refine_bins = 20;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
 }  // namespace
 }  // namespace hairlab

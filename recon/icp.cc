@@ -111,6 +111,7 @@ void IcpOptions::Check() const {
   CheckRange("edge_margin_px", edge_margin_px, 0, 32);
   CheckPositive("edge_jump_m", edge_jump_m);
   CheckRange("max_fit_rms_m", max_fit_rms_m, 0.0, 1.0);
+  CheckRange("fit_rms_scale", fit_rms_scale, 0.0, 100.0);
   CheckRange("fit_radius_px", fit_radius_px, 1, 16);
   CheckRange("max_planes", max_planes, 0, 16);
   CheckPositive("plane_inlier_m", plane_inlier_m);
@@ -422,7 +423,7 @@ void AssignPlaneNormals(const std::vector<Plane>& planes, std::vector<Eigen::Vec
 }
 
 std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_from_depth,
-                                 const IcpOptions& options) {
+                                 const IcpOptions& options, double* fit_threshold_m) {
   const cv::Mat& pd = cloud.points_depth;
   const int w = pd.cols, h = pd.rows;
   // Distance (in pixels, chessboard) to the nearest hole or depth jump.
@@ -474,40 +475,32 @@ std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_f
   const double cos_max = std::cos(options.max_incidence_deg * M_PI / 180.0);
   const Eigen::Vector3f eye = world_from_depth.translation.cast<float>();
   std::vector<int> out;
-  const int fr = options.fit_radius_px;
-  const double max_rms2 = options.max_fit_rms_m * options.max_fit_rms_m;
   for (size_t i = 0; i < cloud.points.size(); ++i) {
     const int y = cloud.pixel[i] / w, x = cloud.pixel[i] % w;
     if (grown.at<uint8_t>(y, x)) continue;
     const Eigen::Vector3f ray = (cloud.points[i] - eye).normalized();
     if (-ray.dot(cloud.normals[i]) < cos_max) continue;
-    if (options.max_fit_rms_m > 0) {
-      // Mixed pixels: a window whose points are no plane within the noise
-      // (a depth pixel mixing hair with the neck or wall behind it).
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
-      int count = 0;
-      for (int dy = -fr; dy <= fr; ++dy)
-        for (int dx = -fr; dx <= fr; ++dx) {
-          const int qx = x + dx, qy = y + dy;
-          if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-          const cv::Vec3f& q = pd.at<cv::Vec3f>(qy, qx);
-          if (std::isnan(q[2])) continue;
-          const Eigen::Vector3d e(q[0], q[1], q[2]);
-          mean += e;
-          outer.noalias() += e * e.transpose();
-          ++count;
-        }
-      if (count < 4) continue;
-      mean /= count;
-      const Eigen::Matrix3d cov = outer / count - mean * mean.transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      es.computeDirect(cov, Eigen::EigenvaluesOnly);  // closed form: ~10x the iterative solver
-      if (es.eigenvalues()(0) > max_rms2) continue;
-    }
     out.push_back(static_cast<int>(i));
   }
-  return out;
+  const bool relative = options.fit_rms_scale > 0;
+  if (fit_threshold_m) *fit_threshold_m = 0;
+  if (!relative && options.max_fit_rms_m <= 0) return out;
+  // Mixed pixels: a window whose points are no plane within the noise (a
+  // depth pixel mixing hair with the neck or wall behind it).
+  const cv::Mat rms = WindowPlaneFitRms(pd, options.fit_radius_px);
+  double threshold = options.max_fit_rms_m;
+  if (relative) {
+    cv::Mat where(h, w, CV_8UC1, cv::Scalar(0));
+    for (const int i : out) where.at<uint8_t>(cloud.pixel[i] / w, cloud.pixel[i] % w) = 1;
+    threshold = options.fit_rms_scale * MedianFitRms(rms, where);
+  }
+  if (fit_threshold_m) *fit_threshold_m = threshold;
+  std::vector<int> kept;
+  for (const int i : out) {
+    const double r = rms.at<double>(cloud.pixel[i] / w, cloud.pixel[i] % w);
+    if (std::isfinite(r) && r <= threshold) kept.push_back(i);  // NaN: under 4 window points
+  }
+  return kept;
 }
 
 std::vector<uint8_t> HairFlags(const Sensor& sensor, const SensorCloud& cloud,
@@ -562,13 +555,15 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
   std::vector<std::vector<Eigen::Vector3f>> pts(ns), nrm(ns);
   std::vector<std::vector<Plane>> planes(ns);
   std::vector<IcpPointTags> tags(ns);
+  std::vector<double> fit_threshold(ns, 0.0);
   // The masks only matter when hair is treated apart; the paper's ICP (the
   // default) skips projecting every point into the color image.
   const bool use_hair =
       !hair_masks.empty() && (options.hair_bias != "none" || options.hair_weight != 1.0);
   ParallelFor(0, ns, [&](int64_t i) {
     const SensorCloud& c = (*clouds)[i];
-    std::vector<int> sel = SelectIcpPoints(c, (*sensors)[i].world_from_depth, options);
+    std::vector<int> sel =
+        SelectIcpPoints(c, (*sensors)[i].world_from_depth, options, &fit_threshold[i]);
     if (options.use_planes) planes[i] = DetectPlanes(c.points, c.normals, sel, options);
     const Eigen::Vector3f eye = (*sensors)[i].world_from_depth.translation.cast<float>();
     for (const int k : sel) {
@@ -586,7 +581,10 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     // wall cannot constrain (a side sensor's viewing axis).
     if (options.plane_normals) AssignPlaneNormals(planes[i], &nrm[i]);
   });
-  for (int i = 0; i < ns; ++i) summary.stage.Count(StrCat((*sensors)[i].name, ".planes"), planes[i].size());
+  for (int i = 0; i < ns; ++i) {
+    summary.stage.Count(StrCat((*sensors)[i].name, ".planes"), planes[i].size());
+    summary.stage.Count(StrCat((*sensors)[i].name, ".fit_rms_threshold_mm"), fit_threshold[i] * 1e3);
+  }
   CloudKdTree index(&pts[ref]);
   const double cos_match = std::cos(options.plane_match_angle_deg * M_PI / 180.0);
   for (int i = 0; i < ns; ++i) {

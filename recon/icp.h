@@ -81,6 +81,20 @@ struct IcpOptions {
   // 2.0 mm or a 1-2 px margin on top were worse (up to 11 mm on seed 2).
   double max_fit_rms_m = 0.0025;
   int fit_radius_px = 2;
+  // Noise-relative form of the test (> 0 replaces max_fit_rms_m): the
+  // threshold is this many times the median window-fit rms of the cloud's
+  // candidate points (WindowPlaneFitRms, MedianFitRms), a robust estimate of
+  // the capture's own noise: an absolute 2.5 mm kept more mixed pixels at
+  // half the Kinect's noise (depth_noise study: F1 0.350 at 0.5 against
+  // 0.404 at 1.0), where the mixing, not the noise, sets a window's rms.
+  // The medians are 1.45 (back) and 1.8-1.9 mm (sides) at the Kinect's
+  // noise. Not the default: measured left / right translation error (mm),
+  // absolute 2.5 mm against k = 1.5 / 2 / 2.5: default s1 3.53 / 1.69 against
+  // 3.42 / 1.44 at 1.5; default s2 1.78 / 1.40 against 1.67 / 0.99 at 1.5 and
+  // 2.96 / 0.85 at 2.5; noise 0.5 s1 3.08 / 1.27 against 3.23 / 1.17 at 1.5;
+  // noise 0.5 s2 8.25 / 1.24 against 28.9 / 1.27 at 1.5, 10.3 / 1.38 at 2 and
+  // 3.09 / 1.13 at 2.5. No one k is better everywhere.
+  double fit_rms_scale = 0.0;
   // Stop when an update is smaller than both (after the gate has annealed).
   double min_rotation_update_deg = 1e-4;
   double min_translation_update_m = 1e-7;
@@ -155,6 +169,8 @@ struct IcpOptions {
     v("max_fit_rms_m", max_fit_rms_m,
       "mixed depth: largest plane-fit rms of a point's window (0 = off)");
     v("fit_radius_px", fit_radius_px, "mixed depth: window radius (depth pixels)");
+    v("fit_rms_scale", fit_rms_scale,
+      "mixed depth: threshold = this times the cloud's median fit rms (0 = max_fit_rms_m)");
     v("min_rotation_update_deg", min_rotation_update_deg, "convergence: rotation update");
     v("min_translation_update_m", min_translation_update_m, "convergence: translation update");
     v("min_correspondences", min_correspondences, "fewer: keep the calibration, warn");
@@ -263,8 +279,9 @@ void AssignPlaneNormals(const std::vector<Plane>& planes, std::vector<Eigen::Vec
 
 // Indices into cloud.points of the points ICP uses (reliable pixels: not at
 // grazing incidence, not at a hole or depth jump, not mixed depth).
+// `fit_threshold_m` (optional) receives the mixed-depth threshold used (0: off).
 std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_from_depth,
-                                 const IcpOptions& options);
+                                 const IcpOptions& options, double* fit_threshold_m = nullptr);
 
 // Hair points moved `bias_m` back toward their sensor (p - bias_m * ray).
 std::vector<Eigen::Vector3f> RemoveHairBias(const std::vector<Eigen::Vector3f>& points,

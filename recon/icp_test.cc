@@ -388,6 +388,41 @@ TEST(Icp, SelectIcpPointsDropsMixedDepth) {
   EXPECT_EQ(count(with, 150, 230), 80 * 200);       // the plane beside it
 }
 
+TEST(Icp, RelativeMixedDepthThresholdFollowsTheNoise) {
+  // A plane at 1 m with Gaussian depth noise of 1 and of 2 mm (plus the 1 mm
+  // quantisation of depth.png, 0.29 mm rms): the noise-relative threshold is
+  // fit_rms_scale times the median window-fit rms, about sqrt(22 / 25) sigma
+  // for 25 points and a fitted plane; so it doubles with the noise (an
+  // absolute threshold would not).
+  const Sensor s = DepthSensor("a", Rigid3());
+  auto threshold = [&](double sigma_mm) {
+    SensorFrames f;
+    f.depth_mm = cv::Mat(s.depth_camera.height, s.depth_camera.width, CV_16UC1, cv::Scalar(1000));
+    Rng rng(7, {static_cast<uint64_t>(sigma_mm * 10)});
+    for (int y = 0; y < f.depth_mm.rows; ++y)
+      for (int x = 0; x < f.depth_mm.cols; ++x)
+        f.depth_mm.at<uint16_t>(y, x) =
+            static_cast<uint16_t>(std::lround(1000 + rng.Normal(0, sigma_mm)));
+    const SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+    IcpOptions o;
+    o.fit_rms_scale = 2.0;
+    o.max_incidence_deg = 90;  // noisy normals: keep every point a candidate
+    double t = 0;
+    const std::vector<int> kept = SelectIcpPoints(cloud, s.world_from_depth, o, &t);
+    EXPECT_GT(kept.size(), cloud.points.size() * 8 / 10);  // noise alone is not mixed depth
+    return t;
+  };
+  const double t1 = threshold(1.0), t2 = threshold(2.0);
+  EXPECT_NEAR(t2 / (2.0 * 2e-3), 0.93, 0.08);
+  EXPECT_NEAR(t2 / t1, 2.0 / std::sqrt(1 + 1 / 12.0), 0.15);
+  IcpOptions absolute;
+  double t = 0;
+  SensorFrames f;
+  f.depth_mm = cv::Mat(s.depth_camera.height, s.depth_camera.width, CV_16UC1, cv::Scalar(1000));
+  SelectIcpPoints(BuildSensorCloud(s, f, PointCloudOptions()), s.world_from_depth, absolute, &t);
+  EXPECT_DOUBLE_EQ(t, absolute.max_fit_rms_m);
+}
+
 // Two sensors 35 degrees apart see a room corner and a head; the upper half
 // of the second's head is mixed depth (2 or 8 mm too far) and its
 // calibration is 0.5 deg and 5 mm off. With the mixed-depth rule ICP

@@ -28,6 +28,13 @@ void LiftOptions::Check() const {
   CheckPositive("component_jump_m", component_jump_m);
   CheckRange("min_component_share", min_component_share, 0.0, 1.0);
   HAIRLAB_CHECK(smooth_window % 2 == 1, "smooth_window must be odd, got ", smooth_window);
+  CheckRange("max_fit_rms_m", max_fit_rms_m, 0.0, 1.0);
+  CheckRange("fit_rms_scale", fit_rms_scale, 0.0, 100.0);
+  CheckRange("fit_radius_px", fit_radius_px, 1, 16);
+  CheckRange("robust_window", robust_window, 0, 1001);
+  CheckPositive("robust_max_deviation_m", robust_max_deviation_m);
+  CheckPositive("robust_min_sigma_m", robust_min_sigma_m);
+  CheckRange("max_ir_ratio", max_ir_ratio, 0.0, 1000.0);
   CheckRange("min_points", min_points, 2, 100000);
   CheckRange("min_length_m", min_length_m, 0.0, 10.0);
   streamlines.Check();
@@ -110,6 +117,50 @@ std::vector<double> LineFitSmooth(const std::vector<double>& z, const std::vecto
   return out;
 }
 
+// Residual of z[idx[k]] from a robust line fit of z over the entries of idx
+// within half_window (by sample index) of it, for every k (LiftOptions
+// robust_*).
+std::vector<double> RobustLineResiduals(const std::vector<double>& z, const std::vector<size_t>& idx,
+                                        int half_window, double min_sigma) {
+  const int n = static_cast<int>(idx.size());
+  std::vector<double> res(n, 0.0);
+  std::vector<double> xs, ys, r;
+  std::vector<uint8_t> in;
+  int b = 0, e = 0;  // window [b, e) in idx
+  for (int k = 0; k < n; ++k) {
+    const int64_t c = static_cast<int64_t>(idx[k]);
+    while (static_cast<int64_t>(idx[b]) < c - half_window) ++b;
+    while (e < n && static_cast<int64_t>(idx[e]) <= c + half_window) ++e;
+    const int m = e - b;
+    xs.resize(m), ys.resize(m), r.resize(m), in.assign(m, 1);
+    for (int j = 0; j < m; ++j) xs[j] = static_cast<double>(idx[b + j]) - c, ys[j] = z[idx[b + j]];
+    double a0 = ys[k - b], a1 = 0;
+    for (int round = 0; round < 3; ++round) {
+      double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+      for (int j = 0; j < m; ++j)
+        if (in[j]) sw += 1, sx += xs[j], sy += ys[j], sxx += xs[j] * xs[j], sxy += xs[j] * ys[j];
+      if (sw < 2) break;
+      const double det = sw * sxx - sx * sx;
+      if (det > 1e-12) {
+        a0 = (sy * sxx - sx * sxy) / det;
+        a1 = (sw * sxy - sx * sy) / det;
+      } else {
+        a0 = sy / sw, a1 = 0;
+      }
+      std::vector<double> absr;
+      for (int j = 0; j < m; ++j) {
+        r[j] = ys[j] - (a0 + a1 * xs[j]);
+        if (in[j]) absr.push_back(std::abs(r[j]));
+      }
+      std::nth_element(absr.begin(), absr.begin() + absr.size() / 2, absr.end());
+      const double sigma = std::max(min_sigma, 1.4826 * absr[absr.size() / 2]);
+      for (int j = 0; j < m; ++j) in[j] = std::abs(r[j]) <= 2.5 * sigma;
+    }
+    res[k] = z[idx[k]] - a0;  // the line at x = 0 is the sample itself
+  }
+  return res;
+}
+
 double Median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
@@ -188,6 +239,59 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
   const cv::Mat& cd = surface.empty() ? cloud.color_depth : surface;
   const Rigid3 world_from_color = sensor.world_from_color();
   const int r = options.search_radius_px;
+  // Mixed depth: the window fit of every depth pixel, the threshold from the
+  // hair's own (depth pixels that the hair mask's color pixels map to).
+  const bool mixed_test = options.fit_rms_scale > 0 || options.max_fit_rms_m > 0;
+  cv::Mat fit_rms;
+  const Rigid3 depth_from_color = sensor.color_from_depth.Inverse();
+  // The depth pixel a color pixel's lifted point falls on; false outside.
+  auto depth_pixel = [&](const Eigen::Vector2d& color_px, double z, int* dx, int* dy) {
+    const Eigen::Vector3d pd = depth_from_color * sensor.color_camera.Unproject(color_px, z);
+    if (pd.z() <= 1e-3) return false;
+    const Eigen::Vector2d q = sensor.depth_camera.Project(pd);
+    if (!sensor.depth_camera.Contains(q)) return false;
+    *dx = static_cast<int>(std::lround(q.x())), *dy = static_cast<int>(std::lround(q.y()));
+    return *dx >= 0 && *dy >= 0 && *dx < cloud.points_depth.cols && *dy < cloud.points_depth.rows;
+  };
+  const bool ir_test = options.max_ir_ratio > 0 && !cloud.ir_reflectance.empty();
+  // The hair's depth pixels: those the mapped color pixels of the mask (every
+  // mapped pixel without one) fall on, every other color pixel.
+  cv::Mat where;
+  if ((mixed_test && options.fit_rms_scale > 0) || ir_test) {
+    where = cv::Mat(cloud.points_depth.size(), CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < cd.rows; y += 2)
+      for (int x = 0; x < cd.cols; x += 2) {
+        const float zz = cd.at<float>(y, x);
+        if (zz <= 0 || (!hair_mask.empty() && !hair_mask.at<uint8_t>(y, x))) continue;
+        const Eigen::Vector3d pd =
+            depth_from_color * sensor.color_camera.Unproject(Eigen::Vector2d(x, y), zz);
+        if (pd.z() <= 1e-3) continue;
+        const Eigen::Vector2d q = sensor.depth_camera.Project(pd);
+        const int qx = static_cast<int>(std::lround(q.x())), qy = static_cast<int>(std::lround(q.y()));
+        if (qx >= 0 && qy >= 0 && qx < where.cols && qy < where.rows) where.at<uint8_t>(qy, qx) = 1;
+      }
+  }
+  double fit_threshold = options.max_fit_rms_m;
+  if (mixed_test) {
+    fit_rms = WindowPlaneFitRms(cloud.points_depth, options.fit_radius_px);
+    if (options.fit_rms_scale > 0)
+      fit_threshold = options.fit_rms_scale * MedianFitRms(fit_rms, where);
+  }
+  sum.fit_threshold_m = mixed_test ? fit_threshold : 0.0;
+  double ir_threshold = 0;
+  if (ir_test) {
+    std::vector<float> v;
+    for (int y = 0; y < where.rows; ++y)
+      for (int x = 0; x < where.cols; ++x) {
+        const float a = cloud.ir_reflectance.at<float>(y, x);
+        if (where.at<uint8_t>(y, x) && a > 0) v.push_back(a);
+      }
+    if (!v.empty()) {
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      ir_threshold = options.max_ir_ratio * v[v.size() / 2];
+    }
+  }
+  sum.ir_threshold = ir_threshold;
   for (size_t si = 0; si < strands2d.strands.size(); ++si) {
     ++sum.strands_in;
     const std::vector<Eigen::Vector2d> px =
@@ -216,6 +320,21 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
         if (zk > 0) ++sum.holes_filled;
       }
       if (zk <= 0) ++sum.unmapped;
+      int dx = 0, dy = 0;
+      const bool on_depth = zk > 0 && (mixed_test || ir_threshold > 0) &&
+                            depth_pixel(px[k], zk, &dx, &dy);
+      if (zk > 0 && mixed_test) {
+        const double rms = on_depth ? fit_rms.at<double>(dy, dx) : 0.0;
+        if (!(rms <= fit_threshold)) {  // NaN: the window has under 4 points
+          ++sum.mixed_depth;
+          zk = 0;
+        }
+      }
+      if (zk > 0 && ir_threshold > 0 && on_depth &&
+          cloud.ir_reflectance.at<float>(dy, dx) > ir_threshold) {
+        ++sum.bright;
+        zk = 0;
+      }
       z[k] = zk;
     }
     // Outliers against the running median of the mapped neighbours.
@@ -232,6 +351,20 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
         keep[k] = 1;
       else
         ++sum.outliers;
+    }
+    if (options.robust_window > 0) {
+      std::vector<size_t> kept;
+      for (size_t k = 0; k < px.size(); ++k)
+        if (keep[k]) kept.push_back(k);
+      if (kept.size() >= 3) {
+        const std::vector<double> res = RobustLineResiduals(z, kept, options.robust_window / 2,
+                                                            options.robust_min_sigma_m);
+        for (size_t j = 0; j < kept.size(); ++j)
+          if (std::abs(res[j]) > options.robust_max_deviation_m) {
+            keep[kept[j]] = 0;
+            ++sum.robust_outliers;
+          }
+      }
     }
     // Split into runs at depth jumps and gaps, smooth depth per run, unproject.
     std::vector<std::vector<size_t>> runs;
@@ -273,6 +406,11 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
   sum.stage.Count("unmapped", sum.unmapped);
   sum.stage.Count("outliers", sum.outliers);
   sum.stage.Count("splits", sum.splits);
+  sum.stage.Count("mixed_depth", sum.mixed_depth);
+  sum.stage.Count("robust_outliers", sum.robust_outliers);
+  sum.stage.Count("bright", sum.bright);
+  sum.stage.Count("ir_threshold", sum.ir_threshold);
+  sum.stage.Count("fit_threshold_mm", sum.fit_threshold_m * 1e3);
   sum.stage.Count("off_hair_pixels", sum.off_hair_pixels);
   return out;
 }

@@ -12,6 +12,15 @@
 //  - depth jumps (a strand crossing an occluding edge): the strand is split
 //    where consecutive samples differ in depth by more than `max_jump_m`, and
 //    across gaps (unmapped or rejected samples) longer than `max_gap_samples`;
+//  - mixed depth (optional): samples whose depth pixel's window fits no
+//    plane (WindowPlaneFitRms, the test ICP uses) are dropped, and samples
+//    off a robust line fit of depth along the strand's samples
+//    (`robust_window`): a strand is smooth in depth, the mixed runs where it
+//    crosses a ribbon gap are not;
+//  - skin and walls behind the hair: a sample whose depth pixel is much
+//    brighter in range-corrected IR than the hair (`max_ir_ratio`) is not on
+//    hair: where hair hangs in front of the face the depth camera, 5 cm
+//    beside the color camera, sees the skin past the strand;
 //  - off-hair depth: with the 2D hair mask given, only color pixels on the
 //    mask whose depth belongs to a large depth-connected component of the
 //    masked mapping are used (HairSurfaceDepth): where hair tips hang in front
@@ -64,6 +73,56 @@ struct LiftOptions {
   double component_jump_m = 0.01;  // neighbouring color pixels closer in depth are connected
   // Components smaller than this share of the largest are off-hair.
   double min_component_share = 0.1;
+  // Mixed depth: a sample is dropped when the depth pixel it maps to has a
+  // window of (2 fit_radius_px + 1)^2 depth pixels that fits no plane
+  // (WindowPlaneFitRms, shared with ICP's test): where ribbons leave gaps the
+  // ToF sum mixes hair with the neck or wall behind into depths in between,
+  // too smooth along the strand for the median test. Off by default: on the
+  // simulated captures the window fit does not single out the mixed samples
+  // (hair windows fit within 1-3 mm whether near or far from the true
+  // strand; default seed 1: 2.5 mm gave mean error 4.04 against 3.98 mm
+  // off, 2 or 3 times the hair's median 3.95). The threshold is
+  // fit_rms_scale times the median fit rms over the hair's depth pixels (the
+  // capture's own noise on hair; max_fit_rms_m when fit_rms_scale = 0;
+  // both 0 = off).
+  double max_fit_rms_m = 0.0;
+  double fit_rms_scale = 0.0;
+  int fit_radius_px = 2;
+  // Outliers against a robust straight-line fit of depth along the strand:
+  // for each sample, a line is fitted to the kept samples within
+  // robust_window / 2 samples of it by trimmed least squares (three rounds,
+  // each dropping residuals beyond 2.5 robust sigmas, sigma = 1.4826 MAD, at
+  // least robust_min_sigma_m); a sample farther than robust_max_deviation_m
+  // from its line is dropped. A strand is one hair, smooth in depth over a few
+  // centimetres; where it crosses a gap between ribbons the depth pixels mix
+  // it with the hair or head behind, in runs too long for a 9-sample median.
+  // Measured on default seed 1 (mean error / F1 2mm_20deg): without the IR
+  // test, off 4.03 / 0.396, 25 samples and 3 mm 3.84 / 0.395, 4 mm
+  // 3.89 / 0.400, 41 samples and 4 mm 3.86 / 0.397; with the IR test at 1.5,
+  // 2.62 / 0.408 -> 2.35 / 0.421 (25 samples, 3 mm). With the IR test at
+  // 1.25, F1 2mm_20deg / mean error: default seed 1 off 0.423 / 2.49 mm,
+  // 3 mm 0.434 / 2.25, 5 mm 0.430 / 2.33; seed 2 off 0.461 / 2.32, 3 mm
+  // 0.464 / 2.10, 5 mm 0.467 / 2.10; but regress_small (4 depth sub-rays,
+  // noisier) off 0.265, 3 mm 0.234, 5 mm 0.254: 3 mm drops too many of
+  // its samples. 5 mm keeps default's error under 2.5 mm at a third of the
+  // regression scene's cost. A noise-relative limit is the better rule.
+  int robust_window = 25;  // samples, ~37 mm (0 = off)
+  double robust_max_deviation_m = 0.005;
+  double robust_min_sigma_m = 0.001;
+  // Off-hair depth by its IR brightness: a sample is dropped when the depth
+  // pixel it maps to is brighter, in range-corrected IR amplitude
+  // (SensorCloud::ir_reflectance), than max_ir_ratio times the median over
+  // the hair's depth pixels. The depth camera sits 5 cm beside the color
+  // camera: where hair hangs in front of the face or neck, a color pixel on
+  // a strand often maps to the skin the depth camera sees past it (whole
+  // strands lifted onto the cheek, 4-5 cm off any hair), and the depth
+  // pixels of ribbon gaps mix hair with skin or wall. Skin and walls reflect
+  // several times more at 850 nm than dark hair. 0 = off; without IR, off.
+  // Measured (default seed 1, mean error / F1 2mm_20deg): off 3.98 / 0.395,
+  // 3: 3.46 / 0.394, 2: 2.97 / 0.399, 1.5: 2.62 / 0.408, 1.25: 2.52 / 0.418,
+  // 1.1: 2.34 / 0.437. 1.25 keeps a margin for hair whose IR varies more
+  // (lighter hair is brighter, nearer skin: blonde 0.4 against skin 0.6).
+  double max_ir_ratio = 1.25;
   int min_points = 5;  // shorter pieces are dropped
   double min_length_m = 0.008;
   bool orient_roots_up = true;  // root = the end higher along the rig's up
@@ -89,6 +148,18 @@ struct LiftOptions {
     v("component_jump_m", component_jump_m, "depth step that separates components (color pixels)");
     v("min_component_share", min_component_share,
       "components below this share of the largest are dropped");
+    v("max_fit_rms_m", max_fit_rms_m,
+      "mixed depth: largest plane-fit rms of a sample's depth window (0 = off)");
+    v("fit_rms_scale", fit_rms_scale,
+      "mixed depth: threshold = this times the hair's median fit rms (0 = max_fit_rms_m)");
+    v("fit_radius_px", fit_radius_px, "mixed depth: window radius (depth pixels)");
+    v("robust_window", robust_window,
+      "robust line fit of depth along the strand: window (samples; 0 = off)");
+    v("robust_max_deviation_m", robust_max_deviation_m,
+      "robust line fit: drop samples farther than this from their line");
+    v("robust_min_sigma_m", robust_min_sigma_m, "robust line fit: smallest robust sigma");
+    v("max_ir_ratio", max_ir_ratio,
+      "drop samples whose depth pixel is this many times brighter in IR than the hair (0 = off)");
     v("min_points", min_points, "drop lifted pieces with fewer points");
     v("min_length_m", min_length_m, "drop lifted pieces shorter than this");
     v("orient_roots_up", orient_roots_up, "point 0 = the end higher along the rig's up");
@@ -101,6 +172,11 @@ struct LiftSummary {
   StageSummary stage{"lift"};
   int64_t strands_in = 0, strands_out = 0;
   int64_t samples = 0, holes_filled = 0, unmapped = 0, outliers = 0, splits = 0;
+  int64_t mixed_depth = 0;       // samples dropped by the window plane-fit test
+  int64_t robust_outliers = 0;   // samples dropped by the robust line fit
+  int64_t bright = 0;            // samples dropped by the IR test
+  double ir_threshold = 0;       // the IR test's threshold (0: off)
+  double fit_threshold_m = 0;    // the mixed-depth threshold used (0: off)
   int64_t off_hair_pixels = 0;  // masked, mapped color pixels dropped by HairSurfaceDepth
   std::string BriefReport() const { return stage.BriefReport(); }
 };

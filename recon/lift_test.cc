@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "core/error.h"
+
 namespace hairlab {
 namespace {
 
@@ -160,6 +162,94 @@ TEST(Lift, OffHairDepthComponentsAreDropped) {
   // Without the mask the floor part is lifted as a second piece.
   const Strands3D all = LiftStrands(s, 0, cloud, OneLine({950, 300}, {950, 750}), {0, 1, 0}, o);
   EXPECT_EQ(all.size(), 2u);
+}
+
+TEST(Lift, SamplesOnBrightSkinAreDropped) {
+  // Hair (IR amplitude 100) on a plane at 1 m with a patch of skin (500)
+  // under the hair mask: the depth camera sees the skin past a strand the
+  // color camera sees. With the IR test the strand's samples on the patch
+  // are dropped and it splits there; without, it runs straight over it.
+  const Sensor s = TestSensor();
+  SensorFrames f;
+  f.depth_mm = cv::Mat(424, 512, CV_16UC1, cv::Scalar(1000));
+  f.ir = cv::Mat(424, 512, CV_16UC1, cv::Scalar(100));
+  f.ir(cv::Rect(0, 200, 512, 30)).setTo(500);  // a horizontal band of skin
+  const SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  cv::Mat mask(1080, 1920, CV_8UC1, cv::Scalar(255));
+  LiftOptions o;
+  o.orient_roots_up = false;
+  o.surface_components = false;
+  o.max_ir_ratio = 0;
+  const Strands2D line = OneLine({950, 150}, {950, 950});
+  LiftSummary without;
+  EXPECT_EQ(LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &without, mask).size(), 1u);
+  EXPECT_EQ(without.bright, 0);
+  o.max_ir_ratio = 2.0;
+  LiftSummary with;
+  const Strands3D out = LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &with, mask);
+  EXPECT_EQ(out.size(), 2u);
+  EXPECT_GT(with.bright, 20);
+  // Twice the hair's proxy (100 times range^2, 1-1.3 m^2 here), below the skin's.
+  EXPECT_GT(with.ir_threshold, 2 * 100.0);
+  EXPECT_LT(with.ir_threshold, 2 * 100.0 * 1.3);
+  // No kept point lies on the skin band (depth rows 200-229).
+  const Rigid3 depth_from_world = s.world_from_depth.Inverse();
+  for (const Strand3D& st : out)
+    for (const auto& p : st.points) {
+      const Eigen::Vector2d q =
+          s.depth_camera.Project(depth_from_world * Eigen::Vector3d(p.cast<double>()));
+      EXPECT_TRUE(q.y() < 199.5 || q.y() > 229.5) << q.y();
+    }
+}
+
+TEST(Lift, RobustLineFitDropsARunOfMixedDepth) {
+  // A plane at 1 m; where the line crosses a block 12 color px wide the
+  // depth is 6 mm too far (mixed with what lies behind): a run of 6 samples,
+  // too long for the 9-sample median, not a jump. The robust line fit along
+  // the strand drops the run; the kept points lie on the plane.
+  const Sensor s = TestSensor();
+  SensorFrames f;
+  f.depth_mm = cv::Mat(424, 512, CV_16UC1, cv::Scalar(1000));
+  SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  cloud.color_depth(cv::Rect(940, 100, 12, 900)).setTo(0.0f);
+  const Rigid3 depth_from_world = s.world_from_depth.Inverse();
+  // Color-frame depth of the plane near the block, plus 6 mm.
+  const float z0 = SampleColorDepth(cloud.color_depth, Eigen::Vector2d(930, 523));
+  cloud.color_depth(cv::Rect(940, 100, 12, 900)).setTo(z0 + 0.006f);
+  LiftOptions o;
+  o.orient_roots_up = false;
+  o.robust_window = 0;
+  auto worst = [&](const Strands3D& out) {
+    double w = 0;
+    for (const Strand3D& st : out)
+      for (const auto& p : st.points)
+        w = std::max(w, std::abs((depth_from_world * Eigen::Vector3d(p.cast<double>())).z() - 1.0));
+    return w;
+  };
+  const Strands2D line = OneLine({800, 523}, {1100, 523});
+  LiftSummary plain;
+  EXPECT_GT(worst(LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &plain)), 1.0e-3);
+  EXPECT_EQ(plain.outliers, 0);  // the median test keeps the run
+  o.robust_window = 25;
+  o.robust_max_deviation_m = 0.003;
+  LiftSummary robust;
+  const Strands3D out = LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &robust);
+  ASSERT_FALSE(out.empty());
+  EXPECT_GE(robust.robust_outliers, 5);
+  EXPECT_LE(robust.robust_outliers, 8);
+  EXPECT_LT(worst(out), 0.5e-3);
+}
+
+TEST(Lift, BadOptionsAreRejected) {
+  LiftOptions o;
+  o.max_ir_ratio = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = LiftOptions();
+  o.robust_window = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = LiftOptions();
+  o.fit_rms_scale = -0.5;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 }  // namespace

@@ -72,6 +72,15 @@ View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Opt
     trace_sum.Count("polylines_after_field_cut", static_cast<double>(traced.polylines.size()));
     trace_sum.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
+  if (options.trace.max_kink_deg > 0) {
+    // A ridge running onto the next wisp bends there (TraceOptions).
+    const auto t0 = std::chrono::steady_clock::now();
+    int cuts = 0;
+    traced.polylines = CutAtKinks(traced.polylines, options.trace, &cuts);
+    trace_sum.Count("kink_cuts", cuts);
+    trace_sum.Count("polylines_after_kink_cut", static_cast<double>(traced.polylines.size()));
+    trace_sum.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   view.stages.push_back(trace_sum);
   view.skeleton = traced.skeleton;
 
@@ -81,7 +90,8 @@ View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Opt
 
   StageSummary grow_sum;
   std::vector<Strand2D> strands =
-      GrowAndConnect(&segments, view.mask, options.grow2d, options.segments, &grow_sum);
+      GrowAndConnect(&segments, view.mask, field.orientation, options.grow2d, options.segments,
+                     &grow_sum);
   view.stages.push_back(grow_sum);
 
   view.strands.sensor = sensor.name;

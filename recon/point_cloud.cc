@@ -5,6 +5,8 @@
 #include <cstring>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
+
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/options.h"
@@ -147,6 +149,19 @@ SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
       }
     }
   });
+
+  if (!frames.ir.empty()) {
+    HAIRLAB_CHECK(frames.ir.type() == CV_16UC1 && frames.ir.size() == frames.depth_mm.size(),
+                  "sensor '", sensor.name, "': ir must be CV_16UC1 ", dc.width, "x", dc.height);
+    cloud.ir_reflectance = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const cv::Vec3f& p = cloud.points_depth.at<cv::Vec3f>(y, x);
+        if (Valid(p))
+          cloud.ir_reflectance.at<float>(y, x) =
+              frames.ir.at<uint16_t>(y, x) * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+      }
+  }
 
   // The mapping: rasterise the depth mesh into the color image with a z-buffer.
   cloud.color_depth = cv::Mat(cc.height, cc.width, CV_32FC1, cv::Scalar(0));
@@ -327,6 +342,55 @@ void WriteCloudPly(const std::filesystem::path& path, const std::vector<Eigen::V
     out += 27;
   }
   AtomicWriteFile(path, bytes);
+}
+
+cv::Mat WindowPlaneFitRms(const cv::Mat& points_depth, int radius) {
+  HAIRLAB_CHECK(points_depth.type() == CV_32FC3, "WindowPlaneFitRms: points must be CV_32FC3");
+  HAIRLAB_CHECK(radius >= 1, "WindowPlaneFitRms: radius must be >= 1, got ", radius);
+  const int w = points_depth.cols, h = points_depth.rows;
+  cv::Mat out(h, w, CV_64FC1, cv::Scalar(std::numeric_limits<double>::quiet_NaN()));
+  ParallelFor(0, h, [&](int64_t y64) {
+    const int y = static_cast<int>(y64);
+    for (int x = 0; x < w; ++x) {
+      if (!Valid(points_depth.at<cv::Vec3f>(y, x))) continue;
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+      int count = 0;
+      for (int dy = -radius; dy <= radius; ++dy)
+        for (int dx = -radius; dx <= radius; ++dx) {
+          const int qx = x + dx, qy = y + dy;
+          if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+          const cv::Vec3f& q = points_depth.at<cv::Vec3f>(qy, qx);
+          if (!Valid(q)) continue;
+          const Eigen::Vector3d e(q[0], q[1], q[2]);
+          mean += e;
+          outer.noalias() += e * e.transpose();
+          ++count;
+        }
+      if (count < 4) continue;
+      mean /= count;
+      const Eigen::Matrix3d cov = outer / count - mean * mean.transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(cov, Eigen::EigenvaluesOnly);  // closed form: ~10x the iterative solver
+      out.at<double>(y, x) = std::sqrt(std::max(0.0, es.eigenvalues()(0)));
+    }
+  });
+  return out;
+}
+
+double MedianFitRms(const cv::Mat& fit_rms, const cv::Mat& where) {
+  HAIRLAB_CHECK(fit_rms.type() == CV_64FC1, "MedianFitRms: fit_rms must be CV_64FC1");
+  HAIRLAB_CHECK(where.empty() || (where.type() == CV_8UC1 && where.size() == fit_rms.size()),
+                "MedianFitRms: the pixel mask must be CV_8UC1 of the fit's size");
+  std::vector<double> v;
+  for (int y = 0; y < fit_rms.rows; ++y)
+    for (int x = 0; x < fit_rms.cols; ++x) {
+      const double r = fit_rms.at<double>(y, x);
+      if (std::isfinite(r) && (where.empty() || where.at<uint8_t>(y, x))) v.push_back(r);
+    }
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
 }
 
 }  // namespace hairlab

@@ -75,6 +75,11 @@ struct SensorCloud {
   // The mapping: CV_32FC1 at color size, planar depth (metres) in the color
   // frame of the nearest surface the depth camera saw there; 0 = none.
   cv::Mat color_depth;
+  // CV_32FC1, depth size: the IR amplitude times the squared range (m^2), a
+  // reflectance proxy (ToF amplitude falls off as 1 / range^2): dark hair
+  // (~0.1 at 850 nm) is several times dimmer than skin or a wall. 0 where the
+  // pixel is invalid; empty when the frames carry no IR image.
+  cv::Mat ir_reflectance;
   // World frame (world_from_depth of the sensor when built; see Transform()).
   std::vector<Eigen::Vector3f> points;
   std::vector<Eigen::Vector3f> normals;  // unit, facing the sensor
@@ -107,6 +112,22 @@ bool ColorPixelToWorld(const Sensor& sensor, const SensorCloud& cloud,
                        Eigen::Vector3d* world);
 // Color-frame planar depth at a pixel (bilinear over mapped neighbours), 0 if none.
 float SampleColorDepth(const cv::Mat& color_depth, const Eigen::Vector2d& pixel);
+
+// Mixed depth (shared by ICP and lifting): for every depth pixel, the rms
+// distance of the valid points of its (2 radius + 1)^2 window from their
+// least-squares plane (the smallest eigenvalue of their covariance, square
+// root), metres; NaN where the pixel is invalid or fewer than 4 window points
+// are. Where ribbons of hair leave gaps, the ToF phasor sum mixes hair with
+// the neck or wall behind it into depths in between, smaller than a jump; a
+// surface's window fits its plane within the noise, a mixed window does not.
+// CV_64FC1, depth size. Rows run in parallel; the result does not depend on
+// the thread count.
+cv::Mat WindowPlaneFitRms(const cv::Mat& points_depth, int radius);
+
+// A robust scale of the noise: the median of the finite values of `fit_rms`
+// at the nonzero pixels of `where` (CV_8UC1, same size; empty = everywhere).
+// 0 when there is none.
+double MedianFitRms(const cv::Mat& fit_rms, const cv::Mat& where = cv::Mat());
 
 // A merged cloud written as a PLY point cloud (x y z nx ny nz red green blue).
 void WriteCloudPly(const std::filesystem::path& path, const std::vector<Eigen::Vector3f>& points,

@@ -105,6 +105,53 @@ TEST(PointCloud, FlyingPixelsAreRemoved) {
   EXPECT_EQ(summary.flying_removed, 1);
 }
 
+TEST(PointCloud, WindowPlaneFitRmsSeparatesAPlaneFromMixedDepth) {
+  // A plane at 1 m, and a band whose depth pixels alternate 1000 / 1004 mm
+  // (a checkerboard, as mixed pixels of hair and what lies behind it): a 5x5
+  // window of it holds 13 and 12 points of two planes 4 mm apart, so its
+  // best plane's rms is sqrt(13 * 12) / 25 * 4 mm = 2.0 mm. (Far larger
+  // steps saturate at the window's lateral spread, sqrt(2) pixels, ~3.9 mm.)
+  const Sensor s = PlaneSensor();
+  SensorFrames f = PlaneFrames(s, 1000);
+  for (int y = 0; y < f.depth_mm.rows; ++y)
+    for (int x = 200; x < 240; ++x)
+      if ((x + y) % 2) f.depth_mm.at<uint16_t>(y, x) = 1004;
+  const SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  const cv::Mat rms = WindowPlaneFitRms(cloud.points_depth, 2);
+  ASSERT_EQ(rms.type(), CV_64FC1);
+  EXPECT_LT(rms.at<double>(212, 100), 1e-5);  // the plane
+  EXPECT_NEAR(rms.at<double>(212, 220), 2.0e-3, 0.05e-3);
+  // The median over the band alone, and over all (the plane is most).
+  cv::Mat band(rms.size(), CV_8UC1, cv::Scalar(0));
+  band(cv::Rect(204, 10, 32, 400)).setTo(1);
+  EXPECT_NEAR(MedianFitRms(rms, band), 2.0e-3, 0.05e-3);
+  EXPECT_LT(MedianFitRms(rms), 1e-5);
+  EXPECT_EQ(MedianFitRms(rms, cv::Mat::zeros(rms.size(), CV_8UC1)), 0.0);
+}
+
+TEST(PointCloud, IrReflectanceIsRangeCorrected) {
+  // IR amplitude falls off as 1 / range^2: a surface at 1 m with amplitude
+  // 400 and one at 2 m with 100 have the same reflectance proxy.
+  const Sensor s = PlaneSensor();
+  SensorFrames f = PlaneFrames(s, 1000);
+  f.depth_mm(cv::Rect(256, 0, 256, 424)).setTo(2000);
+  f.ir = cv::Mat(f.depth_mm.size(), CV_16UC1, cv::Scalar(400));
+  f.ir(cv::Rect(256, 0, 256, 424)).setTo(100);
+  const SensorCloud cloud = BuildSensorCloud(s, f, PointCloudOptions());
+  ASSERT_FALSE(cloud.ir_reflectance.empty());
+  auto at = [&](int y, int x) {
+    const cv::Vec3f p = cloud.points_depth.at<cv::Vec3f>(y, x);
+    return cloud.ir_reflectance.at<float>(y, x) / (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+  };
+  EXPECT_NEAR(at(212, 100), 400.0, 1e-2);
+  EXPECT_NEAR(at(212, 400), 100.0, 1e-2);
+  // On the optical axis range = depth: 400 * 1^2 against 100 * 2^2 (+ the 5 mm offset).
+  const float a = cloud.ir_reflectance.at<float>(212, 200), b = cloud.ir_reflectance.at<float>(212, 320);
+  EXPECT_NEAR(a / b, 1.0, 0.03);
+  // No IR image: no proxy.
+  EXPECT_TRUE(BuildSensorCloud(s, PlaneFrames(s, 1000), PointCloudOptions()).ir_reflectance.empty());
+}
+
 TEST(PointCloud, BadOptionsAreRejected) {
   PointCloudOptions o;
   o.max_depth_m = 0.1;

@@ -256,6 +256,21 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     lift_stage.Count("holes_filled", holes);
     lift_stage.Count("outliers", outliers);
     lift_stage.Count("splits", splits);
+    int64_t mixed = 0;
+    for (int i = 0; i < ns; ++i) {
+      mixed += ls[i].mixed_depth;
+      lift_stage.Count(StrCat(sensors[i].name, ".fit_threshold_mm"), ls[i].fit_threshold_m * 1e3);
+    }
+    lift_stage.Count("mixed_depth", mixed);
+    int64_t robust = 0;
+    for (int i = 0; i < ns; ++i) robust += ls[i].robust_outliers;
+    lift_stage.Count("robust_outliers", robust);
+    int64_t bright = 0;
+    for (int i = 0; i < ns; ++i) {
+      bright += ls[i].bright;
+      lift_stage.Count(StrCat(sensors[i].name, ".ir_threshold"), ls[i].ir_threshold);
+    }
+    lift_stage.Count("bright", bright);
     lift_stage.Count("off_hair_pixels", off_hair);
     double stream_lines = 0, stream_px = 0, cut_total = 0;
     for (const StageSummary& ss : stream_sums)

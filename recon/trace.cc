@@ -38,6 +38,62 @@ void TraceOptions::Check() const {
   CheckRange("min_length_px", min_length_px, 0.0, 10000.0);
   CheckRange("max_field_deviation_deg", max_field_deviation_deg, 0.0, 90.0);
   CheckRange("field_tangent_px", field_tangent_px, 1.0, 1000.0);
+  CheckRange("field_min_run_px", field_min_run_px, 0.0, 1000.0);
+  CheckRange("field_cut_gap_px", field_cut_gap_px, 0.0, 100.0);
+  CheckRange("max_kink_deg", max_kink_deg, 0.0, 180.0);
+  CheckRange("kink_arc_px", kink_arc_px, 1.0, 1000.0);
+  CheckRange("kink_gap_px", kink_gap_px, 0.0, 100.0);
+}
+
+std::vector<std::vector<Eigen::Vector2f>> CutAtKinks(
+    const std::vector<std::vector<Eigen::Vector2f>>& polylines, const TraceOptions& options,
+    int* cuts) {
+  options.Check();
+  if (options.max_kink_deg <= 0) return polylines;
+  const double cos_max = std::cos(options.max_kink_deg * M_PI / 180.0);
+  const double L = options.kink_arc_px;
+  std::vector<std::vector<Eigen::Vector2f>> out;
+  int n_cuts = 0;
+  for (const auto& line : polylines) {
+    const int n = static_cast<int>(line.size());
+    std::vector<double> arc(n, 0.0);
+    for (int i = 1; i < n; ++i) arc[i] = arc[i - 1] + (line[i] - line[i - 1]).norm();
+    // Cosine of the turn at each point with a full chord on both sides.
+    std::vector<double> cosine(n, 1.0);
+    int a = 0, b = 0;
+    for (int i = 0; i < n; ++i) {
+      while (a + 1 < i && arc[i] - arc[a + 1] >= L) ++a;
+      while (b < n && arc[b] - arc[i] < L) ++b;
+      if (arc[i] - arc[a] < L || b >= n) continue;
+      const Eigen::Vector2f u = line[i] - line[a], v = line[b] - line[i];
+      cosine[i] = u.dot(v) / (u.norm() * v.norm() + 1e-12f);
+    }
+    // Runs over the limit: keep everything but kink_gap_px around each run's sharpest point.
+    std::vector<uint8_t> ok(n, 1);
+    for (int i = 0; i < n;) {
+      if (cosine[i] >= cos_max) {
+        ++i;
+        continue;
+      }
+      const int r0 = i;
+      while (i < n && cosine[i] < cos_max) ++i;
+      const int peak = static_cast<int>(std::min_element(cosine.begin() + r0, cosine.begin() + i) -
+                                        cosine.begin());
+      ++n_cuts;
+      for (int k = 0; k < n; ++k)
+        if (std::abs(arc[k] - arc[peak]) <= 0.5 * options.kink_gap_px) ok[k] = 0;
+      ok[peak] = 0;
+    }
+    for (int i = 0; i < n;) {
+      const int s0 = i;
+      while (i < n && ok[i]) ++i;
+      if (i - s0 >= 2 && arc[i - 1] - arc[s0] >= options.min_length_px)
+        out.emplace_back(line.begin() + s0, line.begin() + i);
+      while (i < n && !ok[i]) ++i;
+    }
+  }
+  if (cuts) *cuts += n_cuts;
+  return out;
 }
 
 int CrossingNumber(const cv::Mat& b, int x, int y) {
@@ -181,16 +237,43 @@ std::vector<std::vector<Eigen::Vector2f>> CutAtField(
     const std::vector<std::vector<Eigen::Vector2f>>& polylines, const cv::Mat& orientation,
     const TraceOptions& options, double* cut_px) {
   options.Check();
-  return SplitAtFieldDisagreement(polylines, orientation, options.max_field_deviation_deg,
-                                  options.field_tangent_px, options.min_length_px, cut_px);
+  FieldCut c;
+  c.max_deviation_deg = options.max_field_deviation_deg;
+  c.tangent_px = options.field_tangent_px;
+  c.min_length_px = options.min_length_px;
+  c.min_run_px = options.field_min_run_px;
+  c.cut_at_peak = options.field_cut_at_peak;
+  c.cut_gap_px = options.field_cut_gap_px;
+  return SplitAtFieldDisagreement(polylines, orientation, c, cut_px);
 }
 
 std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
     const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& orientation,
     double max_deviation_deg, double tangent_px, double min_length_px, double* removed_px) {
-  if (max_deviation_deg <= 0 || orientation.empty()) return lines;
+  FieldCut c;
+  c.max_deviation_deg = max_deviation_deg;
+  c.tangent_px = tangent_px;
+  c.min_length_px = min_length_px;
+  return SplitAtFieldDisagreement(lines, orientation, c, removed_px);
+}
+
+namespace {
+
+// The field's orientation at the pixel nearest p; NaN where undefined.
+double FieldAt(const cv::Mat& orientation, const Eigen::Vector2f& p) {
+  const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+  if (x < 0 || y < 0 || x >= orientation.cols || y >= orientation.rows) return NAN;
+  return orientation.at<float>(y, x);
+}
+
+}  // namespace
+
+std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
+    const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& orientation,
+    const FieldCut& cut, double* removed_px) {
+  if (cut.max_deviation_deg <= 0 || orientation.empty()) return lines;
   HAIRLAB_CHECK(orientation.type() == CV_32FC1, "field check: orientation must be CV_32FC1");
-  const double cos_max = std::cos(max_deviation_deg * M_PI / 180.0);
+  const double cos_max = std::cos(cut.max_deviation_deg * M_PI / 180.0);
   std::vector<std::vector<Eigen::Vector2f>> out;
   double removed = 0;
   for (const auto& line : lines) {
@@ -198,26 +281,44 @@ std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
     std::vector<double> arc(n, 0.0);
     for (int i = 1; i < n; ++i) arc[i] = arc[i - 1] + (line[i] - line[i - 1]).norm();
     std::vector<uint8_t> ok(n, 1);
+    std::vector<double> cosine(n, 1.0);  // |cos| of the deviation
     int a = 0, b = 0;
     for (int i = 0; i < n; ++i) {
       // Chord over tangent_px of arc centred on i (shorter at the ends).
-      while (a < i && arc[i] - arc[a] > 0.5 * tangent_px) ++a;
-      while (b + 1 < n && arc[b + 1] - arc[i] <= 0.5 * tangent_px) ++b;
+      while (a < i && arc[i] - arc[a] > 0.5 * cut.tangent_px) ++a;
+      while (b + 1 < n && arc[b + 1] - arc[i] <= 0.5 * cut.tangent_px) ++b;
       const Eigen::Vector2f t = line[b] - line[a];
-      const int x = static_cast<int>(std::lround(line[i].x())),
-                y = static_cast<int>(std::lround(line[i].y()));
-      if (t.norm() == 0 || x < 0 || y < 0 || x >= orientation.cols || y >= orientation.rows)
-        continue;
-      const float th = orientation.at<float>(y, x);
+      if (t.norm() == 0) continue;
+      const double th = FieldAt(orientation, line[i]);
       if (!std::isfinite(th)) continue;
-      const double c = std::abs(t.x() * std::cos(th) + t.y() * std::sin(th)) / t.norm();
-      ok[i] = c >= cos_max;
+      cosine[i] = std::abs(t.x() * std::cos(th) + t.y() * std::sin(th)) / t.norm();
+      ok[i] = cosine[i] >= cos_max;
+    }
+    if (cut.min_run_px > 0 || cut.cut_at_peak) {
+      for (int i = 0; i < n;) {
+        if (ok[i]) {
+          ++i;
+          continue;
+        }
+        const int r0 = i;
+        while (i < n && !ok[i]) ++i;
+        // The run's arc length: from the last agreeing point before it to
+        // the first after it (a single point is a run of about a pixel).
+        const double run = arc[std::min(i, n - 1)] - arc[std::max(r0 - 1, 0)];
+        if (run < cut.min_run_px) {
+          std::fill(ok.begin() + r0, ok.begin() + i, 1);
+        } else if (cut.cut_at_peak) {
+          const int peak = static_cast<int>(
+              std::min_element(cosine.begin() + r0, cosine.begin() + i) - cosine.begin());
+          for (int k = r0; k < i; ++k) ok[k] = std::abs(arc[k] - arc[peak]) > 0.5 * cut.cut_gap_px;
+        }
+      }
     }
     int i = 0;
     while (i < n) {
       const int s0 = i;
       while (i < n && ok[i]) ++i;
-      if (i - s0 >= 2 && arc[i - 1] - arc[s0] >= min_length_px)
+      if (i - s0 >= 2 && arc[i - 1] - arc[s0] >= cut.min_length_px)
         out.emplace_back(line.begin() + s0, line.begin() + i);
       else if (i > s0)
         removed += arc[i - 1] - arc[s0];

@@ -30,8 +30,12 @@ struct TraceOptions {
   // a larger gap separates the branches of a crossing cleanly.
   int junction_clear_radius_px = 1;
   // Polylines shorter than this (arc length, px) are dropped (the paper's
-  // "predefined length threshold").
-  double min_length_px = 15.0;
+  // "predefined length threshold"; it gives no value). 10 rather than
+  // session 4's 15: with the field cut below the short pieces are pure
+  // enough to join (issue 5, session 5: on `default` seed 1 the cut alone
+  // gives 170 / 129 / 116 joins, with 10 px 250 / 182 / 214 at the same or a
+  // better correct share; on `wavy` seed 1 89 / 93 / 62 against 172 / 194 / 131).
+  double min_length_px = 10.0;
   // Cut the traced polylines where they disagree with the orientation field
   // by more than this (SplitAtFieldDisagreement, applied by pipeline2d before
   // the segments; 0 = off), over tangent chords of `field_tangent_px`; pieces
@@ -40,15 +44,47 @@ struct TraceOptions {
   // most wrong 2D joins, deviate from the field by a median 16-23 deg on the
   // right view against 7 deg for the pure ones (bench_sim_wisps segcues);
   // 20 deg and 6 px are the 3D stage's values (StreamlineOptions).
-  // Off by default (the paper has no such cut). Measured at 20 deg on the
-  // session-4 captures, back / left / right: on `default` seed 1 the correct
-  // share of 2D joins rises from 0.76 / 0.65 / 0.62 to 0.82 / 0.72 / 0.73 but
-  // the right view falls to 95 joins (from 152); on `wavy` seed 1 the cut
-  // removes 4x more of the traced lines, the joins fall from 135 / 147 / 132 to
-  // 68 / 62 / 39, and the 3D F1 2mm_20deg moves 0.125 -> 0.122 (default
-  // 0.391 -> 0.390). A cue that helps one hairstyle and costs another.
-  double max_field_deviation_deg = 0.0;
+  // Session 4 kept it off: removing every disagreeing point (the session-4
+  // mode, field_cut_at_peak false) at 20 deg on `default` seed 1 raised the
+  // correct share of 2D joins from 0.76 / 0.65 / 0.62 to 0.82 / 0.72 / 0.73
+  // but the right view fell to 95 joins (from 152), and on `wavy` seed 1 the
+  // joins fell from 135 / 147 / 132 to 68 / 62 / 39. On by default since
+  // session 5 (issue 5) in the peak mode below, which cuts a disagreeing run
+  // once instead of removing it, with min_length_px 10 (one session-5
+  // build, off -> on, back / left / right): `default` seed 1 0.723 / 0.686 /
+  // 0.577 -> 0.752 / 0.782 / 0.708 (joins 159 / 102 / 149 -> 242 / 193 / 219),
+  // seed 2 0.657 / 0.658 / 0.702 -> 0.757 / 0.711 / 0.759 (140 / 111 / 141 ->
+  // 226 / 173 / 203), `wavy` seed 1 0.582 / 0.507 / 0.508 -> 0.640 / 0.605 /
+  // 0.584 (141 / 148 / 120 -> 178 / 210 / 125); 3D F1 2mm_20deg `default`
+  // seed 1 0.4294 -> 0.4352, seed 2 0.4625 -> 0.4598, `wavy` 0.1281 -> 0.1269.
+  double max_field_deviation_deg = 20.0;
   double field_tangent_px = 6.0;
+  // Refinements of that cut (issue 5, session 5). `field_min_run_px`: a
+  // disagreement counts only when it lasts this much arc length (a shorter
+  // run is pixel noise of the skeleton, a junction's stub or the field's lag
+  // on a bend, and stays); 0 = every disagreeing point counts (session 4).
+  // Off: 3 px on top of the defaults cost `default` 0.02-0.05 of the share
+  // (seed 1 mean 0.747 -> 0.710), and 6 px more.
+  double field_min_run_px = 0.0;
+  // `field_cut_at_peak`: a sustained run is not removed whole, the line is
+  // only cut at the run's largest deviation, `field_cut_gap_px` of arc taken
+  // out there (so the pieces' ends lie apart and grow2d's gap-angle test sees
+  // the kink); false = the whole run goes (session 4).
+  bool field_cut_at_peak = true;
+  double field_cut_gap_px = 4.0;
+  // Cut traced lines at kinks (CutAtKinks; 0 = off): where the chord over
+  // `kink_arc_px` of arc before a point and the one after it turn by more
+  // than this, the line is cut at the sharpest point, `kink_gap_px` of arc
+  // taken out. Why: a ridge that runs from one wisp onto the next one bends
+  // there, while a hair bends smoothly (the curvature of a wave turns a 6 px
+  // chord by far less); unlike the field test it needs no field, so the
+  // field's lag on wavy hair does not cut pure lines. Off: alone (25 deg)
+  // it gains less than the field cut on `default`, and on top of it (30 deg)
+  // it moves the mean share by +0.007 / -0.003 / -0.005 (`default` seed 1 /
+  // seed 2 / `wavy`): the field cut already cuts the kinks.
+  double max_kink_deg = 0.0;
+  double kink_arc_px = 6.0;
+  double kink_gap_px = 4.0;
 
   template <class V>
   void Fields(V& v) {
@@ -59,6 +95,14 @@ struct TraceOptions {
     v("max_field_deviation_deg", max_field_deviation_deg,
       "cut polylines where they differ from the orientation field by more, deg (0: off)");
     v("field_tangent_px", field_tangent_px, "arc length of the tangent chords of that test, px");
+    v("field_min_run_px", field_min_run_px,
+      "a disagreement must last this much arc length to cut, px (0: any)");
+    v("field_cut_at_peak", field_cut_at_peak,
+      "cut a disagreeing run at its largest deviation only (false: remove the run)");
+    v("field_cut_gap_px", field_cut_gap_px, "arc length taken out at such a cut, px");
+    v("max_kink_deg", max_kink_deg, "cut traced lines where they turn by more, deg (0: off)");
+    v("kink_arc_px", kink_arc_px, "arc length of the chords before and after a kink, px");
+    v("kink_gap_px", kink_gap_px, "arc length taken out at a kink, px");
   }
   void Check() const;
 };
@@ -160,6 +204,23 @@ std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
     double max_deviation_deg, double tangent_px, double min_length_px,
     double* removed_px = nullptr);
 
+// The same with TraceOptions' refinements: disagreeing runs shorter than
+// `min_run_px` of arc are kept; with `cut_at_peak` a longer run is not
+// removed but cut at its largest deviation (the first point of a plateau:
+// where the line has turned fully away), `cut_gap_px` of arc taken out.
+// Defaults: the function above.
+struct FieldCut {
+  double max_deviation_deg = 0;
+  double tangent_px = 6;
+  double min_length_px = 15;
+  double min_run_px = 0;
+  bool cut_at_peak = false;
+  double cut_gap_px = 4;
+};
+std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
+    const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& orientation,
+    const FieldCut& cut, double* removed_px = nullptr);
+
 // TraceOptions' field test on traced polylines (pipeline2d applies it after
 // TraceRidges): SplitAtFieldDisagreement with max_field_deviation_deg,
 // field_tangent_px and min_length_px; the polylines unchanged when that is 0.
@@ -167,6 +228,16 @@ std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
 std::vector<std::vector<Eigen::Vector2f>> CutAtField(
     const std::vector<std::vector<Eigen::Vector2f>>& polylines, const cv::Mat& orientation,
     const TraceOptions& options, double* cut_px = nullptr);
+
+// TraceOptions' kink cut (pipeline2d applies it after TraceRidges and the
+// field cut): each line is cut where the chords over kink_arc_px of arc before
+// and after a point turn by more than max_kink_deg, at the sharpest point of
+// each such run, kink_gap_px of arc removed; pieces shorter than
+// min_length_px are dropped. Unchanged when max_kink_deg is 0. `cuts`
+// (optional) adds the number of cuts.
+std::vector<std::vector<Eigen::Vector2f>> CutAtKinks(
+    const std::vector<std::vector<Eigen::Vector2f>>& polylines, const TraceOptions& options,
+    int* cuts = nullptr);
 
 // Crossing number of pixel (x, y) of a 0/1 CV_8UC1 image (outside = 0).
 int CrossingNumber(const cv::Mat& binary01, int x, int y);

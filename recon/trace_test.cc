@@ -102,7 +102,8 @@ TEST(Trace, TracedLineLeavingTheFieldIsCutAtTheKink) {
   // stays up to half a tangent chord (3 px) before the kink.
   cv::Mat vertical(img.size(), CV_32F, cv::Scalar(static_cast<float>(M_PI / 2)));
   TraceOptions o;
-  o.max_field_deviation_deg = 20;  // the cut is off by default
+  o.max_field_deviation_deg = 20;
+  o.field_cut_at_peak = false;  // session 4's mode: the whole disagreeing run goes
   double cut = 0;
   auto pieces = CutAtField(t.polylines, vertical, o, &cut);
   ASSERT_EQ(pieces.size(), 1u);
@@ -246,9 +247,108 @@ TEST(Streamlines, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
 }
 
+// A vertical line from (40, 20) to (40, 50), then `jog` px sideways along a
+// diagonal, then vertical again down to y = 90.
+std::vector<Eigen::Vector2f> JoggedLine(int jog) {
+  std::vector<Eigen::Vector2f> line;
+  for (int y = 20; y <= 50; ++y) line.emplace_back(40, y);
+  for (int k = 1; k <= jog; ++k) line.emplace_back(40 + k, 50 + k);
+  for (int y = 51 + jog; y <= 90; ++y) line.emplace_back(40 + jog, y);
+  return line;
+}
+
+TEST(Trace, FieldCutIgnoresShortDisagreementWhenItMustBeSustained) {
+  cv::Mat vertical(120, 100, CV_32F, cv::Scalar(static_cast<float>(M_PI / 2)));
+  // A 2 px diagonal jog: 6 px chords across it turn by up to ~18-34 deg for a
+  // few points only (a skeleton's staircase, a junction's stub).
+  const auto line = JoggedLine(2);
+  FieldCut c;
+  c.max_deviation_deg = 15;
+  c.min_length_px = 10;
+  auto pieces = SplitAtFieldDisagreement({line}, vertical, c);
+  ASSERT_EQ(pieces.size(), 2u);  // session 4: every disagreeing point cuts
+  c.min_run_px = 10;             // the run is about 5 px of arc: kept
+  pieces = SplitAtFieldDisagreement({line}, vertical, c);
+  ASSERT_EQ(pieces.size(), 1u);
+  EXPECT_EQ(pieces[0].size(), line.size());
+  // A 20 px diagonal is sustained: cut.
+  pieces = SplitAtFieldDisagreement({JoggedLine(20)}, vertical, c);
+  EXPECT_EQ(pieces.size(), 2u);
+}
+
+TEST(Trace, FieldCutAtPeakKeepsTheDisagreeingStretch) {
+  // Vertical from y = 20 to 50, a horizontal stretch of 20 px, vertical again
+  // to y = 90, under a vertical field (as Streamlines.FieldDisagreementCutsATracedLine).
+  std::vector<Eigen::Vector2f> line;
+  for (int y = 20; y <= 50; ++y) line.emplace_back(40, y);
+  for (int x = 41; x <= 60; ++x) line.emplace_back(x, 50);
+  for (int y = 51; y <= 90; ++y) line.emplace_back(60, y);
+  cv::Mat vertical(120, 100, CV_32F, cv::Scalar(static_cast<float>(M_PI / 2)));
+  FieldCut c;
+  c.max_deviation_deg = 20;
+  c.min_length_px = 10;
+  c.cut_at_peak = true;
+  c.cut_gap_px = 4;
+  double removed = 0;
+  const auto pieces = SplitAtFieldDisagreement({line}, vertical, c, &removed);
+  // One cut where the line has turned fully away from the field: the first
+  // point whose 6 px chord is horizontal, (43, 50); the points within 2 px of
+  // arc of it, x = 41..45, go (5 px counted); the rest of the stretch stays.
+  ASSERT_EQ(pieces.size(), 2u);
+  EXPECT_EQ(pieces[0].front(), Eigen::Vector2f(40, 20));
+  EXPECT_EQ(pieces[0].back(), Eigen::Vector2f(40, 50));
+  EXPECT_EQ(pieces[1].front(), Eigen::Vector2f(46, 50));
+  EXPECT_EQ(pieces[1].back(), Eigen::Vector2f(60, 90));
+  EXPECT_NEAR(removed, 5.0, 0.01);
+  // Through TraceOptions (CutAtField) the same.
+  TraceOptions o;
+  o.max_field_deviation_deg = 20;
+  o.field_cut_at_peak = true;
+  o.min_length_px = 10;
+  EXPECT_EQ(CutAtField({line}, vertical, o).size(), 2u);
+}
+
+TEST(Trace, KinkCutSplitsACornerButNotASmoothBend) {
+  // A corner of 40 deg at (50, 80): vertical down, then 40 deg off vertical.
+  std::vector<Eigen::Vector2f> corner;
+  for (int y = 20; y <= 80; ++y) corner.emplace_back(50, y);
+  const double a = 40 * M_PI / 180;
+  for (int k = 1; k <= 40; ++k)
+    corner.emplace_back(std::round(50 + k * std::sin(a)), std::round(80 + k * std::cos(a)));
+  TraceOptions o;
+  o.max_kink_deg = 25;
+  o.min_length_px = 10;
+  int cuts = 0;
+  auto pieces = CutAtKinks({corner}, o, &cuts);
+  ASSERT_EQ(pieces.size(), 2u);
+  EXPECT_EQ(cuts, 1);
+  // The cut is at the corner (within the 4 px gap and a pixel).
+  EXPECT_LT((pieces[0].back() - Eigen::Vector2f(50, 80)).norm(), 3.5);
+  EXPECT_LT((pieces[1].front() - Eigen::Vector2f(50, 80)).norm(), 3.5);
+  // A quarter circle of radius 60 px turns its 6 px chords by ~6 deg: whole.
+  std::vector<Eigen::Vector2f> arc;
+  for (int k = 0; k <= 94; ++k) {
+    const double t = k / 60.0;
+    const Eigen::Vector2f p(std::round(100 + 60 * std::cos(t)), std::round(100 + 60 * std::sin(t)));
+    if (arc.empty() || (arc.back() - p).norm() > 0) arc.push_back(p);
+  }
+  pieces = CutAtKinks({arc}, o);
+  ASSERT_EQ(pieces.size(), 1u);
+  EXPECT_EQ(pieces[0].size(), arc.size());
+  // Off: unchanged.
+  o.max_kink_deg = 0;
+  EXPECT_EQ(CutAtKinks({corner}, o).size(), 1u);
+}
+
 TEST(Trace, OptionsAreChecked) {
   TraceOptions o;
   o.thinning = "medial_axis";
+  EXPECT_THROW(o.Check(), Error);
+  o = TraceOptions();
+  o.field_min_run_px = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = TraceOptions();
+  o.max_kink_deg = 200;
   EXPECT_THROW(o.Check(), Error);
 }
 
