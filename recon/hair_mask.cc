@@ -238,6 +238,7 @@ void MaskOptions::Check() const {
   CheckRange("texture_threshold", texture_threshold, 0.0, 10.0);
   CheckRange("grabcut_scale", grabcut_scale, 0.0, 1.0);
   CheckRange("grabcut_iterations", grabcut_iterations, 1, 20);
+  CheckRange("grabcut_min_seed_share", grabcut_min_seed_share, 0.0, 1.0);
   CheckRange("min_component_share", min_component_share, 0.0, 1.0);
   CheckRange("clean_radius_px", clean_radius_px, 0, 50);
   CheckRange("refine_band_px", refine_band_px, 0, 200);
@@ -450,7 +451,13 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
     try {
       cv::grabCut(small, gc, cv::Rect(), bgd, fgd, o.grabcut_iterations, cv::GC_INIT_WITH_MASK);
       cv::theRNG() = saved_rng;
-      result_s = ((gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD)) & fg_box;
+      bool collapsed = false;
+      result_s = GrabCutOrSeed(((gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD)) & fg_box, textured,
+                               o.grabcut_min_seed_share, &collapsed);
+      sum->Count("grabcut_collapsed", collapsed ? 1.0 : 0.0);
+      if (collapsed)
+        LogWarning("mask: GrabCut kept under ", o.grabcut_min_seed_share,
+                   " of its seed on sensor '", sensor.name, "'; using texture");
     } catch (const cv::Exception& e) {
       cv::theRNG() = saved_rng;
       LogWarning("mask: GrabCut failed on sensor '", sensor.name, "' (", e.what(), "); using texture");
@@ -479,6 +486,16 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   }
   sum->Count("foreground_share", cv::countNonZero(fg) / (static_cast<double>(fg.cols) * fg.rows));
   return finish(mask, 2);
+}
+
+cv::Mat GrabCutOrSeed(const cv::Mat& grabcut, const cv::Mat& seed, double min_seed_share,
+                      bool* collapsed) {
+  HAIRLAB_CHECK(grabcut.size() == seed.size() && grabcut.type() == CV_8UC1 &&
+                    seed.type() == CV_8UC1,
+                "GrabCutOrSeed: the GrabCut result and its seed must be 8-bit masks of one size");
+  const bool c = cv::countNonZero(grabcut) < min_seed_share * cv::countNonZero(seed);
+  if (collapsed != nullptr) *collapsed = c;
+  return c ? seed.clone() : grabcut;
 }
 
 }  // namespace hairlab

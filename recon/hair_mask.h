@@ -66,6 +66,12 @@ struct MaskOptions {
   // GrabCut at this scale of the color image (1 = full size); 0 disables GrabCut.
   double grabcut_scale = 0.25;
   int grabcut_iterations = 3;
+  // GrabCut's hair must cover at least this share of the textured seed it
+  // started from; less means its colour models collapsed onto the background
+  // (the straight_dark scene's back view: dark hair against a shadowed wall
+  // gave 0 hair pixels, IoU 0, session 4 and 5), and the seed is used as if
+  // GrabCut were off (that view: IoU 0.87). 0 = always trust GrabCut.
+  double grabcut_min_seed_share = 0.5;
   // Connected components smaller than this share of the largest are dropped.
   double min_component_share = 0.05;
   // Final morphological opening/closing radius (full-resolution px).
@@ -132,6 +138,8 @@ struct MaskOptions {
     v("texture_threshold", texture_threshold, "texture above this share of its 90th percentile looks like hair");
     v("grabcut_scale", grabcut_scale, "GrabCut image scale (0: no GrabCut)");
     v("grabcut_iterations", grabcut_iterations, "GrabCut iterations");
+    v("grabcut_min_seed_share", grabcut_min_seed_share,
+      "below this share of its seed, GrabCut's result is taken as collapsed (0: never)");
     v("min_component_share", min_component_share, "drop components smaller than this share of the largest");
     v("clean_radius_px", clean_radius_px, "final open/close radius, px");
     v("refine", refine,
@@ -166,6 +174,12 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
 // runs whatever `options.refine` says). Leaves it unchanged when either sure
 // sample has under 100 pixels.
 void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask);
+
+// Step (c)'s guard: GrabCut's hair (`grabcut`, CV_8UC1) when it covers at
+// least `min_seed_share` of the textured `seed` it started from, else the
+// seed (and *collapsed = true).
+cv::Mat GrabCutOrSeed(const cv::Mat& grabcut, const cv::Mat& seed, double min_seed_share,
+                      bool* collapsed);
 
 // The hair mask (CV_8UC1, color size, 255 = hair). `summary` gets
 // name "mask", source (0 whole image, 1 capture mask, 2 computed), pixels, share.

@@ -32,6 +32,29 @@ TEST(HairMask, ComputedMaskFindsTheTexturedHair) {
   EXPECT_GT(IoU(m, v.hair_color), 0.85) << sum.BriefReport();
 }
 
+TEST(HairMask, CollapsedGrabCutFallsBackToItsSeed) {
+  cv::Mat seed = cv::Mat::zeros(40, 40, CV_8U);
+  seed(cv::Rect(10, 10, 20, 20)).setTo(255);  // 400 px
+  bool collapsed = false;
+  // Empty: collapsed, the seed comes back.
+  const cv::Mat empty = cv::Mat::zeros(40, 40, CV_8U);
+  EXPECT_EQ(cv::countNonZero(GrabCutOrSeed(empty, seed, 0.5, &collapsed) != seed), 0);
+  EXPECT_TRUE(collapsed);
+  // 180 px < 0.5 x 400: collapsed; 240 px: GrabCut's own result is kept.
+  cv::Mat small = cv::Mat::zeros(40, 40, CV_8U);
+  small(cv::Rect(10, 10, 20, 9)).setTo(255);
+  GrabCutOrSeed(small, seed, 0.5, &collapsed);
+  EXPECT_TRUE(collapsed);
+  cv::Mat kept = cv::Mat::zeros(40, 40, CV_8U);
+  kept(cv::Rect(10, 10, 20, 12)).setTo(255);
+  EXPECT_EQ(cv::countNonZero(GrabCutOrSeed(kept, seed, 0.5, &collapsed) != kept), 0);
+  EXPECT_FALSE(collapsed);
+  // 0: GrabCut is always trusted.
+  GrabCutOrSeed(empty, seed, 0.0, &collapsed);
+  EXPECT_FALSE(collapsed);
+  EXPECT_THROW(GrabCutOrSeed(empty, cv::Mat::zeros(10, 10, CV_8U), 0.5, &collapsed), Error);
+}
+
 TEST(HairMask, CaptureMaskIsUsedWhenAskedAndDisabledMeansEverything) {
   testing2d::SyntheticView v = testing2d::MakeSyntheticView();
   v.frames.mask = cv::Mat::zeros(v.frames.color.size(), CV_8U);
