@@ -1,8 +1,8 @@
 // Time to calibrate a rig of three sensors from a dozen board views
 // (issue 7): detection in 72 camera images, spanning tree, joint solve and
-// depth offsets, on analytically rendered views (recon/calibration_synth_testing.h,
-// rendered once, outside the timing). Reports the reprojection RMS and the
-// pose error against the rendering's truth as counters.
+// depth offsets (with the board-plane depth in the solve, and without), on analytically rendered
+// views (recon/calibration_synth_testing.h, rendered once, outside the timing). Reports the
+// reprojection RMS and the pose error against the rendering's truth as counters.
 #include <benchmark/benchmark.h>
 
 #include "recon/calibration_synth_testing.h"
@@ -21,8 +21,10 @@ void BM_CalibrateThreeSensorsTwelveViews(benchmark::State& state) {
   const BoardSpec board = ParseBoardSpec("5x7x0.030");
   const auto& rig = Rig12();
   CalibrationResult result;
+  CalibrationOptions options;
+  options.depth_plane = state.range(0) != 0;
   for (auto _ : state) {
-    result = CalibrateRig(rig.recorded, rig.views, board, CalibrationOptions());
+    result = CalibrateRig(rig.recorded, rig.views, board, options);
     benchmark::DoNotOptimize(result);
   }
   double worst_deg = 0, worst_mm = 0, worst_offset_mm = 0;
@@ -45,7 +47,13 @@ void BM_CalibrateThreeSensorsTwelveViews(benchmark::State& state) {
     state.counters[s.name + "_color_rms_px"] = s.color_rms_px;
   }
 }
-BENCHMARK(BM_CalibrateThreeSensorsTwelveViews)->Unit(benchmark::kSecond)->Iterations(1);
+// Arg: CalibrationOptions::depth_plane (1 = the default, 0 = corners alone).
+BENCHMARK(BM_CalibrateThreeSensorsTwelveViews)
+    ->ArgName("depth_plane")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1);
 
 }  // namespace
 }  // namespace hairlab

@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -125,6 +126,7 @@ struct Observation {
   Labeling labeling;  // of `corners` against the detection's
   std::string dropped;
   double rms_px = 0, max_px = 0;
+  double weight = 1.0;  // of its corner residuals (CalibrationOptions::weight_views_by_rms)
 };
 
 // 6-vector (axis-angle, translation) <-> Rigid3.
@@ -199,6 +201,60 @@ struct CornerCost {
   double weight;
 };
 
+// One sensor's depth pixels on the board in one view, as one residual block
+// of the joint solve. A pixel i (ray r_i with z = 1, raw depth m_i, noise
+// sigma_i) on the board plane {x : n.x = d} of the chain world_from_board,
+// depth_from_world has the residual along its ray
+//   e_i = (1000 d / (n.r_i) - m_i - offset) / sigma_i    (mm / mm; corrected = raw + offset,
+// iai_kinect2's depthShift). Linearised in the ray's slant, c_i = n0.r_i with
+// n0 the normal of the solution the pixels were collected on (the normal
+// moves by hundredths of a degree in a solve, so c_i / (n.r_i) - 1 is ~1e-6),
+//   e_i = w_i q_i.u,   w_i = 1 / (sigma_i c_i),
+//   u = (1000 d - n.a - offset n.b, n, offset n),   q_i = (1, -(a_i - a), -(b_i - b)),
+// with a_i = m_i r_i, b_i = r_i and a, b their weighted means (for
+// conditioning). The sum of e_i^2 is then u^T M u with M = sum w_i^2 q_i q_i^T,
+// exactly the squared norm of F u for F = Lambda^1/2 V^T (M = V Lambda V^T):
+// thousands of pixels cost one 7-residual block.
+struct PlaneMomentCost {
+  template <class T>
+  bool operator()(const T* world_from_board, const T* depth_from_world, const T* offset_mm,
+                  T* r) const {
+    const T ez[3] = {T(0), T(0), T(1)}, origin[3] = {T(0), T(0), T(0)};
+    T n_world[3], n[3], p_world[3], p[3];
+    ceres::AngleAxisRotatePoint(world_from_board, ez, n_world);
+    ceres::AngleAxisRotatePoint(depth_from_world, n_world, n);
+    Transform(world_from_board, origin, p_world);
+    Transform(depth_from_world, p_world, p);
+    const T d = n[0] * p[0] + n[1] * p[1] + n[2] * p[2];
+    T u[7];
+    u[0] = T(1000.0) * d;
+    for (int k = 0; k < 3; ++k) {
+      u[0] -= n[k] * (T(a_mean[k]) + offset_mm[0] * T(b_mean[k]));
+      u[1 + k] = n[k];
+      u[4 + k] = offset_mm[0] * n[k];
+    }
+    for (int i = 0; i < 7; ++i) {
+      r[i] = T(0);
+      for (int k = 0; k < 7; ++k) r[i] += T(factor(i, k)) * u[k];
+    }
+    return true;
+  }
+  Eigen::Matrix<double, 7, 7> factor;  // includes the set's weight and the corner scale
+  Eigen::Vector3d a_mean, b_mean;
+};
+
+// One sensor's depth pixels on the board in one view, for the joint solve.
+struct PlaneSamples {
+  int view = 0, sensor = 0;
+  int samples = 0;
+  Eigen::Matrix<double, 7, 7> moments = Eigen::Matrix<double, 7, 7>::Zero();  // M above
+  Eigen::Vector3d a_mean = Eigen::Vector3d::Zero(), b_mean = Eigen::Vector3d::Zero();
+  double weight = 1.0;       // of the whole set: option weight x stride^2 / correlation
+  double sigma_mm = 0.0;     // pooled noise about the plane
+  double correlation = 1.0;  // variance of 4x4 block means x their pixel count
+  double sigma_dark_mm = 0.0, sigma_bright_mm = 0.0;  // per IR-amplitude half
+};
+
 const CameraModel& CameraOf(const Sensor& s, int cam) {
   return cam == kIr ? s.depth_camera : s.color_camera;
 }
@@ -232,7 +288,33 @@ class Solver {
     refine_color_.assign(n, false);
     for (int s = 0; s < n; ++s)
       ToParams(rig.sensors[s].color_from_depth, color_from_depth_[s].data());
+    offset_mm_.assign(n, 0.0);
+    for (int s = 0; s < n; ++s) offset_mm_[s] = rig.sensors[s].depth_offset_mm;
     object_ = board.ObjectPoints();
+  }
+
+  // Depth pixels to add to later solves (CalibrationOptions::depth_plane), and
+  // the corner noise (pixels) their normalised residuals are scaled to.
+  void SetPlanes(std::vector<PlaneSamples> planes, double corner_sigma_px) {
+    planes_ = std::move(planes);
+    corner_sigma_px_ = corner_sigma_px;
+  }
+  double OffsetMm(int sensor) const { return offset_mm_[sensor]; }
+
+  // The parameters, to return to an earlier solution.
+  struct State {
+    std::vector<std::array<double, 6>> depth_from_world, color_from_depth, world_from_board;
+    std::vector<double> offset_mm;
+  };
+  State Save() const {
+    return {depth_from_world_, color_from_depth_, world_from_board_, offset_mm_};
+  }
+  void Restore(const State& state) {
+    depth_from_world_ = state.depth_from_world;
+    color_from_depth_ = state.color_from_depth;
+    world_from_board_ = state.world_from_board;
+    offset_mm_ = state.offset_mm;
+    planes_.clear();
   }
 
   Rigid3 CameraFromWorld(int sensor, int cam) const {
@@ -375,18 +457,36 @@ class Solver {
       const Sensor& sensor = rig_.sensors[o.sensor];
       for (size_t i = 0; i < o.corners.size(); ++i) {
         if (o.cam == kIr) {
-          auto* cost = new ceres::AutoDiffCostFunction<CornerCost, 2, 6, 6>(
-              new CornerCost(sensor.depth_camera, object_[i], o.corners[i], options_.ir_weight));
+          auto* cost = new ceres::AutoDiffCostFunction<CornerCost, 2, 6, 6>(new CornerCost(
+              sensor.depth_camera, object_[i], o.corners[i], options_.ir_weight * o.weight));
           problem.AddResidualBlock(cost, loss, world_from_board_[o.view].data(),
                                    depth_from_world_[o.sensor].data());
         } else {
           auto* cost = new ceres::AutoDiffCostFunction<CornerCost, 2, 6, 6, 6>(
-              new CornerCost(sensor.color_camera, object_[i], o.corners[i], 1.0));
+              new CornerCost(sensor.color_camera, object_[i], o.corners[i], o.weight));
           problem.AddResidualBlock(cost, loss, world_from_board_[o.view].data(),
                                    depth_from_world_[o.sensor].data(),
                                    color_from_depth_[o.sensor].data());
         }
       }
+    }
+    // Depth pixels: normalised residuals (noise sigma 1), scaled to the
+    // corners' pixel noise so that both terms are chi-square in one unit,
+    // with a Huber loss at 3 sigma.
+    for (const PlaneSamples& ps : planes_) {
+      if (!board_known_[ps.view] || ps.samples == 0) continue;
+      auto* plane = new PlaneMomentCost;
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 7, 7>> eig(ps.moments);
+      const double scale = std::sqrt(ps.weight) * corner_sigma_px_;
+      plane->factor = scale * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() *
+                      eig.eigenvectors().transpose();
+      plane->a_mean = ps.a_mean;
+      plane->b_mean = ps.b_mean;
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PlaneMomentCost, 7, 6, 6, 1>(plane),
+                               nullptr, world_from_board_[ps.view].data(),
+                               depth_from_world_[ps.sensor].data(), &offset_mm_[ps.sensor]);
+      if (!options_.estimate_depth_offset)
+        problem.SetParameterBlockConstant(&offset_mm_[ps.sensor]);
     }
     for (int s = 0; s < n; ++s) {
       if (problem.HasParameterBlock(depth_from_world_[s].data()) && s == ref_)
@@ -431,6 +531,9 @@ class Solver {
   std::vector<std::array<double, 6>> world_from_board_;
   std::vector<bool> board_known_;
   std::vector<bool> refine_color_;
+  std::vector<double> offset_mm_;
+  std::vector<PlaneSamples> planes_;
+  double corner_sigma_px_ = 1.0;
 };
 
 bool HasImage(const cv::Mat& m) { return !m.empty(); }
@@ -446,23 +549,43 @@ void CalibrationOptions::Check() const {
   CheckRange("max_outlier_rounds", max_outlier_rounds, 0, 100);
   CheckRange("max_iterations", max_iterations, 1, 10000);
   CheckRange("depth_roi_shrink", depth_roi_shrink, 0.0, 0.9);
+  CheckRange("depth_roi_extend_squares", depth_roi_extend_squares, 0.0, 1.0);
   CheckRange("max_plane_distance_mm", max_plane_distance_mm, 0.1, 1000.0);
   CheckRange("min_depth_samples", min_depth_samples, 1, 1000000);
+  CheckRange("depth_plane_weight", depth_plane_weight, 0.0, 1000.0);
+  CheckRange("depth_plane_stride", depth_plane_stride, 1, 16);
+  CheckRange("depth_plane_max_sigma", depth_plane_max_sigma, 1.0, 100.0);
+  CheckRange("depth_plane_max_ir_rms_growth", depth_plane_max_ir_rms_growth, 1.0, 1000.0);
 }
 
-DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const cv::Mat& depth_mm,
-                                        const BoardSpec& board, const Rigid3& depth_from_board,
-                                        const CalibrationOptions& options) {
-  DepthOffsetEstimate out;
+namespace {
+
+// A depth pixel inside the board: its position, raw depth and the depth of
+// the board plane along its ray (mm).
+struct BoardDepthPixel {
+  int x = 0, y = 0;
+  double raw_mm = 0, plane_mm = 0;
+};
+
+// The depth pixels inside the quad of the outer inner corners of the board at
+// depth_from_board, grown by `extend_squares` squares on every side and then
+// shrunk toward its centre by the fraction `shrink`. False when the board is
+// behind the camera.
+bool BoardDepthPixels(const CameraModel& depth_camera, const cv::Mat& depth_mm,
+                      const BoardSpec& board, const Rigid3& depth_from_board, double extend_squares,
+                      double shrink, std::vector<BoardDepthPixel>* out) {
   HAIRLAB_CHECK(depth_mm.type() == CV_16UC1 && depth_mm.cols == depth_camera.width &&
                     depth_mm.rows == depth_camera.height,
                 "EstimateDepthOffset: expected a ", depth_camera.width, "x", depth_camera.height,
                 " CV_16UC1 depth image, got ", depth_mm.cols, "x", depth_mm.rows, " type ",
                 depth_mm.type());
-  // The quad of the outer inner corners, shrunk toward its centre, in the image.
-  const auto p = board.ObjectPoints();
-  const int n = board.NumCorners();
-  const Eigen::Vector3d quad[4] = {p[0], p[board.cols - 1], p[n - 1], p[n - board.cols]};
+  out->clear();
+  // The quad of the outer inner corners grown by extend_squares squares on
+  // every side, shrunk toward its centre, in the image.
+  const double e = extend_squares * board.square_m;
+  const double x1 = (board.cols - 1) * board.square_m + e,
+               y1 = (board.rows - 1) * board.square_m + e;
+  const Eigen::Vector3d quad[4] = {{-e, -e, 0}, {x1, -e, 0}, {x1, y1, 0}, {-e, y1, 0}};
   const Eigen::Vector3d centre = 0.25 * (quad[0] + quad[1] + quad[2] + quad[3]);
   std::vector<cv::Point> poly;
   constexpr int kShift = 4;
@@ -470,10 +593,10 @@ DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const c
     // Subdivide the edges so a distorted edge is followed.
     for (int j = 0; j < 8; ++j) {
       const Eigen::Vector3d a = quad[k] + (quad[(k + 1) % 4] - quad[k]) * (j / 8.0);
-      const Eigen::Vector3d q =
-          depth_from_board * (centre + (1 - options.depth_roi_shrink) * (a - centre));
-      if (!(q.z() > 0.05)) return out;
+      const Eigen::Vector3d q = depth_from_board * (centre + (1 - shrink) * (a - centre));
+      if (!(q.z() > 0.05)) return false;
       const Eigen::Vector2d px = depth_camera.Project(q);
+      if (!px.allFinite()) return false;
       poly.emplace_back(static_cast<int>(std::lround(px.x() * (1 << kShift))),
                         static_cast<int>(std::lround(px.y() * (1 << kShift))));
     }
@@ -483,7 +606,6 @@ DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const c
                kShift);
   const Eigen::Vector3d normal = depth_from_board.rotation.col(2);
   const double dist = normal.dot(depth_from_board.translation);
-  std::vector<double> diff;
   for (int y = 0; y < mask.rows; ++y) {
     const uint8_t* m = mask.ptr<uint8_t>(y);
     const uint16_t* d = depth_mm.ptr<uint16_t>(y);
@@ -494,9 +616,32 @@ DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const c
       if (std::abs(nr) < 1e-9) continue;
       const double z = dist / nr;
       if (!(z > 0)) continue;
-      diff.push_back(z * 1000.0 - d[x]);
+      out->push_back({x, y, static_cast<double>(d[x]), z * 1000.0});
     }
   }
+  return true;
+}
+
+double MadSigma(const std::vector<double>& v, double centre) {
+  std::vector<double> dev;
+  dev.reserve(v.size());
+  for (double x : v) dev.push_back(std::abs(x - centre));
+  return 1.4826 * Median(dev);
+}
+
+}  // namespace
+
+DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const cv::Mat& depth_mm,
+                                        const BoardSpec& board, const Rigid3& depth_from_board,
+                                        const CalibrationOptions& options) {
+  DepthOffsetEstimate out;
+  std::vector<BoardDepthPixel> pixels;
+  if (!BoardDepthPixels(depth_camera, depth_mm, board, depth_from_board,
+                        options.depth_roi_extend_squares, options.depth_roi_shrink, &pixels))
+    return out;
+  std::vector<double> diff;
+  diff.reserve(pixels.size());
+  for (const BoardDepthPixel& p : pixels) diff.push_back(p.plane_mm - p.raw_mm);
   if (diff.empty()) return out;
   const double first = Median(diff);
   std::vector<double> kept;
@@ -509,6 +654,149 @@ DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const c
   for (double v : kept) dev.push_back(std::abs(v - out.offset_mm));
   out.mad_mm = Median(dev);
   out.ok = true;
+  return out;
+}
+
+namespace {
+
+// One sensor's depth pixels on the board of one view, with their noise
+// (CalibrationOptions::depth_plane): the board from the current solution,
+// pixels beyond max_plane_distance_mm of the median, then beyond
+// depth_plane_max_sigma of it, dropped; sigma per IR-amplitude half; the
+// correlation factor from 4x4 block means of the residuals about a fitted
+// plane (in pixel coordinates, so the current pose's own misfit does not count).
+PlaneSamples CollectPlaneSamples(const CameraModel& depth_camera, const SensorFrames& frames,
+                                 const BoardSpec& board, const Rigid3& depth_from_board,
+                                 const CalibrationOptions& options, int view, int sensor) {
+  PlaneSamples ps;
+  ps.view = view;
+  ps.sensor = sensor;
+  std::vector<BoardDepthPixel> pixels;
+  if (frames.depth_mm.empty() ||
+      !BoardDepthPixels(depth_camera, frames.depth_mm, board, depth_from_board,
+                        options.depth_roi_extend_squares, options.depth_roi_shrink, &pixels) ||
+      pixels.empty())
+    return ps;
+  std::vector<double> diff;
+  for (const BoardDepthPixel& p : pixels) diff.push_back(p.plane_mm - p.raw_mm);
+  const double first = Median(diff);
+  std::vector<BoardDepthPixel> kept;
+  std::vector<double> kept_diff;
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    if (std::abs(diff[i] - first) <= options.max_plane_distance_mm) {
+      kept.push_back(pixels[i]);
+      kept_diff.push_back(diff[i]);
+    }
+  }
+  if (static_cast<int>(kept.size()) < options.min_depth_samples) return ps;
+  const double centre = Median(kept_diff);
+  // Noise per IR-amplitude half (one group without an IR image).
+  const bool has_ir = !frames.ir.empty() && frames.ir.type() == CV_16UC1 &&
+                      frames.ir.size() == frames.depth_mm.size();
+  std::vector<uint8_t> bright(kept.size(), 0);
+  if (has_ir) {
+    std::vector<double> amp;
+    for (const BoardDepthPixel& p : kept) amp.push_back(frames.ir.at<uint16_t>(p.y, p.x));
+    const double median_amp = Median(amp);
+    for (size_t i = 0; i < kept.size(); ++i) bright[i] = amp[i] > median_amp ? 1 : 0;
+  }
+  double sigma[2];
+  for (int g = 0; g < 2; ++g) {
+    std::vector<double> v;
+    for (size_t i = 0; i < kept.size(); ++i)
+      if (bright[i] == g || !has_ir) v.push_back(kept_diff[i]);
+    sigma[g] = v.size() >= 10 ? std::max(0.1, MadSigma(v, centre)) : 0.0;
+  }
+  if (!has_ir) sigma[1] = sigma[0];
+  if (!(sigma[0] > 0) || !(sigma[1] > 0)) return ps;
+  ps.sigma_dark_mm = sigma[0];
+  ps.sigma_bright_mm = sigma[1];
+  // Drop beyond max sigma; fit a + b x + c y to the normalised residuals.
+  std::vector<size_t> inl;
+  for (size_t i = 0; i < kept.size(); ++i)
+    if (std::abs(kept_diff[i] - centre) <= options.depth_plane_max_sigma * sigma[bright[i]])
+      inl.push_back(i);
+  if (static_cast<int>(inl.size()) < options.min_depth_samples) return ps;
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  double sq = 0;
+  for (size_t i : inl) {
+    const Eigen::Vector3d a(1.0, kept[i].x, kept[i].y);
+    const double u = (kept_diff[i] - centre) / sigma[bright[i]];
+    ata += a * a.transpose();
+    atb += a * u;
+    sq += (kept_diff[i] - centre) * (kept_diff[i] - centre);
+  }
+  const Eigen::Vector3d coef = ata.ldlt().solve(atb);
+  std::map<std::pair<int, int>, std::pair<double, int>> blocks;
+  for (size_t i : inl) {
+    const double u = (kept_diff[i] - centre) / sigma[bright[i]] -
+                     coef.dot(Eigen::Vector3d(1.0, kept[i].x, kept[i].y));
+    auto& b = blocks[{kept[i].x / 4, kept[i].y / 4}];
+    b.first += u;
+    b.second += 1;
+  }
+  double chi = 0;
+  int nb = 0;
+  for (const auto& [key, b] : blocks) {
+    if (b.second < 12) continue;
+    chi += b.first * b.first / b.second;  // n * mean^2: 1 on average for white noise
+    ++nb;
+  }
+  ps.correlation = nb >= 10 ? std::max(1.0, chi / nb) : 1.0;
+  ps.sigma_mm = std::sqrt(sq / inl.size());
+  const int stride = options.depth_plane_stride;
+  const Eigen::Vector3d n0 = depth_from_board.rotation.col(2);
+  std::vector<Eigen::Vector3d> a, b;
+  std::vector<double> w2;
+  for (size_t i : inl) {
+    if (kept[i].x % stride != 0 || kept[i].y % stride != 0) continue;
+    const Eigen::Vector3d ray = depth_camera.PixelToRay(Eigen::Vector2d(kept[i].x, kept[i].y));
+    const double c = n0.dot(ray);
+    if (std::abs(c) < 0.05) continue;  // grazing (the pixel's plane depth is ill-defined)
+    const double w = 1.0 / (sigma[bright[i]] * c);
+    a.push_back(kept[i].raw_mm * ray);
+    b.push_back(ray);
+    w2.push_back(w * w);
+  }
+  if (static_cast<int>(a.size()) * stride * stride < options.min_depth_samples) return ps;
+  double sw = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ps.a_mean += w2[i] * a[i];
+    ps.b_mean += w2[i] * b[i];
+    sw += w2[i];
+  }
+  ps.a_mean /= sw;
+  ps.b_mean /= sw;
+  for (size_t i = 0; i < a.size(); ++i) {
+    Eigen::Matrix<double, 7, 1> q;
+    q << 1.0, -(a[i] - ps.a_mean), -(b[i] - ps.b_mean);
+    ps.moments.selfadjointView<Eigen::Lower>().rankUpdate(q, w2[i]);
+  }
+  const Eigen::Matrix<double, 7, 7> full = ps.moments.selfadjointView<Eigen::Lower>();
+  ps.moments = full;
+  ps.samples = static_cast<int>(a.size());
+  ps.weight = options.depth_plane_weight * stride * stride / ps.correlation;
+  return ps;
+}
+
+}  // namespace
+
+BoardDepthNoise MeasureBoardDepthNoise(const CameraModel& depth_camera, const cv::Mat& depth_mm,
+                                       const cv::Mat& ir, const BoardSpec& board,
+                                       const Rigid3& depth_from_board,
+                                       const CalibrationOptions& options) {
+  SensorFrames frames;
+  frames.depth_mm = depth_mm;
+  frames.ir = ir;
+  const PlaneSamples ps =
+      CollectPlaneSamples(depth_camera, frames, board, depth_from_board, options, 0, 0);
+  BoardDepthNoise out;
+  out.ok = ps.samples > 0;
+  out.samples = ps.samples;
+  out.sigma_dark_mm = ps.sigma_dark_mm;
+  out.sigma_bright_mm = ps.sigma_bright_mm;
+  out.correlation = ps.correlation;
   return out;
 }
 
@@ -602,6 +890,86 @@ CalibrationResult CalibrateRig(const CaptureInfo& rig, const std::vector<Calibra
     }
     solver.Relabel(&obs);
   }
+  // The corner noise of the corner-only solution: the unit the depth pixels'
+  // normalised residuals and the views' weights are scaled to.
+  auto corner_rms = [&]() {
+    double sq = 0;
+    int count = 0;
+    for (const Observation& o : obs) {
+      if (!o.used) continue;
+      sq += o.rms_px * o.rms_px * o.corners.size();
+      count += static_cast<int>(o.corners.size());
+    }
+    return count > 0 ? std::sqrt(sq / count) : 1.0;
+  };
+  const double corner_sigma_px = std::max(0.01, corner_rms());
+  if (options.weight_views_by_rms) {
+    for (Observation& o : obs)
+      if (o.used) o.weight = corner_sigma_px / std::max(o.rms_px, 0.5 * corner_sigma_px);
+  }
+  // Board-plane depth in the solve: collected on the corner solution, solved,
+  // collected again on that solution (its board outline and noise), solved.
+  std::vector<PlaneSamples> planes;
+  // IR corner RMS per sensor in the current solution.
+  auto ir_rms = [&]() {
+    std::vector<double> sq(n, 0.0);
+    std::vector<int> count(n, 0);
+    for (const Observation& o : obs) {
+      if (!o.used || o.cam != kIr) continue;
+      sq[o.sensor] += o.rms_px * o.rms_px * o.corners.size();
+      count[o.sensor] += static_cast<int>(o.corners.size());
+    }
+    for (int s = 0; s < n; ++s) sq[s] = count[s] > 0 ? std::sqrt(sq[s] / count[s]) : 0.0;
+    return sq;
+  };
+  if (options.depth_plane) {
+    const Solver::State corners_only = solver.Save();
+    const std::vector<double> ir_rms_corners = ir_rms();
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<std::vector<bool>> seen(num_views, std::vector<bool>(n, false));
+      for (const Observation& o : obs)
+        if (o.used) seen[o.view][o.sensor] = true;
+      planes.assign(static_cast<size_t>(num_views) * n, PlaneSamples());
+      ParallelFor(0, static_cast<int64_t>(planes.size()), [&](int64_t i) {
+        const int v = static_cast<int>(i / n), s = static_cast<int>(i % n);
+        if (!seen[v][s] || !solver.BoardKnown(v)) return;
+        planes[i] =
+            CollectPlaneSamples(rig.sensors[s].depth_camera, views[v].frames[s], board,
+                                solver.DepthFromWorld(s) * solver.WorldFromBoard(v), options, v, s);
+      });
+      solver.SetPlanes(planes, corner_sigma_px);
+      sum.solver_iterations += solver.Solve(obs);
+      solver.Evaluate(&obs);
+    }
+    // Depth that disagrees with the IR corners (a bias the offset does not
+    // model: multipath, an amplitude-dependent error, a moving board) pulls
+    // the depth camera off its corners; then the corners' solution is kept.
+    const std::vector<double> ir_rms_plane = ir_rms();
+    sum.depth_plane_used = true;
+    for (int s = 0; s < n; ++s) {
+      if (ir_rms_corners[s] > 0 &&
+          ir_rms_plane[s] > options.depth_plane_max_ir_rms_growth * ir_rms_corners[s]) {
+        sum.depth_plane_used = false;
+        std::ostringstream note;
+        note << std::setprecision(3)
+             << "board-plane depth not used: it raised the IR corner RMS of "
+             << "sensor '" << rig.sensors[s].name << "' from " << ir_rms_corners[s] << " to "
+             << ir_rms_plane[s] << " px (more than depth_plane_max_ir_rms_growth "
+             << options.depth_plane_max_ir_rms_growth << "x): its depth disagrees with its corners";
+        sum.depth_plane_note = note.str();
+        break;
+      }
+    }
+    if (!sum.depth_plane_used) {
+      LogWarning("calibrate: ", sum.depth_plane_note);
+      solver.Restore(corners_only);
+      solver.Evaluate(&obs);
+      planes.clear();
+    }
+  } else if (options.weight_views_by_rms) {
+    sum.solver_iterations += solver.Solve(obs);
+    solver.Evaluate(&obs);
+  }
   sum.solve_seconds = Seconds(t_solve);
 
   // Per sensor reports and poses.
@@ -677,7 +1045,21 @@ CalibrationResult CalibrateRig(const CaptureInfo& rig, const std::vector<Calibra
         r.depth_samples += e.samples;
         per_view.push_back(e.offset_mm);
       }
-      if (!per_view.empty()) {
+      std::vector<double> sigmas, correlations;
+      for (const PlaneSamples& ps : planes) {
+        if (ps.sensor != s || ps.samples == 0) continue;
+        r.plane_samples += ps.samples;
+        sigmas.push_back(ps.sigma_mm);
+        correlations.push_back(ps.correlation);
+      }
+      if (r.plane_samples > 0) {
+        // The offset is a parameter of the joint solve.
+        r.plane_sigma_mm = Median(sigmas);
+        r.plane_correlation = Median(correlations);
+        r.depth_offset_measured = true;
+        r.depth_offset_mm = solver.OffsetMm(s);
+        result.rig.sensors[r.name].depth_offset_mm = r.depth_offset_mm;
+      } else if (!per_view.empty()) {
         r.depth_offset_measured = true;
         r.depth_offset_mm = Median(per_view);
         result.rig.sensors[r.name].depth_offset_mm = r.depth_offset_mm;
@@ -766,6 +1148,8 @@ std::string CalibrationSummary::FullReport() const {
      << solve_seconds << " s (" << solver_iterations << " iterations), depth " << depth_seconds
      << " s\n";
   for (const auto& t : spanning_tree) os << "  tree: " << t << "\n";
+  os << "  board-plane depth in the solve: " << (depth_plane_used ? "yes" : "no")
+     << (depth_plane_note.empty() ? "" : " (" + depth_plane_note + ")") << "\n";
   os << "  sensor      ir views  ir rms px  color views  color rms px  depth offset mm (capture)"
         "  color_from_depth change deg / mm\n";
   for (const auto& s : sensors) {
@@ -807,6 +1191,8 @@ Json CalibrationSummary::ToJson() const {
   j["solve_seconds"] = solve_seconds;
   j["depth_seconds"] = depth_seconds;
   j["solver_iterations"] = solver_iterations;
+  j["depth_plane_used"] = depth_plane_used;
+  if (!depth_plane_note.empty()) j["depth_plane_note"] = depth_plane_note;
   j["spanning_tree"] = spanning_tree;
   Json js = Json::object();
   auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
@@ -828,6 +1214,9 @@ Json CalibrationSummary::ToJson() const {
     for (double v : s.depth_offset_per_view_mm) pv.push_back(num(v));
     e["depth_offset_per_view_mm"] = pv;
     e["depth_samples"] = s.depth_samples;
+    e["plane_samples"] = s.plane_samples;
+    e["plane_sigma_mm"] = s.plane_sigma_mm;
+    e["plane_correlation"] = s.plane_correlation;
     js[s.name] = e;
   }
   j["sensors"] = js;

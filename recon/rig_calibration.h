@@ -19,9 +19,17 @@
 //     in every camera that saw them (Huber loss); the reference sensor's pose
 //     stays fixed (it defines the world frame). Views left with a large error
 //     (a wrong detection) are dropped and the solve repeated;
-//  4. measures each sensor's depth offset: the board plane from the solution,
-//     in the depth camera, against the depth image inside the board
-//     (iai_kinect2's depthShift: corrected depth = raw + depth_offset_mm).
+//  4. adds the board plane in every depth image (thousands of pixels per view,
+//     each weighted by its measured noise) to the joint solve, with every
+//     sensor's depth offset as a parameter (iai_kinect2's depthShift:
+//     corrected depth = raw + depth_offset_mm), and solves again. The depth
+//     camera's pose otherwise rests on its low-resolution IR corners alone:
+//     on the calibration_board scene this takes the worst sensor from
+//     0.086-0.108° / 0.85-1.13 mm to 0.022-0.027° / 0.22-0.27 mm. When the
+//     depth disagrees with the corners (it raises their RMS), the corners'
+//     solution is kept;
+//  5. reports each sensor's depth offset per view: the board plane from the
+//     solution, in the depth camera, against the depth image inside the board.
 //
 // Takes the capture folders of N board poses (DIR/00, DIR/01, ...: the same
 // rig, the board moved between them) and gives a RigPoses (core/sensor.h) plus
@@ -65,13 +73,64 @@ struct CalibrationOptions {
   double max_view_rms_px = 2.0;
   int max_outlier_rounds = 3;
   int max_iterations = 200;  // Ceres iterations per solve
-  // Depth offset: samples inside the quad of the outer inner corners shrunk
-  // toward its centre by this fraction (away from the board's edge and its
-  // flying pixels), farther than max_plane_distance_mm from the plane after
-  // a first median are dropped (holes, things in front).
+  // Depth samples: inside the quad of the outer inner corners grown by
+  // depth_roi_extend_squares on every side, then shrunk toward its centre by
+  // depth_roi_shrink (away from the board's edge and its flying pixels);
+  // those farther than max_plane_distance_mm from the plane after a first
+  // median are dropped (holes, things in front). The outermost squares are
+  // board on every checkerboard (5x7 inner corners are 6x8 squares): growing
+  // the quad by 0.75 squares doubles the pixels and widens their spread
+  // (calibration_board scene, depth_plane: worst sensor 0.047° / 0.63 mm
+  // with 0, 0.029° / 0.34 mm with 0.75), and stays 0.25 squares clear of the
+  // pattern's outer edge whatever the board's border.
+  double depth_roi_extend_squares = 0.75;
   double depth_roi_shrink = 0.05;
   double max_plane_distance_mm = 40.0;
   int min_depth_samples = 100;  // per view
+  // The board plane in the depth image as a constraint of the joint solve:
+  // every depth pixel inside the board (the depth offset's samples above)
+  // gives a residual along its ray against the plane of the board's pose, and
+  // each sensor's depth offset becomes a parameter of the solve. The depth
+  // camera's pose otherwise rests on the IR corners alone (the color corners
+  // reach it only through color_from_depth, which is refined from those same
+  // IR corners): on the calibration_board scene one view's IR corners give the
+  // board's normal to 0.23 deg RMS, its ~2500 depth pixels inside the inner
+  // corners to 0.11 deg.
+  bool depth_plane = true;
+  // Each pixel's weight is 1 / sigma^2 of its depth noise, sigma measured per
+  // view about the plane, separately for the darker and the brighter half of
+  // the board in IR (ToF noise grows as the amplitude falls: the black
+  // squares' depth is 1.4-1.8x noisier than the white ones'), and divided by
+  // the noise's spatial correlation measured per view (the variance of 4x4
+  // block means against that of single pixels; 1 for white noise), so that a
+  // smoothed depth image does not count its pixels as independent. This
+  // factor scales the result (1 = that maximum-likelihood weight; on the
+  // calibration_board scene 0.5 and 2 gave worst sensors of 0.031-0.034° /
+  // 0.33-0.34 mm and 0.027° / 0.21-0.28 mm, against 1's 0.022-0.027° /
+  // 0.22-0.27 mm).
+  double depth_plane_weight = 1.0;
+  // Every depth_plane_stride-th pixel in x and y is used (1 = all; the
+  // weights are scaled so the total is unchanged). The pixels of a view are
+  // summed into one 7x7 moment matrix, so all of them cost ~nothing in the
+  // solve; 2 loses information (worst sensor 0.047 -> 0.068°, measured with
+  // depth_roi_extend_squares 0).
+  int depth_plane_stride = 1;
+  // Pixels beyond this many sigma from the plane (about the view's median
+  // offset) are dropped: flying pixels at the board's edge, holes.
+  double depth_plane_max_sigma = 5.0;
+  // The plane solution is not used (the corners' is kept, with a warning)
+  // when it raises a sensor's IR corner RMS by more than this factor: its
+  // depth then disagrees with its corners (on the calibration_board scene the
+  // plane raises it by 1-3 %; on the two iai_kinect2 frames, 0.28 -> 1.05 px).
+  double depth_plane_max_ir_rms_growth = 1.5;
+  // Weight of each camera view's corners by its own noise: after a first
+  // solve, a view's corner residuals are scaled by (RMS of all views / RMS
+  // of the view) so that a far or dim view's noisier corners count less.
+  // Off: on the calibration_board scene it did not help (worst sensor
+  // 0.033° / 0.34 mm against 0.027° / 0.27 mm on model 2's noise, 0.024° /
+  // 0.26 mm against 0.022° / 0.22 mm on model 3's): the views' corner RMS
+  // (0.09-0.20 px) is mostly the spread of ~35 corners' own noise.
+  bool weight_views_by_rms = false;
 
   template <class V>
   void Fields(V& v) {
@@ -87,10 +146,22 @@ struct CalibrationOptions {
       "views with a larger RMS are dropped as wrong detections");
     v("max_outlier_rounds", max_outlier_rounds, "drop-and-resolve rounds");
     v("max_iterations", max_iterations, "Ceres iterations per solve");
+    v("depth_roi_extend_squares", depth_roi_extend_squares,
+      "growth of the inner corners' quad for depth samples, squares");
     v("depth_roi_shrink", depth_roi_shrink, "shrink of the board quad for depth samples");
     v("max_plane_distance_mm", max_plane_distance_mm,
       "depth samples farther from the plane are dropped");
     v("min_depth_samples", min_depth_samples, "fewest depth samples for a view's offset");
+    v("depth_plane", depth_plane, "board-plane depth pixels as residuals of the joint solve");
+    v("depth_plane_weight", depth_plane_weight,
+      "scale of the depth pixels' noise-derived weights (1 = maximum likelihood)");
+    v("depth_plane_stride", depth_plane_stride, "use every n-th depth pixel in x and y");
+    v("depth_plane_max_sigma", depth_plane_max_sigma,
+      "depth pixels farther from the plane (in their noise sigma) are dropped");
+    v("depth_plane_max_ir_rms_growth", depth_plane_max_ir_rms_growth,
+      "the plane is not used when it raises a sensor's IR corner RMS by more than this factor");
+    v("weight_views_by_rms", weight_views_by_rms,
+      "weight each camera view's corners by its own residual RMS");
   }
   void Check() const;
 };
@@ -136,6 +207,12 @@ struct SensorCalibrationReport {
   double capture_depth_offset_mm = 0.0;
   std::vector<double> depth_offset_per_view_mm;
   int depth_samples = 0;
+  // With CalibrationOptions::depth_plane: the depth pixels in the joint solve,
+  // their noise (median over views of the per-view sigma, mm) and the noise's
+  // spatial correlation factor (median over views; 1 = white noise).
+  int plane_samples = 0;
+  double plane_sigma_mm = 0.0;
+  double plane_correlation = 0.0;
   // Pose against the captures' world_from_depth (for a synthetic capture,
   // whose recorded poses carry the simulated calibration error).
   double pose_change_deg = 0.0;
@@ -153,6 +230,10 @@ struct CalibrationSummary {
   int used = 0;
   double rms_px = 0.0;  // over every used corner (IR and color pixels alike)
   int solver_iterations = 0;
+  // CalibrationOptions::depth_plane: whether the plane's solution was kept,
+  // and why not when it was not.
+  bool depth_plane_used = false;
+  std::string depth_plane_note;
   std::vector<std::string> spanning_tree;  // "parent -> child (n shared views)"
   std::vector<SensorCalibrationReport> sensors;
   std::vector<ObservationReport> observations_report;
@@ -193,5 +274,22 @@ struct DepthOffsetEstimate {
 DepthOffsetEstimate EstimateDepthOffset(const CameraModel& depth_camera, const cv::Mat& depth_mm,
                                         const BoardSpec& board, const Rigid3& depth_from_board,
                                         const CalibrationOptions& options);
+
+// The noise of the depth on the board that CalibrationOptions::depth_plane
+// weights its pixels by: sigma (1.4826 MAD about the median plane offset) for
+// the pixels darker and brighter than the board's median IR amplitude (equal
+// when `ir` is empty), and the spatial correlation factor (>= 1): 4x4 block
+// means of the normalised residuals about a fitted plane, their mean of
+// n * mean^2 (1 for white noise; ~5.4 for white noise smoothed by a 3x3 box).
+struct BoardDepthNoise {
+  bool ok = false;
+  int samples = 0;
+  double sigma_dark_mm = 0.0, sigma_bright_mm = 0.0;
+  double correlation = 1.0;
+};
+BoardDepthNoise MeasureBoardDepthNoise(const CameraModel& depth_camera, const cv::Mat& depth_mm,
+                                       const cv::Mat& ir, const BoardSpec& board,
+                                       const Rigid3& depth_from_board,
+                                       const CalibrationOptions& options);
 
 }  // namespace hairlab

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/iai_import.h"
 #include "core/options.h"
+#include "core/rng.h"
 #include "recon/calibration_synth_testing.h"
 #include "tests/testing.h"
 
@@ -33,10 +34,12 @@ const calib_testing::SynthRig& Rig() {
 // the sector-based fallback finds, and three views per side sensor need it).
 CalibrationOptions TestOptions() { return CalibrationOptions(); }
 
-// Issue 7 asks 0.1° and 1 mm (met on the simulator's calibration_board scene:
-// 0.084°/0.51 mm and 0.086°/0.85 mm for the side sensors, each seeing all six
-// views). These synthetic rigs give each side sensor three views, and the
-// bounds are what those meet (measured numbers beside each call), not the goal.
+// Issue 7 asks 0.1° and 1 mm (met on the simulator's calibration_board scene,
+// each side sensor seeing all six views: worst 0.027°/0.27 mm on model 2's
+// noise, 0.022°/0.22 mm on model 3's, with the board-plane depth; corners
+// alone 0.086°/0.85 and 0.108°/1.13 mm). These synthetic rigs give each side
+// sensor three views, and the bounds are what those meet with some margin
+// (measured numbers beside each call), not the goal.
 void ExpectMatchesTruth(const CalibrationResult& result, const calib_testing::SynthRig& rig,
                         double max_deg, double max_mm) {
   for (const Sensor& truth : rig.truth) {
@@ -63,9 +66,10 @@ TEST(CalibrateRig, SyntheticRigRecoversPosesAndDepthOffsets) {
   const auto& rig = Rig();
   const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), TestOptions());
   std::printf("%s", result.summary.FullReport().c_str());
-  // Measured: side sensors 0.073°/1.24 mm and 0.188°/2.36 mm (color_from_depth
-  // 0.076°/1.14 mm, 0.115°/1.66 mm), the reference's color_from_depth 0.013°/0.29 mm.
-  ExpectMatchesTruth(result, rig, 0.25, 3.0);
+  // Measured: side sensors 0.016°/0.60 mm and 0.004°/0.41 mm (color_from_depth
+  // 0.022°/0.43 mm, 0.010°/0.37 mm), the reference's color_from_depth 0.011°/0.25 mm.
+  // Corners alone (session 2) gave 0.073°/1.24 mm and 0.188°/2.36 mm.
+  ExpectMatchesTruth(result, rig, 0.05, 1.0);
   EXPECT_LT(result.summary.rms_px, 0.3);
   EXPECT_EQ(result.rig.reference_sensor, "back");
   // The reference's pose is the capture's (it defines the world frame).
@@ -81,6 +85,49 @@ TEST(CalibrateRig, SyntheticRigRecoversPosesAndDepthOffsets) {
   }
   const Json j = result.summary.ToJson();
   EXPECT_EQ(j["per_view"].size(), 6u * 3u * 2u);
+
+  // The board plane in the depth image as a constraint of the joint solve
+  // (CalibrationOptions::depth_plane) against the corners alone, on the same
+  // views: without it the depth camera's pose rests on the IR corners (the
+  // color corners reach it only through color_from_depth, refined from those
+  // same IR corners). Here rather than in a test of its own, which would
+  // render Rig() again under ctest (one process per test).
+  CalibrationOptions corners_only = TestOptions();
+  corners_only.depth_plane = false;
+  const CalibrationResult& with = result;
+  const CalibrationResult without = CalibrateRig(rig.recorded, rig.views, Board(), corners_only);
+  double worst_with_deg = 0, worst_with_mm = 0, worst_without_deg = 0, worst_without_mm = 0;
+  for (const Sensor& truth : rig.truth) {
+    const SensorPose& a = with.rig.sensors.at(truth.name);
+    const SensorPose& b = without.rig.sensors.at(truth.name);
+    worst_with_deg =
+        std::max(worst_with_deg, RotationDistance(a.color_from_depth, truth.color_from_depth));
+    worst_with_mm =
+        std::max(worst_with_mm, TranslationDistance(a.world_from_depth, truth.world_from_depth));
+    worst_without_deg =
+        std::max(worst_without_deg, RotationDistance(b.color_from_depth, truth.color_from_depth));
+    worst_without_mm =
+        std::max(worst_without_mm, TranslationDistance(b.world_from_depth, truth.world_from_depth));
+    EXPECT_NEAR(a.depth_offset_mm, truth.depth_offset_mm, 1.0) << truth.name;  // measured <= 0.41
+  }
+  worst_with_deg /= kDeg;
+  worst_without_deg /= kDeg;
+  worst_with_mm *= 1e3;
+  worst_without_mm *= 1e3;
+  std::printf(
+      "worst color_from_depth rotation / pose translation: with the plane %.4f deg / %.3f "
+      "mm, corners only %.4f deg / %.3f mm\n",
+      worst_with_deg, worst_with_mm, worst_without_deg, worst_without_mm);
+  // Measured: with 0.022 deg / 0.60 mm, without 0.116 deg / 2.36 mm.
+  EXPECT_LT(worst_with_deg, 0.5 * worst_without_deg);
+  EXPECT_LT(worst_with_mm, 0.5 * worst_without_mm);
+  for (const auto& s : with.summary.sensors) {
+    EXPECT_GT(s.plane_samples, 6 * 1000) << s.name;
+    // The synthetic depth noise: uniform +-1 mm, then rounded to whole mm.
+    EXPECT_GT(s.plane_sigma_mm, 0.4) << s.name;
+    EXPECT_LT(s.plane_sigma_mm, 1.0) << s.name;
+    EXPECT_LT(s.plane_correlation, 1.2) << s.name;
+  }
 }
 
 TEST(CalibrateRig, MissedDetectionsStillCalibrate) {
@@ -95,8 +142,9 @@ TEST(CalibrateRig, MissedDetectionsStillCalibrate) {
   rig.views[5].frames[0].ir = blank_ir;
   const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), TestOptions());
   // Two to three views left per side sensor: a looser bound (measured: worst
-  // 0.286°/3.58 mm, color_from_depth 0.243°/3.40 mm).
-  ExpectMatchesTruth(result, rig, 0.4, 5.0);
+  // 0.023°/0.41 mm, color_from_depth 0.043°/0.73 mm; corners alone gave
+  // 0.286°/3.58 mm and 0.243°/3.40 mm).
+  ExpectMatchesTruth(result, rig, 0.1, 1.5);
   int missed = 0;
   for (const auto& o : result.summary.observations_report) {
     if ((o.view == "view3" && o.sensor == "right" && o.camera == "color") ||
@@ -120,8 +168,9 @@ TEST(CalibrateRig, BoardSeenFromBehindIsRelabeledMirrored) {
       calib_testing::MakeSynthRig(Board(), 6, 7, look, {0.0, 70.0, -110.0});
   const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), TestOptions());
   std::printf("%s", result.summary.FullReport().c_str());
-  // Measured: worst 0.075°/1.19 mm, color_from_depth 0.083°/1.15 mm.
-  ExpectMatchesTruth(result, rig, 0.15, 2.0);
+  // Measured: worst 0.013°/0.54 mm, color_from_depth 0.017°/0.36 mm (corners
+  // alone: 0.075°/1.19 mm, 0.083°/1.15 mm).
+  ExpectMatchesTruth(result, rig, 0.05, 1.0);
   int right_used = 0;
   for (const auto& o : result.summary.observations_report) {
     if (o.sensor == "right" && o.used) {
@@ -133,6 +182,33 @@ TEST(CalibrateRig, BoardSeenFromBehindIsRelabeledMirrored) {
     }
   }
   EXPECT_GE(right_used, 4);
+}
+
+// Depth that disagrees with the IR corners (here a ramp across the left
+// sensor's depth images, 0.1 mm per pixel in x: its board planes turn by
+// ~4°) must not pull the depth camera off its corners: the plane solution is
+// detected by the IR corner RMS it raises and the corners' solution kept.
+TEST(CalibrateRig, DepthThatDisagreesWithTheCornersIsNotUsed) {
+  calib_testing::SynthRig rig = calib_testing::MakeSynthRig(Board(), 2);
+  for (auto& v : rig.views) {
+    cv::Mat& depth = v.frames[1].depth_mm;
+    for (int y = 0; y < depth.rows; ++y)
+      for (int x = 0; x < depth.cols; ++x)
+        depth.at<uint16_t>(y, x) = static_cast<uint16_t>(depth.at<uint16_t>(y, x) + x / 10);
+  }
+  const CalibrationResult result = CalibrateRig(rig.recorded, rig.views, Board(), TestOptions());
+  EXPECT_FALSE(result.summary.depth_plane_used);
+  EXPECT_NE(result.summary.depth_plane_note.find("'left'"), std::string::npos)
+      << result.summary.depth_plane_note;
+  CalibrationOptions corners_only = TestOptions();
+  corners_only.depth_plane = false;
+  const CalibrationResult expected = CalibrateRig(rig.recorded, rig.views, Board(), corners_only);
+  for (const Sensor& truth : rig.truth) {
+    const SensorPose& a = result.rig.sensors.at(truth.name);
+    const SensorPose& b = expected.rig.sensors.at(truth.name);
+    EXPECT_LT(RotationDistance(a.world_from_depth, b.world_from_depth), 1e-9) << truth.name;
+    EXPECT_LT(TranslationDistance(a.world_from_depth, b.world_from_depth), 1e-9) << truth.name;
+  }
 }
 
 TEST(CalibrateRig, SensorNeverSharingTheBoardIsAnError) {
@@ -179,6 +255,72 @@ TEST(EstimateDepthOffset, ExactOnAnAnalyticPlane) {
   EXPECT_NEAR(e.offset_mm, 23.0, 0.5);  // the depth image rounds to whole mm
   EXPECT_GT(e.samples, 500);
   EXPECT_THROW(EstimateDepthOffset(cam, cv::Mat(10, 10, CV_16UC1), Board(), pose, {}), Error);
+}
+
+// The depth-noise model behind the board-plane weights, on a hand-made depth
+// image of an analytic board plane: Gaussian noise of 3 mm where the IR shows
+// a white square and 6 mm where it shows a black one is measured as such,
+// with a correlation factor of 1; the same noise smoothed by a 3x3 box gives
+// 5.4 (its 4x4 block means, over a 6x6 support with weights (1,2,3,3,2,1)^2,
+// have a variance 16 * 28^2 / 144^2 * 9 = 5.44 times that of 16 independent
+// pixels of the same pixel variance).
+TEST(MeasureBoardDepthNoise, SeparatesDarkAndBrightSquaresAndMeasuresCorrelation) {
+  const CameraModel cam = CameraModel::KinectV2Depth();
+  const Rigid3 pose = calib_testing::BoardFacing(Board(), {0.02, -0.01, 0.7}, 0.1, {0.3, -0.2, 0});
+  const calib_testing::RayGrid grid(cam);
+  calib_testing::SynthBoardLook look;
+  look.ir_noise = 0;
+  look.ir_hot_spot = false;
+  const cv::Mat ir = calib_testing::RenderIr(grid, pose, Board(), look);
+  const Eigen::Vector3d n = pose.rotation.col(2);
+  const double d = n.dot(pose.translation);
+  cv::Mat white(cam.height, cam.width, CV_64FC1), plane_mm(cam.height, cam.width, CV_64FC1);
+  for (int y = 0; y < cam.height; ++y) {
+    for (int x = 0; x < cam.width; ++x) {
+      Rng rng(11, {static_cast<uint64_t>(y), static_cast<uint64_t>(x)});
+      white.at<double>(y, x) = rng.Normal();
+      plane_mm.at<double>(y, x) = 1000.0 * d / n.dot(cam.PixelToRay(Eigen::Vector2d(x, y)));
+    }
+  }
+  // Amplitude of a white square at 0.7 m: 3000 / 0.49 ~ 6100, a black one ~580.
+  auto depth_with = [&](const cv::Mat& noise, double bright_sigma, double dark_sigma) {
+    cv::Mat depth(cam.height, cam.width, CV_16UC1);
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        const double sigma = ir.at<uint16_t>(y, x) > 2500 ? bright_sigma : dark_sigma;
+        depth.at<uint16_t>(y, x) = static_cast<uint16_t>(
+            std::lround(plane_mm.at<double>(y, x) - 20.0 + sigma * noise.at<double>(y, x)));
+      }
+    return depth;
+  };
+  CalibrationOptions options;
+  const BoardDepthNoise split =
+      MeasureBoardDepthNoise(cam, depth_with(white, 3.0, 6.0), ir, Board(), pose, options);
+  ASSERT_TRUE(split.ok);
+  EXPECT_GT(split.samples, 3000);
+  EXPECT_NEAR(split.sigma_bright_mm, 3.0, 0.3);
+  EXPECT_NEAR(split.sigma_dark_mm, 6.0, 0.6);
+  EXPECT_LT(split.correlation, 1.15);
+  // Without an IR image: one sigma for all.
+  const BoardDepthNoise one =
+      MeasureBoardDepthNoise(cam, depth_with(white, 4.0, 4.0), cv::Mat(), Board(), pose, options);
+  ASSERT_TRUE(one.ok);
+  EXPECT_NEAR(one.sigma_bright_mm, 4.0, 0.3);
+  EXPECT_EQ(one.sigma_bright_mm, one.sigma_dark_mm);
+  EXPECT_LT(one.correlation, 1.15);
+  // Smoothed: 3x3 box of 12 mm white noise (pixel sigma 4 mm).
+  cv::Mat smooth;
+  cv::blur(white, smooth, cv::Size(3, 3), cv::Point(-1, -1), cv::BORDER_REFLECT);
+  const BoardDepthNoise corr =
+      MeasureBoardDepthNoise(cam, depth_with(smooth, 12.0, 12.0), ir, Board(), pose, options);
+  ASSERT_TRUE(corr.ok);
+  EXPECT_NEAR(corr.sigma_bright_mm, 4.0, 0.4);
+  EXPECT_NEAR(corr.correlation, 5.44, 0.8);
+  std::printf(
+      "depth noise: split %.2f / %.2f mm (corr %.2f), one %.2f mm (corr %.2f), smoothed "
+      "%.2f mm corr %.2f\n",
+      split.sigma_bright_mm, split.sigma_dark_mm, split.correlation, one.sigma_bright_mm,
+      one.correlation, corr.sigma_bright_mm, corr.correlation);
 }
 
 // iai_kinect2's frame 0001 (../shared/data/kinect/iai_alberttjc): the depth
