@@ -140,7 +140,10 @@ std::vector<float> BinHistogram(const cv::Mat& idx, const cv::Mat& sel, const in
 }
 
 // Step 2d: full-resolution colour refinement of `mask` (see MaskOptions::refine).
-void RefineMask(const cv::Mat& color, const MaskOptions& o, cv::Mat* mask) {
+// `color_ir` (CV_32FC1 range-corrected IR in color pixels, 0 = none; may be
+// empty) gives the gap sample (MaskOptions::refine_ir_ratio).
+void RefineMask(const cv::Mat& color, const cv::Mat& color_ir, const MaskOptions& o,
+                cv::Mat* mask) {
   std::vector<cv::Point> pts;
   cv::findNonZero(*mask, pts);
   if (pts.empty()) return;
@@ -155,13 +158,51 @@ void RefineMask(const cv::Mat& color, const MaskOptions& o, cv::Mat* mask) {
   cv::Mat din, dout;
   cv::distanceTransform(m, din, cv::DIST_L2, 3);
   cv::distanceTransform(m == 0, dout, cv::DIST_L2, 3);
-  const cv::Mat sure_hair = din > o.refine_inset_px;
+  cv::Mat sure_hair = din > o.refine_inset_px;
   const cv::Mat sure_bg = (dout > o.refine_band_px) & (dout <= o.refine_band_px + o.refine_ring_px);
+  // The gap sample: pixels of the mask and its band whose registered IR is far
+  // brighter than the mask's median (skin, scalp or wall seen between wisps,
+  // skin at the rim; see refine_ir_ratio). `bright` are the same pixels,
+  // penalised whatever the sample's size.
+  cv::Mat gap, bright;
+  if (o.refine_ir_ratio > 0 && !color_ir.empty()) {
+    const cv::Mat ir = color_ir(roi);
+    std::vector<float> v;
+    for (int y = 0; y < roi.height; ++y) {
+      const float* a = ir.ptr<float>(y);
+      const uchar* mm = m.ptr<uchar>(y);
+      for (int x = 0; x < roi.width; ++x)
+        if (mm[x] && a[x] > 0) v.push_back(a[x]);
+    }
+    if (!v.empty()) {
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      gap = (ir > o.refine_ir_ratio * v[v.size() / 2]) & (dout <= o.refine_band_px);
+      bright = gap.clone();
+      if (cv::countNonZero(gap) < o.refine_ir_min_px) {
+        gap.release();
+      } else {
+        sure_hair &= ~gap;
+      }
+    }
+  }
   if (cv::countNonZero(sure_hair) < 100 || cv::countNonZero(sure_bg) < 100) return;
   const int dims[3] = {o.refine_bins, o.refine_bins, o.refine_bins};
   const cv::Mat bins = ColorBins(c, dims);
   const std::vector<float> hh = BinHistogram(bins, sure_hair, dims, o.refine_bin_sigma);
-  const std::vector<float> hb = BinHistogram(bins, sure_bg, dims, o.refine_bin_sigma);
+  std::vector<float> hb = BinHistogram(bins, sure_bg, dims, o.refine_bin_sigma);
+  if (!gap.empty() && o.refine_ir_weight > 0) {
+    // What is left of the gap sample once hair-like colours are taken out: the
+    // IR pixel is coarse and beside the color camera, so a share of the
+    // sample is strands next to or in front of the gap.
+    std::vector<float> hg = BinHistogram(bins, gap, dims, o.refine_bin_sigma);
+    const float a = static_cast<float>(o.refine_ir_hair_share);
+    double sum = 0;
+    for (size_t i = 0; i < hg.size(); ++i) sum += hg[i] = std::max(0.f, hg[i] - a * hh[i]);
+    if (sum > 0) {
+      const float w = static_cast<float>(o.refine_ir_weight);
+      for (size_t i = 0; i < hb.size(); ++i) hb[i] += w * static_cast<float>(hg[i] / sum);
+    }
+  }
   const float eps = 1e-6f;
   std::vector<float> llr(hh.size());
   for (size_t i = 0; i < hh.size(); ++i) llr[i] = std::log((hh[i] + eps) / (hb[i] + eps));
@@ -202,6 +243,7 @@ void RefineMask(const cv::Mat& color, const MaskOptions& o, cv::Mat* mask) {
   const float prior = static_cast<float>(o.refine_prior),
               prior_px = static_cast<float>(o.refine_prior_px);
   const float bias = static_cast<float>(o.refine_bias);
+  const float ir_penalty = static_cast<float>(o.refine_ir_penalty);
   for (int y = 0; y < roi.height; ++y) {
     const int* bp = bins.ptr<int>(y);
     const float* di = din.ptr<float>(y);
@@ -214,6 +256,7 @@ void RefineMask(const cv::Mat& color, const MaskOptions& o, cv::Mat* mask) {
       if (!coh.empty())
         s[x] +=
             coh_llr[std::clamp(static_cast<int>(coh.at<float>(y, x) * kCohBins), 0, kCohBins - 1)];
+      if (!bright.empty() && bright.at<uchar>(y, x)) s[x] -= ir_penalty;
     }
   }
   if (o.refine_smooth_px > 0) cv::GaussianBlur(score, score, cv::Size(), o.refine_smooth_px);
@@ -242,6 +285,7 @@ void MaskOptions::Check() const {
   CheckRange("min_component_share", min_component_share, 0.0, 1.0);
   CheckRange("clean_radius_px", clean_radius_px, 0, 50);
   CheckRange("refine_band_px", refine_band_px, 0, 200);
+  CheckRange("refine_collapsed_band_px", refine_collapsed_band_px, 0, 1000);
   CheckRange("refine_inset_px", refine_inset_px, 0, 200);
   CheckRange("refine_ring_px", refine_ring_px, 1, 400);
   CheckRange("refine_prior", refine_prior, 0.0, 100.0);
@@ -254,19 +298,29 @@ void MaskOptions::Check() const {
   CheckRange("refine_min_blob_px", refine_min_blob_px, 0, 100000);
   CheckRange("refine_texture_weight", refine_texture_weight, 0.0, 10.0);
   CheckRange("refine_texture_sigma_px", refine_texture_sigma_px, 0.5, 20.0);
+  CheckRange("refine_ir_ratio", refine_ir_ratio, 0.0, 1000.0);
+  CheckRange("refine_ir_weight", refine_ir_weight, 0.0, 10.0);
+  CheckRange("refine_ir_hair_share", refine_ir_hair_share, 0.0, 10.0);
+  CheckRange("refine_ir_penalty", refine_ir_penalty, 0.0, 100.0);
+  CheckRange("refine_ir_min_px", refine_ir_min_px, 0, 10000000);
 }
 
-void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask) {
+void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask,
+                    const cv::Mat& color_ir) {
   options.Check();
   HAIRLAB_CHECK(color.type() == CV_8UC3, "mask refinement: color must be CV_8UC3");
   HAIRLAB_CHECK(mask != nullptr && mask->type() == CV_8UC1 && mask->size() == color.size(),
                 "mask refinement: mask must be CV_8UC1 of the color image's size");
   *mask = *mask > 127;
-  RefineMask(color, options, mask);
+  HAIRLAB_CHECK(
+      color_ir.empty() || (color_ir.type() == CV_32FC1 && color_ir.size() == color.size()),
+      "mask refinement: color_ir must be CV_32FC1 of the color image's size");
+  RefineMask(color, color_ir, options, mask);
 }
 
 cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
-                               const MaskOptions& o, cv::Mat* color_depth) {
+                               const MaskOptions& o, cv::Mat* color_depth, const cv::Mat& ir,
+                               cv::Mat* color_ir) {
   const CameraModel& dc = sensor.depth_camera;
   const CameraModel& cc = sensor.color_camera;
   HAIRLAB_CHECK(depth_mm.type() == CV_16UC1 && depth_mm.cols == dc.width && depth_mm.rows == dc.height,
@@ -283,8 +337,13 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
       z.at<float>(y, x) = m;
       valid.push_back(m);
     }
+  const bool want_ir = color_ir != nullptr && !ir.empty();
+  if (want_ir)
+    HAIRLAB_CHECK(ir.type() == CV_16UC1 && ir.size() == depth_mm.size(), "mask: sensor '",
+                  sensor.name, "': ir must be CV_16UC1 ", dc.width, "x", dc.height);
   cv::Mat fg_color = cv::Mat::zeros(cc.height, cc.width, CV_8U);
   if (color_depth) *color_depth = cv::Mat::zeros(cc.height, cc.width, CV_32F);
+  if (color_ir) *color_ir = cv::Mat::zeros(cc.height, cc.width, CV_32F);
   if (valid.empty()) return fg_color;
   const size_t k = std::min(valid.size() - 1,
                             static_cast<size_t>(o.near_percentile / 100.0 * valid.size()));
@@ -311,18 +370,25 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
 
   const std::vector<Eigen::Vector3f> rays = CachedRays(dc);
   cv::Mat zbuf(cc.height, cc.width, CV_32F, cv::Scalar(0.f));
+  cv::Mat irbuf;  // shares *color_ir's zeros
+  if (want_ir) irbuf = *color_ir;
   const int r = o.splat_radius_px;
   for (int y = 0; y < z.rows; ++y) {
     for (int x = 0; x < z.cols; ++x) {
       float m;
+      bool measured = false;
       if (layer.at<uchar>(y, x)) {
         m = z.at<float>(y, x);
+        measured = true;
       } else if (holes.at<uchar>(y, x)) {
         m = median;
       } else {
         continue;
       }
       const Eigen::Vector3f& ray = rays[static_cast<size_t>(y) * dc.width + x];
+      // Range-corrected IR of a measured pixel (rays have z = 1: range = m |ray|).
+      const float refl =
+          want_ir && measured ? ir.at<uint16_t>(y, x) * m * m * ray.squaredNorm() : 0.f;
       const Eigen::Vector3d p = sensor.color_from_depth * Eigen::Vector3d(ray.cast<double>() * m);
       if (p.z() <= 0) continue;
       const Eigen::Vector2d q = cc.Project(p);
@@ -334,7 +400,10 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
           fg_color.at<uchar>(v, u) = 255;
           float& zb = zbuf.at<float>(v, u);
           const float pz = static_cast<float>(p.z());
-          if (zb == 0.f || pz < zb) zb = pz;
+          if (zb == 0.f || pz < zb) {
+            zb = pz;
+            if (want_ir) irbuf.at<float>(v, u) = refl;
+          }
         }
     }
   }
@@ -369,7 +438,11 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   }
 
   // (a) depth foreground in the color image.
-  const cv::Mat fg_full = DepthForegroundInColor(sensor, frames.depth_mm, o);
+  cv::Mat color_ir;
+  const bool want_ir =
+      o.refine && o.refine_ir_ratio > 0 && (o.refine_ir_weight > 0 || o.refine_ir_penalty > 0);
+  const cv::Mat fg_full = DepthForegroundInColor(sensor, frames.depth_mm, o, nullptr, frames.ir,
+                                                 want_ir ? &color_ir : nullptr);
   const double s = o.grabcut_scale > 0 ? o.grabcut_scale : 0.25;
   cv::Mat fg;
   cv::resize(fg_full, fg, cv::Size(), s, s, cv::INTER_AREA);
@@ -432,6 +505,7 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   // (c) GrabCut at the working scale: outside the foreground is background,
   // textured foreground probable hair, the rest probable background.
   cv::Mat result_s;
+  bool collapsed = false;
   if (o.grabcut_scale > 0 && cv::countNonZero(textured) > 50 &&
       cv::countNonZero(fg_box & ~textured) > 50) {
     cv::Mat small;
@@ -451,7 +525,6 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
     try {
       cv::grabCut(small, gc, cv::Rect(), bgd, fgd, o.grabcut_iterations, cv::GC_INIT_WITH_MASK);
       cv::theRNG() = saved_rng;
-      bool collapsed = false;
       result_s = GrabCutOrSeed(((gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD)) & fg_box, textured,
                                o.grabcut_min_seed_share, &collapsed);
       sum->Count("grabcut_collapsed", collapsed ? 1.0 : 0.0);
@@ -480,7 +553,16 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   }
   if (o.refine) {
     const auto t0 = std::chrono::steady_clock::now();
-    RefineMask(frames.color, o, &mask);
+    MaskOptions ro = o;
+    if (collapsed && o.refine_collapsed_band_px > 0) ro.refine_band_px = o.refine_collapsed_band_px;
+    RefineMask(frames.color, color_ir, ro, &mask);
+    if (ro.refine_band_px > o.refine_band_px) {
+      // The wide reach stays within refine_band_px of the depth foreground.
+      cv::Mat fg_up;
+      cv::resize(fg, fg_up, mask.size(), 0, 0, cv::INTER_NEAREST);
+      if (o.refine_band_px > 0) cv::dilate(fg_up, fg_up, Disc(o.refine_band_px));
+      mask &= fg_up;
+    }
     sum->Count("refine_s",
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }

@@ -22,7 +22,10 @@
 //    (d) a full-resolution colour refinement in a band around that mask
 //    recovers the rim the reduced resolution loses and carves gaps between
 //    wisps where the background shows (MaskOptions::refine). The refined mask
-//    may leave the depth foreground by at most `refine_band_px`.
+//    may leave the depth foreground by at most `refine_band_px`. Pixels of
+//    the mask much brighter in IR than its median (skin, scalp or wall seen
+//    through wisp gaps) give that refinement a gap colour sample and are
+//    carved themselves (MaskOptions::refine_ir_*).
 #pragma once
 
 #include <string>
@@ -123,6 +126,58 @@ struct MaskOptions {
   // weight 1, 0.910 at 0.5, 0.877 at sigma 4 px.
   double refine_texture_weight = 0.0;
   double refine_texture_sigma_px = 2.0;
+  // IR cue for what shows through wisp gaps (session 6): skin, scalp and
+  // walls reflect several times more at 850 nm than hair (lift.max_ir_ratio
+  // uses this in 3D). The pixels of the mask and of the band beyond it whose
+  // registered range-corrected IR (DepthForegroundInColor's color_ir) exceeds
+  // `refine_ir_ratio` times its median over the mask are mostly gaps, or
+  // skin beside the hair; on default s1 + s2 (6 views) the mask's pixels
+  // above 3x were 21.9k false against 5.6k true ones. They
+  // (a) give a gap colour sample that no ring outside the hair holds: its
+  // histogram, less `refine_ir_hair_share` times the sure-hair one (the IR
+  // pixel is 3 color px wide and its camera 5 cm beside the color camera, so
+  // a share of the sample is strands; the crown, whose hair faces the back
+  // camera and is bright in IR too, lost 16k px at a share of 1), is added
+  // to the background histogram with weight `refine_ir_weight` (added, not
+  // mixed: the ring's colours keep their likelihood), and the sample leaves
+  // the sure-hair histogram; (b) take `refine_ir_penalty` log-odds against
+  // hair themselves (a shadowed neck seen through a gap is dark like
+  // shadowed hair: colour alone keeps it). The sample is used from
+  // `refine_ir_min_px` pixels on. Without IR, or at ratio 0, all of it is off.
+  // `bench_sim_wisps maskeval`, default s1 / s2, back left right: without
+  // 0.918 0.910 0.886 / 0.888 0.923 0.898; these defaults 0.921 0.931 0.924 /
+  // 0.910 0.938 0.931. The sample from the mask alone, not its band: 0.921
+  // 0.929 0.925 / 0.910 0.938 0.932, but short s1 0.779 0.783 0.874 against
+  // 0.795 0.804 0.878 (its neck, bright in IR, is carved at the rim), and
+  // over 15 views (default, wavy s1 s2, curly s1, short s1) 0.004 lower on
+  // average. With the sample from the mask alone: share 3: s1 back 0.880;
+  // share 8: s2 back 0.894; ratio 2.5: 0.919 0.930 0.923 / 0.909 0.939
+  // 0.931; weight 1: 0.921 0.928 0.923 / 0.910 0.939 0.931; weight 0 (the
+  // penalty alone): 0.921 0.928 0.926 / 0.894 0.938 0.924. The sample mixed
+  // into the ring's histogram at 0.5 instead of added: share 1, no penalty:
+  // 0.843 0.926 0.919 / 0.891 0.934 0.926; share 5 with penalty 2 / 4 / 8:
+  // s2 back 0.894 / 0.901 / 0.914, at 8: 0.929 0.931 0.928 / 0.914 0.941
+  // 0.938, but mixing dilutes the ring, a lower bias in effect: the real
+  // room capture's mask grew 113k -> 135k px (adding: 110k), and wavy, curly
+  // and short were 0.002 lower on average. A local reference (the IR opened
+  // by a 15 px disc, for the bright crown) instead of the median was no
+  // better (mixing: 0.926 0.931 0.927 / 0.914 0.935 0.937).
+  // When GrabCut collapsed (grabcut_min_seed_share) the mask is the textured
+  // seed, which can be far smaller than the hair (blonde's right view, its
+  // shadowed side under sensor noise: seed 2.8 % of the image against 7 %,
+  // IoU 0.36, 63k of 79k missed pixels deeper than 20 px); the refinement
+  // then reaches this far beyond it (px, 0 = refine_band_px), but no
+  // farther than refine_band_px beyond the depth foreground: blonde s1 right
+  // 0.365 -> 0.881 (100 px: 0.418), straight_dark s2 back (collapsed too)
+  // 0.839 -> 0.838; the real room capture (collapsed: its "hair" is a dark
+  // bag) 109.8k -> 137.3k px, 5.3 -> 6.6 % of the image (190k without the
+  // depth-foreground limit). No default view collapses.
+  int refine_collapsed_band_px = 200;
+  double refine_ir_ratio = 3.0;
+  double refine_ir_weight = 0.5;
+  double refine_ir_hair_share = 5.0;
+  double refine_ir_penalty = 8.0;
+  int refine_ir_min_px = 200;
 
   template <class V>
   void Fields(V& v) {
@@ -158,6 +213,17 @@ struct MaskOptions {
     v("refine_texture_weight", refine_texture_weight,
       "weight of the coherence term (0: colour only)");
     v("refine_texture_sigma_px", refine_texture_sigma_px, "window sigma of the coherence term, px");
+    v("refine_collapsed_band_px", refine_collapsed_band_px,
+      "refinement reach when GrabCut collapsed onto its seed, px (0: refine_band_px)");
+    v("refine_ir_ratio", refine_ir_ratio,
+      "mask pixels brighter in IR than this times the mask's median give the gap sample (0: off)");
+    v("refine_ir_weight", refine_ir_weight,
+      "weight of the gap sample added to the background histogram");
+    v("refine_ir_hair_share", refine_ir_hair_share,
+      "times the sure-hair histogram taken out of the gap sample's");
+    v("refine_ir_penalty", refine_ir_penalty,
+      "log-odds against hair on the IR-bright pixels themselves");
+    v("refine_ir_min_px", refine_ir_min_px, "smallest gap sample used, px");
   }
   void Check() const;
 };
@@ -165,15 +231,20 @@ struct MaskOptions {
 // Foreground of the color image from depth: CV_8UC1, 255 where the subject's
 // depth layer projects (see the header comment, step 2a). Also gives the
 // z-buffered depth in the color image (metres, 0 = none) when `color_depth` is
-// given.
+// given, and the range-corrected IR amplitude of the same z-buffered depth
+// pixel (ir x range^2 in m^2, CV_32FC1, 0 = none; `ir` CV_16UC1 of the depth
+// size) when `color_ir` is given and `ir` is not empty.
 cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
-                               const MaskOptions& options, cv::Mat* color_depth = nullptr);
+                               const MaskOptions& options, cv::Mat* color_depth = nullptr,
+                               const cv::Mat& ir = cv::Mat(), cv::Mat* color_ir = nullptr);
 
 // Step 2d alone: refines `mask` (CV_8UC1 255 = hair, the size of the CV_8UC3
 // `color`) in place by colour in a band around it (MaskOptions::refine_*;
 // runs whatever `options.refine` says). Leaves it unchanged when either sure
-// sample has under 100 pixels.
-void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask);
+// sample has under 100 pixels. `color_ir` (optional, CV_32FC1 of the color
+// size, 0 = none: DepthForegroundInColor's) gives the IR gap sample.
+void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask,
+                    const cv::Mat& color_ir = cv::Mat());
 
 // Step (c)'s guard: GrabCut's hair (`grabcut`, CV_8UC1) when it covers at
 // least `min_seed_share` of the textured `seed` it started from, else the

@@ -154,5 +154,90 @@ TEST(HairMask, RefinementCarvesABackgroundGapThroughTheHair) {
   EXPECT_THROW(bad.Check(), Error);
 }
 
+// Skin seen through two holes in the hair (the crown's scalp, a neck between
+// wisps): inside the coarse mask and more than refine_inset_px deep, so the
+// sure-hair sample holds their colour and colour alone keeps them. Only hole
+// A is bright in IR (5x the hair's, as skin against dark hair); the gap
+// sample it gives carves hole B too, which has no IR at all (dropout).
+TEST(HairMask, IrBrightSkinHolesAreCarvedAndTeachTheirColour) {
+  GapScene s = MakeGapScene();
+  const cv::Point a(s.centre.x - 60, s.centre.y - 40), b(s.centre.x - 50, s.centre.y + 70);
+  cv::Mat holes = cv::Mat::zeros(s.color.size(), CV_8U), hole_a = holes.clone();
+  cv::circle(hole_a, a, 20, 255, -1);
+  cv::circle(holes, b, 20, 255, -1);
+  holes |= hole_a;
+  cv::Mat skin(s.color.size(), CV_8UC3, cv::Scalar(120, 150, 190));
+  cv::Mat noise(s.color.size(), CV_16SC3);
+  cv::RNG rng(11);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
+  cv::Mat s16;
+  skin.convertTo(s16, CV_16SC3);
+  cv::Mat(s16 + noise).convertTo(skin, CV_8UC3);
+  skin.copyTo(s.color, holes);
+  const cv::Mat hair = s.hair & ~holes;
+  cv::Mat ir = cv::Mat::zeros(s.color.size(), CV_32F);
+  ir.setTo(1.0f, s.hair);
+  ir.setTo(5.0f, hole_a);
+  ir.setTo(0.0f, holes & ~hole_a);
+  cv::Mat disc = cv::Mat::zeros(s.color.size(), CV_8U);
+  cv::circle(disc, s.centre, s.radius, 255, -1);
+  cv::Mat core;  // the holes less the 2 px their blurred edges take
+  cv::erode(holes, core, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+  const double core_px = cv::countNonZero(core);
+  MaskOptions o;
+  // Without IR the holes stay hair.
+  cv::Mat m = disc.clone();
+  RefineHairMask(s.color, o, &m);
+  EXPECT_GT(cv::countNonZero(m & core), 0.9 * core_px);
+  // With it both are carved, the hair kept.
+  m = disc.clone();
+  RefineHairMask(s.color, o, &m, ir);
+  cv::Mat core_b = core & ~hole_a;
+  EXPECT_LT(cv::countNonZero(m & core), 0.02 * core_px);
+  EXPECT_LT(cv::countNonZero(m & core_b), 0.02 * cv::countNonZero(core_b));
+  EXPECT_GT(cv::countNonZero(m & hair), 0.97 * cv::countNonZero(hair));
+  // The sample alone (no penalty) carves both holes; the ratio 0 turns it off.
+  o.refine_ir_penalty = 0;
+  m = disc.clone();
+  RefineHairMask(s.color, o, &m, ir);
+  EXPECT_LT(cv::countNonZero(m & core), 0.02 * core_px);
+  o.refine_ir_ratio = 0;
+  m = disc.clone();
+  RefineHairMask(s.color, o, &m, ir);
+  EXPECT_GT(cv::countNonZero(m & core), 0.9 * core_px);
+  // A bright sample under refine_ir_min_px is no sample: hole B stays.
+  o.refine_ir_ratio = 3;
+  o.refine_ir_min_px = 2000;
+  m = disc.clone();
+  RefineHairMask(s.color, o, &m, ir);
+  EXPECT_GT(cv::countNonZero(m & core_b), 0.9 * cv::countNonZero(core_b));
+  EXPECT_THROW(RefineHairMask(s.color, o, &m, cv::Mat::zeros(10, 10, CV_32F)), Error);
+  MaskOptions bad;
+  bad.refine_ir_weight = -0.5;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
+// What refine_collapsed_band_px relies on: from a seed far smaller than the
+// hair (a collapsed GrabCut's textured seed), a refinement reaching 200 px
+// finds the whole disc; the usual 40 px stops 40 px beyond the seed.
+TEST(HairMask, AWideRefinementBandGrowsASmallSeedToTheHair) {
+  const GapScene s = MakeGapScene();
+  cv::Mat seed = cv::Mat::zeros(s.color.size(), CV_8U);
+  cv::circle(seed, s.centre, 60, 255, -1);
+  MaskOptions o;
+  cv::Mat m = seed.clone();
+  RefineHairMask(s.color, o, &m);
+  EXPECT_LE(OutlineRadius(m, s.centre, 2.8), 60 + o.refine_band_px + 1.0);
+  o.refine_band_px = 200;
+  m = seed.clone();
+  RefineHairMask(s.color, o, &m);
+  for (double a : {0.3, 1.2, 2.0, 2.8, 3.6, 4.4, 5.2})
+    EXPECT_NEAR(OutlineRadius(m, s.centre, a), s.radius, 2.0) << "angle " << a;
+  EXPECT_GT(IoU(m, s.hair), 0.9);
+  MaskOptions bad;
+  bad.refine_collapsed_band_px = -1;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
 }  // namespace
 }  // namespace hairlab
