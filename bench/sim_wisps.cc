@@ -17,10 +17,14 @@
 // RECON/<sensor>/strands2d.json scored as eval does, with its segments' wisp
 // purity, its gap and its turn, so one sees what wrong joins look like.
 // Also: bench/bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...: the
-// computed hair mask against the truth, per sensor (issue 5).
+// computed hair mask against the truth, per sensor (issue 5); maskcues
+// CAPTURE... [--set k=v]...: its true and false pixels by IR and depth cues.
 // Also: bench/bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]: the wrong
 // connections, scored exactly as eval scores them, in classes (mixed segment,
 // pure segments of two wisps, off hair, evaluation artefact); see JoinClass.
+// Also: bench/bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...: runs the 2D
+// pipeline and writes every candidate join grow2d considered, with its cues and
+// truth label; prints how well each cue ranks right joins first (issue 5).
 // Also: bench/bench_sim_wisps crop IN OUT.png X Y W H [scale] (a PNG crop of an
 // image, for looking at a capture's color.jpg beside the paper's figures).
 #include <algorithm>
@@ -28,6 +32,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <numbers>
 #include <set>
@@ -46,6 +51,7 @@
 #include "core/stage.h"
 #include "eval/metrics2d.h"
 #include "recon/hair_mask.h"
+#include "recon/pipeline2d.h"
 
 namespace hairlab {
 namespace {
@@ -369,6 +375,86 @@ int MaskEval(int argc, char** argv) {
     }
   }
   std::printf("mean iou %.4f over %d views\n", n ? sum_iou / n : 0.0, n);
+  return 0;
+}
+
+// bench_sim_wisps maskcues CAPTURE... [--set k=v]...: for the computed hair
+// mask's true (tp) and false (fp) pixels, how they split by two cues that
+// could carve skin, scalp or wall seen through wisp gaps (issue 5): the
+// registered range-corrected IR relative to its median over the mask, and
+// the registered depth behind the local nearest mask depth (min over 31 px).
+// Writes <capture>_<sensor>_ir.png (IR / median x 50) in the working directory.
+int MaskCues(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 3, "usage: bench_sim_wisps maskcues CAPTURE... [--set k=v]...");
+  std::vector<std::filesystem::path> captures;
+  MaskOptions o;
+  o.use_capture_mask = false;
+  for (int i = 2; i < argc; ++i) {
+    if (std::string(argv[i]) == "--set" && i + 1 < argc) {
+      SetOption(&o, argv[++i]);
+    } else {
+      captures.emplace_back(argv[i]);
+    }
+  }
+  for (const std::filesystem::path& dir : captures) {
+    const CaptureInfo info = ReadCaptureInfo(dir);
+    for (const Sensor& sensor : info.sensors) {
+      const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+      const SensorFrames frames = ReadSensorFrames(dir, sensor);
+      const cv::Mat r = ComputeHairMask(sensor, frames, o);
+      const cv::Mat tm = t.hair_mask > 127;
+      cv::Mat cdepth, cir;
+      DepthForegroundInColor(sensor, frames.depth_mm, o, &cdepth, frames.ir, &cir);
+      std::vector<float> v;
+      for (int y = 0; y < r.rows; ++y)
+        for (int x = 0; x < r.cols; ++x)
+          if (r.at<uchar>(y, x) && cir.at<float>(y, x) > 0) v.push_back(cir.at<float>(y, x));
+      float med = 1;
+      if (!v.empty()) {
+        std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+        med = v[v.size() / 2];
+      }
+      cv::Mat zd = cdepth.clone();
+      zd.setTo(100.f, (cdepth <= 0) | (r == 0));
+      cv::Mat zmin;
+      cv::erode(zd, zmin, cv::getStructuringElement(cv::MORPH_RECT, {31, 31}));
+      {  // IR / median x 50 (ratio 5 = white), for looking at.
+        cv::Mat ir8;
+        cir.convertTo(ir8, CV_8U, 50.0 / med);
+        const std::string ir_path = dir.filename().string() + "_" + sensor.name + "_ir.png";
+        HAIRLAB_CHECK(cv::imwrite(ir_path, ir8), "cannot write ", ir_path);
+      }
+      const float ir_edges[] = {0.5f, 0.8f, 1.25f, 1.6f, 2.f, 3.f};
+      const float dz_edges[] = {0.01f, 0.02f, 0.03f, 0.05f, 0.08f};
+      std::printf("%-12s %-6s median ir %.0f\n", dir.filename().string().c_str(),
+                  sensor.name.c_str(), med);
+      for (int pass = 0; pass < 2; ++pass) {
+        const cv::Mat sel = pass == 0 ? (r & tm) : (r & ~tm);
+        int noir = 0, irb[7] = {0}, dzb[6] = {0};
+        for (int y = 0; y < r.rows; ++y)
+          for (int x = 0; x < r.cols; ++x) {
+            if (!sel.at<uchar>(y, x)) continue;
+            const float a = cir.at<float>(y, x);
+            if (a <= 0) {
+              ++noir;
+              continue;
+            }
+            int b = 0;
+            while (b < 6 && a / med > ir_edges[b]) ++b;
+            ++irb[b];
+            const float dz = cdepth.at<float>(y, x) - zmin.at<float>(y, x);
+            int c = 0;
+            while (c < 5 && dz > dz_edges[c]) ++c;
+            ++dzb[c];
+          }
+        std::printf("  %s none %d  ir/med <.5 .8 1.25 1.6 2 3 >3:", pass ? "fp" : "tp", noir);
+        for (int b : irb) std::printf(" %d", b);
+        std::printf("  behind cm <1 2 3 5 8 >8:");
+        for (int c : dzb) std::printf(" %d", c);
+        std::printf("\n");
+      }
+    }
+  }
   return 0;
 }
 
@@ -737,12 +823,125 @@ int JoinClass(int argc, char** argv) {
   return 0;
 }
 
+// bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...: runs the 2D pipeline
+// (Options2D, k=v its keys) on every sensor of CAPTURE and writes every
+// candidate join grow2d considered (recon/grow2d.h JoinCandidate: the joined
+// ones and the near misses, each end pair once, its first round) with its cues
+// and its truth label as eval scores a join (both segments' most frequent
+// strand in one wisp), for ranking the cues (issue 5, session 6). Prints, per
+// sensor, the joins and their share as eval would score them.
+int Cues(int argc, char** argv) {
+  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...");
+  const std::filesystem::path dir = argv[2];
+  Options2D o;
+  for (int i = 4; i < argc; ++i) {
+    HAIRLAB_CHECK(std::string(argv[i]) == "--set" && i + 1 < argc,
+                  "cues: expected --set k=v, got '", argv[i], "'");
+    SetOption(&o, argv[++i]);
+  }
+  FILE* csv = std::fopen(argv[3], "w");
+  HAIRLAB_CHECK(csv != nullptr, "cannot write ", argv[3]);
+  std::fprintf(csv,
+               "sensor,round,a,b,passed,accepted,good,pa,pb,reach,gap,lateral,turn,gapfield,"
+               "endfield,dstep,cstep,la,lb,fda,fdb,dja,djb,ba,bb,cfa,cfb\n");
+  const CaptureInfo info = ReadCaptureInfo(dir);
+  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const std::vector<int32_t>& wisp = truth.wisp_id;
+  for (const Sensor& sensor : info.sensors) {
+    const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
+    const SensorFrames frames = ReadSensorFrames(dir, sensor);
+    std::vector<JoinCandidate> cands;
+    const View2D view = RunPipeline2D(sensor, frames, o, &cands);
+    std::map<int, JoinSeg> segs;
+    for (const Segment2D& sg : view.strands.segments)
+      segs[sg.id] = ClassifySegment(sg, t.strand_id, wisp, view.orientation);
+    std::map<std::pair<int, int>, JoinCandidate> uniq;
+    for (const JoinCandidate& c : cands) {
+      const int ea = 2 * c.segment_a + c.a_at_tail, eb = 2 * c.segment_b + c.b_at_tail;
+      auto [it, fresh] = uniq.emplace(std::make_pair(std::min(ea, eb), std::max(ea, eb)), c);
+      if (!fresh) {
+        it->second.passed = it->second.passed || c.passed;
+        it->second.accepted = it->second.accepted || c.accepted;
+      }
+    }
+    int acc = 0, acc_good = 0;
+    for (const auto& [k, c] : uniq) {
+      const JoinSeg& a = segs[c.segment_a];
+      const JoinSeg& b = segs[c.segment_b];
+      const bool good = a.eval_wisp >= 0 && a.eval_wisp == b.eval_wisp;
+      acc += c.accepted;
+      acc_good += c.accepted && good;
+      std::fprintf(csv,
+                   "%s,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.2f,%.2f,%.2f,%.1f,%.1f,%.1f,%.2f,%.1f,%.1f,"
+                   "%.1f,%.1f,%.1f,%.2f,%.2f,%.1f,%.1f,%.3f,%.3f\n",
+                   sensor.name.c_str(), c.round, c.segment_a, c.segment_b, c.passed, c.accepted,
+                   good, a.purity, b.purity, c.reach_px, c.gap_px, c.lateral_px, c.turn_deg,
+                   c.gap_field_deg, c.end_field_deg, c.depth_step_mm, c.colour_step, c.length_a,
+                   c.length_b, c.field_dev_a, c.field_dev_b, c.depth_jump_a, c.depth_jump_b,
+                   c.bright_a, c.bright_b, c.conf_a, c.conf_b);
+    }
+    std::printf("%s: %zu candidates, %d joined (%d right, %.3f), grow2d %.3f s\n",
+                sensor.name.c_str(), uniq.size(), acc, acc_good,
+                acc ? static_cast<double>(acc_good) / acc : 0.0, view.stages.back().seconds);
+    // Each cue's ranking of the candidates that pass every rule: the share
+    // right among the first 100 and 150 (lower cue first; unknown last).
+    std::vector<std::pair<const JoinCandidate*, bool>> pool;
+    for (const auto& [k, c] : uniq)
+      if (c.passed)
+        pool.push_back({&c, segs[c.segment_a].eval_wisp >= 0 &&
+                                segs[c.segment_a].eval_wisp == segs[c.segment_b].eval_wisp});
+    auto known = [](double v, double unknown) { return v < 0 ? unknown : v; };
+    const std::vector<std::pair<const char*, std::function<double(const JoinCandidate&)>>> by = {
+        {"reach", [](const JoinCandidate& c) { return c.reach_px; }},
+        {"gap", [](const JoinCandidate& c) { return c.gap_px; }},
+        {"lateral", [](const JoinCandidate& c) { return c.lateral_px; }},
+        {"turn", [](const JoinCandidate& c) { return c.turn_deg; }},
+        {"gap field", [&](const JoinCandidate& c) { return known(c.gap_field_deg, 0); }},
+        {"end field", [&](const JoinCandidate& c) { return known(c.end_field_deg, 90); }},
+        {"depth step", [&](const JoinCandidate& c) { return known(c.depth_step_mm, 1e9); }},
+        {"colour step", [&](const JoinCandidate& c) { return known(c.colour_step, 1e9); }},
+        {"-min length", [](const JoinCandidate& c) { return -std::min(c.length_a, c.length_b); }},
+        {"max field dev",
+         [](const JoinCandidate& c) { return std::max(c.field_dev_a, c.field_dev_b); }},
+        {"max depth jump",
+         [&](const JoinCandidate& c) {
+           return std::min(c.depth_jump_a, c.depth_jump_b) < 0
+                      ? 1e9
+                      : std::max(c.depth_jump_a, c.depth_jump_b);
+         }},
+        {"-min bright", [](const JoinCandidate& c) { return -std::min(c.bright_a, c.bright_b); }},
+        {"-min confidence", [](const JoinCandidate& c) { return -std::min(c.conf_a, c.conf_b); }},
+        {"round", [](const JoinCandidate& c) { return static_cast<double>(c.round); }}};
+    int pool_good = 0;
+    for (const auto& [c, g] : pool) pool_good += g;
+    std::printf("  %zu pass every rule (%.3f right); right among the first 100 / 150 by:\n",
+                pool.size(), pool.empty() ? 0.0 : static_cast<double>(pool_good) / pool.size());
+    for (const auto& [name, f] : by) {
+      auto sorted = pool;
+      std::stable_sort(sorted.begin(), sorted.end(),
+                       [&](const auto& x, const auto& y) { return f(*x.first) < f(*y.first); });
+      std::printf("    %-16s", name);
+      for (size_t top : {100, 150}) {
+        const size_t m = std::min(top, sorted.size());
+        int g = 0;
+        for (size_t i = 0; i < m; ++i) g += sorted[i].second;
+        std::printf(" %.3f", m ? static_cast<double>(g) / m : 0.0);
+      }
+      std::printf("\n");
+    }
+  }
+  std::fclose(csv);
+  return 0;
+}
+
 int Run(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "cues") return Cues(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "joinclass") return JoinClass(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "showseg") return ShowSeg(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "segcues") return SegCues(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "maskdiff") return MaskDiff(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "maskeval") return MaskEval(argc, argv);
+  if (argc >= 2 && std::string(argv[1]) == "maskcues") return MaskCues(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "crop") return Crop(argc, argv);
   if (argc >= 2 && std::string(argv[1]) == "joins") return Joins(argc, argv);
   HAIRLAB_CHECK(argc >= 2, "usage: bench_sim_wisps CAPTURE [len=40] [grid=9]");

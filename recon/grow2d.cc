@@ -76,6 +76,121 @@ double Lateral(const Eigen::Vector2f& p, const End& e) {
   return std::abs(v.x() * e.dir.y() - v.y() * e.dir.x());
 }
 
+// Cues of one segment for the join rules and JoinCandidate.
+struct SegmentCues {
+  double length = 0;
+  double field_dev = -1;   // median deviation from the field along it, deg
+  double depth_jump = -1;  // largest step of the median depth along it, mm
+  float depth_mm[2] = {-1, -1};  // median depth near the head (0), tail (1)
+  Eigen::Vector3f colour[2] = {Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero()};
+  bool has_colour = false;
+  double bright = -1;      // mean grey along it (0-255)
+  double confidence = -1;  // mean orientation confidence along it
+};
+
+float Median(std::vector<float>* v) {
+  if (v->empty()) return -1;
+  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
+  return (*v)[v->size() / 2];
+}
+
+// Per-segment cues from the images (each unknown where its image is empty).
+// `end_depth_px`, `end_colour_px`: arc length at each end over which depth and
+// colour are taken; `depth_window`: points on each side of a depth step.
+SegmentCues ComputeSegmentCues(const Segment2D& seg, const JoinImages& im, double end_depth_px,
+                               double end_colour_px, int depth_window, bool ends_only) {
+  SegmentCues c;
+  const auto& l = seg.polyline;
+  const int n = static_cast<int>(l.size());
+  std::vector<double> arc(n, 0);
+  for (int i = 1; i < n; ++i) arc[i] = arc[i - 1] + (l[i] - l[i - 1]).norm();
+  c.length = n ? arc[n - 1] : 0;
+  auto pix = [&](const cv::Mat& m, int i, int* x, int* y) {
+    *x = static_cast<int>(std::lround(l[i].x()));
+    *y = static_cast<int>(std::lround(l[i].y()));
+    return *x >= 0 && *y >= 0 && *x < m.cols && *y < m.rows;
+  };
+  if (!im.orientation.empty() && n > 6 && !ends_only) {
+    std::vector<float> dev;
+    for (int i = 3; i + 3 < n; ++i) {
+      int x, y;
+      if (!pix(im.orientation, i, &x, &y)) continue;
+      const double d = FieldDeviation(im.orientation, l[i], l[i + 3] - l[i - 3]);
+      if (d >= 0) dev.push_back(static_cast<float>(d * 180 / kPi));
+    }
+    if (!dev.empty()) c.field_dev = Median(&dev);
+  }
+  if (!im.depth_m.empty()) {
+    std::vector<float> z(n, 0);
+    for (int i = 0; i < n; ++i) {
+      int x, y;
+      if (pix(im.depth_m, i, &x, &y)) z[i] = 1000 * im.depth_m.at<float>(y, x);
+    }
+    for (int side = 0; side < 2; ++side) {
+      std::vector<float> v;
+      for (int i = 0; i < n; ++i) {
+        const double from_end = side == 0 ? arc[i] : c.length - arc[i];
+        if (from_end <= end_depth_px && z[i] > 0) v.push_back(z[i]);
+      }
+      c.depth_mm[side] = Median(&v);
+    }
+    const int w = depth_window;
+    for (int i = w; !ends_only && i + w <= n; ++i) {
+      std::vector<float> a, b;
+      for (int k = i - w; k < i; ++k)
+        if (z[k] > 0) a.push_back(z[k]);
+      for (int k = i; k < i + w; ++k)
+        if (z[k] > 0) b.push_back(z[k]);
+      if (static_cast<int>(a.size()) * 2 < w || static_cast<int>(b.size()) * 2 < w) continue;
+      c.depth_jump = std::max(c.depth_jump, static_cast<double>(std::abs(Median(&a) - Median(&b))));
+    }
+  }
+  if (ends_only) return c;
+  if (!im.color.empty() && n > 0) {
+    double sum = 0;
+    int cnt = 0;
+    for (int i = 0; i < n; ++i) {
+      int x, y;
+      if (!pix(im.color, i, &x, &y)) continue;
+      const cv::Vec3b v = im.color.at<cv::Vec3b>(y, x);
+      sum += (v[0] + v[1] + v[2]) / 3.0;
+      ++cnt;
+    }
+    if (cnt) c.bright = sum / cnt;
+  }
+  if (!im.confidence.empty() && n > 0) {
+    double sum = 0;
+    int cnt = 0;
+    for (int i = 0; i < n; ++i) {
+      int x, y;
+      if (!pix(im.confidence, i, &x, &y)) continue;
+      const float v = im.confidence.at<float>(y, x);
+      if (!std::isfinite(v)) continue;
+      sum += v;
+      ++cnt;
+    }
+    if (cnt) c.confidence = sum / cnt;
+  }
+  if (!im.color.empty() && n > 0) {
+    c.has_colour = true;
+    for (int side = 0; side < 2; ++side) {
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      int cnt = 0;
+      for (int i = 0; i < n; ++i) {
+        const double from_end = side == 0 ? arc[i] : c.length - arc[i];
+        int x, y;
+        if (from_end > end_colour_px || !pix(im.color, i, &x, &y)) continue;
+        const cv::Vec3b v = im.color.at<cv::Vec3b>(y, x);
+        sum += Eigen::Vector3f(v[0], v[1], v[2]);
+        ++cnt;
+      }
+      if (cnt) c.colour[side] = sum / static_cast<float>(cnt);
+      else c.has_colour = false;
+    }
+  }
+  return c;
+}
+
 }  // namespace
 
 void Grow2DOptions::Check() const {
@@ -89,6 +204,8 @@ void Grow2DOptions::Check() const {
   CheckRange("max_lateral_px", max_lateral_px, 0.0, 1000.0);
   CheckRange("max_end_field_deg", max_end_field_deg, 0.0, 90.0);
   CheckRange("max_gap_field_deg", max_gap_field_deg, 0.0, 90.0);
+  CheckRange("max_depth_step_mm", max_depth_step_mm, 0.0, 10000.0);
+  CheckRange("depth_end_px", depth_end_px, 1.0, 1000.0);
 }
 
 std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
@@ -100,9 +217,23 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
 std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
                                      const cv::Mat& orientation, const Grow2DOptions& options,
                                      const SegmentOptions& segment_options, StageSummary* summary) {
+  JoinImages images;
+  images.orientation = orientation;
+  return GrowAndConnect(segments, mask, images, options, segment_options, summary);
+}
+
+std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
+                                     const JoinImages& images, const Grow2DOptions& options,
+                                     const SegmentOptions& segment_options, StageSummary* summary,
+                                     std::vector<JoinCandidate>* candidates) {
   options.Check();
+  const cv::Mat& orientation = images.orientation;
   HAIRLAB_CHECK(orientation.empty() || orientation.type() == CV_32FC1,
                 "grow2d: the orientation field must be CV_32FC1");
+  HAIRLAB_CHECK(images.color.empty() || images.color.type() == CV_8UC3,
+                "grow2d: the color image must be CV_8UC3");
+  HAIRLAB_CHECK(images.depth_m.empty() || images.depth_m.type() == CV_32FC1,
+                "grow2d: the depth in color pixels must be CV_32FC1");
   segment_options.Check();
   StageSummary local;
   StageSummary* sum = summary ? summary : &local;
@@ -123,6 +254,19 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
     // Front of the chain is the segment's head unless reversed; back likewise.
     const bool at_back = (side == 0) == l.reversed;
     return SegmentEnd(segs[l.segment], at_back, options.tangent_length_px);
+  };
+  std::vector<SegmentCues> cues;
+  const bool want_cues = candidates != nullptr || options.max_depth_step_mm > 0;
+  if (want_cues) {
+    cues.reserve(n);
+    for (int i = 0; i < n; ++i)
+      cues.push_back(ComputeSegmentCues(segs[i], images, options.depth_end_px, 6.0, 10,
+                                        candidates == nullptr));
+  }
+  // The segment and end (true = tail) at `side` of chain c.
+  auto chain_end_segment = [&](int c, int side) {
+    const Link& l = side == 0 ? chains[c].front() : chains[c].back();
+    return std::make_pair(l.segment, (side == 0) == l.reversed);
   };
   int connections = 0;
   const double max_turn = options.max_turn_deg * kPi / 180;
@@ -157,6 +301,7 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
     struct Pair {
       double d;
       int a, b;
+      int candidate;  // index in *candidates, -1 none
     };
     std::vector<Pair> pairs;
     for (int i = 0; i < static_cast<int>(ends.size()); ++i) {
@@ -172,6 +317,47 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
             if ((a.point - b.point).norm() > radius) continue;
             const double d = std::max(PointToPiece(b.point, a, reach), PointToPiece(a.point, b, reach));
             if (d >= options.connect_distance_px) continue;  // Step 4
+            JoinCandidate* cand = nullptr;
+            if (candidates) {
+              JoinCandidate jc;
+              jc.round = round;
+              const auto [sa, ta] = chain_end_segment(ends[i].chain, ends[i].side);
+              const auto [sb, tb] = chain_end_segment(ends[j].chain, ends[j].side);
+              jc.segment_a = segs[sa].id;
+              jc.segment_b = segs[sb].id;
+              jc.a_at_tail = ta;
+              jc.b_at_tail = tb;
+              jc.reach_px = d;
+              const Eigen::Vector2f g = b.point - a.point;
+              jc.gap_px = g.norm();
+              jc.lateral_px = std::max(Lateral(b.point, a), Lateral(a.point, b));
+              jc.turn_deg = Angle(a.dir, -b.dir) * 180 / kPi;
+              if (jc.gap_px >= 2) {
+                const double f = FieldDeviation(orientation, 0.5f * (a.point + b.point), g);
+                jc.gap_field_deg = f < 0 ? -1 : f * 180 / kPi;
+              }
+              const double fa = FieldDeviation(orientation, a.point, a.dir);
+              const double fb = FieldDeviation(orientation, b.point, b.dir);
+              if (fa >= 0 && fb >= 0) jc.end_field_deg = std::max(fa, fb) * 180 / kPi;
+              const SegmentCues& ca = cues[sa];
+              const SegmentCues& cb = cues[sb];
+              if (ca.depth_mm[ta] > 0 && cb.depth_mm[tb] > 0)
+                jc.depth_step_mm = std::abs(ca.depth_mm[ta] - cb.depth_mm[tb]);
+              if (ca.has_colour && cb.has_colour)
+                jc.colour_step = (ca.colour[ta] - cb.colour[tb]).norm();
+              jc.length_a = ca.length;
+              jc.length_b = cb.length;
+              jc.field_dev_a = ca.field_dev;
+              jc.field_dev_b = cb.field_dev;
+              jc.depth_jump_a = ca.depth_jump;
+              jc.depth_jump_b = cb.depth_jump;
+              jc.bright_a = ca.bright;
+              jc.bright_b = cb.bright;
+              jc.conf_a = ca.confidence;
+              jc.conf_b = cb.confidence;
+              candidates->push_back(jc);
+              cand = &candidates->back();
+            }
             if (options.require_facing && a.dir.dot(b.dir) > 0) continue;
             if (options.max_gap_angle_deg > 0) {
               const Eigen::Vector2f gap = b.point - a.point;
@@ -202,7 +388,14 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
                       options.max_gap_field_deg * kPi / 180)
                 continue;
             }
-            pairs.push_back({d, i, j});
+            if (options.max_depth_step_mm > 0) {
+              const auto [sa, ta] = chain_end_segment(ends[i].chain, ends[i].side);
+              const auto [sb, tb] = chain_end_segment(ends[j].chain, ends[j].side);
+              const float za = cues[sa].depth_mm[ta], zb = cues[sb].depth_mm[tb];
+              if (za > 0 && zb > 0 && std::abs(za - zb) >= options.max_depth_step_mm) continue;
+            }
+            if (cand) cand->passed = true;
+            pairs.push_back({d, i, j, cand ? static_cast<int>(candidates->size()) - 1 : -1});
           }
         }
     }
@@ -235,6 +428,7 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
       chains[cb].clear();
       chain_of[cb] = ca;
       ++connections;
+      if (p.candidate >= 0) (*candidates)[p.candidate].accepted = true;
     }
   }
   // Orient every chain with the head rule and flip segments to agree with it.

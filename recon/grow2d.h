@@ -33,6 +33,21 @@
 // field (max_gap_field_deg, on by default since session 5).
 // connect_distance_px = 3-4 adds joins at about the same share on `default`
 // (hence the default 4; on `wavy` it costs 0.03-0.08 of the share).
+//
+// Session 6 (issue 5): can a cue select joins to 90 % correct at >= 100 per
+// view? Every candidate join (JoinCandidate, bench_sim_wisps cues) ranked by
+// one cue, the share correct among the first 100 on `default` seed 1, back /
+// left / right (all candidates: 0.78 / 0.79 / 0.72), then seed 2 (0.75 / 0.70
+// / 0.77): depth step across the gap 0.80 / 0.87 / 0.84, 0.76 / 0.70 / 0.84;
+// the lower orientation confidence of the two segments 0.85 / 0.86 / 0.77,
+// 0.80 / 0.73 / 0.82; both (rank sum) 0.82 / 0.90 / 0.85, 0.81 / 0.75 / 0.85;
+// reach, gap, lateral offset, turn, the field at the gap or the ends, colour
+// step, segment length, field or depth variation along a segment, brightness:
+// 0.61-0.83. A logistic regression on all of them, trained on one seed, 0.76 /
+// 0.90 / 0.81 on the other (0.76 / 0.80 / 0.84 the other way). Even knowing
+// which segments are pure (truth: >= 90 % one wisp) gives only 0.92-0.95 at
+// 88-158 joins. So no cue recon has reaches 0.90: a segment's majority strand
+// changes along a line where wisps interleave every 2 px (closing5.md's ceiling).
 #pragma once
 
 #include <vector>
@@ -99,6 +114,25 @@ struct Grow2DOptions {
   // 0.640 / 0.605 / 0.584 -> 0.654 / 0.602 / 0.610 (178 / 210 / 125 -> 153 /
   // 181 / 105).
   double max_gap_field_deg = 20.0;
+  // Session-6 rule (issue 5; needs JoinImages::depth_m, which pipeline2d maps
+  // from the depth image when this is on, 50-110 ms per view; 0 = off): the
+  // two ends' depths (median of the depth mapped to color pixels over the last
+  // depth_end_px of each segment) must differ by less than this (mm): wisps
+  // that overlap in the image lie at different depths. It removes most joins
+  // between pure segments of two wisps (`default` seed 1 10 / 10 / 10 -> 3 / 5
+  // / 5 at 4 mm) but a right join for every third one it removes. Off: joins
+  // and share, back / left / right, off -> 4 mm -> 6 mm: `default` seed 1 226
+  // / 184 / 204 at 0.779 / 0.793 / 0.735 -> 138 / 138 / 125 at 0.797 / 0.855 /
+  // 0.784 -> 159 / 152 / 150 at 0.780 / 0.849 / 0.780; seed 2 219 / 161 / 184
+  // at 0.763 / 0.708 / 0.777 -> 147 / 116 / 119 at 0.782 / 0.724 / 0.815 ->
+  // 167 / 133 / 133 at 0.778 / 0.714 / 0.797; `wavy` seed 1 153 / 181 / 105 at
+  // 0.654 / 0.602 / 0.610 -> 98 / 117 / 67 at 0.714 / 0.632 / 0.627 (under 100
+  // joins); guides F1 2mm_20deg / mean error seed 1 0.4301 / 2.330 mm ->
+  // 0.4331 / 2.344 -> 0.4296 / 2.355, seed 2 0.4667 / 2.097 -> 0.4656 / 2.147
+  // -> 0.4651 / 2.155 (the 3D mean error gets worse). depth_end_px 20 instead
+  // of 10: within 0.03 either way.
+  double max_depth_step_mm = 0.0;
+  double depth_end_px = 10.0;
 
   template <class V>
   void Fields(V& v) {
@@ -119,8 +153,40 @@ struct Grow2DOptions {
       "largest deviation of an end's tangent from the orientation field, deg (0: off)");
     v("max_gap_field_deg", max_gap_field_deg,
       "largest deviation of the gap from the orientation field, deg (0: off)");
+    v("max_depth_step_mm", max_depth_step_mm,
+      "largest depth difference between the joined ends, mm (0: off; needs the depth)");
+    v("depth_end_px", depth_end_px, "arc length at each end over which its depth is taken, px");
   }
   void Check() const;
+};
+
+// Images recon has beside the segments, for the join cues (all optional:
+// empty = that cue is unknown and its rule passes).
+struct JoinImages {
+  cv::Mat orientation;  // CV_32FC1 radians [0, pi), NaN where undefined
+  cv::Mat color;        // CV_8UC3 BGR, the color image
+  cv::Mat depth_m;      // CV_32FC1 metres in color pixels, 0 = none (DepthForegroundInColor)
+  cv::Mat confidence;   // CV_32FC1 orientation confidence (OrientationField)
+};
+
+// One candidate join GrowAndConnect considered (mutual reach under the connect
+// distance), with its cues: for measuring which cue tells right joins from
+// wrong ones (bench_sim_wisps cues). Lengths px, angles deg, -1 = unknown.
+struct JoinCandidate {
+  int round = 0;
+  int segment_a = -1, segment_b = -1;  // the segments whose ends meet
+  bool a_at_tail = false, b_at_tail = false;  // which end of each
+  bool passed = false;    // passed every rule (joined unless an end was taken)
+  bool accepted = false;  // joined
+  double reach_px = 0, gap_px = 0, lateral_px = 0, turn_deg = 0;
+  double gap_field_deg = -1, end_field_deg = -1;  // the larger of the two ends
+  double depth_step_mm = -1;  // |depth of a's end - depth of b's end|
+  double colour_step = -1;    // |mean BGR of a's end - b's end| (0-255 units)
+  double length_a = 0, length_b = 0;
+  double field_dev_a = -1, field_dev_b = -1;    // median deviation along each segment
+  double depth_jump_a = -1, depth_jump_b = -1;  // largest depth step along each, mm
+  double bright_a = -1, bright_b = -1;  // mean grey (0-255) along each segment
+  double conf_a = -1, conf_b = -1;      // mean orientation confidence along each
 };
 
 // Joins `segments` (their ids kept; segments may be flipped to run head to
@@ -136,5 +202,13 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
                                      const cv::Mat& orientation, const Grow2DOptions& options,
                                      const SegmentOptions& segment_options,
                                      StageSummary* summary = nullptr);
+
+// The same with every image (JoinImages) and, when `candidates` is given,
+// every candidate join with its cues.
+std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
+                                     const JoinImages& images, const Grow2DOptions& options,
+                                     const SegmentOptions& segment_options,
+                                     StageSummary* summary = nullptr,
+                                     std::vector<JoinCandidate>* candidates = nullptr);
 
 }  // namespace hairlab

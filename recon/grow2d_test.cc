@@ -137,6 +137,88 @@ TEST(Grow2D, EndsAndGapsMustFollowTheOrientationField) {
   EXPECT_THROW(o.Check(), Error);
 }
 
+// A vertical line from y = 10 to 60 and on from y = 68 to 118 (gap 8 px), with
+// a depth image that steps by `step_mm` at y = 64 (0.8 m above).
+struct BrokenLineScene {
+  cv::Mat mask = cv::Mat(200, 200, CV_8U, cv::Scalar(255));
+  std::vector<std::vector<Eigen::Vector2f>> lines = {Piece({50, 10}, kPi / 2, 0, 50),
+                                                     Piece({50, 68}, kPi / 2, 0, 50)};
+  JoinImages images;
+  explicit BrokenLineScene(double step_mm) {
+    images.depth_m = cv::Mat(200, 200, CV_32F, cv::Scalar(0.8f));
+    images.depth_m.rowRange(64, 200).setTo(static_cast<float>(0.8 + step_mm * 1e-3));
+  }
+};
+
+TEST(Grow2D, DepthStepRuleSeparatesEndsAtDifferentDepths) {
+  Grow2DOptions o;
+  EXPECT_EQ(o.max_depth_step_mm, 0.0);  // off by default (session 6)
+  for (double step : {0.0, 2.0, 10.0}) {
+    BrokenLineScene scene(step);
+    auto segs = Segs(scene.lines, scene.mask);
+    o.max_depth_step_mm = 0;  // off: joined whatever the depth
+    EXPECT_EQ(GrowAndConnect(&segs, scene.mask, scene.images, o, SegmentOptions()).size(), 1u);
+    o.max_depth_step_mm = 4;  // a 10 mm step is two layers; 0 and 2 mm are one
+    segs = Segs(scene.lines, scene.mask);
+    EXPECT_EQ(GrowAndConnect(&segs, scene.mask, scene.images, o, SegmentOptions()).size(),
+              step < 4 ? 1u : 2u)
+        << "step " << step << " mm";
+  }
+  // Depth unknown at one end (0 = none): the rule passes.
+  BrokenLineScene scene(10.0);
+  scene.images.depth_m.rowRange(64, 200).setTo(0.f);
+  auto segs = Segs(scene.lines, scene.mask);
+  EXPECT_EQ(GrowAndConnect(&segs, scene.mask, scene.images, o, SegmentOptions()).size(), 1u);
+  // No depth at all: likewise.
+  segs = Segs(scene.lines, scene.mask);
+  EXPECT_EQ(GrowAndConnect(&segs, scene.mask, cv::Mat(), o, SegmentOptions()).size(), 1u);
+  o.max_depth_step_mm = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = Grow2DOptions();
+  o.depth_end_px = 0;
+  EXPECT_THROW(o.Check(), Error);
+  // Images of the wrong type are refused.
+  JoinImages bad;
+  bad.depth_m = cv::Mat(200, 200, CV_16U, cv::Scalar(800));
+  segs = Segs(scene.lines, scene.mask);
+  EXPECT_THROW(GrowAndConnect(&segs, scene.mask, bad, Grow2DOptions(), SegmentOptions()), Error);
+}
+
+TEST(Grow2D, CandidatesCarryTheJoinsCues) {
+  BrokenLineScene scene(10.0);
+  scene.images.color = cv::Mat(200, 200, CV_8UC3, cv::Scalar(100, 100, 100));
+  scene.images.color.rowRange(64, 200).setTo(cv::Scalar(100, 100, 130));  // red +30 below
+  scene.images.confidence = cv::Mat(200, 200, CV_32F, cv::Scalar(0.5f));
+  scene.images.orientation = cv::Mat(200, 200, CV_32F, cv::Scalar(static_cast<float>(kPi / 2)));
+  auto segs = Segs(scene.lines, scene.mask);
+  std::vector<JoinCandidate> cands;
+  auto strands = GrowAndConnect(&segs, scene.mask, scene.images, Grow2DOptions(), SegmentOptions(),
+                                nullptr, &cands);
+  EXPECT_EQ(strands.size(), 1u);
+  // Round 1 (reach 4 px) leaves the ends 4 px apart, at the connect distance:
+  // no candidate; round 2 reaches and joins them.
+  ASSERT_EQ(cands.size(), 1u);
+  const JoinCandidate& c = cands[0];
+  EXPECT_EQ(c.round, 2);
+  EXPECT_TRUE(c.passed);
+  EXPECT_TRUE(c.accepted);
+  EXPECT_EQ(std::set<int>({c.segment_a, c.segment_b}), std::set<int>({0, 1}));
+  EXPECT_NE(c.a_at_tail, c.b_at_tail);  // the upper one's tail meets the lower one's head
+  EXPECT_NEAR(c.gap_px, 8.0, 0.5);
+  EXPECT_NEAR(c.lateral_px, 0.0, 0.1);
+  EXPECT_NEAR(c.turn_deg, 0.0, 1.0);
+  EXPECT_NEAR(c.gap_field_deg, 0.0, 1.0);
+  EXPECT_NEAR(c.depth_step_mm, 10.0, 0.01);
+  EXPECT_NEAR(c.colour_step, 30.0, 0.01);
+  EXPECT_NEAR(c.length_a, 50.0, 0.5);
+  EXPECT_NEAR(c.length_b, 50.0, 0.5);
+  EXPECT_NEAR(c.field_dev_a, 0.0, 0.5);
+  EXPECT_NEAR(c.depth_jump_a, 0.0, 0.01);  // each segment lies on one layer
+  EXPECT_NEAR(std::min(c.bright_a, c.bright_b), 100.0, 0.01);
+  EXPECT_NEAR(std::max(c.bright_a, c.bright_b), 110.0, 0.01);
+  EXPECT_NEAR(c.conf_a, 0.5, 1e-6);
+}
+
 TEST(Grow2D, DisabledKeepsOneStrandPerSegment) {
   cv::Mat mask = cv::Mat(100, 100, CV_8U, cv::Scalar(255));
   auto segs = Segs({Piece({50, 10}, kPi / 2, 0, 30), Piece({50, 10}, kPi / 2, 34, 70)}, mask);

@@ -38,7 +38,8 @@ double View2D::Seconds() const {
   return s;
 }
 
-View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Options2D& options) {
+View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Options2D& options,
+                     std::vector<JoinCandidate>* candidates) {
   CheckOptions(options);
   HAIRLAB_CHECK(!frames.color.empty(), "pipeline2d: sensor '", sensor.name, "' has no color image");
   View2D view;
@@ -89,9 +90,25 @@ View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Opt
   view.stages.push_back(seg_sum);
 
   StageSummary grow_sum;
+  JoinImages join_images;
+  join_images.orientation = field.orientation;
+  const bool need_depth = candidates != nullptr || options.grow2d.max_depth_step_mm > 0;
+  const auto t_images = std::chrono::steady_clock::now();
+  if (candidates != nullptr) {
+    join_images.color = frames.color;
+    join_images.confidence = field.confidence;
+  }
+  if (need_depth) {
+    if (!frames.depth_mm.empty())
+      DepthForegroundInColor(sensor, frames.depth_mm, options.mask, &join_images.depth_m);
+  }
+  const double images_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_images).count();
   std::vector<Strand2D> strands =
-      GrowAndConnect(&segments, view.mask, field.orientation, options.grow2d, options.segments,
-                     &grow_sum);
+      GrowAndConnect(&segments, view.mask, join_images, options.grow2d, options.segments,
+                     &grow_sum, candidates);
+  grow_sum.seconds += images_s;
+  if (need_depth) grow_sum.Count("depth_map_s", images_s);
   view.stages.push_back(grow_sum);
 
   view.strands.sensor = sensor.name;

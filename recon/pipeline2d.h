@@ -61,7 +61,10 @@ struct View2D {
   double Seconds() const;
 };
 
-View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Options2D& options);
+// `candidates`: when given, every join grow2d considered, with its cues
+// (JoinCandidate; the depth cues from the depth image mapped to color pixels).
+View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Options2D& options,
+                     std::vector<JoinCandidate>* candidates = nullptr);
 
 // <dir>/orientation.exr, confidence.exr, mask.png, strands2d.json; with figures also
 // <dir>/figures/fig2_gabor_response.png, fig3_enhanced.png, fig4_segments.png, fig5_strands.png
