@@ -290,7 +290,17 @@ struct CalibrationErrorOptions {
   double translation_error_mm = 10.0;  // issue 3: ~10 mm
   double true_depth_offset_mm = 20.0;  // REFERENCE.md: +13..+25 mm typical
   double depth_offset_spread_mm = 4.0; // per-sensor uniform spread of the true offset
-  double depth_offset_error_mm = 1.0;  // sigma of the written offset's error
+  // Sigma of the written offset's error. The written calibration stands for a
+  // board calibration of the rig (issue 7), whose offsets come out within
+  // 0.11-0.35 mm of truth (session 6, four board captures): 0.3 mm. An
+  // offset error moves a sensor's whole cloud along its rays, which for a
+  // head 0.8 m away is a translation along the optical axis to within
+  // 0.15 mm: no alignment from depth can see it, and it goes straight into
+  // ICP's translation. Default seed 1 (written errors +1.06 / -1.24 / +0.09 mm
+  // at 1 mm) gives left / right 3.53 / 1.69 mm after ICP; the same capture
+  // with the errors scaled to 0.3 mm 1.22 / 1.58 mm, with the true offsets
+  // 1.05 / 0.61 mm. experiments/studies/offset_error.json sweeps it.
+  double depth_offset_error_mm = 0.3;
 
   template <class V>
   void Fields(V& v) {
