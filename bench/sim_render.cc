@@ -3,7 +3,8 @@
 // in one run (issue 3, "Measured"), and the truth visibility pass. The render
 // benchmarks run on one thread; times are process CPU time (so load on the
 // machine changes them little). Counters:
-//   cpu_ms           CPU time of one render (nothing timed inside it)
+//   cpu_ms           CPU time of one render (nothing timed inside it): the
+//                    median over the rounds below
 //   rays_per_s       the render's rays (primary, shadow, truth) per CPU second
 //   raw_rays_per_s   raw Embree closest-hit (rtcIntersect16, no hit record) on
 //                    the same camera with the same rays per pixel (wall time)
@@ -15,7 +16,10 @@
 //                    is the Embree time. Packet filling, hit records (FillHit)
 //                    and everything else count as render overhead. The replay
 //                    runs with warmer caches than the render did, so if
-//                    anything this undercounts traversal.
+//                    anything this undercounts traversal. Rounds of {render,
+//                    replay, fill-only replay} (7 for depth, 3 for color) each
+//                    give a share; this is their median, share_cv their spread
+//                    (sd / mean), replay_ms and fill_ms the two replays' medians.
 //   other_share      1 - traversal_share: sampling, shading, the ToF model
 //                    (issue 3 target: <= 0.30)
 //   traversal_share_clock  the older measure: steady_clock around every
@@ -34,6 +38,7 @@
 // scene file than scenes/default.json (e.g. a frozen copy for before/after).
 //
 //   build/bench/bench_sim_render --benchmark_min_time=0.1
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -42,6 +47,7 @@
 #include <map>
 #include <string>
 #include <memory>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
@@ -144,45 +150,61 @@ double CpuSeconds() {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-// Runs `render` (which returns its rays) on one thread, three times: plain
-// (the render time), recording its rays (RayRecording), and with the per-call
-// clock on; then replays the recording with and without Embree. Sets the
-// counters of the file comment.
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Runs `render` (which returns its rays) on one thread: once recording its rays
+// (RayRecording), then `rounds` rounds of {plain render (the render time),
+// replay of the recording with Embree, replay filling the packets only}, each
+// round giving a share (replay - fill) / render; the counters are the medians
+// over the rounds (a round's three timings lie within a few seconds of each
+// other, so load that comes and goes shifts them together), and share_cv is
+// the spread of the rounds' shares (standard deviation / mean). Then one render
+// with the per-call clock on. Sets the counters of the file comment.
 template <class Render>
 void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const CameraModel& cam,
-                    const Rigid3& world_from_cam, int raw_per_pixel, Render&& render) {
+                    const Rigid3& world_from_cam, int raw_per_pixel, int rounds, Render&& render) {
   const int threads = ThreadCount();
   SetThreadCount(1);
   int64_t rays = 0, calls = 0;
-  double cpu = 0, cpu_clocked = 0, wall_clocked = 0, traversal_clock = 0, replay = 0, fill = 0;
+  std::vector<double> cpus, replays, fills, shares;
+  double cpu_clocked = 0, wall_clocked = 0, traversal_clock = 0, cpu_total = 0;
   for (auto _ : state) {
-    double t0 = CpuSeconds();
-    rays += render();
-    cpu += CpuSeconds() - t0;
-
     EmbreeScene::RayRecording rec;
     scene.SetRayRecording(&rec);
     render();
     scene.SetRayRecording(nullptr);
+    state.counters["recorded_rays"] = static_cast<double>(rec.rays());
+    calls += static_cast<int64_t>(rec.batches.size());
+    for (int r = 0; r < rounds; ++r) {
+      double t0 = CpuSeconds();
+      rays += render();
+      const double cpu = CpuSeconds() - t0;
+      t0 = CpuSeconds();
+      benchmark::DoNotOptimize(scene.Replay(rec, true));
+      const double replay = CpuSeconds() - t0;
+      t0 = CpuSeconds();
+      benchmark::DoNotOptimize(scene.Replay(rec, false));
+      const double fill = CpuSeconds() - t0;
+      cpus.push_back(cpu);
+      replays.push_back(replay);
+      fills.push_back(fill);
+      shares.push_back((replay - fill) / cpu);
+      cpu_total += cpu;
+    }
 
     scene.ResetTraversalSeconds();
     scene.SetTraversalTiming(true);
-    t0 = CpuSeconds();
+    const double t0 = CpuSeconds();
     const auto w0 = std::chrono::steady_clock::now();
     render();
     wall_clocked += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     cpu_clocked += CpuSeconds() - t0;
     scene.SetTraversalTiming(false);
     traversal_clock += scene.traversal_seconds();
-
-    t0 = CpuSeconds();
-    benchmark::DoNotOptimize(scene.Replay(rec, true));
-    replay += CpuSeconds() - t0;
-    t0 = CpuSeconds();
-    benchmark::DoNotOptimize(scene.Replay(rec, false));
-    fill += CpuSeconds() - t0;
-    state.counters["recorded_rays"] = static_cast<double>(rec.rays());
-    calls += static_cast<int64_t>(rec.batches.size());
   }
   // The cost of one steady_clock read (CPU time over a million reads).
   double t0 = CpuSeconds();
@@ -195,25 +217,41 @@ void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const Cam
   const double raw = TraceRawSeconds(scene, cam, world_from_cam, raw_per_pixel, &raw_rays);
   SetThreadCount(threads);
   const double n = static_cast<double>(state.iterations());
-  const double share = (replay - fill) / cpu;
-  state.counters["cpu_ms"] = 1e3 * cpu / n;
-  state.counters["rays_per_s"] = rays / cpu;
+  const double cpu = Median(cpus);
+  const double share = Median(shares);
+  double mean = 0, var = 0;
+  for (double x : shares) mean += x / shares.size();
+  for (double x : shares) var += (x - mean) * (x - mean) / std::max<size_t>(1, shares.size() - 1);
+  state.counters["cpu_ms"] = 1e3 * cpu;
+  state.counters["replay_ms"] = 1e3 * Median(replays);
+  state.counters["fill_ms"] = 1e3 * Median(fills);
+  state.counters["rays_per_s"] = rays / cpu_total;
   state.counters["raw_rays_per_s"] = raw_rays / raw;
   state.counters["traversal_share"] = share;
   state.counters["other_share"] = 1.0 - share;
+  state.counters["share_cv"] = mean > 0 ? std::sqrt(var) / mean : 0.0;
+  state.counters["rounds"] = static_cast<double>(shares.size());
   state.counters["traversal_share_clock"] = traversal_clock / wall_clocked;
-  state.counters["clock_overhead"] = cpu_clocked / cpu - 1.0;
+  state.counters["clock_overhead"] = cpu_clocked / (cpu * n) - 1.0;
   state.counters["clock_read_ns"] = per_read * 1e9;
-  state.counters["clock_reads_share"] = 2 * per_read * calls / cpu;
+  state.counters["clock_reads_share"] = 2 * per_read * calls / (cpu * n);
 }
+
+// Rounds of render + replays per benchmark iteration (RenderCounters).
+constexpr int kDepthRounds = 7;
+constexpr int kColorRounds = 3;
 
 void BM_DepthRender(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  const DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0};
+  // The sensor's ray table is built with the view, outside the timing (a
+  // fixed sensor's table serves all its frames: Simulate builds it once too).
+  const DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0,
+                       std::make_shared<const CameraRays>(s.truth.depth_camera,
+                                                          s.truth.world_from_depth)};
   RenderCounters(state, scene, view.camera, view.world_from_depth, w.scene.options.depth.sub_rays,
-                 [&] {
+                 kDepthRounds, [&] {
                    const DepthFrame f = RenderDepth(scene, view, w.scene.options.depth, 1);
                    return f.rays;
                  });
@@ -224,17 +262,73 @@ void BM_ColorRender(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  const ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0};
+  const ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0,
+                       std::make_shared<const CameraRays>(s.truth.color_camera,
+                                                          s.truth.world_from_color())};
   // Raw closest-hit on the color camera with the first pass's rays per pixel.
   const ColorModelOptions& color = w.scene.options.color;
   RenderCounters(state, scene, view.camera, view.world_from_color,
-                 color.adaptive ? color.initial_samples : color.samples_per_pixel, [&] {
+                 color.adaptive ? color.initial_samples : color.samples_per_pixel, kColorRounds,
+                 [&] {
                    const ColorFrame f = RenderColor(scene, view, color, 1);
                    state.counters["refined_px"] = static_cast<double>(f.refined_pixels);
                    return f.rays();
                  });
 }
 BENCHMARK(BM_ColorRender)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// The renders alone on one thread, nothing else, for profiles: `perf record -D 30000
+// bench_sim_render --benchmark_filter=DepthRenderPlain --benchmark_min_time=30` (the
+// delay skips building the scene).
+void BM_DepthRenderPlain(benchmark::State& state) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
+  const SimSensor& s = w.rig[0];
+  // The sensor's ray table is built with the view, outside the timing (a
+  // fixed sensor's table serves all its frames: Simulate builds it once too).
+  const DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0,
+                       std::make_shared<const CameraRays>(s.truth.depth_camera,
+                                                          s.truth.world_from_depth)};
+  const int threads = ThreadCount();
+  SetThreadCount(1);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(RenderDepth(scene, view, w.scene.options.depth, 1).rays);
+  SetThreadCount(threads);
+}
+BENCHMARK(BM_DepthRenderPlain)->Unit(benchmark::kMillisecond);
+
+void BM_ColorRenderPlain(benchmark::State& state) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
+  const SimSensor& s = w.rig[0];
+  const ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0,
+                       std::make_shared<const CameraRays>(s.truth.color_camera,
+                                                          s.truth.world_from_color())};
+  const int threads = ThreadCount();
+  SetThreadCount(1);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(RenderColor(scene, view, w.scene.options.color, 1).rays());
+  SetThreadCount(threads);
+}
+BENCHMARK(BM_ColorRenderPlain)->Unit(benchmark::kMillisecond);
+
+// Building a sensor's ray table (CameraRays) on one thread: what a render
+// paid per frame before the table was built once per sensor (DepthView::rays,
+// ColorView::rays). Argument 0: the depth camera, 1: the color camera.
+void BM_CameraRaysTable(benchmark::State& state) {
+  const World& w = GetWorld();
+  const Sensor& s = w.rig[0].truth;
+  const bool color = state.range(0) == 1;
+  const int threads = ThreadCount();
+  SetThreadCount(1);
+  for (auto _ : state) {
+    const CameraRays table(color ? s.color_camera : s.depth_camera,
+                           color ? s.world_from_color() : s.world_from_depth);
+    benchmark::DoNotOptimize(table.origin());
+  }
+  SetThreadCount(threads);
+}
+BENCHMARK(BM_CameraRaysTable)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The truth visibility pass of the three sensors (all threads).
 void BM_Visibility(benchmark::State& state) {

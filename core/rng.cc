@@ -33,16 +33,29 @@ Rng::Rng(uint64_t seed) {
   for (auto& s : s_) s = SplitMix64(&state);
 }
 
-uint64_t Rng::NextU64() {
-  const uint64_t result = Rotl(s_[1] * 5, 7) * 9;
-  const uint64_t t = s_[1] << 17;
-  s_[2] ^= s_[0];
-  s_[3] ^= s_[1];
-  s_[1] ^= s_[2];
-  s_[0] ^= s_[3];
-  s_[2] ^= t;
-  s_[3] = Rotl(s_[3], 45);
+namespace {
+
+// One xoshiro256** step on the state s.
+inline uint64_t Xoshiro256Next(uint64_t* s) {
+  const uint64_t result = Rotl(s[1] * 5, 7) * 9;
+  const uint64_t t = s[1] << 17;
+  s[2] ^= s[0];
+  s[3] ^= s[1];
+  s[1] ^= s[2];
+  s[0] ^= s[3];
+  s[2] ^= t;
+  s[3] = Rotl(s[3], 45);
   return result;
+}
+
+}  // namespace
+
+uint64_t Rng::NextU64() { return Xoshiro256Next(s_); }
+
+void Rng::NextU64s(uint64_t* out, int n) {
+  uint64_t s[4] = {s_[0], s_[1], s_[2], s_[3]};  // in registers for the loop
+  for (int i = 0; i < n; ++i) out[i] = Xoshiro256Next(s);
+  for (int k = 0; k < 4; ++k) s_[k] = s[k];
 }
 
 double Rng::Uniform() {

@@ -22,6 +22,9 @@ class Rng {
   Rng(uint64_t seed, std::initializer_list<uint64_t> stream) : Rng(MixSeed(seed, stream)) {}
 
   uint64_t NextU64();
+  // The next n values of NextU64, in order, into out: one call for a batch
+  // (the renders' hot loops draw a pixel's values at once).
+  void NextU64s(uint64_t* out, int n);
   // Uniform in [0, 1).
   double Uniform();
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }

@@ -16,6 +16,17 @@ TEST(Rng, SameSeedSameNumbers) {
   for (int i = 0; i < 1000; ++i) ASSERT_EQ(a.NextU64(), b.NextU64());
 }
 
+TEST(Rng, BatchDrawsAreTheSameSequence) {
+  Rng a(9, {3, 4}), b(9, {3, 4});
+  uint64_t batch[23];
+  for (int round = 0; round < 5; ++round) {
+    const int n = round == 4 ? 0 : 23 - 5 * round;
+    b.NextU64s(batch, n);
+    for (int i = 0; i < n; ++i) ASSERT_EQ(batch[i], a.NextU64()) << round << " " << i;
+    ASSERT_EQ(a.NextU64(), b.NextU64());  // the state moved on alike
+  }
+}
+
 TEST(Rng, GoldenValuesNeverChange) {
   // Captures and stored regression baselines depend on these exact numbers:
   // changing the generator or the seeding changes every synthetic capture.

@@ -24,3 +24,10 @@ hairlab_add_tests(MODULE sim
     tof_depth_test.cc
     wig_test.cc
   LIBS hairlab_sim)
+
+# The renders' lane-wise loops (over the 16 sub-rays of a packet) vectorise only
+# without errno handling (sqrt) and with selects allowed to evaluate both sides
+# (no trapping math: hairlab never enables floating-point exceptions). Neither
+# changes a result: no reassociation, no fast-math.
+set_source_files_properties(tof_depth.cc color_render.cc embree_scene.cc PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

@@ -2,14 +2,17 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/rng.h"
 #include "core/truth.h"
+#include "sim/fast_math.h"
 
 namespace hairlab {
 namespace {
@@ -40,6 +43,36 @@ float SrgbEncode(float v) {
   return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
 }
 
+// lround(255 * SrgbEncode(v)) without a powf per call: the 255 thresholds at
+// which the code steps up, found once by bisection over the float values (the
+// encoding is monotone), then a branch-free binary search per value. The same
+// codes as the direct formula.
+class SrgbQuantizer {
+ public:
+  SrgbQuantizer() {
+    auto code = [](float v) { return std::lround(255.0f * SrgbEncode(v)); };
+    threshold_[0] = -std::numeric_limits<float>::infinity();
+    for (int k = 1; k < 256; ++k) {
+      // The smallest float v in [0, 1] with code(v) >= k (positive floats
+      // order as their bit patterns).
+      uint32_t lo = std::bit_cast<uint32_t>(0.0f), hi = std::bit_cast<uint32_t>(1.0f);
+      while (hi - lo > 1) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        if (code(std::bit_cast<float>(mid)) >= k) hi = mid; else lo = mid;
+      }
+      threshold_[k] = std::bit_cast<float>(hi);
+    }
+  }
+  uint8_t operator()(float v) const {
+    int k = 0;
+    for (int step = 128; step > 0; step /= 2) k += threshold_[k + step] <= v ? step : 0;
+    return static_cast<uint8_t>(k);
+  }
+
+ private:
+  float threshold_[256];
+};
+
 // Shades one sample (its hit and shadow result already known).
 class Shader {
  public:
@@ -64,11 +97,13 @@ class Shader {
       Eigen::Vector3f b = axis.cross(a);
       const float r = static_cast<float>(lights_.key_radius_m * std::sqrt(rng.Uniform()));
       const float phi = static_cast<float>(2 * M_PI * rng.Uniform());
-      target += r * (std::cos(phi) * a + std::sin(phi) * b);
+      float sin_phi, cos_phi;
+      SinCosF(phi, &sin_phi, &cos_phi);
+      target += r * (cos_phi * a + sin_phi * b);
     }
     const Eigen::Vector3f d = target - hit.position;
     s->light_dist = d.norm();
-    s->to_light = d / s->light_dist;
+    s->to_light = d * (1.0f / s->light_dist);  // one division, not three
   }
 
   Eigen::Vector3f Shade(const Sample& s) const {
@@ -157,6 +192,57 @@ float ProjectedOrientation(const CameraModel& camera, const Rigid3& camera_from_
 
 namespace {
 
+// NormalPairsF for a row's sensor noise, compiled for AVX2 too where the CPU
+// has it (the same IEEE operations on wider registers, no FMA: identical).
+__attribute__((target_clones("avx2", "default"))) void RowNormals(int pairs,
+                                                                  const uint64_t* draws,
+                                                                  float* out) {
+  NormalPairsF(pairs, draws, out);
+}
+
+// The image direction of a 3D tangent at a point, analytically: the camera's
+// projection differentiated (pinhole, then the distortion's 2x2 Jacobian at
+// the point's normalized coordinates, then the focal lengths), up to a
+// positive scale (the caller normalizes). ProjectedTangent's central
+// difference in closed form, in float: ~1e-6 rad of the same direction.
+class TangentProjector {
+ public:
+  TangentProjector(const CameraModel& camera, const Rigid3& camera_from_world)
+      : d_(camera.distortion),
+        fx_(static_cast<float>(camera.fx)),
+        fy_(static_cast<float>(camera.fy)),
+        rotation_(camera_from_world.rotation.cast<float>()),
+        translation_(camera_from_world.translation.cast<float>()) {}
+  // False when the point is not in front of the camera.
+  bool Tangent(const Eigen::Vector3f& point, const Eigen::Vector3f& tangent, float* dx,
+               float* dy) const {
+    const Eigen::Vector3f p = rotation_ * point + translation_;
+    if (!(p.z() > 0)) return false;
+    const Eigen::Vector3f t = rotation_ * tangent;
+    const float x = p.x() / p.z(), y = p.y() / p.z();
+    // d(normalized)/ds, times z (a positive scale).
+    const float ux = t.x() - x * t.z(), uy = t.y() - y * t.z();
+    const float k1 = static_cast<float>(d_.k1), k2 = static_cast<float>(d_.k2),
+                k3 = static_cast<float>(d_.k3), p1 = static_cast<float>(d_.p1),
+                p2 = static_cast<float>(d_.p2);
+    const float x2 = x * x, y2 = y * y, xy = x * y, r2 = x2 + y2;
+    const float radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    const float dradial = k1 + r2 * (2 * k2 + r2 * 3 * k3);
+    const float j00 = radial + 2 * x2 * dradial + 2 * p1 * y + 6 * p2 * x;
+    const float j01 = 2 * xy * dradial + 2 * p1 * x + 2 * p2 * y;
+    const float j11 = radial + 2 * y2 * dradial + 6 * p1 * y + 2 * p2 * x;
+    *dx = fx_ * (j00 * ux + j01 * uy);
+    *dy = fy_ * (j01 * ux + j11 * uy);
+    return true;
+  }
+
+ private:
+  Distortion d_;
+  float fx_, fy_;
+  Eigen::Matrix3f rotation_;
+  Eigen::Vector3f translation_;
+};
+
 // What the gather needs of one traced sample: its radiance, where in the pixel
 // it fell, and the hair truth (projected orientation, strand).
 struct SampleResult {
@@ -187,10 +273,19 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
   frame.strand_id = cv::Mat(h, w, CV_32SC1, cv::Scalar(static_cast<int32_t>(kNoStrand)));
   if (!options.enabled || roi.area() == 0) return frame;
 
-  const CameraRays rays(cam, view.world_from_color);
+  std::optional<CameraRays> own_rays;
+  if (view.rays) {
+    HAIRLAB_CHECK(view.rays->Matches(cam, view.world_from_color),
+                  "RenderColor: ColorView::rays is not the table of the view's camera and pose");
+  } else {
+    own_rays.emplace(cam, view.world_from_color);
+  }
+  const CameraRays& rays = view.rays ? *view.rays : *own_rays;
   const Eigen::Vector3f origin = rays.origin();
   const Rigid3 color_from_world = view.world_from_color.Inverse();
   const Shader shader(scene);
+  const SrgbQuantizer srgb;
+  const TangentProjector projector(cam, color_from_world);
   const bool shadows = scene.options().lights.shadows;
   const float exposure = static_cast<float>(options.exposure);
   const int spp = options.samples_per_pixel;
@@ -253,30 +348,44 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
         r.surface = smp.hit.surface;
         if (smp.hit.surface == Surface::kHair) {
           r.strand = smp.hit.strand;
-          const Eigen::Vector2d d =
-              ProjectedTangent(cam, color_from_world, smp.hit.position, smp.hit.tangent);
-          const double n2 = d.squaredNorm();
-          if (n2 > 0 && std::isfinite(n2)) {
-            r.c2 = static_cast<float>((d.x() * d.x() - d.y() * d.y()) / n2);
-            r.s2 = static_cast<float>(2 * d.x() * d.y() / n2);
+          float dx, dy;
+          if (projector.Tangent(smp.hit.position, smp.hit.tangent, &dx, &dy)) {
+            const float n2 = dx * dx + dy * dy;
+            if (n2 > 0 && std::isfinite(n2)) {
+              r.c2 = (dx * dx - dy * dy) / n2;
+              r.s2 = 2 * dx * dy / n2;
+            }
           }
         }
       }
     }
   };
 
-  // `count` stratified samples of pixel (x, y).
+  // `count` stratified samples of pixel (x, y), built in place; directions 16
+  // at a time through the pixel's footprint (CameraRays::WorldDirections16).
   auto add_samples = [&](int x, int y, int count, Rng& rng, std::vector<Sample>* samples) {
     const int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(count))));
     const int rows = (count + cols - 1) / cols;
+    const size_t begin = samples->size();
+    samples->resize(begin + count);
+    Sample* out = samples->data() + begin;
     for (int s = 0; s < count; ++s) {
-      Sample smp;
-      smp.x = x;
-      smp.sx = ((s % cols) + static_cast<float>(rng.Uniform())) / cols - 0.5f;
-      smp.sy = ((s / cols) + static_cast<float>(rng.Uniform())) / rows - 0.5f;
-      smp.dir = rays.WorldDirection(x + smp.sx, static_cast<float>(y) + smp.sy);
-      samples->push_back(smp);
+      out[s].x = x;
+      out[s].sx = ((s % cols) + static_cast<float>(rng.Uniform())) / cols - 0.5f;
+      out[s].sy = ((s / cols) + static_cast<float>(rng.Uniform())) / rows - 0.5f;
     }
+    int s = 0;
+    for (; s + 16 <= count; s += 16) {
+      alignas(64) float ox[16], oy[16], dx[16], dy[16], dz[16];
+      for (int i = 0; i < 16; ++i) {
+        ox[i] = out[s + i].sx;
+        oy[i] = out[s + i].sy;
+      }
+      rays.WorldDirections16(static_cast<float>(x), static_cast<float>(y), ox, oy, dx, dy, dz);
+      for (int i = 0; i < 16; ++i) out[s + i].dir = Eigen::Vector3f(dx[i], dy[i], dz[i]);
+    }
+    for (; s < count; ++s)
+      out[s].dir = rays.WorldDirection(x + out[s].sx, static_cast<float>(y) + out[s].sy);
   };
 
   // Pass 1: `first` samples in every pixel of the roi, kept for the second pass
@@ -360,7 +469,13 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
       trace(samples, [&](size_t i) -> Rng& { return light_rngs[i / spp]; }, &results, &n_primary,
             &n_shadow);
 
+    // The row's sensor noise: three standard normals per pixel.
     Rng noise_rng(seed, {sensor, kNoiseStream, static_cast<uint64_t>(y)});
+    const int pairs = (3 * row_w + 1) / 2;
+    std::vector<uint64_t> draws(pairs);
+    for (uint64_t& d : draws) d = noise_rng.NextU64();
+    std::vector<float> normals(2 * static_cast<size_t>(pairs));
+    RowNormals(pairs, draws.data(), normals.data());
     for (int px = 0; px < row_w; ++px) {
       const int x = roi.x + px;
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();
@@ -391,8 +506,8 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
         const float v = std::max(0.0f, rgb[ch]);
         const double sigma = std::sqrt(options.noise_sigma * options.noise_sigma +
                                        options.shot_noise * std::min(1.0f, v));
-        const float noisy = v + static_cast<float>(noise_rng.Normal() * sigma);
-        out[2 - ch] = static_cast<uint8_t>(std::lround(255.0f * SrgbEncode(noisy)));
+        const float noisy = v + normals[3 * px + ch] * static_cast<float>(sigma);
+        out[2 - ch] = srgb(noisy);
       }
       if (2 * hair >= count && hair > 0) {
         frame.hair_mask.at<uint8_t>(y, x) = 255;

@@ -26,6 +26,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -40,6 +41,9 @@ struct ColorView {
   CameraModel camera;
   Rigid3 world_from_color;  // true pose
   int sensor_index = 0;
+  // The color camera's ray table, CameraRays(camera, world_from_color), shared
+  // by a fixed sensor's frames as DepthView::rays. Empty: RenderColor builds it.
+  std::shared_ptr<const CameraRays> rays;
 };
 
 struct ColorFrame {

@@ -157,18 +157,23 @@ CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camer
   tw_ = camera.width + 2;
   th_ = camera.height + 2;
   table_.resize(static_cast<size_t>(tw_) * th_);
-  // The undistortion of each table pixel, by Newton from its left neighbour's
-  // solution (one or two steps instead of CameraModel::Undistort's three to
-  // five from the radial guess: the table's cost was a tenth of a depth
-  // render's overhead). The same model and the same 1e-12 stopping step;
-  // CameraModel::Undistort where the warm start does not converge quickly.
+  // The undistortion of each table pixel, by Newton from the linear
+  // extrapolation of its two left neighbours' solutions (its error is the
+  // solutions' second difference, ~1e-5, so one step lands within ~1e-10 and
+  // the second confirms: the table's cost was a twentieth of a depth render).
+  // Stops at a step below 1e-9: with quadratic convergence the error is then
+  // ~1e-18, far below the float the table keeps. CameraModel::Undistort where
+  // the warm start does not converge quickly.
   const Distortion& d = camera.distortion;
   ParallelFor(0, th_, [&](int64_t y) {
-    Eigen::Vector2d p(0, 0);
-    bool warm = false;
+    Eigen::Vector2d p(0, 0), prev(0, 0);
+    bool warm = false, warm2 = false;
     for (int x = 0; x < tw_; ++x) {
       const Eigen::Vector2d target((x - 1 - camera.cx) / camera.fx,
                                    (static_cast<double>(y) - 1 - camera.cy) / camera.fy);
+      const Eigen::Vector2d left = p;
+      if (warm2) p = 2 * p - prev;
+      prev = left;
       bool done = false;
       if (warm && !d.IsZero()) {
         for (int it = 0; it < 8 && !done; ++it) {
@@ -186,14 +191,45 @@ CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camer
           const Eigen::Vector2d step((j11 * fx - j01 * fy) / det, (-j01 * fx + j00 * fy) / det);
           p -= step;
           if (!p.allFinite()) break;
-          done = step.norm() < 1e-12;
+          done = step.norm() < 1e-9;
         }
       }
       if (!done) p = camera.Undistort(target);
+      warm2 = warm && p.allFinite();
       warm = p.allFinite();
       table_[static_cast<size_t>(y) * tw_ + x] = p.cast<float>();
     }
   });
+}
+
+bool CameraRays::Matches(const CameraModel& camera, const Rigid3& world_from_camera) const {
+  const CameraModel& c = camera_;
+  const Distortion &a = c.distortion, &b = camera.distortion;
+  return c.width == camera.width && c.height == camera.height && c.fx == camera.fx &&
+         c.fy == camera.fy && c.cx == camera.cx && c.cy == camera.cy && a.k1 == b.k1 &&
+         a.k2 == b.k2 && a.k3 == b.k3 && a.p1 == b.p1 && a.p2 == b.p2 &&
+         world_from_camera_.rotation == world_from_camera.rotation &&
+         world_from_camera_.translation == world_from_camera.translation;
+}
+
+__attribute__((target_clones("avx2", "default"))) void CameraRays::WorldDirections16(
+    float x, float y, const float* ox, const float* oy, float* dir_x, float* dir_y,
+    float* dir_z) const {
+  alignas(64) float cam_x[16], cam_y[16];
+  CameraRays16(x, y, ox, oy, cam_x, cam_y);
+  const Eigen::Matrix3f& rot = rotation_;
+  const float r00 = rot(0, 0), r01 = rot(0, 1), r02 = rot(0, 2);
+  const float r10 = rot(1, 0), r11 = rot(1, 1), r12 = rot(1, 2);
+  const float r20 = rot(2, 0), r21 = rot(2, 1), r22 = rot(2, 2);
+  for (int i = 0; i < 16; ++i) {
+    const float dx = r00 * cam_x[i] + r01 * cam_y[i] + r02;
+    const float dy = r10 * cam_x[i] + r11 * cam_y[i] + r12;
+    const float dz = r20 * cam_x[i] + r21 * cam_y[i] + r22;
+    const float inv = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
+    dir_x[i] = dx * inv;
+    dir_y[i] = dy * inv;
+    dir_z[i] = dz * inv;
+  }
 }
 
 struct EmbreeScene::Impl {
@@ -271,7 +307,8 @@ SceneGeometry MakeSceneGeometry(const SceneOptions& options, const TriangleMesh*
     // ResampleByArcLength drops single-point strands: keep the map to true ids.
     g.strand_ids.clear();
     if (g.hair.NumStrands() == hair->NumStrands()) {
-      for (int64_t i = 0; i < hair->NumStrands(); ++i) g.strand_ids.push_back(static_cast<int32_t>(i));
+      for (int64_t i = 0; i < hair->NumStrands(); ++i)
+        g.strand_ids.push_back(static_cast<int32_t>(i));
     } else {
       for (int64_t i = 0; i < hair->NumStrands(); ++i)
         if (hair->StrandSize(i) >= 2) g.strand_ids.push_back(static_cast<int32_t>(i));
@@ -331,6 +368,11 @@ EmbreeScene::EmbreeScene(SceneGeometry geometry, const SceneOptions& options)
     impl_->solid_of_geom[id] = static_cast<unsigned>(s);
     if (part.smooth_normals) vertex_normals_[s] = part.mesh.VertexNormals();
   }
+  solid_ir_.resize(geometry_.solids.size());
+  for (size_t s = 0; s < geometry_.solids.size(); ++s)
+    solid_ir_[s] = geometry_.solids[s].checkerboard
+                       ? -1.0f
+                       : static_cast<float>(geometry_.solids[s].material.ir_reflectance);
 
   // Per true strand albedo multiplier (strand texture), one stream per strand.
   int32_t max_id = -1;
@@ -452,6 +494,21 @@ Hit EmbreeScene::Intersect(const Eigen::Vector3f& org, const Eigen::Vector3f& di
   return hit;
 }
 
+bool EmbreeScene::IntersectDistance(const Eigen::Vector3f& org, const Eigen::Vector3f& dir,
+                                    float* t) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  FillRay1(org, dir, 0.0f, 1e30f, &rh.ray);
+  if (recording_) Record(RayRecording::kIntersect1, 1, &org, &dir, 0.0f, nullptr, 1e30f);
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  TimedTraversal(time_traversal_, traversal_ns_,
+                 [&] { rtcIntersect1(impl_->scene, &context, &rh); });
+  *t = rh.ray.tfar;
+  return rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+}
+
 void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir,
                               float tnear, Hit* hits) const {
   HAIRLAB_CHECK(n >= 0 && n <= 16, "Intersect16: n must be in [0, 16]");
@@ -468,6 +525,174 @@ void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Ve
     FillHit(rh.hit.geomID[i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i],
             Eigen::Vector3f(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]), rh.ray.tfar[i],
             org[i], dir[i], &hits[i]);
+}
+
+// The packet fill and Embree call of the structure-of-arrays queries
+// (`ray_hit` is an RTCRayHit16, 64-byte aligned): the fields Embree never
+// writes (origin, tnear, time, mask, id, flags) here, then TraceFilled16.
+void EmbreeScene::Trace16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                          const float* dir_y, const float* dir_z, float tnear,
+                          void* ray_hit) const {
+  HAIRLAB_CHECK(n >= 0 && n <= 16, "Intersect16: n must be in [0, 16]");
+  RTCRayHit16& rh = *static_cast<RTCRayHit16*>(ray_hit);
+  for (int i = 0; i < 16; ++i) {
+    rh.ray.org_x[i] = org.x();
+    rh.ray.org_y[i] = org.y();
+    rh.ray.org_z[i] = org.z();
+    rh.ray.tnear[i] = tnear;
+    rh.ray.time[i] = 0;
+    rh.ray.mask[i] = ~0u;
+    rh.ray.id[i] = i;
+    rh.ray.flags[i] = 0;
+  }
+  TraceFilled16(n, org, dir_x, dir_y, dir_z, tnear, ray_hit);
+}
+
+// The rest of the fill (directions, tfar, hit ids) and the Embree call, on a
+// packet whose other fields already hold org and tnear (a packet reused for
+// many calls keeps them: Embree writes only tfar and the hit).
+void EmbreeScene::TraceFilled16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                                const float* dir_y, const float* dir_z, float tnear,
+                                void* ray_hit) const {
+  RTCRayHit16& rh = *static_cast<RTCRayHit16*>(ray_hit);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) int valid[16];
+  for (int i = 0; i < 16; ++i) {
+    const int j = i < n ? i : 0;
+    valid[i] = i < n ? -1 : 0;
+    rh.ray.dir_x[i] = dir_x[j];
+    rh.ray.dir_y[i] = dir_y[j];
+    rh.ray.dir_z[i] = dir_z[j];
+    rh.ray.tfar[i] = 1e30f;
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  if (recording_) {
+    Eigen::Vector3f orgs[16], dirs[16];
+    for (int i = 0; i < n; ++i) {
+      orgs[i] = org;
+      dirs[i] = Eigen::Vector3f(dir_x[i], dir_y[i], dir_z[i]);
+    }
+    Record(RayRecording::kIntersect16, n, orgs, dirs, tnear, nullptr, 1e30f);
+  }
+  TimedTraversal(time_traversal_, traversal_ns_,
+                 [&] { rtcIntersect16(valid, impl_->scene, &context, &rh); });
+}
+
+void EmbreeScene::Intersect16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                              const float* dir_y, const float* dir_z, float tnear,
+                              Hit* hits) const {
+  alignas(64) RTCRayHit16 rh;
+  Trace16(n, org, dir_x, dir_y, dir_z, tnear, &rh);
+  for (int i = 0; i < n; ++i)
+    FillHit(rh.hit.geomID[i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i],
+            Eigen::Vector3f(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]), rh.ray.tfar[i], org,
+            Eigen::Vector3f(dir_x[i], dir_y[i], dir_z[i]), &hits[i]);
+}
+
+namespace {
+
+// One thread's ray packet for IntersectReturns16, reused from call to call:
+// its constant fields are refilled only when the origin or tnear changes.
+struct ReusedPacket16 {
+  alignas(64) RTCRayHit16 rh;
+  Eigen::Vector3f org = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+  float tnear = std::numeric_limits<float>::quiet_NaN();
+};
+thread_local ReusedPacket16 reused_packet;
+
+// The hair lanes' cosine (tangent . ray, tangent from the segment's vertex
+// difference d) and IR reflectance (hair_ir x albedo scale, at most 1), as
+// IntersectReturns16 computed them lane by lane, now lane-wise (AVX2 too: the
+// same IEEE operations, no FMA). Lanes with hair[i] = 0 are left alone.
+__attribute__((target_clones("avx2", "default"))) void HairLanes16(
+    const float* dx, const float* dy, const float* dz, const float* albedo, const float* dir_x,
+    const float* dir_y, const float* dir_z, float hair_ir, ReturnPacket16* out) {
+  for (int i = 0; i < 16; ++i) {
+    const float len = std::sqrt(dx[i] * dx[i] + dy[i] * dy[i] + dz[i] * dz[i]);
+    const float dot = dx[i] * dir_x[i] + dy[i] * dir_y[i] + dz[i] * dir_z[i];
+    const float cosine = len > 0 ? dot / (len > 0 ? len : 1.0f) : dir_x[i];
+    const float ir = std::min(hair_ir * albedo[i], 1.0f);
+    out->cosine[i] = out->hair[i] ? cosine : out->cosine[i];
+    out->ir[i] = out->hair[i] ? ir : out->ir[i];
+  }
+}
+
+}  // namespace
+
+void EmbreeScene::IntersectReturns16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                                     const float* dir_y, const float* dir_z, float tnear,
+                                     ReturnPacket16* out) const {
+  HAIRLAB_CHECK(n >= 0 && n <= 16, "Intersect16: n must be in [0, 16]");
+  ReusedPacket16& packet = reused_packet;
+  RTCRayHit16& rh = packet.rh;
+  if (!(packet.org == org) || !(packet.tnear == tnear)) {
+    for (int i = 0; i < 16; ++i) {
+      rh.ray.org_x[i] = org.x();
+      rh.ray.org_y[i] = org.y();
+      rh.ray.org_z[i] = org.z();
+      rh.ray.tnear[i] = tnear;
+      rh.ray.time[i] = 0;
+      rh.ray.mask[i] = ~0u;
+      rh.ray.id[i] = i;
+      rh.ray.flags[i] = 0;
+    }
+    packet.org = org;
+    packet.tnear = tnear;
+  }
+  TraceFilled16(n, org, dir_x, dir_y, dir_z, tnear, &rh);
+  const float hair_ir = static_cast<float>(options_.hair.ir_reflectance);
+  // Per lane: the distance, and for hair the segment's vertex difference and
+  // albedo scale (from its two vertices, just read by Embree) for HairLanes16;
+  // solids (the rarer, branchy case) complete here.
+  alignas(64) float seg_x[16], seg_y[16], seg_z[16], albedo[16];
+  for (int i = 0; i < 16; ++i) {
+    out->t[i] = 0;
+    out->cosine[i] = 0;
+    out->ir[i] = 0;
+    out->hair[i] = 0;
+    seg_x[i] = seg_y[i] = seg_z[i] = 0;
+    albedo[i] = 0;
+    const unsigned geom = rh.hit.geomID[i];
+    if (i >= n || geom == RTC_INVALID_GEOMETRY_ID) continue;
+    const float t = rh.ray.tfar[i];
+    out->t[i] = t;
+    if (geom == impl_->hair_geom) {
+      const float* p = curve_vertices_ + static_cast<size_t>(kCurveStride) * rh.hit.primID[i];
+      seg_x[i] = p[kCurveStride] - p[0];
+      seg_y[i] = p[kCurveStride + 1] - p[1];
+      seg_z[i] = p[kCurveStride + 2] - p[2];
+      albedo[i] = p[4];
+      out->hair[i] = 1;
+      continue;
+    }
+    // Solids: |cos| of the normal as FillHit makes it (interpolated for the
+    // head), without the rest of the hit record.
+    const unsigned s = impl_->solid_of_geom[geom];
+    const SolidPart& part = geometry_.solids[s];
+    const Eigen::Vector3f dir(dir_x[i], dir_y[i], dir_z[i]);
+    Eigen::Vector3f nrm(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]);
+    if (part.smooth_normals) {
+      const Eigen::Vector3i& tri = part.mesh.triangles[rh.hit.primID[i]];
+      const auto& vn = vertex_normals_[s];
+      const float u = rh.hit.u[i], v = rh.hit.v[i];
+      const Eigen::Vector3f sn = (1 - u - v) * vn[tri[0]] + u * vn[tri[1]] + v * vn[tri[2]];
+      if (sn.squaredNorm() > 1e-12f) nrm = sn;
+    }
+    const float len = nrm.norm();
+    out->cosine[i] = len > 0 && std::isfinite(len) ? std::abs(nrm.dot(dir)) / len : 1.0f;
+    const float ir = solid_ir_[s];
+    if (ir >= 0) {
+      out->ir[i] = ir;
+    } else {  // a checkerboard: the material depends on where the ray hit
+      Hit hit;
+      FillHit(geom, rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i], nrm, t, org, dir, &hit);
+      out->ir[i] = Material(hit).ir_reflectance;
+    }
+  }
+  HairLanes16(seg_x, seg_y, seg_z, albedo, dir_x, dir_y, dir_z, hair_ir, out);
 }
 
 int EmbreeScene::TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir) const {

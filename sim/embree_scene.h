@@ -57,6 +57,15 @@ struct Hit {
   bool Valid() const { return surface != Surface::kNone; }
 };
 
+// Up to 16 hits in structure-of-arrays form, with what the ToF model reads of
+// each (EmbreeScene::IntersectReturns16): lane-wise loops over them vectorise.
+struct ReturnPacket16 {
+  alignas(64) float t[16];        // distance along the unit ray; 0 = no hit
+  alignas(64) float cosine[16];   // hair: fibre tangent . ray; solids: |normal . ray|
+  alignas(64) float ir[16];       // IR reflectance of the hit's material
+  alignas(64) uint8_t hair[16];   // 1 = a hair fibre, 0 = a solid or no hit
+};
+
 // Material look-ups at a hit.
 struct HitMaterial {
   Eigen::Vector3f albedo = Eigen::Vector3f::Zero();
@@ -74,9 +83,23 @@ class EmbreeScene {
   // First hit along org + t * dir (dir unit), t in (tnear, tfar).
   Hit Intersect(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear = 0.0f,
                 float tfar = 1e30f) const;
+  // Whether org + t * dir (t > 0) hits anything, and the first hit's t: the
+  // same Embree call as Intersect without the hit record (the depth truth).
+  bool IntersectDistance(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float* t) const;
   // Up to 16 rays at once (Embree ray packets); hits[i] for i < n.
   void Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
                    Hit* hits) const;
+  // The same for up to 16 rays from one origin with the directions in
+  // structure-of-arrays form (dir_x[i], dir_y[i], dir_z[i]), as Embree reads
+  // them: the renders' hot loops compute directions lane-wise (vectorised) and
+  // the packet fill becomes a copy. The same Embree call as above.
+  void Intersect16(int n, const Eigen::Vector3f& org, const float* dir_x, const float* dir_y,
+                   const float* dir_z, float tnear, Hit* hits) const;
+  // The same call, for the depth model: each lane's distance, cosine and IR
+  // reflectance only (no Hit record: no position, strand or normal stored).
+  void IntersectReturns16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                          const float* dir_y, const float* dir_z, float tnear,
+                          ReturnPacket16* returns) const;
   // Whether anything lies along the segment (tnear, tfar).
   bool Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear,
                 float tfar) const;
@@ -138,6 +161,10 @@ class EmbreeScene {
   void OccludedIn16(bool solids_only, int n, const Eigen::Vector3f* org,
                     const Eigen::Vector3f* dir, float tnear, const float* tfar,
                     bool* occluded) const;
+  void Trace16(int n, const Eigen::Vector3f& org, const float* dir_x, const float* dir_y,
+               const float* dir_z, float tnear, void* ray_hit) const;
+  void TraceFilled16(int n, const Eigen::Vector3f& org, const float* dir_x, const float* dir_y,
+                     const float* dir_z, float tnear, void* ray_hit) const;
   void FillHit(unsigned geom, unsigned prim, float u, float v, const Eigen::Vector3f& ng, float t,
                const Eigen::Vector3f& org, const Eigen::Vector3f& dir, Hit* hit) const;
 
@@ -156,6 +183,7 @@ class EmbreeScene {
   const float* curve_vertices_ = nullptr;
   std::vector<std::vector<Eigen::Vector3f>> vertex_normals_;  // per solid (smooth ones)
   std::vector<float> strand_albedo_;      // per true strand
+  std::vector<float> solid_ir_;           // per solid: IR reflectance (-1: a checkerboard)
   int64_t num_segments_ = 0;
   double build_seconds_ = 0;
   void Record(RayRecording::Kind kind, int n, const Eigen::Vector3f* org,
@@ -172,6 +200,9 @@ class EmbreeScene {
 class CameraRays {
  public:
   CameraRays(const CameraModel& camera, const Rigid3& world_from_camera);
+  // Whether this is the table of `camera` at `world_from_camera` (exact
+  // comparison of every parameter): a shared table must be the view's own.
+  bool Matches(const CameraModel& camera, const Rigid3& world_from_camera) const;
   const CameraModel& camera() const { return camera_; }
   const Rigid3& world_from_camera() const { return world_from_camera_; }
   Eigen::Vector3f origin() const { return origin_; }
@@ -189,6 +220,58 @@ class CameraRays {
                               fy * ((1 - fx) * row1[0] + fx * row1[1]);
     return {p.x(), p.y(), 1.0f};
   }
+  // CameraRay at (x + ox[i], y + oy[i]) for the 16 lanes i, offsets within
+  // one pixel's footprint (|ox|, |oy| <= 0.5): the same values, lane-wise. A
+  // footprint spans at most 2 x 2 table cells, so the 3 x 3 table entries
+  // around it are loaded once and each lane selects its cell (no gather: the
+  // loop vectorises). Writes the normalized ray (cx[i], cy[i], 1).
+  void CameraRays16(float x, float y, const float* ox, const float* oy, float* cx,
+                    float* cy) const {
+    alignas(64) float gx[16], gy[16];
+    alignas(64) int ix[16], iy[16];
+    int ix0 = 1 << 30, iy0 = 1 << 30;
+    for (int i = 0; i < 16; ++i) {
+      gx[i] = std::clamp((x + ox[i]) + 1.0f, 0.0f, tw_ - 1.001f);
+      gy[i] = std::clamp((y + oy[i]) + 1.0f, 0.0f, th_ - 1.001f);
+      ix[i] = static_cast<int>(gx[i]);
+      iy[i] = static_cast<int>(gy[i]);
+      ix0 = std::min(ix0, ix[i]);
+      iy0 = std::min(iy0, iy[i]);
+    }
+    float ax[3][3], ay[3][3];  // [row][column] from (ix0, iy0)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        const Eigen::Vector2f& e = table_[static_cast<size_t>(std::min(iy0 + r, th_ - 1)) * tw_ +
+                                          std::min(ix0 + c, tw_ - 1)];
+        ax[r][c] = e.x();
+        ay[r][c] = e.y();
+      }
+    for (int i = 0; i < 16; ++i) {
+      const bool right = ix[i] > ix0, down = iy[i] > iy0;
+      const float fx = gx[i] - ix[i], fy = gy[i] - iy[i];
+      // The lane's two table rows (3 columns each), then its two columns.
+      const float a0 = down ? ax[1][0] : ax[0][0], a1 = down ? ax[1][1] : ax[0][1],
+                  a2 = down ? ax[1][2] : ax[0][2];
+      const float b0 = down ? ax[2][0] : ax[1][0], b1 = down ? ax[2][1] : ax[1][1],
+                  b2 = down ? ax[2][2] : ax[1][2];
+      const float c0 = down ? ay[1][0] : ay[0][0], c1 = down ? ay[1][1] : ay[0][1],
+                  c2 = down ? ay[1][2] : ay[0][2];
+      const float d0 = down ? ay[2][0] : ay[1][0], d1 = down ? ay[2][1] : ay[1][1],
+                  d2 = down ? ay[2][2] : ay[1][2];
+      const float x00 = right ? a1 : a0, x01 = right ? a2 : a1;
+      const float x10 = right ? b1 : b0, x11 = right ? b2 : b1;
+      const float y00 = right ? c1 : c0, y01 = right ? c2 : c1;
+      const float y10 = right ? d1 : d0, y11 = right ? d2 : d1;
+      cx[i] = (1 - fy) * ((1 - fx) * x00 + fx * x01) + fy * ((1 - fx) * x10 + fx * x11);
+      cy[i] = (1 - fy) * ((1 - fx) * y00 + fx * y01) + fy * ((1 - fx) * y10 + fx * y11);
+    }
+  }
+  // The unit world directions at (x + ox[i], y + oy[i]) for the 16 lanes (the
+  // footprint of CameraRays16), one division per ray as WorldDirection.
+  // Lane-wise; compiled for AVX2 too where the CPU has it (the same IEEE
+  // operations on wider registers, no FMA: identical results).
+  void WorldDirections16(float x, float y, const float* ox, const float* oy, float* dir_x,
+                         float* dir_y, float* dir_z) const;
   // Unit world direction through pixel position (x, y).
   Eigen::Vector3f WorldDirection(float x, float y) const {
     const Eigen::Vector3f d = rotation_ * CameraRay(x, y);

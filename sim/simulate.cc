@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <memory>
 #include <optional>
 
 #include <opencv2/imgproc.hpp>
@@ -183,6 +184,17 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
   const std::vector<SimSensor> rig = BuildRig(opt);
   const int num_poses = opt.board.enabled ? static_cast<int>(opt.board.poses.size()) : 0;
   const int num_captures = std::max(1, num_poses);
+  // Several captures (board poses): each sensor's ray tables built once, as
+  // the rig is fixed and every capture renders through the same rays (one
+  // capture: the renders build them, and memory is not held for nothing).
+  std::vector<std::shared_ptr<const CameraRays>> depth_rays(rig.size()), color_rays(rig.size());
+  for (size_t i = 0; i < rig.size() && num_captures > 1; ++i) {
+    const SimSensor& s = rig[i];
+    depth_rays[i] =
+        std::make_shared<const CameraRays>(s.truth.depth_camera, s.truth.world_from_depth);
+    color_rays[i] =
+        std::make_shared<const CameraRays>(s.truth.color_camera, s.truth.world_from_color());
+  }
   for (int capture = 0; capture < num_captures; ++capture) {
     const int pose = num_poses > 0 ? capture : -1;
     std::filesystem::path dir = out_dir;
@@ -213,10 +225,12 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
       dv.world_from_depth = truth.world_from_depth;
       dv.true_offset_mm = rig[i].true_offset_mm;
       dv.sensor_index = rig[i].index;  // the full rig's streams (rig.sensor_count)
+      dv.rays = depth_rays[i];
       ColorView cv_view;
       cv_view.camera = truth.color_camera;
       cv_view.world_from_color = truth.world_from_color();
       cv_view.sensor_index = rig[i].index;
+      cv_view.rays = color_rays[i];
       color_views.push_back(cv_view);
       names.push_back(truth.name);
 

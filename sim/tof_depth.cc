@@ -4,10 +4,13 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <optional>
+#include <vector>
 
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/rng.h"
+#include "sim/fast_math.h"
 
 namespace hairlab {
 namespace {
@@ -19,75 +22,79 @@ constexpr std::array<int, 3> kWraps{10, 2, 15};
 // Stream tags of Rng(seed, {sensor, tag, pixel}).
 constexpr uint64_t kDepthStream = 1;
 
-struct Cplx {
-  double re, im;
-};
-inline Cplx Mul(Cplx a, Cplx b) { return {a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re}; }
+// Twelve standard normals (float) by Box-Muller from six 64-bit draws
+// (AVX2 where available: identical results, as below).
+__attribute__((target_clones("avx2", "default"))) void TwelveNormalsFrom(const uint64_t* draws,
+                                                                         float* out) {
+  NormalPairsF(6, draws, out);
+}
+inline void TwelveNormals(Rng& rng, float* out) {
+  uint64_t draws[6];
+  rng.NextU64s(draws, 6);
+  TwelveNormalsFrom(draws, out);
+}
 
-// sin and cos of x (|x| up to ~1e5) to about 1e-15 absolute: reduction to
-// [-pi/4, pi/4] by quadrant (pi/2 in two parts) and Taylor polynomials. About
-// a quarter of libm's sincos here, where it ran once per return; the phases it
-// feeds carry noise of ~1e-3 rad, so the last bits do not matter, but the
-// result is a pure function of x (identical at any thread count).
-inline void SinCos(double x, double* sin_x, double* cos_x) {
-  constexpr double kPio2Hi = 1.57079632673412561417e+00;  // first 33 bits of pi/2
-  constexpr double kPio2Lo = 6.07710050650619224932e-11;  // pi/2 - kPio2Hi
-  const double q = std::floor(x * (2.0 / M_PI) + 0.5);
-  const double r = (x - q * kPio2Hi) - q * kPio2Lo;
-  const double r2 = r * r;
-  const double s =
-      r + r * r2 *
-              (-1.0 / 6 +
-               r2 * (1.0 / 120 +
-                     r2 * (-1.0 / 5040 +
-                           r2 * (1.0 / 362880 + r2 * (-1.0 / 39916800 + r2 * (1.0 / 6227020800.0))))));
-  const double c =
-      1 + r2 * (-0.5 +
-                r2 * (1.0 / 24 +
-                      r2 * (-1.0 / 720 +
-                            r2 * (1.0 / 40320 +
-                                  r2 * (-1.0 / 3628800 +
-                                        r2 * (1.0 / 479001600 + r2 * (-1.0 / 87178291200.0)))))));
-  switch (static_cast<int64_t>(q) & 3) {
-    case 0: *sin_x = s; *cos_x = c; break;
-    case 1: *sin_x = c; *cos_x = -s; break;
-    case 2: *sin_x = -s; *cos_x = -c; break;
-    default: *sin_x = -c; *cos_x = s; break;
+// The footprint offsets of a packet's m sub-rays (lanes >= m: 0) from one
+// 64-bit draw each: its upper 24 bits place the sub-ray in x within its
+// stratum, the next 24 in y. draws and the strata are read for all 16 lanes
+// (padded), so the loop vectorises (AVX2 too: the same IEEE operations).
+__attribute__((target_clones("avx2", "default"))) void SubRayOffsets(
+    int m, const uint64_t* draws, const float* stratum_x, const float* stratum_y, float inv_cols,
+    float inv_rows, float* off_x, float* off_y) {
+  for (int k = 0; k < 16; ++k) {
+    const uint64_t u = draws[k];
+    const float ux = static_cast<float>(static_cast<int32_t>(u >> 40)) * 0x1.0p-24f;
+    const float uy = static_cast<float>(static_cast<int32_t>((u >> 16) & 0xFFFFFF)) * 0x1.0p-24f;
+    off_x[k] = k < m ? (stratum_x[k] + ux) * inv_cols - 0.5f : 0.0f;
+    off_y[k] = k < m ? (stratum_y[k] + uy) * inv_rows - 0.5f : 0.0f;
   }
 }
 
-// The draws of one pixel, from its Rng stream: two 24-bit uniforms per 64-bit
-// draw (sub-ray positions need no more), and normals by Box-Muller with the
-// SinCos above (both values used).
-class PixelDraws {
- public:
-  explicit PixelDraws(Rng& rng) : rng_(rng) {}
-  void Uniform2(float* a, float* b) {
-    const uint64_t u = rng_.NextU64();
-    *a = static_cast<float>(u >> 40) * 0x1.0p-24f;
-    *b = static_cast<float>((u >> 16) & 0xFFFFFF) * 0x1.0p-24f;
+// The packet's returns summed as phasors into sum_f (re, im of 80, 16 and 120
+// MHz). Lane-wise; compiled for AVX2 too where the CPU has it (the same IEEE
+// operations on wider registers, no FMA: identical results).
+__attribute__((target_clones("avx2", "default"))) void AddPacketPhasors(
+    const ReturnPacket16& ret, float gain, float fibre_factor, float k8f, float* sum_f) {
+  alignas(64) float amp[16];
+  alignas(64) float acc[6][16];
+  // Each hit is one return of amplitude gain * rho * shading / t^2 (0: none).
+  for (int i = 0; i < 16; ++i) {
+    const float c = ret.cosine[i];
+    const float fibre = fibre_factor * std::sqrt(std::max(0.0f, 1.0f - c * c));
+    const float shading = ret.hair[i] ? fibre : c;
+    const float t = ret.t[i];
+    const float t2 = t > 0 ? t * t : 1.0f;
+    amp[i] = gain * ret.ir[i] * shading / t2;
   }
-  double Normal() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    // u1 in (0, 1): the half offset keeps it off zero.
-    const double u1 = (static_cast<double>(rng_.NextU64() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = static_cast<double>(rng_.NextU64() >> 11) * 0x1.0p-53;
-    const double r = std::sqrt(-2.0 * std::log(u1));
-    double s, c;
-    SinCos(kTwoPi * u2, &s, &c);
-    spare_ = r * s;
-    has_spare_ = true;
-    return r * c;
+  // The three phasors of each return from one sincos: 80, 16 and 120 MHz
+  // are 10, 2 and 15 times 8 MHz, so exp(i k_f t) = z^10, z^2, z^15 with
+  // z = exp(i k_8 t) (path length 2t is in k_8).
+  for (int i = 0; i < 16; ++i) {
+    float zr, zi;
+    SinCosF(k8f * ret.t[i], &zi, &zr);
+    const float z2r = zr * zr - zi * zi, z2i = 2 * zr * zi;
+    const float z4r = z2r * z2r - z2i * z2i, z4i = 2 * z2r * z2i;
+    const float z8r = z4r * z4r - z4i * z4i, z8i = 2 * z4r * z4i;
+    const float z10r = z8r * z2r - z8i * z2i, z10i = z8r * z2i + z8i * z2r;
+    const float z14r = z10r * z4r - z10i * z4i, z14i = z10r * z4i + z10i * z4r;
+    const float z15r = z14r * zr - z14i * zi, z15i = z14r * zi + z14i * zr;
+    const float a = amp[i];
+    acc[0][i] = a * z10r;
+    acc[1][i] = a * z10i;
+    acc[2][i] = a * z2r;
+    acc[3][i] = a * z2i;
+    acc[4][i] = a * z15r;
+    acc[5][i] = a * z15i;
   }
-
- private:
-  Rng& rng_;
-  double spare_ = 0;
-  bool has_spare_ = false;
-};
+  // Sum over the lanes as a fixed tree (element-wise steps: vectorised,
+  // and the same order on every run).
+  for (int f = 0; f < 6; ++f) {
+    float* v = acc[f];
+    for (int i = 0; i < 8; ++i) v[i] += v[i + 8];
+    for (int i = 0; i < 4; ++i) v[i] += v[i + 4];
+    sum_f[f] += (v[0] + v[2]) + (v[1] + v[3]);
+  }
+}
 
 }  // namespace
 
@@ -105,6 +112,26 @@ double DealiasTolerance(double max_amplitude) {
   return std::clamp(tol, 0.3490659, 0.6108653);
 }
 
+// std::lround for |x| < 2^62 (the 120 MHz wrap estimate below), without the
+// libm call: truncation and the exact remainder, rounding half away from zero.
+inline long RoundHalfAway(double x) {
+  long t = static_cast<long>(x);
+  const double f = x - static_cast<double>(t);  // exact
+  t += f >= 0.5 ? 1 : 0;
+  t -= f <= -0.5 ? 1 : 0;
+  return t;
+}
+
+// Floor and ceiling of |x| < 2^31 (no libm call).
+inline int FloorInt(double x) {
+  const int t = static_cast<int>(x);
+  return t - (x < t ? 1 : 0);
+}
+inline int CeilInt(double x) {
+  const int t = static_cast<int>(x);
+  return t + (x > t ? 1 : 0);
+}
+
 TofResolve ResolveTofPhasors(const std::array<std::complex<double>, 3>& phasors) {
   TofResolve r;
   std::array<double, 3> phase{};
@@ -120,65 +147,87 @@ TofResolve ResolveTofPhasors(const std::array<std::complex<double>, 3>& phasors)
   std::array<double, 3> k{};
   for (int f = 0; f < 3; ++f) k[f] = 4.0 * M_PI * kKinectV2FrequenciesHz[f] / kSpeedOfLight;
   const double knorm = std::sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2]);
-  // The search over the 10 x 2 wrap counts of 80 and 16 MHz (and three 120 MHz
-  // counts each) is pruned exactly: the squared distance of (p0, p1) from the
-  // line's projection onto those two axes is a lower bound of the 3D squared
-  // distance (an orthogonal projection never lengthens a distance), so a pair
-  // whose bound exceeds the smallest 3D distance found cannot win. The
-  // threshold comes from the pair with the smallest bound; the pairs are then
-  // visited in the full search's order, so the winner (and its tie-breaking)
-  // is the full search's, bit for bit.
-  const double wn = std::sqrt(u[0] * u[0] + u[1] * u[1]);
-  const double w0 = u[0] / wn, w1 = u[1] / wn;
-  // Far above the rounding error of perp2 (|p|^2 < 1.3e4, so ~1e-11).
-  constexpr double kMargin = 1e-6;
-  double bound[kWraps[1]][kWraps[0]];
-  int best_n0 = 0, best_n1 = 0;
-  double min_bound = 1e300;
-  for (int n1 = 0; n1 < kWraps[1]; ++n1) {
-    for (int n0 = 0; n0 < kWraps[0]; ++n0) {
-      const double p0 = phase[0] + kTwoPi * n0;
-      const double p1 = phase[1] + kTwoPi * n1;
-      const double q = p0 * w0 + p1 * w1;
-      const double lb = p0 * p0 + p1 * p1 - q * q;
-      bound[n1][n0] = lb;
-      if (lb < min_bound) {
-        min_bound = lb;
-        best_n0 = n0;
-        best_n1 = n1;
-      }
-    }
-  }
-  // The full search's candidate (n0, n1, n0's three 120 MHz counts).
-  auto visit = [&](int n0, int n1, double* best_perp2, double* best_proj) {
+  // The full search: over the 10 x 2 wrap counts (n0, n1) of 80 and 16 MHz
+  // (n1 outer), and for each the 120 MHz count nearest the 80 MHz estimate and
+  // its two neighbours, the candidate whose unwrapped phase vector lies
+  // nearest the line (the first such in that order). visit() gives one
+  // pair's best candidate (the first nearest of its three): its squared
+  // distance from the line and its projection on it.
+  struct Candidate {
+    double perp2 = 1e300, proj = 0;
+  };
+  auto visit = [&](int n0, int n1) {
+    Candidate c;
     const double p0 = phase[0] + kTwoPi * n0;
     const double p1 = phase[1] + kTwoPi * n1;
-    // The 120 MHz wrap count nearest the 80 MHz estimate.
     const double d0 = p0 / k[0];
-    int n2 = static_cast<int>(std::lround((d0 * k[2] - phase[2]) / kTwoPi));
-    n2 = std::clamp(n2, 0, kWraps[2] - 1);
+    long n2 = RoundHalfAway((d0 * k[2] - phase[2]) / kTwoPi);
+    n2 = std::clamp<long>(n2, 0, kWraps[2] - 1);
     for (int dn = -1; dn <= 1; ++dn) {
-      const int m2 = n2 + dn;
+      const long m2 = n2 + dn;
       if (m2 < 0 || m2 >= kWraps[2]) continue;
       const double p2 = phase[2] + kTwoPi * m2;
       const double proj = p0 * u[0] + p1 * u[1] + p2 * u[2];
       const double perp2 = p0 * p0 + p1 * p1 + p2 * p2 - proj * proj;
-      if (perp2 < *best_perp2) {
-        *best_perp2 = perp2;
-        *best_proj = proj;
+      if (perp2 < c.perp2) c = {perp2, proj};
+    }
+    return c;
+  };
+  // The search is pruned exactly: the distance of (p0, p1) from the line's
+  // projection onto those two axes, |p0 w1 - p1 w0| (w the unit direction of
+  // (u0, u1)), is a lower bound of the 3D distance (an orthogonal projection
+  // never lengthens a distance), so a pair whose bound exceeds the distance of
+  // some candidate cannot win. The bound is linear in n0: e(n0, n1) = a +
+  // 2 pi (n0 w1 - n1 w0). Per n1, the pair of smallest bound is the rounded
+  // root; both are visited and the better sets the threshold, then per n1
+  // only the n0 whose bound lies within it (an interval, widened far beyond
+  // rounding) are visited, in the full search's order, so the winner (and its
+  // tie-breaking) is the full search's, bit for bit (tof_depth_test compares
+  // with the full search).
+  const double wn = std::sqrt(u[0] * u[0] + u[1] * u[1]);
+  const double w0 = u[0] / wn, w1 = u[1] / wn;
+  const double a = phase[0] * w1 - phase[1] * w0;
+  Candidate best;
+  if (!std::isfinite(a)) {  // NaN phasors: the full search
+    for (int n1 = 0; n1 < kWraps[1]; ++n1)
+      for (int n0 = 0; n0 < kWraps[0]; ++n0) {
+        const Candidate c = visit(n0, n1);
+        if (c.perp2 < best.perp2) best = c;
+      }
+  } else {
+    const double step0 = kTwoPi * w1;  // e per unit of n0
+    auto bound_root = [&](int n1) { return (kTwoPi * n1 * w0 - a) / step0; };  // e = 0
+    // Per n1, the pair of smallest bound, visited: the better of the two sets
+    // the threshold (both: their bounds are equal up to rounding, as 80 MHz
+    // = 5 x 16, but the 3D distances are not).
+    int root_n0[kWraps[1]];
+    Candidate root_c[kWraps[1]];
+    double threshold = 1e300;
+    for (int n1 = 0; n1 < kWraps[1]; ++n1) {
+      root_n0[n1] =
+          static_cast<int>(std::clamp<long>(RoundHalfAway(bound_root(n1)), 0, kWraps[0] - 1));
+      root_c[n1] = visit(root_n0[n1], n1);
+      threshold = std::min(threshold, root_c[n1].perp2);
+    }
+    // |e| <= sqrt(threshold + margin): the margin far above the rounding of
+    // the squared distances (|p|^2 < 1.3e4, so ~1e-11) and of e (~1e-13).
+    const double reach = std::sqrt(std::max(0.0, threshold) + 1e-6) / step0 + 1e-9;
+    for (int n1 = 0; n1 < kWraps[1]; ++n1) {
+      const double root = bound_root(n1);
+      const int lo = std::max(0, CeilInt(root - reach));
+      const int hi = std::min(kWraps[0] - 1, FloorInt(root + reach));
+      for (int n0 = lo; n0 <= hi; ++n0) {
+        const Candidate c = n0 == root_n0[n1] ? root_c[n1] : visit(n0, n1);
+        if (c.perp2 < best.perp2) best = c;
       }
     }
-  };
-  double threshold = 1e300, unused = 0;
-  visit(best_n0, best_n1, &threshold, &unused);
-  double best_perp2 = 1e300, best_proj = 0;
-  for (int n1 = 0; n1 < kWraps[1]; ++n1)
-    for (int n0 = 0; n0 < kWraps[0]; ++n0)
-      if (bound[n1][n0] <= threshold + kMargin) visit(n0, n1, &best_perp2, &best_proj);
-  r.dealias_distance_rad = std::sqrt(std::max(0.0, best_perp2));
-  r.distance_m = best_proj / knorm;
+  }
+  r.dealias_distance_rad = std::sqrt(std::max(0.0, best.perp2));
+  r.distance_m = best.proj / knorm;
   const double amax = std::max({r.amplitude[0], r.amplitude[1], r.amplitude[2]});
-  r.dealias_ok = r.dealias_distance_rad <= DealiasTolerance(amax);
+  // The tolerance is never below 20 deg: below that, no need to compute it.
+  r.dealias_ok = r.dealias_distance_rad <= 0.3490659 ||
+                 r.dealias_distance_rad <= DealiasTolerance(amax);
   return r;
 }
 
@@ -196,7 +245,14 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   frame.truth_depth_m = cv::Mat::zeros(h, w, CV_32FC1);
   if (!options.enabled) return frame;
 
-  const CameraRays rays(cam, view.world_from_depth);
+  std::optional<CameraRays> own_rays;
+  if (view.rays) {
+    HAIRLAB_CHECK(view.rays->Matches(cam, view.world_from_depth),
+                  "RenderDepth: DepthView::rays is not the table of the view's camera and pose");
+  } else {
+    own_rays.emplace(cam, view.world_from_depth);
+  }
+  const CameraRays& rays = view.rays ? *view.rays : *own_rays;
   const Eigen::Vector3f origin = rays.origin();
   const Rigid3 depth_from_world = view.world_from_depth.Inverse();
   const Eigen::Matrix3f depth_rot = depth_from_world.rotation.cast<float>();
@@ -210,90 +266,81 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
                 "the phasor powers below assume 80 = 10 x 8, 16 = 2 x 8, 120 = 15 x 8 MHz");
   const double k8 = 4.0 * M_PI * 8e6 / kSpeedOfLight;
   const float fibre_factor = static_cast<float>(M_PI / 4.0);
-  const double hair_ir = scene.options().hair.ir_reflectance;
 
   // Amplitude sum per pixel, for the edge filter.
   cv::Mat amp_sum = cv::Mat::zeros(h, w, CV_32FC1);
   cv::Mat raw_depth = cv::Mat::zeros(h, w, CV_32FC1);  // mm, after offset; 0 = invalid
   std::atomic<int64_t> dropped_amp{0}, dropped_dealias{0}, clipped{0}, nrays{0};
 
+  // Sub-ray s sits in stratum (s % cols, s / cols) of the pixel.
+  std::vector<float> stratum_x(n + 16, 0.0f), stratum_y(n + 16, 0.0f);  // padded: 16-lane reads
+  for (int s = 0; s < n; ++s) {
+    stratum_x[s] = static_cast<float>(s % cols);
+    stratum_y[s] = static_cast<float>(s / cols);
+  }
+  const float inv_cols = 1.0f / cols, inv_rows = 1.0f / rows;
+  const float k8f = static_cast<float>(k8);
+  const float lateral = static_cast<float>(options.lateral_jitter_px * noise);
+  const double phasor_sigma = options.phasor_noise * noise;
+  const float jitter_sigma = static_cast<float>(options.phase_jitter_rad * noise);
+
   ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
-    Eigen::Vector3f dirs[16], orgs[16];
-    Hit hits[16];
+    // Lane-wise (structure-of-arrays) state of one packet of sub-rays: the
+    // loops over 16 lanes without branches are vectorised.
+    alignas(64) float off_x[16], off_y[16];
+    alignas(64) float dir_x[16], dir_y[16], dir_z[16];
+    ReturnPacket16 ret;
     int64_t local_rays = 0, local_amp = 0, local_dealias = 0, local_clip = 0;
     for (int x = roi.x; x < roi.x + roi.width; ++x) {
       const uint64_t pixel = static_cast<uint64_t>(y) * w + x;
       Rng rng(seed, {static_cast<uint64_t>(view.sensor_index), kDepthStream, pixel});
-      PixelDraws draw(rng);
-      // Lateral noise: the footprint of this frame's pixel jitters.
-      const float jx = static_cast<float>(draw.Normal() * options.lateral_jitter_px * noise);
-      const float jy = static_cast<float>(draw.Normal() * options.lateral_jitter_px * noise);
-      double sum_re[3] = {0, 0, 0}, sum_im[3] = {0, 0, 0};
+      // The pixel's normals: 0-1 the lateral jitter (this frame's footprint
+      // jitters), 2-7 the additive phasor noise, 8-10 the phase jitter.
+      alignas(16) float normal[12];
+      TwelveNormals(rng, normal);
+      const float px = static_cast<float>(x) + normal[0] * lateral;
+      const float py = static_cast<float>(y) + normal[1] * lateral;
+      // Phasor sums (re, im per frequency): float is ample, the returns carry
+      // noise far above its rounding.
+      float sum_f[6] = {0, 0, 0, 0, 0, 0};
       for (int base = 0; base < n; base += 16) {
         const int m = std::min(16, n - base);
-        for (int i = 0; i < m; ++i) {
-          const int s = base + i;
-          float ux, uy;
-          draw.Uniform2(&ux, &uy);
-          const float sx = ((s % cols) + ux) / cols - 0.5f;
-          const float sy = ((s / cols) + uy) / rows - 0.5f;
-          dirs[i] = rays.WorldDirection(x + jx + sx, static_cast<float>(y) + jy + sy);
-          orgs[i] = origin;
-        }
-        scene.Intersect16(m, orgs, dirs, 0.0f, hits);
+        // One 64-bit draw per sub-ray (SubRayOffsets).
+        uint64_t draws[16] = {};
+        rng.NextU64s(draws, m);
+        SubRayOffsets(m, draws, &stratum_x[base], &stratum_y[base], inv_cols, inv_rows, off_x,
+                      off_y);
+        rays.WorldDirections16(px, py, off_x, off_y, dir_x, dir_y, dir_z);
+        scene.IntersectReturns16(m, origin, dir_x, dir_y, dir_z, 0.0f, &ret);
         local_rays += m;
-        for (int i = 0; i < m; ++i) {
-          const Hit& hit = hits[i];
-          if (!hit.Valid()) continue;
-          float ir_reflectance, shading;
-          if (hit.surface == Surface::kHair) {
-            ir_reflectance = static_cast<float>(std::min(1.0, hair_ir * hit.albedo_scale));
-            const float c = hit.tangent.dot(dirs[i]);
-            shading = fibre_factor * std::sqrt(std::max(0.0f, 1.0f - c * c));
-          } else {
-            ir_reflectance = scene.IrReflectance(hit);
-            shading = std::abs(hit.normal.dot(dirs[i]));
-          }
-          const double a = gain * ir_reflectance * shading / (hit.t * hit.t);
-          // The three phasors from one sincos: 80, 16 and 120 MHz are 10, 2 and
-          // 15 times 8 MHz, so exp(i k_f t) = z^10, z^2, z^15 with z = exp(i k_8 t).
-          Cplx z;
-          SinCos(k8 * hit.t, &z.im, &z.re);
-          const Cplx z2 = Mul(z, z), z4 = Mul(z2, z2), z8 = Mul(z4, z4);
-          const Cplx z10 = Mul(z8, z2);
-          const Cplx z15 = Mul(Mul(z10, z4), z);
-          sum_re[0] += a * z10.re;
-          sum_im[0] += a * z10.im;
-          sum_re[1] += a * z2.re;
-          sum_im[1] += a * z2.im;
-          sum_re[2] += a * z15.re;
-          sum_im[2] += a * z15.im;
-        }
+        AddPacketPhasors(ret, gain, fibre_factor, k8f, sum_f);
       }
       std::array<std::complex<double>, 3> sum;
       for (int f = 0; f < 3; ++f) {
         // Additive phasor noise, then phase jitter (a rotation by cos + i sin).
-        const double re = sum_re[f] / n + draw.Normal() * options.phasor_noise * noise;
-        const double im = sum_im[f] / n + draw.Normal() * options.phasor_noise * noise;
-        Cplx rot;
-        SinCos(draw.Normal() * options.phase_jitter_rad * noise, &rot.im, &rot.re);
-        const Cplx p = Mul({re, im}, rot);
-        sum[f] = {p.re, p.im};
+        const double re = sum_f[2 * f] / n + normal[2 + 2 * f] * phasor_sigma;
+        const double im = sum_f[2 * f + 1] / n + normal[3 + 2 * f] * phasor_sigma;
+        float rs, rc;
+        SinCosF(normal[8 + f] * jitter_sigma, &rs, &rc);
+        sum[f] = {re * rc - im * rs, re * rs + im * rc};
       }
       // Noise-free planar depth of the pixel-centre ray (truth).
       {
         const Eigen::Vector3f d = rays.WorldDirection(static_cast<float>(x), static_cast<float>(y));
-        const Hit hit = scene.Intersect(origin, d);
+        float t = 0;
         ++local_rays;
-        if (hit.Valid())
-          frame.truth_depth_m.at<float>(y, x) = (depth_rot * (hit.position - origin)).z();
+        if (scene.IntersectDistance(origin, d, &t)) {
+          const Eigen::Vector3f position = origin + t * d;  // as Intersect's hit record has it
+          frame.truth_depth_m.at<float>(y, x) = (depth_rot * (position - origin)).z();
+        }
       }
       const TofResolve r = ResolveTofPhasors(sum);
       const double asum = r.amplitude[0] + r.amplitude[1] + r.amplitude[2];
       const double amin = std::min({r.amplitude[0], r.amplitude[1], r.amplitude[2]});
       amp_sum.at<float>(y, x) = static_cast<float>(asum);
+      // Round half up (asum >= 0: lround's result, without the libm call).
       frame.ir.at<uint16_t>(y, x) = static_cast<uint16_t>(
-          std::clamp(std::lround(options.ir_output_scale * asum / 3.0), 0L, 65535L));
+          std::min(options.ir_output_scale * asum / 3.0 + 0.5, 65535.0));
       if (amin < options.min_amplitude || asum < options.min_amplitude_sum) {
         ++local_amp;
         continue;
@@ -323,9 +370,9 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   // valid neighbour, the largest difference exceeding 100 mm.
   // The depth tests come first (cheap, and they drop almost every pixel from
   // consideration); the amplitude spread is computed only where they pass. Rows
-  // run in parallel: each reads raw_depth and amp_sum and writes its own row of out.
+  // run in parallel: each reads raw_depth and amp_sum and writes its own row of dropped.
   std::atomic<int64_t> dropped_edge{0};
-  cv::Mat out = raw_depth.clone();
+  cv::Mat dropped = cv::Mat::zeros(h, w, CV_8UC1);  // 1 = removed by the edge filter
   if (options.edge_filter) {
     const int y0 = std::max(1, roi.y), y1 = std::min(h - 1, roi.y + roi.height);
     const int x0 = std::max(1, roi.x), x1 = std::min(w - 1, roi.x + roi.width);
@@ -355,7 +402,7 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
         const double spread = std::sqrt(std::max(0.0, 9 * s2 - s * s)) / 9.0;
         const double rel = spread / std::max(s / 9.0, 50.0 / options.ir_output_scale);
         if (rel >= 0.05) {
-          out.at<float>(y, x) = 0;
+          dropped.at<uint8_t>(y, x) = 1;
           ++local;
         }
       }
@@ -365,8 +412,8 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   int64_t valid = 0;
   for (int y = roi.y; y < roi.y + roi.height; ++y)
     for (int x = roi.x; x < roi.x + roi.width; ++x) {
-      const float d = out.at<float>(y, x);
-      if (d > 0) {
+      const float d = raw_depth.at<float>(y, x);
+      if (d > 0 && !dropped.at<uint8_t>(y, x)) {
         frame.depth_mm.at<uint16_t>(y, x) = static_cast<uint16_t>(std::lround(d));
         ++valid;
       }

@@ -28,6 +28,7 @@
 #include <array>
 #include <complex>
 #include <cstdint>
+#include <memory>
 
 #include <opencv2/core.hpp>
 
@@ -46,6 +47,11 @@ struct DepthView {
   Rigid3 world_from_depth;   // true pose
   double true_offset_mm = 0; // the sensor reads this much too far
   int sensor_index = 0;      // random stream
+  // The depth camera's ray table, CameraRays(camera, world_from_depth): a fixed
+  // sensor's rays are the same in every frame, so the caller may build it once
+  // per sensor and share it (Simulate does, across board poses; so does
+  // bench_sim_render, outside its timing). Empty: RenderDepth builds it.
+  std::shared_ptr<const CameraRays> rays;
 };
 
 struct DepthFrame {

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/rng.h"
 #include "sim/embree_scene.h"
 
 namespace hairlab {
@@ -101,6 +102,87 @@ TEST(TofDepth, MixedReturnsFarApartFailTheDealiasCheck) {
   const TofResolve r = ResolveTofPhasors(q);
   EXPECT_TRUE(r.dealias_ok);
   EXPECT_NEAR(r.distance_m, 0.805, 1e-3);
+}
+
+// The unpruned search over every wrap count (the definition ResolveTofPhasors
+// prunes): the same arithmetic per candidate, every (n0, n1) visited.
+TofResolve FullSearch(const std::array<std::complex<double>, 3>& phasors) {
+  constexpr double kTwoPi = 2.0 * M_PI;
+  TofResolve r;
+  std::array<double, 3> phase{};
+  for (int f = 0; f < 3; ++f) {
+    r.amplitude[f] = std::sqrt(std::norm(phasors[f]));
+    double p = std::arg(phasors[f]);
+    if (p < 0) p += kTwoPi;
+    phase[f] = p;
+  }
+  const double fnorm = std::sqrt(80.0 * 80.0 + 16.0 * 16.0 + 120.0 * 120.0);
+  const std::array<double, 3> u{80.0 / fnorm, 16.0 / fnorm, 120.0 / fnorm};
+  std::array<double, 3> k{};
+  for (int f = 0; f < 3; ++f) k[f] = 4.0 * M_PI * kKinectV2FrequenciesHz[f] / kSpeedOfLight;
+  const double knorm = std::sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2]);
+  double best_perp2 = 1e300, best_proj = 0;
+  for (int n1 = 0; n1 < 2; ++n1)
+    for (int n0 = 0; n0 < 10; ++n0) {
+      const double p0 = phase[0] + kTwoPi * n0;
+      const double p1 = phase[1] + kTwoPi * n1;
+      const double d0 = p0 / k[0];
+      int n2 = static_cast<int>(std::lround((d0 * k[2] - phase[2]) / kTwoPi));
+      n2 = std::clamp(n2, 0, 14);
+      for (int dn = -1; dn <= 1; ++dn) {
+        const int m2 = n2 + dn;
+        if (m2 < 0 || m2 >= 15) continue;
+        const double p2 = phase[2] + kTwoPi * m2;
+        const double proj = p0 * u[0] + p1 * u[1] + p2 * u[2];
+        const double perp2 = p0 * p0 + p1 * p1 + p2 * p2 - proj * proj;
+        if (perp2 < best_perp2) {
+          best_perp2 = perp2;
+          best_proj = proj;
+        }
+      }
+    }
+  r.dealias_distance_rad = std::sqrt(std::max(0.0, best_perp2));
+  r.distance_m = best_proj / knorm;
+  const double amax = std::max({r.amplitude[0], r.amplitude[1], r.amplitude[2]});
+  r.dealias_ok = r.dealias_distance_rad <= DealiasTolerance(amax);
+  return r;
+}
+
+TEST(TofDepth, PrunedSearchEqualsTheFullSearchBitForBit) {
+  // Mixtures of one to three returns anywhere in the unambiguous range, weak
+  // and strong, with phasor noise from clean to overwhelming; and degenerate
+  // sums (zero, exact axes).
+  Rng rng(77);
+  std::vector<std::array<std::complex<double>, 3>> cases;
+  for (int i = 0; i < 300000; ++i) {
+    std::array<std::complex<double>, 3> p{};
+    const int returns = 1 + static_cast<int>(rng.UniformInt(3));
+    for (int j = 0; j < returns; ++j) {
+      const double d = rng.Uniform(0.2, 19.0);
+      const double amp = std::exp(rng.Uniform(std::log(0.5), std::log(500.0)));
+      for (int f = 0; f < 3; ++f)
+        p[f] += std::polar(amp, 4 * M_PI * kKinectV2FrequenciesHz[f] * d / kSpeedOfLight);
+    }
+    const double sigma = std::exp(rng.Uniform(std::log(1e-3), std::log(300.0)));
+    for (int f = 0; f < 3; ++f) p[f] += std::complex<double>(rng.Normal(), rng.Normal()) * sigma;
+    cases.push_back(p);
+  }
+  cases.push_back({});
+  using C = std::complex<double>;
+  cases.push_back({C(1, 0), C(0, 1), C(-1, 0)});
+  cases.push_back({C(0, -1), C(1e-300, 0), C(5, 0)});
+  int mismatches = 0;
+  for (const auto& p : cases) {
+    const TofResolve a = ResolveTofPhasors(p), b = FullSearch(p);
+    const bool same = a.distance_m == b.distance_m &&
+                      a.dealias_distance_rad == b.dealias_distance_rad &&
+                      a.dealias_ok == b.dealias_ok && a.amplitude == b.amplitude;
+    if (!same && ++mismatches <= 5)
+      ADD_FAILURE() << "phasors " << p[0] << " " << p[1] << " " << p[2] << ": distance "
+                    << a.distance_m << " vs " << b.distance_m << ", dealias "
+                    << a.dealias_distance_rad << " vs " << b.dealias_distance_rad;
+  }
+  EXPECT_EQ(mismatches, 0) << "of " << cases.size();
 }
 
 TEST(TofDepth, DealiasToleranceFollowsLibfreenect2) {
