@@ -1,12 +1,18 @@
 #include "sim/color_render.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <atomic>
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <memory>
+#include <new>
 #include <optional>
+#include <type_traits>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -30,7 +36,6 @@ struct Sample {
   Eigen::Vector3f to_light = Eigen::Vector3f::Zero();  // unit
   float light_dist = 0;
   bool lit = true;
-  Eigen::Vector3f radiance = Eigen::Vector3f::Zero();
 };
 
 Eigen::Vector3f Rgb(const std::array<double, 3>& a) {
@@ -67,6 +72,19 @@ class SrgbQuantizer {
     int k = 0;
     for (int step = 128; step > 0; step /= 2) k += threshold_[k + step] <= v ? step : 0;
     return static_cast<uint8_t>(k);
+  }
+  // Three values at once: the same searches, interleaved so that the three
+  // chains of dependent loads overlap.
+  void Three(const float* v, uint8_t* out) const {
+    int k0 = 0, k1 = 0, k2 = 0;
+    for (int step = 128; step > 0; step /= 2) {
+      k0 += threshold_[k0 + step] <= v[0] ? step : 0;
+      k1 += threshold_[k1 + step] <= v[1] ? step : 0;
+      k2 += threshold_[k2 + step] <= v[2] ? step : 0;
+    }
+    out[0] = static_cast<uint8_t>(k0);
+    out[1] = static_cast<uint8_t>(k1);
+    out[2] = static_cast<uint8_t>(k2);
   }
 
  private:
@@ -255,6 +273,98 @@ struct SampleResult {
   Surface surface = Surface::kNone;
 };
 
+// A row's working vectors, kept per thread across rows and renders: each row
+// clears and refills them, so after the first rows nothing is allocated (a
+// row's sample vector is ~200 KB: above malloc's mmap threshold, a fresh block
+// and its page faults every row otherwise).
+struct RowScratch {
+  std::vector<Sample> samples;
+  std::vector<Rng> light_rngs;
+  std::vector<SampleResult> results;
+  std::vector<char> refine;
+  std::vector<size_t> refine_begin;
+  std::vector<uint64_t> draws;
+  std::vector<float> normals;
+};
+thread_local RowScratch row_scratch;
+
+// Memory for large arrays filled once per render, in transparent huge pages
+// where the kernel gives them on request (Debian's "madvise" mode). On this VM
+// a 4 KB page fault costs ~16 us of CPU (a 2 MB one ~60x less per byte): the
+// render's ~100 MB of first pass and images in 4 KB pages, with per-row
+// vectors, were ~21k faults, ~0.35 s of a ~4.8 s render (bench_sim_render).
+void* HugeAlloc(size_t bytes, const char* what) {
+  constexpr size_t kHuge = size_t{2} << 20;
+  const size_t rounded = std::max<size_t>(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
+  void* p = std::aligned_alloc(kHuge, rounded);
+  HAIRLAB_CHECK(p != nullptr, "RenderColor: cannot allocate ", rounded, " bytes for ", what);
+#ifdef MADV_HUGEPAGE
+  ::madvise(p, rounded, MADV_HUGEPAGE);
+#endif
+  return p;
+}
+
+// An uninitialised array of n values in HugeAlloc memory (trivially
+// destructible; the caller constructs every element, placement new, before
+// reading it).
+template <class T>
+struct HugeArray {
+  static_assert(std::is_trivially_destructible_v<T>);
+  explicit HugeArray(size_t n) {
+    data.reset(static_cast<T*>(HugeAlloc(n * sizeof(T), "the first pass")));
+  }
+  struct Free {
+    void operator()(T* p) const { std::free(p); }
+  };
+  std::unique_ptr<T[], Free> data;
+};
+
+// cv::Mat storage from HugeAlloc, for the frame's four full-size images
+// (OpenCV's StdMatAllocator with another allocation). Never destroyed, so
+// frames may outlive anything.
+class HugePageMatAllocator : public cv::MatAllocator {
+ public:
+  cv::UMatData* allocate(int dims, const int* sizes, int type, void* data0, size_t* step,
+                         cv::AccessFlag, cv::UMatUsageFlags) const override {
+    size_t total = CV_ELEM_SIZE(type);
+    for (int i = dims - 1; i >= 0; i--) {
+      if (step) {
+        if (data0 && step[i] != cv::Mat::AUTO_STEP) {
+          total = step[i];
+        } else {
+          step[i] = total;
+        }
+      }
+      total *= sizes[i];
+    }
+    auto* data = static_cast<uchar*>(data0 ? data0 : HugeAlloc(total, "a color frame image"));
+    cv::UMatData* u = new cv::UMatData(this);
+    u->data = u->origdata = data;
+    u->size = total;
+    if (data0) u->flags |= cv::UMatData::USER_ALLOCATED;
+    return u;
+  }
+  bool allocate(cv::UMatData* u, cv::AccessFlag, cv::UMatUsageFlags) const override {
+    return u != nullptr;
+  }
+  void deallocate(cv::UMatData* u) const override {
+    if (u == nullptr) return;
+    if (!(u->flags & cv::UMatData::USER_ALLOCATED)) std::free(u->origdata);
+    u->origdata = nullptr;
+    delete u;
+  }
+};
+
+// An h x w image of `type` filled with `value`, in huge pages.
+cv::Mat HugeMat(int h, int w, int type, const cv::Scalar& value) {
+  static const cv::MatAllocator* const allocator = new HugePageMatAllocator;
+  cv::Mat m;
+  m.allocator = const_cast<cv::MatAllocator*>(allocator);
+  m.create(h, w, type);
+  m.setTo(value);
+  return m;
+}
+
 }  // namespace
 
 ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
@@ -266,11 +376,10 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
   if (roi.area() == 0) roi = cv::Rect(0, 0, w, h);
   roi &= cv::Rect(0, 0, w, h);
   ColorFrame frame;
-  frame.color = cv::Mat::zeros(h, w, CV_8UC3);
-  frame.hair_mask = cv::Mat::zeros(h, w, CV_8UC1);
-  frame.orientation =
-      cv::Mat(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  frame.strand_id = cv::Mat(h, w, CV_32SC1, cv::Scalar(static_cast<int32_t>(kNoStrand)));
+  frame.color = HugeMat(h, w, CV_8UC3, cv::Scalar::all(0));
+  frame.hair_mask = HugeMat(h, w, CV_8UC1, cv::Scalar::all(0));
+  frame.orientation = HugeMat(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  frame.strand_id = HugeMat(h, w, CV_32SC1, cv::Scalar(static_cast<int32_t>(kNoStrand)));
   if (!options.enabled || roi.area() == 0) return frame;
 
   std::optional<CameraRays> own_rays;
@@ -299,7 +408,7 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
   // Traces `samples` (rays set): hits, a shadow ray each, radiance; then keeps
   // what the gather needs in `out` (same order). `light_rng(i)` is sample i's
   // light-sampling stream.
-  auto trace = [&](std::vector<Sample>& samples, auto&& light_rng, std::vector<SampleResult>* out,
+  auto trace = [&](std::vector<Sample>& samples, auto&& light_rng, SampleResult* out,
                    int64_t* n_primary, int64_t* n_shadow) {
     Eigen::Vector3f orgs[16], dirs[16];
     Hit hits[16];
@@ -307,7 +416,6 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
     bool occ[16];
     int idx[16];
     const size_t e = samples.size();
-    out->resize(e);
     for (size_t c = 0; c < e; c += 16) {
       const int m = static_cast<int>(std::min<size_t>(16, e - c));
       for (int i = 0; i < m; ++i) {
@@ -341,7 +449,8 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
       }
       for (int i = 0; i < m; ++i) {
         const Sample& smp = samples[c + i];
-        SampleResult& r = (*out)[c + i];
+        // Every field written: `out` may be uninitialised memory.
+        SampleResult r;
         r.radiance = shader.Shade(smp);
         r.sx = smp.sx;
         r.sy = smp.sy;
@@ -357,6 +466,7 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
             }
           }
         }
+        new (&out[c + i]) SampleResult(r);  // begins its lifetime in raw storage
       }
     }
   };
@@ -390,12 +500,14 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
 
   // Pass 1: `first` samples in every pixel of the roi, kept for the second pass
   // (which looks at each pixel's 3x3 neighbourhood).
-  std::vector<SampleResult> first_pass(static_cast<size_t>(roi.area()) * first);
+  const HugeArray<SampleResult> first_pass_storage(static_cast<size_t>(roi.area()) * first);
+  SampleResult* const first_pass = first_pass_storage.data.get();
   ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
-    std::vector<Sample> samples;
-    samples.reserve(static_cast<size_t>(row_w) * first);
-    std::vector<Rng> light_rngs;
-    light_rngs.reserve(row_w);
+    RowScratch& scratch = row_scratch;
+    std::vector<Sample>& samples = scratch.samples;
+    samples.clear();
+    std::vector<Rng>& light_rngs = scratch.light_rngs;
+    light_rngs.clear();
     for (int x = roi.x; x < roi.x + roi.width; ++x) {
       const uint64_t pixel = static_cast<uint64_t>(y) * w + x;
       Rng rng(seed, {sensor, kColorStream, pixel});
@@ -403,12 +515,9 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
       light_rngs.emplace_back(seed,
                               std::initializer_list<uint64_t>{sensor, kColorStream + 100, pixel});
     }
-    std::vector<SampleResult> results;
     int64_t n_primary = 0, n_shadow = 0;
-    trace(samples, [&](size_t i) -> Rng& { return light_rngs[i / first]; }, &results, &n_primary,
-          &n_shadow);
-    std::copy(results.begin(), results.end(),
-              first_pass.begin() + static_cast<size_t>(y - roi.y) * row_w * first);
+    trace(samples, [&](size_t i) -> Rng& { return light_rngs[i / first]; },
+          first_pass + static_cast<size_t>(y - roi.y) * row_w * first, &n_primary, &n_shadow);
     primary += n_primary;
     shadow += n_shadow;
   });
@@ -421,7 +530,9 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
     auto first_of = [&](int64_t yy, int px) {
       return &first_pass[(static_cast<size_t>(yy - roi.y) * row_w + px) * first];
     };
-    std::vector<char> refine(row_w, 0);
+    RowScratch& scratch = row_scratch;
+    std::vector<char>& refine = scratch.refine;
+    refine.assign(row_w, 0);
     if (adaptive) {
       for (int px = 0; px < row_w; ++px) {
         const SampleResult* own = first_of(y, px);
@@ -449,9 +560,12 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
         refine[px] = need || (hi - lo).maxCoeff() * exposure > threshold;
       }
     }
-    std::vector<Sample> samples;
-    std::vector<Rng> light_rngs;
-    std::vector<size_t> refine_begin(row_w, 0);
+    std::vector<Sample>& samples = scratch.samples;
+    samples.clear();
+    std::vector<Rng>& light_rngs = scratch.light_rngs;
+    light_rngs.clear();
+    std::vector<size_t>& refine_begin = scratch.refine_begin;
+    refine_begin.assign(row_w, 0);
     int64_t nref = 0;
     for (int px = 0; px < row_w; ++px) {
       if (!refine[px]) continue;
@@ -463,18 +577,21 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
       light_rngs.emplace_back(seed,
                               std::initializer_list<uint64_t>{sensor, kRefineStream + 100, pixel});
     }
-    std::vector<SampleResult> results;
+    std::vector<SampleResult>& results = scratch.results;
+    results.resize(samples.size());
     int64_t n_primary = 0, n_shadow = 0;
     if (!samples.empty())
-      trace(samples, [&](size_t i) -> Rng& { return light_rngs[i / spp]; }, &results, &n_primary,
-            &n_shadow);
+      trace(samples, [&](size_t i) -> Rng& { return light_rngs[i / spp]; }, results.data(),
+            &n_primary, &n_shadow);
 
     // The row's sensor noise: three standard normals per pixel.
     Rng noise_rng(seed, {sensor, kNoiseStream, static_cast<uint64_t>(y)});
     const int pairs = (3 * row_w + 1) / 2;
-    std::vector<uint64_t> draws(pairs);
-    for (uint64_t& d : draws) d = noise_rng.NextU64();
-    std::vector<float> normals(2 * static_cast<size_t>(pairs));
+    std::vector<uint64_t>& draws = scratch.draws;
+    draws.resize(pairs);
+    noise_rng.NextU64s(draws.data(), pairs);
+    std::vector<float>& normals = scratch.normals;
+    normals.resize(2 * static_cast<size_t>(pairs));
     RowNormals(pairs, draws.data(), normals.data());
     for (int px = 0; px < row_w; ++px) {
       const int x = roi.x + px;
@@ -501,14 +618,14 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
       if (refine[px])
         for (int s = 0; s < spp; ++s) visit(results[refine_begin[px] + s]);
       Eigen::Vector3f rgb = sum / static_cast<float>(count) * exposure;
-      cv::Vec3b& out = frame.color.at<cv::Vec3b>(y, x);
+      float noisy[3];
       for (int ch = 0; ch < 3; ++ch) {
         const float v = std::max(0.0f, rgb[ch]);
         const double sigma = std::sqrt(options.noise_sigma * options.noise_sigma +
                                        options.shot_noise * std::min(1.0f, v));
-        const float noisy = v + normals[3 * px + ch] * static_cast<float>(sigma);
-        out[2 - ch] = srgb(noisy);
+        noisy[2 - ch] = v + normals[3 * px + ch] * static_cast<float>(sigma);  // BGR
       }
+      srgb.Three(noisy, &frame.color.at<cv::Vec3b>(y, x)[0]);
       if (2 * hair >= count && hair > 0) {
         frame.hair_mask.at<uint8_t>(y, x) = 255;
         double a = 0.5 * std::atan2(s2, c2);
