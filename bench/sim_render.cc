@@ -237,6 +237,19 @@ void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const Cam
   state.counters["clock_reads_share"] = 2 * per_read * calls / (cpu * n);
 }
 
+// The views of a sensor with their ray tables built here, outside the timing
+// (a fixed sensor's table serves all its frames: Simulate builds it once too).
+DepthView DepthViewWithTable(const SimSensor& s) {
+  return DepthView{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0,
+                   std::make_shared<const CameraRays>(s.truth.depth_camera,
+                                                      s.truth.world_from_depth)};
+}
+ColorView ColorViewWithTable(const SimSensor& s) {
+  return ColorView{s.truth.color_camera, s.truth.world_from_color(), 0,
+                   std::make_shared<const CameraRays>(s.truth.color_camera,
+                                                      s.truth.world_from_color())};
+}
+
 // Rounds of render + replays per benchmark iteration (RenderCounters).
 constexpr int kDepthRounds = 7;
 constexpr int kColorRounds = 3;
@@ -245,11 +258,7 @@ void BM_DepthRender(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  // The sensor's ray table is built with the view, outside the timing (a
-  // fixed sensor's table serves all its frames: Simulate builds it once too).
-  const DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0,
-                       std::make_shared<const CameraRays>(s.truth.depth_camera,
-                                                          s.truth.world_from_depth)};
+  const DepthView view = DepthViewWithTable(s);
   RenderCounters(state, scene, view.camera, view.world_from_depth, w.scene.options.depth.sub_rays,
                  kDepthRounds, [&] {
                    const DepthFrame f = RenderDepth(scene, view, w.scene.options.depth, 1);
@@ -262,9 +271,7 @@ void BM_ColorRender(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  const ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0,
-                       std::make_shared<const CameraRays>(s.truth.color_camera,
-                                                          s.truth.world_from_color())};
+  const ColorView view = ColorViewWithTable(s);
   // Raw closest-hit on the color camera with the first pass's rays per pixel.
   const ColorModelOptions& color = w.scene.options.color;
   RenderCounters(state, scene, view.camera, view.world_from_color,
@@ -284,11 +291,7 @@ void BM_DepthRenderPlain(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  // The sensor's ray table is built with the view, outside the timing (a
-  // fixed sensor's table serves all its frames: Simulate builds it once too).
-  const DepthView view{s.truth.depth_camera, s.truth.world_from_depth, s.true_offset_mm, 0,
-                       std::make_shared<const CameraRays>(s.truth.depth_camera,
-                                                          s.truth.world_from_depth)};
+  const DepthView view = DepthViewWithTable(s);
   const int threads = ThreadCount();
   SetThreadCount(1);
   for (auto _ : state)
@@ -301,9 +304,7 @@ void BM_ColorRenderPlain(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
   const SimSensor& s = w.rig[0];
-  const ColorView view{s.truth.color_camera, s.truth.world_from_color(), 0,
-                       std::make_shared<const CameraRays>(s.truth.color_camera,
-                                                          s.truth.world_from_color())};
+  const ColorView view = ColorViewWithTable(s);
   const int threads = ThreadCount();
   SetThreadCount(1);
   for (auto _ : state)

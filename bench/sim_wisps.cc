@@ -288,6 +288,22 @@ int MaskDiff(int argc, char** argv) {
   return 0;
 }
 
+// The mask options of the mask modes (the computed mask, --set k=v applied)
+// and their capture folders, from argv[first] on.
+MaskOptions ComputedMaskArgs(int argc, char** argv, int first,
+                             std::vector<std::filesystem::path>* captures) {
+  MaskOptions o;
+  o.use_capture_mask = false;
+  for (int i = first; i < argc; ++i) {
+    if (std::string(argv[i]) == "--set" && i + 1 < argc) {
+      SetOption(&o, argv[++i]);
+    } else {
+      captures->emplace_back(argv[i]);
+    }
+  }
+  return o;
+}
+
 // bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...: the computed hair
 // mask (use_capture_mask off; k=v are MaskOptions keys) of every sensor of
 // every capture against the truth mask: IoU, false positives, misses, time,
@@ -298,15 +314,7 @@ int MaskEval(int argc, char** argv) {
   HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...");
   const std::filesystem::path out = argv[2];
   std::vector<std::filesystem::path> captures;
-  MaskOptions o;
-  o.use_capture_mask = false;
-  for (int i = 3; i < argc; ++i) {
-    if (std::string(argv[i]) == "--set" && i + 1 < argc) {
-      SetOption(&o, argv[++i]);
-    } else {
-      captures.emplace_back(argv[i]);
-    }
-  }
+  const MaskOptions o = ComputedMaskArgs(argc, argv, 3, &captures);
   std::filesystem::create_directories(out);
   double sum_iou = 0;
   int n = 0;
@@ -387,15 +395,7 @@ int MaskEval(int argc, char** argv) {
 int MaskCues(int argc, char** argv) {
   HAIRLAB_CHECK(argc >= 3, "usage: bench_sim_wisps maskcues CAPTURE... [--set k=v]...");
   std::vector<std::filesystem::path> captures;
-  MaskOptions o;
-  o.use_capture_mask = false;
-  for (int i = 2; i < argc; ++i) {
-    if (std::string(argv[i]) == "--set" && i + 1 < argc) {
-      SetOption(&o, argv[++i]);
-    } else {
-      captures.emplace_back(argv[i]);
-    }
-  }
+  const MaskOptions o = ComputedMaskArgs(argc, argv, 2, &captures);
   for (const std::filesystem::path& dir : captures) {
     const CaptureInfo info = ReadCaptureInfo(dir);
     for (const Sensor& sensor : info.sensors) {
@@ -542,7 +542,6 @@ int SegCues(int argc, char** argv) {
           ++nd;
         }
       }
-      confs[std::min(kB - 1, static_cast<int>(0))].size();
       double side = 0;
       int ns = 0;
       for (int i = 2; i + 2 < n; ++i) {

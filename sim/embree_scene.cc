@@ -527,14 +527,12 @@ void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Ve
             org[i], dir[i], &hits[i]);
 }
 
-// The packet fill and Embree call of the structure-of-arrays queries
-// (`ray_hit` is an RTCRayHit16, 64-byte aligned): the fields Embree never
-// writes (origin, tnear, time, mask, id, flags) here, then TraceFilled16.
-void EmbreeScene::Trace16(int n, const Eigen::Vector3f& org, const float* dir_x,
-                          const float* dir_y, const float* dir_z, float tnear,
-                          void* ray_hit) const {
-  HAIRLAB_CHECK(n >= 0 && n <= 16, "Intersect16: n must be in [0, 16]");
-  RTCRayHit16& rh = *static_cast<RTCRayHit16*>(ray_hit);
+namespace {
+
+// The fields of a 16-ray packet that Embree never writes and that are the
+// same for every lane of a pixel: one origin, tnear, time, mask, id, flags.
+void FillPacketConstants16(const Eigen::Vector3f& org, float tnear, RTCRayHit16* packet) {
+  RTCRayHit16& rh = *packet;
   for (int i = 0; i < 16; ++i) {
     rh.ray.org_x[i] = org.x();
     rh.ray.org_y[i] = org.y();
@@ -545,6 +543,18 @@ void EmbreeScene::Trace16(int n, const Eigen::Vector3f& org, const float* dir_x,
     rh.ray.id[i] = i;
     rh.ray.flags[i] = 0;
   }
+}
+
+}  // namespace
+
+// The packet fill and Embree call of the structure-of-arrays queries
+// (`ray_hit` is an RTCRayHit16, 64-byte aligned): the fields Embree never
+// writes (origin, tnear, time, mask, id, flags) here, then TraceFilled16.
+void EmbreeScene::Trace16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                          const float* dir_y, const float* dir_z, float tnear,
+                          void* ray_hit) const {
+  HAIRLAB_CHECK(n >= 0 && n <= 16, "Intersect16: n must be in [0, 16]");
+  FillPacketConstants16(org, tnear, static_cast<RTCRayHit16*>(ray_hit));
   TraceFilled16(n, org, dir_x, dir_y, dir_z, tnear, ray_hit);
 }
 
@@ -629,16 +639,7 @@ void EmbreeScene::IntersectReturns16(int n, const Eigen::Vector3f& org, const fl
   ReusedPacket16& packet = reused_packet;
   RTCRayHit16& rh = packet.rh;
   if (!(packet.org == org) || !(packet.tnear == tnear)) {
-    for (int i = 0; i < 16; ++i) {
-      rh.ray.org_x[i] = org.x();
-      rh.ray.org_y[i] = org.y();
-      rh.ray.org_z[i] = org.z();
-      rh.ray.tnear[i] = tnear;
-      rh.ray.time[i] = 0;
-      rh.ray.mask[i] = ~0u;
-      rh.ray.id[i] = i;
-      rh.ray.flags[i] = 0;
-    }
+    FillPacketConstants16(org, tnear, &rh);
     packet.org = org;
     packet.tnear = tnear;
   }
