@@ -11,7 +11,7 @@
 // With HAIRLAB_EVAL_CAPTURE=<capture folder> the benchmark BM_PerturbedTruth
 // also scores that capture's truth against perturbed copies of itself (1 mm
 // jitter; 5 % of strands dropped; 3 cm pieces; only its visible runs, the
-// ceiling of a surface method) and against the null model
+// ceiling of a surface method, and those runs cut down to 100 m) and against the null model
 // (eval/null_model.h) of the same strand count and lengths, and prints the
 // table to stdout once (issue 4 "Also").
 //
@@ -123,12 +123,19 @@ void BM_PerturbedTruth(benchmark::State& state) {
     columns.push_back({"truth", e["strands"]});
     const Json null_model = e["null_model"];
     options.null_model.enabled = false;
+    const HairModel visible = truth.visible.empty() ? HairModel() : VisibleRuns(t, truth.visible);
+    const double visible_m = visible.TotalLength();
+    const double budget_drop = visible_m > 100.0 ? 1.0 - 100.0 / visible_m : 0.0;
     const std::pair<const char*, HairModel> perturbed[] = {
         {"jitter_1mm", JitterStrands(t, 1.0, 10.0, 11)},
         {"drop_5pct", DropStrands(t, 0.05, 12)},
         {"cut_30mm", CutStrands(t, 30.0)},
         // Every visible true point, exactly: the ceiling of a surface method.
-        {"visible_only", truth.visible.empty() ? HairModel() : VisibleRuns(t, truth.visible)},
+        {"visible_only", visible},
+        // The same at a reconstruction's budget: visible runs of random strands
+        // adding up to about 100 m, the guides' total length on `default` and
+        // `wavy`. Its recall is what exact guides of that length could reach.
+        {"visible_100m", DropStrands(visible, budget_drop, 13)},
     };
     for (const auto& [name, hair] : perturbed) {
       Json p = Json::object();

@@ -34,8 +34,8 @@ struct MergeOptions {
   // two different hairs; on `default` it cost 2 points of precision at 2mm_20deg.
   bool average = false;
   // Only strands of other sensors cover a point: neighbouring strands of one
-  // view are different hairs by construction (the streamlines lie 3 px from
-  // the traced ridges, about 2 mm, inside `distance_m`).
+  // view are different hairs by construction (the streamlines lie 1 px from
+  // each other and the traced ridges, under 1 mm, inside `distance_m`).
   bool other_sensors_only = true;
   // An uncovered run of a strand that goes on beyond an end of the strand it
   // overlaps (another view saw the hair farther) is joined onto that end, so

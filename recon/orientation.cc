@@ -107,6 +107,57 @@ bool MaskBox(const cv::Mat& mask, cv::Rect* box) {
 OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
                              const OrientationOptions& options, StageSummary* sum);
 
+struct BinChoice {
+  double theta = 0;       // radians [0, pi)
+  double confidence = 0;  // [0, 1]
+};
+
+// The orientation of one pixel from its energies rows[i][x] at the bins
+// theta_i = i pi / n: the argmax bin (refined by the log-parabola through it
+// and its neighbours when `continuous`), and the confidence.
+BinChoice ChooseBin(const std::vector<const float*>& rows, int x, const std::vector<double>& cos2,
+                    const std::vector<double>& sin2, bool continuous) {
+  const int n = static_cast<int>(rows.size());
+  const float tiny = 1e-12f;
+  int bi = 0;
+  float rb = -1.f, mn = std::numeric_limits<float>::max();
+  double sr = 0, sc = 0, ss = 0;
+  for (int i = 0; i < n; ++i) {
+    const float v = rows[i][x];
+    if (v > rb) {
+      rb = v;
+      bi = i;
+    }
+    mn = std::min(mn, v);
+    sr += v;
+    sc += v * cos2[i];
+    ss += v * sin2[i];
+  }
+  BinChoice c;
+  double theta = bi * kPi / n;
+  if (continuous) {
+    // Wrap-around neighbours: bin 0's previous is bin n-1.
+    const float rm = rows[(bi + n - 1) % n][x], rp = rows[(bi + 1) % n][x];
+    const double lm = std::log(std::max(rm, tiny)), l0 = std::log(std::max(rb, tiny)),
+                 lp = std::log(std::max(rp, tiny));
+    const double denom = lm - 2 * l0 + lp;
+    if (denom < 0) {
+      const double delta = std::clamp(0.5 * (lm - lp) / denom, -0.5, 0.5);
+      theta += delta * kPi / n;
+    }
+  }
+  theta = std::fmod(theta, kPi);
+  if (theta < 0) theta += kPi;
+  if (theta >= kPi) theta -= kPi;
+  c.theta = theta;
+  // Confidence: resultant length of the min-subtracted responses over
+  // doubled angles; sum(cos2) and sum(sin2) over equidistant bins vanish,
+  // so the minimum drops out of the vector sum.
+  const double total = sr - n * static_cast<double>(mn);
+  if (total > 1e-12) c.confidence = std::min(1.0, std::sqrt(sc * sc + ss * ss) / total);
+  return c;
+}
+
 }  // namespace
 
 void OrientationOptions::Check() const {
@@ -119,6 +170,8 @@ void OrientationOptions::Check() const {
   CheckRange("separable_tolerance", separable_tolerance, 0.0, 0.2);
   CheckRange("downsample", downsample, 1, 4);
   CheckRange("pool_sigma_px", pool_sigma_px, 0.0, 50.0);
+  CheckRange("pool_fine_sigma_px", pool_fine_sigma_px, 0.0, 50.0);
+  CheckRange("pool_fine_min_confidence", pool_fine_min_confidence, 0.0, 1.0);
   if (downsample > 1 && lambda_px / downsample < 2.5)
     Fail("lambda_px / downsample must be at least 2.5 px (above Nyquist), got ", lambda_px, " / ",
          downsample);
@@ -230,8 +283,11 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
   // One energy image per orientation over the box, orientations in parallel;
   // then (pool_sigma_px) each is averaged over a Gaussian window: energy
   // pooling, which averages the noise of the quadrature energy down without
-  // blurring the orientation itself.
-  std::vector<cv::Mat> energy(n), raw(options.pool_sigma_px > 0 ? n : 0);
+  // blurring the orientation itself; with two scales also over the finer
+  // window (pool_fine_sigma_px).
+  const bool two_scales = options.pool_sigma_px > 0 && options.pool_fine_sigma_px > 0;
+  std::vector<cv::Mat> energy(n), raw(options.pool_sigma_px > 0 ? n : 0),
+      fine(two_scales ? n : 0);
   ParallelFor(0, n, [&](int64_t i) {
     cv::Mat re, ro;
     Apply(src, even[i], local_mean, &re);
@@ -252,14 +308,19 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
       // sub-bin refinement more on gratings, and scored worse on the default
       // capture: right view 6.9 and 9.6 deg against 5.7).
       raw[i] = e;
-      cv::Mat power = e.mul(e);
-      cv::GaussianBlur(power, power, cv::Size(), options.pool_sigma_px, 0, cv::BORDER_REPLICATE);
-      cv::sqrt(power, energy[i]);
+      const cv::Mat power = e.mul(e);
+      cv::Mat pooled;
+      cv::GaussianBlur(power, pooled, cv::Size(), options.pool_sigma_px, 0, cv::BORDER_REPLICATE);
+      cv::sqrt(pooled, energy[i]);
+      if (two_scales) {
+        cv::GaussianBlur(power, pooled, cv::Size(), options.pool_fine_sigma_px, 0,
+                         cv::BORDER_REPLICATE);
+        cv::sqrt(pooled, fine[i]);
+      }
     } else {
       energy[i] = e;
     }
   });
-  const float tiny = 1e-12f;
   ParallelFor(0, bh, [&](int64_t yy) {
     const int y = static_cast<int>(yy);
     const int gy = box.y + y;
@@ -267,54 +328,30 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
     float* out_o = field.orientation.ptr<float>(gy) + box.x;
     float* out_c = field.confidence.ptr<float>(gy) + box.x;
     float* out_r = field.response.ptr<float>(gy) + box.x;
-    std::vector<const float*> rows(n), raw_rows(raw.size());
+    std::vector<const float*> rows(n), fine_rows(fine.size()), raw_rows(raw.size());
     for (int i = 0; i < n; ++i) rows[i] = energy[i].ptr<float>(y);
+    for (size_t i = 0; i < fine.size(); ++i) fine_rows[i] = fine[i].ptr<float>(y);
     for (size_t i = 0; i < raw.size(); ++i) raw_rows[i] = raw[i].ptr<float>(y);
     for (int x = 0; x < bw; ++x) {
       if (pm && !pm[x]) continue;
-      int bi = 0;
-      float rb = -1.f, mn = std::numeric_limits<float>::max();
-      double sr = 0, sc = 0, ss = 0;
-      for (int i = 0; i < n; ++i) {
-        const float v = rows[i][x];
-        if (v > rb) {
-          rb = v;
-          bi = i;
-        }
-        mn = std::min(mn, v);
-        sr += v;
-        sc += v * cos2[i];
-        ss += v * sin2[i];
-      }
       // The response image is the paper's: the largest (unpooled) response.
       if (raw_rows.empty()) {
-        out_r[x] = rb;
+        float r = 0.f;
+        for (const float* row : rows) r = std::max(r, row[x]);
+        out_r[x] = r;
       } else {
         float r = 0.f;
         for (const float* row : raw_rows) r = std::max(r, row[x]);
         out_r[x] = r;
       }
-      double theta = bi * kPi / n;
-      if (options.continuous) {
-        // Wrap-around neighbours: bin 0's previous is bin n-1.
-        const float rm = rows[(bi + n - 1) % n][x], rp = rows[(bi + 1) % n][x];
-        const double lm = std::log(std::max(rm, tiny)), l0 = std::log(std::max(rb, tiny)),
-                     lp = std::log(std::max(rp, tiny));
-        const double denom = lm - 2 * l0 + lp;
-        if (denom < 0) {
-          const double delta = std::clamp(0.5 * (lm - lp) / denom, -0.5, 0.5);
-          theta += delta * kPi / n;
-        }
+      BinChoice c = ChooseBin(rows, x, cos2, sin2, options.continuous);
+      if (!fine_rows.empty()) {
+        // The fine scale where its texture alone is conclusive (OrientationOptions).
+        const BinChoice f = ChooseBin(fine_rows, x, cos2, sin2, options.continuous);
+        if (f.confidence >= options.pool_fine_min_confidence) c = f;
       }
-      theta = std::fmod(theta, kPi);
-      if (theta < 0) theta += kPi;
-      if (theta >= kPi) theta -= kPi;
-      out_o[x] = static_cast<float>(theta);
-      // Confidence: resultant length of the min-subtracted responses over
-      // doubled angles; sum(cos2) and sum(sin2) over equidistant bins vanish,
-      // so the minimum drops out of the vector sum.
-      const double total = sr - n * static_cast<double>(mn);
-      if (total > 1e-12) out_c[x] = static_cast<float>(std::min(1.0, std::sqrt(sc * sc + ss * ss) / total));
+      out_o[x] = static_cast<float>(c.theta);
+      out_c[x] = static_cast<float>(c.confidence);
     }
   });
   int64_t pixels = mask.empty() ? static_cast<int64_t>(W) * H : cv::countNonZero(mask);
@@ -343,6 +380,7 @@ OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
   small.sigma_px /= d;
   small.lambda_px /= d;
   small.pool_sigma_px /= d;
+  small.pool_fine_sigma_px /= d;
   // Real data around the box for the kernel, aligned to the grid.
   const int margin = d * (static_cast<int>(std::ceil(small.half_size_sigmas * small.sigma_px / small.gamma)) + 2);
   cv::Rect outer(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin);

@@ -23,7 +23,10 @@
 // Energy pooling (`pool_sigma_px`, hairlab's addition): each orientation's
 // energy is averaged over a Gaussian window before the argmax, so the choice
 // rests on a neighbourhood's evidence rather than one noisy response; the
-// output stays the paper's (the argmax bin, or its sub-bin refinement).
+// output stays the paper's (the argmax bin, or its sub-bin refinement). A
+// second, finer pooling scale takes over wherever its own confidence is high
+// (`pool_fine_sigma_px`, `pool_fine_min_confidence`), so wavy hair's turns
+// are not averaged away where the texture can carry a small window.
 //
 // Continuous mode (`continuous`): the log responses of the best bin and its two
 // neighbours are fitted with a parabola (a Gaussian orientation tuning curve is
@@ -82,6 +85,29 @@ struct OrientationOptions {
   // response image stays the paper's (the unpooled maximum); the confidence
   // is that of the pooled energies.
   double pool_sigma_px = 16.0;
+  // Two pooling scales (pool_fine_sigma_px 0 = one; pool_sigma_px 0 turns
+  // pooling off at both): the energies are also
+  // pooled at this finer sigma, and a pixel takes the fine scale's
+  // orientation and confidence wherever that confidence is at least
+  // pool_fine_min_confidence: where the strand texture is strong enough to
+  // stand on a small window, the window need not span the hair's turns.
+  // A 16 px window over wavy hair (a 5 cm wave is ~65 px long at 0.8 m, its
+  // crests curve with a radius of ~8 px) mixes the orientations of a crest;
+  // on faint or shaded texture the fine scale's confidence is low and the
+  // coarse window keeps its noise averaging.
+  // Measured on model-3 captures, seeds 1 / 2, F1 2mm_20deg of the guides
+  // (null model ~0.04-0.05 on wavy; streamlines at 1 px):
+  //   16 px alone:               wavy 0.190 / --,     default 0.528, regress_small 0.398
+  //   4 px alone:                wavy 0.262 / 0.263,  default 0.483 / 0.496, regress 0.355
+  //                              (regress right view 20 deg median error, precision -0.2)
+  //   16 + 4 px at 0.5 / 0.4 / 0.3: wavy 0.213 / 0.237 / 0.250, default 0.529 / 0.531 /
+  //                              0.515, regress 0.416 / 0.416 / 0.393 (right view 3.1 /
+  //                              5.0 / 11.5 deg).
+  // Choosing the scale by the higher confidence of the two (the coarse one
+  // wins nearly everywhere: averaging raises confidence) or pooling 16 px
+  // along each orientation and 2-4 px across it did worse.
+  double pool_fine_sigma_px = 4.0;
+  double pool_fine_min_confidence = 0.4;
 
   template <class V>
   void Fields(V& v) {
@@ -96,6 +122,10 @@ struct OrientationOptions {
     v("separable_tolerance", separable_tolerance, "rank-1 split tolerance (0: plain filter2D)");
     v("downsample", downsample, "filter at 1/downsample resolution (1: full)");
     v("pool_sigma_px", pool_sigma_px, "Gaussian energy pooling before the argmax, px (0: none)");
+    v("pool_fine_sigma_px", pool_fine_sigma_px,
+      "second, finer energy pooling, px (0: one scale only)");
+    v("pool_fine_min_confidence", pool_fine_min_confidence,
+      "a pixel takes the fine scale where its confidence is at least this");
   }
   void Check() const;
 };

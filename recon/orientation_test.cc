@@ -1,5 +1,6 @@
 #include "recon/orientation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -52,7 +53,7 @@ OrientationOptions Chai() {
 }
 
 TEST(Orientation, ContinuousGratingUnderOneDegreeDefaultKernel) {
-  OrientationOptions o;  // sigma 3.2, lambda 8, at half resolution, pooled over 16 px
+  OrientationOptions o;  // sigma 3.2, lambda 8, at half resolution, pooled over 16 and 4 px
   o.continuous = true;
   EXPECT_EQ(o.downsample, 2);
   for (double deg : {0.0, 13.0, 47.5, 90.0, 101.0, 166.0}) {
@@ -134,12 +135,74 @@ TEST(Orientation, PoolingRecoversANoisyGrating) {
   OrientationOptions o;
   o.continuous = true;
   ASSERT_EQ(o.pool_sigma_px, 16.0);
+  o.pool_fine_sigma_px = 0;  // one scale
   double pooled_median, pooled_max, raw_median, raw_max;
   Errors(ComputeOrientationField(img, cv::Mat(), o), theta, &pooled_median, &pooled_max);
   o.pool_sigma_px = 0;
   Errors(ComputeOrientationField(img, cv::Mat(), o), theta, &raw_median, &raw_max);
   EXPECT_LT(pooled_median * 180 / kPi, 4.0);
   EXPECT_GT(raw_median * 180 / kPi, 10.0);
+}
+
+// Ridges that wave like `wavy`'s strands (amplitude 13 px, period 65 px:
+// 1 cm and 5 cm at 0.8 m from a 1080p camera). A 16 px pooling window mixes
+// the orientations of a crest; with the default two scales the clean texture
+// is conclusive at 4 px and the field follows the turns.
+TEST(Orientation, TwoPoolingScalesFollowAWave) {
+  const int w = 260, h = 260;
+  const double amplitude = 13, k = 2 * kPi / 65, lambda = 8;
+  cv::Mat img(h, w, CV_32F);
+  cv::Mat truth(h, w, CV_32F);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      // Ridges along the curves x = c + amplitude sin(k y).
+      const double u = x - amplitude * std::sin(k * y);
+      img.at<float>(y, x) = static_cast<float>(0.5 + 0.4 * std::cos(2 * kPi * u / lambda));
+      truth.at<float>(y, x) = static_cast<float>(std::atan2(1.0, amplitude * k * std::cos(k * y)));
+    }
+  auto median_error_deg = [&](const OrientationOptions& o) {
+    const OrientationField f = ComputeOrientationField(img, cv::Mat(), o);
+    std::vector<double> e;
+    for (int y = 40; y < h - 40; ++y)
+      for (int x = 40; x < w - 40; ++x)
+        e.push_back(AngleDiff(f.orientation.at<float>(y, x), truth.at<float>(y, x)));
+    std::sort(e.begin(), e.end());
+    return e[e.size() / 2] * 180 / kPi;
+  };
+  OrientationOptions o;
+  o.continuous = true;
+  ASSERT_EQ(o.pool_sigma_px, 16.0);
+  ASSERT_EQ(o.pool_fine_sigma_px, 4.0);
+  const double two_scales = median_error_deg(o);
+  o.pool_fine_sigma_px = 0;
+  const double coarse = median_error_deg(o);
+  EXPECT_LT(two_scales, 8.0);  // 5.9 measured at 4 px alone; the straight 26 px kernel limits it
+  EXPECT_GT(coarse, 1.8 * two_scales);  // 14.2 measured
+}
+
+// Where the texture is too faint for the fine window (the noisy grating of
+// PoolingRecoversANoisyGrating) its confidence stays low and the coarse
+// scale decides nearly everywhere: two scales stay near the coarse one alone
+// (2.0 against 0.9 deg median measured), while the fine scale alone is lost
+// in the noise (6.9 deg).
+TEST(Orientation, FaintTextureKeepsTheCoarseScale) {
+  const double theta = 100 * kPi / 180;
+  cv::Mat img = Grating(200, 200, theta, 8.0);
+  cv::Mat noise(img.size(), CV_32F);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
+  img += noise;
+  OrientationOptions o;
+  o.continuous = true;
+  double two_median, two_max, coarse_median, coarse_max, fine_median, fine_max;
+  Errors(ComputeOrientationField(img, cv::Mat(), o), theta, &two_median, &two_max);
+  o.pool_fine_sigma_px = 0;
+  Errors(ComputeOrientationField(img, cv::Mat(), o), theta, &coarse_median, &coarse_max);
+  o.pool_sigma_px = 4;
+  Errors(ComputeOrientationField(img, cv::Mat(), o), theta, &fine_median, &fine_max);
+  EXPECT_LT(two_median * 180 / kPi, 4.0);
+  EXPECT_LT(two_median - coarse_median, 1.5 * kPi / 180);
+  EXPECT_GT(fine_median, 2.5 * two_median);
 }
 
 TEST(Orientation, MatchesOpenCVBankArgmax) {

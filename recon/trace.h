@@ -144,17 +144,31 @@ struct StreamlineOptions {
   double max_field_deviation_deg = 20.0;  // the metrics' 2mm_20deg angle
   double field_tangent_px = 6.0;          // chord for the strands' tangents
   double min_piece_px = 15.0;             // the ridge tracer's min_length_px
-  // ~2 mm at 0.8 m: the ridges' half-period on `default`, so one streamline
-  // fits between two traced ridges.
-  double separation_px = 3.0;
+  // Denser than the color pixels (0.75 px, ~0.6 mm at 0.8 m): the guides
+  // sample the visible hair's field more densely than one line per ridge.
+  // Recall grows with the guides' length at about the same precision, and
+  // the null model is given the same count and lengths, so the margin stays
+  // fair (it grows too). F1 2mm_20deg, seed 1 (margin over the null model):
+  // `default` 3 / 2 / 1.5 px 0.476 / 0.498 / 0.497 (one 16 px pooling scale);
+  // with two scales (orientation.h) 1 / 0.75 px: `default` 0.531 / 0.535,
+  // `wavy` 0.237 (+0.189) / 0.252 (+0.202), seed 2 0.239 (+0.201) / 0.252
+  // (+0.212). Cost: `default` guides 1314 -> 1628, compute_seconds +0.4 s.
+  double separation_px = 0.75;
   // Jobard & Lefer's d_test is d_sep / 2; 0.3 lets converging lines run
   // closer before one stops (longer lines: on `default` F1 2mm_20deg
   // +0.013, precision +0.015 against 0.5).
   double test_share = 0.3;
   double step_px = 1.0;
   double min_confidence = 0.0;  // 0: any defined orientation
-  double max_turn_deg = 10.0;   // per step: a sharper turn is a crossing, not a hair
-  double min_length_px = 20.0;  // longer than the ridge tracer's 15 px: a line needs a tangent
+  // Per step: a sharper turn is a crossing, not a hair. A wave crest of
+  // `wavy` turns ~7 deg per px, so 10 stopped lines there on field noise;
+  // 20: `wavy` seed 1 F1 2mm_20deg 0.206 -> 0.224 (1.5 px lines).
+  double max_turn_deg = 20.0;
+  // Shorter lines fill the gaps between longer ones near crossings and the
+  // mask's rim; 10 px (~7.5 mm) still carries a tangent over 4 lifting
+  // samples. 20 -> 10 px: `wavy` F1 2mm_20deg +0.008 on both seeds,
+  // `default` -0.001 (1 px lines).
+  double min_length_px = 10.0;
   double max_length_px = 2000.0;
   int mask_erode_px = 2;  // as TraceOptions: the mask's rim is not reliable
 

@@ -154,7 +154,8 @@ cv::Mat VerticalField(cv::Mat* mask) {
 TEST(Streamlines, AVerticalFieldGivesEvenlySpacedVerticalLines) {
   cv::Mat mask;
   const cv::Mat theta = VerticalField(&mask);
-  StreamlineOptions o;  // separation 3 px, eroded by 2 px: x in [22, 77]
+  StreamlineOptions o;  // eroded by 2 px: x in [22, 77]
+  o.separation_px = 3;
   const auto lines = TraceStreamlines(theta, cv::Mat(), mask, {}, o);
   // Seeds every 3 px from x = 0 inside the eroded box: x = 24, 27, ..., 75.
   ASSERT_EQ(lines.size(), 18u);
