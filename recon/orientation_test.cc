@@ -122,16 +122,21 @@ TEST(Orientation, MaskRestrictsAndConfidenceRanks) {
   EXPECT_LT(f.response.at<float>(50, 100), 1e-4f);
 }
 
-// A grating far below its pixel noise (amplitude 0.4, noise sigma 2: the
-// shaded side of the default capture's hair is like this): energy pooling
-// recovers the orientation that single responses lose.
-TEST(Orientation, PoolingRecoversANoisyGrating) {
-  const double theta = 100 * kPi / 180;
+// A 200 x 200 grating (wavelength 8 px) far below its pixel noise (amplitude
+// 0.4, noise sigma 2: the shaded side of the default capture's hair is like
+// this), seeded.
+cv::Mat NoisyGrating(double theta) {
   cv::Mat img = Grating(200, 200, theta, 8.0);
   cv::Mat noise(img.size(), CV_32F);
   cv::RNG rng(7);
   rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
-  img += noise;
+  return img + noise;
+}
+
+// Energy pooling recovers the orientation that single responses lose.
+TEST(Orientation, PoolingRecoversANoisyGrating) {
+  const double theta = 100 * kPi / 180;
+  const cv::Mat img = NoisyGrating(theta);
   OrientationOptions o;
   o.continuous = true;
   ASSERT_EQ(o.pool_sigma_px, 16.0);
@@ -187,11 +192,7 @@ TEST(Orientation, TwoPoolingScalesFollowAWave) {
 // in the noise (6.9 deg).
 TEST(Orientation, FaintTextureKeepsTheCoarseScale) {
   const double theta = 100 * kPi / 180;
-  cv::Mat img = Grating(200, 200, theta, 8.0);
-  cv::Mat noise(img.size(), CV_32F);
-  cv::RNG rng(7);
-  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
-  img += noise;
+  const cv::Mat img = NoisyGrating(theta);
   OrientationOptions o;
   o.continuous = true;
   double two_median, two_max, coarse_median, coarse_max, fine_median, fine_max;
