@@ -152,7 +152,8 @@ struct StreamlineOptions {
   // `default` 3 / 2 / 1.5 px 0.476 / 0.498 / 0.497 (one 16 px pooling scale);
   // with two scales (orientation.h) 1 / 0.75 px: `default` 0.531 / 0.535,
   // `wavy` 0.237 (+0.189) / 0.252 (+0.202), seed 2 0.239 (+0.201) / 0.252
-  // (+0.212). Cost: `default` guides 1314 -> 1628, compute_seconds +0.4 s.
+  // (+0.212). Cost: `default` guides 1314 -> 1628; with every session-7
+  // default compute_seconds is 2.5-2.7 s idle on `default` (1.6 s before).
   double separation_px = 0.75;
   // Jobard & Lefer's d_test is d_sep / 2; 0.3 lets converging lines run
   // closer before one stops (longer lines: on `default` F1 2mm_20deg
@@ -162,7 +163,7 @@ struct StreamlineOptions {
   double min_confidence = 0.0;  // 0: any defined orientation
   // Per step: a sharper turn is a crossing, not a hair. A wave crest of
   // `wavy` turns ~7 deg per px, so 10 stopped lines there on field noise;
-  // 20: `wavy` seed 1 F1 2mm_20deg 0.206 -> 0.224 (1.5 px lines).
+  // 20: `wavy` seed 1 F1 2mm_20deg 0.206 -> 0.224 (1.5 px lines, 4 px pooling).
   double max_turn_deg = 20.0;
   // Shorter lines fill the gaps between longer ones near crossings and the
   // mask's rim; 10 px (~7.5 mm) still carries a tangent over 4 lifting
