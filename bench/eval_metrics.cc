@@ -11,9 +11,9 @@
 // With HAIRLAB_EVAL_CAPTURE=<capture folder> the benchmark BM_PerturbedTruth
 // also scores that capture's truth against perturbed copies of itself (1 mm
 // jitter; 5 % of strands dropped; 3 cm pieces; only its visible runs, the
-// ceiling of a surface method, and those runs cut down to 100 m) and against the null model
-// (eval/null_model.h) of the same strand count and lengths, and prints the
-// table to stdout once (issue 4 "Also").
+// ceiling of a surface method, and those runs cut down to 100 m) and against
+// the null model (eval/null_model.h) of the same strand count and lengths,
+// and prints the table to stdout once (issue 4 "Also").
 //
 // Evaluation speed on that capture (issue 8: evaluation dominated a sweep
 // point), before and after in one run, medians of 3 (CPU = the whole

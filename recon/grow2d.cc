@@ -146,31 +146,30 @@ SegmentCues ComputeSegmentCues(const Segment2D& seg, const JoinImages& im, doubl
     }
   }
   if (ends_only) return c;
-  if (!im.color.empty() && n > 0) {
+  // The mean of value(m, x, y) over the polyline's pixels in `m` where it is
+  // finite; `fallback` where there is none.
+  auto mean_along = [&](const cv::Mat& m, double fallback, auto value) {
     double sum = 0;
     int cnt = 0;
     for (int i = 0; i < n; ++i) {
       int x, y;
-      if (!pix(im.color, i, &x, &y)) continue;
-      const cv::Vec3b v = im.color.at<cv::Vec3b>(y, x);
-      sum += (v[0] + v[1] + v[2]) / 3.0;
-      ++cnt;
-    }
-    if (cnt) c.bright = sum / cnt;
-  }
-  if (!im.confidence.empty() && n > 0) {
-    double sum = 0;
-    int cnt = 0;
-    for (int i = 0; i < n; ++i) {
-      int x, y;
-      if (!pix(im.confidence, i, &x, &y)) continue;
-      const float v = im.confidence.at<float>(y, x);
+      if (!pix(m, i, &x, &y)) continue;
+      const double v = value(m, x, y);
       if (!std::isfinite(v)) continue;
       sum += v;
       ++cnt;
     }
-    if (cnt) c.confidence = sum / cnt;
-  }
+    return cnt ? sum / cnt : fallback;
+  };
+  if (!im.color.empty())
+    c.bright = mean_along(im.color, c.bright, [](const cv::Mat& m, int x, int y) {
+      const cv::Vec3b v = m.at<cv::Vec3b>(y, x);
+      return (v[0] + v[1] + v[2]) / 3.0;
+    });
+  if (!im.confidence.empty())
+    c.confidence = mean_along(im.confidence, c.confidence, [](const cv::Mat& m, int x, int y) {
+      return static_cast<double>(m.at<float>(y, x));
+    });
   if (!im.color.empty() && n > 0) {
     c.has_colour = true;
     for (int side = 0; side < 2; ++side) {

@@ -286,8 +286,8 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
   // blurring the orientation itself; with two scales also over the finer
   // window (pool_fine_sigma_px).
   const bool two_scales = options.pool_sigma_px > 0 && options.pool_fine_sigma_px > 0;
-  std::vector<cv::Mat> energy(n), raw(options.pool_sigma_px > 0 ? n : 0),
-      fine(two_scales ? n : 0);
+  std::vector<cv::Mat> energy(n), raw(options.pool_sigma_px > 0 ? n : 0);
+  std::vector<cv::Mat> fine(two_scales ? n : 0);
   ParallelFor(0, n, [&](int64_t i) {
     cv::Mat re, ro;
     Apply(src, even[i], local_mean, &re);
@@ -335,15 +335,9 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
     for (int x = 0; x < bw; ++x) {
       if (pm && !pm[x]) continue;
       // The response image is the paper's: the largest (unpooled) response.
-      if (raw_rows.empty()) {
-        float r = 0.f;
-        for (const float* row : rows) r = std::max(r, row[x]);
-        out_r[x] = r;
-      } else {
-        float r = 0.f;
-        for (const float* row : raw_rows) r = std::max(r, row[x]);
-        out_r[x] = r;
-      }
+      float r = 0.f;
+      for (const float* row : raw_rows.empty() ? rows : raw_rows) r = std::max(r, row[x]);
+      out_r[x] = r;
       BinChoice c = ChooseBin(rows, x, cos2, sin2, options.continuous);
       if (!fine_rows.empty()) {
         // The fine scale where its texture alone is conclusive (OrientationOptions).

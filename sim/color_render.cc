@@ -383,13 +383,8 @@ ColorFrame RenderColor(const EmbreeScene& scene, const ColorView& view,
   if (!options.enabled || roi.area() == 0) return frame;
 
   std::optional<CameraRays> own_rays;
-  if (view.rays) {
-    HAIRLAB_CHECK(view.rays->Matches(cam, view.world_from_color),
-                  "RenderColor: ColorView::rays is not the table of the view's camera and pose");
-  } else {
-    own_rays.emplace(cam, view.world_from_color);
-  }
-  const CameraRays& rays = view.rays ? *view.rays : *own_rays;
+  const CameraRays& rays =
+      CameraRays::SharedOrOwn(view.rays, cam, view.world_from_color, &own_rays, "RenderColor: ColorView::rays");
   const Eigen::Vector3f origin = rays.origin();
   const Rigid3 color_from_world = view.world_from_color.Inverse();
   const Shader shader(scene);

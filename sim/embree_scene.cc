@@ -212,6 +212,16 @@ bool CameraRays::Matches(const CameraModel& camera, const Rigid3& world_from_cam
          world_from_camera_.translation == world_from_camera.translation;
 }
 
+const CameraRays& CameraRays::SharedOrOwn(const std::shared_ptr<const CameraRays>& shared,
+                                           const CameraModel& camera,
+                                           const Rigid3& world_from_camera,
+                                           std::optional<CameraRays>* own, const char* who) {
+  if (!shared) return own->emplace(camera, world_from_camera);
+  HAIRLAB_CHECK(shared->Matches(camera, world_from_camera), who,
+                " is not the table of the view's camera and pose");
+  return *shared;
+}
+
 __attribute__((target_clones("avx2", "default"))) void CameraRays::WorldDirections16(
     float x, float y, const float* ox, const float* oy, float* dir_x, float* dir_y,
     float* dir_z) const {

@@ -16,6 +16,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -203,6 +204,12 @@ class CameraRays {
   // Whether this is the table of `camera` at `world_from_camera` (exact
   // comparison of every parameter): a shared table must be the view's own.
   bool Matches(const CameraModel& camera, const Rigid3& world_from_camera) const;
+  // A render's table: `shared` when given (it must match; else an Error
+  // naming `who`, e.g. "RenderDepth: DepthView::rays"), otherwise one built
+  // into *own for this call.
+  static const CameraRays& SharedOrOwn(const std::shared_ptr<const CameraRays>& shared,
+                                       const CameraModel& camera, const Rigid3& world_from_camera,
+                                       std::optional<CameraRays>* own, const char* who);
   const CameraModel& camera() const { return camera_; }
   const Rigid3& world_from_camera() const { return world_from_camera_; }
   Eigen::Vector3f origin() const { return origin_; }

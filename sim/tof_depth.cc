@@ -246,13 +246,8 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   if (!options.enabled) return frame;
 
   std::optional<CameraRays> own_rays;
-  if (view.rays) {
-    HAIRLAB_CHECK(view.rays->Matches(cam, view.world_from_depth),
-                  "RenderDepth: DepthView::rays is not the table of the view's camera and pose");
-  } else {
-    own_rays.emplace(cam, view.world_from_depth);
-  }
-  const CameraRays& rays = view.rays ? *view.rays : *own_rays;
+  const CameraRays& rays =
+      CameraRays::SharedOrOwn(view.rays, cam, view.world_from_depth, &own_rays, "RenderDepth: DepthView::rays");
   const Eigen::Vector3f origin = rays.origin();
   const Rigid3 depth_from_world = view.world_from_depth.Inverse();
   const Eigen::Matrix3f depth_rot = depth_from_world.rotation.cast<float>();

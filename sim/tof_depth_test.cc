@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cstdio>
 #include <cmath>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "core/error.h"
 #include "core/rng.h"
 #include "sim/embree_scene.h"
 
@@ -206,6 +209,29 @@ TEST(TofDepth, PlaneAtOneMetreGivesMedianThousandMillimetres) {
   EXPECT_NEAR(Measure(g, roi, 0.0).median_mm, 1020.0, 1.0);
   // The IR amplitude of a 0.8 plane at 1 m: gain * 0.8 = 160 per frequency.
   EXPECT_NEAR(f.ir.at<uint16_t>(212, 256), 16.0 * 160.0, 16.0 * 160.0 * 0.05);
+}
+
+// A shared ray table gives the same frame as the one RenderDepth builds; a
+// table of another pose is refused, naming the view's field.
+TEST(TofDepth, SharedRayTableMustBeTheViewsOwn) {
+  SceneOptions options;
+  const EmbreeScene scene(Plane(1.0, 0.0, 0.8, &options), options);
+  DepthModelOptions depth;
+  const cv::Rect roi(192, 148, 64, 64);
+  DepthView view = CentreView();
+  const DepthFrame own = RenderDepth(scene, view, depth, 11, roi);
+  view.rays = std::make_shared<const CameraRays>(view.camera, view.world_from_depth);
+  const DepthFrame shared = RenderDepth(scene, view, depth, 11, roi);
+  EXPECT_EQ(cv::norm(own.depth_mm, shared.depth_mm, cv::NORM_INF), 0.0);
+  Rigid3 moved = view.world_from_depth;
+  moved.translation.x() += 0.01;
+  view.rays = std::make_shared<const CameraRays>(view.camera, moved);
+  try {
+    RenderDepth(scene, view, depth, 11, roi);
+    ADD_FAILURE() << "a table of another pose was used";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("DepthView::rays"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TofDepth, NoiseFollowsFankhauserWithinTwentyPercent) {
