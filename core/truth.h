@@ -11,6 +11,8 @@
 //                                length + bytes), uint64 point count N, then N bytes:
 //                                bit s set = sensor s sees the point (S <= 8).
 //                                Points in strands.hair order. Little-endian.
+//   head.obj                   the head mesh as rendered (procedural or a placed mesh
+//                                file), world frame, metres; Wavefront v / f records
 //   <sensor>/depth.exr         noise-free planar depth, metres, depth camera size (0 = none)
 //   <sensor>/hair_mask.png     8-bit, 255 = hair, color camera size
 //   <sensor>/orientation.exr   true 2D orientation per color pixel, radians in [0, pi), NaN off hair

@@ -9,11 +9,14 @@ hairlab_add_library(NAME hairlab_eval
     metrics2d.cc
     null_model.cc
     perturb.cc
+    point_errors.cc
     point_matcher.cc
     strand_metrics.cc
     # sweeps, regression baselines, reports (issue 8)
+    html.cc
     regress.cc
     report.cc
+    report_view3d.cc
     study.cc
     sweep.cc
   LIBS hairlab_core nanoflann::nanoflann TBB::tbb)
@@ -24,6 +27,7 @@ hairlab_add_tests(MODULE eval
     metrics2d_test.cc
     null_model_test.cc
     perturb_test.cc
+    point_errors_test.cc
     regress_test.cc
     strand_metrics_test.cc
     sweep_test.cc

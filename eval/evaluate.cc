@@ -14,6 +14,7 @@
 #include "core/strands2d.h"
 #include "eval/alignment_metrics.h"
 #include "eval/metrics2d.h"
+#include "eval/point_errors.h"
 
 namespace hairlab {
 
@@ -67,7 +68,10 @@ TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& option
 }
 
 void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
-                       const EvaluateOptions& options, Json* evaluation) {
+                       const EvaluateOptions& options, Json* evaluation,
+                       const fs::path& errors_ply) {
+  HAIRLAB_CHECK(errors_ply.empty() || options.strands.enabled, "--errors ", errors_ply.string(),
+                ": the strand metrics are switched off (strands.enabled=false)");
   if (!options.strands.enabled) return;
   // No reference into *evaluation is held across insertions: ordered_json
   // keeps its members in a vector, and adding a key may move them all.
@@ -79,6 +83,10 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
                                                           options.strands);
   const StrandMetrics m = ComputeStrandMetrics(pred, *prepared, options.strands);
   LogInfo(m.BriefReport());
+  if (!errors_ply.empty()) {
+    WritePointErrors(errors_ply, ComputePointErrors(pred, *prepared));
+    LogInfo("wrote the per-point errors of ", pred.NumPoints(), " points to ", errors_ply.string());
+  }
   (*evaluation)["strands"] = m.ToJson();
   (*evaluation)["details"]["visible_true_points"] =
       m.visible_true_points >= 0 ? Json(m.visible_true_points) : Json(nullptr);
@@ -119,7 +127,8 @@ Json Header(const TruthCapture& truth) {
 }  // namespace
 
 EvaluationResult EvaluateStrandsFile(const fs::path& capture, const fs::path& strands,
-                                     double metres_per_unit, const EvaluateOptions& options) {
+                                     double metres_per_unit, const EvaluateOptions& options,
+                                     const fs::path& errors_ply) {
   CheckOptions(options);
   const auto start = std::chrono::steady_clock::now();
   const TruthCapture truth = LoadTruthCapture(capture, options);
@@ -129,14 +138,15 @@ EvaluationResult EvaluateStrandsFile(const fs::path& capture, const fs::path& st
   r.json["inputs"] = {{"truth", capture.string()},
                       {"strands", strands.string()},
                       {"units_m", metres_per_unit}};
-  EvaluateStrandSet(pred, truth, options, &r.json);
+  EvaluateStrandSet(pred, truth, options, &r.json, errors_ply);
   r.table = FormatEvaluationTable(r.json);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
 }
 
 EvaluationResult EvaluateReconstruction(const fs::path& capture, const fs::path& recon,
-                                        const EvaluateOptions& options) {
+                                        const EvaluateOptions& options,
+                                        const fs::path& errors_ply) {
   CheckOptions(options);
   const auto start = std::chrono::steady_clock::now();
   HAIRLAB_CHECK(fs::is_directory(recon), recon.string(), ": not a folder (expected a reconstruction folder)");
@@ -173,8 +183,10 @@ EvaluationResult EvaluateReconstruction(const fs::path& capture, const fs::path&
           pred.Transform(truth_from_recon);
       }
     }
-    EvaluateStrandSet(pred, truth, options, &r.json);
+    EvaluateStrandSet(pred, truth, options, &r.json, errors_ply);
   } else {
+    HAIRLAB_CHECK(errors_ply.empty(), "--errors ", errors_ply.string(), ": ", guides.string(),
+                  " is absent (a 2D-only reconstruction): no guides to write errors for");
     LogInfo(guides.string(), " is absent (a 2D-only reconstruction): no strands block");
   }
 

@@ -82,16 +82,23 @@ struct EvaluationResult {
 };
 
 // Scores `pred` (world frame, metres) against the truth: the strands and
-// null_model blocks.
+// null_model blocks. With `errors_ply` (non-empty), also writes the per-point
+// errors of `pred` there (eval/point_errors.h); the JSON is the same either way.
 void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
-                       const EvaluateOptions& options, Json* evaluation);
+                       const EvaluateOptions& options, Json* evaluation,
+                       const std::filesystem::path& errors_ply = {});
 
+// `errors_ply`: as for EvaluateStrandSet (the scored file's points, or the
+// reconstruction's guides in the truth's frame); an Error when there is
+// nothing to score (a reconstruction without guides.hair, strands switched off).
 EvaluationResult EvaluateStrandsFile(const std::filesystem::path& capture,
                                      const std::filesystem::path& strands, double metres_per_unit,
-                                     const EvaluateOptions& options);
+                                     const EvaluateOptions& options,
+                                     const std::filesystem::path& errors_ply = {});
 EvaluationResult EvaluateReconstruction(const std::filesystem::path& capture,
                                         const std::filesystem::path& recon,
-                                        const EvaluateOptions& options);
+                                        const EvaluateOptions& options,
+                                        const std::filesystem::path& errors_ply = {});
 
 // The readable table: every metric, its value, and the null model's beside it.
 std::string FormatEvaluationTable(const Json& evaluation);

@@ -187,6 +187,7 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
   const int64_t n = query.NumPoints();
   out.flags.assign(n, 0);
   out.nearest_m.assign(n, std::numeric_limits<float>::infinity());
+  if (options.collect_nearest_index) out.nearest_index.assign(n, 0);
   if (collect_strands) out.best_strand_share.assign(query.NumStrands(), 0.0f);
   if (index.points.empty()) return out;
   const nanoflann::SearchParams params(32, 0.0f, false);
@@ -215,6 +216,7 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
           if (!collector.found()) return false;
           out.flags[i] = collector.flags();
           out.nearest_m[i] = collector.nearest();
+          if (options.collect_nearest_index) out.nearest_index[i] = collector.nearest_index();
           previous_nearest = collector.nearest_index();
           if (collector.match_strand() >= 0) strand_hits.push_back(collector.match_strand());
           return true;

@@ -53,11 +53,13 @@ class StrandSampleIndex {
 struct SampleMatcherOptions {
   double coverage_distance_m = 3e-3;
   int consistency_threshold = 1;  // index into kMatchThresholds
+  bool collect_nearest_index = false;  // fill SampleMatches::nearest_index
 };
 
 struct SampleMatches {
   std::vector<uint16_t> flags;          // per query sample
   std::vector<float> nearest_m;         // per query sample; +inf when the target is empty
+  std::vector<uint32_t> nearest_index;  // per query sample, into the target (collect_nearest_index)
   std::vector<float> best_strand_share; // per query strand (collect_strands only)
 };
 

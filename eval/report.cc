@@ -9,9 +9,13 @@
 #include <set>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "eval/html.h"
+#include "eval/report_view3d.h"
 #include "eval/study.h"
 #include "eval/sweep.h"
 
@@ -20,46 +24,6 @@ namespace fs = std::filesystem;
 namespace hairlab {
 namespace {
 
-std::string Escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '&':
-        out += "&amp;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
-
-std::string Base64(const std::string& bytes) {
-  static const char* kTable = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((bytes.size() + 2) / 3 * 4);
-  for (size_t i = 0; i < bytes.size(); i += 3) {
-    const uint32_t b0 = static_cast<unsigned char>(bytes[i]);
-    const uint32_t b1 = i + 1 < bytes.size() ? static_cast<unsigned char>(bytes[i + 1]) : 0;
-    const uint32_t b2 = i + 2 < bytes.size() ? static_cast<unsigned char>(bytes[i + 2]) : 0;
-    const uint32_t v = (b0 << 16) | (b1 << 8) | b2;
-    out += kTable[(v >> 18) & 63];
-    out += kTable[(v >> 12) & 63];
-    out += i + 1 < bytes.size() ? kTable[(v >> 6) & 63] : '=';
-    out += i + 2 < bytes.size() ? kTable[v & 63] : '=';
-  }
-  return out;
-}
-
 std::string Number(const Json& v) {
   if (v.is_null()) return "<span class=null>null</span>";
   if (v.is_number_float()) {
@@ -67,7 +31,7 @@ std::string Number(const Json& v) {
     std::snprintf(buf, sizeof(buf), "%.4g", v.get<double>());
     return buf;
   }
-  return Escape(v.is_string() ? v.get<std::string>() : v.dump());
+  return HtmlEscape(v.is_string() ? v.get<std::string>() : v.dump());
 }
 
 const char* kStyle =
@@ -76,9 +40,39 @@ const char* kStyle =
     "th{background:#eee}td:first-child{text-align:left}.null{color:#999}img{max-width:100%;"
     "border:1px solid #ddd;margin:4px 0}figure{display:inline-block;margin:0 1em 1em 0;"
     "max-width:45%;vertical-align:top}pre{background:#f6f6f6;padding:1em;overflow:auto;"
-    "font-size:85%}</style>";
+    "font-size:85%}.note{color:#444;font-size:90%}th[data-sort=up]::after{content:' \\25B2'}"
+    "th[data-sort=down]::after{content:' \\25BC'}</style>";
 
-void FiguresOf(const fs::path& dir, const std::string& title, std::ostringstream& os) {
+// The figures' PNGs re-encoded as JPEG (the default scene's PNG figures
+// alone made a 15.8 MB report); the caption names the PNG.
+struct FigureBytes {
+  int64_t png = 0, jpeg = 0, count = 0;
+};
+
+std::string JpegOf(const fs::path& png, int quality) {
+  cv::Mat image = cv::imread(png.string(), cv::IMREAD_UNCHANGED);
+  HAIRLAB_CHECK(!image.empty(), png.string(), ": cannot decode the figure (expected a PNG)");
+  if (image.depth() == CV_16U) image.convertTo(image, CV_8U, 1.0 / 257.0);
+  HAIRLAB_CHECK(image.depth() == CV_8U, png.string(), ": unexpected figure bit depth");
+  if (image.channels() == 4) {  // composite on white: JPEG has no alpha
+    cv::Mat bgr(image.size(), CV_8UC3);
+    image.forEach<cv::Vec4b>([&](const cv::Vec4b& p, const int* at) {
+      const float a = p[3] / 255.0f;
+      bgr.at<cv::Vec3b>(at[0], at[1]) =
+          cv::Vec3b(static_cast<uchar>(p[0] * a + 255 * (1 - a) + 0.5f),
+                    static_cast<uchar>(p[1] * a + 255 * (1 - a) + 0.5f),
+                    static_cast<uchar>(p[2] * a + 255 * (1 - a) + 0.5f));
+    });
+    image = bgr;
+  }
+  std::vector<uchar> out;
+  HAIRLAB_CHECK(cv::imencode(".jpg", image, out, {cv::IMWRITE_JPEG_QUALITY, quality}),
+                png.string(), ": JPEG encoding failed");
+  return std::string(out.begin(), out.end());
+}
+
+void FiguresOf(const fs::path& dir, const fs::path& recon_dir, const std::string& title,
+               int quality, FigureBytes* bytes, std::ostringstream& os) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return;
   std::vector<fs::path> pngs;
@@ -86,28 +80,85 @@ void FiguresOf(const fs::path& dir, const std::string& title, std::ostringstream
     if (e.path().extension() == ".png") pngs.push_back(e.path());
   std::sort(pngs.begin(), pngs.end());
   if (pngs.empty()) return;
-  os << "<h3>" << Escape(title) << "</h3>\n";
+  os << "<h3>" << HtmlEscape(title) << "</h3>\n";
   for (const auto& p : pngs) {
-    os << "<figure><img src=\"data:image/png;base64," << Base64(ReadFileBytes(p))
-       << "\"><figcaption>" << Escape(p.filename().string()) << "</figcaption></figure>\n";
+    const std::string jpeg = JpegOf(p, quality);
+    bytes->png += static_cast<int64_t>(fs::file_size(p));
+    bytes->jpeg += static_cast<int64_t>(jpeg.size());
+    ++bytes->count;
+    os << "<figure><img src=\"data:image/jpeg;base64," << Base64(jpeg) << "\"><figcaption>"
+       << HtmlEscape(fs::relative(p, recon_dir, ec).string()) << "</figcaption></figure>\n";
   }
+}
+
+// Sorts a table.sortable by the clicked column: numbers numerically (empty
+// and null cells last), text alphabetically; a second click reverses.
+const char* kSortScript = R"JS(
+document.querySelectorAll('table.sortable').forEach(function (table) {
+  const body = table.tBodies[0];
+  table.querySelectorAll('thead th').forEach(function (th, col) {
+    th.style.cursor = 'pointer';
+    th.title = 'sort by this column';
+    th.addEventListener('click', function () {
+      const up = th.getAttribute('data-sort') !== 'up';
+      table.querySelectorAll('thead th').forEach(function (h) { h.removeAttribute('data-sort'); });
+      th.setAttribute('data-sort', up ? 'up' : 'down');
+      const key = function (row) {
+        const t = row.cells[col] ? row.cells[col].textContent.trim() : '';
+        const n = Number(t);
+        return t === '' || t === 'null' ? null : (isNaN(n) ? t : n);
+      };
+      const rows = Array.from(body.rows);
+      rows.sort(function (a, b) {
+        const x = key(a), y = key(b);
+        if (x === null || y === null) return x === y ? 0 : (x === null ? 1 : -1);
+        const c = typeof x === typeof y ? (x < y ? -1 : x > y ? 1 : 0) : (typeof x === 'number' ? -1 : 1);
+        return up ? c : -c;
+      });
+      rows.forEach(function (r) { body.appendChild(r); });
+    });
+  });
+});
+)JS";
+
+std::string Megabytes(int64_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.1f MB", bytes / 1e6);
+  return buf;
 }
 
 }  // namespace
 
+void ReconstructionReportOptions::Check() const {
+  HAIRLAB_CHECK(jpeg_quality >= 1 && jpeg_quality <= 100, "jpeg_quality must be in [1, 100], got ",
+                jpeg_quality);
+  view3d.Check();
+}
+
 void WriteReconstructionReport(const fs::path& recon_dir, const Json& evaluation,
-                               const fs::path& html) {
+                               const fs::path& html, const ReconstructionReportOptions& options) {
+  options.Check();
   std::ostringstream os;
   os << "<!doctype html><html><head><meta charset=utf-8><title>hairlab reconstruction</title>"
      << kStyle << "</head><body><h1>hairlab reconstruction</h1><p>"
-     << Escape(fs::absolute(recon_dir).string()) << "</p>\n";
+     << HtmlEscape(fs::absolute(recon_dir).string()) << "</p>\n";
+  if (options.view3d.enabled) {
+    View3dInputs in;
+    in.recon_dir = recon_dir;
+    in.errors_ply = options.errors_ply;
+    in.capture = options.capture;
+    if (in.capture.empty() && evaluation.is_object() && evaluation.contains("inputs") &&
+        evaluation["inputs"].contains("truth") && evaluation["inputs"]["truth"].is_string())
+      in.capture = evaluation["inputs"]["truth"].get<std::string>();
+    os << View3dHtml(in, options.view3d);
+  }
   if (!evaluation.is_null()) {
     const Json flat = FlattenJson(evaluation);
     os << "<h2>Metrics</h2><table><tr><th>metric</th><th>value</th><th>null model</th></tr>\n";
     for (auto it = flat.begin(); it != flat.end(); ++it) {
       if (it.key().rfind("null_model.", 0) == 0) continue;
       const std::string null_key = "null_model." + it.key().substr(it.key().find('.') + 1);
-      os << "<tr><td>" << Escape(it.key()) << "</td><td>" << Number(it.value()) << "</td><td>";
+      os << "<tr><td>" << HtmlEscape(it.key()) << "</td><td>" << Number(it.value()) << "</td><td>";
       if (it.key().rfind("strands.", 0) == 0 && flat.contains(null_key))
         os << Number(flat[null_key]);
       os << "</td></tr>\n";
@@ -120,20 +171,28 @@ void WriteReconstructionReport(const fs::path& recon_dir, const Json& evaluation
     os << "<h2>Timings and counts</h2><table><tr><th>key</th><th>value</th></tr>\n";
     const Json flat = FlattenJson(summary);
     for (auto it = flat.begin(); it != flat.end(); ++it)
-      os << "<tr><td>" << Escape(it.key()) << "</td><td>" << Number(it.value()) << "</td></tr>\n";
+      os << "<tr><td>" << HtmlEscape(it.key()) << "</td><td>" << Number(it.value()) << "</td></tr>\n";
     os << "</table>\n";
   }
-  os << "<h2>Figures</h2>\n";
-  FiguresOf(recon_dir / "figures", "whole model", os);
+  std::ostringstream figures;
+  FigureBytes bytes;
+  FiguresOf(recon_dir / "figures", recon_dir, "whole model", options.jpeg_quality, &bytes, figures);
   if (fs::is_directory(recon_dir, ec)) {
     std::vector<fs::path> sensors;
     for (const auto& e : fs::directory_iterator(recon_dir))
       if (e.is_directory() && fs::is_directory(e.path() / "figures")) sensors.push_back(e.path());
     std::sort(sensors.begin(), sensors.end());
-    for (const auto& s : sensors) FiguresOf(s / "figures", "sensor " + s.filename().string(), os);
+    for (const auto& s : sensors)
+      FiguresOf(s / "figures", recon_dir, "sensor " + s.filename().string(), options.jpeg_quality,
+                &bytes, figures);
   }
+  os << "<h2>Figures</h2>\n<p class=note>The " << bytes.count
+     << " figures are JPEG (quality " << options.jpeg_quality << ") re-encodings of the PNGs named "
+     << "under each, in the reconstruction folder: " << Megabytes(bytes.jpeg) << " here for "
+     << Megabytes(bytes.png) << " of PNG. Open the PNGs for pixel-exact figures.</p>\n"
+     << figures.str();
   if (fs::exists(recon_dir / "config.json", ec)) {
-    os << "<h2>Config</h2><pre>" << Escape(ReadJsonFile(recon_dir / "config.json").dump(2))
+    os << "<h2>Config</h2><pre>" << HtmlEscape(ReadJsonFile(recon_dir / "config.json").dump(2))
        << "</pre>\n";
   }
   os << "</body></html>\n";
@@ -160,7 +219,7 @@ void WriteSweepReport(const fs::path& sweep_dir, const fs::path& html) {
   std::sort(metric_keys.begin(), metric_keys.end());
   std::ostringstream os;
   os << "<!doctype html><html><head><meta charset=utf-8><title>hairlab sweep</title>" << kStyle
-     << "</head><body><h1>hairlab sweep</h1><p>" << Escape(fs::absolute(sweep_dir).string()) << ": "
+     << "</head><body><h1>hairlab sweep</h1><p>" << HtmlEscape(fs::absolute(sweep_dir).string()) << ": "
      << rows.size()
      << " rows</p>\n<h2>Best point per "
         "metric</h2><table><tr><th>metric</th><th>best</th><th>options</th></tr>\n";
@@ -175,25 +234,44 @@ void WriteSweepReport(const fs::path& sweep_dir, const fs::path& html) {
         best = &r;
     }
     if (best == nullptr) continue;
-    os << "<tr><td>" << Escape(k) << "</td><td>" << Number((*best)[k]) << "</td><td>"
-       << Escape((*best)["options"].dump()) << " seed " << (*best)["seed"] << "</td></tr>\n";
+    os << "<tr><td>" << HtmlEscape(k) << "</td><td>" << Number((*best)[k]) << "</td><td>"
+       << HtmlEscape((*best)["options"].dump()) << " seed " << (*best)["seed"] << "</td></tr>\n";
   }
-  os << "</table><h2>Rows</h2><table><tr><th>status</th><th>scene</th><th>seed</th>";
-  for (const auto& k : option_keys) os << "<th>" << Escape(k) << "</th>";
+  os << "</table>\n";
+  // The summary's plots (hairlab sweep writes DIR/summary/ after a run).
+  const fs::path plots = sweep_dir / "summary" / "plots";
+  std::vector<fs::path> pngs;
+  std::error_code ec;
+  if (fs::is_directory(plots, ec))
+    for (const auto& e : fs::directory_iterator(plots))
+      if (e.path().extension() == ".png") pngs.push_back(e.path());
+  std::sort(pngs.begin(), pngs.end());
+  os << "<h2>Plots</h2>\n";
+  if (pngs.empty())
+    os << "<p class=note>No plots: " << HtmlEscape(plots.string())
+       << " holds none (`hairlab sweep summary --out DIR` writes them; it needs python3 with "
+          "matplotlib).</p>\n";
+  for (const auto& p : pngs)
+    os << "<figure><img src=\"data:image/png;base64," << Base64(ReadFileBytes(p))
+       << "\"><figcaption>" << HtmlEscape(fs::relative(p, sweep_dir, ec).string())
+       << "</figcaption></figure>\n";
+  os << "<h2>Rows</h2><p class=note>Click a column's header to sort by it (again: the other "
+        "way).</p><table class=sortable><thead><tr><th>status</th><th>scene</th><th>seed</th>";
+  for (const auto& k : option_keys) os << "<th>" << HtmlEscape(k) << "</th>";
   const std::vector<std::string> shown = {"strands.f1.2mm_20deg", "strands.f1.3mm_30deg",
                                           "strands.mean_error_mm.pred_to_true",
                                           "strands.strand_consistency"};
-  for (const auto& k : shown) os << "<th>" << Escape(k) << "</th>";
-  os << "</tr>\n";
+  for (const auto& k : shown) os << "<th>" << HtmlEscape(k) << "</th>";
+  os << "</tr></thead><tbody>\n";
   for (const auto& r : rows) {
-    os << "<tr><td>" << Escape(r.value("status", "")) << "</td><td>" << Escape(r.value("scene", ""))
+    os << "<tr><td>" << HtmlEscape(r.value("status", "")) << "</td><td>" << HtmlEscape(r.value("scene", ""))
        << "</td><td>" << r["seed"] << "</td>";
     for (const auto& k : option_keys)
       os << "<td>" << (r["options"].contains(k) ? Number(r["options"][k]) : "") << "</td>";
     for (const auto& k : shown) os << "<td>" << (r.contains(k) ? Number(r[k]) : "") << "</td>";
     os << "</tr>\n";
   }
-  os << "</table></body></html>\n";
+  os << "</tbody></table>\n<script>" << kSortScript << "</script></body></html>\n";
   AtomicWriteFile(html, os.str());
 }
 

@@ -1,7 +1,11 @@
-// Self-contained HTML reports (issue 8) that open offline in a browser: the
-// metrics table (with the null model beside), every figure of a
-// reconstruction embedded as base64 PNG, the resolved config, the per-stage
-// timings; and for a sweep, its rows as a table with the best point per metric.
+// Self-contained HTML reports that open offline in a browser: the metrics
+// table (with the null model beside), an interactive 3D view of the guides
+// coloured by their per-point errors, the true strands, the clouds and the
+// head (eval/report_view3d.h), every figure of a reconstruction embedded (as
+// JPEG, so the default scene's report stays well under 20 MB; the page says
+// so and names the PNGs it came from), the resolved config, the per-stage
+// timings; and for a sweep, its rows as a table one can sort by any column,
+// the best point per metric, and the summary's plots inline.
 //
 // Sweep summaries (issue 8): from DIR/rows.jsonl (and DIR/study.json, the
 // study's design), DIR/summary/ gets
@@ -24,14 +28,26 @@
 #include <vector>
 
 #include "core/json_io.h"
+#include "eval/report_view3d.h"
 
 namespace hairlab {
 
+struct ReconstructionReportOptions {
+  std::filesystem::path errors_ply;  // `hairlab evaluate --errors`: colours the guides
+  std::filesystem::path capture;     // true strands and head; empty: the evaluation's inputs.truth
+  int jpeg_quality = 85;             // figures re-encoded as JPEG; 85 keeps thin strands legible
+  View3dOptions view3d;
+
+  void Check() const;
+};
+
 // `evaluation` may be null (no truth): then no metrics table.
 void WriteReconstructionReport(const std::filesystem::path& recon_dir, const Json& evaluation,
-                               const std::filesystem::path& html);
+                               const std::filesystem::path& html,
+                               const ReconstructionReportOptions& options = {});
 
-// Reads DIR/rows.jsonl and writes DIR/report.html.
+// Reads DIR/rows.jsonl and writes DIR/report.html (with DIR/summary/plots/*.png
+// inline when the summary was written).
 void WriteSweepReport(const std::filesystem::path& sweep_dir, const std::filesystem::path& html);
 
 // The key metrics a summary shows when none are asked for (those present).

@@ -3,7 +3,8 @@
 // `hairlab evaluate --truth CAPTURE --recon DIR [--json OUT]` scores what a
 // reconstruction folder holds (guides, 2D outputs, rig). Prints the table
 // (null model beside) and writes the Evaluation JSON of DESIGN.md
-// "Interfaces" atomically (eval/evaluate.h).
+// "Interfaces" atomically (eval/evaluate.h). `--errors FILE.ply` also writes
+// each scored point's distance and angle to the truth (eval/point_errors.h).
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -26,6 +27,7 @@ struct EvaluateArgs {
   std::string recon;
   std::string units = "m";
   std::string json;
+  std::string errors;
   CommonArgs common;
 };
 
@@ -33,6 +35,8 @@ void RunEvaluate(const EvaluateArgs& args) {
   ApplyCommonArgs(args.common);
   HAIRLAB_CHECK(args.strands.empty() != args.recon.empty(),
                 "give exactly one of --strands FILE and --recon DIR");
+  HAIRLAB_CHECK(args.errors.empty() || std::filesystem::path(args.errors).extension() == ".ply",
+                "--errors ", args.errors, ": expected a file name ending in .ply");
   EvaluateOptions options;
   ResolveOptions(&options, args.common.config_files, args.common.sets);
   HAIRLAB_CHECK(std::filesystem::is_directory(args.truth), "--truth ", args.truth,
@@ -42,11 +46,11 @@ void RunEvaluate(const EvaluateArgs& args) {
     HAIRLAB_CHECK(std::filesystem::exists(args.strands), "--strands ", args.strands,
                   ": no such file");
     result = EvaluateStrandsFile(args.truth, args.strands, MetresPerUnit(args.units, "--units"),
-                                 options);
+                                 options, args.errors);
   } else {
     HAIRLAB_CHECK(args.units == "m", "--units applies to --strands only (a reconstruction folder "
                                      "is in metres)");
-    result = EvaluateReconstruction(args.truth, args.recon, options);
+    result = EvaluateReconstruction(args.truth, args.recon, options, args.errors);
   }
   std::fputs(result.table.c_str(), stdout);
   std::fflush(stdout);
@@ -65,6 +69,9 @@ void SetupEvaluate(CLI::App* app) {
   app->add_option("--units", args->units, "what one unit of --strands is: m, cm or mm")
       ->capture_default_str();
   app->add_option("--json", args->json, "write the evaluation JSON here (atomically)");
+  app->add_option("--errors", args->errors,
+                  "write each scored point's distance (mm) and angle (deg) to the nearest true "
+                  "sample here, a strand PLY (eval/point_errors.h)");
   AddCommonArgs(app, &args->common);
   app->footer(
       "Options (--set key=value): strands.resample_step_mm, strands.consistency_threshold,\n"

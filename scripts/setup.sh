@@ -8,11 +8,16 @@ packages=(
   libeigen3-dev libopencv-dev libopencv-contrib-dev libopenexr-dev libembree-dev
   libceres-dev libnanoflann-dev nlohmann-json3-dev libtbb-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3 python3-matplotlib
+  python3 python3-matplotlib python3-numpy
+  libjs-three
 )
-# CI extras: the real Slurm test of the sweep engine (tests/slurm/).
+# libjs-three: three.js, inlined into the report's 3D view (eval/report_view3d.h).
+# CI extras: the real Slurm test of the sweep engine (tests/slurm/), and the
+# programs the users'-tools tests open results with (tests/tools/): Blender
+# for scripts/blender/import_hairlab.py, Chromium for the report (about a
+# minute to install both, with --no-install-recommends).
 if [ "${HAIRLAB_SETUP_EXTRAS:-0}" = 1 ]; then
-  packages+=(slurm-wlm munge)
+  packages+=(slurm-wlm munge blender chromium)
 fi
 
 missing=()

@@ -13,6 +13,7 @@
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/truth.h"
+#include "sim/mesh.h"
 #include "tests/testing.h"
 
 namespace hairlab {
@@ -69,8 +70,13 @@ TEST(Simulate, SameSeedGivesByteIdenticalCapturesAtOneAndTwoThreads) {
                         "left/depth.png", "preview/back.png", "truth/strands.hair",
                         "truth/strands.json", "truth/rig.json", "truth/visibility.bin",
                         "truth/back/depth.exr", "truth/back/hair_mask.png",
-                        "truth/back/orientation.exr", "truth/back/strand_id.exr"})
+                        "truth/back/orientation.exr", "truth/back/strand_id.exr",
+                        "truth/head.obj"})
     EXPECT_TRUE(a.count(f)) << f;
+  // The head as rendered, in the world frame: its top near y = 0.12 m.
+  const TriangleMesh head = ReadMesh(dir / "one" / "truth" / "head.obj", 1.0);
+  EXPECT_GT(head.triangles.size(), 1000u);
+  EXPECT_NEAR(head.Bounds().max().y(), 0.12, 0.01);
   // The reader accepts it; the written calibration is the perturbed one.
   const CaptureInfo info = ReadCaptureInfo(dir / "one");
   EXPECT_EQ(info.provenance, "synthetic");

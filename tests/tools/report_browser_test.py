@@ -1,0 +1,89 @@
+"""The reconstruction report in headless Chromium (Debian's chromium, software
+WebGL through SwiftShader): no JavaScript error on the console, the 3D view's
+canvas reports the vertices it drew (`data-drawn-vertices`, equal to what the
+report embeds as shown at first: the guides' segments and the head's
+triangles) and pixels that differ from its background, and a screenshot.
+
+Usage: report_browser_test.py REPORT.html ERRORS.ply HEAD.obj WORK_DIR
+Exit 77 (CTest: skipped) with a message when chromium is not installed.
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SOURCE = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(SOURCE, "scripts", "blender"))
+import import_hairlab  # noqa: E402  (its PLY and OBJ readers)
+
+FLAGS = ["--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
+         "--enable-logging=stderr", "--v=0", "--hide-scrollbars"]
+# Console lines that are not the page's own: the GL driver's performance notes.
+NOT_ERRORS = re.compile(r"GL Driver Message \(OpenGL, Performance")
+
+
+def chromium(binary, work, url, *extra):
+    cmd = [binary, *FLAGS, f"--user-data-dir={os.path.join(work, 'profile')}", *extra, url]
+    start = time.monotonic()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    return r, time.monotonic() - start
+
+
+def main():
+    report, errors, head, work = sys.argv[1:5]
+    binary = shutil.which("chromium") or shutil.which("chromium-browser")
+    if binary is None:
+        print("SKIPPED: chromium is not installed (Debian: apt-get install chromium; CI installs "
+              "it with HAIRLAB_SETUP_EXTRAS=1)")
+        return 77
+    os.makedirs(work, exist_ok=True)
+    url = "file://" + os.path.abspath(report)
+    failures = []
+
+    def check(cond, what):
+        print(("ok    " if cond else "FAIL  ") + what)
+        if not cond:
+            failures.append(what)
+
+    size = os.path.getsize(report)
+    print(f"  report: {report}, {size / 1e6:.1f} MB")
+    r, seconds = chromium(binary, work, url, "--virtual-time-budget=30000", "--dump-dom")
+    print(f"  --dump-dom took {seconds:.1f} s")
+    check(r.returncode == 0, "chromium --dump-dom exits 0")
+    console = [l for l in r.stderr.splitlines() if ":CONSOLE" in l]
+    js_errors = [l for l in console if not NOT_ERRORS.search(l)]
+    for l in console:
+        print("  console:", l[:300])
+    check(not js_errors, f"no JavaScript message on the console ({len(js_errors)} found)")
+    canvas = re.search(r"<canvas[^>]*id=\"hl-canvas\"[^>]*>", r.stdout)
+    check(canvas is not None, "the page has the 3D view's canvas")
+    tag = canvas.group(0) if canvas else ""
+    m = re.search(r'data-drawn-vertices="(\d+)"', tag)
+    check(m is not None, "the canvas carries data-drawn-vertices once drawn")
+    # Shown at first: the guides (2 vertices a segment) and the head (3 a triangle).
+    points, counts, _, _ = import_hairlab.read_ply_strands(errors)
+    _, tris = import_hairlab.read_mesh(head)
+    want = 2 * int((counts[counts > 0] - 1).sum()) + 3 * len(tris)
+    if m:
+        check(int(m.group(1)) == want,
+              f"data-drawn-vertices {m.group(1)} = 2 x guide segments + 3 x head triangles = {want}")
+    p = re.search(r'data-drawn-pixels="(\d+)"', tag)
+    check(p is not None and int(p.group(1)) > 1000,
+          f"the canvas shows something ({p.group(1) if p else 'no'} pixels off the background)")
+
+    shot = os.path.join(work, "report.png")
+    if os.path.exists(shot):
+        os.remove(shot)
+    r, seconds = chromium(binary, work, url, "--virtual-time-budget=30000",
+                          "--window-size=1280,1400", f"--screenshot={shot}")
+    print(f"  --screenshot took {seconds:.1f} s: {shot}")
+    check(os.path.isfile(shot) and os.path.getsize(shot) > 20000, "a screenshot was taken")
+    print(f"{len(failures)} failed" if failures else "all checks passed")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
