@@ -29,6 +29,7 @@ hairlab_add_tests(MODULE eval
     perturb_test.cc
     point_errors_test.cc
     regress_test.cc
+    report_test.cc
     strand_metrics_test.cc
     sweep_test.cc
   LIBS hairlab_eval)

@@ -84,8 +84,11 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
   const StrandMetrics m = ComputeStrandMetrics(pred, *prepared, options.strands);
   LogInfo(m.BriefReport());
   if (!errors_ply.empty()) {
+    const auto t0 = std::chrono::steady_clock::now();
     WritePointErrors(errors_ply, ComputePointErrors(pred, *prepared));
-    LogInfo("wrote the per-point errors of ", pred.NumPoints(), " points to ", errors_ply.string());
+    LogInfo("wrote the per-point errors of ", pred.NumPoints(), " points to ", errors_ply.string(),
+            " (", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+            " s)");
   }
   (*evaluation)["strands"] = m.ToJson();
   (*evaluation)["details"]["visible_true_points"] =

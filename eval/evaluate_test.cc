@@ -13,6 +13,7 @@
 #include "core/image_io.h"
 #include "core/json_io.h"
 #include "core/strands2d.h"
+#include "eval/point_errors.h"
 #include "eval/test_capture.h"
 #include "tests/testing.h"
 
@@ -202,6 +203,29 @@ TEST(Evaluate, ReconstructionOfAnotherCaptureIsRefused) {
   // A folder without summary.json is not a reconstruction.
   fs::create_directories(f.scratch / "empty");
   EXPECT_THROW(EvaluateReconstruction(f.capture, f.scratch / "empty", {}), Error);
+}
+
+TEST(Evaluate, PerPointErrorsLeaveTheJsonAsItIsAndCoverEveryGuidePoint) {
+  Fixture f;
+  const fs::path recon = f.Recon("recon", "test-capture", /*guides=*/true);
+  HairModel guides = ReadHair(recon / "guides.hair");
+  for (auto& p : guides.points) p.x() += 0.0015f;  // 1.5 mm off the truth
+  WriteHair(recon / "guides.hair", guides);
+  const Json without = EvaluateReconstruction(f.capture, recon, {}).json;
+  const fs::path errors = f.scratch / "errors.ply";
+  const Json with = EvaluateReconstruction(f.capture, recon, {}, errors).json;
+  EXPECT_EQ(without.dump(), with.dump());
+  const PointErrors e = ReadPointErrors(errors);
+  ASSERT_EQ(e.points.NumPoints(), guides.NumPoints());
+  EXPECT_EQ(e.points.points, guides.points);
+  double mean = 0;
+  for (float v : e.error_mm) mean += v / e.error_mm.size();
+  EXPECT_NEAR(mean, with["strands"]["mean_error_mm"]["pred_to_true"].get<double>(), 0.1);
+  // Nothing to write errors for: a clear error, no file.
+  const fs::path recon2d = f.Recon("recon2d", "test-capture", /*guides=*/false);
+  EXPECT_ERROR_HAS(EvaluateReconstruction(f.capture, recon2d, {}, f.scratch / "e2.ply"),
+                   "no guides to write errors for");
+  EXPECT_FALSE(fs::exists(f.scratch / "e2.ply"));
 }
 
 TEST(Evaluate, EmptyTruthIsAnError) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job on the bundled default scene: simulate it, reconstruct it,
-# evaluate the reconstruction against the known strands, print the metrics
-# and write a report. Each step runs only when its subcommand exists in this
+# evaluate the reconstruction against the known strands (with each guide
+# point's error in errors.ply), print the metrics and write the reports (the
+# HTML one has a 3D view). Each step runs only when its subcommand exists in this
 # build (the harness grows issue by issue); nothing is ever faked.
 set -euo pipefail
 build="${1:-build}"
@@ -32,10 +33,12 @@ fi
 if has evaluate && [ -d "$out/recon" ]; then
   step "evaluate $out/recon against $out/capture/truth"
   "$hairlab" evaluate --truth "$out/capture" --recon "$out/recon" --json "$out/evaluation.json" \
-    | tee "$out/evaluation.txt"
+    --errors "$out/errors.ply" | tee "$out/evaluation.txt"
   ran+=(evaluate)
   if has report; then
-    "$hairlab" report --recon "$out/recon" --evaluation "$out/evaluation.json" --out "$out/report.html"
+    # The 3D view colours the guides by these per-point errors.
+    "$hairlab" report --recon "$out/recon" --evaluation "$out/evaluation.json" \
+      --errors "$out/errors.ply" --out "$out/report.html"
   fi
 fi
 
@@ -65,6 +68,12 @@ report="$out/report.md"
     [ -f "$f" ] && echo "![$(basename "$f")](recon/figures/$(basename "$f"))"
   done
 } > "$report.tmp" && mv "$report.tmp" "$report"
-if [ -f "$out/report.html" ]; then echo "demo: HTML report (opens offline): $out/report.html"; fi
+if [ -f "$out/report.html" ]; then
+  echo "demo: HTML report with a 3D view (opens offline): $out/report.html"
+fi
+if [ -f "$out/errors.ply" ]; then
+  echo "demo: in Blender: blender --factory-startup --python scripts/blender/import_hairlab.py --" \
+    "$out/recon --head $out/capture/truth/head.obj --errors $out/errors.ply"
+fi
 echo
 echo "demo: report written to $report"

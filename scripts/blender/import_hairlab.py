@@ -24,7 +24,8 @@ errors of `hairlab evaluate --errors`); the object is named after the file.
 - `--errors FILE.ply` (from `hairlab evaluate --errors`): its per-point values
   (error_mm, angle_deg, directed_angle_deg, true_strand, matched) become point
   attributes of the object with the same points (the guides, or PATH itself),
-  and a material "hairlab_error" colours by error_mm (0 mm blue to 5 mm red).
+  and a material "hairlab_error" colours by error_mm (0 mm blue to 4 mm, the
+  largest match distance, and beyond red), as the report's 3D view does.
 - `--head MESH` (.obj or .ply; a synthetic capture has truth/head.obj): a
   mesh object "head" in the same frame.
 - The factory scene's cube is removed and its camera aimed at the hair from
@@ -303,13 +304,14 @@ def _error_material():
     attr.attribute_name = "error_mm"
     ramp_in = nodes.new("ShaderNodeMapRange")
     ramp_in.inputs["From Min"].default_value = 0.0
-    ramp_in.inputs["From Max"].default_value = 5.0
+    ramp_in.inputs["From Max"].default_value = 4.0
     ramp = nodes.new("ShaderNodeValToRGB")
     elems = ramp.color_ramp.elements
-    elems[0].color = (0.1, 0.3, 1.0, 1.0)
-    elems[1].color = (1.0, 0.1, 0.05, 1.0)
-    mid = elems.new(0.5)
-    mid.color = (1.0, 0.9, 0.1, 1.0)
+    # The report's scale: blue, cyan, yellow, red at 0, 1/3, 2/3 and 1.
+    elems[0].color = (0.10, 0.30, 1.00, 1.0)
+    elems[1].color = (1.00, 0.10, 0.05, 1.0)
+    elems.new(1 / 3).color = (0.10, 0.88, 0.88, 1.0)
+    elems.new(2 / 3).color = (0.96, 0.89, 0.10, 1.0)
     bsdf = nodes.new("ShaderNodeBsdfPrincipled")
     out = nodes.new("ShaderNodeOutputMaterial")
     links.new(attr.outputs["Fac"], ramp_in.inputs["Value"])
@@ -359,8 +361,9 @@ def make_curves_object(name, points, counts, radius, collection):
         return obj
     converted.name = name
     converted.data.name = name
-    if curve.users == 0:
-        bpy.data.curves.remove(curve)
+    tilt = converted.data.attributes.get("tilt")
+    if tilt is not None:  # all zero: hair has no tilt to keep
+        converted.data.attributes.remove(tilt)
     return converted
 
 
@@ -415,8 +418,11 @@ def frame_scene(objects):
         camera.rotation_euler = (math.pi / 2, 0.0, 0.0)
         camera.data.clip_start = distance / 100
     light = bpy.data.objects.get("Light")
-    if light is not None:
+    if light is not None and light.type == "LIGHT":
         light.location = (centre[0] + size, centre[1] - 2 * size, centre[2] + 2 * size)
+        if light.data.type == "POINT":
+            # The factory light's 1000 W lit the cube from 7.2 m: keep that exposure.
+            light.data.energy = 1000.0 * (3.0 * size / 7.2) ** 2
 
 
 def parse_args(argv):
@@ -469,9 +475,12 @@ def main(argv):
         objects.append(import_head(args.head, collection))
         print(f"import_hairlab: {args.head}: head mesh")
     frame_scene(objects)
+    # The poly curves the conversion left without users would still be
+    # written into the .blend (doubling its size).
+    bpy.data.orphans_purge(do_local_ids=True, do_linked_ids=False, do_recursive=True)
     if args.save:
         out = os.path.abspath(args.save)
-        bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
+        bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False, compress=True)
         print(f"import_hairlab: wrote {out}")
 
 
