@@ -117,8 +117,9 @@ void WritePointErrors(const fs::path& path, const PointErrors& e) {
 
 PointErrors ReadPointErrors(const fs::path& path) {
   const std::string where = path.string();
-  HAIRLAB_CHECK(fs::exists(path), where, ": no such file (expected the per-point errors that "
-                                         "`hairlab evaluate --errors` writes)");
+  HAIRLAB_CHECK(fs::exists(path), where,
+                ": no such file (expected the per-point errors that "
+                "`hairlab evaluate --errors` writes)");
   const std::string bytes = ReadFileBytes(path);
   const PlyHeader header = ParsePlyHeader(bytes, where);
   const PlyElement* vertex = nullptr;
@@ -129,8 +130,9 @@ PointErrors ReadPointErrors(const fs::path& path) {
   }
   HAIRLAB_CHECK(vertex && strand, where,
                 ": expected elements vertex and strand (a file of `hairlab evaluate --errors`)");
-  static const char* kNames[] = {"x", "y", "z", "error_mm", "angle_deg", "directed_angle_deg",
-                                 "strand", "true_strand", "matched"};
+  static const char* kNames[] = {"x",        "y",           "z",
+                                 "error_mm", "angle_deg",   "directed_angle_deg",
+                                 "strand",   "true_strand", "matched"};
   for (const char* name : kNames)
     HAIRLAB_CHECK(vertex->Find(name) >= 0, where, ": element vertex has no property ", name,
                   " (expected a file of `hairlab evaluate --errors`)");
@@ -140,10 +142,10 @@ PointErrors ReadPointErrors(const fs::path& path) {
       HAIRLAB_CHECK(!p.is_list, where, ": unexpected list property ", p.name);
   // Every row holds at least one byte: bound the counts before allocating.
   const uint64_t body = bytes.size() - header.data_start;
-  HAIRLAB_CHECK(static_cast<uint64_t>(vertex->count) <= body &&
-                    static_cast<uint64_t>(strand->count) <= body,
-                where, ": truncated file: ", vertex->count, " points and ", strand->count,
-                " strands announced in ", body, " bytes");
+  HAIRLAB_CHECK(
+      static_cast<uint64_t>(vertex->count) <= body && static_cast<uint64_t>(strand->count) <= body,
+      where, ": truncated file: ", vertex->count, " points and ", strand->count,
+      " strands announced in ", body, " bytes");
   PointErrors e;
   const int64_t n = vertex->count;
   e.points.points.resize(n);
@@ -165,15 +167,24 @@ PointErrors ReadPointErrors(const fs::path& path) {
         }
         if (&el != vertex) continue;
         const std::string& k = p.name;
-        if (k == "x") e.points.points[r].x() = static_cast<float>(v);
-        else if (k == "y") e.points.points[r].y() = static_cast<float>(v);
-        else if (k == "z") e.points.points[r].z() = static_cast<float>(v);
-        else if (k == "error_mm") e.error_mm[r] = static_cast<float>(v);
-        else if (k == "angle_deg") e.angle_deg[r] = static_cast<float>(v);
-        else if (k == "directed_angle_deg") e.directed_angle_deg[r] = static_cast<float>(v);
-        else if (k == "strand") e.strand[r] = static_cast<int32_t>(v);
-        else if (k == "true_strand") e.true_strand[r] = static_cast<int32_t>(v);
-        else if (k == "matched") e.matched[r] = static_cast<uint8_t>(v);
+        if (k == "x")
+          e.points.points[r].x() = static_cast<float>(v);
+        else if (k == "y")
+          e.points.points[r].y() = static_cast<float>(v);
+        else if (k == "z")
+          e.points.points[r].z() = static_cast<float>(v);
+        else if (k == "error_mm")
+          e.error_mm[r] = static_cast<float>(v);
+        else if (k == "angle_deg")
+          e.angle_deg[r] = static_cast<float>(v);
+        else if (k == "directed_angle_deg")
+          e.directed_angle_deg[r] = static_cast<float>(v);
+        else if (k == "strand")
+          e.strand[r] = static_cast<int32_t>(v);
+        else if (k == "true_strand")
+          e.true_strand[r] = static_cast<int32_t>(v);
+        else if (k == "matched")
+          e.matched[r] = static_cast<uint8_t>(v);
       }
     }
   }
@@ -183,8 +194,8 @@ PointErrors ReadPointErrors(const fs::path& path) {
   HAIRLAB_CHECK(e.points.offsets.back() == n, where, ": the strands hold ", e.points.offsets.back(),
                 " points, but element vertex has ", n);
   for (int64_t i = 0; i < n; ++i)
-    HAIRLAB_CHECK(e.points.points[i].allFinite() && std::isfinite(e.error_mm[i]), where,
-                  ": point ", i, " has a non-finite position or error");
+    HAIRLAB_CHECK(e.points.points[i].allFinite() && std::isfinite(e.error_mm[i]), where, ": point ",
+                  i, " has a non-finite position or error");
   return e;
 }
 

@@ -1,11 +1,11 @@
 #include "eval/point_errors.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <numbers>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/hair_io.h"
@@ -91,7 +91,8 @@ TEST(PointErrors, DistancesAreTheBruteForceNearestTrueSample) {
   const StrandSamples& t = prepared.samples();
   for (int64_t i = 0; i < pred.NumPoints(); ++i) {
     double best = 1e9;
-    for (const auto& q : t.points) best = std::min(best, (q - pred.points[i]).cast<double>().norm());
+    for (const auto& q : t.points)
+      best = std::min(best, (q - pred.points[i]).cast<double>().norm());
     EXPECT_NEAR(e.error_mm[i], best * 1000.0, 1e-3) << i;
     EXPECT_EQ(e.strand[i], i / 15);
   }

@@ -1,10 +1,10 @@
 #include "eval/report.h"
 
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -124,9 +124,11 @@ TEST(Report, MissingThreeJsIsAClearError) {
 TEST(Report, SweepReportInlinesThePlotsAndSortsItsTable) {
   testing::ScratchDir dir;
   AtomicWriteFile(dir / "rows.jsonl",
-                  "{\"config_hash\":\"h1\",\"status\":\"ok\",\"scene\":\"a\",\"seed\":1,\"options\":{\"connect3d.a\":5},"
+                  "{\"config_hash\":\"h1\",\"status\":\"ok\",\"scene\":\"a\",\"seed\":1,"
+                  "\"options\":{\"connect3d.a\":5},"
                   "\"strands.f1.3mm_30deg\":0.5}\n"
-                  "{\"config_hash\":\"h2\",\"status\":\"ok\",\"scene\":\"a\",\"seed\":1,\"options\":{\"connect3d.a\":10},"
+                  "{\"config_hash\":\"h2\",\"status\":\"ok\",\"scene\":\"a\",\"seed\":1,"
+                  "\"options\":{\"connect3d.a\":10},"
                   "\"strands.f1.3mm_30deg\":0.6}\n");
   WriteSweepReport(dir.path(), dir / "report.html");
   std::string page = ReadFileBytes(dir / "report.html");
@@ -134,7 +136,8 @@ TEST(Report, SweepReportInlinesThePlotsAndSortsItsTable) {
   EXPECT_NE(page.find("<thead>"), std::string::npos);
   EXPECT_NE(page.find("No plots"), std::string::npos);
   fs::create_directories(dir / "summary" / "plots");
-  cv::imwrite((dir / "summary" / "plots" / "f1.png").string(), cv::Mat(20, 20, CV_8UC3, cv::Scalar(0)));
+  cv::imwrite((dir / "summary" / "plots" / "f1.png").string(),
+              cv::Mat(20, 20, CV_8UC3, cv::Scalar(0)));
   WriteSweepReport(dir.path(), dir / "report.html");
   page = ReadFileBytes(dir / "report.html");
   EXPECT_EQ(Count(page, "data:image/png;base64,"), 1);

@@ -1,13 +1,12 @@
 #include "eval/report_view3d.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -78,7 +77,8 @@ HairModel SubsampleStrands(const HairModel& truth, double step_m, int64_t max_po
                            int64_t* stride) {
   const double total = truth.TotalLength();
   const double points = total / step_m + truth.NumStrands();
-  *stride = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(points / std::max<int64_t>(1, max_points))));
+  *stride = std::max<int64_t>(
+      1, static_cast<int64_t>(std::ceil(points / std::max<int64_t>(1, max_points))));
   HairModel picked;
   for (int64_t s = 0; s < truth.NumStrands(); s += *stride) picked.AddStrand(truth.Strand(s));
   return ResampleByArcLength(picked, step_m);
@@ -99,11 +99,11 @@ std::vector<Eigen::Vector3f> ReadCloud(const fs::path& path, int64_t max_points,
   HAIRLAB_CHECK(vertex != nullptr, where, ": no element vertex");
   const int x = vertex->Find("x"), y = vertex->Find("y"), z = vertex->Find("z");
   HAIRLAB_CHECK(x >= 0 && y >= 0 && z >= 0, where, ": element vertex needs x, y and z");
-  HAIRLAB_CHECK(static_cast<uint64_t>(vertex->count) <= bytes.size(), where, ": truncated file: ",
-                vertex->count, " points announced");
+  HAIRLAB_CHECK(static_cast<uint64_t>(vertex->count) <= bytes.size(), where,
+                ": truncated file: ", vertex->count, " points announced");
   *total = vertex->count;
-  *stride = std::max<int64_t>(1, (vertex->count + std::max<int64_t>(1, max_points) - 1) /
-                                     std::max<int64_t>(1, max_points));
+  *stride = std::max<int64_t>(
+      1, (vertex->count + std::max<int64_t>(1, max_points) - 1) / std::max<int64_t>(1, max_points));
   std::vector<Eigen::Vector3f> out;
   out.reserve(vertex->count / *stride + 1);
   PlyValueReader reader(bytes, header, where);
@@ -147,13 +147,14 @@ void ReadObjMesh(const fs::path& path, std::vector<Eigen::Vector3f>* vertices,
         const int64_t i = std::strtoll(token.c_str(), nullptr, 10);
         const int64_t n = static_cast<int64_t>(vertices->size());
         const int64_t k = i > 0 ? i - 1 : n + i;
-        HAIRLAB_CHECK(i != 0 && k >= 0 && k < n, path.string(), ":", number, ": face index ",
-                      token, " outside the ", n, " vertices so far");
+        HAIRLAB_CHECK(i != 0 && k >= 0 && k < n, path.string(), ":", number, ": face index ", token,
+                      " outside the ", n, " vertices so far");
         idx.push_back(k);
       }
       HAIRLAB_CHECK(idx.size() >= 3, path.string(), ":", number, ": a face needs 3 vertices");
       for (size_t k = 1; k + 1 < idx.size(); ++k)
-        for (int64_t v : {idx[0], idx[k], idx[k + 1]}) triangles->push_back(static_cast<uint32_t>(v));
+        for (int64_t v : {idx[0], idx[k], idx[k + 1]})
+          triangles->push_back(static_cast<uint32_t>(v));
     }
   }
 }
@@ -242,12 +243,15 @@ const char* kViewScript = R"JS(
   camera.add(sun);
   sun.position.set(0.3, 0.6, 1);
   scene.add(camera);
-  const objects = view.layers.map(function (layer) {
-    const o = build(layer);
-    o.visible = layer.visible;
-    scene.add(o);
-    return o;
-  });
+  // Layers hidden at first are decoded when first shown: the first frame
+  // waits only for what it draws.
+  const objects = view.layers.map(function () { return null; });
+  function show(i, visible) {
+    if (!objects[i] && !visible) return;
+    if (!objects[i]) { objects[i] = build(view.layers[i]); scene.add(objects[i]); }
+    objects[i].visible = visible;
+  }
+  view.layers.forEach(function (layer, i) { show(i, layer.visible); });
   // Frame the layers shown at first (all when none is).
   const lo = new THREE.Vector3(Infinity, Infinity, Infinity), hi = lo.clone().negate();
   view.layers.forEach(function (layer) {
@@ -302,12 +306,14 @@ const char* kViewScript = R"JS(
   window.addEventListener('resize', function () { resize(); render(true); });
   document.querySelectorAll('#hl-view3d input[data-layer]').forEach(function (box) {
     box.addEventListener('change', function () {
-      objects[Number(box.getAttribute('data-layer'))].visible = box.checked;
+      show(Number(box.getAttribute('data-layer')), box.checked);
       render(true);
     });
   });
   resize();
   render(true);
+  // Milliseconds from the start of navigation to the first frame drawn.
+  canvas.setAttribute('data-first-frame-ms', String(Math.round(performance.now())));
   status.textContent = 'drag: orbit, wheel: zoom, right-drag: pan';
 })();
 )JS";
@@ -331,9 +337,19 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
     layers.push_back(std::move(layer));
   };
 
+  auto not_shown = [&](const char* what, const fs::path& file) {
+    notes << "<li>" << what << ": not shown ("
+          << (in.capture.empty() ? std::string("no capture given")
+                                 : HtmlEscape(file.string()) + " is absent")
+          << ")</li>\n";
+  };
+
   // Guides: the errors file's points (coloured), else guides.hair.
   std::error_code ec;
-  Json guides = {{"name", "guides"}, {"visible", true}, {"frame", true}, {"opacity", 1.0},
+  Json guides = {{"name", "guides"},
+                 {"visible", true},
+                 {"frame", true},
+                 {"opacity", 1.0},
                  {"color", {0.85, 0.62, 0.35}}};
   if (!in.errors_ply.empty()) {
     const PointErrors e = ReadPointErrors(in.errors_ply);
@@ -343,8 +359,9 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
     int64_t within[3] = {0, 0, 0};
     for (size_t i = 0; i < q.size(); ++i) {
       const float v = e.error_mm[i];
-      q[i] = std::isfinite(v) ? static_cast<uint16_t>(std::clamp(std::lround(v * 100.0f), 0L, 65534L))
-                              : 65535;
+      q[i] = std::isfinite(v)
+                 ? static_cast<uint16_t>(std::clamp(std::lround(v * 100.0f), 0L, 65534L))
+                 : 65535;
       if (std::isfinite(v)) sorted.push_back(v);
       for (int k = 0; k < 3; ++k) within[k] += v <= 2.0f + k;
     }
@@ -354,7 +371,8 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
     notes << "<li>guides: " << e.points.NumStrands() << " strands, " << e.points.NumPoints()
           << " points (" << HtmlEscape(in.errors_ply.filename().string())
           << "), each coloured by its distance to the nearest true sample, 0 (blue) to "
-          << Fixed(options.max_error_mm, 1) << " mm and beyond (red) <span class=legend></span>; median "
+          << Fixed(options.max_error_mm, 1)
+          << " mm and beyond (red) <span class=legend></span>; median "
           << (sorted.empty() ? std::string("n/a") : Fixed(sorted[sorted.size() / 2], 2))
           << " mm, within 2 / 3 / 4 mm: " << Fixed(100 * within[0] / n, 1) << " / "
           << Fixed(100 * within[1] / n, 1) << " / " << Fixed(100 * within[2] / n, 1) << " %</li>\n";
@@ -375,19 +393,20 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
     int64_t stride = 1;
     const HairModel shown =
         SubsampleStrands(truth, options.true_step_mm * 1e-3, options.max_true_points, &stride);
-    Json layer = {{"name", "truth"}, {"visible", false}, {"frame", false}, {"opacity", 0.55},
+    Json layer = {{"name", "truth"},
+                  {"visible", false},
+                  {"frame", false},
+                  {"opacity", 0.55},
                   {"color", {0.75, 0.75, 0.78}}};
     PutStrands(shown, &layer);
-    notes << "<li>true strands: " << (stride == 1 ? std::string("all of ") : StrCat("1 strand in ", stride, " of "))
+    notes << "<li>true strands: "
+          << (stride == 1 ? std::string("all of ") : StrCat("1 strand in ", stride, " of "))
           << truth.NumStrands() << " (" << shown.NumStrands() << " shown), resampled every "
           << Fixed(options.true_step_mm, 1) << " mm: " << shown.NumPoints() << " of the "
           << truth.NumPoints() << " points of " << HtmlEscape(truth_file.string()) << "</li>\n";
     add(std::move(layer), "true strands (subsampled)");
   } else {
-    notes << "<li>true strands: not shown ("
-          << (in.capture.empty() ? std::string("no capture given")
-                                 : HtmlEscape(truth_file.string()) + " is absent")
-          << ")</li>\n";
+    not_shown("true strands", truth_file);
   }
 
   // Each sensor's aligned cloud.
@@ -397,15 +416,18 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
     for (const auto& e : fs::directory_iterator(clouds))
       if (e.path().extension() == ".ply") files.push_back(e.path());
     std::sort(files.begin(), files.end());
-    static const float kTints[][3] = {{0.35f, 0.75f, 1.0f}, {0.55f, 1.0f, 0.45f},
-                                      {1.0f, 0.5f, 0.85f}, {1.0f, 0.8f, 0.3f}};
+    static const float kTints[][3] = {
+        {0.35f, 0.75f, 1.0f}, {0.55f, 1.0f, 0.45f}, {1.0f, 0.5f, 0.85f}, {1.0f, 0.8f, 0.3f}};
     for (size_t i = 0; i < files.size(); ++i) {
       int64_t total = 0, stride = 1;
       const std::vector<Eigen::Vector3f> pts =
           ReadCloud(files[i], options.max_cloud_points, &total, &stride);
       const float* t = kTints[i % 4];
-      Json layer = {{"name", "cloud " + files[i].stem().string()}, {"kind", "points"},
-                    {"visible", false}, {"frame", false}, {"opacity", 1.0},
+      Json layer = {{"name", "cloud " + files[i].stem().string()},
+                    {"kind", "points"},
+                    {"visible", false},
+                    {"frame", false},
+                    {"opacity", 1.0},
                     {"color", {t[0], t[1], t[2]}}};
       PutPositions(pts, &layer);
       notes << "<li>cloud " << HtmlEscape(files[i].stem().string()) << ": "
@@ -421,18 +443,15 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
     std::vector<Eigen::Vector3f> vertices;
     std::vector<uint32_t> triangles;
     ReadObjMesh(head, &vertices, &triangles);
-    Json layer = {{"name", "head"}, {"kind", "mesh"}, {"visible", true}, {"frame", false},
-                  {"opacity", 1.0}, {"color", {0.80, 0.66, 0.56}}};
+    Json layer = {{"name", "head"}, {"kind", "mesh"}, {"visible", true},
+                  {"frame", false}, {"opacity", 1.0}, {"color", {0.80, 0.66, 0.56}}};
     PutPositions(vertices, &layer);
     layer["index"] = Base64(Bytes(triangles));
     notes << "<li>head: " << HtmlEscape(head.string()) << ", " << triangles.size() / 3
           << " triangles</li>\n";
     add(std::move(layer), "head");
   } else {
-    notes << "<li>head: not shown ("
-          << (in.capture.empty() ? std::string("no capture given")
-                                 : HtmlEscape(head.string()) + " is absent")
-          << ")</li>\n";
+    not_shown("head", head);
   }
   HAIRLAB_CHECK(!layers.empty(), in.recon_dir.string(),
                 ": nothing to show in 3D (no guides.hair, no errors file, no clouds, no truth)");

@@ -33,10 +33,10 @@ struct View3dOptions {
   bool enabled = true;
   // Debian's libjs-three (bookworm: r111).
   std::filesystem::path three_dir = "/usr/share/javascript/three";
-  int64_t max_true_points = 250000;  // true strands' points after subsampling (~1.5 MB)
-  double true_step_mm = 2.0;         // resampling of the shown true strands
-  int64_t max_cloud_points = 100000; // per sensor (~0.6 MB each)
-  double max_error_mm = 4.0;         // colour scale's top: the largest match distance
+  int64_t max_true_points = 250000;   // true strands' points after subsampling (~1.5 MB)
+  double true_step_mm = 2.0;          // resampling of the shown true strands
+  int64_t max_cloud_points = 100000;  // per sensor (~0.6 MB each)
+  double max_error_mm = 4.0;          // colour scale's top: the largest match distance
 
   void Check() const;
 };

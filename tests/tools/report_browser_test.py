@@ -70,6 +70,8 @@ def main():
     if m:
         check(int(m.group(1)) == want,
               f"data-drawn-vertices {m.group(1)} = 2 x guide segments + 3 x head triangles = {want}")
+    t = re.search(r'data-first-frame-ms="(\d+)"', tag)
+    print(f"  first frame drawn {t.group(1) if t else '?'} ms after navigation started")
     p = re.search(r'data-drawn-pixels="(\d+)"', tag)
     check(p is not None and int(p.group(1)) > 1000,
           f"the canvas shows something ({p.group(1) if p else 'no'} pixels off the background)")
