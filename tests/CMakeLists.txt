@@ -33,7 +33,8 @@ if(HAIRLAB_BUILD_TESTS AND HAIRLAB_TOOLS_PYTHON)
   add_test(NAME tools/ReportInChromium.DrawsTheViewWithoutJavaScriptErrors
            COMMAND ${HAIRLAB_TOOLS_PYTHON} "${CMAKE_CURRENT_SOURCE_DIR}/tools/report_browser_test.py"
                    "${tools_fixture}/report.html" "${tools_fixture}/errors.ply"
-                   "${tools_fixture}/capture/truth/head.obj" "${tools_fixture}/chromium")
+                   "${tools_fixture}/capture/truth/head.obj" "${tools_fixture}/chromium"
+                   "$<TARGET_FILE:hairlab>")
   set_tests_properties(tools/BlenderImport.CountsBoundsAndErrorsMatchTheFiles
                        tools/ReportInChromium.DrawsTheViewWithoutJavaScriptErrors PROPERTIES
                        FIXTURES_REQUIRED tools_recon SKIP_RETURN_CODE 77 LABELS tools

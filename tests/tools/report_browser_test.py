@@ -3,10 +3,13 @@ WebGL through SwiftShader): no JavaScript error on the console, the 3D view's
 canvas reports the vertices it drew (`data-drawn-vertices`, equal to what the
 report embeds as shown at first: the guides' segments and the head's
 triangles) and pixels that differ from its background, and a screenshot.
+Then a sweep report: two clicks on a metric's column header sort its rows
+high to low.
 
-Usage: report_browser_test.py REPORT.html ERRORS.ply HEAD.obj WORK_DIR
+Usage: report_browser_test.py REPORT.html ERRORS.ply HEAD.obj WORK_DIR HAIRLAB
 Exit 77 (CTest: skipped) with a message when chromium is not installed.
 """
+import json
 import os
 import re
 import shutil
@@ -33,7 +36,7 @@ def chromium(binary, work, url, *extra):
 
 
 def main():
-    report, errors, head, work = sys.argv[1:5]
+    report, errors, head, work, hairlab = sys.argv[1:6]
     binary = shutil.which("chromium") or shutil.which("chromium-browser")
     if binary is None:
         print("SKIPPED: chromium is not installed (Debian: apt-get install chromium; CI installs "
@@ -83,6 +86,28 @@ def main():
                           "--window-size=1280,1400", f"--screenshot={shot}")
     print(f"  --screenshot took {seconds:.1f} s: {shot}")
     check(os.path.isfile(shot) and os.path.getsize(shot) > 20000, "a screenshot was taken")
+
+    # The sweep report's table, sorted in the browser.
+    sweep = os.path.join(work, "sweep")
+    os.makedirs(sweep, exist_ok=True)
+    values = [0.31, 0.72, 0.05, 0.58, 0.44]
+    with open(os.path.join(sweep, "rows.jsonl"), "w") as f:
+        for i, v in enumerate(values):
+            f.write(json.dumps({"config_hash": f"h{i}", "status": "ok", "scene": "default",
+                                "seed": 1, "options": {"connect3d.a": i},
+                                "strands.f1.3mm_30deg": v}) + "\n")
+    subprocess.run([hairlab, "report", "--sweep", sweep], check=True, capture_output=True)
+    page = open(os.path.join(sweep, "report.html")).read()
+    click = ('<script>const th = Array.from(document.querySelectorAll("table.sortable th"))'
+             '.find(h => h.textContent === "strands.f1.3mm_30deg"); th.click(); th.click();'
+             '</script></body>')
+    clicked = os.path.join(sweep, "clicked.html")
+    with open(clicked, "w") as f:
+        f.write(page.replace("</body>", click))
+    r, _ = chromium(binary, work, "file://" + clicked, "--virtual-time-budget=5000", "--dump-dom")
+    table = r.stdout[r.stdout.find('class="sortable"'):]
+    shown = [float(x) for x in re.findall(r"<td>(0\.\d+)</td>", table)]
+    check(shown == sorted(values, reverse=True), f"the sweep table sorts high to low: {shown}")
     print(f"{len(failures)} failed" if failures else "all checks passed")
     return 1 if failures else 0
 
