@@ -38,6 +38,7 @@ hairlab_add_tests(MODULE core
     options_test.cc
     ply_test.cc
     rng_test.cc
+    stage_test.cc
     transform_test.cc
     util_test.cc
   LIBS hairlab_core opencv_calib3d)

@@ -5,18 +5,32 @@
 
 namespace hairlab {
 
-std::string StageSummary::BriefReport() const {
+namespace stage_internal {
+
+std::string FormatCount(double value) {
   std::ostringstream os;
-  os << name << ": ";
-  if (!enabled) {
-    os << "off";
-    return os.str();
-  }
-  os << std::fixed << std::setprecision(3) << seconds << " s";
-  os.unsetf(std::ios::fixed);
-  os << std::setprecision(6);
-  for (const auto& [key, value] : counts) os << ", " << key << "=" << value;
+  os << std::setprecision(6) << value;
   return os.str();
+}
+
+std::string Header(const StageSummary& s) {
+  std::ostringstream os;
+  os << s.name << ": ";
+  if (!s.enabled) {
+    os << "off";
+  } else {
+    os << std::fixed << std::setprecision(3) << s.seconds << " s";
+  }
+  return os.str();
+}
+
+}  // namespace stage_internal
+
+std::string StageSummary::BriefReport() const {
+  std::string out = stage_internal::Header(*this);
+  if (!enabled) return out;
+  for (const auto& [key, value] : counts) out += ", " + key + "=" + stage_internal::FormatCount(value);
+  return out;
 }
 
 Json StageSummary::ToJson() const {

@@ -1,4 +1,4 @@
-// Tests of the small core utilities: files, JSON, units, stage summaries.
+// Tests of the small core utilities: files, JSON, units.
 #include <filesystem>
 #include <fstream>
 
@@ -7,7 +7,6 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/json_io.h"
-#include "core/stage.h"
 #include "core/units.h"
 #include "tests/testing.h"
 
@@ -117,17 +116,6 @@ TEST(Units, MetresPerUnit) {
   } catch (const Error& e) {
     EXPECT_EQ(std::string(e.what()), "--units must be m, cm or mm, got 'in'");
   }
-}
-
-TEST(Stage, SummaryReportAndJson) {
-  StageSummary s;
-  s.name = "orientation";
-  s.seconds = 0.1234;
-  s.Count("pixels", 100);
-  EXPECT_EQ(s.BriefReport(), "orientation: 0.123 s, pixels=100");
-  EXPECT_EQ(s.ToJson()["pixels"], 100.0);
-  s.enabled = false;
-  EXPECT_EQ(s.BriefReport(), "orientation: off");
 }
 
 }  // namespace
