@@ -15,10 +15,12 @@ void BM_Pipeline2D(benchmark::State& state, bool computed_mask) {
   o.orientation.continuous = true;
   hairlab::View2D view;
   for (auto _ : state) {
-    view = hairlab::RunPipeline2D(v.sensor, v.frames, o);
+    view = hairlab::RunPipeline2D({.sensor = v.sensor, .frames = v.frames}, o);
     benchmark::DoNotOptimize(view.strands.segments.data());
   }
-  for (const auto& s : view.stages) state.counters[s.name + "_s"] = s.seconds;
+  const hairlab::Json stages = hairlab::SummaryJson(view.summary);
+  for (auto it = stages.begin(); it != stages.end(); ++it)
+    state.counters[it.key() + "_s"] = it.value()["seconds"].get<double>();
   state.counters["segments"] = view.strands.segments.size();
 }
 

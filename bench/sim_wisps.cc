@@ -323,7 +323,7 @@ int MaskEval(int argc, char** argv) {
     for (const Sensor& sensor : info.sensors) {
       const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
       const SensorFrames frames = ReadSensorFrames(dir, sensor);
-      StageSummary sum;
+      MaskSummary sum;
       const cv::Mat r = ComputeHairMask(sensor, frames, o, &sum);
       const cv::Mat tm = t.hair_mask > 127;
       const int inter = cv::countNonZero(tm & r), fp = cv::countNonZero(r & ~tm),
@@ -850,7 +850,7 @@ int Cues(int argc, char** argv) {
     const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
     const SensorFrames frames = ReadSensorFrames(dir, sensor);
     std::vector<JoinCandidate> cands;
-    const View2D view = RunPipeline2D(sensor, frames, o, &cands);
+    const View2D view = RunPipeline2D({.sensor = sensor, .frames = frames, .candidates = &cands}, o);
     std::map<int, JoinSeg> segs;
     for (const Segment2D& sg : view.strands.segments)
       segs[sg.id] = ClassifySegment(sg, t.strand_id, wisp, view.orientation);
@@ -881,7 +881,7 @@ int Cues(int argc, char** argv) {
     }
     std::printf("%s: %zu candidates, %d joined (%d right, %.3f), grow2d %.3f s\n",
                 sensor.name.c_str(), uniq.size(), acc, acc_good,
-                acc ? static_cast<double>(acc_good) / acc : 0.0, view.stages.back().seconds);
+                acc ? static_cast<double>(acc_good) / acc : 0.0, view.summary.grow2d.seconds);
     // Each cue's ranking of the candidates that pass every rule: the share
     // right among the first 100 and 150 (lower cue first; unknown last).
     std::vector<std::pair<const JoinCandidate*, bool>> pool;

@@ -1,4 +1,4 @@
-// The capture folder (DESIGN.md "Interfaces"), written by `simulate` and
+// The capture folder (docs/formats.md), written by `simulate` and
 // `import`, read by `reconstruct`, `evaluate` and `calibrate`:
 //
 //   capture.json          CaptureInfo below (format "hairlab.capture", version 1)

@@ -1,7 +1,7 @@
 // Errors. Bad input and bad options throw hairlab::Error with a message that
 // names the file or option and what was expected; the command layer prints it
 // on one line and exits non-zero, and a sweep records it as a failed point and
-// goes on (COLMAP's lesson: a check that aborts kills the caller's session).
+// goes on (COLMAP's lesson: a check that aborts kills the caller's whole run).
 // Internal invariants may still assert.
 #pragma once
 

@@ -372,7 +372,7 @@ TEST(IaiImportReal, PointCloudLiesWhereTheSceneIs) {
   EXPECT_EQ(ok.corners_with_depth, 35);
   EXPECT_LT(ok.plane_rms_mm, 5.0);
   EXPECT_LT(ok.spacing_cv, 0.1);
-  // The board's squares are 30 mm (5x7 inner corners, DESIGN.md's calibrate example).
+  // The board's squares are 30 mm (5x7 inner corners, docs/formats.md's calibrate example).
   EXPECT_NEAR(ok.spacing_mean_mm, 30.0, 1.5);
   // Measured 14.2 mm, almost all along z (-13.4 mm): a 1% error in the printed
   // square size alone moves the PnP pose 15 mm at 1.5 m, so 25 mm is the bound.

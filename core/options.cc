@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "core/log.h"
+
 namespace hairlab {
 namespace {
 
@@ -74,6 +76,81 @@ void SplitAssignment(const std::string& assignment, std::string* key, std::strin
     Fail("--set expects dotted.key=value, got '", assignment, "'");
   *key = assignment.substr(0, eq);
   *value = assignment.substr(eq + 1);
+}
+
+namespace {
+
+// The node at dotted `path` under `root` (nullptr when absent); `parent` and
+// `leaf` give where it hangs.
+Json* FindPath(Json* root, const std::string& path, Json** parent, std::string* leaf) {
+  Json* node = root;
+  *parent = nullptr;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = path.find('.', start);
+    const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (!node->is_object()) return nullptr;
+    auto it = node->find(part);
+    if (it == node->end()) return nullptr;
+    *parent = node;
+    *leaf = part;
+    if (dot == std::string::npos) return &*it;
+    node = &*it;
+    start = dot + 1;
+  }
+}
+
+void WarnRenamed(const std::string& where, const std::string& from, const std::string& to) {
+  LogWarning(where, ": option '", from, "' is deprecated; use '", to, "'");
+}
+
+}  // namespace
+
+void MoveRenamedOptions(Json* json, const RenamedOption* renamed, size_t count,
+                        const std::string& where) {
+  if (!json->is_object()) return;  // the typed loader reports it
+  for (size_t i = 0; i < count; ++i) {
+    Json* parent = nullptr;
+    std::string leaf;
+    Json* old_node = FindPath(json, renamed[i].from, &parent, &leaf);
+    if (old_node == nullptr) continue;
+    Json value = *old_node;
+    parent->erase(leaf);
+    Json* new_parent = nullptr;
+    std::string new_leaf;
+    if (FindPath(json, renamed[i].to, &new_parent, &new_leaf) != nullptr)
+      Fail(where, ": options '", renamed[i].from, "' (deprecated) and '", renamed[i].to,
+           "' are both given; keep '", renamed[i].to, "'");
+    WarnRenamed(where, renamed[i].from, renamed[i].to);
+    // Create the new path's parents as objects.
+    Json* node = json;
+    const std::string to = renamed[i].to;
+    size_t start = 0;
+    while (true) {
+      const size_t dot = to.find('.', start);
+      const std::string part = to.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+      if (dot == std::string::npos) {
+        (*node)[part] = value;
+        break;
+      }
+      if (!node->contains(part)) (*node)[part] = Json::object();
+      node = &(*node)[part];
+      start = dot + 1;
+    }
+  }
+}
+
+std::string RenamedOptionPath(const std::string& dotted, const RenamedOption* renamed,
+                              size_t count, const std::string& where) {
+  for (size_t i = 0; i < count; ++i) {
+    const std::string from = renamed[i].from;
+    if (dotted == from || dotted.rfind(from + ".", 0) == 0) {
+      const std::string now = renamed[i].to + dotted.substr(from.size());
+      WarnRenamed(where, dotted, now);
+      return now;
+    }
+  }
+  return dotted;
 }
 
 void SetJsonPath(Json* root, const std::string& dotted, const Json& value, const std::string& where) {

@@ -22,12 +22,18 @@
 //   CheckOptions(opts)                   runs every nested Check(), prefixing the path
 //   DescribeOptions(opts)                dotted path, default and doc of every field
 //
+// A struct whose options moved lists the old paths once,
+//   static constexpr RenamedOption kRenamedOptions[] = {{"lift.streamlines", "streamlines"}};
+// and the old path (in a JSON file or a --set) keeps working with a logged
+// deprecation warning naming the new one.
+//
 // Field types: bool, integers, float, double, std::string, std::vector of those
 // or of structs, std::array<double, N>, and nested structs with Fields().
 // Nested structs appear as JSON objects and as dotted paths ("connect3d.a").
 #pragma once
 
 #include <array>
+#include <iterator>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -58,6 +64,15 @@ concept HasFields = requires(T& t, options_internal::NameCollector& v) { t.Field
 
 template <class T>
 concept HasCheck = requires(const T& t) { t.Check(); };
+
+// An option path that moved: `from` is read as `to` (dotted paths).
+struct RenamedOption {
+  const char* from;
+  const char* to;
+};
+
+template <class T>
+concept HasRenamedOptions = requires { std::size(T::kRenamedOptions); };
 
 // Names that are close to `wanted`, closest first (Levenshtein distance).
 std::vector<std::string> ClosestNames(std::string_view wanted,
@@ -243,10 +258,24 @@ Json OptionsToJson(const T& options) {
   return options_internal::ValueToJson(options);
 }
 
+// Moves every renamed path of `json` (an options object) to its new place,
+// warning once per path; both given is an error.
+void MoveRenamedOptions(Json* json, const RenamedOption* renamed, size_t count,
+                        const std::string& where);
+// The dotted path a --set key stands for (with a warning when it is renamed).
+std::string RenamedOptionPath(const std::string& dotted, const RenamedOption* renamed,
+                              size_t count, const std::string& where);
+
 // Loads `json` over the current values (keys absent from `json` keep them).
 template <HasFields T>
 void OptionsFromJson(const Json& json, T* options, const std::string& where) {
-  options_internal::ValueFromJson(json, options, "", where);
+  if constexpr (HasRenamedOptions<T>) {
+    Json moved = json;
+    MoveRenamedOptions(&moved, T::kRenamedOptions, std::size(T::kRenamedOptions), where);
+    options_internal::ValueFromJson(moved, options, "", where);
+  } else {
+    options_internal::ValueFromJson(json, options, "", where);
+  }
 }
 
 template <HasFields T>
@@ -262,7 +291,12 @@ template <HasFields T>
 void SetOptionValue(T* options, const std::string& dotted, const Json& value,
                     const std::string& where = "--set") {
   Json j = OptionsToJson(*options);
-  SetJsonPath(&j, dotted, value, where);
+  if constexpr (HasRenamedOptions<T>) {
+    SetJsonPath(&j, RenamedOptionPath(dotted, T::kRenamedOptions, std::size(T::kRenamedOptions), where),
+                value, where);
+  } else {
+    SetJsonPath(&j, dotted, value, where);
+  }
   OptionsFromJson(j, options, where);
 }
 

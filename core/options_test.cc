@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/fs.h"
+#include "core/log.h"
 #include "tests/testing.h"
 
 namespace hairlab {
@@ -150,6 +151,52 @@ TEST(Options, ResolveAppliesFilesThenSets) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("broken.json:2:"), std::string::npos) << e.what();
   }
+}
+
+struct MovedOptions {
+  InnerOptions inner;
+  InnerOptions moved;  // was outer.old
+  std::vector<double> weights{1.0};
+  static constexpr RenamedOption kRenamedOptions[] = {{"inner.old", "moved"}};
+  template <class V>
+  void Fields(V& v) {
+    v("inner", inner);
+    v("moved", moved);
+    v("weights", weights);
+  }
+};
+
+TEST(Options, RenamedPathsKeepWorkingWithAWarning) {
+  testing::ScratchDir dir;
+  const auto log = dir / "log.txt";
+  SetLogFile(log);
+  MovedOptions o;
+  OptionsFromJson(Json::parse(R"({"inner": {"old": {"a": 2, "count": 4}, "a": 3}})"), &o, "c.json");
+  EXPECT_EQ(o.moved.a, 2.0);
+  EXPECT_EQ(o.moved.count, 4);
+  EXPECT_EQ(o.inner.a, 3.0);
+  SetOption(&o, "inner.old.a=7");
+  EXPECT_EQ(o.moved.a, 7.0);
+  SetOption(&o, "moved.count=9");  // the new path, no warning
+  EXPECT_EQ(o.moved.count, 9);
+  SetLogFile("");
+  const std::string text = ReadFileBytes(log);
+  EXPECT_NE(text.find("c.json: option 'inner.old' is deprecated; use 'moved'"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("option 'inner.old.a' is deprecated; use 'moved.a'"), std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("moved.count"), std::string::npos) << text;
+  // The old and the new path together are refused.
+  try {
+    OptionsFromJson(Json::parse(R"({"inner": {"old": {"a": 2}}, "moved": {"a": 1}})"), &o, "both.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("both.json: options 'inner.old' (deprecated) and 'moved'"),
+              std::string::npos)
+        << e.what();
+  }
+  // A misspelled path is still an unknown key.
+  EXPECT_THROW(SetOption(&o, "inner.olde.a=1"), Error);
 }
 
 TEST(Options, DescribeListsLeaves) {

@@ -9,16 +9,15 @@
 
 namespace hairlab {
 
-//  1  sessions 1-3 (up to the ribbon-wisp scenes of 244a042 and the
-//     byte-identical speedups after it)
-//  2  session 4: SinCos polynomial and paired 24-bit sub-ray uniforms in the
-//     ToF model (a new noise realisation, statistically the same)
-//  3  session 5: the ToF model lane-wise in float (float phasors and sincos,
-//     float Box-Muller normals, one 64-bit draw per sub-ray), the color
-//     sensor noise as float Box-Muller, the light-disc sincos in float and
-//     the truth orientation by the projection's analytic derivative (new
-//     noise realisations, statistically the same); session 6: the written
-//     depth offset's error sigma 1 -> 0.3 mm (sim/scene.h; capture.json only)
+//  1  the ribbon-wisp scenes of 244a042 and the byte-identical speedups after it
+//  2  SinCos polynomial and paired 24-bit sub-ray uniforms in the ToF model
+//     (a new noise realisation, statistically the same)
+//  3  the ToF model lane-wise in float (float phasors and sincos, float
+//     Box-Muller normals, one 64-bit draw per sub-ray), the color sensor
+//     noise as float Box-Muller, the light-disc sincos in float and the
+//     truth orientation by the projection's analytic derivative (new noise
+//     realisations, statistically the same); then the written depth
+//     offset's error sigma 1 -> 0.3 mm (sim/scene.h; capture.json only)
 inline constexpr int kSimulatorModelVersion = 3;
 
 }  // namespace hairlab

@@ -1,4 +1,4 @@
-// Ground truth of a synthetic capture, in <capture>/truth/ (DESIGN.md
+// Ground truth of a synthetic capture, in <capture>/truth/ (docs/formats.md
 // "Interfaces"). Only sim writes it and only eval reads it: recon never
 // includes this header.
 //

@@ -3,7 +3,7 @@
 # subcommands, never by linking them.
 hairlab_add_library(NAME hairlab_eval
   SOURCES
-    # metrics (issue 4)
+    # metrics
     alignment_metrics.cc
     evaluate.cc
     metrics2d.cc
@@ -11,7 +11,7 @@ hairlab_add_library(NAME hairlab_eval
     perturb.cc
     point_matcher.cc
     strand_metrics.cc
-    # sweeps, regression baselines, reports (issue 8)
+    # sweeps, regression baselines, reports
     regress.cc
     report.cc
     study.cc

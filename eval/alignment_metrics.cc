@@ -3,6 +3,7 @@
 #include <numbers>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace hairlab {
 
@@ -23,7 +24,7 @@ std::vector<SensorAlignmentError> ComputeAlignmentErrors(const RigPoses& estimat
     if (name == reference) continue;
     const Rigid3 est = est_ref_from_world * pose(estimated, name, "estimated");
     const Rigid3 tru = true_ref_from_world * true_pose.world_from_depth;
-    out.push_back({name, RotationDistance(est, tru) * 180.0 / std::numbers::pi,
+    out.push_back({name, Degrees(RotationDistance(est, tru)),
                    TranslationDistance(est, tru) * 1e3});
   }
   return out;

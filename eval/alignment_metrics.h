@@ -1,6 +1,5 @@
 // Alignment error of an estimated rig (a reconstruction's rig.json or
-// `hairlab calibrate`'s output) against the true rig (truth/rig.json), issue 4
-// "Alignment". Each non-reference sensor's pose relative to the reference,
+// `hairlab calibrate`'s output) against the true rig (truth/rig.json). Each non-reference sensor's pose relative to the reference,
 // reference_from_depth = world_from_depth[reference]^-1 * world_from_depth[s],
 // is compared, so a different choice of world frame does not count as error:
 // rotation error is the angle of est^-1 * true (degrees), translation error

@@ -1,6 +1,6 @@
 // The whole evaluation of a strand file or a reconstruction folder against a
-// synthetic capture's truth (`hairlab evaluate`, issue 4), as the Evaluation
-// JSON of DESIGN.md "Interfaces" plus a readable table:
+// synthetic capture's truth (`hairlab evaluate`), as the Evaluation
+// JSON of docs/formats.md plus a readable table:
 //
 //   {"format": "hairlab.evaluation", "version": 1, "capture_id": "...",
 //    "inputs": {"truth": CAPTURE, "strands": FILE, "units_m": 1} or {"truth", "recon"},

@@ -33,7 +33,7 @@ void Leaves(const Json& j, const std::string& prefix, std::set<std::string>* out
   }
 }
 
-// DESIGN.md "Interfaces", Evaluation JSON: the strands block's keys.
+// docs/formats.md, Evaluation JSON: the strands block's keys.
 std::set<std::string> DesignStrandKeys() {
   std::set<std::string> keys;
   for (const char* t : {"2mm_20deg", "3mm_30deg", "4mm_40deg", "4mm_90deg"}) {
@@ -51,7 +51,7 @@ std::set<std::string> DesignStrandKeys() {
   return keys;
 }
 
-// What strands adds beyond DESIGN.md (documented in strand_metrics.h).
+// What strands adds beyond docs/formats.md (documented in strand_metrics.h).
 std::set<std::string> ExtraStrandKeys() {
   return {"length_mm.pred_mean", "length_mm.pred_median", "length_mm.pred_total",
           "length_mm.true_mean", "length_mm.true_median", "length_mm.true_total"};

@@ -8,6 +8,7 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "eval/strand_metrics.h"
 
 namespace hairlab {
@@ -15,7 +16,7 @@ namespace hairlab {
 double OrientationDifferenceDeg(double a_rad, double b_rad) {
   double d = std::fmod(std::abs(a_rad - b_rad), std::numbers::pi);
   d = std::min(d, std::numbers::pi - d);
-  return d * 180.0 / std::numbers::pi;
+  return Degrees(d);
 }
 
 std::vector<cv::Point> RasterizePolyline(std::span<const Eigen::Vector2f> polyline, int width,
@@ -113,12 +114,7 @@ SensorMetrics2D ComputeSensorMetrics2D(const SensorPrediction2D& prediction,
       }
       m.orientation_mean_deg = sum / errors.size();
       m.orientation_share_below_10 = static_cast<double>(below) / errors.size();
-      const size_t mid = errors.size() / 2;
-      std::nth_element(errors.begin(), errors.begin() + mid, errors.end());
-      double med = errors[mid];
-      if (errors.size() % 2 == 0)
-        med = 0.5 * (med + *std::max_element(errors.begin(), errors.begin() + mid));
-      m.orientation_median_deg = med;
+      m.orientation_median_deg = Median(errors);
     }
   }
   if (!prediction.mask.empty()) {

@@ -1,6 +1,6 @@
 // 2D metrics of one sensor's reconstruction (the paper's Section 4 output:
 // orientation map, hair mask, 2D strands) against the truth images of a
-// synthetic capture (core/truth.h); issue 4 "2D metrics".
+// synthetic capture (core/truth.h).
 //
 // - orientation_error_deg.{mean, median, share_below_10}: the undirected
 //   angle (mod 180 degrees) between the estimated and the true orientation,

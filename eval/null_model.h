@@ -1,4 +1,4 @@
-// The no-information baseline of the strand metrics (issue 4, `null_model`):
+// The no-information baseline of the strand metrics (`null_model`):
 // strands that know where the hair is and nothing about how it runs. In dense
 // hair a point anywhere in the hair volume lies near some true strand, and
 // straight hair is vertical everywhere, so vertical lines laid on the hair's
@@ -14,7 +14,7 @@
 //     hidden there from the color camera: the color camera, 52 mm beside the
 //     depth camera, sees hair where the depth camera looks past a silhouette
 //     onto the wall, so without this test wall points 1 m behind the hair
-//     pass for hair. The test is libfreenect2's z-buffer filter (REFERENCE.md):
+//     pass for hair. The test is libfreenect2's z-buffer filter (docs/references.md):
 //     a point farther than `occlusion_tolerance_mm` behind the nearest point
 //     mapped near its color pixel is occluded. Their depth
 //     is median-filtered over the valid hair depths of a `depth_median_px`

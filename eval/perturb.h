@@ -1,5 +1,5 @@
 // Realistic perturbations of a strand set, to put a scale on the metrics
-// (issue 4 "Also": the truth scored against a jittered copy, a copy with
+// (the truth scored against a jittered copy, a copy with
 // strands dropped, a copy cut into pieces). Seeded: strand i draws from
 // Rng(seed, {i}), so the result is the same at any thread count.
 #pragma once

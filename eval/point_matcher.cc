@@ -7,6 +7,7 @@
 
 #include <nanoflann.hpp>
 
+#include "core/math.h"
 #include "core/parallel.h"
 
 namespace hairlab {
@@ -43,7 +44,7 @@ Tests MakeTests(const SampleMatcherOptions& options) {
     t.r2[k] = static_cast<float>(d * d);
     // Angle below a: |cos| > cos(a) undirected, cos > cos(a) directed. At
     // 90 degrees exactly, cos is 0 (not 6e-17), and undirected is distance-only.
-    const double c = a == 90.0 ? 0.0 : std::cos(a * std::numbers::pi / 180.0);
+    const double c = a == 90.0 ? 0.0 : std::cos(Radians(a));
     t.cos_undirected[k] = a >= 90.0 ? -2.0f : static_cast<float>(c);
     t.cos_directed[k] = static_cast<float>(c);
   }

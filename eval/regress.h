@@ -1,4 +1,4 @@
-// Regression baselines (issue 8): stored metrics of a small hardware-free
+// Regression baselines: stored metrics of a small hardware-free
 // capture, with tolerances, and the comparison that `hairlab regress` prints.
 //
 // A baseline file (results/baselines/*.json):

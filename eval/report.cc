@@ -278,16 +278,6 @@ std::string MeanSd(const Json& mean, const Json& sd) {
   return out;
 }
 
-std::string CsvCell(const Json& v) {
-  std::string s = v.is_null() ? "" : v.is_string() ? v.get<std::string>() : v.dump();
-  if (s.find_first_of(",\"\n") != std::string::npos) {
-    std::string q = "\"";
-    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-    return q + "\"";
-  }
-  return s;
-}
-
 bool ValueLess(const Json& a, const Json& b) {
   if (a.is_number() && b.is_number()) return a.get<double>() < b.get<double>();
   if (a.is_boolean() && b.is_boolean()) return a.get<bool>() > b.get<bool>();  // true first

@@ -1,9 +1,9 @@
-// Self-contained HTML reports (issue 8) that open offline in a browser: the
+// Self-contained HTML reports that open offline in a browser: the
 // metrics table (with the null model beside), every figure of a
 // reconstruction embedded as base64 PNG, the resolved config, the per-stage
 // timings; and for a sweep, its rows as a table with the best point per metric.
 //
-// Sweep summaries (issue 8): from DIR/rows.jsonl (and DIR/study.json, the
+// Sweep summaries: from DIR/rows.jsonl (and DIR/study.json, the
 // study's design), DIR/summary/ gets
 //   summary.md   the best points per metric and each parameter's effect
 //   best.csv     metric, direction, rank, config, mean, sd_over_seeds, seeds

@@ -10,6 +10,7 @@
 #include <nanoflann.hpp>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "core/parallel.h"
 #include "eval/point_matcher.h"
 
@@ -134,18 +135,6 @@ StrandSamples SampleStrands(const HairModel& hair, double step_m,
 }
 
 namespace {
-
-double Median(std::vector<float> values) {
-  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  double m = values[mid];
-  if (values.size() % 2 == 0) {
-    const float lower = *std::max_element(values.begin(), values.begin() + mid);
-    m = 0.5 * (m + lower);
-  }
-  return m;
-}
 
 std::optional<double> Ratio(double num, double den) {
   if (!(den > 0)) return std::nullopt;

@@ -1,5 +1,5 @@
 // 3D strand metrics of a predicted strand set against the true strands, the
-// field's protocol (REFERENCE.md "Scoring strands"; issue 4):
+// field's protocol (docs/metrics.md):
 //
 // - Both sets are resampled at equal arc length (1 mm by default) and every
 //   sample carries its unit tangent (central differences of the samples).
@@ -70,8 +70,8 @@ int MatchThresholdIndex(const std::string& key);
 
 struct StrandMetricsOptions {
   bool enabled = true;
-  double resample_step_mm = 1.0;  // REFERENCE.md "Scoring strands"
-  std::string consistency_threshold = "3mm_30deg";  // the middle threshold (issue 4)
+  double resample_step_mm = 1.0;  // docs/metrics.md
+  std::string consistency_threshold = "3mm_30deg";  // the middle threshold
   double coverage_distance_mm = 3.0;                // the middle threshold's distance
 
   template <class V>
@@ -124,7 +124,7 @@ struct StrandMetrics {
   double true_mean_length_mm = 0, true_median_length_mm = 0, true_total_length_mm = 0;
   double seconds = 0;
 
-  // The keys of DESIGN.md "Interfaces" (strands.*), plus "length_mm" statistics.
+  // The keys of docs/formats.md (strands.*), plus "length_mm" statistics.
   Json ToJson() const;
   std::string BriefReport() const;
 };

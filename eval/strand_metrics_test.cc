@@ -318,7 +318,7 @@ HairModel RandomWalks(int strands, uint64_t seed) {
 
 // The nearest distances (searched with a radius carried along each strand,
 // point_matcher.cc) and the matches agree with brute force.
-// SampleStrands fills its samples in parallel (issue 8): the samples, with the
+// SampleStrands fills its samples in parallel: the samples, with the
 // skipped strands left out of the offsets, must not depend on the thread count.
 TEST(StrandMetrics, SamplesAreTheSameAtOneAndTwoThreadsAndSkipDegenerateStrands) {
   HairModel hair;

@@ -1,4 +1,4 @@
-// Study files: what a parameter sweep runs (issue 8). A study names scenes,
+// Study files: what a parameter sweep runs. A study names scenes,
 // seeds, a base reconstruct config and parameter axes over any option of any
 // stage, by the same dotted paths as `--set`:
 //

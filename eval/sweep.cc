@@ -67,17 +67,6 @@ void FlattenInto(const Json& j, const std::string& prefix, Json* out) {
   }
 }
 
-std::string CsvField(const Json& v) {
-  if (v.is_null()) return "";
-  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
-  if (s.find_first_of(",\"\n") != std::string::npos) {
-    std::string q = "\"";
-    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-    return q + "\"";
-  }
-  return s;
-}
-
 std::string TailOfFile(const fs::path& path, size_t bytes) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return "";
@@ -249,6 +238,17 @@ void AppendRow(const fs::path& rows_jsonl, const Json& row) {
   ::close(fd);
 }
 
+std::string CsvCell(const Json& v) {
+  if (v.is_null()) return "";
+  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n") != std::string::npos) {
+    std::string q = "\"";
+    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+  }
+  return s;
+}
+
 void WriteRowsCsv(const fs::path& csv, const std::vector<Json>& rows) {
   const std::vector<std::string> fixed = {"config_hash", "status", "error",
                                           "scene",       "seed",   "seconds"};
@@ -282,13 +282,13 @@ void WriteRowsCsv(const fs::path& csv, const std::vector<Json>& rows) {
   cols.insert(cols.end(), option_cols.begin(), option_cols.end());
   cols.insert(cols.end(), metric_cols.begin(), metric_cols.end());
   std::string out;
-  for (size_t c = 0; c < cols.size(); ++c) out += (c ? "," : "") + CsvField(Json(cols[c]));
+  for (size_t c = 0; c < cols.size(); ++c) out += (c ? "," : "") + CsvCell(Json(cols[c]));
   out += "\n";
   for (const auto& f : flat) {
     for (size_t c = 0; c < cols.size(); ++c) {
       if (c) out += ",";
       auto it = f.find(cols[c]);
-      if (it != f.end()) out += CsvField(*it);
+      if (it != f.end()) out += CsvCell(*it);
     }
     out += "\n";
   }

@@ -1,4 +1,4 @@
-// The sweep engine (issue 8): runs every point of a study, one process per
+// The sweep engine: runs every point of a study, one process per
 // point through the `hairlab` subcommands (a crash costs one point, and Slurm
 // runs the very same thing), and appends one JSON row a point to
 // DIR/rows.jsonl (plus DIR/rows.csv, rewritten from it).
@@ -44,8 +44,8 @@ struct SweepOptions {
   // Where simulated captures live, one folder per capture_key; empty: OUT/captures.
   // Studies sharing one cache simulate a (scene, seed, scene options) capture once.
   std::filesystem::path capture_cache;
-  // A read-only folder of existing captures (e.g. the shared captures simulated
-  // at session start): DIR/<scene file stem>/capture.json is used, instead of
+  // A read-only folder of existing captures (e.g. shared captures simulated
+  // beforehand): DIR/<scene file stem>/capture.json is used, instead of
   // simulating, for a point without scene options whose seed equals the
   // capture's source seed and whose scene file agrees with the capture's
   // recorded scene options (every key the scene file sets, "seed" aside).
@@ -109,6 +109,9 @@ std::filesystem::path RowsPath(const SweepOptions& options);
 std::vector<Json> ReadRows(const std::filesystem::path& rows_jsonl);
 // Appends one row durably (flock + single write + fsync).
 void AppendRow(const std::filesystem::path& rows_jsonl, const Json& row);
+// One CSV cell (RFC 4180): a string as is, any other value as its JSON, null
+// empty; quoted (inner quotes doubled) when it holds a comma, quote or newline.
+std::string CsvCell(const Json& value);
 // Rewrites `csv` from rows: fixed columns first, then options, then metrics (sorted).
 void WriteRowsCsv(const std::filesystem::path& csv, const std::vector<Json>& rows);
 // Flattens nested objects into dotted keys ({"a": {"b": 1}} -> {"a.b": 1}).

@@ -481,5 +481,14 @@ TEST(Sweep, EmitSlurmWritesAnArrayJob) {
       << with_args;
 }
 
+TEST(Sweep, CsvCellsQuoteOnlyWhatNeedsIt) {
+  EXPECT_EQ(CsvCell(Json("plain")), "plain");
+  EXPECT_EQ(CsvCell(Json(1.5)), "1.5");
+  EXPECT_EQ(CsvCell(Json(nullptr)), "");
+  EXPECT_EQ(CsvCell(Json("a,b")), "\"a,b\"");
+  EXPECT_EQ(CsvCell(Json("say \"hi\"")), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(CsvCell(Json::array({1, 2})), "\"[1,2]\"");
+}
+
 }  // namespace
 }  // namespace hairlab

@@ -2,7 +2,7 @@
 // scores a strand file against a synthetic capture's truth;
 // `hairlab evaluate --truth CAPTURE --recon DIR [--json OUT]` scores what a
 // reconstruction folder holds (guides, 2D outputs, rig). Prints the table
-// (null model beside) and writes the Evaluation JSON of DESIGN.md
+// (null model beside) and writes the Evaluation JSON of docs/formats.md
 // "Interfaces" atomically (eval/evaluate.h).
 #include <cstdio>
 #include <filesystem>

@@ -13,6 +13,7 @@
 #include "core/hair.h"
 #include "core/hair_io.h"
 #include "core/json_io.h"
+#include "core/math.h"
 #include "core/units.h"
 #include "experiments/command.h"
 
@@ -27,7 +28,6 @@ struct InfoArgs {
   std::string units = "m";
 };
 
-double Deg(double rad) { return rad * 180.0 / std::numbers::pi; }
 
 Json HairInfo(const fs::path& path, double metres_per_unit) {
   const HairModel hair = ReadHair(path, metres_per_unit);
@@ -91,13 +91,13 @@ Json CaptureSummary(const fs::path& dir) {
     js["color_camera"] = CameraSummary(s.color_camera);
     js["depth_offset_mm"] = s.depth_offset_mm;
     js["color_from_depth"] = {{"baseline_mm", 1000 * s.color_from_depth.translation.norm()},
-                              {"rotation_deg", Deg(RotationDistance(Rigid3::Identity(),
+                              {"rotation_deg", Degrees(RotationDistance(Rigid3::Identity(),
                                                                     s.color_from_depth))}};
     // Pose relative to the reference sensor (the world frame on a real rig).
     const Rigid3 ref_from_depth = ref.world_from_depth.Inverse() * s.world_from_depth;
     js["pose_from_reference"] = {
         {"distance_m", ref_from_depth.translation.norm()},
-        {"rotation_deg", Deg(RotationDistance(Rigid3::Identity(), ref_from_depth))}};
+        {"rotation_deg", Degrees(RotationDistance(Rigid3::Identity(), ref_from_depth))}};
     sensors.push_back(js);
   }
   j["sensors"] = sensors;

@@ -1,7 +1,7 @@
 // `hairlab reconstruct --capture DIR --out OUT [--config FILE] [--set k=v ...]
 //  [--until 2d|3d] [--rig RIG.json] [--no-figures] [--threads N]`: the paper's
 // whole pipeline (recon/reconstruct.h) on one capture folder, written as the
-// reconstruction folder of DESIGN.md "Interfaces". Prints per-stage timings
+// reconstruction folder of docs/formats.md. Prints per-stage timings
 // and the totals.
 #include <cstdio>
 #include <filesystem>

@@ -3,21 +3,24 @@
 # captures, so it never sees sim/ or eval/ (nor truth/).
 hairlab_add_library(NAME hairlab_recon
   SOURCES
-    # Section 4: 2D guide strands (issue 5)
+    # Section 4: 2D guide strands, then the streamline stage
     hair_mask.cc
     orientation.cc
     enhance.cc
     trace.cc
+    streamlines.cc
     segments.cc
     grow2d.cc
     pipeline2d.cc
-    # Section 5: 3D hair model (issue 6)
+    # Section 5: 3D hair model
     point_cloud.cc
     icp.cc
+    kd_tree.cc
     lift.cc
     merge_views.cc
     connect3d.cc
     children.cc
+    model_figures.cc
     reconstruct.cc
     # Section 3: rig calibration (issue 7)
     board_detect.cc
@@ -31,6 +34,7 @@ hairlab_add_tests(MODULE recon
     orientation_test.cc
     enhance_test.cc
     trace_test.cc
+    streamlines_test.cc
     segments_test.cc
     grow2d_test.cc
     pipeline2d_test.cc

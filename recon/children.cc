@@ -112,18 +112,15 @@ HairModel GrowChildren(const Strands3D& guides, const HairVolume& volume,
                        const ChildOptions& options, ChildSummary* summary) {
   ChildSummary local;
   ChildSummary& sum = summary ? *summary : local;
-  sum.stage.enabled = options.enabled;
-  StageTimer timer(&sum.stage);
+  sum.enabled = options.enabled;
+  StageTimer timer(&sum);
   HairModel hair;
   std::vector<std::vector<Eigen::Vector3f>> guide_colors(guides.size());
   ParallelFor(0, static_cast<int64_t>(guides.size()),
               [&](int64_t g) { guide_colors[g] = ColorStrand(guides[g].points, volume); });
   for (size_t g = 0; g < guides.size(); ++g)
     if (guides[g].points.size() >= 2) hair.AddStrand(guides[g].points, {}, guide_colors[g]);
-  if (!options.enabled || options.count_per_guide == 0) {
-    sum.stage.Count("children", 0);
-    return hair;
-  }
+  if (!options.enabled || options.count_per_guide == 0) return hair;
   const int per = options.count_per_guide;
   const int64_t total = static_cast<int64_t>(guides.size()) * per;
   std::vector<std::vector<Eigen::Vector3f>> pts(total), cols(total);
@@ -183,10 +180,6 @@ HairModel GrowChildren(const Strands3D& guides, const HairVolume& volume,
     sum.pulled_in += pulled[c];
     sum.colored_points += colored[c];
   }
-  sum.stage.Count("children", sum.children);
-  sum.stage.Count("points", sum.points);
-  sum.stage.Count("pulled_in", sum.pulled_in);
-  sum.stage.Count("colored_points", sum.colored_points);
   return hair;
 }
 

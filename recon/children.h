@@ -68,10 +68,19 @@ class HairVolume {
   std::shared_ptr<Impl> impl_;
 };
 
-struct ChildSummary {
-  StageSummary stage{"children"};
-  int64_t children = 0, points = 0, pulled_in = 0, colored_points = 0;
-  std::string BriefReport() const { return stage.BriefReport(); }
+struct ChildSummary : Summary<ChildSummary> {
+  ChildSummary() : Summary("children") {}
+  int64_t children = 0;        // child strands grown
+  int64_t points = 0;          // their points
+  int64_t pulled_in = 0;       // child points pulled back into the hair volume
+  int64_t colored_points = 0;  // child points colored from the volume
+  template <class V>
+  void Fields(V& v) {
+    v("children", children, "child strands grown");
+    v("points", points, "child points");
+    v("pulled_in", pulled_in, "points pulled into the hair volume");
+    v("colored_points", colored_points, "points colored from the volume");
+  }
 };
 
 // Colors every guide point from the volume (grey where unknown).

@@ -5,8 +5,9 @@
 #include <numeric>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "core/options.h"
-#include "recon/icp.h"
+#include "recon/kd_tree.h"
 
 namespace hairlab {
 
@@ -76,7 +77,7 @@ ShortCase ClassifyShort(const StrandEnd& target_tail, const StrandEnd& reference
                         const Connect3DOptions& options) {
   const Eigen::Vector3f gap = reference_head.point - target_tail.point;
   if (gap.dot(target_tail.tangent) < 0) return ShortCase::kOverlapped;
-  if (gap.norm() > 0 && Angle(gap, target_tail.tangent) * 180.0 / M_PI > options.missed_angle_deg)
+  if (gap.norm() > 0 && Degrees(Angle(gap, target_tail.tangent)) > options.missed_angle_deg)
     return ShortCase::kMissed;
   return ShortCase::kRegular;
 }
@@ -87,7 +88,7 @@ bool InCone(const StrandEnd& reference_head, const Eigen::Vector3f& target_tail,
   const double d = ab.norm();
   if (d == 0 || d > options.long_max_distance_m) return false;
   const Eigen::Vector3f v = -reference_head.tangent;  // toward the missing root part
-  const double q = Angle(ab, v) * 180.0 / M_PI;
+  const double q = Degrees(Angle(ab, v));
   return q <= 0.5 * options.cone_angle_deg && q < options.angle_test_deg;
 }
 
@@ -139,13 +140,11 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
                     Connect3DSummary* summary) {
   Connect3DSummary local;
   Connect3DSummary& sum = summary ? *summary : local;
-  sum.stage.enabled = options.enabled;
-  StageTimer timer(&sum.stage);
+  sum.enabled = options.enabled;
+  StageTimer timer(&sum);
   sum.strands_in = static_cast<int64_t>(strands.size());
   if (!options.enabled || strands.size() < 2) {
     sum.strands_out = sum.strands_in;
-    sum.stage.Count("strands_in", sum.strands_in);
-    sum.stage.Count("strands_out", sum.strands_out);
     return strands;
   }
   const int n = static_cast<int>(strands.size());
@@ -189,7 +188,7 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
   std::vector<int> found;
   if (options.short_enabled) {
     std::vector<Link> links;
-    const double cos_t = std::cos(options.short_max_tangent_angle_deg * M_PI / 180.0);
+    const double cos_t = std::cos(Radians(options.short_max_tangent_angle_deg));
     for (int r = 0; r < n; ++r) {
       tail_index.Radius(heads[r].point, static_cast<float>(options.short_distance_m), &found);
       int best = -1;
@@ -253,12 +252,6 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
     out.push_back(std::move(s));
   }
   sum.strands_out = static_cast<int64_t>(out.size());
-  sum.stage.Count("strands_in", sum.strands_in);
-  sum.stage.Count("strands_out", sum.strands_out);
-  sum.stage.Count("overlapped", sum.overlapped);
-  sum.stage.Count("missed", sum.missed);
-  sum.stage.Count("regular", sum.regular);
-  sum.stage.Count("long", sum.long_connections);
   return out;
 }
 

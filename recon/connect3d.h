@@ -64,24 +64,14 @@ struct Connect3DOptions {
   double g = 0.5;
   double cone_angle_deg = 30.0;  // the paper's cone (full apex angle)
   double angle_test_deg = 15.0;  // the paper's angle test
-  // The paper gives no limit; 8 cm bridged occlusions and on `default` gave
-  // longer guides (163 mm mean) at the same precision as 3 cm; with the
-  // denser streamline guides 12 cm gave F1 2mm_20deg +0.016 and longer guides
-  // (219 against 196 mm mean) at the same precision as 8 cm.
+  // m; the paper gives no limit. 12 cm (of 3, 8, 12 cm on `default`) gave
+  // longer guides at the same precision (results/connect3d_distances).
   double long_max_distance_m = 0.12;
-  int end_points = 4;            // points over which slope and curvature are measured
-  // Long connections bridge gaps of up to long_max_distance_m; a straight
-  // chord across a curved head cuts through the hair layer (after the
-  // lifting tests, bridges were 38 % of the guides' length on default seed 1
-  // at 2.8 mm mean error, against 1.6 mm for lifted points). With
-  // bridge_step_m > 0 the bridge is a cubic Hermite curve from the target's
-  // tail to the reference's head with the two end tangents (each scaled by
-  // the gap length), sampled every bridge_step_m; 0 = the straight chord.
-  // Measured with the lifting tests on (mean error / F1 2mm_20deg, chord
-  // against Hermite at 2 mm): default s1 2.25 / 0.434 against 2.28 / 0.426,
-  // s2 2.10 / 0.464 against 2.11 / 0.460, wavy s1 1.52 / 0.127 against
-  // 1.56 / 0.123: the end tangents (chords over 4 points) are too noisy to
-  // extrapolate over centimetres, so the default stays the paper's chord.
+  int end_points = 4;  // points over which slope and curvature are measured
+  // Long bridges as cubic Hermite curves sampled every bridge_step_m (0 =
+  // the paper's straight chord). Off: the end tangents (chords over 4
+  // points) are too noisy to extrapolate over centimetres (F1 2mm_20deg
+  // 0.004-0.008 lower on `default` and `wavy`).
   double bridge_step_m = 0.0;
   double eps_slope = 0.01;       // radians
   double eps_distance = 0.1;     // millimetres
@@ -130,11 +120,20 @@ bool InCone(const StrandEnd& reference_head, const Eigen::Vector3f& target_tail,
 double ConnectionWeight(const StrandEnd& reference_head, const StrandEnd& target_tail,
                         const Connect3DOptions& options);
 
-struct Connect3DSummary {
-  StageSummary stage{"connect3d"};
+struct Connect3DSummary : Summary<Connect3DSummary> {
+  Connect3DSummary() : Summary("connect3d") {}
   int64_t strands_in = 0, strands_out = 0;
+  // Connections by the paper's cases (Section 5.3).
   int64_t overlapped = 0, missed = 0, regular = 0, long_connections = 0;
-  std::string BriefReport() const { return stage.BriefReport(); }
+  template <class V>
+  void Fields(V& v) {
+    v("strands_in", strands_in, "strands in");
+    v("strands_out", strands_out, "strands out");
+    v("overlapped", overlapped, "short case: overlapped ends");
+    v("missed", missed, "short case: missed ends");
+    v("regular", regular, "short case: regular ends");
+    v("long", long_connections, "long connections");
+  }
 };
 
 // The inner points of a cubic Hermite bridge from `from` to `to` with unit

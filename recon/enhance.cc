@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "recon/mask_box.h"
 #include "recon/orientation.h"
 
 namespace hairlab {
@@ -202,13 +203,14 @@ double MedianRidgeWavelength(const cv::Mat& im, const cv::Mat& orient, const cv:
   return 1.0 / good[good.size() / 2];  // 1 / median frequency
 }
 
-EnhanceResult EnhanceRidges(const cv::Mat& grey_in, const cv::Mat& mask_in,
-                            const EnhanceOptions& o_in, const cv::Mat& gabor_orientation,
-                            StageSummary* summary) {
+EnhanceResult EnhanceRidges(const EnhanceInputs& inputs, const EnhanceOptions& o_in,
+                            EnhanceSummary* summary) {
   o_in.Check();
-  StageSummary local;
-  StageSummary* sum = summary ? summary : &local;
-  sum->name = "enhance";
+  const cv::Mat& grey_in = inputs.grey;
+  const cv::Mat& mask_in = inputs.mask;
+  const cv::Mat& gabor_orientation = inputs.gabor_orientation;
+  EnhanceSummary local;
+  EnhanceSummary* sum = summary ? summary : &local;
   sum->enabled = o_in.enabled;
   StageTimer timer(sum);
   HAIRLAB_CHECK(!grey_in.empty(), "enhance: empty image");
@@ -224,22 +226,15 @@ EnhanceResult EnhanceRidges(const cv::Mat& grey_in, const cv::Mat& mask_in,
   res.orientation = cv::Mat::zeros(full_size, CV_32F);
   res.reliability = cv::Mat::zeros(full_size, CV_32F);
 
-  std::vector<cv::Point> pts;
-  cv::findNonZero(mask_full, pts);
-  if (pts.empty()) {
-    sum->Count("region_pixels", 0);
-    return res;
-  }
   EnhanceOptions o = o_in;
   const double scale = o.scale;
   // Work on the mask's bounding box with a margin of real data.
   const int margin = static_cast<int>(std::ceil(3 * std::max(o.block_sigma_px, o.max_wavelength_px)));
-  cv::Rect box = cv::boundingRect(pts);
-  box.x -= margin;
-  box.y -= margin;
-  box.width += 2 * margin;
-  box.height += 2 * margin;
-  box &= cv::Rect(0, 0, full_size.width, full_size.height);
+  const cv::Rect box = PaddedMaskBox(mask_full, margin);
+  if (box.empty()) {
+    sum->region_pixels = 0;
+    return res;
+  }
 
   if (!o.enabled) {
     // Ablation: bright-above-local-mean inside the mask.
@@ -249,7 +244,7 @@ EnhanceResult EnhanceRidges(const cv::Mat& grey_in, const cv::Mat& mask_in,
     bin.copyTo(res.binary(box));
     mask_full(box).copyTo(res.region(box));
     cv::Mat(g - m).copyTo(res.filtered(box), mask_full(box));
-    sum->Count("region_pixels", cv::countNonZero(res.region));
+    sum->region_pixels = cv::countNonZero(res.region);
     return res;
   }
 
@@ -362,10 +357,10 @@ EnhanceResult EnhanceRidges(const cv::Mat& grey_in, const cv::Mat& mask_in,
   rel_box.copyTo(res.reliability(box));
   cv::Mat bin = (filtered_box > 0) & region_box;
   bin.copyTo(res.binary(box));
-  sum->Count("region_pixels", cv::countNonZero(res.region));
-  sum->Count("ridge_pixels", cv::countNonZero(res.binary));
-  sum->Count("wavelength_px", res.median_wavelength_px);
-  sum->Count("frequency_blocks", blocks);
+  sum->region_pixels = cv::countNonZero(res.region);
+  sum->ridge_pixels = cv::countNonZero(res.binary);
+  sum->wavelength_px = res.median_wavelength_px;
+  sum->frequency_blocks = blocks;
   return res;
 }
 

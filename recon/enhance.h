@@ -1,7 +1,7 @@
 // Ridge enhancement of a hair image (the paper's Section 4, Figure 3): Hong,
 // Wan & Jain 1998 "Fingerprint image enhancement", as in Peter Kovesi's
 // implementation (ridgesegment, ridgeorient, ridgefreq, ridgefilter), with
-// Kovesi's defaults (REFERENCE.md):
+// Kovesi's defaults (docs/references.md):
 //
 //   1. normalise to zero mean, unit std; region mask = blocks whose std >
 //      `segment_threshold` (block `segment_block_px`), ANDed with the hair
@@ -93,11 +93,30 @@ struct EnhanceResult {
   int frequency_blocks = 0;         // blocks that gave a frequency
 };
 
-// `gabor_orientation` (strand direction, radians, NaN off hair) is used when
-// orientation_source is "gabor"; else may be empty. `summary`: name "enhance".
-EnhanceResult EnhanceRidges(const cv::Mat& grey, const cv::Mat& mask, const EnhanceOptions& options,
-                            const cv::Mat& gabor_orientation = cv::Mat(),
-                            StageSummary* summary = nullptr);
+struct EnhanceInputs {
+  cv::Mat grey;               // CV_32FC1 in [0, 1], or BGR
+  cv::Mat mask;               // CV_8UC1 of the image size; empty: everywhere
+  cv::Mat gabor_orientation;  // strand direction, radians, NaN off hair; used when
+                              // orientation_source is "gabor", else may be empty
+};
+
+struct EnhanceSummary : Summary<EnhanceSummary> {
+  EnhanceSummary() : Summary("enhance") {}
+  int64_t region_pixels = 0;     // pixels of Hong's region within the mask
+  int64_t ridge_pixels = 0;      // ridge pixels of the binary image
+  double wavelength_px = 0;      // median ridge wavelength, px
+  int frequency_blocks = 0;      // blocks that gave a frequency
+  template <class V>
+  void Fields(V& v) {
+    v("region_pixels", region_pixels, "pixels of the enhanced region");
+    v("ridge_pixels", ridge_pixels, "ridge pixels");
+    v("wavelength_px", wavelength_px, "median ridge wavelength, px", Combine::kMax);
+    v("frequency_blocks", frequency_blocks, "blocks that gave a frequency");
+  }
+};
+
+EnhanceResult EnhanceRidges(const EnhanceInputs& inputs, const EnhanceOptions& options,
+                            EnhanceSummary* summary = nullptr);
 
 // Step 3 alone on a normalised image with a ridge orientation field: the
 // median ridge wavelength over `mask` (px), 0 when no block gives one.

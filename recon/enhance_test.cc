@@ -28,7 +28,7 @@ TEST(Enhance, FindsGratingWavelengthWithinFivePercent) {
   for (double lambda : {6.0, 8.0, 11.0, 14.0}) {
     for (double deg : {0.0, 30.0, 75.0, 120.0}) {
       cv::Mat g = Grating(240, 200, deg * kPi / 180, lambda, 0.05);
-      EnhanceResult r = EnhanceRidges(g, cv::Mat(), o);
+      EnhanceResult r = EnhanceRidges({.grey = g}, o);
       EXPECT_NEAR(r.median_wavelength_px, lambda, 0.05 * lambda) << lambda << " px at " << deg;
       EXPECT_GT(r.frequency_blocks, 10);
     }
@@ -41,7 +41,7 @@ TEST(Enhance, RidgesFollowTheBrightLinesInsideTheMask) {
   cv::Mat mask = cv::Mat::zeros(200, 200, CV_8U);
   cv::circle(mask, {100, 100}, 70, 255, -1);
   EnhanceOptions o;
-  EnhanceResult r = EnhanceRidges(g, mask, o);
+  EnhanceResult r = EnhanceRidges({.grey = g, .mask = mask}, o);
   EXPECT_EQ(cv::countNonZero(r.binary & ~mask), 0);
   // Ridge pixels lie where the clean grating is bright.
   cv::Mat clean = Grating(200, 200, theta, lambda);
@@ -64,7 +64,7 @@ TEST(Enhance, HalfScaleStillFindsTheWavelength) {
   EnhanceOptions o;
   o.scale = 0.5;
   cv::Mat g = Grating(300, 240, 0.4, 12.0, 0.05);
-  EnhanceResult r = EnhanceRidges(g, cv::Mat(), o);
+  EnhanceResult r = EnhanceRidges({.grey = g}, o);
   EXPECT_NEAR(r.median_wavelength_px, 12.0, 0.6);
 }
 

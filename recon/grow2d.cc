@@ -6,11 +6,11 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace hairlab {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 struct Link {
   int segment;
@@ -88,12 +88,6 @@ struct SegmentCues {
   double confidence = -1;  // mean orientation confidence along it
 };
 
-float Median(std::vector<float>* v) {
-  if (v->empty()) return -1;
-  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
-  return (*v)[v->size() / 2];
-}
-
 // Per-segment cues from the images (each unknown where its image is empty).
 // `end_depth_px`, `end_colour_px`: arc length at each end over which depth and
 // colour are taken; `depth_window`: points on each side of a depth step.
@@ -116,9 +110,9 @@ SegmentCues ComputeSegmentCues(const Segment2D& seg, const JoinImages& im, doubl
       int x, y;
       if (!pix(im.orientation, i, &x, &y)) continue;
       const double d = FieldDeviation(im.orientation, l[i], l[i + 3] - l[i - 3]);
-      if (d >= 0) dev.push_back(static_cast<float>(d * 180 / kPi));
+      if (d >= 0) dev.push_back(static_cast<float>(Degrees(d)));
     }
-    if (!dev.empty()) c.field_dev = Median(&dev);
+    if (!dev.empty()) c.field_dev = MedianHigh(dev);
   }
   if (!im.depth_m.empty()) {
     std::vector<float> z(n, 0);
@@ -132,7 +126,7 @@ SegmentCues ComputeSegmentCues(const Segment2D& seg, const JoinImages& im, doubl
         const double from_end = side == 0 ? arc[i] : c.length - arc[i];
         if (from_end <= end_depth_px && z[i] > 0) v.push_back(z[i]);
       }
-      c.depth_mm[side] = Median(&v);
+      c.depth_mm[side] = v.empty() ? -1.0f : MedianHigh(v);
     }
     const int w = depth_window;
     for (int i = w; !ends_only && i + w <= n; ++i) {
@@ -142,7 +136,7 @@ SegmentCues ComputeSegmentCues(const Segment2D& seg, const JoinImages& im, doubl
       for (int k = i; k < i + w; ++k)
         if (z[k] > 0) b.push_back(z[k]);
       if (static_cast<int>(a.size()) * 2 < w || static_cast<int>(b.size()) * 2 < w) continue;
-      c.depth_jump = std::max(c.depth_jump, static_cast<double>(std::abs(Median(&a) - Median(&b))));
+      c.depth_jump = std::max(c.depth_jump, static_cast<double>(std::abs(MedianHigh(a) - MedianHigh(b))));
     }
   }
   if (ends_only) return c;
@@ -207,24 +201,12 @@ void Grow2DOptions::Check() const {
   CheckRange("depth_end_px", depth_end_px, 1.0, 1000.0);
 }
 
-std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
+std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const GrowInputs& inputs,
                                      const Grow2DOptions& options,
-                                     const SegmentOptions& segment_options, StageSummary* summary) {
-  return GrowAndConnect(segments, mask, cv::Mat(), options, segment_options, summary);
-}
-
-std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
-                                     const cv::Mat& orientation, const Grow2DOptions& options,
-                                     const SegmentOptions& segment_options, StageSummary* summary) {
-  JoinImages images;
-  images.orientation = orientation;
-  return GrowAndConnect(segments, mask, images, options, segment_options, summary);
-}
-
-std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv::Mat& mask,
-                                     const JoinImages& images, const Grow2DOptions& options,
-                                     const SegmentOptions& segment_options, StageSummary* summary,
-                                     std::vector<JoinCandidate>* candidates) {
+                                     const SegmentOptions& segment_options, Grow2DSummary* summary) {
+  const cv::Mat& mask = inputs.mask;
+  const JoinImages& images = inputs.images;
+  std::vector<JoinCandidate>* candidates = inputs.candidates;
   options.Check();
   const cv::Mat& orientation = images.orientation;
   HAIRLAB_CHECK(orientation.empty() || orientation.type() == CV_32FC1,
@@ -234,9 +216,8 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
   HAIRLAB_CHECK(images.depth_m.empty() || images.depth_m.type() == CV_32FC1,
                 "grow2d: the depth in color pixels must be CV_32FC1");
   segment_options.Check();
-  StageSummary local;
-  StageSummary* sum = summary ? summary : &local;
-  sum->name = "grow2d";
+  Grow2DSummary local;
+  Grow2DSummary* sum = summary ? summary : &local;
   sum->enabled = options.enabled;
   StageTimer timer(sum);
   std::vector<Segment2D>& segs = *segments;
@@ -268,8 +249,8 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
     return std::make_pair(l.segment, (side == 0) == l.reversed);
   };
   int connections = 0;
-  const double max_turn = options.max_turn_deg * kPi / 180;
-  const double max_gap = options.max_gap_angle_deg * kPi / 180;
+  const double max_turn = Radians(options.max_turn_deg);
+  const double max_gap = Radians(options.max_gap_angle_deg);
   for (int round = 1; options.enabled && round <= options.iterations; ++round) {
     const double reach = round * options.grow_step_px;  // Step 1
     // Ends of live chains, hashed into a grid.
@@ -330,14 +311,14 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
               const Eigen::Vector2f g = b.point - a.point;
               jc.gap_px = g.norm();
               jc.lateral_px = std::max(Lateral(b.point, a), Lateral(a.point, b));
-              jc.turn_deg = Angle(a.dir, -b.dir) * 180 / kPi;
+              jc.turn_deg = Degrees(Angle(a.dir, -b.dir));
               if (jc.gap_px >= 2) {
                 const double f = FieldDeviation(orientation, 0.5f * (a.point + b.point), g);
-                jc.gap_field_deg = f < 0 ? -1 : f * 180 / kPi;
+                jc.gap_field_deg = f < 0 ? -1 : Degrees(f);
               }
               const double fa = FieldDeviation(orientation, a.point, a.dir);
               const double fb = FieldDeviation(orientation, b.point, b.dir);
-              if (fa >= 0 && fb >= 0) jc.end_field_deg = std::max(fa, fb) * 180 / kPi;
+              if (fa >= 0 && fb >= 0) jc.end_field_deg = Degrees(std::max(fa, fb));
               const SegmentCues& ca = cues[sa];
               const SegmentCues& cb = cues[sb];
               if (ca.depth_mm[ta] > 0 && cb.depth_mm[tb] > 0)
@@ -375,7 +356,7 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
                 std::max(Lateral(b.point, a), Lateral(a.point, b)) >= options.max_lateral_px)
               continue;
             if (options.max_end_field_deg > 0) {
-              const double lim = options.max_end_field_deg * kPi / 180;
+              const double lim = Radians(options.max_end_field_deg);
               if (FieldDeviation(orientation, a.point, a.dir) > lim ||
                   FieldDeviation(orientation, b.point, b.dir) > lim)
                 continue;
@@ -384,7 +365,7 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
               const Eigen::Vector2f gap = b.point - a.point;
               if (gap.norm() >= options.gap_angle_min_px &&
                   FieldDeviation(orientation, 0.5f * (a.point + b.point), gap) >
-                      options.max_gap_field_deg * kPi / 180)
+                      Radians(options.max_gap_field_deg))
                 continue;
             }
             if (options.max_depth_step_mm > 0) {
@@ -455,10 +436,10 @@ std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const cv:
     }
     strands.push_back(std::move(s));
   }
-  sum->Count("segments", n);
-  sum->Count("strands", static_cast<double>(strands.size()));
-  sum->Count("connections", connections);
-  sum->Count("segments_flipped", flipped);
+  sum->segments = n;
+  sum->strands = static_cast<int64_t>(strands.size());
+  sum->connections = connections;
+  sum->segments_flipped = flipped;
   return strands;
 }
 

@@ -47,8 +47,8 @@ TEST(Grow2D, BrokenLinesAreReconnectedInOrder) {
   }
   auto segs = Segs(lines, mask);
   Grow2DOptions o;
-  StageSummary sum;
-  auto strands = GrowAndConnect(&segs, mask, o, SegmentOptions(), &sum);
+  Grow2DSummary sum;
+  auto strands = GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions(), &sum);
   ASSERT_EQ(strands.size(), 5u);
   std::set<std::vector<int>> got;
   for (const auto& s : strands) got.insert(s.segment_ids);
@@ -77,7 +77,7 @@ TEST(Grow2D, CrossingLinesAreNotMerged) {
       auto segs = Segs(lines, mask);
       Grow2DOptions o;
       o.check_direction = check;
-      auto strands = GrowAndConnect(&segs, mask, o, SegmentOptions());
+      auto strands = GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions());
       ASSERT_EQ(strands.size(), 2u) << cross_deg << " deg, check " << check;
       for (const auto& s : strands) {
         ASSERT_EQ(s.segment_ids.size(), 2u);
@@ -100,12 +100,12 @@ TEST(Grow2D, LateralOffsetTestSeparatesParallelLinesFromABrokenLine) {
                                                             Piece({50, 70}, kPi / 2, 0, 50)};
   Grow2DOptions o;
   auto segs = Segs(parallel, mask);
-  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 1u);  // joined: wrong
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions()).size(), 1u);  // joined: wrong
   o.max_lateral_px = 2;
   segs = Segs(parallel, mask);
-  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 2u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions()).size(), 2u);
   segs = Segs(broken, mask);
-  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 1u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions()).size(), 1u);
 }
 
 TEST(Grow2D, EndsAndGapsMustFollowTheOrientationField) {
@@ -119,20 +119,20 @@ TEST(Grow2D, EndsAndGapsMustFollowTheOrientationField) {
   o.max_end_field_deg = 20;
   o.max_gap_field_deg = 0;
   auto segs = Segs(broken, mask);
-  EXPECT_EQ(GrowAndConnect(&segs, mask, vertical, o, SegmentOptions()).size(), 1u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask, .images = {.orientation = vertical}}, o, SegmentOptions()).size(), 1u);
   segs = Segs(broken, mask);  // the ends are 40 deg off this field
-  EXPECT_EQ(GrowAndConnect(&segs, mask, tilted, o, SegmentOptions()).size(), 2u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask, .images = {.orientation = tilted}}, o, SegmentOptions()).size(), 2u);
   segs = Segs(broken, mask);  // no field: the test does not apply
-  EXPECT_EQ(GrowAndConnect(&segs, mask, cv::Mat(), o, SegmentOptions()).size(), 1u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions()).size(), 1u);
   // The gap test alone (on by default, 20 deg): the field tilted 40 deg only around the gap.
   o = Grow2DOptions();
   EXPECT_EQ(o.max_gap_field_deg, 20.0);
   cv::Mat local = vertical.clone();
   local(cv::Rect(40, 55, 20, 20)).setTo(static_cast<float>(kPi / 2 - 40 * kPi / 180));
   segs = Segs(broken, mask);
-  EXPECT_EQ(GrowAndConnect(&segs, mask, vertical, o, SegmentOptions()).size(), 1u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask, .images = {.orientation = vertical}}, o, SegmentOptions()).size(), 1u);
   segs = Segs(broken, mask);
-  EXPECT_EQ(GrowAndConnect(&segs, mask, local, o, SegmentOptions()).size(), 2u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask, .images = {.orientation = local}}, o, SegmentOptions()).size(), 2u);
   o.max_gap_field_deg = 100;
   EXPECT_THROW(o.Check(), Error);
 }
@@ -152,15 +152,15 @@ struct BrokenLineScene {
 
 TEST(Grow2D, DepthStepRuleSeparatesEndsAtDifferentDepths) {
   Grow2DOptions o;
-  EXPECT_EQ(o.max_depth_step_mm, 0.0);  // off by default (session 6)
+  EXPECT_EQ(o.max_depth_step_mm, 0.0);  // off by default
   for (double step : {0.0, 2.0, 10.0}) {
     BrokenLineScene scene(step);
     auto segs = Segs(scene.lines, scene.mask);
     o.max_depth_step_mm = 0;  // off: joined whatever the depth
-    EXPECT_EQ(GrowAndConnect(&segs, scene.mask, scene.images, o, SegmentOptions()).size(), 1u);
+    EXPECT_EQ(GrowAndConnect(&segs, {.mask = scene.mask, .images = scene.images}, o, SegmentOptions()).size(), 1u);
     o.max_depth_step_mm = 4;  // a 10 mm step is two layers; 0 and 2 mm are one
     segs = Segs(scene.lines, scene.mask);
-    EXPECT_EQ(GrowAndConnect(&segs, scene.mask, scene.images, o, SegmentOptions()).size(),
+    EXPECT_EQ(GrowAndConnect(&segs, {.mask = scene.mask, .images = scene.images}, o, SegmentOptions()).size(),
               step < 4 ? 1u : 2u)
         << "step " << step << " mm";
   }
@@ -168,10 +168,10 @@ TEST(Grow2D, DepthStepRuleSeparatesEndsAtDifferentDepths) {
   BrokenLineScene scene(10.0);
   scene.images.depth_m.rowRange(64, 200).setTo(0.f);
   auto segs = Segs(scene.lines, scene.mask);
-  EXPECT_EQ(GrowAndConnect(&segs, scene.mask, scene.images, o, SegmentOptions()).size(), 1u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = scene.mask, .images = scene.images}, o, SegmentOptions()).size(), 1u);
   // No depth at all: likewise.
   segs = Segs(scene.lines, scene.mask);
-  EXPECT_EQ(GrowAndConnect(&segs, scene.mask, cv::Mat(), o, SegmentOptions()).size(), 1u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = scene.mask}, o, SegmentOptions()).size(), 1u);
   o.max_depth_step_mm = -1;
   EXPECT_THROW(o.Check(), Error);
   o = Grow2DOptions();
@@ -181,7 +181,7 @@ TEST(Grow2D, DepthStepRuleSeparatesEndsAtDifferentDepths) {
   JoinImages bad;
   bad.depth_m = cv::Mat(200, 200, CV_16U, cv::Scalar(800));
   segs = Segs(scene.lines, scene.mask);
-  EXPECT_THROW(GrowAndConnect(&segs, scene.mask, bad, Grow2DOptions(), SegmentOptions()), Error);
+  EXPECT_THROW(GrowAndConnect(&segs, {.mask = scene.mask, .images = bad}, Grow2DOptions(), SegmentOptions()), Error);
 }
 
 TEST(Grow2D, CandidatesCarryTheJoinsCues) {
@@ -192,8 +192,9 @@ TEST(Grow2D, CandidatesCarryTheJoinsCues) {
   scene.images.orientation = cv::Mat(200, 200, CV_32F, cv::Scalar(static_cast<float>(kPi / 2)));
   auto segs = Segs(scene.lines, scene.mask);
   std::vector<JoinCandidate> cands;
-  auto strands = GrowAndConnect(&segs, scene.mask, scene.images, Grow2DOptions(), SegmentOptions(),
-                                nullptr, &cands);
+  auto strands = GrowAndConnect(
+      &segs, {.mask = scene.mask, .images = scene.images, .candidates = &cands}, Grow2DOptions(),
+      SegmentOptions());
   EXPECT_EQ(strands.size(), 1u);
   // Round 1 (reach 4 px) leaves the ends 4 px apart, at the connect distance:
   // no candidate; round 2 reaches and joins them.
@@ -224,9 +225,9 @@ TEST(Grow2D, DisabledKeepsOneStrandPerSegment) {
   auto segs = Segs({Piece({50, 10}, kPi / 2, 0, 30), Piece({50, 10}, kPi / 2, 34, 70)}, mask);
   Grow2DOptions o;
   o.enabled = false;
-  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 2u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions()).size(), 2u);
   o.enabled = true;
-  EXPECT_EQ(GrowAndConnect(&segs, mask, o, SegmentOptions()).size(), 1u);
+  EXPECT_EQ(GrowAndConnect(&segs, {.mask = mask}, o, SegmentOptions()).size(), 1u);
   o.iterations = -1;
   EXPECT_THROW(o.Check(), Error);
 }

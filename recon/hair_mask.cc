@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/parallel.h"
+#include "recon/mask_box.h"
 
 namespace hairlab {
 namespace {
@@ -144,16 +145,8 @@ std::vector<float> BinHistogram(const cv::Mat& idx, const cv::Mat& sel, const in
 // empty) gives the gap sample (MaskOptions::refine_ir_ratio).
 void RefineMask(const cv::Mat& color, const cv::Mat& color_ir, const MaskOptions& o,
                 cv::Mat* mask) {
-  std::vector<cv::Point> pts;
-  cv::findNonZero(*mask, pts);
-  if (pts.empty()) return;
-  const int margin = o.refine_band_px + o.refine_ring_px + 2;
-  cv::Rect roi = cv::boundingRect(pts);
-  roi.x -= margin;
-  roi.y -= margin;
-  roi.width += 2 * margin;
-  roi.height += 2 * margin;
-  roi &= cv::Rect(0, 0, color.cols, color.rows);
+  const cv::Rect roi = PaddedMaskBox(*mask, o.refine_band_px + o.refine_ring_px + 2);
+  if (roi.empty()) return;
   const cv::Mat m = (*mask)(roi), c = color(roi);
   cv::Mat din, dout;
   cv::distanceTransform(m, din, cv::DIST_L2, 3);
@@ -412,11 +405,10 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
 }
 
 cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const MaskOptions& o,
-                        StageSummary* summary) {
+                        MaskSummary* summary) {
   o.Check();
-  StageSummary local;
-  StageSummary* sum = summary ? summary : &local;
-  sum->name = "mask";
+  MaskSummary local;
+  MaskSummary* sum = summary ? summary : &local;
   sum->enabled = o.enabled;
   StageTimer timer(sum);
   const CameraModel& cc = sensor.color_camera;
@@ -425,9 +417,9 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
                 "mask: sensor '", sensor.name, "': color must be CV_8UC3 ", cc.width, "x", cc.height);
   auto finish = [&](cv::Mat m, int source) {
     const double px = cv::countNonZero(m);
-    sum->Count("source", source);
-    sum->Count("pixels", px);
-    sum->Count("share", px / (static_cast<double>(m.cols) * m.rows));
+    sum->source = source;
+    sum->pixels = static_cast<int64_t>(px);
+    sum->share = px / (static_cast<double>(m.cols) * m.rows);
     return m;
   };
   if (!o.enabled) return finish(cv::Mat(cc.height, cc.width, CV_8U, cv::Scalar(255)), 0);
@@ -457,15 +449,7 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   // coherent gradient energy (structure tensor l1 - l2 over a window of about
   // two wavelengths) relative to the local brightness, so that dark and light
   // hair score alike; averaged down to the working scale.
-  std::vector<cv::Point> pts;
-  cv::findNonZero(fg, pts);
-  cv::Rect box_s = cv::boundingRect(pts);
-  const int margin_s = std::max(2, close_px);
-  box_s.x -= margin_s;
-  box_s.y -= margin_s;
-  box_s.width += 2 * margin_s;
-  box_s.height += 2 * margin_s;
-  box_s &= cv::Rect(0, 0, fg.cols, fg.rows);
+  const cv::Rect box_s = PaddedMaskBox(fg, std::max(2, close_px));
   const int bx = static_cast<int>(std::floor(box_s.x / s)), by = static_cast<int>(std::floor(box_s.y / s));
   const cv::Rect box = cv::Rect(bx, by, static_cast<int>(std::ceil(box_s.width / s)),
                                 static_cast<int>(std::ceil(box_s.height / s))) &
@@ -527,7 +511,7 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
       cv::theRNG() = saved_rng;
       result_s = GrabCutOrSeed(((gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD)) & fg_box, textured,
                                o.grabcut_min_seed_share, &collapsed);
-      sum->Count("grabcut_collapsed", collapsed ? 1.0 : 0.0);
+      sum->grabcut_collapsed = collapsed ? 1 : 0;
       if (collapsed)
         LogWarning("mask: GrabCut kept under ", o.grabcut_min_seed_share,
                    " of its seed on sensor '", sensor.name, "'; using texture");
@@ -563,10 +547,9 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
       if (o.refine_band_px > 0) cv::dilate(fg_up, fg_up, Disc(o.refine_band_px));
       mask &= fg_up;
     }
-    sum->Count("refine_s",
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    sum->refine_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  sum->Count("foreground_share", cv::countNonZero(fg) / (static_cast<double>(fg.cols) * fg.rows));
+  sum->foreground_share = cv::countNonZero(fg) / (static_cast<double>(fg.cols) * fg.rows);
   return finish(mask, 2);
 }
 

@@ -39,71 +39,36 @@
 
 namespace hairlab {
 
+// The refinement's and the IR cue's values were chosen by mean IoU against
+// the truth mask over the tune scenes' views (`bench_sim_wisps maskeval`;
+// `default`, `wavy`, `curly`, `short`, `blonde`, `straight_dark`): 0.865
+// without the refinement, 0.920 with it; the tables are in this header at
+// commit b845650.
 struct MaskOptions {
-  // Off: every pixel of the image is "hair" (an ablation: no region restriction).
-  bool enabled = true;
-  // Use <sensor>/mask.png when the capture brings one (DESIGN.md fixed path
-  // `mask.use_capture_mask`).
-  bool use_capture_mask = true;
-  // Depth foreground: valid depths between these bounds (the Kinect v2 range,
-  // REFERENCE.md: 0.5-4.5 m).
-  double min_depth_m = 0.5;
+  bool enabled = true;  // false: every pixel is "hair" (an ablation)
+  bool use_capture_mask = true;  // use <sensor>/mask.png when present (fixed path, docs/formats.md)
+  double min_depth_m = 0.5;  // depth foreground bounds: the Kinect v2 range (docs/references.md)
   double max_depth_m = 4.5;
-  // The subject's nearest surface is this percentile of the valid depths in
-  // the central part of the image (robust to a few flying pixels).
-  double near_percentile = 2.0;
-  // Depth extent of the subject behind its nearest surface: a head with hair
-  // and shoulders is about 0.35 m deep; 0.45 leaves room for long hair.
-  double subject_depth_m = 0.45;
-  // Splat radius of a depth pixel in the color image (the color camera is
-  // ~2.9x finer than the depth camera at the same field of view).
-  int splat_radius_px = 2;
-  // Closing radius that fills holes hair leaves in depth (dropout on dark fibres).
-  int foreground_close_px = 15;
-  // Texture cue: coherent gradient energy over a window of two of these
-  // wavelengths (px, the hair's ridge spacing order), relative to the local
-  // brightness; a pixel looks like hair above this share of the foreground's
-  // 90th percentile of it.
+  double near_percentile = 2.0;  // the subject's nearest surface: this percentile of valid depths
+  double subject_depth_m = 0.45;  // subject depth behind it: a head with hair is ~0.35 m
+  int splat_radius_px = 2;  // depth pixel splat in color px (the color camera is ~2.9x finer)
+  int foreground_close_px = 15;  // closing radius filling depth holes on dark fibres, px
+  // Texture cue: coherent gradient energy over two of these wavelengths (px,
+  // the ridge spacing), hair above texture_threshold of the foreground's 90th percentile.
   double texture_wavelength_px = 6.0;
   double texture_threshold = 0.3;
-  // GrabCut at this scale of the color image (1 = full size); 0 disables GrabCut.
-  double grabcut_scale = 0.25;
+  double grabcut_scale = 0.25;  // GrabCut at this image scale (0: off); full size costs ~10 s per view
   int grabcut_iterations = 3;
-  // GrabCut's hair must cover at least this share of the textured seed it
-  // started from; less means its colour models collapsed onto the background
-  // (the straight_dark scene's back view: dark hair against a shadowed wall
-  // gave 0 hair pixels, IoU 0, session 4 and 5), and the seed is used as if
-  // GrabCut were off (that view: IoU 0.87). 0 = always trust GrabCut.
+  // GrabCut's hair must cover this share of its textured seed, else the seed
+  // is used (its colour models collapsed: `straight_dark` back view IoU 0 -> 0.87).
   double grabcut_min_seed_share = 0.5;
-  // Connected components smaller than this share of the largest are dropped.
-  double min_component_share = 0.05;
-  // Final morphological opening/closing radius (full-resolution px).
-  int clean_radius_px = 3;
-  // (d) Full-resolution colour refinement in a band around the mask: the
-  // reduced-resolution GrabCut misses a rim of 1-20 px at the outline (dark,
-  // shadowed hair against a dark wall) and fills the gaps between wisps where
-  // the wall shows through (session 4 `bench_sim_wisps maskdiff`: 10-20k false
-  // and 4-20k missed pixels per 1080p view). Colour histograms of sure hair
-  // (deeper than `refine_inset_px` inside the mask) and of sure background (a
-  // ring `refine_ring_px` wide beyond `refine_band_px` outside it) give each
-  // pixel within the band a log-likelihood ratio; a prior growing with the
-  // signed distance to the outline (+-`refine_prior` log-odds, reached at
-  // `refine_prior_px`) keeps the outcome near the mask where colour is
-  // ambiguous, and `refine_bias` leans against hair, whose sample holds the
-  // gaps too. Values: `bench_sim_wisps maskeval` over default s1, s2 and wavy
-  // s1 (9 views): mean IoU 0.865 without, 0.920 with these defaults. On the
-  // way (band 24 px, prior_px 12, no bias): prior 0 / 0.5 / 1 / 2 / 4: 0.915
-  // / 0.916 / 0.915 / 0.909 / 0.891; at prior 2, bins 16: 0.896, smoothing
-  // 0 / 2 px: 0.911 / 0.903; then band 40: 0.918, bias 0.5 / 1: 0.918 /
-  // 0.917, prior_px 24: 0.920.
-  // Not better: a second pass on its own result (0.918 -> 0.911); a guided
-  // filter of the score instead of the blur (0.918 -> 0.919 at r 2, 0.913 at
-  // r 8); a sure-hair sample cut to its 70 % most textured pixels, to drop the
-  // gaps (0.920 -> 0.912); brightness + chromaticity bins, so that a shadowed
-  // wall falls where the lit one does (0.918 -> 0.903); a separate model of
-  // the rest of the depth foreground (default s1 + wavy s1: 0.919 -> 0.913).
-  // What remains is mostly interior: skin, scalp or a shadowed wall seen
-  // through gaps, whose colour is in no sure-background sample.
+  double min_component_share = 0.05;  // smaller components (share of the largest) are dropped
+  int clean_radius_px = 3;            // final opening/closing radius, px
+  // (d) Colour refinement in a band of refine_band_px around the mask:
+  // histograms of sure hair (refine_inset_px inside) and sure background (a
+  // ring refine_ring_px wide beyond the band) give a log-likelihood ratio,
+  // with a prior of +-refine_prior log-odds reached at refine_prior_px from
+  // the outline and refine_bias against hair (whose sample holds the gaps).
   bool refine = true;
   int refine_band_px = 40;
   int refine_inset_px = 8;
@@ -111,68 +76,25 @@ struct MaskOptions {
   double refine_prior = 1.0;
   double refine_prior_px = 24.0;
   double refine_bias = 0.5;
-  // Bins per BGR channel of the histograms, and their smoothing (bins).
-  int refine_bins = 32;
-  double refine_bin_sigma = 1.0;
-  // Spatial smoothing of the score (px): gaps of 2 px survive 1.0.
-  double refine_smooth_px = 1.0;
-  // Hair or background blobs smaller than this (px) are flipped (noise).
-  int refine_min_blob_px = 30;
-  // Texture term, off: the coherence of the structure tensor ((l1 - l2) /
-  // (l1 + l2), window sigma in px), histogrammed over the same samples, its
-  // log-likelihood ratio times this weight added to the colour's. Skin or
-  // wall seen through a gap is not coherent, but a gap's edges are, and the
-  // term turned misses into false positives: mean IoU 0.918 -> 0.897 at
-  // weight 1, 0.910 at 0.5, 0.877 at sigma 4 px.
+  int refine_bins = 32;            // bins per BGR channel (16: IoU 0.02 lower)
+  double refine_bin_sigma = 1.0;   // histogram smoothing, bins
+  double refine_smooth_px = 1.0;   // score smoothing, px: gaps of 2 px survive
+  int refine_min_blob_px = 30;     // smaller hair or background blobs are flipped, px
+  // Structure-tensor coherence as a second likelihood (weight; 0 = off): a
+  // gap's edges are coherent, and it turned misses into false positives.
   double refine_texture_weight = 0.0;
   double refine_texture_sigma_px = 2.0;
-  // IR cue for what shows through wisp gaps (session 6): skin, scalp and
-  // walls reflect several times more at 850 nm than hair (lift.max_ir_ratio
-  // uses this in 3D). The pixels of the mask and of the band beyond it whose
-  // registered range-corrected IR (DepthForegroundInColor's color_ir) exceeds
-  // `refine_ir_ratio` times its median over the mask are mostly gaps, or
-  // skin beside the hair; on default s1 + s2 (6 views) the mask's pixels
-  // above 3x were 21.9k false against 5.6k true ones. They
-  // (a) give a gap colour sample that no ring outside the hair holds: its
-  // histogram, less `refine_ir_hair_share` times the sure-hair one (the IR
-  // pixel is 3 color px wide and its camera 5 cm beside the color camera, so
-  // a share of the sample is strands; the crown, whose hair faces the back
-  // camera and is bright in IR too, lost 16k px at a share of 1), is added
-  // to the background histogram with weight `refine_ir_weight` (added, not
-  // mixed: the ring's colours keep their likelihood), and the sample leaves
-  // the sure-hair histogram; (b) take `refine_ir_penalty` log-odds against
-  // hair themselves (a shadowed neck seen through a gap is dark like
-  // shadowed hair: colour alone keeps it). The sample is used from
-  // `refine_ir_min_px` pixels on. Without IR, or at ratio 0, all of it is off.
-  // `bench_sim_wisps maskeval`, default s1 / s2, back left right: without
-  // 0.918 0.910 0.886 / 0.888 0.923 0.898; these defaults 0.921 0.931 0.924 /
-  // 0.910 0.938 0.931. The sample from the mask alone, not its band: 0.921
-  // 0.929 0.925 / 0.910 0.938 0.932, but short s1 0.779 0.783 0.874 against
-  // 0.795 0.804 0.878 (its neck, bright in IR, is carved at the rim), and
-  // over 15 views (default, wavy s1 s2, curly s1, short s1) 0.004 lower on
-  // average. With the sample from the mask alone: share 3: s1 back 0.880;
-  // share 8: s2 back 0.894; ratio 2.5: 0.919 0.930 0.923 / 0.909 0.939
-  // 0.931; weight 1: 0.921 0.928 0.923 / 0.910 0.939 0.931; weight 0 (the
-  // penalty alone): 0.921 0.928 0.926 / 0.894 0.938 0.924. The sample mixed
-  // into the ring's histogram at 0.5 instead of added: share 1, no penalty:
-  // 0.843 0.926 0.919 / 0.891 0.934 0.926; share 5 with penalty 2 / 4 / 8:
-  // s2 back 0.894 / 0.901 / 0.914, at 8: 0.929 0.931 0.928 / 0.914 0.941
-  // 0.938, but mixing dilutes the ring, a lower bias in effect: the real
-  // room capture's mask grew 113k -> 135k px (adding: 110k), and wavy, curly
-  // and short were 0.002 lower on average. A local reference (the IR opened
-  // by a 15 px disc, for the bright crown) instead of the median was no
-  // better (mixing: 0.926 0.931 0.927 / 0.914 0.935 0.937).
-  // When GrabCut collapsed (grabcut_min_seed_share) the mask is the textured
-  // seed, which can be far smaller than the hair (blonde's right view, its
-  // shadowed side under sensor noise: seed 2.8 % of the image against 7 %,
-  // IoU 0.36, 63k of 79k missed pixels deeper than 20 px); the refinement
-  // then reaches this far beyond it (px, 0 = refine_band_px), but no
-  // farther than refine_band_px beyond the depth foreground: blonde s1 right
-  // 0.365 -> 0.881 (100 px: 0.418), straight_dark s2 back (collapsed too)
-  // 0.839 -> 0.838; the real room capture (collapsed: its "hair" is a dark
-  // bag) 109.8k -> 137.3k px, 5.3 -> 6.6 % of the image (190k without the
-  // depth-foreground limit). No default view collapses.
+  // Where GrabCut collapsed, the refinement reaches this far, px (0 =
+  // refine_band_px), within refine_band_px of the depth foreground:
+  // `blonde` right view IoU 0.37 -> 0.88.
   int refine_collapsed_band_px = 200;
+  // IR cue (0 ratio or no IR: off): mask and band pixels brighter in
+  // range-corrected IR than refine_ir_ratio times the mask's median are gaps
+  // (skin, scalp, wall reflect several times more at 850 nm). From
+  // refine_ir_min_px pixels on, their histogram less refine_ir_hair_share
+  // times the hair one is added to the background's at refine_ir_weight, and
+  // they take refine_ir_penalty log-odds against hair (`default` IoU
+  // 0.91 -> 0.93 per view).
   double refine_ir_ratio = 3.0;
   double refine_ir_weight = 0.5;
   double refine_ir_hair_share = 5.0;
@@ -252,9 +174,27 @@ void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* m
 cv::Mat GrabCutOrSeed(const cv::Mat& grabcut, const cv::Mat& seed, double min_seed_share,
                       bool* collapsed);
 
-// The hair mask (CV_8UC1, color size, 255 = hair). `summary` gets
-// name "mask", source (0 whole image, 1 capture mask, 2 computed), pixels, share.
+struct MaskSummary : Summary<MaskSummary> {
+  MaskSummary() : Summary("mask") {}
+  int source = 0;               // 0 whole image (stage off), 1 capture mask, 2 computed
+  int64_t pixels = 0;           // hair pixels
+  double share = 0;             // hair pixels / image pixels
+  double foreground_share = 0;  // depth foreground / image, at the working scale
+  int grabcut_collapsed = 0;    // 1 when GrabCut lost its seed and the texture was kept
+  double refine_s = 0;          // seconds spent in the colour refinement
+  template <class V>
+  void Fields(V& v) {
+    v("source", source, "0 whole image, 1 capture mask, 2 computed", Combine::kMax);
+    v("pixels", pixels, "hair pixels");
+    v("share", share, "hair pixels / image pixels", Combine::kMax);
+    v("foreground_share", foreground_share, "depth foreground / image", Combine::kMax);
+    v("grabcut_collapsed", grabcut_collapsed, "views where GrabCut lost its seed");
+    v("refine_s", refine_s, "seconds in the colour refinement");
+  }
+};
+
+// The hair mask (CV_8UC1, color size, 255 = hair).
 cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames,
-                        const MaskOptions& options, StageSummary* summary = nullptr);
+                        const MaskOptions& options, MaskSummary* summary = nullptr);
 
 }  // namespace hairlab

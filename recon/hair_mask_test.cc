@@ -27,7 +27,7 @@ TEST(HairMask, DepthForegroundProjectsTheNearLayer) {
 TEST(HairMask, ComputedMaskFindsTheTexturedHair) {
   const testing2d::SyntheticView v = testing2d::MakeSyntheticView();
   MaskOptions o;
-  StageSummary sum;
+  MaskSummary sum;
   const cv::Mat m = ComputeHairMask(v.sensor, v.frames, o, &sum);
   EXPECT_GT(IoU(m, v.hair_color), 0.85) << sum.BriefReport();
 }

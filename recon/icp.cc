@@ -1,17 +1,18 @@
 #include "recon/icp.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <memory>
 
 #include <Eigen/Eigenvalues>
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
-#include <nanoflann.hpp>
 #include <opencv2/core.hpp>
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/math.h"
 #include "core/options.h"
 #include "core/parallel.h"
 #include "core/rng.h"
@@ -19,17 +20,6 @@
 namespace hairlab {
 
 namespace {
-
-struct CloudAdaptor {
-  const std::vector<Eigen::Vector3f>* pts;
-  size_t kdtree_get_point_count() const { return pts->size(); }
-  float kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][d]; }
-  template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
-};
-
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<
-    nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3, uint32_t>;
 
 Rigid3 ExpSmall(const Eigen::Vector3d& omega, const Eigen::Vector3d& t) {
   Rigid3 r;
@@ -56,39 +46,6 @@ struct PointToPlaneCost {
 };
 
 }  // namespace
-
-struct CloudKdTree::Impl {
-  CloudAdaptor adaptor;
-  std::unique_ptr<KdTree> tree;
-};
-
-CloudKdTree::CloudKdTree(const std::vector<Eigen::Vector3f>* points) : impl_(new Impl) {
-  impl_->adaptor.pts = points;
-  impl_->tree = std::make_unique<KdTree>(3, impl_->adaptor,
-                                         nanoflann::KDTreeSingleIndexAdaptorParams(12));
-  if (!points->empty()) impl_->tree->buildIndex();
-}
-
-CloudKdTree::~CloudKdTree() { delete impl_; }
-
-int CloudKdTree::Nearest(const Eigen::Vector3f& query, float* dist_sq) const {
-  if (impl_->adaptor.pts->empty()) return -1;
-  uint32_t index = 0;
-  float d2 = 0;
-  nanoflann::KNNResultSet<float, uint32_t> result(1);
-  result.init(&index, &d2);
-  impl_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
-  if (dist_sq) *dist_sq = d2;
-  return static_cast<int>(index);
-}
-
-void CloudKdTree::Radius(const Eigen::Vector3f& query, float radius, std::vector<int>* out) const {
-  out->clear();
-  if (impl_->adaptor.pts->empty()) return;
-  std::vector<std::pair<uint32_t, float>> found;
-  impl_->tree->radiusSearch(query.data(), radius * radius, found, nanoflann::SearchParams(32, 0, false));
-  for (const auto& f : found) out->push_back(static_cast<int>(f.first));
-}
 
 void IcpOptions::Check() const {
   HAIRLAB_CHECK(solver == "gauss_newton" || solver == "ceres",
@@ -146,7 +103,7 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
   const int n = static_cast<int>(src_ids.size());
   std::vector<int> match(n);
   std::vector<double> resid(n);
-  const double cos_normal = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
+  const double cos_normal = std::cos(Radians(options.max_normal_angle_deg));
   HAIRLAB_CHECK(source_tags.hair.empty() || (source_tags.hair.size() == source.size() &&
                                               source_tags.ray.size() == source.size()),
                 "ICP: source tags must have one hair flag and one ray per point");
@@ -320,7 +277,7 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
     result.iterations = it + 1;
     result.correspondences = used;
     result.rmse_m = used > 0 ? std::sqrt(sq / used) : 0.0;
-    if (frac >= 1.0 && omega.norm() * 180.0 / M_PI < options.min_rotation_update_deg &&
+    if (frac >= 1.0 && Degrees(omega.norm()) < options.min_rotation_update_deg &&
         dt.norm() < options.min_translation_update_m) {
       result.converged = true;
       break;
@@ -347,7 +304,7 @@ std::vector<Plane> DetectPlanes(const std::vector<Eigen::Vector3f>& points,
   std::vector<Plane> out;
   std::vector<int> left = candidates;
   Rng rng(0x91a2e5);
-  const double cos_normal = std::cos(20.0 * M_PI / 180.0);
+  const double cos_normal = std::cos(Radians(20.0));
   const double tol = options.plane_inlier_m;
   for (int round = 0; round < options.max_planes; ++round) {
     if (static_cast<int>(left.size()) < options.min_plane_points) break;
@@ -472,7 +429,7 @@ std::vector<int> SelectIcpPoints(const SensorCloud& cloud, const Rigid3& world_f
         grown.at<uint8_t>(y, x) = v;
       }
   }
-  const double cos_max = std::cos(options.max_incidence_deg * M_PI / 180.0);
+  const double cos_max = std::cos(Radians(options.max_incidence_deg));
   const Eigen::Vector3f eye = world_from_depth.translation.cast<float>();
   std::vector<int> out;
   for (size_t i = 0; i < cloud.points.size(); ++i) {
@@ -536,20 +493,23 @@ std::vector<Eigen::Vector3f> RemoveHairBias(const std::vector<Eigen::Vector3f>& 
   return out;
 }
 
-AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>* sensors,
-                              std::vector<SensorCloud>* clouds, const IcpOptions& options,
-                              const std::vector<cv::Mat>& hair_masks) {
-  AlignmentSummary summary;
-  summary.stage.enabled = options.enabled;
-  StageTimer timer(&summary.stage);
+void AlignSensors(const AlignInputs& inputs, const IcpOptions& options,
+                  std::vector<Sensor>* sensors, std::vector<SensorCloud>* clouds,
+                  std::vector<IcpSummary>* summaries) {
+  const std::string& reference = inputs.reference;
+  const std::vector<cv::Mat>& hair_masks = inputs.hair_masks;
   HAIRLAB_CHECK(sensors->size() == clouds->size(), "AlignSensors: sensors and clouds differ in count");
+  const int ns = static_cast<int>(sensors->size());
+  std::vector<IcpSummary> local;
+  std::vector<IcpSummary>& sums = summaries ? *summaries : local;
+  sums.assign(ns, IcpSummary());
+  for (IcpSummary& s : sums) s.enabled = options.enabled;
   int ref = -1;
   for (size_t i = 0; i < sensors->size(); ++i)
     if ((*sensors)[i].name == reference) ref = static_cast<int>(i);
   HAIRLAB_CHECK(ref >= 0, "AlignSensors: reference sensor '", reference, "' is not in the capture");
-  if (!options.enabled || sensors->size() < 2) return summary;
+  if (!options.enabled || sensors->size() < 2) return;
   // Reliable points and room planes per sensor, in the calibration's world frame.
-  const int ns = static_cast<int>(sensors->size());
   HAIRLAB_CHECK(hair_masks.empty() || static_cast<int>(hair_masks.size()) == ns,
                 "AlignSensors: ", hair_masks.size(), " hair masks for ", ns, " sensors");
   std::vector<std::vector<Eigen::Vector3f>> pts(ns), nrm(ns);
@@ -561,6 +521,7 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
   const bool use_hair =
       !hair_masks.empty() && (options.hair_bias != "none" || options.hair_weight != 1.0);
   ParallelFor(0, ns, [&](int64_t i) {
+    StageTimer timer(&sums[i]);
     const SensorCloud& c = (*clouds)[i];
     std::vector<int> sel =
         SelectIcpPoints(c, (*sensors)[i].world_from_depth, options, &fit_threshold[i]);
@@ -582,13 +543,15 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     if (options.plane_normals) AssignPlaneNormals(planes[i], &nrm[i]);
   });
   for (int i = 0; i < ns; ++i) {
-    summary.stage.Count(StrCat((*sensors)[i].name, ".planes"), planes[i].size());
-    summary.stage.Count(StrCat((*sensors)[i].name, ".fit_rms_threshold_mm"), fit_threshold[i] * 1e3);
+    sums[i].planes = static_cast<int64_t>(planes[i].size());
+    sums[i].fit_rms_threshold_mm = fit_threshold[i] * 1e3;
   }
   CloudKdTree index(&pts[ref]);
-  const double cos_match = std::cos(options.plane_match_angle_deg * M_PI / 180.0);
+  const double cos_match = std::cos(Radians(options.plane_match_angle_deg));
   for (int i = 0; i < ns; ++i) {
     if (i == ref) continue;
+    const auto t_solve = std::chrono::steady_clock::now();
+    IcpSummary& sum = sums[i];
     // Every plane of either cloud pulls the other cloud's points that lie
     // near it (within the match offset and angle; the angle is loose as a
     // room plane's points near a corner have mixed normals).
@@ -612,7 +575,7 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     for (const Plane& tp : planes[ref]) gather(tp, i, false);
     if (options.solver == "gauss_newton")
       for (const Plane& sp : planes[i]) gather(sp, ref, true);
-    summary.stage.Count(StrCat((*sensors)[i].name, ".matched_planes"), constraints.size());
+    sum.matched_planes = static_cast<int64_t>(constraints.size());
     IcpResult r = AlignPointToPlane(pts[i], nrm[i], pts[ref], nrm[ref], index, options, constraints,
                                     tags[i], tags[ref]);
     if (options.hair_bias != "none") {
@@ -624,20 +587,17 @@ AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>*
     s.world_from_depth = r.target_from_source * s.world_from_depth;
     s.world_from_depth.Orthonormalize();
     src.Transform(s.world_from_depth);
-    summary.stage.Count(StrCat(s.name, ".rotation_update_deg"),
-                        RotationDistance(Rigid3(), r.target_from_source) * 180.0 / M_PI);
-    summary.stage.Count(StrCat(s.name, ".translation_update_mm"),
-                        r.target_from_source.translation.norm() * 1e3);
-    summary.stage.Count(StrCat(s.name, ".rmse_mm"), r.rmse_m * 1e3);
-    summary.stage.Count(StrCat(s.name, ".correspondences"), r.correspondences);
-    summary.stage.Count(StrCat(s.name, ".iterations"), r.iterations);
+    sum.rotation_update_deg = Degrees(RotationDistance(Rigid3(), r.target_from_source));
+    sum.translation_update_mm = r.target_from_source.translation.norm() * 1e3;
+    sum.rmse_mm = r.rmse_m * 1e3;
+    sum.correspondences = r.correspondences;
+    sum.iterations = r.iterations;
     if (options.hair_bias != "none") {
-      summary.stage.Count(StrCat(s.name, ".hair_bias_mm"), r.source_hair_bias_m * 1e3);
-      summary.stage.Count(StrCat(s.name, ".reference_hair_bias_mm"), r.target_hair_bias_m * 1e3);
+      sum.hair_bias_mm = r.source_hair_bias_m * 1e3;
+      sum.reference_hair_bias_mm = r.target_hair_bias_m * 1e3;
     }
-    summary.per_sensor.emplace_back(s.name, r);
+    sum.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_solve).count();
   }
-  return summary;
 }
 
 }  // namespace hairlab

@@ -42,6 +42,7 @@
 #include "core/sensor.h"
 #include "core/stage.h"
 #include "core/transform.h"
+#include "recon/kd_tree.h"
 #include "recon/point_cloud.h"
 
 namespace hairlab {
@@ -69,31 +70,16 @@ struct IcpOptions {
   // farther/closer) are dropped, and those within the margin of one.
   int edge_margin_px = 0;
   double edge_jump_m = 0.03;
-  // Mixed-depth pixels: a window of (2 fit_radius_px + 1)^2 depth pixels
-  // whose points fit no plane within max_fit_rms_m (rms distance; 0 = off).
-  // Where ribbons of hair leave gaps, the neck and the wall show through and
-  // the ToF phasor sum mixes them with the hair, depths differing by less
-  // than a jump. Kinect v2 noise at 1 m is ~1.3 mm (Fankhauser et al.), so a
-  // surface fits within ~1.5 mm; 2.5 mm keeps smooth hair. Measured on the
-  // ribbon scenes (default seeds 1/2, from the calibration): this rule in
-  // place of the old 3 px edge margin, with the two plane rules below, took
-  // the side sensors from 4.2/1.9 and 7.9/18.8 mm to 3.3/1.5 and 0.8/1.4 mm;
-  // 2.0 mm or a 1-2 px margin on top were worse (up to 11 mm on seed 2).
+  // Mixed-depth pixels: a (2 fit_radius_px + 1)^2 window fitting no plane
+  // within this rms, m (0 = off): where ribbons leave gaps the ToF sum mixes
+  // hair with the neck or wall. A surface fits within ~1.5 mm at Kinect v2
+  // noise; 2.5 mm took `default`'s side sensors from 4.2-18.8 mm of error to
+  // 0.8-3.3 mm (with the plane rules below); 2.0 mm was worse.
   double max_fit_rms_m = 0.0025;
   int fit_radius_px = 2;
-  // Noise-relative form of the test (> 0 replaces max_fit_rms_m): the
-  // threshold is this many times the median window-fit rms of the cloud's
-  // candidate points (WindowPlaneFitRms, MedianFitRms), a robust estimate of
-  // the capture's own noise: an absolute 2.5 mm kept more mixed pixels at
-  // half the Kinect's noise (depth_noise study: F1 0.350 at 0.5 against
-  // 0.404 at 1.0), where the mixing, not the noise, sets a window's rms.
-  // The medians are 1.45 (back) and 1.8-1.9 mm (sides) at the Kinect's
-  // noise. Not the default: measured left / right translation error (mm),
-  // absolute 2.5 mm against k = 1.5 / 2 / 2.5: default s1 3.53 / 1.69 against
-  // 3.42 / 1.44 at 1.5; default s2 1.78 / 1.40 against 1.67 / 0.99 at 1.5 and
-  // 2.96 / 0.85 at 2.5; noise 0.5 s1 3.08 / 1.27 against 3.23 / 1.17 at 1.5;
-  // noise 0.5 s2 8.25 / 1.24 against 28.9 / 1.27 at 1.5, 10.3 / 1.38 at 2 and
-  // 3.09 / 1.13 at 2.5. No one k is better everywhere.
+  // Noise-relative threshold (> 0 replaces max_fit_rms_m): this times the
+  // cloud's median window-fit rms. Off: no one factor beat 2.5 mm on every
+  // tune capture and noise level (results/depth_noise).
   double fit_rms_scale = 0.0;
   // Stop when an update is smaller than both (after the gate has annealed).
   double min_rotation_update_deg = 1e-4;
@@ -125,29 +111,18 @@ struct IcpOptions {
   double plane_match_offset_m = 0.03;
   int plane_points = 3000;             // points used per plane constraint
   double plane_weight = 1.0;           // weight of a plane residual relative to a point pair
-  // Hair points (those on the 2D hair mask, when AlignSensors is given the
-  // masks). ToF depth on hair mixes returns from fibres behind the first one,
-  // so each sensor's hair lies too far along its own rays. With the true
-  // poses and depth offsets of the simulated captures, a side sensor's hair
-  // sits 0.7-1.9 mm inside the back sensor's along the normal where they
-  // overlap, which pulls the side sensors 2-4 mm out along their viewing
-  // axes: the only rigid surfaces they share with the back (wall, floor)
-  // cannot fix that axis.
+  // Hair points (on the 2D hair masks): ToF depth on hair lies too far along
+  // each sensor's rays, which pulls the side sensors 2-4 mm out along their
+  // viewing axes.
   //  "none"       the paper's ICP: hair points as they are;
   //  "fixed"      every hair point moves hair_bias_m back toward its sensor;
   //  "shared"     that, then one more bias for all hair, estimated in the solve;
-  //  "per_sensor" that, then one estimated bias per cloud. Measured: nearly
-  //               degenerate with the translation along the viewing axis (the
-  //               left bias ran to 15 mm on default), so not the default.
-  // hair_bias_m = 4 mm: on the session-2 captures (interleaved wisps) 3-8 mm
-  // all cut the along-axis error, 4 mm by 0.5-2 mm where hair decides it;
-  // "shared" estimated only 0.2-0.9 mm more and did not help. On the ribbon
-  // wisps of the bundled scenes since, "fixed" was worse than "none" (default
-  // seed 1: left 4.34 / right 2.18 mm against 4.22 / 1.89), so the default is
-  // the paper's "none": the amount depends on the hair and is no constant a
-  // real rig could take from us (Kinect v2 on hair: none published we know).
+  //  "per_sensor" that, then one estimated bias per cloud (nearly degenerate
+  //               with the translation along the viewing axis).
+  // "none": on the ribbon-wisp scenes "fixed" was worse (`default` left 4.34
+  // / right 2.18 mm against 4.22 / 1.89), and the amount depends on the hair.
   std::string hair_bias = "none";
-  double hair_bias_m = 0.004;
+  double hair_bias_m = 0.004;  // m; 3-8 mm all cut the error on interleaved-wisp captures
   double hair_weight = 1.0;  // weight of a source hair point's residual (1: as any point)
 
   template <class V>
@@ -205,23 +180,6 @@ struct IcpResult {
   double target_hair_bias_m = 0;
 };
 
-// A KD-tree over a fixed set of points (nanoflann); built once per target.
-class CloudKdTree {
- public:
-  explicit CloudKdTree(const std::vector<Eigen::Vector3f>* points);
-  ~CloudKdTree();
-  CloudKdTree(const CloudKdTree&) = delete;
-  CloudKdTree& operator=(const CloudKdTree&) = delete;
-  // Nearest point index (-1 when empty) and its squared distance.
-  int Nearest(const Eigen::Vector3f& query, float* dist_sq) const;
-  // All points within `radius`, indices only.
-  void Radius(const Eigen::Vector3f& query, float radius, std::vector<int>* out) const;
-
- private:
-  struct Impl;
-  Impl* impl_;
-};
-
 // A plane n . x = offset (unit n) and the indices of its inliers.
 struct Plane {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
@@ -268,10 +226,34 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                             const std::vector<Eigen::Vector3f>& target_normals,
                             const IcpOptions& options);
 
-struct AlignmentSummary {
-  StageSummary stage{"icp"};
-  std::vector<std::pair<std::string, IcpResult>> per_sensor;
-  std::string BriefReport() const { return stage.BriefReport(); }
+// One sensor's part of AlignSensors (the reference sensor: its planes and
+// threshold only).
+struct IcpSummary : Summary<IcpSummary> {
+  IcpSummary() : Summary("icp") {}
+  int64_t planes = 0;                // room planes found in the sensor's cloud
+  double fit_rms_threshold_mm = 0;   // the mixed-depth threshold of its points (0: off)
+  int64_t matched_planes = 0;        // plane constraints of its solve
+  double rotation_update_deg = 0;    // the rotation ICP applied
+  double translation_update_mm = 0;  // the translation ICP applied
+  double rmse_mm = 0;                // point-to-plane RMS after the solve
+  int64_t correspondences = 0;
+  int64_t iterations = 0;
+  double hair_bias_mm = 0;            // estimated hair depth bias (hair_bias modes)
+  double reference_hair_bias_mm = 0;  // the reference cloud's, in the same solve
+  template <class V>
+  void Fields(V& v) {
+    v("planes", planes, "room planes found");
+    v("fit_rms_threshold_mm", fit_rms_threshold_mm, "mixed-depth threshold, mm", Combine::kMax);
+    v("matched_planes", matched_planes, "plane constraints used");
+    v("rotation_update_deg", rotation_update_deg, "rotation applied, deg", Combine::kMax);
+    v("translation_update_mm", translation_update_mm, "translation applied, mm", Combine::kMax);
+    v("rmse_mm", rmse_mm, "point-to-plane RMS after the solve, mm", Combine::kMax);
+    v("correspondences", correspondences, "point pairs of the last iteration");
+    v("iterations", iterations, "iterations", Combine::kMax);
+    v("hair_bias_mm", hair_bias_mm, "estimated hair depth bias, mm", Combine::kMax);
+    v("reference_hair_bias_mm", reference_hair_bias_mm, "the reference's hair bias, mm",
+      Combine::kMax);
+  }
 };
 
 // Sets normals[k] to the plane's normal for every inlier k of every plane.
@@ -292,13 +274,20 @@ std::vector<Eigen::Vector3f> RemoveHairBias(const std::vector<Eigen::Vector3f>& 
 std::vector<uint8_t> HairFlags(const Sensor& sensor, const SensorCloud& cloud,
                                const std::vector<int>& indices, const cv::Mat& hair_mask);
 
-// Aligns every non-reference sensor onto `reference`: updates
+struct AlignInputs {
+  std::string reference;  // the sensor the others are aligned onto
+  // Empty, or one per sensor: the 2D stage's CV_8UC1 color-size masks; they
+  // mark the hair points for the hair options; without them every point is
+  // treated alike (the paper's ICP).
+  std::vector<cv::Mat> hair_masks;
+};
+
+// Aligns every non-reference sensor onto the reference: updates
 // sensors[i].world_from_depth and re-transforms clouds[i] (same order).
-// `hair_masks` (empty, or one per sensor: the 2D stage's CV_8UC1 color-size
-// masks) mark the hair points for the hair options; without them every point
-// is treated alike (the paper's ICP).
-AlignmentSummary AlignSensors(const std::string& reference, std::vector<Sensor>* sensors,
-                              std::vector<SensorCloud>* clouds, const IcpOptions& options,
-                              const std::vector<cv::Mat>& hair_masks = {});
+// `summaries` (optional) receives one summary per sensor, in order; each
+// one's seconds are its own point selection and solve.
+void AlignSensors(const AlignInputs& inputs, const IcpOptions& options,
+                  std::vector<Sensor>* sensors, std::vector<SensorCloud>* clouds,
+                  std::vector<IcpSummary>* summaries = nullptr);
 
 }  // namespace hairlab

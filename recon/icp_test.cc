@@ -445,7 +445,7 @@ TEST(Icp, MixedDepthBandDoesNotPullTheAlignment) {
     co.stride = 2;
     std::vector<SensorCloud> clouds{BuildSensorCloud(sensors[0], back, co),
                                     BuildSensorCloud(sensors[1], side, co)};
-    AlignSensors("back", &sensors, &clouds, options);
+    AlignSensors({.reference = "back"}, options, &sensors, &clouds);
     return sensors[1].world_from_depth * side_pose.Inverse();  // remaining error
   };
   const IcpOptions with;

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "core/options.h"
 
 namespace hairlab {
@@ -37,7 +38,6 @@ void LiftOptions::Check() const {
   CheckRange("max_ir_ratio", max_ir_ratio, 0.0, 1000.0);
   CheckRange("min_points", min_points, 2, 100000);
   CheckRange("min_length_m", min_length_m, 0.0, 10.0);
-  streamlines.Check();
 }
 
 Eigen::Vector3f EstimateUp(const std::vector<Sensor>& sensors) {
@@ -161,11 +161,6 @@ std::vector<double> RobustLineResiduals(const std::vector<double>& z, const std:
   return res;
 }
 
-double Median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 }  // namespace
 
 cv::Mat HairSurfaceDepth(const cv::Mat& color_depth, const cv::Mat& hair_mask,
@@ -224,13 +219,17 @@ cv::Mat HairSurfaceDepth(const cv::Mat& color_depth, const cv::Mat& hair_mask,
   return out;
 }
 
-Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud& cloud,
-                      const Strands2D& strands2d, const Eigen::Vector3f& up,
-                      const LiftOptions& options, LiftSummary* summary, const cv::Mat& hair_mask) {
+Strands3D LiftStrands(const LiftInputs& inputs, const LiftOptions& options, LiftSummary* summary) {
+  const Sensor& sensor = inputs.sensor;
+  const int sensor_index = inputs.sensor_index;
+  const SensorCloud& cloud = inputs.cloud;
+  const Strands2D& strands2d = inputs.strands;
+  const Eigen::Vector3f& up = inputs.up;
+  const cv::Mat& hair_mask = inputs.hair_mask;
   LiftSummary local;
   LiftSummary& sum = summary ? *summary : local;
-  sum.stage.enabled = options.enabled;
-  StageTimer timer(&sum.stage);
+  sum.enabled = options.enabled;
+  StageTimer timer(&sum);
   Strands3D out;
   if (!options.enabled) return out;
   cv::Mat surface;
@@ -277,7 +276,7 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
     if (options.fit_rms_scale > 0)
       fit_threshold = options.fit_rms_scale * MedianFitRms(fit_rms, where);
   }
-  sum.fit_threshold_m = mixed_test ? fit_threshold : 0.0;
+  sum.fit_threshold_mm = (mixed_test ? fit_threshold : 0.0) * 1e3;
   double ir_threshold = 0;
   if (ir_test) {
     std::vector<float> v;
@@ -347,7 +346,7 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
         const int64_t q = static_cast<int64_t>(k) + j;
         if (q >= 0 && q < static_cast<int64_t>(px.size()) && z[q] > 0) win.push_back(z[q]);
       }
-      if (std::abs(z[k] - Median(win)) <= options.max_depth_deviation_m)
+      if (std::abs(z[k] - MedianHigh(win)) <= options.max_depth_deviation_m)
         keep[k] = 1;
       else
         ++sum.outliers;
@@ -399,19 +398,6 @@ Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud&
     }
   }
   sum.strands_out = static_cast<int64_t>(out.size());
-  sum.stage.Count("strands_in", sum.strands_in);
-  sum.stage.Count("strands_out", sum.strands_out);
-  sum.stage.Count("samples", sum.samples);
-  sum.stage.Count("holes_filled", sum.holes_filled);
-  sum.stage.Count("unmapped", sum.unmapped);
-  sum.stage.Count("outliers", sum.outliers);
-  sum.stage.Count("splits", sum.splits);
-  sum.stage.Count("mixed_depth", sum.mixed_depth);
-  sum.stage.Count("robust_outliers", sum.robust_outliers);
-  sum.stage.Count("bright", sum.bright);
-  sum.stage.Count("ir_threshold", sum.ir_threshold);
-  sum.stage.Count("fit_threshold_mm", sum.fit_threshold_m * 1e3);
-  sum.stage.Count("off_hair_pixels", sum.off_hair_pixels);
   return out;
 }
 

@@ -45,7 +45,6 @@
 #include "core/stage.h"
 #include "core/strands2d.h"
 #include "recon/point_cloud.h"
-#include "recon/trace.h"
 
 namespace hairlab {
 
@@ -73,62 +72,33 @@ struct LiftOptions {
   double component_jump_m = 0.01;  // neighbouring color pixels closer in depth are connected
   // Components smaller than this share of the largest are off-hair.
   double min_component_share = 0.1;
-  // Mixed depth: a sample is dropped when the depth pixel it maps to has a
-  // window of (2 fit_radius_px + 1)^2 depth pixels that fits no plane
-  // (WindowPlaneFitRms, shared with ICP's test): where ribbons leave gaps the
-  // ToF sum mixes hair with the neck or wall behind into depths in between,
-  // too smooth along the strand for the median test. Off by default: on the
-  // simulated captures the window fit does not single out the mixed samples
-  // (hair windows fit within 1-3 mm whether near or far from the true
-  // strand; default seed 1: 2.5 mm gave mean error 4.04 against 3.98 mm
-  // off, 2 or 3 times the hair's median 3.95). The threshold is
-  // fit_rms_scale times the median fit rms over the hair's depth pixels (the
-  // capture's own noise on hair; max_fit_rms_m when fit_rms_scale = 0;
-  // both 0 = off).
+  // Mixed depth: drop a sample whose depth pixel's (2 fit_radius_px + 1)^2
+  // window fits no plane (WindowPlaneFitRms, as ICP), the threshold
+  // fit_rms_scale times the hair's median fit rms (max_fit_rms_m when the
+  // scale is 0; both 0 = off). Off: on `default` hair windows fit within 1-3 mm
+  // near or far from the strand, and 2.5 mm raised the mean error.
   double max_fit_rms_m = 0.0;
   double fit_rms_scale = 0.0;
   int fit_radius_px = 2;
-  // Outliers against a robust straight-line fit of depth along the strand:
-  // for each sample, a line is fitted to the kept samples within
-  // robust_window / 2 samples of it by trimmed least squares (three rounds,
-  // each dropping residuals beyond 2.5 robust sigmas, sigma = 1.4826 MAD, at
-  // least robust_min_sigma_m); a sample farther than robust_max_deviation_m
-  // from its line is dropped. A strand is one hair, smooth in depth over a few
-  // centimetres; where it crosses a gap between ribbons the depth pixels mix
-  // it with the hair or head behind, in runs too long for a 9-sample median.
-  // Measured on default seed 1 (mean error / F1 2mm_20deg): without the IR
-  // test, off 4.03 / 0.396, 25 samples and 3 mm 3.84 / 0.395, 4 mm
-  // 3.89 / 0.400, 41 samples and 4 mm 3.86 / 0.397; with the IR test at 1.5,
-  // 2.62 / 0.408 -> 2.35 / 0.421 (25 samples, 3 mm). With the IR test at
-  // 1.25, F1 2mm_20deg / mean error: default seed 1 off 0.423 / 2.49 mm,
-  // 3 mm 0.434 / 2.25, 5 mm 0.430 / 2.33; seed 2 off 0.461 / 2.32, 3 mm
-  // 0.464 / 2.10, 5 mm 0.467 / 2.10; but regress_small (4 depth sub-rays,
-  // noisier) off 0.265, 3 mm 0.234, 5 mm 0.254: 3 mm drops too many of
-  // its samples. 5 mm keeps default's error under 2.5 mm at a third of the
-  // regression scene's cost. A noise-relative limit is the better rule.
+  // Robust line fit of depth along the strand (trimmed least squares over
+  // robust_window samples, three rounds at 2.5 sigma = 1.4826 MAD, at least
+  // robust_min_sigma_m): drops the runs mixed with the hair behind where a
+  // strand crosses a ribbon gap, too long for the median. 25 samples and 5 mm
+  // lower `default`'s mean error (2.49 -> 2.33 mm at F1 2mm_20deg 0.423 ->
+  // 0.430); 3 mm dropped too much on the noisier regression scene.
   int robust_window = 25;  // samples, ~37 mm (0 = off)
   double robust_max_deviation_m = 0.005;
   double robust_min_sigma_m = 0.001;
-  // Off-hair depth by its IR brightness: a sample is dropped when the depth
-  // pixel it maps to is brighter, in range-corrected IR amplitude
-  // (SensorCloud::ir_reflectance), than max_ir_ratio times the median over
-  // the hair's depth pixels. The depth camera sits 5 cm beside the color
-  // camera: where hair hangs in front of the face or neck, a color pixel on
-  // a strand often maps to the skin the depth camera sees past it (whole
-  // strands lifted onto the cheek, 4-5 cm off any hair), and the depth
-  // pixels of ribbon gaps mix hair with skin or wall. Skin and walls reflect
-  // several times more at 850 nm than dark hair. 0 = off; without IR, off.
-  // Measured (default seed 1, mean error / F1 2mm_20deg): off 3.98 / 0.395,
-  // 3: 3.46 / 0.394, 2: 2.97 / 0.399, 1.5: 2.62 / 0.408, 1.25: 2.52 / 0.418,
-  // 1.1: 2.34 / 0.437. 1.25 keeps a margin for hair whose IR varies more
-  // (lighter hair is brighter, nearer skin: blonde 0.4 against skin 0.6).
+  // Drop a sample whose depth pixel is brighter in range-corrected IR
+  // (SensorCloud::ir_reflectance) than this times the hair's median (0 or no
+  // IR: off): the depth camera, 5 cm beside the color camera, sees the skin
+  // or wall past the strand, and those reflect several times more at 850 nm.
+  // 1.25 (of 3, 2, 1.5, 1.25, 1.1 on `default`: mean error 3.98 -> 2.52 mm)
+  // keeps a margin for lighter hair (blonde 0.4 against skin 0.6).
   double max_ir_ratio = 1.25;
   int min_points = 5;  // shorter pieces are dropped
   double min_length_m = 0.008;
   bool orient_roots_up = true;  // root = the end higher along the rig's up
-  // Orientation-field streamlines added to the 2D strands before lifting
-  // (reconstruct.cc; see TraceStreamlines in trace.h for why).
-  StreamlineOptions streamlines;
 
   template <class V>
   void Fields(V& v) {
@@ -163,22 +133,36 @@ struct LiftOptions {
     v("min_points", min_points, "drop lifted pieces with fewer points");
     v("min_length_m", min_length_m, "drop lifted pieces shorter than this");
     v("orient_roots_up", orient_roots_up, "point 0 = the end higher along the rig's up");
-    v("streamlines", streamlines);
   }
   void Check() const;
 };
 
-struct LiftSummary {
-  StageSummary stage{"lift"};
+struct LiftSummary : Summary<LiftSummary> {
+  LiftSummary() : Summary("lift") {}
   int64_t strands_in = 0, strands_out = 0;
   int64_t samples = 0, holes_filled = 0, unmapped = 0, outliers = 0, splits = 0;
   int64_t mixed_depth = 0;       // samples dropped by the window plane-fit test
   int64_t robust_outliers = 0;   // samples dropped by the robust line fit
   int64_t bright = 0;            // samples dropped by the IR test
   double ir_threshold = 0;       // the IR test's threshold (0: off)
-  double fit_threshold_m = 0;    // the mixed-depth threshold used (0: off)
-  int64_t off_hair_pixels = 0;  // masked, mapped color pixels dropped by HairSurfaceDepth
-  std::string BriefReport() const { return stage.BriefReport(); }
+  double fit_threshold_mm = 0;   // the mixed-depth threshold used, mm (0: off)
+  int64_t off_hair_pixels = 0;   // masked, mapped color pixels dropped by HairSurfaceDepth
+  template <class V>
+  void Fields(V& v) {
+    v("strands_in", strands_in, "2D strands in");
+    v("strands_out", strands_out, "3D strands out");
+    v("samples", samples, "samples along the 2D strands");
+    v("holes_filled", holes_filled, "samples without depth filled along the strand");
+    v("unmapped", unmapped, "samples left without depth");
+    v("outliers", outliers, "samples off the strand's running median depth");
+    v("splits", splits, "strands split at depth jumps");
+    v("mixed_depth", mixed_depth, "samples dropped by the plane-fit test");
+    v("robust_outliers", robust_outliers, "samples dropped by the robust line fit");
+    v("bright", bright, "samples dropped by the IR test");
+    v("ir_threshold", ir_threshold, "the IR test's threshold (0: off)", Combine::kMax);
+    v("fit_threshold_mm", fit_threshold_mm, "the plane-fit threshold, mm (0: off)", Combine::kMax);
+    v("off_hair_pixels", off_hair_pixels, "mapped hair pixels off the hair surface");
+  }
 };
 
 // The rig's up direction: the mean of the sensors' image-up (-y) axes in the
@@ -193,10 +177,16 @@ Eigen::Vector3f EstimateUp(const std::vector<Sensor>& sensors);
 cv::Mat HairSurfaceDepth(const cv::Mat& color_depth, const cv::Mat& hair_mask,
                          const LiftOptions& options, int64_t* dropped = nullptr);
 
-// `hair_mask` may be empty: then every mapped pixel is used.
-Strands3D LiftStrands(const Sensor& sensor, int sensor_index, const SensorCloud& cloud,
-                      const Strands2D& strands2d, const Eigen::Vector3f& up,
-                      const LiftOptions& options, LiftSummary* summary = nullptr,
-                      const cv::Mat& hair_mask = cv::Mat());
+struct LiftInputs {
+  const Sensor& sensor;
+  int sensor_index = 0;        // recorded in each lifted strand (Strand3D::sensor)
+  const SensorCloud& cloud;    // the sensor's cloud, in the world frame
+  const Strands2D& strands;    // the 2D strands to lift (color pixels)
+  Eigen::Vector3f up{0, 1, 0};  // the rig's up (EstimateUp), for orient_roots_up
+  cv::Mat hair_mask;           // CV_8UC1 color size; empty: every mapped pixel is used
+};
+
+Strands3D LiftStrands(const LiftInputs& inputs, const LiftOptions& options,
+                      LiftSummary* summary = nullptr);
 
 }  // namespace hairlab

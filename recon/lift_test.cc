@@ -41,7 +41,7 @@ TEST(Lift, LineOnAPlaneLandsOnIt) {
   o.orient_roots_up = false;
   LiftSummary sum;
   const Strands3D out =
-      LiftStrands(s, 0, cloud, OneLine({700, 400}, {1200, 700}), {0, 1, 0}, o, &sum);
+      LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = OneLine({700, 400}, {1200, 700}), .up = {0, 1, 0}}, o, &sum);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_GT(out[0].points.size(), 250u);
   const Rigid3 depth_from_world = s.world_from_depth.Inverse();
@@ -69,7 +69,7 @@ TEST(Lift, SplitsAtDepthJumpsAndOrientsRootUp) {
   const Eigen::Vector3f up = EstimateUp({s});
   LiftSummary sum;
   const Strands3D out =
-      LiftStrands(s, 0, cloud, OneLine({900, 1000}, {900, 100}), up, LiftOptions(), &sum);
+      LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = OneLine({900, 1000}, {900, 100}), .up = up}, LiftOptions(), &sum);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(sum.splits, 1);
   for (const auto& st : out) EXPECT_GT(st.points.front().dot(up), st.points.back().dot(up));
@@ -87,7 +87,7 @@ TEST(Lift, DepthOutliersAreRejected) {
   LiftOptions o;
   o.orient_roots_up = false;
   const Strands3D out =
-      LiftStrands(s, 0, cloud, OneLine({800, 523}, {1100, 523}), {0, 1, 0}, o, &sum);
+      LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = OneLine({800, 523}, {1100, 523}), .up = {0, 1, 0}}, o, &sum);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_GT(sum.outliers, 0);
   const Rigid3 depth_from_world = s.world_from_depth.Inverse();
@@ -111,7 +111,7 @@ TEST(Lift, StaircaseTraceGivesSmoothTangents) {
   st.strands.push_back(line);
   LiftOptions o;
   o.orient_roots_up = false;
-  const Strands3D out = LiftStrands(s, 0, cloud, st, {0, 1, 0}, o);
+  const Strands3D out = LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = st, .up = {0, 1, 0}}, o);
   ASSERT_EQ(out.size(), 1u);
   const auto& p = out[0].points;
   const Eigen::Vector3f chord = (p.back() - p.front()).normalized();
@@ -124,7 +124,7 @@ TEST(Lift, StaircaseTraceGivesSmoothTangents) {
   }
   EXPECT_LT(worst, 4.0);
   o.smooth_xy_px = 0;  // without smoothing the staircase shows
-  const Strands3D raw = LiftStrands(s, 0, cloud, st, {0, 1, 0}, o);
+  const Strands3D raw = LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = st, .up = {0, 1, 0}}, o);
   double worst_raw = 0;
   for (size_t k = 8; k + 8 < raw[0].points.size(); ++k) {
     const Eigen::Vector3f t = (raw[0].points[k + 1] - raw[0].points[k - 1]).normalized();
@@ -154,13 +154,13 @@ TEST(Lift, OffHairDepthComponentsAreDropped) {
   o.orient_roots_up = false;
   LiftSummary sum;
   const Strands3D out =
-      LiftStrands(s, 0, cloud, OneLine({950, 300}, {950, 750}), {0, 1, 0}, o, &sum, mask);
+      LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = OneLine({950, 300}, {950, 750}), .up = {0, 1, 0}, .hair_mask = mask}, o, &sum);
   ASSERT_EQ(out.size(), 1u);
   const Rigid3 depth_from_world = s.world_from_depth.Inverse();
   for (const auto& p : out[0].points)
     EXPECT_NEAR((depth_from_world * Eigen::Vector3d(p.cast<double>())).z(), 1.0, 3e-3);
   // Without the mask the floor part is lifted as a second piece.
-  const Strands3D all = LiftStrands(s, 0, cloud, OneLine({950, 300}, {950, 750}), {0, 1, 0}, o);
+  const Strands3D all = LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = OneLine({950, 300}, {950, 750}), .up = {0, 1, 0}}, o);
   EXPECT_EQ(all.size(), 2u);
 }
 
@@ -182,11 +182,11 @@ TEST(Lift, SamplesOnBrightSkinAreDropped) {
   o.max_ir_ratio = 0;
   const Strands2D line = OneLine({950, 150}, {950, 950});
   LiftSummary without;
-  EXPECT_EQ(LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &without, mask).size(), 1u);
+  EXPECT_EQ(LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = line, .up = {0, 1, 0}, .hair_mask = mask}, o, &without).size(), 1u);
   EXPECT_EQ(without.bright, 0);
   o.max_ir_ratio = 2.0;
   LiftSummary with;
-  const Strands3D out = LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &with, mask);
+  const Strands3D out = LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = line, .up = {0, 1, 0}, .hair_mask = mask}, o, &with);
   EXPECT_EQ(out.size(), 2u);
   EXPECT_GT(with.bright, 20);
   // Twice the hair's proxy (100 times range^2, 1-1.3 m^2 here), below the skin's.
@@ -228,12 +228,12 @@ TEST(Lift, RobustLineFitDropsARunOfMixedDepth) {
   };
   const Strands2D line = OneLine({800, 523}, {1100, 523});
   LiftSummary plain;
-  EXPECT_GT(worst(LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &plain)), 1.0e-3);
+  EXPECT_GT(worst(LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = line, .up = {0, 1, 0}}, o, &plain)), 1.0e-3);
   EXPECT_EQ(plain.outliers, 0);  // the median test keeps the run
   o.robust_window = 25;
   o.robust_max_deviation_m = 0.003;
   LiftSummary robust;
-  const Strands3D out = LiftStrands(s, 0, cloud, line, {0, 1, 0}, o, &robust);
+  const Strands3D out = LiftStrands({.sensor = s, .sensor_index = 0, .cloud = cloud, .strands = line, .up = {0, 1, 0}}, o, &robust);
   ASSERT_FALSE(out.empty());
   EXPECT_GE(robust.robust_outliers, 5);
   EXPECT_LE(robust.robust_outliers, 8);

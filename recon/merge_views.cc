@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/hair.h"
+#include "core/math.h"
 #include "core/options.h"
 
 namespace hairlab {
@@ -65,13 +66,11 @@ double Length(const std::vector<Eigen::Vector3f>& p) {
 Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, MergeSummary* summary) {
   MergeSummary local;
   MergeSummary& sum = summary ? *summary : local;
-  sum.stage.enabled = options.enabled;
-  StageTimer timer(&sum.stage);
+  sum.enabled = options.enabled;
+  StageTimer timer(&sum);
   sum.strands_in = static_cast<int64_t>(strands.size());
   if (!options.enabled) {
     sum.strands_out = sum.strands_in;
-    sum.stage.Count("strands_in", sum.strands_in);
-    sum.stage.Count("strands_out", sum.strands_out);
     return strands;
   }
   std::vector<int> order(strands.size());
@@ -91,7 +90,7 @@ Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, Merg
   std::vector<Eigen::Vector3f> tangents_of;  // per accepted point
   HashGrid grid(options.distance_m);
   const float d2max = static_cast<float>(options.distance_m * options.distance_m);
-  const double cos_max = std::cos(options.angle_deg * M_PI / 180.0);
+  const double cos_max = std::cos(Radians(options.angle_deg));
   std::vector<Eigen::Vector3f> tangents;
   auto index_of = [&](int id) { return owner[id].second + shift[owner[id].first]; };
   auto add_point = [&](int os, int index, const Eigen::Vector3f& p, const Eigen::Vector3f& t) {
@@ -207,12 +206,6 @@ Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options, Merg
       out[owner[id].first].points[index_of(static_cast<int>(id))] =
           (sums[id] / counts[id]).cast<float>();
   sum.strands_out = static_cast<int64_t>(out.size());
-  sum.stage.Count("strands_in", sum.strands_in);
-  sum.stage.Count("strands_out", sum.strands_out);
-  sum.stage.Count("dropped", sum.dropped);
-  sum.stage.Count("split_pieces", sum.split_pieces);
-  sum.stage.Count("joined", sum.joined);
-  sum.stage.Count("points_averaged", sum.points_averaged);
   return out;
 }
 

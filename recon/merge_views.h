@@ -24,22 +24,19 @@
 namespace hairlab {
 
 struct MergeOptions {
-  bool enabled = true;  // off: all views' strands kept as they are
-  double distance_m = 0.003;
-  double angle_deg = 25.0;
-  double drop_covered_share = 0.6;
-  int min_run_points = 5;
-  // Off: averaging moved only the covered points of a strand, which put kinks
-  // (tangent errors) at the ends of the covered runs and pulled points between
-  // two different hairs; on `default` it cost 2 points of precision at 2mm_20deg.
+  bool enabled = true;       // off: all views' strands kept as they are
+  double distance_m = 0.003;  // points this close (and aligned) are one hair: ~2 lifting samples
+  double angle_deg = 25.0;    // tangent agreement of covered points, deg
+  double drop_covered_share = 0.6;  // drop a strand covered at least this much
+  int min_run_points = 5;           // shorter uncovered runs are dropped (the lift's min_points)
+  // Average covered points into the strand they match. Off: it kinks the
+  // strand at the ends of covered runs (`default` precision 2mm_20deg -0.02).
   bool average = false;
-  // Only strands of other sensors cover a point: neighbouring strands of one
-  // view are different hairs by construction (the streamlines lie 1 px from
-  // each other and the traced ridges, under 1 mm, inside `distance_m`).
+  // Only other sensors' strands cover a point: one view's neighbouring
+  // strands are different hairs (the streamlines lie 0.75 px apart, inside distance_m).
   bool other_sensors_only = true;
-  // An uncovered run of a strand that goes on beyond an end of the strand it
-  // overlaps (another view saw the hair farther) is joined onto that end, so
-  // overlapping views give one longer strand, not a strand and a piece.
+  // Join an uncovered run that goes on beyond the end of the strand it
+  // overlaps onto that end: one longer strand, not a strand and a piece.
   bool join_extensions = true;
   int join_end_points = 3;  // "at the end": the match within this many points of it
 
@@ -60,11 +57,22 @@ struct MergeOptions {
   void Check() const;
 };
 
-struct MergeSummary {
-  StageSummary stage{"merge"};
-  int64_t strands_in = 0, strands_out = 0, dropped = 0, split_pieces = 0, points_averaged = 0;
-  int64_t joined = 0;  // runs joined onto the strand they extend
-  std::string BriefReport() const { return stage.BriefReport(); }
+struct MergeSummary : Summary<MergeSummary> {
+  MergeSummary() : Summary("merge") {}
+  int64_t strands_in = 0, strands_out = 0;
+  int64_t dropped = 0;          // strands covered by another view's
+  int64_t split_pieces = 0;     // pieces left where a strand was partly covered
+  int64_t joined = 0;           // runs joined onto the strand they extend
+  int64_t points_averaged = 0;  // points averaged with another view's
+  template <class V>
+  void Fields(V& v) {
+    v("strands_in", strands_in, "strands in");
+    v("strands_out", strands_out, "strands out");
+    v("dropped", dropped, "strands covered by another view's");
+    v("split_pieces", split_pieces, "pieces of partly covered strands");
+    v("joined", joined, "runs joined onto the strand they extend");
+    v("points_averaged", points_averaged, "points averaged with another view's");
+  }
 };
 
 Strands3D MergeViews(const Strands3D& strands, const MergeOptions& options,

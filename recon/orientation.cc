@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "recon/mask_box.h"
 
 namespace hairlab {
 namespace {
@@ -97,15 +98,14 @@ OrientationField EmptyField(int width, int height) {
 // image, when there is no mask); false when the mask has no pixel.
 bool MaskBox(const cv::Mat& mask, cv::Rect* box) {
   if (mask.empty()) return true;
-  std::vector<cv::Point> pts;
-  cv::findNonZero(mask, pts);
-  if (pts.empty()) return false;
-  *box = cv::boundingRect(pts);
+  const cv::Rect b = PaddedMaskBox(mask, 0);
+  if (b.empty()) return false;
+  *box = b;
   return true;
 }
 
 OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
-                             const OrientationOptions& options, StageSummary* sum);
+                             const OrientationOptions& options, OrientationSummary* sum);
 
 struct BinChoice {
   double theta = 0;       // radians [0, pi)
@@ -224,11 +224,10 @@ void MakeGaborKernels(const OrientationOptions& o, double theta, cv::Mat* even, 
 
 OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& mask,
                                          const OrientationOptions& options,
-                                         StageSummary* summary) {
+                                         OrientationSummary* summary) {
   options.Check();
-  StageSummary local;
-  StageSummary* sum = summary ? summary : &local;
-  sum->name = "orientation";
+  OrientationSummary local;
+  OrientationSummary* sum = summary ? summary : &local;
   StageTimer timer(sum);
   HAIRLAB_CHECK(!grey_in.empty(), "orientation: empty image");
   HAIRLAB_CHECK(mask.empty() || (mask.type() == CV_8UC1 && mask.size() == grey_in.size()),
@@ -240,7 +239,7 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
   OrientationField field = EmptyField(W, H);
   cv::Rect box(0, 0, W, H);
   if (!MaskBox(mask, &box)) {
-    sum->Count("pixels", 0);
+    sum->pixels = 0;
     return field;
   }
 
@@ -349,10 +348,10 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
     }
   });
   int64_t pixels = mask.empty() ? static_cast<int64_t>(W) * H : cv::countNonZero(mask);
-  sum->Count("pixels", static_cast<double>(pixels));
-  sum->Count("box_pixels", static_cast<double>(box.area()));
-  sum->Count("orientations", n);
-  sum->Count("kernel_terms", terms);
+  sum->pixels = pixels;
+  sum->box_pixels = box.area();
+  sum->orientations = n;
+  sum->kernel_terms = terms;
   return field;
 }
 
@@ -360,13 +359,13 @@ namespace {
 
 // The field at 1/d resolution over the mask's box, interpolated back.
 OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
-                             const OrientationOptions& options, StageSummary* sum) {
+                             const OrientationOptions& options, OrientationSummary* sum) {
   const int d = options.downsample;
   const int W = grey.cols, H = grey.rows;
   OrientationField field = EmptyField(W, H);
   cv::Rect box(0, 0, W, H);
   if (!MaskBox(mask, &box)) {
-    sum->Count("pixels", 0);
+    sum->pixels = 0;
     return field;
   }
   OrientationOptions small = options;
@@ -389,7 +388,7 @@ OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
   m_small = m_small > 0;
   // Dilate so that bilinear interpolation at the rim has valid neighbours.
   cv::dilate(m_small, m_small, cv::Mat());
-  StageSummary inner;
+  OrientationSummary inner;
   OrientationField f = ComputeOrientationField(g_small, m_small, small, &inner);
   cv::Mat c2(ssize, CV_32F), s2(ssize, CV_32F);
   for (int y = 0; y < ssize.height; ++y)
@@ -422,12 +421,11 @@ OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
     }
   });
   const int64_t pixels = mask.empty() ? static_cast<int64_t>(W) * H : cv::countNonZero(mask);
-  sum->Count("pixels", static_cast<double>(pixels));
-  sum->Count("box_pixels", static_cast<double>(box.area()));
-  sum->Count("orientations", options.num_orientations);
-  sum->Count("downsample", d);
-  for (const auto& [k, v] : inner.counts)
-    if (k == "kernel_terms") sum->Count(k, v);
+  sum->pixels = pixels;
+  sum->box_pixels = box.area();
+  sum->orientations = options.num_orientations;
+  sum->downsample = d;
+  sum->kernel_terms = inner.kernel_terms;
   return field;
 }
 

@@ -11,7 +11,7 @@
 // the intensity gradient) in image coordinates, measured from the +x axis
 // toward +y (down): 0 = horizontal, pi/2 = vertical.
 //
-// Choices the paper leaves open (REFERENCE.md "Hair orientation"): the kernel
+// Choices the paper leaves open (the paper's "hair orientation"): the kernel
 // shape of Chai et al. 2012's lineage (gamma 0.75, even/odd Gabor) at twice
 // its size (sigma 3.2 px, lambda 8 px; see OrientationOptions);
 // response = the quadrature energy |even + i odd| (phase-invariant, so a
@@ -46,66 +46,33 @@
 
 namespace hairlab {
 
+// The kernel size and the pooling scales were measured on the tune scenes
+// (`default`, `wavy`, `curly`; median orientation error and F1 2mm_20deg, on
+// simulator model 3); the tables are in this header at commit b845650.
 struct OrientationOptions {
-  // DESIGN.md fixed path `orientation.num_orientations`; the paper's 10.
-  int num_orientations = 10;
-  // DESIGN.md fixed path `orientation.continuous`; false = the paper's bins.
-  bool continuous = false;
-  // Kernel. REFERENCE.md's Chai et al. 2012 lineage is sigma 1.8, gamma 0.75,
-  // lambda 4 px; on the simulator's default capture (hair ~0.8 m from a 1080p
-  // Kinect v2) that kernel gave median errors of 16-19 deg (continuous) and
-  // a kernel twice its size (sigma 3.2, lambda 8) 9.6-10.9 deg: the
-  // strand texture there is coarser than in close-up photographs.
+  int num_orientations = 10;  // fixed path, docs/formats.md; the paper's 10
+  bool continuous = false;    // fixed path, docs/formats.md; false = the paper's bins
+  // Kernel, px: twice Chai et al. 2012's (sigma 1.8, lambda 4): the strand
+  // texture of a 1080p Kinect at 0.8 m is coarser than in close-up photos
+  // (median error 16-19 deg with theirs, 10-11 deg with this one on `default`).
   double sigma_px = 3.2;
-  double gamma = 0.75;  // aspect: sigma along the strand = sigma_px / gamma
+  double gamma = 0.75;  // aspect: sigma along the strand = sigma_px / gamma (Chai's)
   double lambda_px = 8.0;
-  // Kernel half size in units of the larger sigma (3 covers 99.7 %).
-  double half_size_sigmas = 3.0;
-  // Quadrature energy (true) or the even kernel's |response| (false).
-  bool quadrature = true;
-  // Pre-smoothing of the grey image (px, 0 = none): JPEG blocks.
-  double presmooth_sigma_px = 0.0;
-  // Relative Frobenius error allowed when splitting a kernel into separable terms
-  // (0: use the full 2D kernel with cv::filter2D).
-  double separable_tolerance = 0.01;
-  // Filter at 1/downsample of the resolution, with the kernel scaled to match
-  // (sigma and lambda are full-resolution px), then interpolate the field back
-  // (doubled-angle vectors, bilinear). 2 = 1/4 the pixels and 1/4 the taps: a
-  // lambda 8 px kernel is still 4 px at half size, above Nyquist.
+  double half_size_sigmas = 3.0;  // kernel half size in larger sigmas (99.7 %)
+  bool quadrature = true;         // quadrature energy; false = |even response| (Chai)
+  double presmooth_sigma_px = 0.0;  // Gaussian pre-smoothing, px (JPEG blocks; 0 = none)
+  double separable_tolerance = 0.01;  // relative rank-1 split error (0: full cv::filter2D)
+  // Filter at 1/downsample resolution (kernel scaled; the field interpolated
+  // back in doubled angles): a lambda 8 px kernel is still 4 px at half size.
   int downsample = 2;
-  // Energy pooling: each orientation's quadrature energy is averaged over a
-  // Gaussian window of this sigma (full-resolution px; 0 = none) before the
-  // argmax. It averages the noise of the energies down (the default
-  // capture's shaded hair has a texture far below its pixel noise) at the
-  // cost of one small blur per orientation; the orientation is not blurred.
-  // 16 px: on the default capture (straight hair, mostly shaded in the right
-  // view) median errors fell from 14.7 / 11.9 / 34.0 deg (back / left /
-  // right, continuous, no pooling) to 1.4 / 1.5 / 5.7 (pooled power; 8 px:
-  // 2.6 / 2.4 / 18); on the curly capture's back view from 21 to 12 deg. The
-  // response image stays the paper's (the unpooled maximum); the confidence
-  // is that of the pooled energies.
+  // Energy pooling before the argmax, full-resolution px (0 = none): the
+  // shaded hair's texture is far below its pixel noise; 16 px took `default`'s
+  // median error from 12-34 deg to 1.4-5.7 deg (8 px: 2.4-18 deg).
   double pool_sigma_px = 16.0;
-  // Two pooling scales (pool_fine_sigma_px 0 = one; pool_sigma_px 0 turns
-  // pooling off at both): the energies are also
-  // pooled at this finer sigma, and a pixel takes the fine scale's
-  // orientation and confidence wherever that confidence is at least
-  // pool_fine_min_confidence: where the strand texture is strong enough to
-  // stand on a small window, the window need not span the hair's turns.
-  // A 16 px window over wavy hair (a 5 cm wave is ~65 px long at 0.8 m, its
-  // crests curve with a radius of ~8 px) mixes the orientations of a crest;
-  // on faint or shaded texture the fine scale's confidence is low and the
-  // coarse window keeps its noise averaging.
-  // Measured on model-3 captures, seeds 1 / 2, F1 2mm_20deg of the guides
-  // (null model ~0.04-0.05 on wavy; streamlines at 1 px):
-  //   16 px alone:               wavy 0.190 / --,     default 0.528, regress_small 0.398
-  //   4 px alone:                wavy 0.262 / 0.263,  default 0.483 / 0.496, regress 0.355
-  //                              (regress right view 20 deg median error, precision -0.2)
-  //   16 + 4 px at 0.5 / 0.4 / 0.3: wavy 0.213 / 0.237 / 0.250, default 0.529 / 0.531 /
-  //                              0.515, regress 0.416 / 0.416 / 0.393 (right view 3.1 /
-  //                              5.0 / 11.5 deg).
-  // Choosing the scale by the higher confidence of the two (the coarse one
-  // wins nearly everywhere: averaging raises confidence) or pooling 16 px
-  // along each orientation and 2-4 px across it did worse.
+  // A finer pooling scale where its own confidence reaches
+  // pool_fine_min_confidence (0 = one scale): wavy hair's crests curve with a
+  // radius of ~8 px, which a 16 px window averages away; 4 px at 0.4 raised
+  // `wavy`'s F1 2mm_20deg from 0.19 to 0.24 without lowering `default`'s.
   double pool_fine_sigma_px = 4.0;
   double pool_fine_min_confidence = 0.4;
 
@@ -136,16 +103,33 @@ struct OrientationField {
   cv::Mat response;     // CV_32FC1 max Gabor response, 0 off the mask
 };
 
-// `summary`: name "orientation", pixels, orientations, kernel_terms.
+struct OrientationSummary : Summary<OrientationSummary> {
+  OrientationSummary() : Summary("orientation") {}
+  int64_t pixels = 0;      // pixels given an orientation (the mask's)
+  int64_t box_pixels = 0;  // pixels of the mask's box the bank filtered
+  int orientations = 0;    // orientations in the bank
+  int kernel_terms = 0;    // separable filter passes per image (the cost)
+  int downsample = 1;      // the bank ran at 1/downsample resolution
+  template <class V>
+  void Fields(V& v) {
+    v("pixels", pixels, "pixels given an orientation");
+    v("box_pixels", box_pixels, "pixels of the filtered mask box");
+    v("orientations", orientations, "orientations in the bank", Combine::kMax);
+    v("kernel_terms", kernel_terms, "separable filter passes", Combine::kMax);
+    v("downsample", downsample, "filtering resolution divisor", Combine::kMax);
+  }
+};
+
+// The field over `mask` (CV_8UC1 of the image size; empty: everywhere).
 OrientationField ComputeOrientationField(const cv::Mat& grey, const cv::Mat& mask,
                                          const OrientationOptions& options,
-                                         StageSummary* summary = nullptr);
+                                         OrientationSummary* summary = nullptr);
 
 // The bank's kernels (even, odd) at orientation `theta` (strand direction),
 // as used above; for tests and the side-by-side benchmark.
 void MakeGaborKernels(const OrientationOptions& options, double theta, cv::Mat* even, cv::Mat* odd);
 
-// The reference the issue asks to measure against: cv::getGaborKernel +
+// The plain reference to measure against: cv::getGaborKernel +
 // cv::filter2D per orientation over the whole image, argmax. Same outputs
 // (no confidence) and convention; for benchmarks.
 OrientationField ReferenceGaborBank(const cv::Mat& grey, const OrientationOptions& options);

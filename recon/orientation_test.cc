@@ -43,7 +43,7 @@ void Errors(const OrientationField& f, double theta, double* median, double* max
   *max_err = e.back();
 }
 
-// REFERENCE.md's kernel (Chai et al.), for gratings of wavelength 4 px.
+// docs/references.md's kernel (Chai et al.), for gratings of wavelength 4 px.
 OrientationOptions Chai() {
   OrientationOptions o;
   o.sigma_px = 1.8;

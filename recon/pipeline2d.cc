@@ -32,90 +32,70 @@ std::vector<cv::Point> ToCv(const std::vector<Eigen::Vector2f>& line) {
 
 }  // namespace
 
-double View2D::Seconds() const {
-  double s = 0;
-  for (const auto& st : stages) s += st.seconds;
-  return s;
+double Summary2D::Seconds() const {
+  return mask.seconds + orientation.seconds + enhance.seconds + trace.seconds + segments.seconds +
+         grow2d.seconds + streamlines.seconds;
 }
 
-View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Options2D& options,
-                     std::vector<JoinCandidate>* candidates) {
+View2D RunPipeline2D(const Inputs2D& inputs, const Options2D& options) {
   CheckOptions(options);
+  const Sensor& sensor = inputs.sensor;
+  const SensorFrames& frames = inputs.frames;
   HAIRLAB_CHECK(!frames.color.empty(), "pipeline2d: sensor '", sensor.name, "' has no color image");
   View2D view;
   view.sensor = sensor.name;
+  Summary2D& sum = view.summary;
 
-  StageSummary mask_sum;
-  view.mask = ComputeHairMask(sensor, frames, options.mask, &mask_sum);
-  view.stages.push_back(mask_sum);
+  view.mask = ComputeHairMask(sensor, frames, options.mask, &sum.mask);
 
   const cv::Mat grey = GreyFloat(frames.color);
-  StageSummary orient_sum;
-  OrientationField field = ComputeOrientationField(grey, view.mask, options.orientation, &orient_sum);
-  view.stages.push_back(orient_sum);
+  OrientationField field = ComputeOrientationField(grey, view.mask, options.orientation, &sum.orientation);
   view.orientation = field.orientation;
   view.confidence = field.confidence;
   view.response = field.response;
 
-  StageSummary enhance_sum;
-  EnhanceResult enh = EnhanceRidges(grey, view.mask, options.enhance, field.orientation, &enhance_sum);
-  view.stages.push_back(enhance_sum);
+  EnhanceResult enh = EnhanceRidges(
+      {.grey = grey, .mask = view.mask, .gabor_orientation = field.orientation}, options.enhance,
+      &sum.enhance);
   view.enhanced = enh.binary;
 
-  StageSummary trace_sum;
-  TraceResult traced = TraceRidges(enh.binary, view.mask, options.trace, &trace_sum);
-  if (options.trace.max_field_deviation_deg > 0) {
-    // Pieces that follow a crossing or another wisp's edge leave the field (TraceOptions).
-    const auto t0 = std::chrono::steady_clock::now();
-    double cut_px = 0;
-    traced.polylines = CutAtField(traced.polylines, field.orientation, options.trace, &cut_px);
-    trace_sum.Count("field_cut_px", cut_px);
-    trace_sum.Count("polylines_after_field_cut", static_cast<double>(traced.polylines.size()));
-    trace_sum.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  }
-  if (options.trace.max_kink_deg > 0) {
-    // A ridge running onto the next wisp bends there (TraceOptions).
-    const auto t0 = std::chrono::steady_clock::now();
-    int cuts = 0;
-    traced.polylines = CutAtKinks(traced.polylines, options.trace, &cuts);
-    trace_sum.Count("kink_cuts", cuts);
-    trace_sum.Count("polylines_after_kink_cut", static_cast<double>(traced.polylines.size()));
-    trace_sum.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  }
-  view.stages.push_back(trace_sum);
+  TraceResult traced = TraceRidges(
+      {.ridges = enh.binary, .mask = view.mask, .orientation = field.orientation}, options.trace,
+      &sum.trace);
   view.skeleton = traced.skeleton;
 
-  StageSummary seg_sum;
-  std::vector<Segment2D> segments = MakeSegments(traced.polylines, view.mask, options.segments, &seg_sum);
-  view.stages.push_back(seg_sum);
+  std::vector<Segment2D> segments =
+      MakeSegments(traced.polylines, view.mask, options.segments, &sum.segments);
 
-  StageSummary grow_sum;
-  JoinImages join_images;
-  join_images.orientation = field.orientation;
-  const bool need_depth = candidates != nullptr || options.grow2d.max_depth_step_mm > 0;
-  const auto t_images = std::chrono::steady_clock::now();
-  if (candidates != nullptr) {
-    join_images.color = frames.color;
-    join_images.confidence = field.confidence;
+  // The join cues' images; the depth in color pixels only when a cue needs it.
+  GrowInputs grow{.mask = view.mask, .candidates = inputs.candidates};
+  grow.images.orientation = field.orientation;
+  if (inputs.candidates != nullptr) {
+    grow.images.color = frames.color;
+    grow.images.confidence = field.confidence;
   }
-  if (need_depth) {
-    if (!frames.depth_mm.empty())
-      DepthForegroundInColor(sensor, frames.depth_mm, options.mask, &join_images.depth_m);
-  }
-  const double images_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_images).count();
+  const bool need_depth = inputs.candidates != nullptr || options.grow2d.max_depth_step_mm > 0;
+  const auto t_depth = std::chrono::steady_clock::now();
+  if (need_depth && !frames.depth_mm.empty())
+    DepthForegroundInColor(sensor, frames.depth_mm, options.mask, &grow.images.depth_m);
+  const double depth_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_depth).count();
   std::vector<Strand2D> strands =
-      GrowAndConnect(&segments, view.mask, join_images, options.grow2d, options.segments,
-                     &grow_sum, candidates);
-  grow_sum.seconds += images_s;
-  if (need_depth) grow_sum.Count("depth_map_s", images_s);
-  view.stages.push_back(grow_sum);
+      GrowAndConnect(&segments, grow, options.grow2d, options.segments, &sum.grow2d);
+  sum.grow2d.seconds += depth_s;
+  if (need_depth) sum.grow2d.depth_map_s = depth_s;
 
   view.strands.sensor = sensor.name;
   view.strands.image_width = frames.color.cols;
   view.strands.image_height = frames.color.rows;
   view.strands.segments = std::move(segments);
   view.strands.strands = std::move(strands);
+
+  view.streamlines = ComputeStreamlines({.orientation = view.orientation,
+                                         .confidence = view.confidence,
+                                         .mask = view.mask,
+                                         .strands = &view.strands},
+                                        options.streamlines, &sum.streamlines);
   return view;
 }
 
@@ -173,6 +153,7 @@ void WriteView2D(const View2D& view, const SensorFrames& frames, const std::file
   WriteExr(dir / "confidence.exr", view.confidence);
   WritePng(dir / "mask.png", view.mask);
   WriteStrands2D(dir / "strands2d.json", view.strands);
+  WriteStrands2D(dir / "streamlines2d.json", view.streamlines);
   if (!figures) return;
   const auto fig = dir / "figures";
   std::filesystem::create_directories(fig);

@@ -1,10 +1,11 @@
 // The paper's Section 4 for one sensor: hair mask, Gabor orientation field
 // (Fig. 2), Hong et al. enhancement (Fig. 3), thinning and tracing (Fig. 4),
-// segments of 10 control points and grow-and-connect (Fig. 5).
+// segments of 10 control points and grow-and-connect (Fig. 5), then the
+// streamline stage (recon/streamlines.h) that prepares the lift's input.
 //
 // Takes a sensor and its frames (a real capture's as well as a simulated
 // one's: nothing here reads truth); gives every intermediate image and the 2D
-// strands in color-pixel coordinates, with one StageSummary per stage.
+// strands in color-pixel coordinates, with one typed summary per stage.
 #pragma once
 
 #include <filesystem>
@@ -23,6 +24,7 @@
 #include "recon/hair_mask.h"
 #include "recon/orientation.h"
 #include "recon/segments.h"
+#include "recon/streamlines.h"
 #include "recon/trace.h"
 
 namespace hairlab {
@@ -34,6 +36,7 @@ struct Options2D {
   TraceOptions trace;
   SegmentOptions segments;
   Grow2DOptions grow2d;
+  StreamlineOptions streamlines;
 
   template <class V>
   void Fields(V& v) {
@@ -43,7 +46,40 @@ struct Options2D {
     v("trace", trace);
     v("segments", segments);
     v("grow2d", grow2d);
+    v("streamlines", streamlines);
   }
+};
+
+// The 2D stages' summaries of one sensor (summed over sensors with
+// SumSummaries; see core/stage.h).
+struct Summary2D {
+  MaskSummary mask;
+  OrientationSummary orientation;
+  EnhanceSummary enhance;
+  TraceSummary trace;
+  SegmentsSummary segments;
+  Grow2DSummary grow2d;
+  StreamlineSummary streamlines;
+
+  template <class V>
+  void Fields(V& v) {
+    v("mask", mask);
+    v("orientation", orientation);
+    v("enhance", enhance);
+    v("trace", trace);
+    v("segments", segments);
+    v("grow2d", grow2d);
+    v("streamlines", streamlines);
+  }
+  double Seconds() const;  // over the stages
+};
+
+struct Inputs2D {
+  const Sensor& sensor;
+  const SensorFrames& frames;
+  // When given: every join grow2d considered, with its cues (JoinCandidate;
+  // the depth cues from the depth image mapped to color pixels).
+  std::vector<JoinCandidate>* candidates = nullptr;
 };
 
 struct View2D {
@@ -55,18 +91,14 @@ struct View2D {
   cv::Mat enhanced;     // CV_8UC1 (Fig. 3)
   cv::Mat skeleton;     // CV_8UC1 (Fig. 4)
   Strands2D strands;    // segments + joined strands, color-pixel coordinates
-  std::vector<StageSummary> stages;  // one per stage, in order
-
-  // Total seconds over the stages.
-  double Seconds() const;
+  Strands2D streamlines;  // the lift's input: the strands' pieces, then the streamlines
+  Summary2D summary;
 };
 
-// `candidates`: when given, every join grow2d considered, with its cues
-// (JoinCandidate; the depth cues from the depth image mapped to color pixels).
-View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Options2D& options,
-                     std::vector<JoinCandidate>* candidates = nullptr);
+View2D RunPipeline2D(const Inputs2D& inputs, const Options2D& options);
 
-// <dir>/orientation.exr, confidence.exr, mask.png, strands2d.json; with figures also
+// <dir>/orientation.exr, confidence.exr, mask.png, strands2d.json,
+// streamlines2d.json; with figures also
 // <dir>/figures/fig2_gabor_response.png, fig3_enhanced.png, fig4_segments.png, fig5_strands.png
 void WriteView2D(const View2D& view, const SensorFrames& frames, const std::filesystem::path& dir,
                  bool figures);

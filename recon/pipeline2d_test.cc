@@ -20,9 +20,14 @@ TEST(Pipeline2D, SyntheticViewEndToEnd) {
   const testing2d::SyntheticView v = testing2d::MakeSyntheticView();
   Options2D o;
   o.orientation.continuous = true;
-  View2D view = RunPipeline2D(v.sensor, v.frames, o);
-  ASSERT_EQ(view.stages.size(), 6u);
-  for (const auto& s : view.stages) std::cout << s.BriefReport() << "\n";
+  View2D view = RunPipeline2D({.sensor = v.sensor, .frames = v.frames}, o);
+  std::vector<std::string> lines;
+  AppendReports(view.summary, &lines);
+  ASSERT_EQ(lines.size(), 7u);  // mask ... grow2d, streamlines
+  for (const auto& l : lines) std::cout << l << "\n";
+  EXPECT_EQ(view.summary.grow2d.strands, static_cast<int64_t>(view.strands.strands.size()));
+  EXPECT_EQ(view.streamlines.strands.size(),
+            static_cast<size_t>(view.summary.streamlines.pieces + view.summary.streamlines.lines));
   const double iou = double(cv::countNonZero(view.mask & v.hair_color)) /
                      cv::countNonZero(view.mask | v.hair_color);
   EXPECT_GT(iou, 0.85);
@@ -93,12 +98,14 @@ TEST(Pipeline2D, RealRoomCaptureIsNotCalledHair) {
   const Sensor& sensor = info.sensors.at(0);
   const SensorFrames frames = ReadSensorFrames(dir.path() / "cap", sensor);
   Options2D o;
-  View2D view = RunPipeline2D(sensor, frames, o);
+  View2D view = RunPipeline2D({.sensor = sensor, .frames = frames}, o);
   const double share = cv::countNonZero(view.mask) / double(view.mask.total());
   std::cout << "real capture: mask pixels " << cv::countNonZero(view.mask) << " (share " << share
             << "), segments " << view.strands.segments.size() << ", strands "
-            << view.strands.strands.size() << ", " << view.Seconds() << " s\n";
-  for (const auto& s : view.stages) std::cout << "  " << s.BriefReport() << "\n";
+            << view.strands.strands.size() << ", " << view.summary.Seconds() << " s\n";
+  std::vector<std::string> lines;
+  AppendReports(view.summary, &lines, "  ");
+  for (const auto& l : lines) std::cout << l << "\n";
   ::testing::Test::RecordProperty("mask_share", std::to_string(share));
   ::testing::Test::RecordProperty("segments", static_cast<int>(view.strands.segments.size()));
   EXPECT_LT(share, 0.25);  // a room with no hair: never most of the image

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/math.h"
 #include "core/options.h"
 #include "core/parallel.h"
 
@@ -52,7 +53,7 @@ SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
                              const PointCloudOptions& options, PointCloudSummary* summary) {
   PointCloudSummary local;
   PointCloudSummary& sum = summary ? *summary : local;
-  StageTimer timer(&sum.stage);
+  StageTimer timer(&sum);
   const CameraModel& dc = sensor.depth_camera;
   const CameraModel& cc = sensor.color_camera;
   HAIRLAB_CHECK(frames.depth_mm.type() == CV_16UC1 && frames.depth_mm.cols == dc.width &&
@@ -269,11 +270,6 @@ SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
   }
   sum.points = static_cast<int64_t>(n);
   sum.seen_by_color = seen;
-  sum.stage.Count("valid_pixels", static_cast<double>(valid));
-  sum.stage.Count("flying_removed", static_cast<double>(removed));
-  sum.stage.Count("points", static_cast<double>(n));
-  sum.stage.Count("seen_by_color", static_cast<double>(seen));
-  sum.stage.Count("color_pixels_mapped", static_cast<double>(mapped));
   return cloud;
 }
 
@@ -388,9 +384,7 @@ double MedianFitRms(const cv::Mat& fit_rms, const cv::Mat& where) {
       const double r = fit_rms.at<double>(y, x);
       if (std::isfinite(r) && (where.empty() || where.at<uint8_t>(y, x))) v.push_back(r);
     }
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
+  return v.empty() ? 0 : MedianHigh(v);
 }
 
 }  // namespace hairlab

@@ -14,7 +14,7 @@
 //    A depth pixel counts as seen by the color camera when its color-frame depth
 //    is within `occlusion_tolerance` (relative) of the z-buffer at the pixel it
 //    maps to: the portable equivalent of libfreenect2's z-buffer filter
-//    (REFERENCE.md: 5x3 window, 1 % tolerance), with the exact pinhole model and
+//    (docs/references.md: 5x3 window, 1 % tolerance), with the exact pinhole model and
 //    color_from_depth in place of the device's polynomial.
 // The merged cloud of all sensors is the hair volume (the paper uses the
 // clouds directly as the volume).
@@ -33,7 +33,7 @@
 namespace hairlab {
 
 struct PointCloudOptions {
-  // libfreenect2's default clip range (REFERENCE.md).
+  // libfreenect2's default clip range (docs/references.md).
   double min_depth_m = 0.5;
   double max_depth_m = 4.5;
   // Flying-pixel filter: a pixel is kept when at least `min_neighbors` of its 8
@@ -91,14 +91,21 @@ struct SensorCloud {
   void Transform(const Rigid3& world_from_depth);
 };
 
-struct PointCloudSummary {
-  StageSummary stage{"cloud"};
-  int64_t valid_pixels = 0;
-  int64_t flying_removed = 0;
-  int64_t points = 0;
-  int64_t seen_by_color = 0;
-  int64_t color_pixels_mapped = 0;
-  std::string BriefReport() const { return stage.BriefReport(); }
+struct PointCloudSummary : Summary<PointCloudSummary> {
+  PointCloudSummary() : Summary("cloud") {}
+  int64_t valid_pixels = 0;         // depth pixels with a depth
+  int64_t flying_removed = 0;       // flying pixels dropped
+  int64_t points = 0;               // points in the cloud
+  int64_t seen_by_color = 0;        // points the color camera sees
+  int64_t color_pixels_mapped = 0;  // color pixels given a depth
+  template <class V>
+  void Fields(V& v) {
+    v("valid_pixels", valid_pixels, "depth pixels with a depth");
+    v("flying_removed", flying_removed, "flying pixels dropped");
+    v("points", points, "points in the cloud");
+    v("seen_by_color", seen_by_color, "points the color camera sees");
+    v("color_pixels_mapped", color_pixels_mapped, "color pixels given a depth");
+  }
 };
 
 SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,

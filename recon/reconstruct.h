@@ -1,23 +1,27 @@
-// The whole pipeline on one capture folder (the paper's Sections 4 and 5):
-// per sensor the 2D pipeline (recon/pipeline2d.h), then point clouds and the
-// color<->depth mapping, ICP onto the reference sensor, lifting the 2D
-// strands, merging the views, 3D connection, and child strands.
+// The whole pipeline on one capture folder (the paper's Sections 4 and 5), a
+// plain sequence of stages: per sensor the 2D pipeline (recon/pipeline2d.h,
+// ending with the streamline stage), then point clouds and the color<->depth
+// mapping, ICP onto the reference sensor, lifting the 2D strands, merging the
+// views, 3D connection, and child strands.
 //
 // Takes a capture folder (simulated or real; never its truth/) and writes the
-// reconstruction folder of DESIGN.md "Interfaces", whole or not at all
+// reconstruction folder of docs/formats.md, whole or not at all
 // (core/fs.h StagingDir):
 //   guides.hair strands.hair guides.usda strands.usda guides.ply strands.ply
 //   rig.json        estimated world_from_depth and depth_offset_mm per sensor
 //   config.json     the resolved ReconstructOptions (re-runnable with --config)
-//   summary.json    {"format": "hairlab.reconstruction_summary", "version": 1,
+//   summary.json    {"format": "hairlab.reconstruction_summary", "version": 2,
 //                    "capture_id", "until", "reference_sensor",
 //                    "sensors": {name: {stage: {"enabled", "seconds", counts...}}},
-//                    "stages": {"read", "cloud", "icp", "lift", "merge",
-//                               "connect3d", "children": {...}},
+//                    "stages": {stage: the same summed over sensors},
 //                    "counts": {"guides", "guide_points", "strands", "strand_points",
 //                               "guides_before_connection"},
+//                    "wall_seconds": {"read", "2d", "cloud", "icp", "lift", "merge",
+//                                     "connect3d", "children", "write", "figures"},
 //                    "compute_seconds" (every stage, without reading, writing or figures),
 //                    "read_seconds", "write_seconds", "figure_seconds", "total_seconds"}
+//                   A stage's "seconds" in "stages" add its sensors' times (the
+//                   sensors run in parallel); "wall_seconds" are elapsed.
 //   clouds/<sensor>.ply   aligned clouds, world frame
 //   <sensor>/...          WriteView2D's outputs (and <sensor>/figures/)
 //   figures/fig6_aligned_clouds.png, fig9_guides_connection.png, fig10_model.png
@@ -27,8 +31,10 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "core/options.h"
+#include "core/stage.h"
 #include "recon/children.h"
 #include "recon/connect3d.h"
 #include "recon/icp.h"
@@ -40,13 +46,16 @@
 namespace hairlab {
 
 struct ReconstructOptions {
-  Options2D stages2d;  // its fields sit at the top level: mask.*, orientation.*, ...
+  Options2D stages2d;  // its fields sit at the top level: mask.*, ..., streamlines.*
   PointCloudOptions cloud;
   IcpOptions icp;
   LiftOptions lift;
   MergeOptions merge;
   Connect3DOptions connect3d;
   ChildOptions children;
+
+  // The streamline stage was a part of the lift's options.
+  static constexpr RenamedOption kRenamedOptions[] = {{"lift.streamlines", "streamlines"}};
 
   template <class V>
   void Fields(V& v) {
@@ -66,11 +75,65 @@ struct ReconstructRun {
   bool figures = true;
 };
 
+// One sensor's stages (summary.json "sensors"; summed into "stages").
+struct SensorSummary {
+  Summary2D stages2d;
+  PointCloudSummary cloud;
+  IcpSummary icp;
+  LiftSummary lift;
+
+  template <class V>
+  void Fields(V& v) {
+    stages2d.Fields(v);
+    v("cloud", cloud);
+    v("icp", icp);
+    v("lift", lift);
+  }
+};
+
+// The stages that run once over all sensors.
+struct ModelSummary {
+  MergeSummary merge;
+  Connect3DSummary connect3d;
+  ChildSummary children;
+
+  template <class V>
+  void Fields(V& v) {
+    v("merge", merge);
+    v("connect3d", connect3d);
+    v("children", children);
+  }
+};
+
+// Elapsed seconds of each step.
+struct WallSeconds {
+  double read = 0, stages2d = 0, cloud = 0, icp = 0, lift = 0, merge = 0, connect3d = 0,
+         children = 0, write = 0, figures = 0;
+  double Compute() const { return stages2d + cloud + icp + lift + merge + connect3d + children; }
+  template <class V>
+  void Fields(V& v) {
+    v("read", read);
+    v("2d", stages2d);
+    v("cloud", cloud);
+    v("icp", icp);
+    v("lift", lift);
+    v("merge", merge);
+    v("connect3d", connect3d);
+    v("children", children);
+    v("write", write);
+    v("figures", figures);
+  }
+};
+
 struct ReconstructSummary {
   std::string capture_id;
+  std::vector<std::string> sensor_names;
+  std::vector<SensorSummary> sensors;  // one per sensor, capture order
+  ModelSummary model;
+  WallSeconds wall;
   Json summary;  // what summary.json holds
   double compute_seconds = 0;
-  std::vector<std::string> lines;  // per-stage one-line reports, in order
+  // One line per stage and sensor, then the totals.
   std::string BriefReport() const;
 };
 
@@ -79,12 +142,5 @@ struct ReconstructSummary {
 ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
                                const std::filesystem::path& out_dir,
                                const ReconstructOptions& options, const ReconstructRun& run);
-
-// Figures (BGR), orthographic splats seen along `view_dir` with `up` up.
-cv::Mat RenderPoints(const std::vector<Eigen::Vector3f>& points,
-                     const std::vector<Eigen::Vector3f>& colors, const Eigen::Vector3f& view_dir,
-                     const Eigen::Vector3f& up, int size);
-cv::Mat RenderStrands(const HairModel& hair, const Eigen::Vector3f& view_dir,
-                      const Eigen::Vector3f& up, int size, bool mark_ends);
 
 }  // namespace hairlab

@@ -34,6 +34,25 @@ TEST(Reconstruct, OptionsHaveTheFixedPathsAndRejectUnknownKeys) {
   EXPECT_EQ(OptionsToJson(back).dump(), j.dump());
 }
 
+TEST(Reconstruct, DeprecatedLiftStreamlineOptionsLoadIntoTheStreamlineStage) {
+  ReconstructOptions o;
+  OptionsFromJson(Json::parse(R"({"lift": {"streamlines": {"separation_px": 2.0}, "min_points": 7}})"),
+                  &o, "old.json");
+  EXPECT_EQ(o.stages2d.streamlines.separation_px, 2.0);
+  EXPECT_EQ(o.lift.min_points, 7);
+  SetOption(&o, "lift.streamlines.max_turn_deg=15");
+  EXPECT_EQ(o.stages2d.streamlines.max_turn_deg, 15.0);
+  SetOption(&o, "streamlines.step_px=0.5");
+  EXPECT_EQ(o.stages2d.streamlines.step_px, 0.5);
+  const Json j = OptionsToJson(o);
+  EXPECT_TRUE(j.contains("streamlines"));
+  EXPECT_FALSE(j["lift"].contains("streamlines"));
+  // The old and the new section together are refused.
+  EXPECT_THROW(OptionsFromJson(Json::parse(R"({"lift": {"streamlines": {}}, "streamlines": {}})"),
+                               &o, "both.json"),
+               Error);
+}
+
 TEST(Reconstruct, RealCaptureRunsThrough) {
   HAIRLAB_REQUIRE_SHARED_DATA();
   const std::filesystem::path rec = testing::SharedDataDir() / "kinect" / "iai_alberttjc";
@@ -49,7 +68,7 @@ TEST(Reconstruct, RealCaptureRunsThrough) {
   const std::filesystem::path out = scratch / "recon";
   for (const char* f : {"guides.hair", "strands.hair", "guides.usda", "strands.usda", "guides.ply",
                         "strands.ply", "rig.json", "config.json", "summary.json", "clouds/kinect0.ply",
-                        "kinect0/strands2d.json", "kinect0/orientation.exr"})
+                        "kinect0/strands2d.json", "kinect0/streamlines2d.json", "kinect0/orientation.exr"})
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
   const Json summary = ReadJsonFile(out / "summary.json");
   EXPECT_EQ(summary["capture_id"], info.capture_id);

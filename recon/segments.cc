@@ -141,11 +141,10 @@ std::array<Eigen::Vector2f, kControlPointsPerSegment> FitControlPoints(
 
 std::vector<Segment2D> MakeSegments(const std::vector<std::vector<Eigen::Vector2f>>& polylines,
                                     const cv::Mat& mask, const SegmentOptions& options,
-                                    StageSummary* summary) {
+                                    SegmentsSummary* summary) {
   options.Check();
-  StageSummary local;
-  StageSummary* sum = summary ? summary : &local;
-  sum->name = "segments";
+  SegmentsSummary local;
+  SegmentsSummary* sum = summary ? summary : &local;
   StageTimer timer(sum);
   const Eigen::Vector2f crown = CrownPoint(mask, options);
   std::vector<Segment2D> out;
@@ -163,10 +162,10 @@ std::vector<Segment2D> MakeSegments(const std::vector<std::vector<Eigen::Vector2
     s.control_points = FitControlPoints(s.polyline, options);
     out.push_back(std::move(s));
   }
-  sum->Count("segments", static_cast<double>(out.size()));
-  sum->Count("flipped", flipped);
-  sum->Count("crown_x", crown.x());
-  sum->Count("crown_y", crown.y());
+  sum->segments = static_cast<int64_t>(out.size());
+  sum->flipped = flipped;
+  sum->crown_x = crown.x();
+  sum->crown_y = crown.y();
   return out;
 }
 

@@ -53,9 +53,24 @@ bool HeadIsLast(const std::vector<Eigen::Vector2f>& polyline, const Eigen::Vecto
 std::array<Eigen::Vector2f, kControlPointsPerSegment> FitControlPoints(
     const std::vector<Eigen::Vector2f>& polyline, const SegmentOptions& options);
 
-// Segments with ids 0..n-1 in polyline order, heads first. `summary`: name "segments".
+struct SegmentsSummary : Summary<SegmentsSummary> {
+  SegmentsSummary() : Summary("segments") {}
+  int64_t segments = 0;  // segments made
+  int64_t flipped = 0;   // polylines reversed so that the head comes first
+  double crown_x = 0;    // the crown point, color px
+  double crown_y = 0;
+  template <class V>
+  void Fields(V& v) {
+    v("segments", segments, "segments made");
+    v("flipped", flipped, "polylines reversed, head first");
+    v("crown_x", crown_x, "crown point x, px", Combine::kMax);
+    v("crown_y", crown_y, "crown point y, px", Combine::kMax);
+  }
+};
+
+// Segments with ids 0..n-1 in polyline order, heads first.
 std::vector<Segment2D> MakeSegments(const std::vector<std::vector<Eigen::Vector2f>>& polylines,
                                     const cv::Mat& mask, const SegmentOptions& options,
-                                    StageSummary* summary = nullptr);
+                                    SegmentsSummary* summary = nullptr);
 
 }  // namespace hairlab

@@ -8,6 +8,8 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/math.h"
+#include "recon/mask_box.h"
 
 namespace hairlab {
 namespace {
@@ -45,12 +47,10 @@ void TraceOptions::Check() const {
   CheckRange("kink_gap_px", kink_gap_px, 0.0, 100.0);
 }
 
-std::vector<std::vector<Eigen::Vector2f>> CutAtKinks(
-    const std::vector<std::vector<Eigen::Vector2f>>& polylines, const TraceOptions& options,
-    int* cuts) {
+CutLines CutAtKinks(const Polylines2D& polylines, const TraceOptions& options) {
   options.Check();
-  if (options.max_kink_deg <= 0) return polylines;
-  const double cos_max = std::cos(options.max_kink_deg * M_PI / 180.0);
+  if (options.max_kink_deg <= 0) return {polylines};
+  const double cos_max = std::cos(Radians(options.max_kink_deg));
   const double L = options.kink_arc_px;
   std::vector<std::vector<Eigen::Vector2f>> out;
   int n_cuts = 0;
@@ -92,8 +92,7 @@ std::vector<std::vector<Eigen::Vector2f>> CutAtKinks(
       while (i < n && !ok[i]) ++i;
     }
   }
-  if (cuts) *cuts += n_cuts;
-  return out;
+  return {std::move(out), 0.0, n_cuts};
 }
 
 int CrossingNumber(const cv::Mat& b, int x, int y) {
@@ -106,12 +105,13 @@ int CrossingNumber(const cv::Mat& b, int x, int y) {
   return changes / 2;
 }
 
-TraceResult TraceRidges(const cv::Mat& ridges, const cv::Mat& mask, const TraceOptions& options,
-                        StageSummary* summary) {
+TraceResult TraceRidges(const TraceInputs& inputs, const TraceOptions& options,
+                        TraceSummary* summary) {
   options.Check();
-  StageSummary local;
-  StageSummary* sum = summary ? summary : &local;
-  sum->name = "trace";
+  const cv::Mat& ridges = inputs.ridges;
+  const cv::Mat& mask = inputs.mask;
+  TraceSummary local;
+  TraceSummary* sum = summary ? summary : &local;
   StageTimer timer(sum);
   HAIRLAB_CHECK(!ridges.empty() && ridges.type() == CV_8UC1, "trace: ridges must be CV_8UC1");
   HAIRLAB_CHECK(mask.empty() || (mask.type() == CV_8UC1 && mask.size() == ridges.size()),
@@ -120,15 +120,8 @@ TraceResult TraceRidges(const cv::Mat& ridges, const cv::Mat& mask, const TraceO
   cv::Mat bin = ridges > 0;
   cv::Mat skel = cv::Mat::zeros(bin.size(), CV_8U);
   // Thin only the ridges' bounding box (thinning sweeps the whole image per pass).
-  std::vector<cv::Point> on;
-  cv::findNonZero(bin, on);
-  if (!on.empty()) {
-    cv::Rect box = cv::boundingRect(on);
-    box.x -= 2;
-    box.y -= 2;
-    box.width += 4;
-    box.height += 4;
-    box &= cv::Rect(0, 0, bin.cols, bin.rows);
+  const cv::Rect box = PaddedMaskBox(bin, 2);
+  if (!box.empty()) {
     cv::Mat thin;
     cv::ximgproc::thinning(bin(box), thin,
                            options.thinning == "guo_hall" ? cv::ximgproc::THINNING_GUOHALL
@@ -211,31 +204,30 @@ TraceResult TraceRidges(const cv::Mat& ridges, const cv::Mat& mask, const TraceO
   for (const auto& p : pts)
     if (!visited.at<uchar>(p.y, p.x)) keep(walk(p));
 
-  sum->Count("skeleton_pixels", cv::countNonZero(res.skeleton));
-  sum->Count("junctions", res.junctions);
-  sum->Count("isolated", res.isolated);
-  sum->Count("polylines", static_cast<double>(res.polylines.size()));
-  sum->Count("dropped_short", res.dropped_short);
+  sum->skeleton_pixels = cv::countNonZero(res.skeleton);
+  sum->junctions = res.junctions;
+  sum->isolated = res.isolated;
+  sum->polylines = static_cast<int64_t>(res.polylines.size());
+  sum->dropped_short = res.dropped_short;
+  if (options.max_field_deviation_deg > 0) {
+    // Pieces that follow a crossing or another wisp's edge leave the field.
+    CutLines cut = CutAtField(res.polylines, inputs.orientation, options);
+    res.polylines = std::move(cut.lines);
+    sum->field_cut_px = cut.removed_px;
+  }
+  sum->polylines_after_field_cut = static_cast<int64_t>(res.polylines.size());
+  if (options.max_kink_deg > 0) {
+    // A ridge running onto the next wisp bends there.
+    CutLines cut = CutAtKinks(res.polylines, options);
+    res.polylines = std::move(cut.lines);
+    sum->kink_cuts = cut.cuts;
+  }
+  sum->polylines_after_kink_cut = static_cast<int64_t>(res.polylines.size());
   return res;
 }
 
-void StreamlineOptions::Check() const {
-  CheckRange("streamlines.separation_px", separation_px, 0.5, 100.0);
-  CheckRange("streamlines.test_share", test_share, 0.05, 1.0);
-  CheckRange("streamlines.step_px", step_px, 0.1, 10.0);
-  CheckRange("streamlines.min_confidence", min_confidence, 0.0, 1.0);
-  CheckRange("streamlines.max_turn_deg", max_turn_deg, 0.1, 90.0);
-  CheckRange("streamlines.min_length_px", min_length_px, 0.0, 100000.0);
-  CheckRange("streamlines.max_length_px", max_length_px, 1.0, 1e6);
-  CheckRange("streamlines.mask_erode_px", mask_erode_px, 0, 100);
-  CheckRange("streamlines.max_field_deviation_deg", max_field_deviation_deg, 0.0, 90.0);
-  CheckRange("streamlines.field_tangent_px", field_tangent_px, 1.0, 1000.0);
-  CheckRange("streamlines.min_piece_px", min_piece_px, 0.0, 100000.0);
-}
-
-std::vector<std::vector<Eigen::Vector2f>> CutAtField(
-    const std::vector<std::vector<Eigen::Vector2f>>& polylines, const cv::Mat& orientation,
-    const TraceOptions& options, double* cut_px) {
+CutLines CutAtField(const Polylines2D& polylines, const cv::Mat& orientation,
+                    const TraceOptions& options) {
   options.Check();
   FieldCut c;
   c.max_deviation_deg = options.max_field_deviation_deg;
@@ -244,17 +236,7 @@ std::vector<std::vector<Eigen::Vector2f>> CutAtField(
   c.min_run_px = options.field_min_run_px;
   c.cut_at_peak = options.field_cut_at_peak;
   c.cut_gap_px = options.field_cut_gap_px;
-  return SplitAtFieldDisagreement(polylines, orientation, c, cut_px);
-}
-
-std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
-    const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& orientation,
-    double max_deviation_deg, double tangent_px, double min_length_px, double* removed_px) {
-  FieldCut c;
-  c.max_deviation_deg = max_deviation_deg;
-  c.tangent_px = tangent_px;
-  c.min_length_px = min_length_px;
-  return SplitAtFieldDisagreement(lines, orientation, c, removed_px);
+  return SplitAtFieldDisagreement(polylines, orientation, c);
 }
 
 namespace {
@@ -268,12 +250,11 @@ double FieldAt(const cv::Mat& orientation, const Eigen::Vector2f& p) {
 
 }  // namespace
 
-std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
-    const std::vector<std::vector<Eigen::Vector2f>>& lines, const cv::Mat& orientation,
-    const FieldCut& cut, double* removed_px) {
-  if (cut.max_deviation_deg <= 0 || orientation.empty()) return lines;
+CutLines SplitAtFieldDisagreement(const Polylines2D& lines, const cv::Mat& orientation,
+                                  const FieldCut& cut) {
+  if (cut.max_deviation_deg <= 0 || orientation.empty()) return {lines};
   HAIRLAB_CHECK(orientation.type() == CV_32FC1, "field check: orientation must be CV_32FC1");
-  const double cos_max = std::cos(cut.max_deviation_deg * M_PI / 180.0);
+  const double cos_max = std::cos(Radians(cut.max_deviation_deg));
   std::vector<std::vector<Eigen::Vector2f>> out;
   double removed = 0;
   for (const auto& line : lines) {
@@ -327,179 +308,7 @@ std::vector<std::vector<Eigen::Vector2f>> SplitAtFieldDisagreement(
       if (i > r0) removed += arc[std::min(i, n - 1)] - arc[r0];
     }
   }
-  if (removed_px) *removed_px += removed;
-  return out;
-}
-
-namespace {
-
-// Points of lines in cells of the separation, with their line id and their
-// order along the line.
-class LineGrid {
- public:
-  explicit LineGrid(double cell) : inv_(1.0 / cell) {}
-  void Add(const Eigen::Vector2f& p, int line, int order = 0) {
-    cells_[Key(p)].push_back({p, line, order});
-  }
-  // Whether a point lies within `r` (<= cell) of p, other than those of line
-  // `self` fewer than `gap` steps from `order` along it.
-  bool Near(const Eigen::Vector2f& p, double r, int self, int order = 0, int gap = 0) const {
-    const int cx = static_cast<int>(std::floor(p.x() * inv_)),
-              cy = static_cast<int>(std::floor(p.y() * inv_));
-    const float r2 = static_cast<float>(r * r);
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        auto it = cells_.find(KeyOf(cx + dx, cy + dy));
-        if (it == cells_.end()) continue;
-        for (const Entry& e : it->second) {
-          if (e.line == self && std::abs(e.order - order) < gap) continue;
-          if ((e.p - p).squaredNorm() < r2) return true;
-        }
-      }
-    return false;
-  }
-
- private:
-  struct Entry {
-    Eigen::Vector2f p;
-    int line, order;
-  };
-  static uint64_t KeyOf(int x, int y) {
-    return (static_cast<uint64_t>(static_cast<uint32_t>(x)) << 32) | static_cast<uint32_t>(y);
-  }
-  uint64_t Key(const Eigen::Vector2f& p) const {
-    return KeyOf(static_cast<int>(std::floor(p.x() * inv_)),
-                 static_cast<int>(std::floor(p.y() * inv_)));
-  }
-  double inv_;
-  std::unordered_map<uint64_t, std::vector<Entry>> cells_;
-};
-
-// Direction of the field at p (bilinear in doubled angles), turned to agree
-// with `prev`; false where no defined neighbour or the neighbours cancel.
-bool FieldDirection(const cv::Mat& theta, const cv::Mat& conf, const cv::Mat& mask, double min_conf,
-                    const Eigen::Vector2f& p, const Eigen::Vector2f& prev, Eigen::Vector2f* dir) {
-  const int x0 = static_cast<int>(std::floor(p.x())), y0 = static_cast<int>(std::floor(p.y()));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= theta.cols || y0 + 1 >= theta.rows) return false;
-  // The nearest pixel must be on the mask.
-  const int xn = static_cast<int>(std::lround(p.x())), yn = static_cast<int>(std::lround(p.y()));
-  if (!mask.at<uchar>(yn, xn)) return false;
-  if (!conf.empty() && conf.at<float>(yn, xn) < min_conf) return false;
-  const float fx = p.x() - x0, fy = p.y() - y0;
-  double c = 0, s = 0;
-  for (int dy = 0; dy <= 1; ++dy)
-    for (int dx = 0; dx <= 1; ++dx) {
-      const float t = theta.at<float>(y0 + dy, x0 + dx);
-      if (!std::isfinite(t)) continue;
-      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
-      c += w * std::cos(2.0 * t), s += w * std::sin(2.0 * t);
-    }
-  if (std::hypot(c, s) < 1e-3) return false;
-  const double a = 0.5 * std::atan2(s, c);
-  Eigen::Vector2f d(static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)));
-  if (d.dot(prev) < 0) d = -d;
-  *dir = d;
-  return true;
-}
-
-}  // namespace
-
-std::vector<std::vector<Eigen::Vector2f>> TraceStreamlines(
-    const cv::Mat& orientation, const cv::Mat& confidence, const cv::Mat& mask,
-    const std::vector<std::vector<Eigen::Vector2f>>& existing, const StreamlineOptions& options,
-    StageSummary* summary) {
-  options.Check();
-  StageSummary local;
-  StageSummary* sum = summary ? summary : &local;
-  sum->name = "streamlines";
-  sum->enabled = options.enabled;
-  StageTimer timer(sum);
-  std::vector<std::vector<Eigen::Vector2f>> out;
-  if (!options.enabled || orientation.empty()) return out;
-  HAIRLAB_CHECK(orientation.type() == CV_32FC1, "streamlines: orientation must be CV_32FC1");
-  HAIRLAB_CHECK(confidence.empty() ||
-                    (confidence.type() == CV_32FC1 && confidence.size() == orientation.size()),
-                "streamlines: confidence must be CV_32FC1 of the orientation's size");
-  HAIRLAB_CHECK(mask.empty() || (mask.type() == CV_8UC1 && mask.size() == orientation.size()),
-                "streamlines: mask must be CV_8UC1 of the orientation's size");
-  cv::Mat m = mask.empty() ? cv::Mat(orientation == orientation) : cv::Mat(mask > 0);
-  m &= (orientation == orientation);  // NaN != NaN
-  if (options.mask_erode_px > 0) {
-    const int r = options.mask_erode_px;
-    cv::erode(m, m, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
-  }
-  const double sep = options.separation_px, dtest = options.test_share * sep;
-  LineGrid grid(sep);
-  // The given lines, sampled at about a pixel.
-  for (const auto& line : existing)
-    for (size_t i = 0; i < line.size(); ++i) {
-      grid.Add(line[i], -1);
-      if (i + 1 < line.size()) {
-        const Eigen::Vector2f d = line[i + 1] - line[i];
-        const int n = static_cast<int>(std::ceil(d.norm()));
-        for (int k = 1; k < n; ++k) grid.Add(line[i] + d * (static_cast<float>(k) / n), -1);
-      }
-    }
-  const float h = static_cast<float>(options.step_px);
-  const double cos_turn = std::cos(options.max_turn_deg * M_PI / 180.0);
-  const int max_steps = static_cast<int>(options.max_length_px / options.step_px);
-  int64_t seeds = 0;
-  double total = 0;
-  // A line also stops where it comes back onto itself (a closed field line,
-  // a spiral), farther along it than a few separations.
-  const int self_gap = static_cast<int>(std::ceil(3 * sep / options.step_px));
-  auto trace_one_way = [&](const Eigen::Vector2f& seed, Eigen::Vector2f dir, int sense,
-                           LineGrid* own) {
-    std::vector<Eigen::Vector2f> pts;
-    Eigen::Vector2f p = seed;
-    for (int k = 0; k < max_steps; ++k) {
-      Eigen::Vector2f d1, d2;
-      if (!FieldDirection(orientation, confidence, m, options.min_confidence, p, dir, &d1)) break;
-      const Eigen::Vector2f mid = p + 0.5f * h * d1;
-      if (!FieldDirection(orientation, confidence, m, options.min_confidence, mid, d1, &d2)) break;
-      if (d2.dot(dir) < cos_turn) break;
-      const Eigen::Vector2f q = p + h * d2;
-      const int qx = static_cast<int>(std::lround(q.x())),
-                qy = static_cast<int>(std::lround(q.y()));
-      if (qx < 0 || qy < 0 || qx >= m.cols || qy >= m.rows || !m.at<uchar>(qy, qx)) break;
-      if (grid.Near(q, dtest, -2)) break;
-      if (own->Near(q, dtest, 0, sense * (k + 1), self_gap)) break;
-      own->Add(q, 0, sense * (k + 1));
-      pts.push_back(q);
-      p = q;
-      dir = d2;
-    }
-    return pts;
-  };
-  const int step = std::max(1, static_cast<int>(std::lround(sep)));
-  for (int y = 0; y < m.rows; y += step)
-    for (int x = 0; x < m.cols; x += step) {
-      if (!m.at<uchar>(y, x)) continue;
-      const Eigen::Vector2f seed(static_cast<float>(x), static_cast<float>(y));
-      if (grid.Near(seed, sep, -2)) continue;  // -2: every line counts
-      Eigen::Vector2f d0;
-      if (!FieldDirection(orientation, confidence, m, options.min_confidence, seed,
-                          Eigen::Vector2f(1, 0), &d0))
-        continue;
-      ++seeds;
-      const int self = static_cast<int>(out.size());
-      LineGrid own(sep);
-      own.Add(seed, 0, 0);
-      std::vector<Eigen::Vector2f> back = trace_one_way(seed, -d0, -1, &own);
-      std::vector<Eigen::Vector2f> fwd = trace_one_way(seed, d0, 1, &own);
-      std::vector<Eigen::Vector2f> line(back.rbegin(), back.rend());
-      line.push_back(seed);
-      line.insert(line.end(), fwd.begin(), fwd.end());
-      const double len = h * static_cast<double>(line.size() - 1);
-      if (line.size() < 2 || len < options.min_length_px) continue;
-      for (const auto& q : line) grid.Add(q, self);
-      total += len;
-      out.push_back(std::move(line));
-    }
-  sum->Count("seeds", static_cast<double>(seeds));
-  sum->Count("lines", static_cast<double>(out.size()));
-  sum->Count("length_px", total);
-  return out;
+  return {std::move(out), removed, 0};
 }
 
 }  // namespace hairlab

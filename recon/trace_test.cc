@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace hairlab {
 namespace {
@@ -55,7 +56,7 @@ TEST(Trace, DrawnCurvesGiveTheirNumberAndEndpoints) {
     cv::Mat drawn = img.clone();
     if (thickness > 1) cv::dilate(img, drawn, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
     TraceOptions o;
-    TraceResult r = TraceRidges(drawn, cv::Mat(), o);
+    TraceResult r = TraceRidges({.ridges = drawn}, o);
     ASSERT_EQ(r.polylines.size(), curves.size()) << "thickness " << thickness;
     for (const auto& c : curves) {
       double best = 1e9;
@@ -72,7 +73,7 @@ TEST(Trace, JunctionsSplitIsolatedAndShortDropMaskApplies) {
   cv::circle(img, {20, 20}, 0, 255, -1);      // isolated pixel
   cv::line(img, {150, 20}, {158, 20}, 255);   // short: 8 px
   TraceOptions o;
-  TraceResult r = TraceRidges(img, cv::Mat(), o);
+  TraceResult r = TraceRidges({.ridges = img}, o);
   EXPECT_GE(r.junctions, 1);
   EXPECT_EQ(r.polylines.size(), 4u);  // four arms of the X
   EXPECT_EQ(r.isolated, 1);
@@ -86,7 +87,7 @@ TEST(Trace, JunctionsSplitIsolatedAndShortDropMaskApplies) {
   // A mask keeps only what lies inside (eroded by mask_erode_px).
   cv::Mat mask = cv::Mat::zeros(200, 200, CV_8U);
   mask(cv::Rect(0, 0, 90, 200)).setTo(255);
-  TraceResult m = TraceRidges(img, mask, o);
+  TraceResult m = TraceRidges({.ridges = img, .mask = mask}, o);
   ASSERT_EQ(m.polylines.size(), 1u);
   for (const auto& p : m.polylines[0]) EXPECT_LT(p.x(), 90 - o.mask_erode_px);
 }
@@ -96,25 +97,25 @@ TEST(Trace, TracedLineLeavingTheFieldIsCutAtTheKink) {
   cv::Mat img = cv::Mat::zeros(140, 140, CV_8U);
   cv::line(img, {50, 20}, {50, 80}, 255, 1);
   cv::line(img, {50, 80}, {90, 120}, 255, 1);
-  const TraceResult t = TraceRidges(img, cv::Mat(), TraceOptions());
+  const TraceResult t = TraceRidges({.ridges = img}, TraceOptions());
   ASSERT_EQ(t.polylines.size(), 1u);
   // A vertical field: the diagonal is 45 deg off and goes; the vertical run
   // stays up to half a tangent chord (3 px) before the kink.
   cv::Mat vertical(img.size(), CV_32F, cv::Scalar(static_cast<float>(M_PI / 2)));
   TraceOptions o;
   o.max_field_deviation_deg = 20;
-  o.field_cut_at_peak = false;  // session 4's mode: the whole disagreeing run goes
-  double cut = 0;
-  auto pieces = CutAtField(t.polylines, vertical, o, &cut);
+  o.field_cut_at_peak = false;  // the whole disagreeing run goes
+  CutLines cut = CutAtField(t.polylines, vertical, o);
+  auto pieces = cut.lines;
   ASSERT_EQ(pieces.size(), 1u);
   EXPECT_LT(EndError(pieces[0], {50, 20}, {50, 80}), 4.0);
-  EXPECT_NEAR(cut, 40 * std::sqrt(2.0), 6.0);
+  EXPECT_NEAR(cut.removed_px, 40 * std::sqrt(2.0), 6.0);
   // The field turning to 45 deg right of x = 52 (the kink's side): both runs
   // agree with it and stay, as two pieces cut at the kink (within 3 px of
   // arc, 3 diagonal pixels = 4.2 px on the diagonal side).
   cv::Mat turning = vertical.clone();
   turning.colRange(53, 140).setTo(static_cast<float>(M_PI / 4));
-  pieces = CutAtField(t.polylines, turning, o);
+  pieces = CutAtField(t.polylines, turning, o).lines;
   ASSERT_EQ(pieces.size(), 2u);
   std::sort(pieces.begin(), pieces.end(),
             [](const auto& a, const auto& b) {
@@ -124,7 +125,7 @@ TEST(Trace, TracedLineLeavingTheFieldIsCutAtTheKink) {
   EXPECT_LT(EndError(pieces[1], {50, 80}, {90, 120}), 4.5);
   // Off: the traced line comes back whole.
   o.max_field_deviation_deg = 0;
-  pieces = CutAtField(t.polylines, vertical, o);
+  pieces = CutAtField(t.polylines, vertical, o).lines;
   ASSERT_EQ(pieces.size(), 1u);
   EXPECT_EQ(pieces[0].size(), t.polylines[0].size());
 }
@@ -139,113 +140,6 @@ TEST(Trace, CrossingNumber) {
   EXPECT_EQ(CrossingNumber(b, 2, 2), 2);
   b.at<uchar>(2, 3) = 1;
   EXPECT_EQ(CrossingNumber(b, 2, 2), 3);
-}
-
-// A vertical field (theta = 90 deg: image x toward y) on a 60 x 100 rectangle.
-cv::Mat VerticalField(cv::Mat* mask) {
-  cv::Mat theta(120, 100, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  *mask = cv::Mat::zeros(theta.size(), CV_8U);
-  const cv::Rect box(20, 10, 60, 100);
-  theta(box).setTo(static_cast<float>(M_PI / 2));
-  (*mask)(box).setTo(255);
-  return theta;
-}
-
-TEST(Streamlines, AVerticalFieldGivesEvenlySpacedVerticalLines) {
-  cv::Mat mask;
-  const cv::Mat theta = VerticalField(&mask);
-  StreamlineOptions o;  // eroded by 2 px: x in [22, 77]
-  o.separation_px = 3;
-  const auto lines = TraceStreamlines(theta, cv::Mat(), mask, {}, o);
-  // Seeds every 3 px from x = 0 inside the eroded box: x = 24, 27, ..., 75.
-  ASSERT_EQ(lines.size(), 18u);
-  std::vector<float> xs;
-  for (const auto& l : lines) {
-    for (const auto& p : l) EXPECT_NEAR(p.x(), l[0].x(), 1e-4);
-    // Each spans the eroded box's height (y in [12, 107]); the sense is the
-    // seed's (an orientation has none; lifting orients roots up).
-    EXPECT_NEAR(std::abs(l.back().y() - l.front().y()), 95.0, 1e-3);
-    xs.push_back(l[0].x());
-  }
-  std::sort(xs.begin(), xs.end());
-  for (size_t i = 1; i < xs.size(); ++i) EXPECT_NEAR(xs[i] - xs[i - 1], 3.0, 1e-4);
-}
-
-TEST(Streamlines, KeepTheirDistanceFromGivenLines) {
-  cv::Mat mask;
-  const cv::Mat theta = VerticalField(&mask);
-  StreamlineOptions o;
-  o.separation_px = 6;
-  // A traced line at x = 50 over the whole height.
-  const std::vector<std::vector<Eigen::Vector2f>> given{{{50, 12}, {50, 107}}};
-  const auto lines = TraceStreamlines(theta, cv::Mat(), mask, given, o);
-  ASSERT_FALSE(lines.empty());
-  for (const auto& l : lines)
-    for (const auto& p : l) EXPECT_GE(std::abs(p.x() - 50.0f), 6.0f);
-}
-
-TEST(Streamlines, FollowACircularField) {
-  // Orientation tangent to circles around (100, 100), on a ring 40..80 px.
-  cv::Mat theta(200, 200, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  cv::Mat mask = cv::Mat::zeros(theta.size(), CV_8U);
-  for (int y = 0; y < 200; ++y)
-    for (int x = 0; x < 200; ++x) {
-      const double dx = x - 100, dy = y - 100, r = std::hypot(dx, dy);
-      if (r < 40 || r > 80) continue;
-      double a = std::atan2(dy, dx) + M_PI / 2;
-      a = std::fmod(a + 2 * M_PI, M_PI);
-      theta.at<float>(y, x) = static_cast<float>(a);
-      mask.at<uchar>(y, x) = 255;
-    }
-  StreamlineOptions o;
-  o.separation_px = 8;
-  const auto lines = TraceStreamlines(theta, cv::Mat(), mask, {}, o);
-  ASSERT_GE(lines.size(), 3u);
-  for (const auto& l : lines) {
-    const double r0 = (l[0] - Eigen::Vector2f(100, 100)).norm();
-    // RK2 at 1 px keeps the radius (the drift of a midpoint step is
-    // O(h^3 / r^2) per step).
-    for (const auto& p : l) EXPECT_NEAR((p - Eigen::Vector2f(100, 100)).norm(), r0, 0.5);
-  }
-  // A line stops where it comes back onto itself, so the first (seeded at
-  // the ring's top, traced both ways) closes its circle once: between 0.9 and
-  // 1 turn of 2 pi r, not the 2000 px of max_length_px.
-  const double r0 = (lines[0][0] - Eigen::Vector2f(100, 100)).norm();
-  const double len = static_cast<double>(lines[0].size() - 1) * o.step_px;
-  EXPECT_GT(len, 0.9 * 2 * M_PI * r0);
-  EXPECT_LT(len, 2 * M_PI * r0);
-}
-
-TEST(Streamlines, FieldDisagreementCutsATracedLine) {
-  cv::Mat mask;
-  const cv::Mat theta = VerticalField(&mask);
-  // Vertical from y = 20 to 50, a horizontal stretch of 20 px, vertical again to y = 90.
-  std::vector<Eigen::Vector2f> line;
-  for (int y = 20; y <= 50; ++y) line.emplace_back(40, y);
-  for (int x = 41; x <= 60; ++x) line.emplace_back(x, 50);
-  for (int y = 51; y <= 90; ++y) line.emplace_back(60, y);
-  double removed = 0;
-  const auto pieces = SplitAtFieldDisagreement({line}, theta, 20.0, 6.0, 15.0, &removed);
-  ASSERT_EQ(pieces.size(), 2u);
-  // The vertical runs survive except within half a chord (3 px) of the corners.
-  EXPECT_EQ(pieces[0].front(), Eigen::Vector2f(40, 20));
-  EXPECT_NEAR(pieces[0].back().y(), 47.0f, 1.01f);
-  EXPECT_NEAR(pieces[1].front().y(), 53.0f, 1.01f);
-  EXPECT_EQ(pieces[1].back(), Eigen::Vector2f(60, 90));
-  EXPECT_NEAR(removed, 20 + 2 * 3, 3.0);
-  // Off (0 deg): the line comes back whole.
-  const auto same = SplitAtFieldDisagreement({line}, theta, 0.0, 6.0, 15.0);
-  ASSERT_EQ(same.size(), 1u);
-  EXPECT_EQ(same[0].size(), line.size());
-}
-
-TEST(Streamlines, OptionsAreChecked) {
-  StreamlineOptions o;
-  o.separation_px = 0;
-  EXPECT_THROW(o.Check(), Error);
-  o = StreamlineOptions();
-  o.max_field_deviation_deg = 120;
-  EXPECT_THROW(o.Check(), Error);
 }
 
 // A vertical line from (40, 20) to (40, 50), then `jog` px sideways along a
@@ -266,20 +160,20 @@ TEST(Trace, FieldCutIgnoresShortDisagreementWhenItMustBeSustained) {
   FieldCut c;
   c.max_deviation_deg = 15;
   c.min_length_px = 10;
-  auto pieces = SplitAtFieldDisagreement({line}, vertical, c);
-  ASSERT_EQ(pieces.size(), 2u);  // session 4: every disagreeing point cuts
+  auto pieces = SplitAtFieldDisagreement({line}, vertical, c).lines;
+  ASSERT_EQ(pieces.size(), 2u);  // every disagreeing point cuts
   c.min_run_px = 10;             // the run is about 5 px of arc: kept
-  pieces = SplitAtFieldDisagreement({line}, vertical, c);
+  pieces = SplitAtFieldDisagreement({line}, vertical, c).lines;
   ASSERT_EQ(pieces.size(), 1u);
   EXPECT_EQ(pieces[0].size(), line.size());
   // A 20 px diagonal is sustained: cut.
-  pieces = SplitAtFieldDisagreement({JoggedLine(20)}, vertical, c);
+  pieces = SplitAtFieldDisagreement({JoggedLine(20)}, vertical, c).lines;
   EXPECT_EQ(pieces.size(), 2u);
 }
 
 TEST(Trace, FieldCutAtPeakKeepsTheDisagreeingStretch) {
   // Vertical from y = 20 to 50, a horizontal stretch of 20 px, vertical again
-  // to y = 90, under a vertical field (as Streamlines.FieldDisagreementCutsATracedLine).
+  // to y = 90, under a vertical field (as in streamlines_test.cc).
   std::vector<Eigen::Vector2f> line;
   for (int y = 20; y <= 50; ++y) line.emplace_back(40, y);
   for (int x = 41; x <= 60; ++x) line.emplace_back(x, 50);
@@ -290,8 +184,8 @@ TEST(Trace, FieldCutAtPeakKeepsTheDisagreeingStretch) {
   c.min_length_px = 10;
   c.cut_at_peak = true;
   c.cut_gap_px = 4;
-  double removed = 0;
-  const auto pieces = SplitAtFieldDisagreement({line}, vertical, c, &removed);
+  const CutLines cut = SplitAtFieldDisagreement({line}, vertical, c);
+  const auto& pieces = cut.lines;
   // One cut where the line has turned fully away from the field: the first
   // point whose 6 px chord is horizontal, (43, 50); the points within 2 px of
   // arc of it, x = 41..45, go (5 px counted); the rest of the stretch stays.
@@ -300,29 +194,29 @@ TEST(Trace, FieldCutAtPeakKeepsTheDisagreeingStretch) {
   EXPECT_EQ(pieces[0].back(), Eigen::Vector2f(40, 50));
   EXPECT_EQ(pieces[1].front(), Eigen::Vector2f(46, 50));
   EXPECT_EQ(pieces[1].back(), Eigen::Vector2f(60, 90));
-  EXPECT_NEAR(removed, 5.0, 0.01);
+  EXPECT_NEAR(cut.removed_px, 5.0, 0.01);
   // Through TraceOptions (CutAtField) the same.
   TraceOptions o;
   o.max_field_deviation_deg = 20;
   o.field_cut_at_peak = true;
   o.min_length_px = 10;
-  EXPECT_EQ(CutAtField({line}, vertical, o).size(), 2u);
+  EXPECT_EQ(CutAtField({line}, vertical, o).lines.size(), 2u);
 }
 
 TEST(Trace, KinkCutSplitsACornerButNotASmoothBend) {
   // A corner of 40 deg at (50, 80): vertical down, then 40 deg off vertical.
   std::vector<Eigen::Vector2f> corner;
   for (int y = 20; y <= 80; ++y) corner.emplace_back(50, y);
-  const double a = 40 * M_PI / 180;
+  const double a = Radians(40);
   for (int k = 1; k <= 40; ++k)
     corner.emplace_back(std::round(50 + k * std::sin(a)), std::round(80 + k * std::cos(a)));
   TraceOptions o;
   o.max_kink_deg = 25;
   o.min_length_px = 10;
-  int cuts = 0;
-  auto pieces = CutAtKinks({corner}, o, &cuts);
+  const CutLines cut = CutAtKinks({corner}, o);
+  auto pieces = cut.lines;
   ASSERT_EQ(pieces.size(), 2u);
-  EXPECT_EQ(cuts, 1);
+  EXPECT_EQ(cut.cuts, 1);
   // The cut is at the corner (within the 4 px gap and a pixel).
   EXPECT_LT((pieces[0].back() - Eigen::Vector2f(50, 80)).norm(), 3.5);
   EXPECT_LT((pieces[1].front() - Eigen::Vector2f(50, 80)).norm(), 3.5);
@@ -333,12 +227,12 @@ TEST(Trace, KinkCutSplitsACornerButNotASmoothBend) {
     const Eigen::Vector2f p(std::round(100 + 60 * std::cos(t)), std::round(100 + 60 * std::sin(t)));
     if (arc.empty() || (arc.back() - p).norm() > 0) arc.push_back(p);
   }
-  pieces = CutAtKinks({arc}, o);
+  pieces = CutAtKinks({arc}, o).lines;
   ASSERT_EQ(pieces.size(), 1u);
   EXPECT_EQ(pieces[0].size(), arc.size());
   // Off: unchanged.
   o.max_kink_deg = 0;
-  EXPECT_EQ(CutAtKinks({corner}, o).size(), 1u);
+  EXPECT_EQ(CutAtKinks({corner}, o).lines.size(), 1u);
 }
 
 TEST(Trace, OptionsAreChecked) {
