@@ -7,7 +7,7 @@
 // timings; and for a sweep, its rows as a table one can sort by any column,
 // the best point per metric, and the summary's plots inline.
 //
-// Sweep summaries (issue 8): from DIR/rows.jsonl (and DIR/study.json, the
+// Sweep summaries: from DIR/rows.jsonl (and DIR/study.json, the
 // study's design), DIR/summary/ gets
 //   summary.md   the best points per metric and each parameter's effect
 //   best.csv     metric, direction, rank, config, mean, sd_over_seeds, seeds
