@@ -1,6 +1,6 @@
 # hairlab: a research harness for hair capture with Kinect v2 sensors.
 # One library per folder; dependency layers run one way:
-#   core  <-  sim, recon, eval  <-  experiments (the `hairlab` executable)
+#   core  <-  sim, recon, calib, eval  <-  experiments (the `hairlab` executable)
 cmake_minimum_required(VERSION 3.25)
 project(hairlab LANGUAGES C CXX)
 
@@ -49,6 +49,7 @@ endif()
 add_subdirectory(core)
 add_subdirectory(sim)
 add_subdirectory(recon)
+add_subdirectory(calib)
 add_subdirectory(eval)
 add_subdirectory(experiments)
 if(HAIRLAB_BUILD_TESTS)

@@ -6,5 +6,5 @@ file(GLOB HAIRLAB_BENCH_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*
 foreach(src ${HAIRLAB_BENCH_SOURCES})
   get_filename_component(stem ${src} NAME_WE)
   hairlab_add_bench(NAME bench_${stem} SOURCES ${src}
-    LIBS hairlab_core hairlab_sim hairlab_recon hairlab_eval)
+    LIBS hairlab_core hairlab_sim hairlab_recon hairlab_calib hairlab_eval)
 endforeach()

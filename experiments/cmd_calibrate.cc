@@ -1,5 +1,5 @@
 // `hairlab calibrate --board 5x7x0.030 --captures DIR/00 DIR/01 ... --out RIG.json`:
-// rig calibration from captures of a checkerboard (recon/rig_calibration.h).
+// rig calibration from captures of a checkerboard (calib/rig_calibration.h).
 // Writes a rig in the schema of core/sensor.h (world_from_depth,
 // depth_offset_mm, color_from_depth per sensor) with a "report" of the
 // residuals, and prints the reprojection errors per sensor and view.
@@ -15,7 +15,7 @@
 #include "core/options.h"
 #include "core/sensor.h"
 #include "experiments/command.h"
-#include "recon/rig_calibration.h"
+#include "calib/rig_calibration.h"
 
 namespace hairlab {
 namespace {

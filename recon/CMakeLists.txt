@@ -1,4 +1,4 @@
-# hairlab_recon: the paper's pipeline, one file per stage, and rig calibration.
+# hairlab_recon: the paper's pipeline, one file per stage (rig calibration is calib/).
 # Links core only (plus OpenCV, Eigen, Ceres, nanoflann): it must run on real
 # captures, so it never sees sim/ or eval/ (nor truth/).
 hairlab_add_library(NAME hairlab_recon
@@ -19,10 +19,7 @@ hairlab_add_library(NAME hairlab_recon
     connect3d.cc
     children.cc
     reconstruct.cc
-    # Section 3: rig calibration (issue 7)
-    board_detect.cc
-    rig_calibration.cc
-  LIBS hairlab_core opencv_core opencv_imgproc opencv_ximgproc opencv_calib3d
+  LIBS hairlab_core opencv_core opencv_imgproc opencv_ximgproc
        Ceres::ceres nanoflann::nanoflann TBB::tbb)
 
 hairlab_add_tests(MODULE recon
@@ -41,6 +38,4 @@ hairlab_add_tests(MODULE recon
     merge_views_test.cc
     children_test.cc
     reconstruct_test.cc
-    board_detect_test.cc
-    rig_calibration_test.cc
   LIBS hairlab_recon)

@@ -4,7 +4,7 @@
 // calibrate` estimates the rig from it, and every sensor's pose relative to
 // the reference must be within 0.1 degrees and 1 mm of the simulator's truth,
 // its depth offset within 2 mm. About 40 s of CPU; the unit tests in
-// recon/rig_calibration_test.cc cover the solver on cheaper synthetic views.
+// calib/rig_calibration_test.cc cover the solver on cheaper synthetic views.
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <numbers>

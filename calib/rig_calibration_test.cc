@@ -1,4 +1,4 @@
-#include "recon/rig_calibration.h"
+#include "calib/rig_calibration.h"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include "core/iai_import.h"
 #include "core/options.h"
 #include "core/rng.h"
-#include "recon/calibration_synth_testing.h"
+#include "calib/calibration_synth_testing.h"
 #include "tests/testing.h"
 
 namespace hairlab {

@@ -1,12 +1,12 @@
 // Time to calibrate a rig of three sensors from a dozen board views
 // (issue 7): detection in 72 camera images, spanning tree, joint solve and
 // depth offsets (with the board-plane depth in the solve, and without), on analytically rendered
-// views (recon/calibration_synth_testing.h, rendered once, outside the timing). Reports the
+// views (calib/calibration_synth_testing.h, rendered once, outside the timing). Reports the
 // reprojection RMS and the pose error against the rendering's truth as counters.
 #include <benchmark/benchmark.h>
 
-#include "recon/calibration_synth_testing.h"
-#include "recon/rig_calibration.h"
+#include "calib/calibration_synth_testing.h"
+#include "calib/rig_calibration.h"
 
 namespace hairlab {
 namespace {

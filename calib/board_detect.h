@@ -1,5 +1,5 @@
 // Checkerboard detection in Kinect v2 color and IR images, for rig calibration
-// (recon/rig_calibration.h; the paper's Section 3 calibrates "every pair of
+// (calib/rig_calibration.h; the paper's Section 3 calibrates "every pair of
 // Kinect v2 sensors" with a standard checkerboard method, Macknojia et al. 2013).
 //
 // Takes an 8-bit color/grey image or a 16-bit IR amplitude image and a board

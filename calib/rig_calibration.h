@@ -6,7 +6,7 @@
 // with ICP. This stage does the checkerboard part for any number of sensors:
 //
 //  1. detects the board in every sensor's IR (the depth camera) and color
-//     image of every capture (recon/board_detect.h);
+//     image of every capture (calib/board_detect.h);
 //  2. gets each detection's board pose by planar PnP, and the pose of every
 //     sensor relative to the reference from a spanning tree of the pairs of
 //     sensors that saw the board in the same captures (the relative pose of an
@@ -46,7 +46,7 @@
 #include "core/json_io.h"
 #include "core/sensor.h"
 #include "core/stage.h"
-#include "recon/board_detect.h"
+#include "calib/board_detect.h"
 
 namespace hairlab {
 

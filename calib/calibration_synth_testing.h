@@ -23,8 +23,8 @@
 #include "core/capture.h"
 #include "core/error.h"
 #include "core/transform.h"
-#include "recon/board_detect.h"
-#include "recon/rig_calibration.h"
+#include "calib/board_detect.h"
+#include "calib/rig_calibration.h"
 
 namespace hairlab::calib_testing {
 

@@ -1,4 +1,4 @@
-#include "recon/rig_calibration.h"
+#include "calib/rig_calibration.h"
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -41,7 +41,7 @@ double Median(std::vector<double> v) {
 }
 
 // The board's labelings that a detection can return for the same physical
-// corners, beyond the canonical order's choice (recon/board_detect.h): the
+// corners, beyond the canonical order's choice (calib/board_detect.h): the
 // 180° turn about the board's normal, and the mirror (the board seen from
 // behind: a two-sided or translucent board shows its pattern mirrored, and
 // the handedness rule then reverses every row). Each is a rigid symmetry S of

@@ -1,4 +1,4 @@
-#include "recon/board_detect.h"
+#include "calib/board_detect.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 
 #include "core/error.h"
 #include "core/iai_import.h"
-#include "recon/calibration_synth_testing.h"
+#include "calib/calibration_synth_testing.h"
 #include "tests/testing.h"
 
 namespace hairlab {

@@ -1,4 +1,4 @@
-#include "recon/board_detect.h"
+#include "calib/board_detect.h"
 
 #include <algorithm>
 #include <chrono>
