@@ -1,6 +1,8 @@
 # hairlab: a research harness for hair capture with Kinect v2 sensors.
 # One library per folder; dependency layers run one way:
 #   core  <-  sim, recon, calib, eval  <-  experiments (the `hairlab` executable)
+# bench/ (Google Benchmark executables) and tools/ (diagnostics for a person)
+# sit on top beside experiments.
 cmake_minimum_required(VERSION 3.25)
 project(hairlab LANGUAGES C CXX)
 
@@ -52,6 +54,7 @@ add_subdirectory(recon)
 add_subdirectory(calib)
 add_subdirectory(eval)
 add_subdirectory(experiments)
+add_subdirectory(tools)
 if(HAIRLAB_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -40,8 +40,17 @@ asan: setup
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --output-on-failure -j $(JOBS) --timeout 1800 -LE slow -R '$(ASAN_TESTS)'
 
+# Every Google Benchmark executable (build/bench/bench_<module>_<what>), in
+# turn; stops at the first that fails. BENCH_MIN_TIME is Google Benchmark's
+# --benchmark_min_time (seconds per benchmark), BENCH_FILTER its
+# --benchmark_filter (a regex of benchmark names).
+BENCH_MIN_TIME ?= 0.5
+BENCH_FILTER ?= .
 bench: build
-	@for b in $(BUILD)/bench/bench_*; do echo "== $$b"; $$b --benchmark_min_time=0.5; done
+	@set -e; for b in $(BUILD)/bench/bench_*_*; do \
+	  echo "== $$b"; \
+	  $$b --benchmark_min_time=$(BENCH_MIN_TIME) --benchmark_filter='$(BENCH_FILTER)'; \
+	done
 
 # The committed study tables and plots (results/README.md), and the paper's figures.
 results: build

@@ -1,8 +1,9 @@
-// Time to calibrate a rig of three sensors from a dozen board views
-// (issue 7): detection in 72 camera images, spanning tree, joint solve and
-// depth offsets (with the board-plane depth in the solve, and without), on analytically rendered
-// views (calib/calibration_synth_testing.h, rendered once, outside the timing). Reports the
-// reprojection RMS and the pose error against the rendering's truth as counters.
+// bench_calib_rig_calibration: time to calibrate a rig of three sensors from a
+// dozen board views: detection in 72 camera images, spanning tree, joint solve
+// and depth offsets (with the board-plane depth in the solve, and without), on
+// analytically rendered views (calib/calibration_synth_testing.h, rendered
+// once, outside the timing). Reports the reprojection RMS and the pose error
+// against the rendering's truth as counters.
 #include <benchmark/benchmark.h>
 
 #include "calib/calibration_synth_testing.h"

@@ -1,6 +1,6 @@
 // bench_sim_render: the depth (ToF) and color renders of the default scene's
 // reference sensor next to raw Embree closest-hit throughput on the same scene,
-// in one run (issue 3, "Measured"), and the truth visibility pass. The render
+// in one run, and the truth visibility pass. The render
 // benchmarks run on one thread; times are process CPU time (so load on the
 // machine changes them little). Counters:
 //   cpu_ms           CPU time of one render (nothing timed inside it): the
@@ -10,7 +10,7 @@
 //                    the same camera with the same rays per pixel (wall time)
 //   traversal_share  time in Embree / render time, measured without a clock in
 //                    the render: the render runs once more recording every
-//                    Embree call it makes (EmbreeScene::RayRecording); those
+//                    Embree call it makes (bench/embree_calls.h); those
 //                    exact calls are replayed, and the CPU time of the replay
 //                    minus that of a replay that only fills the same packets
 //                    is the Embree time. Packet filling, hit records (FillHit)
@@ -21,7 +21,6 @@
 //                    give a share; this is their median, share_cv their spread
 //                    (sd / mean), replay_ms and fill_ms the two replays' medians.
 //   other_share      1 - traversal_share: sampling, shading, the ToF model
-//                    (issue 3 target: <= 0.30)
 //   traversal_share_clock  the older measure: steady_clock around every
 //                    rtcIntersect/rtcOccluded call / render time, both in a
 //                    third render with that clock on
@@ -51,6 +50,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/embree_calls.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "sim/color_render.h"
@@ -157,7 +157,7 @@ double Median(std::vector<double> v) {
 }
 
 // Runs `render` (which returns its rays) on one thread: once recording its rays
-// (RayRecording), then `rounds` rounds of {plain render (the render time),
+// (bench::EmbreeRecording), then `rounds` rounds of {plain render (the render time),
 // replay of the recording with Embree, replay filling the packets only}, each
 // round giving a share (replay - fill) / render; the counters are the medians
 // over the rounds (a round's three timings lie within a few seconds of each
@@ -173,10 +173,10 @@ void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const Cam
   std::vector<double> cpus, replays, fills, shares;
   double cpu_clocked = 0, wall_clocked = 0, traversal_clock = 0, cpu_total = 0;
   for (auto _ : state) {
-    EmbreeScene::RayRecording rec;
-    scene.SetRayRecording(&rec);
+    bench::EmbreeRecording rec;
+    bench::SetEmbreeRecording(&rec);
     render();
-    scene.SetRayRecording(nullptr);
+    bench::SetEmbreeRecording(nullptr);
     state.counters["recorded_rays"] = static_cast<double>(rec.rays());
     calls += static_cast<int64_t>(rec.batches.size());
     for (int r = 0; r < rounds; ++r) {
@@ -184,10 +184,10 @@ void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const Cam
       rays += render();
       const double cpu = CpuSeconds() - t0;
       t0 = CpuSeconds();
-      benchmark::DoNotOptimize(scene.Replay(rec, true));
+      benchmark::DoNotOptimize(bench::ReplayEmbreeCalls(rec, true));
       const double replay = CpuSeconds() - t0;
       t0 = CpuSeconds();
-      benchmark::DoNotOptimize(scene.Replay(rec, false));
+      benchmark::DoNotOptimize(bench::ReplayEmbreeCalls(rec, false));
       const double fill = CpuSeconds() - t0;
       cpus.push_back(cpu);
       replays.push_back(replay);
@@ -196,15 +196,15 @@ void RenderCounters(benchmark::State& state, const EmbreeScene& scene, const Cam
       cpu_total += cpu;
     }
 
-    scene.ResetTraversalSeconds();
-    scene.SetTraversalTiming(true);
+    bench::ResetEmbreeSeconds();
+    bench::SetEmbreeTiming(true);
     const double t0 = CpuSeconds();
     const auto w0 = std::chrono::steady_clock::now();
     render();
     wall_clocked += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     cpu_clocked += CpuSeconds() - t0;
-    scene.SetTraversalTiming(false);
-    traversal_clock += scene.traversal_seconds();
+    bench::SetEmbreeTiming(false);
+    traversal_clock += bench::EmbreeSeconds();
   }
   // The cost of one steady_clock read (CPU time over a million reads).
   double t0 = CpuSeconds();
@@ -376,8 +376,8 @@ void BM_VisibilitySubset(benchmark::State& state) {
   SetThreadCount(1);
   int64_t rays = 0, visible = 0;
   double seconds = 0;
-  scene.ResetTraversalSeconds();
-  scene.SetTraversalTiming(true);
+  bench::ResetEmbreeSeconds();
+  bench::SetEmbreeTiming(true);
   for (auto _ : state) {
     VisibilitySummary vs;
     ComputeVisibility(scene, subset, names, views, w.scene.options.truth.visibility_tolerance_m,
@@ -386,11 +386,11 @@ void BM_VisibilitySubset(benchmark::State& state) {
     seconds += vs.seconds;
     for (int64_t v : vs.visible_per_sensor) visible += v;
   }
-  scene.SetTraversalTiming(false);
+  bench::SetEmbreeTiming(false);
   SetThreadCount(threads);
   state.counters["rays_per_s"] = rays / seconds;
   state.counters["visible"] = static_cast<double>(visible) / state.iterations();
-  state.counters["traversal_share"] = scene.traversal_seconds() / seconds;
+  state.counters["traversal_share"] = bench::EmbreeSeconds() / seconds;
 }
 BENCHMARK(BM_VisibilitySubset)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 

@@ -5,6 +5,12 @@
 hairlab_add_library(NAME hairlab_calib
   SOURCES
     board_detect.cc
+    board_labeling.cc
+    board_plane_depth.cc
+    observation.cc
+    rig_initialisation.cc
+    rig_solver.cc
+    calibration_report.cc
     rig_calibration.cc
   LIBS hairlab_core opencv_core opencv_imgproc opencv_calib3d Ceres::ceres)
 

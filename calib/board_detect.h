@@ -58,25 +58,18 @@ struct BoardSpec {
 // square size in metres. Error naming the text otherwise.
 BoardSpec ParseBoardSpec(const std::string& text);
 
-// Tone mapping of 16-bit IR amplitude to 8 bits for detection.
+// Tone mapping of 16-bit IR amplitude to 8 bits for detection. The board's
+// black squares reflect ~1/10 of its white ones at 850 nm.
 struct IrToneMapOptions {
-  // "gamma": a^gamma (default), "log": log(1 + a) (the amplitude's dynamic
-  // range is decades), "linear": a. The board's black squares reflect ~1/10
-  // of its white ones at 850 nm; log compresses that to a mid grey between a
-  // dim room and the bright board, and the classic detector missed 12 of 18
-  // IR views of the simulator's calibration_board scene with it, none with
-  // gamma. BoardDetectOptions::ir_retry_mapping tries the other.
+  // "gamma" (a^gamma), "log" (log(1 + a)) or "linear"; gamma: log's mid grey missed 12 of 18
+  // calibration_board IR views, gamma none (ir_retry_mapping tries the other).
   std::string mapping = "gamma";
   double gamma = 0.5;  // for "gamma"; 0.5 ~ the square root of the 1/z^2 falloff
-  // Percentiles of the valid (non-zero) pixels mapped to 0 and 255, so a few
-  // saturated or dead pixels do not set the scale.
-  double low_percentile = 1.0;
-  double high_percentile = 99.5;
-  // Contrast-limited adaptive histogram equalisation, for boards in a dim part
-  // of the image; OpenCV's defaults for the clip limit, 8x8 tiles.
-  bool clahe = true;
-  double clahe_clip_limit = 2.0;
-  int clahe_tiles = 8;
+  double low_percentile = 1.0;    // of the valid pixels, mapped to 0 (dead pixels do not set it)
+  double high_percentile = 99.5;  // mapped to 255 (a few saturated pixels do not set it)
+  bool clahe = true;  // adaptive histogram equalisation, for boards in a dim part of the image
+  double clahe_clip_limit = 2.0;  // OpenCV's default
+  int clahe_tiles = 8;            // tiles per side, OpenCV's default
 
   template <class V>
   void Fields(V& v) {
@@ -91,52 +84,32 @@ struct IrToneMapOptions {
   void Check() const;
 };
 
+// Two detectors: the classic cv::findChessboardCorners + cornerSubPix (~10 ms
+// on 1920x1080 searched at half size) and the sector-based
+// cv::findChessboardCornersSB (CALIB_CB_ACCURACY: robust to blur and noise,
+// sub-pixel by itself, ~100x slower at full size). The classic one runs first;
+// the other when it finds nothing or its corners fail the grid check (motion
+// blur smears cornerSubPix's saddle: the iai_kinect2 frame 0001 color image
+// has 6 px RMS with it, 0.18 px with the sector-based one).
 struct BoardDetectOptions {
-  // Detectors: the classic cv::findChessboardCorners + cornerSubPix (~10 ms on
-  // 1920x1080 searched at half size) and the sector-based
-  // cv::findChessboardCornersSB (CALIB_CB_ACCURACY; robust to blur and noise,
-  // sub-pixel by itself, but ~100x slower at full size). The first is tried
-  // first; the other when it finds nothing or its corners fail the grid check
-  // (motion blur smears cornerSubPix's saddle by pixels: the iai_kinect2 frame
-  // 0001 color image has 6 px RMS with it, 0.18 px with the sector-based one).
-  bool sector_based_first = false;
-  bool fallback = true;
-  // The whole-image sector-based search (~1 s of CPU per image) runs only
-  // where cv::checkChessboard (the classic detector's quick check, ~ms) sees a
-  // board-like pattern: a rig calibration has many images without a board (a
-  // sensor behind it), and every one would pay that second.
+  bool sector_based_first = false;  // the classic detector first: ~100x faster when it works
+  bool fallback = true;             // try the other detector when the first fails
+  // Run the whole-image sector-based search (~1 s) only where cv::checkChessboard sees a board.
   bool sb_quick_check = true;
-  // Grid check: RMS (pixels of the image) of the corners about the best
-  // homography of the board plane. Lens distortion over a board adds well
-  // under 0.5 px for Kinect v2 cameras; a wrong or smeared detection adds more.
+  // Grid check: corner RMS about the board's homography, px (distortion adds well under 0.5 px).
   double max_grid_rms_px = 1.0;
-  // The IR image is upscaled by this factor before detection: at 1-2 m the
-  // 30 mm squares are only 5-11 IR pixels wide, below what the detectors find
-  // reliably. 1 = off.
+  // IR upscale before detection (1 = off): at 1-2 m the 30 mm squares are only 5-11 IR pixels.
   int ir_upscale = 2;
-  // IR tone mapping the classic detector tries when it finds nothing with
-  // ir.mapping (before the slow sector-based search); "" = none.
-  std::string ir_retry_mapping = "log";
-  // How corners found by the classic detector are refined: "subpix"
-  // (cv::cornerSubPix) or "sb" (the sector-based detector run again in a crop
-  // around the board: its corners fit the board's squares as a whole instead
-  // of one window each). Measured on the calibration_board scene against the
-  // true corners: IR 0.3-0.6 px RMS with cornerSubPix (the IR pixel noise and
-  // jitter on 8-12 px squares), 0.10-0.16 px with "sb", at ~0.1 s per view;
-  // color 0.08-0.20 px with cornerSubPix, 0.05-0.23 px with "sb" (~0.3 s).
+  std::string ir_retry_mapping = "log";  // IR mapping tried when ir.mapping finds nothing ("" none)
+  // Classic IR corners refined by "sb" (sector-based, in a crop): 0.10-0.16 px, subpix 0.3-0.6.
   std::string ir_refine = "sb";
+  // Classic color corners refined by "subpix": 0.08-0.20 px, like sb's 0.05-0.23 px at ~0.3 s.
   std::string color_refine = "subpix";
-  // Color images wider than this are searched at reduced size by the classic
-  // detector, and the corners refined at full resolution with cornerSubPix
-  // (the search is ~4x faster, the accuracy that of full size). 0 = full size.
+  // Classic color search at this width, refined at full size (0 = full): ~4x faster, same accuracy.
   int color_search_width = 960;
-  // Largest half side of the cornerSubPix window (pixels of the image refined
-  // in); 0.4 of the smallest corner spacing is used when smaller, so the window
-  // stays inside the corner's own four squares.
+  // cornerSubPix half window, px (capped at 0.4 corner spacings: inside the corner's four squares).
   int subpix_half_window = 6;
-  // The images are stored horizontally flipped, with the calibration of the
-  // flipped images (iai_kinect2's raw files); flips the handedness rule.
-  bool mirrored = false;
+  bool mirrored = false;  // images stored horizontally flipped (iai_kinect2's raw files)
   IrToneMapOptions ir;
 
   template <class V>

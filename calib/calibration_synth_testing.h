@@ -1,4 +1,4 @@
-// Test and benchmark utility (not part of hairlab_recon's API): renders a
+// Test and benchmark utility (not part of hairlab_calib's API): renders a
 // checkerboard analytically into color, IR amplitude and depth images through a
 // CameraModel, so board detection and rig calibration can be checked against
 // exact, known answers without the simulator.

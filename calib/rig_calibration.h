@@ -3,33 +3,32 @@
 // The paper (Section 3) calibrates its three Kinect v2 "to estimate the
 // relative position and orientation between every pair of Kinect v2 sensors"
 // with a standard checkerboard method (Macknojia et al. 2013), then refines
-// with ICP. This stage does the checkerboard part for any number of sensors:
+// with ICP (recon/icp.h). This is the checkerboard part, for any number of
+// sensors, in five steps (one file each):
 //
-//  1. detects the board in every sensor's IR (the depth camera) and color
-//     image of every capture (calib/board_detect.h);
-//  2. gets each detection's board pose by planar PnP, and the pose of every
-//     sensor relative to the reference from a spanning tree of the pairs of
-//     sensors that saw the board in the same captures (the relative pose of an
-//     edge is the one most captures agree with, so a wrong detection does not
-//     set it; cameras may label the board turned by 180°, or mirrored when
-//     they see a two-sided board from behind, and every labeling is tried);
-//  3. refines jointly with Ceres: the board pose of every capture, every
-//     non-reference sensor's world_from_depth, and every sensor's
-//     color_from_depth, minimising the reprojection error of the board corners
-//     in every camera that saw them (Huber loss); the reference sensor's pose
-//     stays fixed (it defines the world frame). Views left with a large error
-//     (a wrong detection) are dropped and the solve repeated;
-//  4. adds the board plane in every depth image (thousands of pixels per view,
-//     each weighted by its measured noise) to the joint solve, with every
+//  1. the board in every sensor's IR (the depth camera) and color image of
+//     every capture, with its pose by planar PnP (calib/board_detect.h);
+//  2. every sensor's pose relative to the reference from a spanning tree of
+//     the pairs of sensors that saw the board in the same captures, and every
+//     capture's board pose (calib/rig_initialisation.h); cameras may label the
+//     board turned by 180° or mirrored, and every labeling is tried
+//     (calib/board_labeling.h);
+//  3. a joint Ceres solve of every capture's board pose, every non-reference
+//     sensor's world_from_depth and every sensor's color_from_depth under the
+//     reprojection error of every board corner (calib/rig_solver.h,
+//     calib/calibration_costs.h); the reference sensor's pose stays fixed (it
+//     defines the world frame); views left with a large error (a wrong
+//     detection) are dropped and the solve repeated;
+//  4. the board plane in every depth image (thousands of pixels per view, each
+//     weighted by its measured noise) added to the joint solve, with every
 //     sensor's depth offset as a parameter (iai_kinect2's depthShift:
-//     corrected depth = raw + depth_offset_mm), and solves again. The depth
-//     camera's pose otherwise rests on its low-resolution IR corners alone:
-//     on the calibration_board scene this takes the worst sensor from
-//     0.086-0.108° / 0.85-1.13 mm to 0.022-0.027° / 0.22-0.27 mm. When the
-//     depth disagrees with the corners (it raises their RMS), the corners'
-//     solution is kept;
-//  5. reports each sensor's depth offset per view: the board plane from the
-//     solution, in the depth camera, against the depth image inside the board.
+//     corrected depth = raw + depth_offset_mm; calib/board_plane_depth.h),
+//     since the depth camera's pose otherwise rests on its low-resolution IR
+//     corners alone; when the depth disagrees with the corners (it raises
+//     their RMS), the corners' solution is kept;
+//  5. each sensor's depth offset per view: the solution's board plane in the
+//     depth camera against the depth image inside the board, and the summary
+//     (calib/calibration_report.h).
 //
 // Takes the capture folders of N board poses (DIR/00, DIR/01, ...: the same
 // rig, the board moved between them) and gives a RigPoses (core/sensor.h) plus
@@ -42,94 +41,49 @@
 #include <string>
 #include <vector>
 
+#include "calib/board_detect.h"
 #include "core/capture.h"
 #include "core/json_io.h"
 #include "core/sensor.h"
 #include "core/stage.h"
-#include "calib/board_detect.h"
 
 namespace hairlab {
 
+// Defaults chosen on the simulator's calibration_board scene against its
+// true rig (scenes/calibration_board.json); none on a hair scene.
 struct CalibrationOptions {
   bool enabled = true;  // false: the captures' own calibration, unchanged
   BoardDetectOptions detect;
   bool use_ir = true;     // IR corners observe the depth camera
   bool use_color = true;  // color corners observe the color camera
-  // Refine color_from_depth of sensors that saw the board in both cameras
-  // (else the capture's is kept).
-  bool refine_color_from_depth = true;
-  bool estimate_depth_offset = true;  // else the capture's depth_offset_mm is kept
-  // Huber loss scale, pixels: corners are good to ~0.1-0.3 px, so errors of a
-  // few pixels are outliers whose pull the loss bounds.
+  bool refine_color_from_depth = true;  // for sensors that saw the board in both cameras
+  bool estimate_depth_offset = true;    // else the capture's depth_offset_mm is kept
+  // Huber loss scale, px: corners are good to 0.1-0.3 px, a few px is an outlier.
   double huber_px = 1.0;
-  // Weight of an IR corner residual relative to a color one (both in their
-  // own pixels). Against the calibration_board scene's true corners both
-  // cameras' corners are good to 0.08-0.20 px RMS in their own pixels (IR
-  // through the sector-based refinement), so equal weights are the maximum
-  // likelihood ones; an IR corner then counts ~1/3 of a color one in angle.
+  // IR corner residual weight against color: both 0.08-0.20 px RMS in their pixels.
   double ir_weight = 1.0;
-  // After a solve, a view (one camera in one capture) with a larger RMS is
-  // treated as a wrong detection, dropped, and the solve repeated.
+  // A view (camera x capture) beyond this RMS is a wrong detection, px.
   double max_view_rms_px = 2.0;
-  int max_outlier_rounds = 3;
-  int max_iterations = 200;  // Ceres iterations per solve
-  // Depth samples: inside the quad of the outer inner corners grown by
-  // depth_roi_extend_squares on every side, then shrunk toward its centre by
-  // depth_roi_shrink (away from the board's edge and its flying pixels);
-  // those farther than max_plane_distance_mm from the plane after a first
-  // median are dropped (holes, things in front). The outermost squares are
-  // board on every checkerboard (5x7 inner corners are 6x8 squares): growing
-  // the quad by 0.75 squares doubles the pixels and widens their spread
-  // (calibration_board scene, depth_plane: worst sensor 0.047° / 0.63 mm
-  // with 0, 0.029° / 0.34 mm with 0.75), and stays 0.25 squares clear of the
-  // pattern's outer edge whatever the board's border.
+  int max_outlier_rounds = 3;    // drop-and-resolve rounds
+  int max_iterations = 200;      // Ceres iterations per solve
+  // Depth samples: inner-corner quad grown by this, squares (0.25 clear of the pattern's edge).
   double depth_roi_extend_squares = 0.75;
+  // Then shrunk toward its centre by this fraction (off the edge's flying pixels).
   double depth_roi_shrink = 0.05;
+  // Samples farther from the first median plane are dropped (holes, occluders), mm.
   double max_plane_distance_mm = 40.0;
-  int min_depth_samples = 100;  // per view
-  // The board plane in the depth image as a constraint of the joint solve:
-  // every depth pixel inside the board (the depth offset's samples above)
-  // gives a residual along its ray against the plane of the board's pose, and
-  // each sensor's depth offset becomes a parameter of the solve. The depth
-  // camera's pose otherwise rests on the IR corners alone (the color corners
-  // reach it only through color_from_depth, which is refined from those same
-  // IR corners): on the calibration_board scene one view's IR corners give the
-  // board's normal to 0.23 deg RMS, its ~2500 depth pixels inside the inner
-  // corners to 0.11 deg.
+  int min_depth_samples = 100;             // fewest depth samples for a view's offset or plane
+  // Board-plane depth pixels as residuals of the joint solve, with the offsets as parameters.
   bool depth_plane = true;
-  // Each pixel's weight is 1 / sigma^2 of its depth noise, sigma measured per
-  // view about the plane, separately for the darker and the brighter half of
-  // the board in IR (ToF noise grows as the amplitude falls: the black
-  // squares' depth is 1.4-1.8x noisier than the white ones'), and divided by
-  // the noise's spatial correlation measured per view (the variance of 4x4
-  // block means against that of single pixels; 1 for white noise), so that a
-  // smoothed depth image does not count its pixels as independent. This
-  // factor scales the result (1 = that maximum-likelihood weight; on the
-  // calibration_board scene 0.5 and 2 gave worst sensors of 0.031-0.034° /
-  // 0.33-0.34 mm and 0.027° / 0.21-0.28 mm, against 1's 0.022-0.027° /
-  // 0.22-0.27 mm).
+  // Scale of the pixels' 1/sigma^2 weights over their correlation (1 = maximum likelihood).
   double depth_plane_weight = 1.0;
-  // Every depth_plane_stride-th pixel in x and y is used (1 = all; the
-  // weights are scaled so the total is unchanged). The pixels of a view are
-  // summed into one 7x7 moment matrix, so all of them cost ~nothing in the
-  // solve; 2 loses information (worst sensor 0.047 -> 0.068°, measured with
-  // depth_roi_extend_squares 0).
+  // Every n-th pixel in x and y (moments make all pixels ~free; 2 loses accuracy).
   int depth_plane_stride = 1;
-  // Pixels beyond this many sigma from the plane (about the view's median
-  // offset) are dropped: flying pixels at the board's edge, holes.
+  // Pixels beyond this many sigma from the plane are dropped (flying pixels, holes).
   double depth_plane_max_sigma = 5.0;
-  // The plane solution is not used (the corners' is kept, with a warning)
-  // when it raises a sensor's IR corner RMS by more than this factor: its
-  // depth then disagrees with its corners (on the calibration_board scene the
-  // plane raises it by 1-3 %; on the two iai_kinect2 frames, 0.28 -> 1.05 px).
+  // The plane is not used when it raises a sensor's IR corner RMS by more.
   double depth_plane_max_ir_rms_growth = 1.5;
-  // Weight of each camera view's corners by its own noise: after a first
-  // solve, a view's corner residuals are scaled by (RMS of all views / RMS
-  // of the view) so that a far or dim view's noisier corners count less.
-  // Off: on the calibration_board scene it did not help (worst sensor
-  // 0.033° / 0.34 mm against 0.027° / 0.27 mm on model 2's noise, 0.024° /
-  // 0.26 mm against 0.022° / 0.22 mm on model 3's): the views' corner RMS
-  // (0.09-0.20 px) is mostly the spread of ~35 corners' own noise.
+  // Weight each view's corners by its own RMS; off: it did not help (views' RMS is corner noise).
   bool weight_views_by_rms = false;
 
   template <class V>
@@ -191,57 +145,97 @@ struct ObservationReport {
   double max_px = 0.0;
 };
 
+// One sensor's part of the calibration summary.
 struct SensorCalibrationReport {
   std::string name;
-  int ir_views = 0;     // used
-  int color_views = 0;  // used
-  double ir_rms_px = 0.0;
-  double color_rms_px = 0.0;
-  bool color_from_depth_refined = false;
-  // Change of color_from_depth against the captures'.
-  double color_from_depth_change_deg = 0.0;
+  int ir_views = 0;                       // IR views in the final solve
+  double ir_rms_px = 0.0;                 // their reprojection RMS, px
+  int color_views = 0;                    // color views in the final solve
+  double color_rms_px = 0.0;              // their reprojection RMS, px
+  bool color_from_depth_refined = false;  // else the capture's is kept
+  double color_from_depth_change_deg = 0.0;  // against the capture's
   double color_from_depth_change_mm = 0.0;
-  // Depth offset: the estimate, the captures', per view (NaN where not measured).
-  bool depth_offset_measured = false;
-  double depth_offset_mm = 0.0;
-  double capture_depth_offset_mm = 0.0;
-  std::vector<double> depth_offset_per_view_mm;
-  int depth_samples = 0;
+  // Pose against the capture's world_from_depth (a synthetic capture's
+  // recorded poses carry the simulated calibration error).
+  double pose_change_deg = 0.0;
+  double pose_change_mm = 0.0;
+  bool depth_offset_measured = false;     // else the capture's is kept
+  double depth_offset_mm = 0.0;           // the estimate (corrected = raw + offset)
+  double capture_depth_offset_mm = 0.0;   // the capture's
+  int depth_samples = 0;                  // depth pixels of the per-view offsets
   // With CalibrationOptions::depth_plane: the depth pixels in the joint solve,
   // their noise (median over views of the per-view sigma, mm) and the noise's
   // spatial correlation factor (median over views; 1 = white noise).
   int plane_samples = 0;
   double plane_sigma_mm = 0.0;
   double plane_correlation = 0.0;
-  // Pose against the captures' world_from_depth (for a synthetic capture,
-  // whose recorded poses carry the simulated calibration error).
-  double pose_change_deg = 0.0;
-  double pose_change_mm = 0.0;
+  std::vector<double> depth_offset_per_view_mm;  // NaN where not measured
+
+  template <class V>
+  void Fields(V& v) {
+    v("ir_views", ir_views, "IR views in the final solve");
+    v("ir_rms_px", ir_rms_px, "their reprojection RMS, px", Combine::kMax);
+    v("color_views", color_views, "color views in the final solve");
+    v("color_rms_px", color_rms_px, "their reprojection RMS, px", Combine::kMax);
+    v("color_from_depth_refined", color_from_depth_refined, "color_from_depth refined");
+    v("color_from_depth_change_deg", color_from_depth_change_deg,
+      "color_from_depth change against the capture's, deg", Combine::kMax);
+    v("color_from_depth_change_mm", color_from_depth_change_mm,
+      "color_from_depth change against the capture's, mm", Combine::kMax);
+    v("pose_change_deg", pose_change_deg, "pose change against the capture's, deg",
+      Combine::kMax);
+    v("pose_change_mm", pose_change_mm, "pose change against the capture's, mm", Combine::kMax);
+    v("depth_offset_measured", depth_offset_measured, "depth offset measured");
+    v("depth_offset_mm", depth_offset_mm, "depth offset, mm", Combine::kMax);
+    v("capture_depth_offset_mm", capture_depth_offset_mm, "the capture's depth offset, mm",
+      Combine::kMax);
+    v("depth_samples", depth_samples, "depth pixels of the per-view offsets");
+    v("plane_samples", plane_samples, "depth pixels in the joint solve");
+    v("plane_sigma_mm", plane_sigma_mm, "their noise, mm", Combine::kMax);
+    v("plane_correlation", plane_correlation, "their noise's spatial correlation factor",
+      Combine::kMax);
+  }
 };
 
-struct CalibrationSummary {
-  StageSummary stage;  // name "calibrate": seconds, counts
-  double detect_seconds = 0.0;
-  double solve_seconds = 0.0;
-  double depth_seconds = 0.0;
-  int views = 0;
-  int observations = 0;  // cameras x views
-  int detected = 0;
-  int used = 0;
-  double rms_px = 0.0;  // over every used corner (IR and color pixels alike)
-  int solver_iterations = 0;
-  // CalibrationOptions::depth_plane: whether the plane's solution was kept,
-  // and why not when it was not.
-  bool depth_plane_used = false;
-  std::string depth_plane_note;
-  std::vector<std::string> spanning_tree;  // "parent -> child (n shared views)"
+// The calibration's stage summary (core/stage.h): the typed counts below
+// give summary JSON, BriefReport() and sums; the per-sensor and per-view
+// reports and the spanning tree come with them in ToJson() and FullReport().
+struct CalibrationSummary : Summary<CalibrationSummary> {
+  CalibrationSummary() : Summary("calibrate") {}
+  int views = 0;             // board poses (captures)
+  int observations = 0;      // cameras x views
+  int detected = 0;          // observations with the board found
+  int used = 0;              // observations in the final solve
+  double rms_px = 0.0;       // reprojection RMS over every used corner (IR and color pixels alike)
+  int solver_iterations = 0;     // Ceres iterations over every solve
+  double detect_seconds = 0.0;   // board detection, wall time
+  double solve_seconds = 0.0;    // initialisation and joint solves
+  double depth_seconds = 0.0;    // reports and depth offsets
+  bool depth_plane_used = false;  // the board-plane solution was kept (options.depth_plane)
+  std::string depth_plane_note;   // why not, when it was not
+  std::vector<std::string> spanning_tree;  // "parent -> child (n agreeing views)"
   std::vector<SensorCalibrationReport> sensors;
   std::vector<ObservationReport> observations_report;
 
-  // "calibrate: 3 sensors, 12 views, 70/72 detected, rms 0.12 px, 1.9 s"
-  std::string BriefReport() const;
-  // Multi-line table: per sensor RMS, views, depth offset, color_from_depth change.
+  template <class V>
+  void Fields(V& v) {
+    v("views", views, "board poses (captures)");
+    v("observations", observations, "cameras x views");
+    v("detected", detected, "observations with the board found");
+    v("used", used, "observations in the final solve");
+    v("rms_px", rms_px, "reprojection RMS over every used corner, px", Combine::kMax);
+    v("solver_iterations", solver_iterations, "Ceres iterations over every solve");
+    v("detect_seconds", detect_seconds, "board detection, s");
+    v("solve_seconds", solve_seconds, "initialisation and joint solves, s");
+    v("depth_seconds", depth_seconds, "reports and depth offsets, s");
+    v("depth_plane_used", depth_plane_used, "board-plane depth kept in the solution");
+  }
+
+  // The counts, then the spanning tree, a table per sensor (views, RMS,
+  // depth offset, color_from_depth change) and the RMS per view and camera.
   std::string FullReport() const;
+  // The counts, then "depth_plane_note", "spanning_tree", "sensors" (by
+  // name) and "per_view".
   Json ToJson() const;
 };
 

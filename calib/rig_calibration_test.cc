@@ -50,7 +50,7 @@ void ExpectMatchesTruth(const CalibrationResult& result, const calib_testing::Sy
     const double trans_mm = TranslationDistance(p.world_from_depth, truth.world_from_depth) * 1e3;
     EXPECT_LT(rot_deg, max_deg);
     EXPECT_LT(trans_mm, max_mm);
-    EXPECT_NEAR(p.depth_offset_mm, truth.depth_offset_mm, 2.0);  // issue 7: within 2 mm
+    EXPECT_NEAR(p.depth_offset_mm, truth.depth_offset_mm, 2.0);  // the acceptance tolerance
     EXPECT_LT(RotationDistance(p.color_from_depth, truth.color_from_depth) / kDeg, max_deg);
     EXPECT_LT(TranslationDistance(p.color_from_depth, truth.color_from_depth) * 1e3, max_mm);
     std::printf(
@@ -68,7 +68,6 @@ TEST(CalibrateRig, SyntheticRigRecoversPosesAndDepthOffsets) {
   std::printf("%s", result.summary.FullReport().c_str());
   // Measured: side sensors 0.016°/0.60 mm and 0.004°/0.41 mm (color_from_depth
   // 0.022°/0.43 mm, 0.010°/0.37 mm), the reference's color_from_depth 0.011°/0.25 mm.
-  // Corners alone (session 2) gave 0.073°/1.24 mm and 0.188°/2.36 mm.
   ExpectMatchesTruth(result, rig, 0.05, 1.0);
   EXPECT_LT(result.summary.rms_px, 0.3);
   EXPECT_EQ(result.rig.reference_sensor, "back");

@@ -133,21 +133,6 @@ void FillRay1(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnea
   ray->flags = 0;
 }
 
-// Runs an Embree call, adding its wall time to traversal_ns while timing is on.
-template <class Fn>
-void TimedTraversal(const std::atomic<bool>& on, std::atomic<int64_t>& traversal_ns, Fn&& fn) {
-  if (!on.load(std::memory_order_relaxed)) {
-    fn();
-    return;
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  fn();
-  traversal_ns.fetch_add(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
-          .count(),
-      std::memory_order_relaxed);
-}
-
 }  // namespace
 
 CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camera)
@@ -493,11 +478,9 @@ Hit EmbreeScene::Intersect(const Eigen::Vector3f& org, const Eigen::Vector3f& di
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
   FillRay1(org, dir, tnear, tfar, &rh.ray);
-  if (recording_) Record(RayRecording::kIntersect1, 1, &org, &dir, tnear, nullptr, tfar);
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  TimedTraversal(time_traversal_, traversal_ns_,
-                 [&] { rtcIntersect1(impl_->scene, &context, &rh); });
+  rtcIntersect1(impl_->scene, &context, &rh);
   Hit hit;
   FillHit(rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v,
           Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z), rh.ray.tfar, org, dir, &hit);
@@ -510,11 +493,9 @@ bool EmbreeScene::IntersectDistance(const Eigen::Vector3f& org, const Eigen::Vec
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
   FillRay1(org, dir, 0.0f, 1e30f, &rh.ray);
-  if (recording_) Record(RayRecording::kIntersect1, 1, &org, &dir, 0.0f, nullptr, 1e30f);
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  TimedTraversal(time_traversal_, traversal_ns_,
-                 [&] { rtcIntersect1(impl_->scene, &context, &rh); });
+  rtcIntersect1(impl_->scene, &context, &rh);
   *t = rh.ray.tfar;
   return rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
 }
@@ -528,9 +509,7 @@ void EmbreeScene::Intersect16(int n, const Eigen::Vector3f* org, const Eigen::Ve
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   FillRayPacket16(n, org, dir, tnear, &rh, valid);
-  if (recording_) Record(RayRecording::kIntersect16, n, org, dir, tnear, nullptr, 1e30f);
-  TimedTraversal(time_traversal_, traversal_ns_,
-                 [&] { rtcIntersect16(valid, impl_->scene, &context, &rh); });
+  rtcIntersect16(valid, impl_->scene, &context, &rh);
   for (int i = 0; i < n; ++i)
     FillHit(rh.hit.geomID[i], rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i],
             Eigen::Vector3f(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]), rh.ray.tfar[i],
@@ -589,16 +568,7 @@ void EmbreeScene::TraceFilled16(int n, const Eigen::Vector3f& org, const float* 
     rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
   }
-  if (recording_) {
-    Eigen::Vector3f orgs[16], dirs[16];
-    for (int i = 0; i < n; ++i) {
-      orgs[i] = org;
-      dirs[i] = Eigen::Vector3f(dir_x[i], dir_y[i], dir_z[i]);
-    }
-    Record(RayRecording::kIntersect16, n, orgs, dirs, tnear, nullptr, 1e30f);
-  }
-  TimedTraversal(time_traversal_, traversal_ns_,
-                 [&] { rtcIntersect16(valid, impl_->scene, &context, &rh); });
+  rtcIntersect16(valid, impl_->scene, &context, &rh);
 }
 
 void EmbreeScene::Intersect16(int n, const Eigen::Vector3f& org, const float* dir_x,
@@ -713,8 +683,7 @@ int EmbreeScene::TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vect
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   FillRayPacket16(n, org, dir, 0.0f, &rh, valid);
-  TimedTraversal(time_traversal_, traversal_ns_,
-                 [&] { rtcIntersect16(valid, impl_->scene, &context, &rh); });
+  rtcIntersect16(valid, impl_->scene, &context, &rh);
   int hits = 0;
   for (int i = 0; i < n; ++i) hits += rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
   return hits;
@@ -726,9 +695,7 @@ bool EmbreeScene::Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& di
   rtcInitIntersectContext(&context);
   RTCRay ray;
   FillRay1(org, dir, tnear, tfar, &ray);
-  if (recording_) Record(RayRecording::kOccluded1, 1, &org, &dir, tnear, nullptr, tfar);
-  TimedTraversal(time_traversal_, traversal_ns_,
-                 [&] { rtcOccluded1(impl_->scene, &context, &ray); });
+  rtcOccluded1(impl_->scene, &context, &ray);
   return ray.tfar < 0;  // Embree sets tfar = -inf on a hit
 }
 
@@ -751,74 +718,9 @@ void EmbreeScene::OccludedIn16(bool solids_only, int n, const Eigen::Vector3f* o
   alignas(64) RTCRay16 ray;
   alignas(64) int valid[16];
   FillOcclusionPacket16(n, org, dir, tnear, tfar, &ray, valid);
-  if (recording_)
-    Record(solids_only ? RayRecording::kSolidsOccluded16 : RayRecording::kOccluded16, n, org, dir,
-           tnear, tfar, 0);
   RTCScene target = solids_only ? impl_->solid_scene : impl_->scene;
-  TimedTraversal(time_traversal_, traversal_ns_,
-                 [&] { rtcOccluded16(valid, target, &context, &ray); });
+  rtcOccluded16(valid, target, &context, &ray);
   for (int i = 0; i < n; ++i) occluded[i] = ray.tfar[i] < 0;
-}
-
-void EmbreeScene::Record(RayRecording::Kind kind, int n, const Eigen::Vector3f* org,
-                         const Eigen::Vector3f* dir, float tnear, const float* tfar,
-                         float tfar1) const {
-  RayRecording& r = *recording_;
-  r.batches.push_back({kind, static_cast<uint8_t>(n), tnear, static_cast<uint32_t>(r.org.size())});
-  for (int i = 0; i < n; ++i) {
-    r.org.push_back(org[i]);
-    r.dir.push_back(dir[i]);
-    r.tfar.push_back(tfar ? tfar[i] : tfar1);
-  }
-}
-
-int64_t EmbreeScene::Replay(const RayRecording& rec, bool trace) const {
-  int64_t check = 0;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  RTCIntersectContext coherent = context;
-  coherent.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  alignas(64) RTCRayHit16 rh;
-  alignas(64) RTCRay16 ray16;
-  alignas(64) int valid[16];
-  for (const RayRecording::Batch& b : rec.batches) {
-    const Eigen::Vector3f* org = &rec.org[b.first];
-    const Eigen::Vector3f* dir = &rec.dir[b.first];
-    const float* tfar = &rec.tfar[b.first];
-    switch (b.kind) {
-      case RayRecording::kIntersect1: {
-        RTCRayHit h;
-        FillRay1(*org, *dir, b.tnear, *tfar, &h.ray);
-        h.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-        h.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-        if (trace) rtcIntersect1(impl_->scene, &context, &h);
-        check += h.hit.geomID;
-        break;
-      }
-      case RayRecording::kIntersect16:
-        FillRayPacket16(b.n, org, dir, b.tnear, &rh, valid);
-        if (trace) rtcIntersect16(valid, impl_->scene, &coherent, &rh);
-        for (int i = 0; i < b.n; ++i) check += rh.hit.geomID[i];
-        break;
-      case RayRecording::kOccluded1: {
-        RTCRay r;
-        FillRay1(*org, *dir, b.tnear, *tfar, &r);
-        if (trace) rtcOccluded1(impl_->scene, &context, &r);
-        check += r.tfar < 0;
-        break;
-      }
-      case RayRecording::kOccluded16:
-      case RayRecording::kSolidsOccluded16:
-        FillOcclusionPacket16(b.n, org, dir, b.tnear, tfar, &ray16, valid);
-        if (trace)
-          rtcOccluded16(valid,
-                        b.kind == RayRecording::kOccluded16 ? impl_->scene : impl_->solid_scene,
-                        &context, &ray16);
-        for (int i = 0; i < b.n; ++i) check += ray16.tfar[i] < 0;
-        break;
-    }
-  }
-  return check;
 }
 
 HitMaterial EmbreeScene::Material(const Hit& hit) const {

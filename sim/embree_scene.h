@@ -13,7 +13,6 @@
 #pragma once
 
 #include <algorithm>
-#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -115,37 +114,6 @@ class EmbreeScene {
   // benchmark compares the renders with. Returns how many of the n rays hit.
   int TraceRaw16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir) const;
 
-  // Traversal timing (bench_sim_render): while on, every query adds the wall
-  // time its thread spends inside Embree, so a render's share of time in
-  // traversal is traversal_seconds() / (render seconds x threads). Off by
-  // default (two clock reads per packet).
-  void SetTraversalTiming(bool on) const { time_traversal_ = on; }
-  void ResetTraversalSeconds() const { traversal_ns_ = 0; }
-  double traversal_seconds() const { return traversal_ns_.load() * 1e-9; }
-
-  // Ray recording (bench_sim_render's traversal share without a clock per
-  // call): while a recording is set, every query appends the rays it hands to
-  // Embree, packet by packet. Not thread-safe: record with one thread only.
-  // Replay() issues exactly those Embree calls again (trace = true), or only
-  // fills the same ray packets (trace = false), so the Embree share of a
-  // render is (replay with trace - replay without) / render time.
-  struct RayRecording {
-    enum Kind : uint8_t { kIntersect1, kIntersect16, kOccluded1, kOccluded16, kSolidsOccluded16 };
-    struct Batch {
-      Kind kind;
-      uint8_t n;
-      float tnear;
-      uint32_t first;  // index of the first ray in org/dir/tfar
-    };
-    std::vector<Batch> batches;
-    std::vector<Eigen::Vector3f> org, dir;
-    std::vector<float> tfar;
-    int64_t rays() const { return static_cast<int64_t>(org.size()); }
-  };
-  void SetRayRecording(RayRecording* recording) const { recording_ = recording; }
-  // Returns a checksum of the results (so the work cannot be optimised away).
-  int64_t Replay(const RayRecording& recording, bool trace) const;
-
   HitMaterial Material(const Hit& hit) const;
   // Material(hit).ir_reflectance alone (the depth render needs no albedo).
   float IrReflectance(const Hit& hit) const;
@@ -187,11 +155,6 @@ class EmbreeScene {
   std::vector<float> solid_ir_;           // per solid: IR reflectance (-1: a checkerboard)
   int64_t num_segments_ = 0;
   double build_seconds_ = 0;
-  void Record(RayRecording::Kind kind, int n, const Eigen::Vector3f* org,
-              const Eigen::Vector3f* dir, float tnear, const float* tfar, float tfar1) const;
-  mutable RayRecording* recording_ = nullptr;
-  mutable std::atomic<bool> time_traversal_{false};
-  mutable std::atomic<int64_t> traversal_ns_{0};
 };
 
 // Rays of a camera through its distortion, tabulated at pixel centres (with a

@@ -58,38 +58,6 @@ TEST(EmbreeScene, CurveHitsReportTheirStrandAndNothingJoinsStrands) {
     EXPECT_FALSE(scene.Intersect(at - dir, dir).Valid()) << at.transpose();
 }
 
-// A recording holds the calls made while it was set, and replaying them gives
-// the same hits.
-TEST(EmbreeScene, RayRecordingReplaysTheSameCalls) {
-  SceneOptions options;
-  SceneGeometry g;
-  g.fibre_radius_m = 1e-3f;
-  const std::vector<Eigen::Vector3f> s0{{0, 0, 0}, {0.2f, 0, 0}};
-  g.hair.AddStrand(s0);
-  g.strand_ids = {0};
-  const EmbreeScene scene(std::move(g), options);
-  Eigen::Vector3f org[16], dir[16];
-  for (int i = 0; i < 16; ++i) {
-    org[i] = Eigen::Vector3f(0.02f * i, 0, -1);
-    dir[i] = Eigen::Vector3f(0, 0, 1);
-  }
-  Hit hits[16];
-  EmbreeScene::RayRecording rec;
-  scene.SetRayRecording(&rec);
-  scene.Intersect16(16, org, dir, 0.0f, hits);
-  scene.Intersect(org[0], dir[0]);
-  scene.SetRayRecording(nullptr);
-  scene.Intersect(org[1], dir[1]);  // not recorded
-  ASSERT_EQ(rec.batches.size(), 2u);
-  EXPECT_EQ(rec.rays(), 17);
-  int hit_count = 0;
-  for (const Hit& h : hits) hit_count += h.Valid();
-  EXPECT_EQ(hit_count, 11);  // x = 0, 0.02, ..., 0.2
-  // The checksum sums geomIDs: 0 for a hit, RTC_INVALID_GEOMETRY_ID (2^32 - 1) for a miss.
-  const int64_t none = 0xFFFFFFFFll;
-  EXPECT_EQ(scene.Replay(rec, true), (16 - hit_count) * none + 0);
-}
-
 // The lane-wise footprint look-up gives exactly CameraRay's values, also at the
 // image borders (clamped) and with a jittered footprint centre.
 TEST(CameraRays, FootprintLanesMatchCameraRayExactly) {

@@ -36,7 +36,7 @@
 //     scenes use the wisp profile with elongated wisps (wisp_elongation): flat
 //     ribbons of ~600 strands, ~1-2 cm wide, that a 1080p view resolves (the
 //     truth strand-id map then shows one wisp over runs of many pixels along a
-//     strand; bench/sim_wisps.cc measures that).
+//     strand; tools/sim_wisps.cc measures that).
 //  5. Wave (a sine of wave_amplitude_m, wave_period_m across the strand, tangent
 //     to the hair layer) and curl (a helix of curl_radius_m, curl_period_m around
 //     the axis), both ramped in over the first style_ramp_m and phase-locked per

@@ -47,7 +47,12 @@ fs::path HairlabBinary() {
 }
 
 int RunHairlab(const std::string& args, std::string* output) {
-  const std::string command = HairlabBinary().string() + " " + args + " 2>&1";
+  return RunProgram(HairlabBinary(), args, output);
+}
+
+int RunProgram(const std::filesystem::path& program, const std::string& args,
+               std::string* output) {
+  const std::string command = program.string() + " " + args + " 2>&1";
   FILE* pipe = ::popen(command.c_str(), "r");
   if (pipe == nullptr) return -1;
   std::array<char, 4096> buffer;

@@ -60,5 +60,8 @@ class ScratchDir {
 std::filesystem::path HairlabBinary();
 // Runs `hairlab <args>` capturing stdout+stderr into *output; returns the exit code.
 int RunHairlab(const std::string& args, std::string* output);
+// The same for another built executable (`program` is its path).
+int RunProgram(const std::filesystem::path& program, const std::string& args,
+               std::string* output);
 
 }  // namespace hairlab::testing

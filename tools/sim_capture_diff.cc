@@ -1,6 +1,6 @@
-// bench_sim_capture_diff OLD NEW: how much two simulated captures of the same
-// scene and seed differ, for simulator changes that are not byte-identical
-// (issue 3: quantify old vs new capture). Per sensor:
+// sim_capture_diff OLD NEW: how much two simulated captures of the same scene
+// and seed differ, for simulator changes that are not byte-identical. Per
+// sensor (those of OLD's capture.json; NEW must have them too):
 //   depth   share of pixels with identical values, valid pixels in each, and
 //           mean / max |difference|, mean signed difference and share within
 //           1 mm, where both are valid
@@ -10,7 +10,7 @@
 //           are hair, truth depth max |difference| (m)
 // and the share of identical bytes of truth/visibility.bin.
 //
-//   bench_sim_capture_diff OLD_CAPTURE NEW_CAPTURE   (two captures of one scene and seed)
+//   build/tools/sim_capture_diff OLD_CAPTURE NEW_CAPTURE   (two captures of one scene and seed)
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -19,9 +19,11 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/capture.h"
 #include "core/error.h"
 
 namespace hairlab {
@@ -34,6 +36,8 @@ cv::Mat Read(const std::filesystem::path& p, int flags = cv::IMREAD_UNCHANGED) {
 }
 
 void Depth(const std::string& what, const cv::Mat& a, const cv::Mat& b) {
+  HAIRLAB_CHECK(a.size() == b.size() && a.type() == CV_16UC1 && b.type() == CV_16UC1, what,
+                ": the two depth images differ in size or are not 16-bit");
   int64_t same = 0, va = 0, vb = 0, both = 0;
   double sum = 0, mx = 0, signed_sum = 0;
   int64_t within1 = 0;
@@ -61,11 +65,11 @@ void Depth(const std::string& what, const cv::Mat& a, const cv::Mat& b) {
       both ? within1 / static_cast<double>(both) : 0.0, mx);
 }
 
-int Run(int argc, char** argv) {
-  HAIRLAB_CHECK(argc == 3, "usage: bench_sim_capture_diff OLD_CAPTURE NEW_CAPTURE");
-  const std::filesystem::path oldc = argv[1], newc = argv[2];
-  for (const char* s : {"back", "left", "right"}) {
-    std::printf("%s\n", s);
+void Run(const std::filesystem::path& oldc, const std::filesystem::path& newc) {
+  const CaptureInfo info = ReadCaptureInfo(oldc);
+  for (const Sensor& sensor : info.sensors) {
+    const std::string& s = sensor.name;
+    std::printf("%s\n", s.c_str());
     Depth("depth mm", Read(oldc / s / "depth.png"), Read(newc / s / "depth.png"));
     {
       const cv::Mat a = Read(oldc / s / "ir.png"), b = Read(newc / s / "ir.png");
@@ -85,6 +89,11 @@ int Run(int argc, char** argv) {
       const cv::Mat ma = Read(oldc / t / "hair_mask.png"), mb = Read(newc / t / "hair_mask.png");
       const cv::Mat oa = Read(oldc / t / "orientation.exr"), ob = Read(newc / t / "orientation.exr");
       const cv::Mat da = Read(oldc / t / "depth.exr"), db = Read(newc / t / "depth.exr");
+      HAIRLAB_CHECK(ma.size() == mb.size() && oa.size() == ob.size() && ma.size() == oa.size() &&
+                        ma.type() == CV_8UC1 && mb.type() == CV_8UC1 && oa.type() == CV_32FC1 &&
+                        ob.type() == CV_32FC1,
+                    (oldc / t).string(), " and ", (newc / t).string(),
+                    ": the truth masks or orientation images differ in size or type");
       int64_t agree = 0, ha = 0, hb = 0, both = 0;
       double osum = 0;
       for (int y = 0; y < ma.rows; ++y)
@@ -123,15 +132,25 @@ int Run(int argc, char** argv) {
   for (size_t i = 0; i < std::min(va.size(), vb.size()); ++i) same += va[i] == vb[i];
   std::printf("visibility.bin: %zu / %zu bytes, identical %.6f\n", va.size(), vb.size(),
               same / static_cast<double>(std::max<size_t>(1, va.size())));
-  return 0;
 }
 
 }  // namespace
 }  // namespace hairlab
 
 int main(int argc, char** argv) {
+  CLI::App app("How much two simulated captures of one scene and seed differ, per sensor "
+               "(depth, IR, color, truth) and in truth/visibility.bin.");
+  std::string old_capture, new_capture;
+  app.add_option("OLD_CAPTURE", old_capture, "the first capture folder")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  app.add_option("NEW_CAPTURE", new_capture, "the second capture folder")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  CLI11_PARSE(app, argc, argv);
   try {
-    return hairlab::Run(argc, argv);
+    hairlab::Run(old_capture, new_capture);
+    return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -1,6 +1,5 @@
-// bench_eval_error_breakdown CAPTURE RECON [HAIR ...]: where the predicted
-// guides' mean error (eval's mean_error_pred_to_true_mm) comes from (issue 6:
-// the 3D mean error target). Each HAIR file (default RECON/guides.hair; a
+// eval_error_breakdown CAPTURE RECON [HAIR ...]: where the predicted guides'
+// mean error (eval's mean_error_pred_to_true_mm) comes from. Each HAIR file (default RECON/guides.hair; a
 // relative name is taken inside RECON) is moved into the truth frame as
 // `hairlab evaluate` does, sampled every 1 mm along each segment, and every
 // sample's nearest true-sample distance is broken down
@@ -16,13 +15,13 @@
 //     camera's true hair mask), behind every sensor's surface (mixed depth,
 //     the ToF bias into the hair volume) or in front of one (flying pixels).
 //   - by strand: the strands' own mean errors (is the tail whole strands
-//     off, or pieces of good ones?) and lengths; with BREAKDOWN_WORST=1 set,
+//     off, or pieces of good ones?) and lengths; with --worst,
 //     the 25 worst strands, each with its depth against every sensor's true
 //     depth, the true hair mask there and the true strand the color camera
 //     sees at its middle (this is what found the strands lifted onto the
 //     cheeks: the color camera sees a strand, the depth camera 5 cm beside it
 //     sees the skin behind);
-//   - with BREAKDOWN_DEPTH=1, per sensor, the measured depth of the true hair
+//   - with --depth, per sensor, the measured depth of the true hair
 //     pixels against the true depth, by window plane-fit rms and by the share
 //     of non-hair pixels around them (whether those tests single out the
 //     pixels far off).
@@ -31,14 +30,15 @@
 // often a fibre behind: take them as hints.
 // A diagnostic for a person, not a benchmark: it reads ground truth.
 //
-//   bench_eval_error_breakdown CAPTURE RECON [guides.hair ...]
+//   build/tools/eval_error_breakdown CAPTURE RECON [guides.hair ...] [--worst] [--depth]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "core/capture.h"
 #include "core/error.h"
@@ -104,7 +104,7 @@ Cause Classify(const Eigen::Vector3f& p, const std::vector<SensorTruth>& sensors
 const HairModel* truth_hair = nullptr;
 
 void Report(const std::string& name, const HairModel& pred, const StrandMetricsTruth& truth,
-            const std::vector<SensorTruth>& sensors) {
+            const std::vector<SensorTruth>& sensors, bool worst) {
   // Samples every 1 mm along each segment, tagged by segment length.
   StrandSamples q;
   std::vector<float> seg_len;
@@ -187,7 +187,7 @@ void Report(const std::string& name, const HairModel& pred, const StrandMetricsT
     // The worst strands (length > 2 cm): where they are against each sensor's
     // true depth (median of point depth - true depth over the samples the
     // sensor sees, and the share of those on the true hair mask).
-    if (std::getenv("BREAKDOWN_WORST")) {
+    if (worst) {
       std::vector<int64_t> order;
       for (int64_t s = 0; s < ns; ++s)
         if (sl[s] > 0.02) order.push_back(s);
@@ -381,12 +381,8 @@ void DepthReport(const fs::path& cap, const CaptureInfo& info,
   }
 }
 
-int Main(int argc, char** argv) {
-  if (argc < 3) {
-    std::fprintf(stderr, "usage: %s CAPTURE RECON [HAIR ...]\n", argv[0]);
-    return 2;
-  }
-  const fs::path cap = argv[1], recon = argv[2];
+void Run(const fs::path& cap, const fs::path& recon, std::vector<std::string> files, bool worst,
+         bool depth) {
   const CaptureInfo info = ReadCaptureInfo(cap);
   const RigPoses true_rig = ReadRigPoses(cap / "truth" / "rig.json");
   const RigPoses est_rig = ReadRigPoses(recon / "rig.json");
@@ -399,28 +395,44 @@ int Main(int argc, char** argv) {
     const TruthSensorImages t = ReadTruthSensor(cap / "truth", s);
     sensors.push_back({s, t.depth_m, t.hair_mask, t.strand_id});
   }
-  if (std::getenv("BREAKDOWN_DEPTH")) DepthReport(cap, info, sensors);
+  if (depth) DepthReport(cap, info, sensors);
   const TruthStrands ts = ReadTruthStrands(cap / "truth");
   const StrandMetricsTruth truth(ts.strands, {});
   truth_hair = &ts.strands;
-  std::vector<std::string> files;
-  for (int i = 3; i < argc; ++i) files.push_back(argv[i]);
   if (files.empty()) files.push_back("guides.hair");
   for (const std::string& f : files) {
     const fs::path p = fs::path(f).is_absolute() ? fs::path(f) : recon / f;
     HairModel pred = ReadHair(p);
     pred.Transform(truth_from_recon);
-    Report(p.string(), pred, truth, sensors);
+    Report(p.string(), pred, truth, sensors, worst);
   }
-  return 0;
 }
 
 }  // namespace
 }  // namespace hairlab
 
 int main(int argc, char** argv) {
+  CLI::App app("Where the predicted guides' mean error against the truth comes from: by error, "
+               "segment length, cause and strand (reads ground truth: a diagnostic, not a "
+               "benchmark).");
+  std::string capture, recon;
+  std::vector<std::string> files;
+  bool worst = false, depth = false;
+  app.add_option("CAPTURE", capture, "simulated capture folder (with truth/)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  app.add_option("RECON", recon, "reconstruction folder of that capture (with rig.json)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  app.add_option("HAIR", files, "strand files to break down (relative: inside RECON; default "
+                                "guides.hair)");
+  app.add_flag("--worst", worst, "also list the 25 worst strands against every sensor's truth");
+  app.add_flag("--depth", depth,
+               "also report each sensor's measured depth of the true hair pixels against the truth");
+  CLI11_PARSE(app, argc, argv);
   try {
-    return hairlab::Main(argc, argv);
+    hairlab::Run(capture, recon, files, worst, depth);
+    return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -1,32 +1,27 @@
-// Wisp visibility diagnostic (issues 3 and 5): are the simulated wisps visible
-// as wisps in the color image, so that "a 2D connection joins two segments of
-// the same wisp" (eval/metrics2d.cc) can be right or wrong? Not a timing
-// benchmark: it reads a simulated capture's truth and prints, per sensor,
-//  - run: the median run length (pixels) of one wisp id along image rows and
-//    along image columns, over true hair pixels;
-//  - purity: paths of --len pixels traced along the true 2D orientation field
-//    from a grid of starting pixels; the share of a path's pixels in its most
-//    frequent wisp (mean over paths), and the mean number of distinct strands;
-//  - oracle: two adjacent such paths (2 * len pixels traced, cut in two), each
-//    labelled like eval labels a segment (the wisp of its most frequent strand
-//    id); the share of pairs with the same wisp. That is the connection score
-//    of a perfect tracer that joins pieces of one true curve, the best a 2D
-//    grow-and-connect can do on this capture.
-// Run: bench/bench_sim_wisps CAPTURE [len=40] [grid=9]
-// Also: bench/bench_sim_wisps joins CAPTURE RECON: each 2D connection of
-// RECON/<sensor>/strands2d.json scored as eval does, with its segments' wisp
-// purity, its gap and its turn, so one sees what wrong joins look like.
-// Also: bench/bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...: the
-// computed hair mask against the truth, per sensor (issue 5); maskcues
-// CAPTURE... [--set k=v]...: its true and false pixels by IR and depth cues.
-// Also: bench/bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]: the wrong
-// connections, scored exactly as eval scores them, in classes (mixed segment,
-// pure segments of two wisps, off hair, evaluation artefact); see JoinClass.
-// Also: bench/bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...: runs the 2D
-// pipeline and writes every candidate join grow2d considered, with its cues and
-// truth label; prints how well each cue ranks right joins first (issue 5).
-// Also: bench/bench_sim_wisps crop IN OUT.png X Y W H [scale] (a PNG crop of an
-// image, for looking at a capture's color.jpg beside the paper's figures).
+// sim_wisps: diagnostics of the simulated wisps against the 2D pipeline, for a
+// person (they read a simulated capture's truth; not benchmarks). One
+// subcommand each (`build/tools/sim_wisps SUBCOMMAND --help`):
+//   purity CAPTURE      are the simulated wisps visible as wisps in the color
+//                       image, so that "a 2D connection joins two segments of
+//                       the same wisp" (eval/metrics2d.cc) can be right or
+//                       wrong? Per sensor:
+//     - run: the median run length (pixels) of one wisp id along image rows
+//       and along image columns, over true hair pixels;
+//     - purity: paths of --len pixels traced along the true 2D orientation
+//       field from a grid of starting pixels; the share of a path's pixels in
+//       its most frequent wisp (mean over paths), and the mean number of
+//       distinct strands;
+//     - oracle: two adjacent such paths (2 * len pixels traced, cut in two),
+//       each labelled like eval labels a segment (the wisp of its most
+//       frequent strand id); the share of pairs with the same wisp: the
+//       connection score of a perfect tracer that joins pieces of one true
+//       curve, the best a 2D grow-and-connect can do on this capture.
+//   joins, joinclass    the 2D connections of a reconstruction, scored as eval
+//                       scores them, binned by cue or put in classes;
+//   cues, segcues       the candidate joins and the segments with their cues;
+//   showseg             crops of impure segments;
+//   maskeval, maskcues, maskdiff   the computed hair mask against the truth;
+//   crop                a PNG crop of an image.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -39,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -133,16 +129,18 @@ double MedianRun(const cv::Mat& ids, const std::vector<int32_t>& wisp, bool rows
   return runs[runs.size() / 2];
 }
 
-int Crop(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 8, "usage: bench_sim_wisps crop IN OUT.png X Y W H [scale]");
-  const cv::Mat in = cv::imread(argv[2], cv::IMREAD_COLOR);
-  HAIRLAB_CHECK(!in.empty(), "cannot read ", argv[2]);
-  const cv::Rect r(std::atoi(argv[4]), std::atoi(argv[5]), std::atoi(argv[6]), std::atoi(argv[7]));
-  cv::Mat out = in(r & cv::Rect(0, 0, in.cols, in.rows)).clone();
-  const double scale = argc > 8 ? std::atof(argv[8]) : 1.0;
+// crop IN OUT.png X Y W H [--scale S]: a PNG crop of an image (for looking
+// at a capture's color.jpg beside the paper's figures).
+void Crop(const std::string& in_path, const std::string& out_path, const cv::Rect& r,
+          double scale) {
+  const cv::Mat in = cv::imread(in_path, cv::IMREAD_COLOR);
+  HAIRLAB_CHECK(!in.empty(), "cannot read ", in_path);
+  const cv::Rect box = r & cv::Rect(0, 0, in.cols, in.rows);
+  HAIRLAB_CHECK(!box.empty(), "crop: the box ", r.x, " ", r.y, " ", r.width, " ", r.height,
+                " lies outside the ", in.cols, "x", in.rows, " image ", in_path);
+  cv::Mat out = in(box).clone();
   if (scale != 1.0) cv::resize(out, out, cv::Size(), scale, scale, cv::INTER_AREA);
-  HAIRLAB_CHECK(cv::imwrite(argv[3], out), "cannot write ", argv[3]);
-  return 0;
+  HAIRLAB_CHECK(cv::imwrite(out_path, out), "cannot write ", out_path);
 }
 
 // Pixels of a polyline (rounded, consecutive duplicates dropped; dense enough
@@ -163,9 +161,10 @@ std::vector<uint32_t> PolylineStrands(const std::vector<Eigen::Vector2f>& line, 
   return out;
 }
 
-int Joins(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps joins CAPTURE RECON");
-  const std::filesystem::path dir = argv[2], recon = argv[3];
+// joins CAPTURE RECON: each 2D connection of RECON/<sensor>/strands2d.json
+// scored as eval does, with its segments' wisp purity, its gap and its turn,
+// so one sees what wrong joins look like.
+void Joins(const std::filesystem::path& dir, const std::filesystem::path& recon) {
   const CaptureInfo info = ReadCaptureInfo(dir);
   const TruthStrands truth = ReadTruthStrands(dir / "truth");
   const std::vector<int32_t>& wisp = truth.wisp_id;
@@ -267,58 +266,52 @@ int Joins(int argc, char** argv) {
     show("join y px", by_y, 108);
     show("depth step mm", by_depth, 3);
   }
-  return 0;
 }
 
-// bench_sim_wisps maskdiff TRUTH_MASK RECON_MASK COLOR OUT.png: false positives
-// (blue) and misses (red) of a computed hair mask over the color image.
-int MaskDiff(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 6, "usage: bench_sim_wisps maskdiff TRUTH_MASK RECON_MASK COLOR OUT.png");
-  const cv::Mat t = cv::imread(argv[2], cv::IMREAD_GRAYSCALE) > 127;
-  const cv::Mat r = cv::imread(argv[3], cv::IMREAD_GRAYSCALE) > 127;
-  cv::Mat c = cv::imread(argv[4], cv::IMREAD_COLOR);
-  HAIRLAB_CHECK(!t.empty() && !r.empty() && !c.empty(), "cannot read the inputs");
+// maskdiff TRUTH_MASK RECON_MASK COLOR OUT.png: false positives (blue) and
+// misses (red) of a computed hair mask over the color image.
+void MaskDiff(const std::string& truth_path, const std::string& recon_path,
+              const std::string& color_path, const std::string& out_path) {
+  const cv::Mat t8 = cv::imread(truth_path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat r8 = cv::imread(recon_path, cv::IMREAD_GRAYSCALE);
+  cv::Mat c = cv::imread(color_path, cv::IMREAD_COLOR);
+  HAIRLAB_CHECK(!t8.empty(), "cannot read ", truth_path);
+  HAIRLAB_CHECK(!r8.empty(), "cannot read ", recon_path);
+  HAIRLAB_CHECK(!c.empty(), "cannot read ", color_path);
+  HAIRLAB_CHECK(t8.size() == r8.size() && t8.size() == c.size(),
+                "maskdiff: the two masks and the color image differ in size");
+  const cv::Mat t = t8 > 127, r = r8 > 127;
   const int inter = cv::countNonZero(t & r), fp = cv::countNonZero(r & ~t),
             fn = cv::countNonZero(t & ~r);
   std::printf("truth %d recon %d inter %d fp %d fn %d iou %.4f\n", cv::countNonZero(t),
               cv::countNonZero(r), inter, fp, fn, double(inter) / (inter + fp + fn));
   c.setTo(cv::Scalar(255, 0, 0), r & ~t);
   c.setTo(cv::Scalar(0, 0, 255), t & ~r);
-  HAIRLAB_CHECK(cv::imwrite(argv[5], c), "cannot write ", argv[5]);
-  return 0;
+  HAIRLAB_CHECK(cv::imwrite(out_path, c), "cannot write ", out_path);
 }
 
-// The mask options of the mask modes (the computed mask, --set k=v applied)
-// and their capture folders, from argv[first] on.
-MaskOptions ComputedMaskArgs(int argc, char** argv, int first,
-                             std::vector<std::filesystem::path>* captures) {
+// The mask options of the mask modes: the computed mask, with `sets` (k=v,
+// MaskOptions keys) applied.
+MaskOptions ComputedMaskOptions(const std::vector<std::string>& sets) {
   MaskOptions o;
   o.use_capture_mask = false;
-  for (int i = first; i < argc; ++i) {
-    if (std::string(argv[i]) == "--set" && i + 1 < argc) {
-      SetOption(&o, argv[++i]);
-    } else {
-      captures->emplace_back(argv[i]);
-    }
-  }
+  for (const std::string& kv : sets) SetOption(&o, kv);
   return o;
 }
 
-// bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...: the computed hair
+// maskeval OUTDIR CAPTURE... [--set k=v]...: the computed hair
 // mask (use_capture_mask off; k=v are MaskOptions keys) of every sensor of
 // every capture against the truth mask: IoU, false positives, misses, time,
 // the errors by distance to the mask's outline (rim or gap), what the depth
 // foreground alone covers; writes OUTDIR/<capture>_<sensor>_{diff,mask,fg,
 // cdepth}.png (diff, fg: blue false, red missed; cdepth: 0.65-0.95 m).
-int MaskEval(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...");
-  const std::filesystem::path out = argv[2];
-  std::vector<std::filesystem::path> captures;
-  const MaskOptions o = ComputedMaskArgs(argc, argv, 3, &captures);
+void MaskEval(const std::filesystem::path& out, const std::vector<std::string>& captures,
+              const std::vector<std::string>& sets) {
+  const MaskOptions o = ComputedMaskOptions(sets);
   std::filesystem::create_directories(out);
   double sum_iou = 0;
   int n = 0;
-  for (const std::filesystem::path& dir : captures) {
+  for (const std::filesystem::path dir : captures) {
     const CaptureInfo info = ReadCaptureInfo(dir);
     for (const Sensor& sensor : info.sensors) {
       const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
@@ -383,20 +376,17 @@ int MaskEval(int argc, char** argv) {
     }
   }
   std::printf("mean iou %.4f over %d views\n", n ? sum_iou / n : 0.0, n);
-  return 0;
 }
 
-// bench_sim_wisps maskcues CAPTURE... [--set k=v]...: for the computed hair
-// mask's true (tp) and false (fp) pixels, how they split by two cues that
-// could carve skin, scalp or wall seen through wisp gaps (issue 5): the
+// maskcues CAPTURE... [--set k=v]...: for the computed hair mask's true (tp)
+// and false (fp) pixels, how they split by two cues that could carve skin,
+// scalp or wall seen through wisp gaps: the
 // registered range-corrected IR relative to its median over the mask, and
 // the registered depth behind the local nearest mask depth (min over 31 px).
 // Writes <capture>_<sensor>_ir.png (IR / median x 50) in the working directory.
-int MaskCues(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 3, "usage: bench_sim_wisps maskcues CAPTURE... [--set k=v]...");
-  std::vector<std::filesystem::path> captures;
-  const MaskOptions o = ComputedMaskArgs(argc, argv, 2, &captures);
-  for (const std::filesystem::path& dir : captures) {
+void MaskCues(const std::vector<std::string>& captures, const std::vector<std::string>& sets) {
+  const MaskOptions o = ComputedMaskOptions(sets);
+  for (const std::filesystem::path dir : captures) {
     const CaptureInfo info = ReadCaptureInfo(dir);
     for (const Sensor& sensor : info.sensors) {
       const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
@@ -455,17 +445,14 @@ int MaskCues(int argc, char** argv) {
       }
     }
   }
-  return 0;
 }
 
-// bench_sim_wisps segcues CAPTURE RECON: per segment of RECON/<sensor>/strands2d.json,
+// segcues CAPTURE RECON: per segment of RECON/<sensor>/strands2d.json,
 // its wisp purity beside image cues that could tell a straddling segment: the
 // largest along-line colour jump (mean colour of 8 px before against 8 px
 // after a point) and the mean colour difference between the two sides of the
 // line (3 px off it), binned by purity.
-int SegCues(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps segcues CAPTURE RECON");
-  const std::filesystem::path dir = argv[2], recon = argv[3];
+void SegCues(const std::filesystem::path& dir, const std::filesystem::path& recon) {
   const CaptureInfo info = ReadCaptureInfo(dir);
   const TruthStrands truth = ReadTruthStrands(dir / "truth");
   const std::vector<int32_t>& wisp = truth.wisp_id;
@@ -574,17 +561,12 @@ int SegCues(int argc, char** argv) {
                   q(bright[b], .75));
     }
   }
-  return 0;
 }
 
-// bench_sim_wisps showseg CAPTURE RECON SENSOR OUTPREFIX [max_purity=0.6] [count=4]:
+// showseg CAPTURE RECON SENSOR OUTPREFIX [--max-purity 0.6] [--count 4]:
 // crops (colour with the segment in red | true wisp map) of impure segments.
-int ShowSeg(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 6, "usage: bench_sim_wisps showseg CAPTURE RECON SENSOR OUTPREFIX");
-  const std::filesystem::path dir = argv[2], recon = argv[3];
-  const std::string name = argv[4], prefix = argv[5];
-  const double maxp = argc > 6 ? std::atof(argv[6]) : 0.6;
-  const int count = argc > 7 ? std::atoi(argv[7]) : 4;
+void ShowSeg(const std::filesystem::path& dir, const std::filesystem::path& recon,
+             const std::string& name, const std::string& prefix, double maxp, int count) {
   const CaptureInfo info = ReadCaptureInfo(dir);
   const TruthStrands truth = ReadTruthStrands(dir / "truth");
   const std::vector<int32_t>& wisp = truth.wisp_id;
@@ -632,12 +614,11 @@ int ShowSeg(int argc, char** argv) {
       if (++shown >= count) break;
     }
   }
-  return 0;
 }
 
-// bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]: the 2D connections scored
-// exactly as eval scores them (eval/metrics2d.cc: a segment's wisp is the wisp
-// of its most frequent true strand), the wrong ones put in classes (issue 5):
+// joinclass CAPTURE RECON [OUT.csv]: the 2D connections scored exactly as
+// eval scores them (eval/metrics2d.cc: a segment's wisp is the wisp of its
+// most frequent true strand), the wrong ones put in classes:
 //   c: a joined segment has no strand id (off the hair);
 //   d: an evaluation artefact: both segments' most frequent *wisp* (pixel
 //      vote) is the same, only their most frequent strand's wisp differs;
@@ -730,10 +711,10 @@ JoinSeg ClassifySegment(const Segment2D& sg, const cv::Mat& ids, const std::vect
   return out;
 }
 
-int JoinClass(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]");
-  const std::filesystem::path dir = argv[2], recon = argv[3];
-  FILE* csv = argc > 4 ? std::fopen(argv[4], "w") : nullptr;
+void JoinClass(const std::filesystem::path& dir, const std::filesystem::path& recon,
+               const std::string& csv_path) {
+  FILE* csv = csv_path.empty() ? nullptr : std::fopen(csv_path.c_str(), "w");
+  HAIRLAB_CHECK(csv_path.empty() || csv != nullptr, "cannot write ", csv_path);
   if (csv)
     std::fprintf(csv,
                  "sensor,a,b,good,cls,pa,pb,la,lb,gap,lateral,turn,ca,cb,devmaxa,devmaxb,"
@@ -819,27 +800,21 @@ int JoinClass(int argc, char** argv) {
     }
   }
   if (csv) std::fclose(csv);
-  return 0;
 }
 
-// bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...: runs the 2D pipeline
+// cues CAPTURE OUT.csv [--set k=v]...: runs the 2D pipeline
 // (Options2D, k=v its keys) on every sensor of CAPTURE and writes every
 // candidate join grow2d considered (recon/grow2d.h JoinCandidate: the joined
 // ones and the near misses, each end pair once, its first round) with its cues
 // and its truth label as eval scores a join (both segments' most frequent
-// strand in one wisp), for ranking the cues (issue 5, session 6). Prints, per
+// strand in one wisp), for ranking the cues. Prints, per
 // sensor, the joins and their share as eval would score them.
-int Cues(int argc, char** argv) {
-  HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...");
-  const std::filesystem::path dir = argv[2];
+void Cues(const std::filesystem::path& dir, const std::string& csv_path,
+          const std::vector<std::string>& sets) {
   Options2D o;
-  for (int i = 4; i < argc; ++i) {
-    HAIRLAB_CHECK(std::string(argv[i]) == "--set" && i + 1 < argc,
-                  "cues: expected --set k=v, got '", argv[i], "'");
-    SetOption(&o, argv[++i]);
-  }
-  FILE* csv = std::fopen(argv[3], "w");
-  HAIRLAB_CHECK(csv != nullptr, "cannot write ", argv[3]);
+  for (const std::string& kv : sets) SetOption(&o, kv);
+  FILE* csv = std::fopen(csv_path.c_str(), "w");
+  HAIRLAB_CHECK(csv != nullptr, "cannot write ", csv_path);
   std::fprintf(csv,
                "sensor,round,a,b,passed,accepted,good,pa,pb,reach,gap,lateral,turn,gapfield,"
                "endfield,dstep,cstep,la,lb,fda,fdb,dja,djb,ba,bb,cfa,cfb\n");
@@ -930,23 +905,12 @@ int Cues(int argc, char** argv) {
     }
   }
   std::fclose(csv);
-  return 0;
 }
 
-int Run(int argc, char** argv) {
-  if (argc >= 2 && std::string(argv[1]) == "cues") return Cues(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "joinclass") return JoinClass(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "showseg") return ShowSeg(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "segcues") return SegCues(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "maskdiff") return MaskDiff(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "maskeval") return MaskEval(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "maskcues") return MaskCues(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "crop") return Crop(argc, argv);
-  if (argc >= 2 && std::string(argv[1]) == "joins") return Joins(argc, argv);
-  HAIRLAB_CHECK(argc >= 2, "usage: bench_sim_wisps CAPTURE [len=40] [grid=9]");
-  const std::filesystem::path dir = argv[1];
-  const int len = argc > 2 ? std::atoi(argv[2]) : 40;
-  const int grid = argc > 3 ? std::atoi(argv[3]) : 9;
+// purity CAPTURE [--len 40] [--grid 9]: per sensor, the wisps' run lengths,
+// the purity of paths traced along the true orientation field and the
+// oracle connection score (the top of this file).
+void Purity(const std::filesystem::path& dir, int len, int grid) {
   const CaptureInfo info = ReadCaptureInfo(dir);
   const TruthStrands truth = ReadTruthStrands(dir / "truth");
   const std::vector<int32_t>& wisp = truth.wisp_id;
@@ -1004,15 +968,137 @@ int Run(int argc, char** argv) {
                   static_cast<long long>(band_n[b]));
     std::printf("\n");
   }
-  return 0;
 }
 
 }  // namespace
 }  // namespace hairlab
 
 int main(int argc, char** argv) {
+  namespace fs = std::filesystem;
+  CLI::App app("Diagnostics of the simulated wisps against the 2D pipeline: wisp visibility, "
+               "joins and their cues, the computed hair mask (reads ground truth: for a person, "
+               "not a benchmark).");
+  app.require_subcommand(1);
+  app.failure_message(CLI::FailureMessage::help);  // without a subcommand: list them
+  std::string capture, recon, out, csv, sensor, prefix, in, color, truth_mask, recon_mask;
+  std::vector<std::string> captures, sets;
+  int len = 40, grid = 9, count = 4;
+  double max_purity = 0.6, scale = 1.0;
+  std::vector<int> box;
+  std::function<void()> run;
+  auto capture_arg = [&](CLI::App* c) {
+    c->add_option("CAPTURE", capture, "simulated capture folder (with truth/)")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+  };
+  auto recon_arg = [&](CLI::App* c) {
+    c->add_option("RECON", recon, "reconstruction folder of that capture")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+  };
+  auto sets_arg = [&](CLI::App* c, const char* what) {
+    c->add_option("--set", sets, what)->take_all();
+  };
+
+  CLI::App* purity = app.add_subcommand("purity", "wisp run lengths, path purity and the oracle "
+                                                  "connection score per sensor");
+  capture_arg(purity);
+  purity->add_option("--len", len, "path length, pixels")->capture_default_str()->check(
+      CLI::Range(2, 10000));
+  purity->add_option("--grid", grid, "spacing of the paths' starting pixels")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  purity->callback([&] { run = [&] { hairlab::Purity(capture, len, grid); }; });
+
+  CLI::App* joins = app.add_subcommand("joins", "each 2D connection scored as eval does, binned "
+                                                "by its segments' purity, turn, gap and depth step");
+  capture_arg(joins);
+  recon_arg(joins);
+  joins->callback([&] { run = [&] { hairlab::Joins(capture, recon); }; });
+
+  CLI::App* joinclass = app.add_subcommand(
+      "joinclass", "the wrong 2D connections in classes (mixed, pure of two wisps, off hair, "
+                   "evaluation artefact)");
+  capture_arg(joinclass);
+  recon_arg(joinclass);
+  joinclass->add_option("OUT_CSV", csv, "one row per join (optional)");
+  joinclass->callback([&] { run = [&] { hairlab::JoinClass(capture, recon, csv); }; });
+
+  CLI::App* cues = app.add_subcommand(
+      "cues", "runs the 2D pipeline and writes every candidate join with its cues and truth "
+              "label; prints how well each cue ranks right joins first");
+  capture_arg(cues);
+  cues->add_option("OUT_CSV", csv, "one row per candidate join")->required();
+  sets_arg(cues, "2D pipeline option, dotted.key=value (repeatable)");
+  cues->callback([&] { run = [&] { hairlab::Cues(capture, csv, sets); }; });
+
+  CLI::App* segcues = app.add_subcommand(
+      "segcues", "per segment, its wisp purity beside colour, depth and field cues");
+  capture_arg(segcues);
+  recon_arg(segcues);
+  segcues->callback([&] { run = [&] { hairlab::SegCues(capture, recon); }; });
+
+  CLI::App* showseg = app.add_subcommand(
+      "showseg", "PNG crops (colour with the segment | true wisp map) of impure segments");
+  capture_arg(showseg);
+  recon_arg(showseg);
+  showseg->add_option("SENSOR", sensor, "sensor name")->required();
+  showseg->add_option("OUT_PREFIX", prefix, "crops go to OUT_PREFIX<k>.png")->required();
+  showseg->add_option("--max-purity", max_purity, "segments below this purity are shown")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  showseg->add_option("--count", count, "how many crops")->capture_default_str()->check(
+      CLI::Range(1, 10000));
+  showseg->callback([&] {
+    run = [&] { hairlab::ShowSeg(capture, recon, sensor, prefix, max_purity, count); };
+  });
+
+  CLI::App* maskeval = app.add_subcommand(
+      "maskeval", "the computed hair mask against the truth per sensor (IoU, errors by distance "
+                  "to the outline), with diff images");
+  maskeval->add_option("OUT_DIR", out, "folder for the images (created)")->required();
+  maskeval->add_option("CAPTURE", captures, "simulated capture folders")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  sets_arg(maskeval, "hair mask option (MaskOptions key=value, repeatable)");
+  maskeval->callback([&] { run = [&] { hairlab::MaskEval(out, captures, sets); }; });
+
+  CLI::App* maskcues = app.add_subcommand(
+      "maskcues", "the computed hair mask's true and false pixels by IR and depth cues");
+  maskcues->add_option("CAPTURE", captures, "simulated capture folders")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  sets_arg(maskcues, "hair mask option (MaskOptions key=value, repeatable)");
+  maskcues->callback([&] { run = [&] { hairlab::MaskCues(captures, sets); }; });
+
+  CLI::App* maskdiff = app.add_subcommand(
+      "maskdiff", "false positives (blue) and misses (red) of a hair mask over the color image");
+  maskdiff->add_option("TRUTH_MASK", truth_mask, "true hair mask (PNG)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  maskdiff->add_option("RECON_MASK", recon_mask, "computed hair mask (PNG)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  maskdiff->add_option("COLOR", color, "color image")->required()->check(CLI::ExistingFile);
+  maskdiff->add_option("OUT_PNG", out, "image to write")->required();
+  maskdiff->callback(
+      [&] { run = [&] { hairlab::MaskDiff(truth_mask, recon_mask, color, out); }; });
+
+  CLI::App* crop = app.add_subcommand("crop", "a PNG crop of an image");
+  crop->add_option("IN", in, "image to crop")->required()->check(CLI::ExistingFile);
+  crop->add_option("OUT_PNG", out, "image to write")->required();
+  crop->add_option("BOX", box, "X Y W H, pixels")->required()->expected(4);
+  crop->add_option("--scale", scale, "resize factor of the crop")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 100.0));
+  crop->callback([&] {
+    run = [&] { hairlab::Crop(in, out, cv::Rect(box[0], box[1], box[2], box[3]), scale); };
+  });
+
+  CLI11_PARSE(app, argc, argv);
   try {
-    return hairlab::Run(argc, argv);
+    run();
+    return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;
