@@ -1,10 +1,10 @@
-// The rig-calibration issue's simulated acceptance test, end to end through
+// The rig calibration's simulated acceptance test, end to end through
 // the real executable: the bundled `calibration_board` scene (a 5x7x30 mm
 // board in six poses seen by pairs of sensors) is simulated, `hairlab
 // calibrate` estimates the rig from it, and every sensor's pose relative to
 // the reference must be within 0.1 degrees and 1 mm of the simulator's truth,
 // its depth offset within 2 mm. About 40 s of CPU; the unit tests in
-// recon/rig_calibration_test.cc cover the solver on cheaper synthetic views.
+// calib/rig_calibration_test.cc cover the solver on cheaper synthetic views.
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <numbers>
