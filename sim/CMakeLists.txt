@@ -6,6 +6,7 @@ hairlab_add_library(NAME hairlab_sim
     embree_scene.cc
     head.cc
     mesh.cc
+    placement.cc
     scene.cc
     simulate.cc
     tof_depth.cc
@@ -19,6 +20,7 @@ hairlab_add_tests(MODULE sim
     embree_scene_test.cc
     head_test.cc
     mesh_test.cc
+    placement_test.cc
     scene_test.cc
     simulate_test.cc
     tof_depth_test.cc
