@@ -463,6 +463,211 @@ HairModel ReadTressFx(const Bytes& b) {
   return h;
 }
 
+// ------------------------------------------------------ TressFX text v2 --
+// AMD TressFX's text format (version 2.0): `key value` header lines
+// (`version 2.0`, `scale s`, `rotation rx ry rz`, `translation tx ty tz`,
+// `numStrands n`, `maxNumVerticesInStrand k`, and keys hairlab does not use,
+// such as `numFollowHairsPerGuideHair` or `is sorted 1`), then per strand a
+// line `strand i numVerts k [texcoord u v]` and k lines `x y z`. The point
+// count may differ between strands. The file's scale and translation are
+// applied (p' = scale * p + translation); a non-zero rotation is refused, as
+// TressFX's text loaders disagree on its unit and order. A complete file ends
+// with a newline, so any truncation, even inside the last number, is an error.
+
+// True when the bytes start (after blanks) with the word "version": the text
+// format. Binary .tfx files start with a little-endian float version.
+bool LooksLikeTressFxText(const Bytes& b) {
+  size_t i = 0;
+  if (b.size() >= 3 && std::memcmp(b.ptr(0), "\xEF\xBB\xBF", 3) == 0) i = 3;  // UTF-8 BOM
+  while (i < b.size() && (*b.ptr(i) == ' ' || *b.ptr(i) == '\t' || *b.ptr(i) == '\r' ||
+                          *b.ptr(i) == '\n'))
+    ++i;
+  constexpr std::string_view kWord = "version";
+  return b.size() - i > kWord.size() && std::string_view(b.ptr(i), kWord.size()) == kWord &&
+         (*b.ptr(i + kWord.size()) == ' ' || *b.ptr(i + kWord.size()) == '\t');
+}
+
+// Lines of a text file with their 1-based numbers; tokens split on blanks.
+class TextLines {
+ public:
+  TextLines(std::string_view text, const std::string& where) : text_(text), where_(where) {}
+  // The next non-blank line's tokens; false at the end of the file.
+  bool Next(std::vector<std::string_view>* tok) {
+    while (pos_ < text_.size()) {
+      size_t end = text_.find('\n', pos_);
+      if (end == std::string_view::npos &&
+          text_.find_first_not_of(" \t\r", pos_) == std::string_view::npos)
+        return false;  // blanks after the last newline
+      HAIRLAB_CHECK(end != std::string_view::npos, where_, ":", line_ + 1,
+                    ": truncated file: the last line has no newline (a complete TressFX text "
+                    "file ends with one)");
+      const std::string_view line = text_.substr(pos_, end - pos_);
+      pos_ = end + 1;
+      ++line_;
+      tok->clear();
+      size_t i = 0;
+      while (i < line.size()) {
+        while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+        size_t j = i;
+        while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
+        if (j > i) tok->push_back(line.substr(i, j - i));
+        i = j;
+      }
+      if (!tok->empty()) return true;
+    }
+    return false;
+  }
+  int64_t line() const { return line_; }
+
+ private:
+  std::string_view text_;
+  const std::string& where_;
+  size_t pos_ = 0;
+  int64_t line_ = 0;
+};
+
+template <class T>
+bool ParseNumber(std::string_view s, T* out) {
+  const char* begin = s.data();
+  const char* end = s.data() + s.size();
+  if (begin != end && *begin == '+') ++begin;
+  const auto res = std::from_chars(begin, end, *out);
+  return res.ec == std::errc() && res.ptr == end;
+}
+
+HairModel ReadTressFxText(const Bytes& b) {
+  const std::string& w = b.where();
+  TextLines lines(std::string_view(b.ptr(0), b.size()), w);
+  std::vector<std::string_view> tok;
+  auto at = [&] { return StrCat(w, ":", lines.line(), ": "); };
+  auto number = [&](std::string_view s, const char* what) {
+    float v = 0;
+    HAIRLAB_CHECK(ParseNumber(s, &v), at(), "expected a number for ", what, ", got '", s, "'");
+    HAIRLAB_CHECK(std::isfinite(v), at(), what, " is not finite ('", s, "')");
+    return v;
+  };
+  auto count = [&](std::string_view s, const char* what, int64_t max) {
+    int64_t v = -1;
+    HAIRLAB_CHECK(ParseNumber(s, &v) && v >= 0 && v <= max, at(), "expected a count from 0 to ",
+                  max, " for ", what, ", got '", s, "'");
+    return v;
+  };
+  // Header.
+  bool have_version = false, have_strands = false, in_strands = false;
+  int64_t num_strands = 0, max_verts = -1;
+  float scale = 1.0f;
+  Eigen::Vector3f translation = Eigen::Vector3f::Zero();
+  while (lines.Next(&tok)) {
+    const std::string_view key = tok[0];
+    if (key == "strand") {
+      in_strands = true;
+      break;
+    }
+    if (!have_version) {
+      HAIRLAB_CHECK(key == "version" && tok.size() == 2, at(),
+                    "expected the TressFX text header to start with 'version 2.0'");
+      const float v = number(tok[1], "the version");
+      HAIRLAB_CHECK(v >= 2.0f && v < 3.0f, at(), "TressFX text version ", tok[1],
+                    " is not supported (expected 2.x)");
+      have_version = true;
+      continue;
+    }
+    if (key == "numStrands") {
+      HAIRLAB_CHECK(tok.size() == 2, at(), "expected 'numStrands N'");
+      num_strands = count(tok[1], "numStrands", 100'000'000);
+      have_strands = true;
+    } else if (key == "maxNumVerticesInStrand") {
+      HAIRLAB_CHECK(tok.size() == 2, at(), "expected 'maxNumVerticesInStrand K'");
+      max_verts = count(tok[1], "maxNumVerticesInStrand", 1'000'000);
+    } else if (key == "scale") {
+      HAIRLAB_CHECK(tok.size() == 2, at(), "expected 'scale s'");
+      scale = number(tok[1], "the scale");
+      HAIRLAB_CHECK(scale > 0, at(), "the scale must be positive, got ", scale);
+    } else if (key == "translation") {
+      HAIRLAB_CHECK(tok.size() == 4, at(), "expected 'translation x y z'");
+      for (int k = 0; k < 3; ++k) translation[k] = number(tok[1 + k], "the translation");
+    } else if (key == "rotation") {
+      HAIRLAB_CHECK(tok.size() == 4, at(), "expected 'rotation x y z'");
+      for (int k = 0; k < 3; ++k)
+        HAIRLAB_CHECK(number(tok[1 + k], "the rotation") == 0.0f, at(),
+                      "a non-zero rotation is not supported (expected 'rotation 0 0 0'; place "
+                      "the strands with the scene's strand_rotation_deg instead)");
+    }
+    // Other keys (bothEndsImmovable, numFollowHairsPerGuideHair,
+    // maxRadiusAroundGuideHair, is sorted, ...) describe TressFX's own
+    // simulation and follow hairs; the strands do not depend on them.
+  }
+  HAIRLAB_CHECK(have_version, w, ": empty file; expected a TressFX text file ('version 2.0', ...)");
+  HAIRLAB_CHECK(have_strands, w, ": the header has no 'numStrands N' line");
+  HAIRLAB_CHECK(in_strands || num_strands == 0, w, ":", lines.line(),
+                ": truncated file: the header announces ", num_strands,
+                " strands, but no 'strand' line follows");
+  // Strands.
+  HairModel h;
+  std::vector<int64_t> counts;
+  counts.reserve(static_cast<size_t>(std::min<int64_t>(num_strands, 1 << 20)));
+  for (int64_t i = 0; in_strands; ++i) {
+    HAIRLAB_CHECK(tok[0] == "strand" && tok.size() >= 4 && tok[2] == "numVerts", at(),
+                  "expected 'strand ", i, " numVerts K ...'");
+    HAIRLAB_CHECK(i < num_strands, at(), "more strands than the header's numStrands ",
+                  num_strands);
+    const int64_t index = count(tok[1], "the strand index", num_strands);
+    HAIRLAB_CHECK(index == i, at(), "strand ", index, " out of order (expected strand ", i, ")");
+    const int64_t verts = count(tok[3], "numVerts", max_verts >= 0 ? max_verts : 1'000'000);
+    if (tok.size() > 4) {
+      HAIRLAB_CHECK(tok[4] == "texcoord" && tok.size() == 7, at(),
+                    "expected 'texcoord u v' after numVerts");
+      number(tok[5], "texcoord u");
+      number(tok[6], "texcoord v");
+    }
+    for (int64_t k = 0; k < verts; ++k) {
+      HAIRLAB_CHECK(lines.Next(&tok), w, ":", lines.line(), ": truncated file: strand ", i,
+                    " announces ", verts, " vertices, but the file ends after ", k);
+      HAIRLAB_CHECK(tok.size() == 3, at(), "expected a vertex 'x y z' of strand ", i, " (", k + 1,
+                    " of ", verts, "), got ", tok.size(), " values");
+      Eigen::Vector3f p;
+      for (int c = 0; c < 3; ++c) p[c] = number(tok[c], "a vertex coordinate");
+      h.points.push_back(scale * p + translation);
+    }
+    counts.push_back(verts);
+    in_strands = lines.Next(&tok);
+  }
+  HAIRLAB_CHECK(static_cast<int64_t>(counts.size()) == num_strands, w, ":", lines.line(),
+                ": truncated file: the header announces ", num_strands, " strands, but the file "
+                "holds ", counts.size());
+  h.offsets.resize(counts.size() + 1);
+  h.offsets[0] = 0;
+  for (size_t i = 0; i < counts.size(); ++i) h.offsets[i + 1] = h.offsets[i] + counts[i];
+  return h;
+}
+
+std::string WriteTressFxText(const HairModel& h, float s) {
+  int64_t max_verts = 0;
+  for (int64_t i = 0; i < h.NumStrands(); ++i) max_verts = std::max(max_verts, h.StrandSize(i));
+  std::string buf = StrCat("version 2.0\nscale 1.0\nrotation 0 0 0\ntranslation 0 0 0\n",
+                           "bothEndsImmovable 0\nmaxNumVerticesInStrand ", max_verts,
+                           "\nnumFollowHairsPerGuideHair 0\nmaxRadiusAroundGuideHair 0\n",
+                           "numStrands ", h.NumStrands(), "\nis sorted 1\n");
+  buf.reserve(buf.size() + h.NumPoints() * 36 + h.NumStrands() * 48);
+  for (int64_t i = 0; i < h.NumStrands(); ++i) {
+    buf += "strand ";
+    AppendInt(&buf, i);
+    buf += " numVerts ";
+    AppendInt(&buf, h.StrandSize(i));
+    buf += " texcoord 0 0\n";
+    for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
+      const Eigen::Vector3f p = h.points[k] * s;
+      AppendFloat(&buf, p.x());
+      buf += ' ';
+      AppendFloat(&buf, p.y());
+      buf += ' ';
+      AppendFloat(&buf, p.z());
+      buf += '\n';
+    }
+  }
+  return buf;
+}
+
 // ------------------------------------------------------------------- PLY --
 
 // What the strand reader wants from the elements, gathered row by row.
@@ -899,7 +1104,7 @@ const std::vector<HairFormatInfo>& HairFormats() {
       {".data", "USC-HairSalon", true, true},
       {".ply", "PLY strands (element strand, nsegs), ASCII or binary", true, true},
       {".bin", "CT2Hair (7 floats a point)", true, false},
-      {".tfx", "AMD TressFX v3 and v4", true, false},
+      {".tfx", "AMD TressFX v3 and v4 (binary), text v2 (read and written)", true, true},
       {".obj", "OBJ polylines", false, true},
       {".usda", "USD BasisCurves (linear)", false, true},
   };
@@ -923,7 +1128,7 @@ HairModel ReadHair(const std::filesystem::path& path, double metres_per_unit) {
   else if (ext == ".bin")
     h = ReadCountedStrands(b, 7, "CT2Hair .bin");
   else if (ext == ".tfx")
-    h = ReadTressFx(b);
+    h = LooksLikeTressFxText(b) ? ReadTressFxText(b) : ReadTressFx(b);
   else if (ext == ".ply")
     h = ReadPly(b);
   CheckAllFinite(h, where);
@@ -946,6 +1151,7 @@ void WriteHair(const std::filesystem::path& path, const HairModel& hair,
                     : ext == ".data" ? WriteUscData(hair, s, where)
                     : ext == ".ply"
                         ? WritePly(hair, s, options.metres_per_unit, options.ply_ascii, where)
+                    : ext == ".tfx" ? OutBuffer(WriteTressFxText(hair, s))
                     : ext == ".obj" ? OutBuffer(WriteObj(hair, s, options.metres_per_unit))
                                     : OutBuffer(WriteUsda(hair, s, options.metres_per_unit));
   AtomicWriteFile(path, bytes.view());

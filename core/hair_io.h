@@ -5,7 +5,8 @@
 //   .ply   PLY strands, ASCII or binary,    read, write (binary by default)
 //          `element strand (nsegs)` plus `element vertex`, vertex colors kept
 //   .bin   CT2Hair (7 floats a point)       read
-//   .tfx   AMD TressFX v3 and v4            read
+//   .tfx   AMD TressFX v3 and v4 (binary)   read
+//          AMD TressFX text v2              read, write (told apart by content)
 //   .obj   polylines ("l" records)          write
 //   .usda  USD BasisCurves (linear)         write
 //

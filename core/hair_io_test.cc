@@ -103,7 +103,7 @@ TEST(HairFormats, Registry) {
     writable += f.can_write;
   }
   EXPECT_EQ(readable, 5);  // hair data ply bin tfx
-  EXPECT_EQ(writable, 5);  // hair data ply obj usda
+  EXPECT_EQ(writable, 6);  // hair data ply tfx (text v2) obj usda
 }
 
 TEST(HairIo, RoundTripCyHairKeepsRadiusAndColors) {
@@ -282,6 +282,55 @@ TEST(HairIo, TressFxV3AndV4Synthetic) {
   }
 }
 
+// A TressFX text v2 file as AMD's exporter writes it (the header keys of
+// ruby_long_hair.tfx, its "texcoord 0.000000 000000"), strands of 3 and 2 points.
+constexpr char kTfxText[] =
+    "version 2.0\nscale 1.0\nrotation 0 0 0\ntranslation 0 0 0\nbothEndsImmovable 0\n"
+    "maxNumVerticesInStrand 3\nnumFollowHairsPerGuideHair 4\nmaxRadiusAroundGuideHair 1.5\n"
+    "numStrands 2\nis sorted 1\n"
+    "strand 0 numVerts 3 texcoord 0.000000 000000\n26.3373 71.6581 18.5575\n"
+    "28.5977 65.2961 15.3119\n30.7579 58.8934 12.0782\n"
+    "strand 1 numVerts 2 texcoord 0.000000 000000\n11.0466 67.702 -33.2118\n"
+    "10.6417 61.241 -35.2456\n";
+
+TEST(HairIo, TressFxTextIsToldFromBinaryByItsContent) {
+  ScratchDir dir;
+  WriteBytes(dir / "text.tfx", kTfxText);
+  const HairModel h = ReadHair(dir / "text.tfx", 0.01);
+  ASSERT_EQ(h.NumStrands(), 2);
+  EXPECT_EQ(h.offsets, (std::vector<int64_t>{0, 3, 5}));
+  EXPECT_NEAR(h.points[0].y(), 0.716581f, 1e-6f);
+  EXPECT_NEAR(h.points[4].z(), -0.352456f, 1e-6f);
+  // The header's scale and translation apply; a rotation is refused.
+  std::string scaled = kTfxText;
+  scaled.replace(scaled.find("scale 1.0"), 9, "scale 2.0");
+  scaled.replace(scaled.find("translation 0 0 0"), 17, "translation 1 0 0");
+  WriteBytes(dir / "scaled.tfx", scaled);
+  EXPECT_NEAR(ReadHair(dir / "scaled.tfx").points[0].x(), 2 * 26.3373f + 1, 1e-4f);
+  std::string rotated = kTfxText;
+  rotated.replace(rotated.find("rotation 0 0 0"), 14, "rotation 0 90 0");
+  WriteBytes(dir / "rotated.tfx", rotated);
+  ExpectReadError(dir / "rotated.tfx", "rotation is not supported");
+}
+
+TEST(HairIo, TressFxTextRoundTripsAgainstTheSameStrandsAsData) {
+  ScratchDir dir;
+  const HairModel model = MakeModel(false);
+  WriteHair(dir / "m.data", model);
+  WriteHair(dir / "m.tfx", model);
+  EXPECT_EQ(ReadFileBytes(dir / "m.tfx").rfind("version 2.0\n", 0), 0u);
+  const HairModel from_data = ReadHair(dir / "m.data");
+  const HairModel from_tfx = ReadHair(dir / "m.tfx");
+  ExpectSame(from_data, from_tfx, 0, "text v2 against .data");
+  ExpectSame(model, from_tfx, 0, "text v2 against the model");
+  // Through a file unit, too (written in cm, read back in cm).
+  HairWriteOptions cm;
+  cm.metres_per_unit = 0.01;
+  WriteHair(dir / "cm.tfx", model, cm);
+  WriteHair(dir / "cm.data", model, cm);
+  ExpectSame(ReadHair(dir / "cm.data", 0.01), ReadHair(dir / "cm.tfx", 0.01), 0, "cm");
+}
+
 // ---- real files (../shared/data/hair) ----
 
 TEST(HairIoSharedData, BangsSameInEveryFormat) {
@@ -346,6 +395,23 @@ TEST(HairIoSharedData, TressFxCounts) {
   }
 }
 
+TEST(HairIoSharedData, RubyTressFxTextLayers) {
+  HAIRLAB_REQUIRE_SHARED_DATA();
+  ScratchDir scratch;
+  const fs::path dir = testing::SharedDataDir() / "hair";
+  for (const auto& [name, strands] : {std::pair<const char*, int64_t>{"ruby_long_hair.tfx", 3000},
+                                      {"ruby_short_hair.tfx", 1867}}) {
+    const HairModel h = ReadHair(dir / name);
+    EXPECT_EQ(h.NumStrands(), strands) << name;
+    EXPECT_EQ(h.NumPoints(), strands * 16) << name;
+    // The same strands through .data and back.
+    WriteHair(scratch / "r.data", h);
+    ExpectSame(h, ReadHair(scratch / "r.data"), 0, name);
+    WriteHair(scratch / "r.tfx", h);
+    ExpectSame(h, ReadHair(scratch / "r.tfx"), 0, name);
+  }
+}
+
 // ---- bad-input corpus, generated here ----
 
 class HairBadInput : public ::testing::Test {
@@ -398,6 +464,52 @@ TEST_F(HairBadInput, EveryTruncationOfBinaryFilesFails) {
   ExpectReadError(Put("t.hair", Valid(".hair").substr(0, 200)), "truncated");
   ExpectReadError(Put("t.data", Valid(".data").substr(0, 50)), "truncated");
   ExpectReadError(Put("t.ply", Valid(".ply").substr(0, Valid(".ply").size() - 5)), "truncated");
+}
+
+TEST_F(HairBadInput, EveryTruncationOfTressFxTextFails) {
+  const std::string text = kTfxText;
+  for (size_t n = 0; n < text.size(); ++n) {
+    const fs::path p = Put("cut.tfx", std::string_view(text).substr(0, n));
+    try {
+      ReadHair(p);
+      ADD_FAILURE() << "cut at " << n << " of " << text.size() << " read without an error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+    }
+  }
+  // The messages say where and what.
+  ExpectReadError(Put("nl.tfx", text.substr(0, text.size() - 1)), "no newline");
+  ExpectReadError(Put("verts.tfx", text.substr(0, text.rfind("10.6417"))),
+                  "announces 2 vertices, but the file ends after 1");
+  ExpectReadError(Put("strands.tfx", text.substr(0, text.find("strand 1 "))), ":14: truncated");
+  ExpectReadError(Put("hdr.tfx", text.substr(0, text.find("strand 0 "))), "no 'strand' line");
+}
+
+TEST_F(HairBadInput, TressFxTextBadCountsAndNumbers) {
+  const std::string text = kTfxText;
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string t = text;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return t.replace(at, from.size(), to);
+  };
+  ExpectReadError(Put("nan.tfx", with("28.5977", "nan")), ":13: a vertex coordinate is not finite");
+  ExpectReadError(Put("inf.tfx", with("28.5977", "-inf")), "not finite");
+  ExpectReadError(Put("word.tfx", with("28.5977", "x28")), ":13: expected a number");
+  ExpectReadError(Put("two.tfx", with("28.5977 ", "")), "got 2 values");
+  ExpectReadError(Put("more.tfx", with("numStrands 2", "numStrands 3")),
+                  "announces 3 strands, but the file holds 2");
+  ExpectReadError(Put("fewer.tfx", with("numStrands 2", "numStrands 1")),
+                  "more strands than the header's numStrands 1");
+  ExpectReadError(Put("neg.tfx", with("numStrands 2", "numStrands -2")), "expected a count");
+  ExpectReadError(Put("huge.tfx", with("numStrands 2", "numStrands 99999999999")),
+                  "expected a count");
+  ExpectReadError(Put("nostrands.tfx", with("numStrands 2\n", "")), "no 'numStrands N'");
+  ExpectReadError(Put("maxv.tfx", with("strand 0 numVerts 3", "strand 0 numVerts 4")),
+                  "from 0 to 3 for numVerts");
+  ExpectReadError(Put("order.tfx", with("strand 1 ", "strand 0 ")), "out of order");
+  ExpectReadError(Put("ver.tfx", with("version 2.0", "version 5.0")), "not supported");
+  ExpectReadError(Put("extra.tfx", text + "1 2 3\n"), "expected 'strand 2");
 }
 
 TEST_F(HairBadInput, TruncatedAsciiPly) {
@@ -552,7 +664,7 @@ TEST_F(HairBadInput, ExtensionsAndMissingFiles) {
   ExpectReadError(Put("noext", "whatever"), "cannot read");
   ExpectReadError(Put("a.obj", "v 0 0 0\n"), "cannot read");
   EXPECT_THROW(ReadHair(dir_ / "missing.hair"), Error);
-  for (const char* name : {"a.bin", "a.tfx", "a.xyz"}) {
+  for (const char* name : {"a.bin", "a.xyz"}) {
     try {
       WriteHair(dir_ / name, MakeModel(false));
       ADD_FAILURE() << name;

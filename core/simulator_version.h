@@ -19,6 +19,10 @@ namespace hairlab {
 //     the truth orientation by the projection's analytic derivative (new
 //     noise realisations, statistically the same); session 6: the written
 //     depth offset's error sigma 1 -> 0.3 mm (sim/scene.h; capture.json only)
-inline constexpr int kSimulatorModelVersion = 3;
+//  4  bodies (head.body: shoulders, torso and clothing, on in every bundled
+//     hair scene), interpolated children for strand-file wigs (wig.children,
+//     ~90k fibres by default), strand-file points pushed out of the head,
+//     quads split along the shorter diagonal and n-gons ear-clipped in OBJ heads
+inline constexpr int kSimulatorModelVersion = 4;
 
 }  // namespace hairlab

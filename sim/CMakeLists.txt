@@ -9,9 +9,11 @@ hairlab_add_library(NAME hairlab_sim
     placement.cc
     scene.cc
     simulate.cc
+    strand_file_wig.cc
     tof_depth.cc
     truth_render.cc
     wig.cc
+    wig_children.cc
   LIBS hairlab_core embree TBB::tbb)
 
 hairlab_add_tests(MODULE sim
@@ -25,6 +27,7 @@ hairlab_add_tests(MODULE sim
     simulate_test.cc
     tof_depth_test.cc
     wig_test.cc
+    wig_children_test.cc
   LIBS hairlab_sim)
 
 # The renders' lane-wise loops (over the 16 sub-rays of a packet) vectorise only

@@ -256,7 +256,8 @@ struct EmbreeScene::Impl {
 };
 
 SceneGeometry MakeSceneGeometry(const SceneOptions& options, const TriangleMesh* head_mesh,
-                                const HairModel* hair, int board_pose) {
+                                const HairModel* hair, int board_pose,
+                                const TriangleMesh* body_mesh) {
   SceneGeometry g;
   g.fibre_radius_m = static_cast<float>(options.hair.fibre_radius_m);
   if (head_mesh != nullptr && head_mesh->NumTriangles() > 0) {
@@ -266,6 +267,14 @@ SceneGeometry MakeSceneGeometry(const SceneOptions& options, const TriangleMesh*
     head.material = options.skin;
     head.smooth_normals = true;
     g.solids.push_back(std::move(head));
+  }
+  if (body_mesh != nullptr && body_mesh->NumTriangles() > 0) {
+    SolidPart body;
+    body.surface = Surface::kSkin;  // a solid like the head, with the clothing material
+    body.mesh = *body_mesh;
+    body.material = options.clothing;
+    body.smooth_normals = true;
+    g.solids.push_back(std::move(body));
   }
   if (options.room.enabled) {
     for (const auto& w : options.room.walls) {

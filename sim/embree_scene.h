@@ -295,10 +295,12 @@ class CameraRays {
   std::vector<Eigen::Vector2f> table_;  // normalized (x, y) of each ray
 };
 
-// The geometry of a scene: the head mesh (when given), the hair (true strands,
-// resampled at options.render.hair_segment_m when that is > 0), the room, and
-// the board at options.board.poses[board_pose] (board_pose < 0: none).
+// The geometry of a scene: the head mesh (when given, skin), the body mesh
+// (when given and not empty, clothing), the hair (true strands, resampled at
+// options.render.hair_segment_m when that is > 0), the room, and the board at
+// options.board.poses[board_pose] (board_pose < 0: none).
 SceneGeometry MakeSceneGeometry(const SceneOptions& options, const TriangleMesh* head_mesh,
-                                const HairModel* hair, int board_pose);
+                                const HairModel* hair, int board_pose,
+                                const TriangleMesh* body_mesh = nullptr);
 
 }  // namespace hairlab

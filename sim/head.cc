@@ -171,6 +171,11 @@ void HeadOptions::Check() const {
   CheckRange("neck_bottom_y_m", neck_bottom_y_m, -1.0, -0.1);
   CheckRange("blend_m", blend_m, 0.0, 0.1);
   CheckRange("mesh_voxel_m", mesh_voxel_m, 0.001, 0.02);
+  CheckRange("shoulder_width_m", shoulder_width_m, 0.1, 1.0);
+  CheckRange("chest_depth_m", chest_depth_m, 0.05, 0.6);
+  CheckRange("shoulder_drop_m", shoulder_drop_m, 0.15, 0.6);
+  CheckRange("torso_bottom_y_m", torso_bottom_y_m, -2.0, -0.3);
+  CheckRange("clothing_below_m", clothing_below_m, 0.0, 2.0);
   CheckRange("hairline_front_m", hairline_front_m, 0.0, 0.4);
   CheckRange("hairline_side_m", hairline_side_m, 0.0, 0.4);
   CheckRange("hairline_back_m", hairline_back_m, 0.0, 0.4);
@@ -192,6 +197,26 @@ float Head::Ellipsoid::Sdf(const Eigen::Vector3f& q) const {
 }
 
 float Head::ProceduralSdf(const Eigen::Vector3f& p) const {
+  const float head = HeadAndNeckSdf(p);
+  if (!options_.body) return head;
+  // The neck meets the shoulders in a wider blend (the trapezius slope).
+  return SmoothMin(head, TorsoSdf(p), 0.04f);
+}
+
+// A rounded box: the shoulders are its rounded top edges (radius 7 cm).
+float Head::TorsoSdf(const Eigen::Vector3f& p) const {
+  const HeadOptions& o = options_;
+  constexpr float kRound = 0.07f;
+  const float top = top_y_ - static_cast<float>(o.shoulder_drop_m);
+  const float bottom = static_cast<float>(o.torso_bottom_y_m);
+  const Eigen::Vector3f centre(0, 0.5f * (top + bottom), -0.02f);
+  const Eigen::Vector3f half(static_cast<float>(o.shoulder_width_m / 2), 0.5f * (top - bottom),
+                             static_cast<float>(o.chest_depth_m / 2));
+  const Eigen::Vector3f q = (p - centre).cwiseAbs() - (half - Eigen::Vector3f::Constant(kRound));
+  return q.cwiseMax(0.0f).norm() + std::min(q.maxCoeff(), 0.0f) - kRound;
+}
+
+float Head::HeadAndNeckSdf(const Eigen::Vector3f& p) const {
   const HeadOptions& o = options_;
   const float blend = static_cast<float>(o.blend_m);
   // A part whose bounding sphere is farther than d + k cannot change
@@ -240,8 +265,13 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
     const float h = static_cast<float>(options.mesh_voxel_m);
     const float half_w =
         static_cast<float>(std::max(options.cranium_width_m, options.face_width_m) / 2) + 0.03f;
-    const Eigen::Vector3f lo(-half_w, static_cast<float>(options.neck_bottom_y_m) - 2 * h, -0.14f);
-    const Eigen::Vector3f hi(half_w, head.top_y_ + 0.02f, 0.14f);
+    Eigen::Vector3f lo(-half_w, static_cast<float>(options.neck_bottom_y_m) - 2 * h, -0.14f);
+    Eigen::Vector3f hi(half_w, head.top_y_ + 0.02f, 0.14f);
+    if (o.body) {
+      lo = lo.cwiseMin(Eigen::Vector3f(-o.shoulder_width_m / 2 - 0.02, o.torso_bottom_y_m - 2 * h,
+                                        -0.02 - o.chest_depth_m / 2 - 0.02));
+      hi = hi.cwiseMax(Eigen::Vector3f(o.shoulder_width_m / 2 + 0.02, 0, -0.02 + o.chest_depth_m / 2 + 0.02));
+    }
     head.mesh_ = MarchingTetrahedra([&](const Eigen::Vector3f& p) { return head.ProceduralSdf(p); },
                                     lo, hi, h);
     // Pull the vertices onto the zero level (marching tetrahedra interpolates linearly).
@@ -252,6 +282,12 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
           for (int it = 0; it < 2; ++it) v -= head.SignedDistance(v) * head.Gradient(v);
         },
         256);
+    if (o.body) {
+      // Clothing: the triangles nearer the torso than the head and neck.
+      head.SplitBody([&](const Eigen::Vector3f& c) {
+        return head.TorsoSdf(c) < head.HeadAndNeckSdf(c);
+      });
+    }
   } else {
     head.procedural_ = false;
     std::filesystem::path path = options.mesh_file;
@@ -272,6 +308,10 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
     HAIRLAB_CHECK(box.sizes().maxCoeff() < 5.0, path.string(), ": the placed head is ",
                   box.sizes().maxCoeff(), " m across; check mesh_units and mesh_scale");
     head.field_ = MeshDistanceField::Build(head.mesh_, options.sdf_voxel_m, 0.05);
+    if (options.body) {
+      const float collar = head.top_y_ - static_cast<float>(options.clothing_below_m);
+      head.SplitBody([&](const Eigen::Vector3f& c) { return c.y() < collar; });
+    }
   }
 
   // Scalp support: triangles with a vertex above the hairline, and the area
@@ -305,6 +345,28 @@ Head Head::Build(const HeadOptions& options, const std::filesystem::path& base_d
   }
   HAIRLAB_CHECK(head.scalp_area_ > 0, "head: no surface above the hairline (check hairline_*_m)");
   return head;
+}
+
+void Head::SplitBody(const std::function<bool(const Eigen::Vector3f&)>& clothed) {
+  TriangleMesh skin, body;
+  std::vector<int32_t> skin_index(mesh_.NumVertices(), -1), body_index(mesh_.NumVertices(), -1);
+  auto take = [&](TriangleMesh* m, std::vector<int32_t>* index, int v) {
+    if ((*index)[v] < 0) {
+      (*index)[v] = static_cast<int32_t>(m->vertices.size());
+      m->vertices.push_back(mesh_.vertices[v]);
+    }
+    return (*index)[v];
+  };
+  for (const Eigen::Vector3i& t : mesh_.triangles) {
+    const Eigen::Vector3f c =
+        (mesh_.vertices[t[0]] + mesh_.vertices[t[1]] + mesh_.vertices[t[2]]) / 3.0f;
+    const bool is_body = clothed(c);
+    TriangleMesh* m = is_body ? &body : &skin;
+    std::vector<int32_t>* index = is_body ? &body_index : &skin_index;
+    m->triangles.emplace_back(take(m, index, t[0]), take(m, index, t[1]), take(m, index, t[2]));
+  }
+  mesh_ = std::move(skin);
+  body_mesh_ = std::move(body);
 }
 
 float Head::SignedDistance(const Eigen::Vector3f& p) const {

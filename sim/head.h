@@ -21,11 +21,23 @@
 // top of the head, so the same defaults work for any mesh head of adult size.
 // Roots are sampled area-uniformly on the mesh triangles (rejection below the
 // hairline) and projected onto the SDF's zero level.
+//
+// Body (`body`, off by default so older scene files render as before): real
+// captures show shoulders and clothes. The procedural head then gets
+// shoulders and a torso, a rounded box (shoulder_width_m across, chest_depth_m
+// deep, its top shoulder_drop_m below the top of the head, its rounded edges
+// the shoulders' slope) joined to the neck by a smooth union; it is part of
+// the signed distance, so hair drapes over the shoulders. Its surface (the
+// triangles nearer the torso than the head and neck) is body_mesh(), rendered
+// with the scene's clothing material. A mesh bust instead hands its
+// triangles whose centroid lies more than clothing_below_m under the top of
+// the head to body_mesh() (clothing), the rest stays skin.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -58,6 +70,14 @@ struct HeadOptions {
   double blend_m = 0.02;        // smooth-union radius between the parts
   double mesh_voxel_m = 0.006;  // marching-tetrahedra grid spacing (~50k triangles)
 
+  // Body: shoulders and torso (procedural) or clothing below a height (mesh busts).
+  bool body = false;
+  double shoulder_width_m = 0.40;   // biacromial breadth plus the arms' tops (adults ~0.36-0.41)
+  double chest_depth_m = 0.22;      // front to back of the upper chest
+  double shoulder_drop_m = 0.31;    // top of the shoulders below the top of the head (vertex to acromion ~0.30)
+  double torso_bottom_y_m = -0.70;  // the torso is cut (closed) here, below every sensor's view
+  double clothing_below_m = 0.27;   // mesh busts: clothing this far below the top of the head (the collar)
+
   // Hairline, metres below the top of the head (any head).
   double hairline_front_m = 0.065;  // forehead
   double hairline_side_m = 0.095;   // temples, above the ears
@@ -83,6 +103,12 @@ struct HeadOptions {
     v("ears", ears, "procedural: add ears");
     v("blend_m", blend_m, "procedural: smooth-union radius between parts, metres");
     v("mesh_voxel_m", mesh_voxel_m, "procedural: meshing grid spacing, metres");
+    v("body", body, "add the body: shoulders and torso (procedural), clothing (mesh busts)");
+    v("shoulder_width_m", shoulder_width_m, "procedural body: shoulder width, metres");
+    v("chest_depth_m", chest_depth_m, "procedural body: chest depth, metres");
+    v("shoulder_drop_m", shoulder_drop_m, "procedural body: shoulders' top below the head's top, m");
+    v("torso_bottom_y_m", torso_bottom_y_m, "procedural body: y where the torso is cut, metres");
+    v("clothing_below_m", clothing_below_m, "mesh busts: clothing below this depth under the top, m");
     v("hairline_front_m", hairline_front_m, "hairline at the forehead, metres below the top");
     v("hairline_side_m", hairline_side_m, "hairline above the ears, metres below the top");
     v("hairline_back_m", hairline_back_m, "hairline at the nape, metres below the top");
@@ -119,6 +145,8 @@ class Head {
   bool procedural() const { return procedural_; }
   // For rendering: head + neck, closed for the procedural head.
   const TriangleMesh& mesh() const { return mesh_; }
+  // The clothed body (empty unless options().body): rendered with the clothing material.
+  const TriangleMesh& body_mesh() const { return body_mesh_; }
   float SignedDistance(const Eigen::Vector3f& p) const;      // metres, negative inside
   Eigen::Vector3f Gradient(const Eigen::Vector3f& p) const;  // unit outward normal direction
   // Moves p along the gradient until SignedDistance(p) >= clearance (a few
@@ -147,6 +175,10 @@ class Head {
 
  private:
   float ProceduralSdf(const Eigen::Vector3f& p) const;
+  float HeadAndNeckSdf(const Eigen::Vector3f& p) const;
+  float TorsoSdf(const Eigen::Vector3f& p) const;
+  // Moves the triangles whose centroid `clothed` accepts from mesh_ to body_mesh_.
+  void SplitBody(const std::function<bool(const Eigen::Vector3f&)>& clothed);
   // The procedural head's parts, precomputed from the options.
   struct Ellipsoid {
     Eigen::Vector3f centre = Eigen::Vector3f::Zero();
@@ -162,6 +194,7 @@ class Head {
   HeadOptions options_;
   bool procedural_ = true;
   TriangleMesh mesh_;
+  TriangleMesh body_mesh_;
   MeshDistanceField field_;
   std::vector<int32_t> scalp_triangles_;
   std::vector<double> scalp_cdf_;  // cumulative area over scalp_triangles_

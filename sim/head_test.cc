@@ -202,3 +202,52 @@ TEST(Head, MeshHeadFromSharedData) {
 
 }  // namespace
 }  // namespace hairlab
+
+namespace hairlab {
+namespace {
+
+TEST(HeadBody, ProceduralShouldersAndTorsoAreClothedAndCollide) {
+  HeadOptions o;
+  o.body = true;
+  const Head body = Head::Build(o, ".");
+  const Head& bare = ProceduralHead();
+  EXPECT_TRUE(bare.body_mesh().vertices.empty());  // off by default: as before
+  const Eigen::AlignedBox3f box = body.body_mesh().Bounds();
+  EXPECT_GT(body.body_mesh().NumTriangles(), 5000);
+  EXPECT_NEAR(box.sizes().x(), 0.40, 0.02);           // shoulder width
+  EXPECT_NEAR(box.min().y(), -0.70, 0.01);            // cut below the sensors' view
+  EXPECT_LT(box.max().y(), body.top_y() - 0.2f);      // clothing starts below the neck
+  // The skin keeps the head and the neck above the shoulders.
+  EXPECT_NEAR(body.mesh().Bounds().max().y(), 0.12f, 0.004f);
+  EXPECT_GT(body.mesh().Bounds().min().y(), -0.26f);
+  // The body is part of the signed distance (hair drapes over the shoulders).
+  const Eigen::Vector3f shoulder(0.15f, body.top_y() - 0.35f, -0.02f);
+  EXPECT_LT(body.SignedDistance(shoulder), 0.0f);
+  EXPECT_GT(bare.SignedDistance(shoulder), 0.05f);
+  // The head itself is unchanged far from the body.
+  const Eigen::Vector3f above(0, 0.2f, 0);
+  EXPECT_FLOAT_EQ(body.SignedDistance(above), bare.SignedDistance(above));
+  EXPECT_NEAR(body.ScalpArea() / bare.ScalpArea(), 1.0, 0.02);  // remeshed over a larger box
+}
+
+TEST(HeadBody, MeshBustsTakeClothingBelowTheCollar) {
+  HAIRLAB_REQUIRE_SHARED_DATA();
+  HeadOptions o;
+  o.mesh_file = "heads/sintel_full_head.obj";
+  o.body = true;
+  const Head head = Head::Build(o, testing::SharedDataDir());
+  const float collar = head.top_y() - static_cast<float>(o.clothing_below_m);
+  ASSERT_GT(head.body_mesh().NumTriangles(), 0);
+  for (const Eigen::Vector3i& t : head.body_mesh().triangles)
+    ASSERT_LT((head.body_mesh().vertices[t[0]] + head.body_mesh().vertices[t[1]] +
+               head.body_mesh().vertices[t[2]]).y() / 3, collar);
+  for (const Eigen::Vector3i& t : head.mesh().triangles)
+    ASSERT_GE((head.mesh().vertices[t[0]] + head.mesh().vertices[t[1]] + head.mesh().vertices[t[2]])
+                  .y() / 3, collar);
+  o.body = false;
+  const Head bare = Head::Build(o, testing::SharedDataDir());
+  EXPECT_EQ(bare.mesh().NumTriangles(), head.mesh().NumTriangles() + head.body_mesh().NumTriangles());
+}
+
+}  // namespace
+}  // namespace hairlab

@@ -121,6 +121,85 @@ void Tokens(std::string_view line, std::vector<std::string_view>* out) {
   }
 }
 
+// Triangulates one polygon face (vertex indices in order, counter-clockwise
+// seen from outside) and appends its triangles. A triangle stays; a quad is
+// split along its shorter diagonal (the better pair for a bent quad); larger
+// polygons are ear-clipped in the plane of their Newell normal, so concave
+// ones (the n-gons of sculpted busts) triangulate inside their outline. A
+// polygon the ear clipping cannot finish (self-intersecting, degenerate) is
+// fanned from its first vertex.
+void TriangulatePolygon(const std::vector<Eigen::Vector3f>& v, const std::vector<int>& face,
+                        std::vector<Eigen::Vector3i>* out) {
+  const size_t n = face.size();
+  if (n == 3) {
+    out->emplace_back(face[0], face[1], face[2]);
+    return;
+  }
+  if (n == 4) {
+    const float d02 = (v[face[0]] - v[face[2]]).squaredNorm();
+    const float d13 = (v[face[1]] - v[face[3]]).squaredNorm();
+    if (d02 <= d13) {
+      out->emplace_back(face[0], face[1], face[2]);
+      out->emplace_back(face[0], face[2], face[3]);
+    } else {
+      out->emplace_back(face[0], face[1], face[3]);
+      out->emplace_back(face[1], face[2], face[3]);
+    }
+    return;
+  }
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();  // Newell's method
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& a = v[face[i]];
+    const Eigen::Vector3f& b = v[face[(i + 1) % n]];
+    normal += Eigen::Vector3f((a.y() - b.y()) * (a.z() + b.z()), (a.z() - b.z()) * (a.x() + b.x()),
+                              (a.x() - b.x()) * (a.y() + b.y()));
+  }
+  std::vector<int> ring(face);
+  const size_t before = out->size();
+  if (normal.norm() > 0) {
+    normal.normalize();
+    const Eigen::Vector3f u =
+        (std::abs(normal.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY())
+            .cross(normal)
+            .normalized();
+    const Eigen::Vector3f w = normal.cross(u);
+    auto p2 = [&](int i) { return Eigen::Vector2f(v[i].dot(u), v[i].dot(w)); };
+    auto cross = [](const Eigen::Vector2f& a, const Eigen::Vector2f& b, const Eigen::Vector2f& c) {
+      return (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    };
+    // (u, w, normal) is right-handed, so a counter-clockwise polygon turns left.
+    size_t guard = 0;
+    while (ring.size() > 3 && guard++ < 4 * n * n) {
+      bool clipped = false;
+      const size_t m = ring.size();
+      for (size_t i = 0; i < m; ++i) {
+        const int ia = ring[(i + m - 1) % m], ib = ring[i], ic = ring[(i + 1) % m];
+        const Eigen::Vector2f a = p2(ia), b = p2(ib), c = p2(ic);
+        if (cross(a, b, c) <= 0) continue;  // reflex or flat corner: not an ear
+        bool empty = true;
+        for (size_t j = 0; j < m && empty; ++j) {
+          const int ij = ring[j];
+          if (ij == ia || ij == ib || ij == ic) continue;
+          const Eigen::Vector2f q = p2(ij);
+          empty = !(cross(a, b, q) >= 0 && cross(b, c, q) >= 0 && cross(c, a, q) >= 0);
+        }
+        if (!empty) continue;
+        out->emplace_back(ia, ib, ic);
+        ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(i));
+        clipped = true;
+        break;
+      }
+      if (!clipped) break;
+    }
+    if (ring.size() == 3) {
+      out->emplace_back(ring[0], ring[1], ring[2]);
+      return;
+    }
+  }
+  out->resize(before);  // not clipped to the end: fan the whole polygon
+  for (size_t k = 1; k + 1 < n; ++k) out->emplace_back(face[0], face[k], face[k + 1]);
+}
+
 TriangleMesh ReadObj(const std::filesystem::path& path, double metres_per_unit) {
   const std::string bytes = ReadFileBytes(path);
   const std::string where = path.string();
@@ -164,8 +243,7 @@ TriangleMesh ReadObj(const std::filesystem::path& path, double metres_per_unit) 
                       ": face index ", idx, " out of range (", n, " vertices so far)");
         face.push_back(static_cast<int>(zero_based));
       }
-      for (size_t k = 1; k + 1 < face.size(); ++k)
-        mesh.triangles.emplace_back(face[0], face[k], face[k + 1]);
+      TriangulatePolygon(mesh.vertices, face, &mesh.triangles);
     }
     // vt, vn, o, g, s, usemtl, mtllib, l, ...: not needed for a head.
   }

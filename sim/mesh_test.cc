@@ -7,9 +7,11 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <sstream>
 #include <string>
 
 #include "core/error.h"
+#include "core/fs.h"
 #include "tests/testing.h"
 
 namespace hairlab {
@@ -53,6 +55,33 @@ TEST(Mesh, ReadObjFansPolygonsAndNegativeIndices) {
   EXPECT_NEAR(m.SurfaceArea(), (1 + 0.5 + std::sqrt(2.0) / 2) * 1e-4, 1e-9);
   const Eigen::AlignedBox3f box = m.Bounds();
   EXPECT_FLOAT_EQ(box.max().z(), 0.01f);
+}
+
+TEST(Mesh, ReadObjSplitsQuadsAlongTheShorterDiagonalAndClipsConcavePolygons) {
+  testing::ScratchDir dir;
+  // A quad folded along its 1-3 diagonal (shorter than 0-2): two triangles on that diagonal.
+  // An L-shaped hexagon (concave at vertex 9): fanning from vertex 6 would
+  // cover area outside the L; ear clipping covers exactly its 3 unit squares.
+  WriteText(dir / "poly.obj",
+            "v 0 0 0\nv 1 -0.8 0.5\nv 2 0 0\nv 1 0.8 0.5\n"
+            "f 1/1/1 2/2/2 3/3/3 4/4/4\n"
+            "v 0 0 5\nv 2 0 5\nv 2 1 5\nv 1 1 5\nv 1 2 5\nv 0 2 5\n"
+            "f 9 10 5 6 7 8\n");
+  const TriangleMesh m = ReadMesh(dir / "poly.obj", 1.0);
+  ASSERT_EQ(m.NumTriangles(), 2 + 4);
+  EXPECT_EQ(m.triangles[0], Eigen::Vector3i(0, 1, 3));
+  EXPECT_EQ(m.triangles[1], Eigen::Vector3i(1, 2, 3));
+  const std::vector<double> area = m.TriangleAreas();
+  double l_area = 0;
+  for (int t = 2; t < 6; ++t) {
+    l_area += area[t];
+    // Every triangle keeps the polygon's orientation (+z).
+    const auto& tri = m.triangles[t];
+    const Eigen::Vector3f n = (m.vertices[tri[1]] - m.vertices[tri[0]])
+                                  .cross(m.vertices[tri[2]] - m.vertices[tri[0]]);
+    EXPECT_GT(n.z(), 0) << "triangle " << t;
+  }
+  EXPECT_NEAR(l_area, 3.0, 1e-6);
 }
 
 TEST(Mesh, TransformAppendAndNormals) {
@@ -235,6 +264,41 @@ TEST(Mesh, ReadsTheSharedHeads) {
     EXPECT_EQ(m.NumVertices(), c.vertices) << c.file;
     EXPECT_EQ(m.NumTriangles(), c.triangles) << c.file;
     EXPECT_GT(m.SurfaceArea(), 0) << c.file;
+  }
+  // ruby_head.obj: quads and n-gons (up to 22 sides) in f v/vt/vn form. Each
+  // n-gon becomes n - 2 triangles covering its area once (a fan of a concave
+  // polygon would cover more), with the polygon's orientation.
+  {
+    const auto path = data / "heads/ruby_head.obj";
+    const std::string text = ReadFileBytes(path);
+    int64_t expected = 0;
+    double polygon_area = 0;
+    std::vector<Eigen::Vector3d> v;
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+      std::istringstream ls(line);
+      std::string tag;
+      ls >> tag;
+      if (tag == "v") {
+        Eigen::Vector3d p;
+        ls >> p.x() >> p.y() >> p.z();
+        v.push_back(p);
+      } else if (tag == "f") {
+        std::vector<int> idx;
+        std::string t;
+        while (ls >> t) idx.push_back(std::stoi(t.substr(0, t.find('/'))) - 1);
+        expected += static_cast<int64_t>(idx.size()) - 2;
+        Eigen::Vector3d newell = Eigen::Vector3d::Zero();
+        for (size_t i = 0; i < idx.size(); ++i)
+          newell += v[idx[i]].cross(v[idx[(i + 1) % idx.size()]]);
+        polygon_area += 0.5 * newell.norm();
+      }
+    }
+    const TriangleMesh ruby = ReadMesh(path, 1.0);
+    EXPECT_EQ(ruby.NumVertices(), 17892);
+    EXPECT_EQ(ruby.NumTriangles(), expected);
+    EXPECT_NEAR(ruby.SurfaceArea() / polygon_area, 1.0, 0.01);
   }
   // sintel.obj is in centimetres: the head is ~16 cm wide at its top.
   const TriangleMesh sintel = ReadMesh(data / "heads/sintel.obj", 0.01);

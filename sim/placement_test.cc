@@ -61,3 +61,26 @@ TEST(Placement, TheDefaultSceneIsPlaced) {
 
 }  // namespace
 }  // namespace hairlab
+
+namespace hairlab {
+namespace {
+
+// The bundled strand-file scenes, each on the bust its hair was made for, with
+// their default children: at least 95 % of the roots within 5 mm of the scalp
+// and no point more than 1 mm inside the head.
+class StrandFileScenePlacement : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(StrandFileScenePlacement, RootsOnTheScalpAndNothingInsideTheHead) {
+  HAIRLAB_REQUIRE_SHARED_DATA();
+  const PlacementStats st =
+      CheckScenePlacement(testing::SourceDir() / "scenes" / (std::string(GetParam()) + ".json"));
+  EXPECT_TRUE(st.Ok()) << GetParam() << ": " << st.Report();
+  EXPECT_GE(st.strands, 60000) << GetParam() << ": " << st.Report();
+  EXPECT_LE(st.strands, 120000) << GetParam() << ": " << st.Report();
+}
+
+INSTANTIATE_TEST_SUITE_P(BundledScenes, StrandFileScenePlacement,
+                         ::testing::Values("ruby", "sintel_full", "bangs"));
+
+}  // namespace
+}  // namespace hairlab

@@ -383,6 +383,11 @@ struct SceneOptions {
   WigOptions wig;
   HairMaterial hair;
   SurfaceMaterial skin{{0.55, 0.38, 0.3}, 0.55};  // light skin; 850 nm reflectance ~0.5-0.6
+  // The body's clothes (head.body): a dark sweater, since dark clothes next to
+  // dark hair is the hard case. Visible albedo ~0.03 (black knitwear); 850 nm
+  // reflectance 0.08, as dark as dark hair, so its depth drops out as the dark
+  // clothes of the real iai_kinect2 capture in ../shared/data/kinect do.
+  SurfaceMaterial clothing{{0.03, 0.03, 0.035}, 0.08};
   RoomOptions room;
   LightOptions lights;
   RigOptions rig;
@@ -402,6 +407,7 @@ struct SceneOptions {
     v("wig", wig, "the wig (sim/wig.h)");
     v("hair", hair, "hair material");
     v("skin", skin, "skin material");
+    v("clothing", clothing, "clothing material of the body (head.body)");
     v("room", room, "walls and floor");
     v("lights", lights, "key and fill light");
     v("rig", rig, "sensors and their poses");

@@ -172,6 +172,8 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
     HAIRLAB_CHECK(head.has_value(), "scene '", opt.name,
                   "': a wig needs a head (head_enabled is false but wig.enabled is true)");
     CheckSceneFile(opt.wig.strand_file, scene.base_dir, "wig.strand_file", opt.name);
+    for (const std::string& f : opt.wig.strand_files)
+      CheckSceneFile(f, scene.base_dir, "wig.strand_files", opt.name);
     wig = GenerateWig(opt.wig, *head, opt.seed, scene.base_dir);
   }
   summary.strands = wig.strands.NumStrands();
@@ -205,8 +207,10 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
     }
     t0 = std::chrono::steady_clock::now();
     c0 = CpuNow();
-    SceneGeometry geometry = MakeSceneGeometry(opt, head ? &head->mesh() : nullptr,
-                                               opt.wig.enabled ? &wig.strands : nullptr, pose);
+    SceneGeometry geometry =
+        MakeSceneGeometry(opt, head ? &head->mesh() : nullptr,
+                          opt.wig.enabled ? &wig.strands : nullptr, pose,
+                          head ? &head->body_mesh() : nullptr);
     const EmbreeScene embree(std::move(geometry), opt);
     summary.seconds_bvh += Since(t0);
     summary.cpu_bvh += CpuNow() - c0;

@@ -8,9 +8,9 @@
 #include <numeric>
 
 #include "core/error.h"
-#include "core/hair_io.h"
 #include "core/parallel.h"
 #include "core/units.h"
+#include "sim/strand_file_wig.h"
 
 namespace hairlab {
 
@@ -263,6 +263,7 @@ void WigOptions::Check() const {
     HAIRLAB_CHECK(std::isfinite(strand_rotation_deg[k]), "strand_rotation_deg must be finite");
   }
   CheckPositive("strand_scale", strand_scale);
+  CheckRange("strand_clearance_m", strand_clearance_m, -1.0, 0.01);
   CheckRange<int64_t>("num_strands", num_strands, 1, 2'000'000);
   CheckRange("density_per_cm2", density_per_cm2, 0.0, 1000.0);
   CheckRange("segment_length_m", segment_length_m, 0.0005, 0.01);
@@ -410,56 +411,6 @@ std::vector<int32_t> ClusterRoots(const std::vector<Eigen::Vector3f>& roots,
 }
 
 namespace {
-
-Wig ExternalWig(const WigOptions& o, const Head& head, uint64_t seed,
-                const std::filesystem::path& base_dir) {
-  std::filesystem::path path = o.strand_file;
-  if (path.is_relative()) path = base_dir / path;
-  const double unit = MetresPerUnit(o.strand_units, "strand_units");
-  HairModel file = ReadHair(path, unit);
-  const Placement place =
-      MakePlacement(o.strand_translation_m, o.strand_rotation_deg, o.strand_scale);
-  Wig wig;
-  wig.strands.Reserve(file.NumStrands(), file.NumPoints());
-  std::vector<Eigen::Vector3f> pts;
-  std::vector<float> radius;
-  std::vector<Eigen::Vector3f> colors;
-  for (int64_t i = 0; i < file.NumStrands(); ++i) {
-    if (file.StrandSize(i) < 2) continue;
-    const auto s = file.Strand(i);
-    pts.assign(s.begin(), s.end());
-    for (auto& p : pts) p = place * p;
-    const int64_t b = file.offsets[i], e = file.offsets[i + 1];
-    radius.clear();
-    colors.clear();
-    if (file.HasRadius())
-      for (int64_t j = b; j < e; ++j)
-        radius.push_back(static_cast<float>(file.radius[j] * place.scale));
-    if (file.HasColors()) colors.assign(file.colors.begin() + b, file.colors.begin() + e);
-    if (o.orient_roots &&
-        std::abs(head.SignedDistance(pts.back())) < std::abs(head.SignedDistance(pts.front()))) {
-      std::reverse(pts.begin(), pts.end());
-      std::reverse(radius.begin(), radius.end());
-      std::reverse(colors.begin(), colors.end());
-    }
-    wig.strands.AddStrand(pts, radius, colors);
-  }
-  wig.strands.Validate(path.string());
-  HAIRLAB_CHECK(wig.strands.NumStrands() > 0, path.string(), ": no strands with 2 or more points");
-  std::vector<Eigen::Vector3f> roots(wig.strands.NumStrands()), dirs(wig.strands.NumStrands());
-  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
-    const auto s = wig.strands.Strand(i);
-    roots[i] = s[0];
-    size_t k = 1;
-    while (k + 1 < s.size() && (s[k] - s[0]).norm() < 0.02f) ++k;
-    const Eigen::Vector3f d = s[k] - s[0];
-    dirs[i] = d.norm() > 0 ? Eigen::Vector3f(d.normalized()) : Eigen::Vector3f::Zero();
-  }
-  wig.wisp_id =
-      ClusterRoots(roots, dirs, o.wisp_direction_weight_m, o.wisp_size, o.kmeans_iterations, seed,
-                   o.wisp_elongation);
-  return wig;
-}
 
 Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
   const int64_t n =
@@ -696,8 +647,8 @@ Wig GenerateWig(const WigOptions& options, const Head& head, uint64_t seed,
   const auto start = std::chrono::steady_clock::now();
   Wig wig;
   if (options.enabled) {
-    wig = options.strand_file.empty() ? ProceduralWig(options, head, seed)
-                                      : ExternalWig(options, head, seed, base_dir);
+    wig = options.FromStrandFiles() ? StrandFileWig(options, head, seed, base_dir)
+                                    : ProceduralWig(options, head, seed);
   }
   wig.summary.strands = wig.strands.NumStrands();
   wig.summary.points = wig.strands.NumPoints();

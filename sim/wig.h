@@ -50,9 +50,12 @@
 // Every per-strand random choice comes from Rng(seed, {2, strand}); the result is
 // identical at any thread count.
 //
-// External wig (strand_file set): the strands of the file (core/hair_io.h),
-// placed by world = translation + R_xyz(rotation) * (strand_scale * unit * file),
-// roots oriented to the end nearer the scalp (orient_roots), no growth or collision.
+// Strand-file wig (strand_file or strand_files set; sim/strand_file_wig.h): the
+// strands of the files (core/hair_io.h) as guides, placed by world =
+// translation + R_xyz(rotation) * (strand_scale * unit * file), roots oriented
+// to the end nearer the scalp (orient_roots), points pushed out of the head to
+// strand_clearance_m, no growth, plus
+// interpolated children for real density (`children`, sim/wig_children.h).
 //
 // Wisp ids: for both kinds, k-means (Lloyd, kmeans_iterations rounds) on the
 // roots, k = ceil(strands / wisp_size). A root's feature is its position and its
@@ -90,6 +93,7 @@
 #include "core/hair.h"
 #include "core/options.h"
 #include "sim/head.h"
+#include "sim/wig_children.h"
 
 namespace hairlab {
 
@@ -97,12 +101,17 @@ struct WigOptions {
   bool enabled = true;  // false: no hair (a bald head, for ablations)
 
   // External strands.
-  std::string strand_file;         // empty: the procedural wig
+  std::string strand_file;         // empty (and no strand_files): the procedural wig
+  std::vector<std::string> strand_files;  // more files of one wig (layers), same placement
   std::string strand_units = "m";  // m, cm, mm
   std::array<double, 3> strand_translation_m{0, 0, 0};
   std::array<double, 3> strand_rotation_deg{0, 0, 0};  // XYZ Euler: R = Rz * Ry * Rx
   double strand_scale = 1.0;
   bool orient_roots = true;
+  // Strand files: points nearer the head than this are pushed out to it (artist
+  // hair often passes through its bust a little); < 0 keeps the files' points.
+  double strand_clearance_m = 0.0003;
+  ChildrenOptions children;  // strand-file wigs: interpolated children (real density)
 
   // Roots.
   int64_t num_strands = 30000;   // used when density_per_cm2 == 0
@@ -159,12 +168,17 @@ struct WigOptions {
   void Fields(V& v) {
     v("enabled", enabled, "false: no hair");
     v("strand_file", strand_file, "external strand file (core/hair_io.h); empty: procedural");
+    v("strand_files", strand_files,
+      "more strand files of the same wig (layers), placed as strand_file; children stay within a file");
     v("strand_units", strand_units, "unit of strand_file: m, cm or mm");
     v("strand_translation_m", strand_translation_m, "external strands: translation, metres");
     v("strand_rotation_deg", strand_rotation_deg, "external strands: XYZ Euler rotation, deg");
     v("strand_scale", strand_scale, "external strands: extra scale before rotation");
     v("orient_roots", orient_roots,
       "external strands: reverse strands whose end is nearer the head");
+    v("strand_clearance_m", strand_clearance_m,
+      "external strands: push points out of the head to this distance, metres (< 0: keep)");
+    v("children", children, "strand-file wigs: interpolated children (sim/wig_children.h)");
     v("num_strands", num_strands, "strand count (when density_per_cm2 is 0)");
     v("density_per_cm2", density_per_cm2, "strands per cm^2 of scalp; 0: use num_strands");
     v("length_m", length_m, "mean strand (fibre) length, metres");
@@ -213,6 +227,8 @@ struct WigOptions {
     v("phase_jitter_rad", phase_jitter_rad, "per-strand wave/curl phase spread in a wisp, rad");
   }
   void Check() const;
+  // Whether the wig comes from strand files (strand_file or strand_files).
+  bool FromStrandFiles() const { return !strand_file.empty() || !strand_files.empty(); }
 };
 
 // Preset styles: "long_straight", "wavy", "curly", "short". Throws on other names.

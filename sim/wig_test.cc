@@ -402,6 +402,7 @@ TEST(Wig, ExternalStrandFileFromSharedData) {
   o.strand_units = "cm";
   o.strand_translation_m = ho.mesh_translation_m;
   o.wisp_size = 10;
+  o.children.enabled = false;  // the guides alone
   const Wig wig = GenerateWig(o, head, 1, data);
   ASSERT_EQ(wig.strands.NumStrands(), 228);
   ASSERT_EQ(wig.wisp_id.size(), 228u);
