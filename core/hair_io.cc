@@ -185,6 +185,15 @@ void AppendInt(std::string* out, int64_t v) {
   out->append(tmp, res.ptr);
 }
 
+// "x y z" of a point (the text formats' vertex).
+void AppendXyz(std::string* out, const Eigen::Vector3f& p) {
+  AppendFloat(out, p.x());
+  *out += ' ';
+  AppendFloat(out, p.y());
+  *out += ' ';
+  AppendFloat(out, p.z());
+}
+
 void CheckAllFinite(const HairModel& h, const std::string& where) {
   for (size_t k = 0; k < h.points.size(); ++k) {
     if (!h.points[k].allFinite()) {
@@ -656,12 +665,7 @@ std::string WriteTressFxText(const HairModel& h, float s) {
     AppendInt(&buf, h.StrandSize(i));
     buf += " texcoord 0 0\n";
     for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
-      const Eigen::Vector3f p = h.points[k] * s;
-      AppendFloat(&buf, p.x());
-      buf += ' ';
-      AppendFloat(&buf, p.y());
-      buf += ' ';
-      AppendFloat(&buf, p.z());
+      AppendXyz(&buf, h.points[k] * s);
       buf += '\n';
     }
   }
@@ -908,12 +912,7 @@ OutBuffer WritePly(const HairModel& h, float s, double metres_per_unit, bool asc
     buf.reserve(buf.size() + npoints * 40 + keep.size() * 4);
     for (int64_t i : keep) {
       for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
-        const Eigen::Vector3f p = h.points[k] * s;
-        AppendFloat(&buf, p.x());
-        buf += ' ';
-        AppendFloat(&buf, p.y());
-        buf += ' ';
-        AppendFloat(&buf, p.z());
+        AppendXyz(&buf, h.points[k] * s);
         if (h.HasRadius()) {
           buf += ' ';
           AppendFloat(&buf, h.radius[k] * rs);
