@@ -6,11 +6,14 @@ hairlab_add_library(NAME hairlab_sim
     embree_scene.cc
     head.cc
     mesh.cc
+    placement.cc
     scene.cc
     simulate.cc
+    strand_file_wig.cc
     tof_depth.cc
     truth_render.cc
     wig.cc
+    wig_children.cc
   LIBS hairlab_core embree TBB::tbb)
 
 hairlab_add_tests(MODULE sim
@@ -19,10 +22,12 @@ hairlab_add_tests(MODULE sim
     embree_scene_test.cc
     head_test.cc
     mesh_test.cc
+    placement_test.cc
     scene_test.cc
     simulate_test.cc
     tof_depth_test.cc
     wig_test.cc
+    wig_children_test.cc
   LIBS hairlab_sim)
 
 # The renders' lane-wise loops (over the 16 sub-rays of a packet) vectorise only
