@@ -17,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/parallel.h"
 #include "core/ply.h"
 
 // The binary formats are little-endian; the readers memcpy file bytes straight
@@ -809,14 +810,14 @@ std::string WriteUsda(const HairModel& h, float s, double metres_per_unit) {
   if (box.isEmpty()) box = Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero());
   std::string buf;
   buf.reserve(512 + npoints * (40 + (h.HasRadius() ? 12 : 0) + (h.HasColors() ? 40 : 0)));
-  auto vec3 = [&buf](const Eigen::Vector3f& v) {
-    buf += '(';
-    AppendFloat(&buf, v.x());
-    buf += ", ";
-    AppendFloat(&buf, v.y());
-    buf += ", ";
-    AppendFloat(&buf, v.z());
-    buf += ')';
+  auto vec3_to = [](std::string* out, const Eigen::Vector3f& v) {
+    *out += '(';
+    AppendFloat(out, v.x());
+    *out += ", ";
+    AppendFloat(out, v.y());
+    *out += ", ";
+    AppendFloat(out, v.z());
+    *out += ')';
   };
   buf += "#usda 1.0\n(\n    defaultPrim = \"hair\"\n    metersPerUnit = ";
   buf += StrCat(metres_per_unit);
@@ -825,9 +826,9 @@ std::string WriteUsda(const HairModel& h, float s, double metres_per_unit) {
   buf += "    uniform token type = \"linear\"\n";
   buf += "    uniform token wrap = \"nonperiodic\"\n";
   buf += "    float3[] extent = [";
-  vec3(box.min() - Eigen::Vector3f::Constant(max_r));
+  vec3_to(&buf, box.min() - Eigen::Vector3f::Constant(max_r));
   buf += ", ";
-  vec3(box.max() + Eigen::Vector3f::Constant(max_r));
+  vec3_to(&buf, box.max() + Eigen::Vector3f::Constant(max_r));
   buf += "]\n";
   buf += "    int[] curveVertexCounts = [";
   for (size_t j = 0; j < keep.size(); ++j) {
@@ -835,27 +836,40 @@ std::string WriteUsda(const HairModel& h, float s, double metres_per_unit) {
     AppendInt(&buf, h.StrandSize(keep[j]));
   }
   buf += "]\n";
+  // The per-point arrays are most of the text (100 MB for a 1.3M-point
+  // model): formatted in chunks of strands side by side, each chunk into its
+  // own string, then appended in order (the same text as one pass).
   auto each_point = [&](auto&& fn) {
-    bool first = true;
-    for (int64_t i : keep) {
-      for (int64_t k = h.offsets[i]; k < h.offsets[i + 1]; ++k) {
-        if (!first) buf += ", ";
-        first = false;
-        fn(k);
+    constexpr int64_t kChunk = 512;  // strands
+    const int64_t chunks = (static_cast<int64_t>(keep.size()) + kChunk - 1) / kChunk;
+    std::vector<std::string> parts(chunks);
+    ParallelFor(0, chunks, [&](int64_t c) {
+      std::string& part = parts[c];
+      const size_t b = static_cast<size_t>(c * kChunk);
+      const size_t e = std::min(keep.size(), b + kChunk);
+      part.reserve((h.offsets[keep[e - 1] + 1] - h.offsets[keep[b]]) * 40);
+      for (size_t j = b; j < e; ++j) {
+        for (int64_t k = h.offsets[keep[j]]; k < h.offsets[keep[j] + 1]; ++k) {
+          if (j > 0 || k > h.offsets[keep[j]]) part += ", ";
+          fn(&part, k);
+        }
       }
-    }
+    });
+    for (const std::string& part : parts) buf += part;
   };
   buf += "    point3f[] points = [";
-  each_point([&](int64_t k) { vec3(h.points[k] * s); });
+  each_point([&](std::string* out, int64_t k) { vec3_to(out, h.points[k] * s); });
   buf += "]\n";
   if (h.HasRadius()) {
     buf += "    float[] widths = [";
-    each_point([&](int64_t k) { AppendFloat(&buf, 2.0f * h.radius[k] * std::abs(s)); });
+    each_point([&](std::string* out, int64_t k) {
+      AppendFloat(out, 2.0f * h.radius[k] * std::abs(s));
+    });
     buf += "] (\n        interpolation = \"vertex\"\n    )\n";
   }
   if (h.HasColors()) {
     buf += "    color3f[] primvars:displayColor = [";
-    each_point([&](int64_t k) { vec3(h.colors[k]); });
+    each_point([&](std::string* out, int64_t k) { vec3_to(out, h.colors[k]); });
     buf += "] (\n        interpolation = \"vertex\"\n    )\n";
   }
   buf += "}\n";

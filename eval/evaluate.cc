@@ -39,30 +39,37 @@ TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& option
   t.wisp_of_strand = any_wisp ? t.truth.wisp_id
                               : WispsByRootGrid(t.truth.strands, options.wisp_cell_mm);
   const fs::path vis_path = truth_dir / "visibility.bin";
-  if (fs::exists(vis_path)) {
-    const Visibility vis = ReadVisibility(vis_path, t.truth.strands.NumPoints());
-    t.visible.resize(vis.mask.size());
-    for (size_t i = 0; i < vis.mask.size(); ++i) t.visible[i] = vis.mask[i] != 0;
-  } else {
+  const bool has_visibility = fs::exists(vis_path);
+  if (!has_visibility)
     LogWarning(vis_path.string(), " is absent: recall_visible and f1_visible are null");
-  }
-  // The sensors' truth images are independent: decode them side by side,
-  // carrying exceptions out of the workers.
-  t.images.resize(t.info.sensors.size());
-  std::vector<std::exception_ptr> errors(t.info.sensors.size());
-  ParallelFor(0, static_cast<int64_t>(t.info.sensors.size()), [&](int64_t i) {
+  // Independent work side by side: task 0 reads the visibility and prepares
+  // the strand metrics' truth (resampling and a KD-tree over 9M samples,
+  // whose build is sequential), the others decode the sensors' truth images.
+  // Exceptions are carried out of the workers.
+  const int64_t num_sensors = static_cast<int64_t>(t.info.sensors.size());
+  t.images.resize(num_sensors);
+  std::vector<std::exception_ptr> errors(num_sensors + 1);
+  ParallelFor(0, num_sensors + 1, [&](int64_t task) {
     try {
-      t.images[i] = ReadTruthSensor(truth_dir, t.info.sensors[i]);
+      if (task == 0) {
+        if (has_visibility) {
+          const Visibility vis = ReadVisibility(vis_path, t.truth.strands.NumPoints());
+          t.visible.resize(vis.mask.size());
+          for (size_t i = 0; i < vis.mask.size(); ++i) t.visible[i] = vis.mask[i] != 0;
+        }
+        if (options.strands.enabled)
+          t.strand_truth = std::make_shared<const StrandMetricsTruth>(t.truth.strands, t.visible,
+                                                                      options.strands);
+      } else {
+        t.images[task - 1] = ReadTruthSensor(truth_dir, t.info.sensors[task - 1]);
+      }
     } catch (...) {
-      errors[i] = std::current_exception();
+      errors[task] = std::current_exception();
     }
   });
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
   if (fs::exists(truth_dir / "rig.json")) t.rig = ReadRigPoses(truth_dir / "rig.json");
-  if (options.strands.enabled)
-    t.strand_truth =
-        std::make_shared<const StrandMetricsTruth>(t.truth.strands, t.visible, options.strands);
   return t;
 }
 
@@ -77,26 +84,43 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
   if (!prepared || prepared->resample_step_mm() != options.strands.resample_step_mm)
     prepared = std::make_shared<const StrandMetricsTruth>(truth.truth.strands, truth.visible,
                                                           options.strands);
-  const StrandMetrics m = ComputeStrandMetrics(pred, *prepared, options.strands);
+  // The prediction's metrics and the null model's (built, then scored) are
+  // independent: side by side, so that the sequential parts of one (the
+  // prediction's KD-tree, the null model's per-view preparation, medians)
+  // overlap the other's parallel queries.
+  const bool null_model = options.null_model.enabled;
+  StrandMetrics m, nm;
+  NullModelSummary ns;
+  std::exception_ptr errors[2];
+  ParallelFor(0, null_model ? 2 : 1, [&](int64_t task) {
+    try {
+      if (task == 0) {
+        m = ComputeStrandMetrics(pred, *prepared, options.strands);
+        return;
+      }
+      std::vector<NullModelView> views;
+      for (size_t i = 0; i < truth.info.sensors.size(); ++i) {
+        const Sensor& s = truth.info.sensors[i];
+        // Only the depth frame: ReadSensorFrames would decode the color, IR
+        // and mask images too, for nothing.
+        views.push_back({s, ReadPng16(truth.dir / s.name / "depth.png",
+                                      ExpectedSize{s.depth_camera.width, s.depth_camera.height}),
+                         truth.images[i].hair_mask});
+      }
+      const HairModel null_hair = BuildNullModel(views, pred.StrandLengths(), options.null_model, &ns);
+      nm = ComputeStrandMetrics(null_hair, *prepared, options.strands);
+    } catch (...) {
+      errors[task] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
   LogInfo(m.BriefReport());
   (*evaluation)["strands"] = m.ToJson();
   (*evaluation)["details"]["visible_true_points"] =
       m.visible_true_points >= 0 ? Json(m.visible_true_points) : Json(nullptr);
-  if (!options.null_model.enabled) return;
-  std::vector<NullModelView> views;
-  for (size_t i = 0; i < truth.info.sensors.size(); ++i) {
-    const Sensor& s = truth.info.sensors[i];
-    // Only the depth frame: ReadSensorFrames would decode the color, IR and
-    // mask images too, for nothing.
-    views.push_back({s, ReadPng16(truth.dir / s.name / "depth.png",
-                               ExpectedSize{s.depth_camera.width, s.depth_camera.height}),
-                     truth.images[i].hair_mask});
-  }
-  const std::vector<double> lengths = pred.StrandLengths();
-  NullModelSummary ns;
-  const HairModel null_hair = BuildNullModel(views, lengths, options.null_model, &ns);
+  if (!null_model) return;
   LogInfo(ns.BriefReport());
-  const StrandMetrics nm = ComputeStrandMetrics(null_hair, *prepared, options.strands);
   (*evaluation)["null_model"] = nm.ToJson();
   (*evaluation)["details"]["null_model"] = {{"strands_asked", ns.strands_asked},
                            {"strands_built", ns.strands_built},
@@ -158,30 +182,38 @@ EvaluationResult EvaluateReconstruction(const fs::path& capture, const fs::path&
   if (fs::exists(recon / "rig.json")) est_rig = ReadRigPoses(recon / "rig.json");
   const std::string& reference = truth.info.reference_sensor;
 
-  const fs::path guides = recon / "guides.hair";
-  if (fs::exists(guides)) {
-    HairModel pred = ReadHair(guides);
-    if (est_rig && truth.rig) {
-      const auto e = est_rig->sensors.find(reference);
-      const auto t = truth.rig->sensors.find(reference);
-      HAIRLAB_CHECK(e != est_rig->sensors.end(), (recon / "rig.json").string(),
-                    ": no pose for the reference sensor '", reference, "'");
-      if (t != truth.rig->sensors.end()) {
-        const Rigid3 truth_from_recon = t->second.world_from_depth * e->second.world_from_depth.Inverse();
-        if (RotationDistance(truth_from_recon, Rigid3::Identity()) > 1e-9 ||
-            truth_from_recon.translation.norm() > 1e-9)
-          pred.Transform(truth_from_recon);
+  // The strands block and each sensor's 2D metrics are independent: task 0
+  // scores the guides, task 1 + i sensor i; the JSON is assembled in order
+  // afterwards. Exceptions are carried out of the workers.
+  const int64_t num_sensors = static_cast<int64_t>(truth.info.sensors.size());
+  std::vector<std::optional<SensorMetrics2D>> sensor_metrics(num_sensors);
+  std::vector<std::exception_ptr> errors(num_sensors + 1);
+  ParallelFor(0, options.sensors ? num_sensors + 1 : 1, [&](int64_t task) {
+    try {
+      if (task == 0) {
+        const fs::path guides = recon / "guides.hair";
+        if (!fs::exists(guides)) {
+          LogInfo(guides.string(), " is absent (a 2D-only reconstruction): no strands block");
+          return;
+        }
+        HairModel pred = ReadHair(guides);
+        if (est_rig && truth.rig) {
+          const auto e = est_rig->sensors.find(reference);
+          const auto t = truth.rig->sensors.find(reference);
+          HAIRLAB_CHECK(e != est_rig->sensors.end(), (recon / "rig.json").string(),
+                        ": no pose for the reference sensor '", reference, "'");
+          if (t != truth.rig->sensors.end()) {
+            const Rigid3 truth_from_recon =
+                t->second.world_from_depth * e->second.world_from_depth.Inverse();
+            if (RotationDistance(truth_from_recon, Rigid3::Identity()) > 1e-9 ||
+                truth_from_recon.translation.norm() > 1e-9)
+              pred.Transform(truth_from_recon);
+          }
+        }
+        EvaluateStrandSet(pred, truth, options, &r.json);
+        return;
       }
-    }
-    EvaluateStrandSet(pred, truth, options, &r.json);
-  } else {
-    LogInfo(guides.string(), " is absent (a 2D-only reconstruction): no strands block");
-  }
-
-  if (options.sensors) {
-    Json sensors = Json::object();
-    Json pixels = Json::object();
-    for (size_t i = 0; i < truth.info.sensors.size(); ++i) {
+      const int64_t i = task - 1;
       const Sensor& s = truth.info.sensors[i];
       const fs::path dir = recon / s.name;
       const ExpectedSize color{s.color_camera.width, s.color_camera.height};
@@ -203,10 +235,22 @@ EvaluationResult EvaluateReconstruction(const fs::path& capture, const fs::path&
         pred.strands2d = &s2;
         any = true;
       }
-      if (!any) continue;
-      const SensorMetrics2D m = ComputeSensorMetrics2D(pred, truth.images[i], truth.wisp_of_strand);
-      sensors[s.name] = m.ToJson();
-      pixels[s.name] = m.orientation_pixels;
+      if (any) sensor_metrics[i] = ComputeSensorMetrics2D(pred, truth.images[i], truth.wisp_of_strand);
+    } catch (...) {
+      errors[task] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+
+  if (options.sensors) {
+    Json sensors = Json::object();
+    Json pixels = Json::object();
+    for (int64_t i = 0; i < num_sensors; ++i) {
+      if (!sensor_metrics[i]) continue;
+      const std::string& name = truth.info.sensors[i].name;
+      sensors[name] = sensor_metrics[i]->ToJson();
+      pixels[name] = sensor_metrics[i]->orientation_pixels;
     }
     if (!sensors.empty()) {
       r.json["sensors"] = sensors;

@@ -369,6 +369,8 @@ Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study,
     argv.push_back("--config");
     argv.push_back(study.base_config.string());
   }
+  // The point's folder is scored and deleted: write only what evaluate reads.
+  if (!options.keep_outputs) argv.push_back("--metrics-only");
   for (const auto& s : point.ReconSets(study)) {
     argv.push_back("--set");
     argv.push_back(s);

@@ -1,8 +1,9 @@
 // `hairlab reconstruct --capture DIR --out OUT [--config FILE] [--set k=v ...]
-//  [--until 2d|3d] [--rig RIG.json] [--no-figures] [--threads N]`: the paper's
-// whole pipeline (recon/reconstruct.h) on one capture folder, written as the
-// reconstruction folder of DESIGN.md "Interfaces". Prints per-stage timings
-// and the totals.
+//  [--until 2d|3d] [--rig RIG.json] [--no-figures] [--metrics-only] [--threads N]`:
+// the paper's whole pipeline (recon/reconstruct.h) on one capture folder,
+// written as the reconstruction folder of DESIGN.md "Interfaces" (with
+// --metrics-only, only the files `hairlab evaluate` reads: what a sweep point
+// writes). Prints per-stage timings and the totals.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -23,6 +24,7 @@ struct ReconstructArgs {
   std::string until = "3d";
   std::string rig;
   bool no_figures = false;
+  bool metrics_only = false;
   bool list_options = false;
   CommonArgs common;
 };
@@ -48,6 +50,7 @@ void RunReconstruct(const ReconstructArgs& args) {
   run.until = args.until;
   run.rig = args.rig;
   run.figures = !args.no_figures;
+  run.metrics_only = args.metrics_only;
   const ReconstructSummary summary = Reconstruct(args.capture, args.out, options, run);
   std::printf("%s", summary.BriefReport().c_str());
   std::printf("compute_seconds %.3f\nwrote %s\n", summary.compute_seconds, args.out.c_str());
@@ -62,6 +65,9 @@ void SetupReconstruct(CLI::App* app) {
       ->capture_default_str();
   app->add_option("--rig", args->rig, "rig.json (hairlab calibrate) in place of the capture's calibration");
   app->add_flag("--no-figures", args->no_figures, "skip the figures");
+  app->add_flag("--metrics-only", args->metrics_only,
+                "write only what `hairlab evaluate` reads (summary, config, rig, guides.hair, "
+                "each sensor's orientation.exr, mask.png, strands2d.json); no figures");
   app->add_flag("--list-options", args->list_options, "print every option (dotted path, default, doc)");
   AddCommonArgs(app, &args->common);
   app->callback([args] { RunReconstruct(*args); });

@@ -167,10 +167,10 @@ cv::Mat Figure5Strands(const View2D& view, const cv::Mat& color) {
 }
 
 void WriteView2D(const View2D& view, const SensorFrames& frames, const std::filesystem::path& dir,
-                 bool figures) {
+                 bool figures, bool metrics_only) {
   std::filesystem::create_directories(dir);
   WriteExr(dir / "orientation.exr", view.orientation);
-  WriteExr(dir / "confidence.exr", view.confidence);
+  if (!metrics_only) WriteExr(dir / "confidence.exr", view.confidence);
   WritePng(dir / "mask.png", view.mask);
   WriteStrands2D(dir / "strands2d.json", view.strands);
   if (!figures) return;

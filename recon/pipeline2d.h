@@ -67,9 +67,10 @@ View2D RunPipeline2D(const Sensor& sensor, const SensorFrames& frames, const Opt
                      std::vector<JoinCandidate>* candidates = nullptr);
 
 // <dir>/orientation.exr, confidence.exr, mask.png, strands2d.json; with figures also
-// <dir>/figures/fig2_gabor_response.png, fig3_enhanced.png, fig4_segments.png, fig5_strands.png
+// <dir>/figures/fig2_gabor_response.png, fig3_enhanced.png, fig4_segments.png, fig5_strands.png.
+// `metrics_only`: the three files the evaluation reads, no confidence.exr.
 void WriteView2D(const View2D& view, const SensorFrames& frames, const std::filesystem::path& dir,
-                 bool figures);
+                 bool figures, bool metrics_only = false);
 
 // The figures alone (BGR images), for WriteView2D and for people.
 cv::Mat Figure2Response(const View2D& view);

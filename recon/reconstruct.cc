@@ -1,6 +1,9 @@
 #include "recon/reconstruct.h"
 
+#include <atomic>
 #include <chrono>
+#include <exception>
+#include <functional>
 #include <cmath>
 #include <limits>
 
@@ -335,66 +338,114 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
   }
 
   // ---- write ----
+  // Every file is its own task, run side by side (the files are independent,
+  // and the largest, strands.usda, is as long as all the others together);
+  // the figures are tasks too. write_seconds is the wall time of them all,
+  // figure_seconds the figures' own time within it.
   t = Clock::now();
   StagingDir staging(out_dir);
   const std::filesystem::path dir = staging.path();
-  // WriteView2D's figures are counted as writing.
-  for (int i = 0; i < ns; ++i) WriteView2D(views[i], frames[i], dir / sensors[i].name, run.figures);
-  RigPoses rig;
-  rig.reference_sensor = info.reference_sensor;
-  for (const Sensor& s : sensors) {
-    SensorPose p;
-    p.world_from_depth = s.world_from_depth;
-    p.depth_offset_mm = s.depth_offset_mm;
-    rig.sensors[s.name] = p;
-  }
-  Json rig_report = Json::object();
-  rig_report["source"] = run.until == "3d" && options.icp.enabled ? "icp" : "calibration";
-  WriteRigPoses(dir / "rig.json", rig, rig_report);
-  WriteJsonFile(dir / "config.json", OptionsToJson(options));
+  const bool figures = run.figures && !run.metrics_only;
+  std::vector<std::function<void()>> writes;
+  std::atomic<int64_t> figure_ns{0};
+  auto figure = [&](std::function<void()> fn) {
+    return [&figure_ns, fn = std::move(fn)] {
+      const auto f0 = Clock::now();
+      fn();
+      figure_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - f0).count();
+    };
+  };
   if (run.until == "3d") {
-    for (const std::string ext : {".hair", ".usda", ".ply"}) {
-      WriteHair(dir / ("guides" + ext), guides);
-      WriteHair(dir / ("strands" + ext), full);
+    // Largest first, so that no big file starts last.
+    if (!run.metrics_only) {
+      for (const std::string ext : {".usda", ".ply", ".hair"})
+        writes.push_back([&, ext] { WriteHair(dir / ("strands" + ext), full); });
     }
-    std::filesystem::create_directories(dir / "clouds");
-    for (int i = 0; i < ns; ++i)
-      WriteCloudPly(dir / "clouds" / (sensors[i].name + ".ply"), clouds[i].points,
-                    clouds[i].normals, clouds[i].colors);
+    for (const std::string ext : {".hair", ".usda", ".ply"}) {
+      if (run.metrics_only && ext != ".hair") continue;  // evaluate reads guides.hair
+      writes.push_back([&, ext] { WriteHair(dir / ("guides" + ext), guides); });
+    }
+    if (!run.metrics_only) {
+      std::filesystem::create_directories(dir / "clouds");
+      for (int i = 0; i < ns; ++i)
+        writes.push_back([&, i] {
+          WriteCloudPly(dir / "clouds" / (sensors[i].name + ".ply"), clouds[i].points,
+                        clouds[i].normals, clouds[i].colors);
+        });
+    }
   }
-  write_s += Since(t);
+  // WriteView2D's figures are counted as writing.
+  for (int i = 0; i < ns; ++i)
+    writes.push_back([&, i] {
+      WriteView2D(views[i], frames[i], dir / sensors[i].name, figures, run.metrics_only);
+    });
+  writes.push_back([&] {
+    RigPoses rig;
+    rig.reference_sensor = info.reference_sensor;
+    for (const Sensor& s : sensors) {
+      SensorPose p;
+      p.world_from_depth = s.world_from_depth;
+      p.depth_offset_mm = s.depth_offset_mm;
+      rig.sensors[s.name] = p;
+    }
+    Json rig_report = Json::object();
+    rig_report["source"] = run.until == "3d" && options.icp.enabled ? "icp" : "calibration";
+    WriteRigPoses(dir / "rig.json", rig, rig_report);
+    WriteJsonFile(dir / "config.json", OptionsToJson(options));
+  });
 
-  if (run.figures && run.until == "3d") {
-    t = Clock::now();
+  if (figures && run.until == "3d") {
     std::filesystem::create_directories(dir / "figures");
     const int ref = std::max(0, info.SensorIndex(info.reference_sensor));
     const Eigen::Vector3f ref_dir =
         (sensors[ref].world_from_depth.rotation * Eigen::Vector3d(0, 0, 1)).cast<float>();
     const int size = 640;
-    // Figure 6: each cloud in its own tint (alignment), then textured.
-    const std::vector<Eigen::Vector3f> tints{{1, 0.3f, 0.3f}, {0.3f, 1, 0.3f}, {0.3f, 0.5f, 1},
-                                             {1, 1, 0.3f}, {1, 0.3f, 1}, {0.3f, 1, 1}};
-    std::vector<Eigen::Vector3f> pts, tint, tex;
-    for (int i = 0; i < ns; ++i)
-      for (size_t k = 0; k < clouds[i].points.size(); k += 2) {
-        pts.push_back(clouds[i].points[k]);
-        tint.push_back(tints[i % tints.size()]);
-        tex.push_back(clouds[i].colors[k]);
-      }
     const Eigen::AngleAxisf side(static_cast<float>(M_PI / 2), up);
-    WritePng(dir / "figures" / "fig6_aligned_clouds.png",
-             HConcat({Label(RenderPoints(pts, tint, ref_dir, up, size), "aligned (per sensor)"),
-                      Label(RenderPoints(pts, tex, ref_dir, up, size), "textured"),
-                      Label(RenderPoints(pts, tex, side * ref_dir, up, size), "textured, side")}));
-    WritePng(dir / "figures" / "fig9_guides_connection.png",
-             HConcat({Label(RenderStrands(guides_before, ref_dir, up, size, true), "before connection"),
-                      Label(RenderStrands(guides, ref_dir, up, size, true), "after connection")}));
-    WritePng(dir / "figures" / "fig10_model.png",
-             HConcat({Label(RenderStrands(full, ref_dir, up, size, false), "model"),
-                      Label(RenderStrands(full, side * ref_dir, up, size, false), "side"),
-                      Label(RenderStrands(full, side.inverse() * ref_dir, up, size, false), "other side")}));
-    figure_s += Since(t);
+    // Figure 10 first: three renders of the whole model, the longest figure.
+    writes.insert(writes.begin() + 1, figure([&, ref_dir, side] {
+      WritePng(dir / "figures" / "fig10_model.png",
+               HConcat({Label(RenderStrands(full, ref_dir, up, size, false), "model"),
+                        Label(RenderStrands(full, side * ref_dir, up, size, false), "side"),
+                        Label(RenderStrands(full, side.inverse() * ref_dir, up, size, false),
+                              "other side")}));
+    }));
+    writes.push_back(figure([&, ref_dir, side] {
+      // Figure 6: each cloud in its own tint (alignment), then textured.
+      const std::vector<Eigen::Vector3f> tints{{1, 0.3f, 0.3f}, {0.3f, 1, 0.3f}, {0.3f, 0.5f, 1},
+                                               {1, 1, 0.3f},    {1, 0.3f, 1},    {0.3f, 1, 1}};
+      std::vector<Eigen::Vector3f> pts, tint, tex;
+      for (int i = 0; i < ns; ++i)
+        for (size_t k = 0; k < clouds[i].points.size(); k += 2) {
+          pts.push_back(clouds[i].points[k]);
+          tint.push_back(tints[i % tints.size()]);
+          tex.push_back(clouds[i].colors[k]);
+        }
+      WritePng(dir / "figures" / "fig6_aligned_clouds.png",
+               HConcat({Label(RenderPoints(pts, tint, ref_dir, up, size), "aligned (per sensor)"),
+                        Label(RenderPoints(pts, tex, ref_dir, up, size), "textured"),
+                        Label(RenderPoints(pts, tex, side * ref_dir, up, size), "textured, side")}));
+    }));
+    writes.push_back(figure([&, ref_dir] {
+      WritePng(dir / "figures" / "fig9_guides_connection.png",
+               HConcat({Label(RenderStrands(guides_before, ref_dir, up, size, true),
+                              "before connection"),
+                        Label(RenderStrands(guides, ref_dir, up, size, true), "after connection")}));
+    }));
   }
+  // Exceptions (a full disk, a bad path) are carried out of the workers; the
+  // first in task order is rethrown.
+  std::vector<std::exception_ptr> errors(writes.size());
+  ParallelFor(0, static_cast<int64_t>(writes.size()), [&](int64_t i) {
+    try {
+      writes[i]();
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  write_s += Since(t);
+  figure_s += 1e-9 * static_cast<double>(figure_ns.load());
 
   Json summary = Json::object();
   summary["format"] = "hairlab.reconstruction_summary";

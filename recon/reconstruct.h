@@ -64,6 +64,10 @@ struct ReconstructRun {
   std::string until = "3d";       // "2d" or "3d"
   std::filesystem::path rig;      // empty: the capture's calibration
   bool figures = true;
+  // Only what `hairlab evaluate` reads (summary.json, config.json, rig.json,
+  // guides.hair, each sensor's orientation.exr, mask.png and strands2d.json):
+  // a sweep point whose folder is scored and deleted. No figures.
+  bool metrics_only = false;
 };
 
 struct ReconstructSummary {
