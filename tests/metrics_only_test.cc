@@ -3,13 +3,12 @@
 // `hairlab evaluate` reads, each byte-identical to the plain folder's, and the
 // two folders score the same evaluation JSON.
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <set>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "core/fs.h"
 #include "core/json_io.h"
 #include "tests/testing.h"
 
@@ -17,11 +16,6 @@ namespace hairlab {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 std::set<std::string> Files(const fs::path& dir) {
   std::set<std::string> out;
@@ -63,7 +57,7 @@ TEST(MetricsOnly, WritesWhatEvaluateReadsAndScoresTheSame) {
   EXPECT_TRUE(all.count("strands.usda") && all.count("figures/fig10_model.png"));
   for (const std::string& f : expected) {
     if (f == "summary.json") continue;  // it holds the timings
-    EXPECT_TRUE(Slurp(work / "metrics" / f) == Slurp(work / "all" / f)) << f << " differs";
+    EXPECT_TRUE(ReadFileBytes(work / "metrics" / f) == ReadFileBytes(work / "all" / f)) << f << " differs";
   }
   Json a = ReadJsonFile(work / "all.json"), m = ReadJsonFile(work / "metrics.json");
   a.erase("inputs");
