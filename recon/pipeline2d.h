@@ -99,9 +99,10 @@ View2D RunPipeline2D(const Inputs2D& inputs, const Options2D& options);
 
 // <dir>/orientation.exr, confidence.exr, mask.png, strands2d.json,
 // streamlines2d.json; with figures also
-// <dir>/figures/fig2_gabor_response.png, fig3_enhanced.png, fig4_segments.png, fig5_strands.png
+// <dir>/figures/fig2_gabor_response.png, fig3_enhanced.png, fig4_segments.png, fig5_strands.png.
+// `metrics_only`: the three files the evaluation reads (orientation, mask, strands2d).
 void WriteView2D(const View2D& view, const SensorFrames& frames, const std::filesystem::path& dir,
-                 bool figures);
+                 bool figures, bool metrics_only);
 
 // The figures alone (BGR images), for WriteView2D and for people.
 cv::Mat Figure2Response(const View2D& view);

@@ -57,7 +57,7 @@ TEST(Pipeline2D, SyntheticViewEndToEnd) {
   EXPECT_GT(head_up, 0.9 * view.strands.segments.size());
 
   hairlab::testing::ScratchDir dir;
-  WriteView2D(view, v.frames, dir.path() / "test", true);
+  WriteView2D(view, v.frames, dir.path() / "test", /*figures=*/true, /*metrics_only=*/false);
   for (const char* f : {"orientation.exr", "confidence.exr", "mask.png", "strands2d.json",
                         "figures/fig2_gabor_response.png", "figures/fig3_enhanced.png",
                         "figures/fig4_segments.png", "figures/fig5_strands.png"})

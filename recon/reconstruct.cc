@@ -1,6 +1,9 @@
 #include "recon/reconstruct.h"
 
+#include <algorithm>
 #include <chrono>
+#include <exception>
+#include <functional>
 
 #include "core/capture.h"
 #include "core/error.h"
@@ -131,34 +134,81 @@ Model3D Run3D(const CaptureInput& in, const std::vector<View2D>& views,
   return m;
 }
 
+// Runs independent tasks side by side; an exception (a full disk, a bad
+// path) is carried out of the workers and the first in task order rethrown.
+void RunTasks(const std::vector<std::function<void()>>& tasks) {
+  std::vector<std::exception_ptr> errors(tasks.size());
+  ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t i) {
+    try {
+      tasks[i]();
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+// Every output file is its own task (the files are independent, and the
+// largest, strands.usda, is as long as all the others together), largest
+// first so that no big file starts last. With run.metrics_only, only what
+// `hairlab evaluate` reads. The figures of the model are a task too;
+// *figure_seconds gets their own time.
 void WriteReconstruction(const std::filesystem::path& dir, const CaptureInput& in,
                          const std::vector<Sensor>& sensors, const std::vector<View2D>& views,
                          const Model3D& m, const ReconstructOptions& options,
-                         const ReconstructRun& run) {
+                         const ReconstructRun& run, double* figure_seconds) {
+  const bool full = run.until == "3d";
+  const bool figures = run.figures && !run.metrics_only;
+  std::vector<std::function<void()>> tasks;
+  if (full && !run.metrics_only)
+    for (const std::string ext : {".usda", ".ply", ".hair"})
+      tasks.push_back([&, ext] { WriteHair(dir / ("strands" + ext), m.strands); });
+  if (full && figures)
+    tasks.push_back([&] {
+      const WallTimer t;
+      const int ref = std::max(0, in.info.SensorIndex(in.info.reference_sensor));
+      WriteModelFigures(dir / "figures", {.reference = sensors[ref],
+                                          .clouds = &m.clouds,
+                                          .guides_before = &m.guides_before,
+                                          .guides = &m.guides,
+                                          .strands = &m.strands,
+                                          .up = m.up});
+      *figure_seconds = t.Seconds();
+    });
+  if (full)
+    for (const std::string ext : {".hair", ".usda", ".ply"}) {
+      if (run.metrics_only && ext != ".hair") continue;  // evaluate reads guides.hair
+      tasks.push_back([&, ext] { WriteHair(dir / ("guides" + ext), m.guides); });
+    }
+  if (full && !run.metrics_only) {
+    std::filesystem::create_directories(dir / "clouds");
+    for (size_t i = 0; i < sensors.size(); ++i)
+      tasks.push_back([&, i] {
+        WriteCloudPly(dir / "clouds" / (sensors[i].name + ".ply"), m.clouds[i].points,
+                      m.clouds[i].normals, m.clouds[i].colors);
+      });
+  }
   // WriteView2D's figures are counted as writing.
   for (size_t i = 0; i < sensors.size(); ++i)
-    WriteView2D(views[i], in.frames[i], dir / sensors[i].name, run.figures);
-  RigPoses rig;
-  rig.reference_sensor = in.info.reference_sensor;
-  for (const Sensor& s : sensors) {
-    SensorPose p;
-    p.world_from_depth = s.world_from_depth;
-    p.depth_offset_mm = s.depth_offset_mm;
-    rig.sensors[s.name] = p;
-  }
-  Json rig_report = Json::object();
-  rig_report["source"] = run.until == "3d" && options.icp.enabled ? "icp" : "calibration";
-  WriteRigPoses(dir / "rig.json", rig, rig_report);
-  WriteJsonFile(dir / "config.json", OptionsToJson(options));
-  if (run.until != "3d") return;
-  for (const std::string ext : {".hair", ".usda", ".ply"}) {
-    WriteHair(dir / ("guides" + ext), m.guides);
-    WriteHair(dir / ("strands" + ext), m.strands);
-  }
-  std::filesystem::create_directories(dir / "clouds");
-  for (size_t i = 0; i < sensors.size(); ++i)
-    WriteCloudPly(dir / "clouds" / (sensors[i].name + ".ply"), m.clouds[i].points,
-                  m.clouds[i].normals, m.clouds[i].colors);
+    tasks.push_back([&, i] {
+      WriteView2D(views[i], in.frames[i], dir / sensors[i].name, figures, run.metrics_only);
+    });
+  tasks.push_back([&] {
+    RigPoses rig;
+    rig.reference_sensor = in.info.reference_sensor;
+    for (const Sensor& s : sensors) {
+      SensorPose p;
+      p.world_from_depth = s.world_from_depth;
+      p.depth_offset_mm = s.depth_offset_mm;
+      rig.sensors[s.name] = p;
+    }
+    Json rig_report = Json::object();
+    rig_report["source"] = full && options.icp.enabled ? "icp" : "calibration";
+    WriteRigPoses(dir / "rig.json", rig, rig_report);
+    WriteJsonFile(dir / "config.json", OptionsToJson(options));
+  });
+  RunTasks(tasks);
 }
 
 Json SummaryFileJson(const CaptureInput& in, const ReconstructRun& run, const Model3D& m,
@@ -248,20 +298,8 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
   t = WallTimer();
   StagingDir staging(out_dir);
   const std::filesystem::path dir = staging.path();
-  WriteReconstruction(dir, in, sensors, views, model, options, run);
+  WriteReconstruction(dir, in, sensors, views, model, options, run, &sum.wall.figures);
   sum.wall.write = t.Seconds();
-
-  if (run.figures && run.until == "3d") {
-    t = WallTimer();
-    const int ref = std::max(0, in.info.SensorIndex(in.info.reference_sensor));
-    WriteModelFigures(dir / "figures", {.reference = sensors[ref],
-                                        .clouds = &model.clouds,
-                                        .guides_before = &model.guides_before,
-                                        .guides = &model.guides,
-                                        .strands = &model.strands,
-                                        .up = model.up});
-    sum.wall.figures = t.Seconds();
-  }
 
   sum.compute_seconds = sum.wall.Compute();
   sum.summary = SummaryFileJson(in, run, model, sum, total.Seconds());

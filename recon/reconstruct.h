@@ -21,7 +21,9 @@
 //                    "compute_seconds" (every stage, without reading, writing or figures),
 //                    "read_seconds", "write_seconds", "figure_seconds", "total_seconds"}
 //                   A stage's "seconds" in "stages" add its sensors' times (the
-//                   sensors run in parallel); "wall_seconds" are elapsed.
+//                   sensors run in parallel); "wall_seconds" are elapsed, and
+//                   the files and figures are written side by side, so
+//                   "figures" is a part of "write".
 //   clouds/<sensor>.ply   aligned clouds, world frame
 //   <sensor>/...          WriteView2D's outputs (and <sensor>/figures/)
 //   figures/fig6_aligned_clouds.png, fig9_guides_connection.png, fig10_model.png
@@ -73,6 +75,10 @@ struct ReconstructRun {
   std::string until = "3d";       // "2d" or "3d"
   std::filesystem::path rig;      // empty: the capture's calibration
   bool figures = true;
+  // Only what `hairlab evaluate` reads (summary.json, config.json, rig.json,
+  // guides.hair, each sensor's orientation.exr, mask.png and strands2d.json):
+  // a sweep point whose folder is scored and deleted. No figures.
+  bool metrics_only = false;
 };
 
 // One sensor's stages (summary.json "sensors"; summed into "stages").
