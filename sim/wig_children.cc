@@ -190,20 +190,19 @@ HairModel MakeChildren(const HairModel& guides, const std::vector<int32_t>& laye
           Eigen::Vector3f root = rg;
           float target_sd = root_sd[g];
           if (k > 1) {
-            const float u = mix * static_cast<float>(rng.Uniform());
-            Eigen::Vector3f mixed = Eigen::Vector3f::Zero();
-            float mixed_sd = 0, total = 0;
-            for (size_t q = 1; q < k; ++q) {
-              const float e = static_cast<float>(-std::log(1.0 - rng.Uniform()));
-              const int64_t h = l.guides[nn[q]];
-              mixed += e * guides.Strand(h)[0];
-              mixed_sd += e * root_sd[h];
-              total += e;
-            }
-            if (total > 0) {
-              root = (1 - u) * rg + (u / total) * mixed;
-              target_sd = (1 - u) * root_sd[g] + (u / total) * mixed_sd;
-            }
+            // A uniform point of the triangle (g, a, b) for two of the other
+            // nearest guides, scaled toward g by root_mix: the triangle fans
+            // around g cover the scalp between it and its neighbours.
+            const uint64_t others = k - 1;
+            const uint64_t ia = 1 + rng.UniformInt(others);
+            uint64_t ib = ia;
+            if (others > 1) ib = 1 + (ia - 1 + 1 + rng.UniformInt(others - 1)) % others;
+            const float r1 = std::sqrt(static_cast<float>(rng.Uniform()));
+            const float r2 = static_cast<float>(rng.Uniform());
+            const float wa = mix * r1 * (1 - r2), wb = mix * r1 * r2;
+            const int64_t ga = l.guides[nn[ia]], gb = l.guides[nn[ib]];
+            root = rg + wa * (guides.Strand(ga)[0] - rg) + wb * (guides.Strand(gb)[0] - rg);
+            target_sd = root_sd[g] + wa * (root_sd[ga] - root_sd[g]) + wb * (root_sd[gb] - root_sd[g]);
           }
           root = ToDistance(head, root, std::max(target_sd, clearance));
           const float na = noise * static_cast<float>(rng.Uniform(-1, 1));

@@ -11,12 +11,14 @@
 //
 // A child of guide g (its parent), after Blender's interpolated children and
 // TressFX's follow hairs:
-//  1. Root: between g's root and its neighbours' roots, (1 - u) r_g + u sum_j e_j r_j
-//     over the other parents-1 nearest guide roots of the same layer (strand
-//     file), u ~ root_mix * U(0, 1), e ~ normalised Exp(1) draws; then moved
-//     along the head's gradient to the same interpolated distance from the
-//     scalp as those roots (at least clearance_m), so children fill the scalp
-//     between guides instead of a disc around each.
+//  1. Root: r_g + root_mix * (b_a (r_a - r_g) + b_b (r_b - r_g)) for two of the
+//     other parents-1 nearest guide roots a, b of the same layer (strand
+//     file) and (1 - b_a - b_b, b_a, b_b) uniform on the triangle (g, a, b);
+//     then moved along the head's gradient to the same interpolated distance
+//     from the scalp as those roots (at least clearance_m). The triangle fans
+//     around g cover the scalp between it and its neighbours (at root_mix
+//     0.5, up to half way), so children fill the scalp between guides
+//     instead of a disc around each.
 //  2. Shape: c(t) = root + sum_j w_j (g_j(t) - g_j(0)) over its `parents`
 //     nearest guide roots of the layer, t the normalised arc length, w_j
 //     proportional to 1 / (d_j^2 + (0.5 mm)^2) (Blender's interpolated
@@ -53,7 +55,7 @@ struct ChildrenOptions {
   int64_t fibres = 90000;      // target of guides + children (real heads: ~100k)
   int64_t per_guide = -1;      // >= 0: children per guide, instead of `fibres`
   int parents = 4;             // guides a child interpolates (3-4: Blender, TressFX)
-  double root_mix = 0.5;       // how far toward neighbouring guide roots a root may lie
+  double root_mix = 0.5;       // how far toward neighbouring guide roots a root may lie (0.5: half way)
   double clump = 0.2;          // pull toward the parent at the tip, [0, 1]
   double clump_shape = 1.0;    // pull = clump * t^clump_shape (Blender's clump Shape)
   double noise_m = 0.00375;    // per-child offset at the tip (TressFX maxRadius, Ruby asset)
