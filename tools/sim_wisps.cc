@@ -326,12 +326,7 @@ void MaskEval(const std::filesystem::path& out, const std::vector<std::string>& 
       ++n;
       std::printf("%-12s %-6s iou %.4f truth %7d fp %6d fn %6d  %.0f ms (refine %.0f ms)\n",
                   dir.filename().string().c_str(), sensor.name.c_str(), iou, cv::countNonZero(tm),
-                  fp, fn, sum.seconds * 1e3,
-                  [&] {
-                    for (const auto& [k, v] : sum.counts)
-                      if (k == "refine_s") return v * 1e3;
-                    return 0.0;
-                  }());
+                  fp, fn, sum.seconds * 1e3, sum.refine_s * 1e3);
       // Errors by distance (px) to the computed mask's outline: a rim or a gap.
       {
         cv::Mat din, dout;
