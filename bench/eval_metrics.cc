@@ -1,4 +1,4 @@
-// bench_eval_metrics: the 3D strand metrics on dense hair (issue 4: a
+// bench_eval_metrics: the 3D strand metrics on dense hair (target: a
 // 1M-sample prediction against 1M true samples in at most 2 s on the 2-core
 // machine).
 //
@@ -13,12 +13,11 @@
 // jitter; 5 % of strands dropped; 3 cm pieces; only its visible runs, the
 // ceiling of a surface method, and those runs cut down to 100 m) and against
 // the null model (eval/null_model.h) of the same strand count and lengths,
-// and prints the table to stdout once (issue 4 "Also").
+// and prints the table to stdout once (the scale table).
 //
-// Evaluation speed on that capture (issue 8: evaluation dominated a sweep
-// point), before and after in one run, medians of 3 (CPU = the whole
+// Evaluation speed on that capture (what every sweep point pays), before and after in one run, medians of 3 (CPU = the whole
 // process, TBB workers included):
-//   BM_SampleTruth/0 and /1: the truth's resampling, the session-3 sequential
+//   BM_SampleTruth/0 and /1: the truth's resampling, the single-threaded
 //     pass (kept below as SampleStrandsSequential) against SampleStrands'
 //     parallel two-pass fill; the first run checks that both give the same
 //     samples bit for bit (else the benchmark fails).
@@ -101,7 +100,7 @@ void BM_StrandMetrics1M(benchmark::State& state) {
 }
 BENCHMARK(BM_StrandMetrics1M)->Unit(benchmark::kMillisecond)->Iterations(3);
 
-// The scale table of issue 4 "Also" (see the top of this file).
+// The scale table (see the top of this file).
 void BM_PerturbedTruth(benchmark::State& state) {
   const char* dir = std::getenv("HAIRLAB_EVAL_CAPTURE");
   if (dir == nullptr || *dir == '\0') {
@@ -187,8 +186,8 @@ void SetBenchThreads() {
   SetThreadCount(t != nullptr ? std::atoi(t) : 0);
 }
 
-// SampleStrands as it was before issue 8 (one sequential pass growing the
-// vectors), kept as the benchmark's "before" and as the reference the
+// SampleStrands in one sequential pass growing the vectors (its form before
+// the two-pass fill), kept as the benchmark's "before" and as the reference the
 // parallel version must equal.
 StrandSamples SampleStrandsSequential(const HairModel& hair, double step_m,
                                       std::span<const uint8_t> point_flags) {

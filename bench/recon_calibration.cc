@@ -1,5 +1,5 @@
 // Time to calibrate a rig of three sensors from a dozen board views
-// (issue 7): detection in 72 camera images, spanning tree, joint solve and
+// (Section 3 of the paper): detection in 72 camera images, spanning tree, joint solve and
 // depth offsets (with the board-plane depth in the solve, and without), on analytically rendered
 // views (recon/calibration_synth_testing.h, rendered once, outside the timing). Reports the
 // reprojection RMS and the pose error against the rendering's truth as counters.

@@ -1,4 +1,4 @@
-// The Gabor orientation field on a 1080p view (issue 5: at most 0.15 s for 10
+// The Gabor orientation field on a 1080p view (target: at most 0.15 s for 10
 // orientations, continuous mode no slower), side by side with the plain
 // OpenCV bank (getGaborKernel + filter2D over the whole image, ~0.45 s here).
 // The view: a hair-like flow field (thin bright strands on dark) filling a

@@ -1,4 +1,4 @@
-// The whole 2D pipeline (Section 4) on one synthetic 1080p view (issue 5:
+// The whole 2D pipeline (Section 4) on one synthetic 1080p view (target:
 // under 1 s per view), and each stage's share, with the computed mask (the
 // simulator writes none) and with a given one.
 #include <benchmark/benchmark.h>

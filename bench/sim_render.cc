@@ -1,6 +1,6 @@
 // bench_sim_render: the depth (ToF) and color renders of the default scene's
 // reference sensor next to raw Embree closest-hit throughput on the same scene,
-// in one run (issue 3, "Measured"), and the truth visibility pass. The render
+// in one run, and the truth visibility pass. The render
 // benchmarks run on one thread; times are process CPU time (so load on the
 // machine changes them little). Counters:
 //   cpu_ms           CPU time of one render (nothing timed inside it): the
@@ -21,7 +21,7 @@
 //                    give a share; this is their median, share_cv their spread
 //                    (sd / mean), replay_ms and fill_ms the two replays' medians.
 //   other_share      1 - traversal_share: sampling, shading, the ToF model
-//                    (issue 3 target: <= 0.30)
+//                    (target: <= 0.30)
 //   traversal_share_clock  the older measure: steady_clock around every
 //                    rtcIntersect/rtcOccluded call / render time, both in a
 //                    third render with that clock on

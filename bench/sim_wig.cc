@@ -1,4 +1,4 @@
-// Wig generation (issue 3): 30k and 100k strands of the default long straight
+// Wig generation (sim/wig.h): 30k and 100k strands of the default long straight
 // style (30 cm, 1.5 mm segments) on the procedural head, and the head itself.
 // Run: bench/bench_sim_wig. BM_GenerateWig's arguments are {strands, threads}
 // (hairlab::SetThreadCount); CPU time is the calling thread's.

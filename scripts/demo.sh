@@ -2,7 +2,7 @@
 # The main job on the bundled default scene: simulate it, reconstruct it,
 # evaluate the reconstruction against the known strands, print the metrics
 # and write a report. Each step runs only when its subcommand exists in this
-# build (the harness grows issue by issue); nothing is ever faked.
+# build; nothing is ever faked.
 set -euo pipefail
 build="${1:-build}"
 hairlab="$build/hairlab"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Collects the paper's Figures 2-10 from reconstructions (issue 8).
+"""Collects the paper's Figures 2-10 from reconstructions.
 
 Usage: scripts/paper_figures.py RECON_DIR NO_CONNECT_DIR SHORT_ONLY_DIR OUT_DIR [SENSOR]
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduces the paper's Figures 2-10 (issue 8) into results/paper_figures/
+# Reproduces the paper's Figures 2-10 into results/paper_figures/
 # from reconstructions of the default capture:
 #   scripts/paper_figures.sh BUILD_DIR [CAPTURE_DIR] [OUT_DIR]
 # CAPTURE_DIR: an existing capture of scenes/default.json seed 1; without it the

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Plots a sweep summary: each metric against each parameter (issue 8).
+"""Plots a sweep summary: each metric against each parameter.
 
 Usage: scripts/plot_sweep.py SWEEP_DIR
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates the committed study results (issue 8): runs each study with
+# Regenerates the committed study results (results/README.md): runs each study with
 # `hairlab sweep` (resumable: a re-run continues where it stopped) and copies
 # its summary (summary.md, best.csv, effects.csv, plots/*.png) and rows.csv
 # into results/<study>/.
@@ -11,7 +11,7 @@
 #   JOBS=1          points at once
 #   OUT=out/studies sweep folders (large: captures, rows; not committed)
 #   CAPTURES=DIR    existing captures to reuse (DIR/<scene stem>/, when scene and seed match),
-#                   e.g. the shared captures simulated at session start
+#                   e.g. captures simulated earlier for the same scenes and seeds
 #   RESULTS=results where the summaries go
 # Simulated captures are shared by all studies through OUT/captures.
 set -euo pipefail

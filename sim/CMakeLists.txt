@@ -1,5 +1,5 @@
 # hairlab_sim: scenes, heads, wig generators, the Kinect v2 sensor models and
-# ground truth (issue 3). Links core and Embree; never linked by recon.
+# ground truth (docs/simulator.md). Links core and Embree; never linked by recon.
 hairlab_add_library(NAME hairlab_sim
   SOURCES
     color_render.cc

@@ -1,4 +1,4 @@
-// The Kinect v2 color camera model (issue 3, "Color"), and the per-color-pixel
+// The Kinect v2 color camera model (docs/simulator.md, "Color"), and the per-color-pixel
 // ground truth that falls out of the same samples.
 //
 // 1920x1080 through the distorted color camera at world_from_color. Stratified

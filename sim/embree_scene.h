@@ -2,7 +2,7 @@
 // built once per scene and shared by all sensors and all render passes (depth,
 // color, truth, visibility). Hair strands become Embree linear curves of the
 // physical fibre radius ("flat_linear" ray-facing ribbons by default: the
-// fastest type measured, REFERENCE.md and bench_sim_render; shading uses the
+// fastest type measured, docs/references.md and bench_sim_render; shading uses the
 // tangent only, so a ribbon loses nothing); the head, walls, floor and the
 // checkerboard become triangles. Embree errors go through
 // rtcSetDeviceErrorFunction into hairlab::Error.

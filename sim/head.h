@@ -1,6 +1,6 @@
 // The simulated head: a closed triangle mesh for rendering, a signed distance
-// for collision queries, and the scalp (where hair roots may be placed). Issue 3,
-// "heads"; the paper captures real heads, so this is the synthetic stand-in.
+// for collision queries, and the scalp (where hair roots may be placed)
+// (docs/simulator.md, "Heads"); the paper captures real heads, so this is the synthetic stand-in.
 //
 // World frame (the simulator's, see the brief): metres, +y up (gravity along -y),
 // the face looks toward +z, x to the head's left (so x, y, z is right-handed).
@@ -41,7 +41,7 @@ struct HeadOptions {
   std::array<double, 3> mesh_translation_m{0, 0, 0};
   std::array<double, 3> mesh_rotation_deg{0, 0, 0};  // XYZ Euler: R = Rz * Ry * Rx
   double mesh_scale = 1.0;
-  double sdf_voxel_m = 0.003;  // mesh heads: SDF grid spacing ("a few mm", issue 3)
+  double sdf_voxel_m = 0.003;  // mesh heads: SDF grid spacing ("a few mm")
 
   // Procedural head; adult anthropometry (head breadth ~15.5 cm, length ~19.5 cm,
   // vertex-to-chin ~23 cm, neck circumference ~36 cm).

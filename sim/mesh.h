@@ -9,7 +9,7 @@
 // coordinate, an unknown format) throw hairlab::Error naming the file.
 //
 // MeshDistanceField is what the simulator's collision queries use for a head
-// that comes from a mesh file (issue 3, "heads"): exact closest-triangle
+// that comes from a mesh file (docs/simulator.md, "Heads"): exact closest-triangle
 // distances on a regular voxel grid (a few mm), signed by the angle-weighted
 // pseudonormal of the closest feature (Baerentzen & Aanaes 2005), so meshes
 // with small holes (eyes, an open neck) still get a sensible inside.

@@ -1,4 +1,4 @@
-// A simulator scene (issue 3, "Scenes"): the head, the wig, the hair and room
+// A simulator scene (docs/simulator.md, "Scenes"): the head, the wig, the hair and room
 // materials, the lights, the rig of Kinect v2 sensors, the depth (ToF) and color
 // sensor-model options, the calibration error to write, an optional
 // calibration board, and the seed. Scene files (scenes/*.json) load strictly
@@ -61,7 +61,7 @@ struct HairMaterial {
   double albedo_variation = 0.25;  // per-strand relative spread (strand texture in color)
   // 850 nm: melanin absorbs less than in the visible; dark hair ~0.05, blonde ~0.3.
   double ir_reflectance = 0.12;
-  double fibre_radius_m = 40e-6;  // issue 3: physical fibre radius ~40 um
+  double fibre_radius_m = 40e-6;  // a human fibre's ~40 um
   double highlight_shift_deg = -6.0;  // primary lobe shift (cuticle tilt)
   double highlight_width_deg = 7.0;   // primary lobe longitudinal width
   double primary_strength = 0.35;     // primary (white) lobe weight
@@ -73,7 +73,7 @@ struct HairMaterial {
     v("albedo_rgb", albedo_rgb, "visible fibre albedo, linear RGB");
     v("albedo_variation", albedo_variation, "relative per-strand albedo spread");
     v("ir_reflectance", ir_reflectance, "fibre reflectance at 850 nm");
-    v("fibre_radius_m", fibre_radius_m, "fibre radius, metres (issue 3: ~40 um)");
+    v("fibre_radius_m", fibre_radius_m, "fibre radius, metres (human hair: ~40 um)");
     v("highlight_shift_deg", highlight_shift_deg, "primary highlight shift along the tangent, deg");
     v("highlight_width_deg", highlight_width_deg, "primary highlight width, deg");
     v("primary_strength", primary_strength, "primary highlight weight");
@@ -103,7 +103,7 @@ struct WallOptions {
 
 struct RoomOptions {
   bool enabled = true;
-  std::vector<WallOptions> walls{WallOptions{}};  // default: 1 m behind the head (issue 3)
+  std::vector<WallOptions> walls{WallOptions{}};  // default: 1 m behind the head
   bool floor = true;
   double floor_y_m = -1.25;  // a seated person's head ~1.25 m above the floor
   double floor_size_m = 6.0;
@@ -166,7 +166,7 @@ struct RigOptions {
       {"left", {0.8, 0.0, -0.05}, {0.0, -0.05, -0.02}, {0, 1, 0}},
       {"right", {-0.8, 0.0, -0.05}, {0.0, -0.05, -0.02}, {0, 1, 0}}};
   // Rigid color_from_depth of every sensor. Kinect v2: the color camera sits
-  // ~52 mm along the depth camera's +x (REFERENCE.md: IR->color (-52.0, -0.5,
+  // ~52 mm along the depth camera's +x (docs/references.md: IR->color (-52.0, -0.5,
   // +0.9) mm, the translation of color_from_depth), rotation ~identity.
   std::array<double, 3> color_from_depth_translation_m{-0.0520, -0.0005, 0.0009};
   std::array<double, 3> color_from_depth_rotation_deg{0.0, 0.0, 0.0};  // axis-angle, deg
@@ -199,7 +199,7 @@ struct RigOptions {
 // The Kinect v2 time-of-flight model (sim/tof_depth.h has the physics).
 struct DepthModelOptions {
   bool enabled = true;
-  int sub_rays = 16;  // per pixel, stratified (issue 3: at least 16)
+  int sub_rays = 16;  // per pixel, stratified (the specification asks at least 16)
   // Amplitude (libfreenect2 "ab" units) of a Lambertian return: gain * rho * cos / r^2.
   // Chosen so a 0.75-reflectance wall at 1 m gives ~150 per frequency and the
   // 3 / 10 dropout thresholds are reached by dark hair at 0.8 m and by ~0.3
@@ -243,7 +243,7 @@ struct DepthModelOptions {
 
 struct ColorModelOptions {
   bool enabled = true;
-  int samples_per_pixel = 16;  // where a pixel needs it (issue 3: at least 16)
+  int samples_per_pixel = 16;  // where a pixel needs it (the specification asks at least 16)
   bool adaptive = true;        // first pass, then the full count only where needed
   // First pass of adaptive sampling. One sample suffices because the refinement
   // test looks at the 3x3 neighbourhood: flat background (most of a 1920x1080
@@ -275,7 +275,7 @@ struct ColorModelOptions {
 
 struct TruthOptions {
   bool enabled = true;
-  double visibility_tolerance_m = 0.002;  // DESIGN.md: visible within 2 mm
+  double visibility_tolerance_m = 0.002;  // docs/formats.md: visible within 2 mm
 
   template <class V>
   void Fields(V& v) {
@@ -286,13 +286,14 @@ struct TruthOptions {
 };
 
 struct CalibrationErrorOptions {
-  double rotation_error_deg = 1.0;     // issue 3: ~1 deg on each non-reference sensor
-  double translation_error_mm = 10.0;  // issue 3: ~10 mm
-  double true_depth_offset_mm = 20.0;  // REFERENCE.md: +13..+25 mm typical
+  double rotation_error_deg = 1.0;     // ~1 deg on each non-reference sensor, a rough rig
+  double translation_error_mm = 10.0;  // ~10 mm, likewise
+  double true_depth_offset_mm = 20.0;  // docs/references.md: +13..+25 mm typical
   double depth_offset_spread_mm = 4.0; // per-sensor uniform spread of the true offset
   // Sigma of the written offset's error. The written calibration stands for a
-  // board calibration of the rig (issue 7), whose offsets come out within
-  // 0.11-0.35 mm of truth (session 6, four board captures): 0.3 mm. An
+  // board calibration of the rig (`hairlab calibrate`), whose offsets come out within
+  // 0.11-0.35 mm of truth (commit 8abf39e: four board captures, simulator
+  // model 3): 0.3 mm. An
   // offset error moves a sensor's whole cloud along its rays, which for a
   // head 0.8 m away is a translation along the optical axis to within
   // 0.15 mm: no alignment from depth can see it, and it goes straight into

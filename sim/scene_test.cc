@@ -25,7 +25,7 @@ TEST(Scene, EveryBundledSceneLoads) {
   EXPECT_GE(count, 8);
 }
 
-TEST(Scene, DefaultSceneMatchesTheIssue) {
+TEST(Scene, DefaultSceneMatchesTheSimulatorSpecification) {
   const Scene scene = LoadScene(testing::SourceDir() / "scenes" / "default.json");
   const SceneOptions& o = scene.options;
   EXPECT_GE(o.wig.num_strands, 30000);

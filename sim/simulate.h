@@ -1,4 +1,4 @@
-// Simulate: a scene -> a complete capture folder (DESIGN.md "Interfaces"):
+// Simulate: a scene -> a complete capture folder (docs/formats.md, "Capture folder"):
 // capture.json with the written (perturbed) calibration, per sensor depth.png,
 // ir.png and color.jpg, preview/<sensor>.png, and truth/ (true strands and wisp
 // ids, the true rig, noise-free depth, hair mask, orientation, strand ids,

@@ -1,5 +1,5 @@
-// The Kinect v2 time-of-flight depth model (issue 3, "Depth"; REFERENCE.md
-// "Kinect v2").
+// The Kinect v2 time-of-flight depth model (docs/simulator.md, "Depth";
+// the Kinect v2 facts it meets are in docs/references.md).
 //
 // Each 512x424 depth pixel integrates `sub_rays` stratified rays over its
 // footprint, traced through the distorted depth camera. A sub-ray's first hit

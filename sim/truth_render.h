@@ -1,11 +1,11 @@
-// Ground truth that needs rays of its own (issue 3, "Ground truth"): which
+// Ground truth that needs rays of its own (docs/simulator.md, "Ground truth"): which
 // sensors see each true strand point. The per-pixel truth images come from the
 // renders themselves (noise-free depth from sim/tof_depth.h, hair mask,
 // orientation and strand id from sim/color_render.h).
 //
 // A true point is visible from a sensor when it projects into that sensor's
 // color image and the first surface along the color camera's ray toward it lies
-// within `tolerance_m` of it (DESIGN.md): an occlusion ray from the camera
+// within `tolerance_m` of it (docs/formats.md, truth/): an occlusion ray from the camera
 // centre that stops tolerance_m short of the point finds nothing. Per point and
 // sensor, an occlusion ray against the solids alone (head, room: a small BVH)
 // first, and only where no solid is in the way one against the whole scene;

@@ -1,4 +1,4 @@
-// The wig generator: true hair strands on a head (issue 3, "The wig generator").
+// The wig generator: true hair strands on a head (docs/simulator.md, "Wigs").
 // The paper captures real hair; this makes the synthetic ground truth whose
 // strands and wisps eval scores reconstructions against.
 //
@@ -28,7 +28,7 @@
 //     the tip's place along the wisp stay). The offset from that point is split
 //     into its part across the hair layer (out of the head's vertical axis) and
 //     along it, pulled by clump_normal_strength and clump_strength times a
-//     profile: "tip" (clump_onset_m = 0, the old model) (s / L)^clump_power, so
+//     profile: "tip" (clump_onset_m = 0) (s / L)^clump_power, so
 //     strands gather only toward the tips; "wisp" (clump_onset_m > 0)
 //     SmoothStep(0, clump_onset_m, s), so a wisp holds together along its whole
 //     length as real wisps do. Then soft caps (tanh) bound the offsets by
@@ -36,7 +36,7 @@
 //     scenes use the wisp profile with elongated wisps (wisp_elongation): flat
 //     ribbons of ~600 strands, ~1-2 cm wide, that a 1080p view resolves (the
 //     truth strand-id map then shows one wisp over runs of many pixels along a
-//     strand; bench/sim_wisps.cc measures that).
+//     strand; tools/sim_wisps.cc measures that).
 //  5. Wave (a sine of wave_amplitude_m, wave_period_m across the strand, tangent
 //     to the hair layer) and curl (a helix of curl_radius_m, curl_period_m around
 //     the axis), both ramped in over the first style_ramp_m and phase-locked per
@@ -113,7 +113,7 @@ struct WigOptions {
   double length_sigma_m = 0.015;
   double length_min_m = 0.01;
   double length_max_m = 1.0;
-  double segment_length_m = 0.0015;  // issue 3: 1-2 mm segments
+  double segment_length_m = 0.0015;  // the specification's 1-2 mm segments
 
   // Combing field and dynamics.
   double root_lift_deg = 20.0;       // root direction above the scalp tangent plane

@@ -1,4 +1,4 @@
-// The rig-calibration issue's simulated acceptance test, end to end through
+// Rig calibration's simulated acceptance test, end to end through
 // the real executable: the bundled `calibration_board` scene (a 5x7x30 mm
 // board in six poses seen by pairs of sensors) is simulated, `hairlab
 // calibrate` estimates the rig from it, and every sensor's pose relative to

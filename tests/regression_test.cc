@@ -1,4 +1,4 @@
-// End-to-end regression (issue 8): a small hardware-free capture (scenes/
+// End-to-end regression (eval/regress.h): a small hardware-free capture (scenes/
 // regress_small.json, seed 7) is simulated, reconstructed and evaluated by the
 // real `hairlab` executable, and its key metrics must stay within the stored
 // baseline's tolerances (results/baselines/regress_small.json). After an

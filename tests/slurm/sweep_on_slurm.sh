@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A real Slurm run of a sweep (issue 8): starts a private single-node Slurm
+# A real Slurm run of a sweep (eval/sweep.h): starts a private single-node Slurm
 # cluster on this machine (Debian's slurm-wlm and munge, each daemon with its
 # own key, socket, ports and state under a temporary folder; nothing system-wide
 # is touched), submits a study's shards as a job array with the script that
