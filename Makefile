@@ -2,14 +2,15 @@
 #   make demo   set-up if needed, build, then the main job on the bundled default scene
 #   make test   set-up if needed, build, the whole test suite
 # and the extras:
-#   make asan   the core and eval suites under AddressSanitizer + UBSan (build-asan/)
+#   make asan   the unit suites under AddressSanitizer + UBSan (build-asan/)
+#   make fuzz   the libFuzzer harnesses (tests/fuzz/, clang, build-fuzz/), FUZZ_SECONDS each
 #   make results, make paper-figures   regenerate results/ (slow: studies, not tests)
 BUILD ?= build
 JOBS ?= $(shell nproc)
 export CCACHE_BASEDIR := $(CURDIR)
 GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 
-.PHONY: all setup build test demo asan bench results paper-figures clean
+.PHONY: all setup build test demo asan fuzz bench results paper-figures clean
 
 all: build
 
@@ -28,17 +29,27 @@ test: build
 demo: build
 	bash scripts/demo.sh $(BUILD)
 
-# The sanitizer build covers the modules that parse untrusted input (core: every
-# file format and the bad-input corpus) and the evaluation/sweep engine.
-ASAN_TARGETS ?= core_tests eval_tests
-ASAN_TESTS ?= ^(core|eval)/
+# The sanitizer build runs the unit suites of every library: core (every file
+# format and the bad-input corpus), calib (when present), sim, recon and eval.
+# ASAN_EXCLUDE names tests left out to fit CI's budget (docs/development.md).
+ASAN_MODULES ?= $(wildcard core calib sim recon eval)
+ASAN_TARGETS ?= $(addsuffix _tests,$(ASAN_MODULES))
+ASAN_TESTS ?= ^($(subst $(eval) ,|,$(strip $(ASAN_MODULES))))/
+ASAN_EXCLUDE ?= ^$$
 asan: setup
 	cmake -S . -B build-asan $(GENERATOR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DHAIRLAB_SANITIZE=ON -DHAIRLAB_BUILD_BENCH=OFF
 	cmake --build build-asan -j $(JOBS) --target $(ASAN_TARGETS)
 	cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-	  ctest --output-on-failure -j $(JOBS) --timeout 1800 -LE slow -R '$(ASAN_TESTS)'
+	  ctest --output-on-failure -j $(JOBS) --timeout 1800 -LE slow -R '$(ASAN_TESTS)' -E '$(ASAN_EXCLUDE)'
+
+# Every reader of untrusted input under libFuzzer + ASan + UBSan, one harness
+# after another (scripts/fuzz.sh; FUZZERS="capture scene" picks some).
+FUZZ_SECONDS ?= 60
+fuzz:
+	@HAIRLAB_SETUP_FUZZ=1 bash scripts/setup.sh
+	FUZZ_SECONDS=$(FUZZ_SECONDS) JOBS=$(JOBS) bash scripts/fuzz.sh build-fuzz
 
 bench: build
 	@for b in $(BUILD)/bench/bench_*; do echo "== $$b"; $$b --benchmark_min_time=0.5; done
@@ -51,4 +62,4 @@ paper-figures: build
 	bash scripts/paper_figures.sh $(BUILD)
 
 clean:
-	rm -rf $(BUILD) build-asan
+	rm -rf $(BUILD) build-asan build-fuzz

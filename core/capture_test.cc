@@ -218,10 +218,12 @@ TEST(Capture, BadCaptureJsonCorpus) {
   ExpectBadJson(dir, [](Json* j) { (*j)["sensors"][0]["depth_camera"]["width"] = -512; },
                 "sensors[0].depth_camera.width must be in [1, 65536], got -512");
 
-  // Not JSON at all, NaN literal, empty, truncated: errors naming capture.json.
+  // Not JSON at all, NaN literal, a number beyond a double, empty, truncated:
+  // errors naming capture.json.
   const std::string good = CaptureInfoToJson(TwoSensorInfo()).dump(2);
   for (const std::string& text :
        {std::string(""), std::string("{\"format\": \"hairlab.capture\", \"fx\": NaN}"),
+        std::string("{\"format\": \"hairlab.capture\", \"version\": -6.9e418}"),
         good.substr(0, good.size() / 2), std::string("[1, 2")}) {
     AtomicWriteFile(dir / "capture.json", text);
     EXPECT_ERROR_HAS(ReadCaptureInfo(dir), "capture.json");

@@ -557,18 +557,7 @@ HairModel ReadPly(const Bytes& b) {
   const std::string& w = b.where();
   const PlyHeader hdr = ParsePlyHeader(std::string_view(b.ptr(0), b.size()), w);
   const PlyTargets t = FindPlyTargets(hdr, w);
-  const uint64_t remaining = b.size() - hdr.data_start;
-  // Guard allocations: every row takes at least one byte (binary: its stride;
-  // ASCII: a digit and a separator for each property).
-  for (const PlyElement& e : hdr.elements) {
-    uint64_t min_row = 0;
-    for (const PlyProperty& p : e.props)
-      min_row +=
-          hdr.format == PlyFormat::kAscii ? 2 : PlyTypeSize(p.is_list ? p.count_type : p.type);
-    HAIRLAB_CHECK(min_row == 0 || static_cast<uint64_t>(e.count) <= remaining / min_row, w,
-                  ": truncated file: element ", e.name, " announces ", e.count,
-                  " rows, more than the ", remaining, " bytes of data can hold");
-  }
+  CheckPlyCountsFitBody(hdr, b.size() - hdr.data_start, w);  // before allocating by the counts
   HairModel h;
   const int64_t nv = t.vertex->count;
   h.points.resize(static_cast<size_t>(nv));

@@ -1,6 +1,7 @@
 #include "core/json_io.h"
 
 #include <algorithm>
+#include <limits>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -20,6 +21,14 @@ Json ParseJson(const std::string& text, const std::string& where) {
     const size_t colon = what.find("parse error");
     if (colon != std::string::npos) what = what.substr(colon);
     Fail(where, ":", line, ":", column, ": invalid JSON: ", what);
+  } catch (const nlohmann::json::exception& e) {
+    // A number beyond a double (1e999) is out_of_range, not a parse_error,
+    // and carries no position; the message quotes the number.
+    std::string what = e.what();
+    const size_t bracket = what.find("] ");
+    if (what.rfind("[json.exception.", 0) == 0 && bracket != std::string::npos)
+      what = what.substr(bracket + 2);
+    Fail(where, ": invalid JSON: ", what, " (numbers must fit a double)");
   }
 }
 
@@ -45,6 +54,10 @@ double JsonNumber(const Json& value, const std::string& where) {
 
 int64_t JsonInt(const Json& value, const std::string& where) {
   if (!value.is_number_integer()) Fail(where, ": expected an integer, got ", value.dump());
+  // An unsigned value above INT64_MAX would wrap to a negative one.
+  if (value.is_number_unsigned() &&
+      value.get<uint64_t>() > static_cast<uint64_t>(std::numeric_limits<int64_t>::max()))
+    Fail(where, ": expected an integer below 2^63, got ", value.dump());
   return value.get<int64_t>();
 }
 

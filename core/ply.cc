@@ -186,6 +186,19 @@ PlyHeader ParsePlyHeader(std::string_view all, const std::string& w) {
   return hdr;
 }
 
+void CheckPlyCountsFitBody(const PlyHeader& header, uint64_t body_bytes, const std::string& w) {
+  for (const PlyElement& e : header.elements) {
+    uint64_t min_row = 0;
+    for (const PlyProperty& p : e.props)
+      min_row += header.format == PlyFormat::kAscii
+                     ? 2
+                     : PlyTypeSize(p.is_list ? p.count_type : p.type);
+    HAIRLAB_CHECK(min_row == 0 || static_cast<uint64_t>(e.count) <= body_bytes / min_row, w,
+                  ": truncated file: element ", e.name, " announces ", e.count,
+                  " rows, more than the ", body_bytes, " bytes of data can hold");
+  }
+}
+
 PlyValueReader::PlyValueReader(std::string_view bytes, const PlyHeader& header, std::string where)
     : bytes_(bytes),
       pos_(header.data_start),

@@ -60,6 +60,13 @@ struct PlyHeader {
 // truncated header, unknown keywords or types, or a missing format line.
 PlyHeader ParsePlyHeader(std::string_view bytes, const std::string& where);
 
+// Throws, naming the file, when an element announces more rows than the
+// body (`body_bytes`: from data_start to the end of the file) can hold at
+// the fewest bytes a row takes (binary: the sizes of its scalars and list
+// counts; ASCII: a digit and a separator per property). A reader calls it
+// before it allocates by the counts.
+void CheckPlyCountsFitBody(const PlyHeader& header, uint64_t body_bytes, const std::string& where);
+
 // Reads a PLY body value by value, in file order, in any of the three
 // formats: the simple path for readers that do not need the strand reader's
 // fixed-row fast path. Throws, naming the file, when the data ends early or

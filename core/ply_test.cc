@@ -55,6 +55,28 @@ TEST(Ply, BrokenHeadersNameTheFileAndWhatWasExpected) {
             std::string::npos);
 }
 
+TEST(Ply, CountsBeyondTheBodyAreRefused) {
+  const std::string text =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\n"
+      "element face 3\nproperty list uchar int vertex_indices\nend_header\n";
+  const PlyHeader h = ParsePlyHeader(text, "f.ply");
+  // Each element on its own must fit: 2 rows of 4 bytes, 3 lists of at least
+  // their count byte.
+  EXPECT_NO_THROW(CheckPlyCountsFitBody(h, 8, "f.ply"));
+  try {
+    CheckPlyCountsFitBody(h, 7, "f.ply");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("f.ply: truncated file: element vertex announces 2 rows"),
+              std::string::npos)
+        << e.what();
+  }
+  PlyHeader ascii = h;
+  ascii.format = PlyFormat::kAscii;  // a digit and a separator a property
+  EXPECT_NO_THROW(CheckPlyCountsFitBody(ascii, 6, "f.ply"));
+  EXPECT_THROW(CheckPlyCountsFitBody(ascii, 5, "f.ply"), Error);
+}
+
 TEST(Ply, ValueReaderReadsAsciiAndBothByteOrders) {
   const std::string head = "element v 1\nproperty short a\nproperty float b\nend_header\n";
   {

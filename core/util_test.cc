@@ -88,6 +88,28 @@ TEST(Json, ParseErrorsNameFileLineAndColumn) {
   EXPECT_THROW(ParseJson("", "empty.json"), Error);
 }
 
+// A number beyond a double is nlohmann's out_of_range, not a parse_error; it is
+// still an Error naming the file (an input of the capture fuzzer, tests/fuzz/).
+TEST(Json, NumbersBeyondADoubleAreAnErrorNamingTheFile) {
+  for (const char* text : {"[1e999]", "{\"t\": -6.9e418}", "1.5e400"}) {
+    try {
+      ParseJson(text, "rig.json");
+      ADD_FAILURE() << text;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("rig.json: invalid JSON: number overflow"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_EQ(ParseJson("[1e308]", "t")[0].get<double>(), 1e308);
+}
+
+TEST(Json, IntegersAboveInt64AreRefused) {
+  const Json j = ParseJson("[9223372036854775807, 9223372036854775808]", "t");
+  EXPECT_EQ(JsonInt(j[0], "t[0]"), 9223372036854775807);
+  EXPECT_THROW(JsonInt(j[1], "t[1]"), Error);
+}
+
 TEST(Json, WriteIsStable) {
   testing::ScratchDir dir;
   Json j;

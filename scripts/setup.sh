@@ -14,6 +14,11 @@ packages=(
 if [ "${HAIRLAB_SETUP_EXTRAS:-0}" = 1 ]; then
   packages+=(slurm-wlm munge)
 fi
+# The fuzz build (make fuzz, tests/fuzz/): clang with libFuzzer. The normal
+# build stays gcc.
+if [ "${HAIRLAB_SETUP_FUZZ:-0}" = 1 ]; then
+  packages+=(clang)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -624,9 +624,10 @@ struct ReusedPacket16 {
 thread_local ReusedPacket16 reused_packet;
 
 // The hair lanes' cosine (tangent . ray, tangent from the segment's vertex
-// difference d) and IR reflectance (hair_ir x albedo scale, at most 1), as
-// IntersectReturns16 computed them lane by lane, now lane-wise (AVX2 too: the
-// same IEEE operations, no FMA). Lanes with hair[i] = 0 are left alone.
+// difference d) and IR reflectance (hair_ir x albedo scale, at most 1) for
+// IntersectReturns16, in one loop over the lanes that vectorises (AVX2 too:
+// the same IEEE operations as lane by lane, no FMA). Lanes with hair[i] = 0
+// are left alone.
 __attribute__((target_clones("avx2", "default"))) void HairLanes16(
     const float* dx, const float* dy, const float* dz, const float* albedo, const float* dir_x,
     const float* dir_y, const float* dir_z, float hair_ir, ReturnPacket16* out) {

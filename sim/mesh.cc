@@ -179,6 +179,7 @@ TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) 
   const std::string bytes = ReadFileBytes(path);
   const std::string where = path.string();
   const PlyHeader header = ParsePlyHeader(bytes, where);
+  CheckPlyCountsFitBody(header, bytes.size() - header.data_start, where);  // before resize()
   const std::vector<PlyElement>& elements = header.elements;
   TriangleMesh mesh;
   PlyValueReader body(bytes, header, where);

@@ -152,6 +152,31 @@ TEST(Mesh, BadFilesGiveErrorsNamingTheFile) {
   ExpectErrorNamingFile(dir / "missing.obj");
 }
 
+// Counts far beyond what the file holds are refused before anything is
+// allocated by them (an input of the meshply fuzzer, tests/fuzz/: 5e11
+// vertices announced in a 254-byte file).
+TEST(Mesh, AbsurdPlyCountsFailBeforeAllocating) {
+  testing::ScratchDir dir;
+  const std::string good = BinaryPly(false);
+  const std::string body = good.substr(good.find("end_header\n") + 11);
+  for (const char* vertices : {"499999999999", "9223372036854775807", "5"}) {
+    std::string ply = good.substr(0, good.find("end_header\n") + 11);
+    ply.replace(ply.find("element vertex 4"), 16, std::string("element vertex ") + vertices);
+    WriteText(dir / "huge.ply", ply + body);
+    try {
+      ReadMesh(dir / "huge.ply", 1.0);
+      ADD_FAILURE() << vertices;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("huge.ply"), std::string::npos) << e.what();
+      if (std::string(vertices) != "5") {
+        EXPECT_NE(std::string(e.what()).find("more than the"), std::string::npos) << e.what();
+      }
+    }
+  }
+  WriteText(dir / "faces.ply", PlyHeader("ascii", 3, 2000000000) + "0 0 0 1\n1 0 0 1\n0 1 0 1\n");
+  ExpectErrorNamingFile(dir / "faces.ply");
+}
+
 TEST(Mesh, WriteObjRoundTrip) {
   testing::ScratchDir dir;
   TriangleMesh m;
