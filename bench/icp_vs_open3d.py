@@ -5,8 +5,8 @@ Runs `hairlab reconstruct` three times on a synthetic capture: once with
 icp.enabled=false (its clouds/<sensor>.ply are then the clouds in the frame of
 the capture's calibration: the common start), once with ICP (its rig.json holds
 hairlab's estimate, summary.json its ICP time), and once with ICP restricted to
-what session 1 did ("points only": no room planes, no pixel selection, 25
-iterations, no hair-bias removal), so the table shows what the planes and
+plain point-to-plane ICP ("points only": no room planes, no pixel selection,
+25 iterations, no hair-bias removal), so the table shows what the planes and
 the hair handling add. Open3D's
 registration_icp (point-to-plane, Huber loss, the same two correspondence
 gates) then aligns the same start clouds, every 2nd point as hairlab's

@@ -388,7 +388,7 @@ int MaskEval(int argc, char** argv) {
 
 // bench_sim_wisps maskcues CAPTURE... [--set k=v]...: for the computed hair
 // mask's true (tp) and false (fp) pixels, how they split by two cues that
-// could carve skin, scalp or wall seen through wisp gaps (issue 5): the
+// could carve skin, scalp or wall seen through wisp gaps: the
 // registered range-corrected IR relative to its median over the mask, and
 // the registered depth behind the local nearest mask depth (min over 31 px).
 // Writes <capture>_<sensor>_ir.png (IR / median x 50) in the working directory.
@@ -637,7 +637,7 @@ int ShowSeg(int argc, char** argv) {
 
 // bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]: the 2D connections scored
 // exactly as eval scores them (eval/metrics2d.cc: a segment's wisp is the wisp
-// of its most frequent true strand), the wrong ones put in classes (issue 5):
+// of its most frequent true strand), the wrong ones put in classes:
 //   c: a joined segment has no strand id (off the hair);
 //   d: an evaluation artefact: both segments' most frequent *wisp* (pixel
 //      vote) is the same, only their most frequent strand's wisp differs;
@@ -827,7 +827,7 @@ int JoinClass(int argc, char** argv) {
 // candidate join grow2d considered (recon/grow2d.h JoinCandidate: the joined
 // ones and the near misses, each end pair once, its first round) with its cues
 // and its truth label as eval scores a join (both segments' most frequent
-// strand in one wisp), for ranking the cues (issue 5, session 6). Prints, per
+// strand in one wisp), for ranking the cues. Prints, per
 // sensor, the joins and their share as eval would score them.
 int Cues(int argc, char** argv) {
   HAIRLAB_CHECK(argc >= 4, "usage: bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...");

@@ -49,7 +49,9 @@ void FailUnknownKey(const std::string& key, const std::string& path,
 Json ParseSetValue(const std::string& text) {
   try {
     return Json::parse(text);
-  } catch (const nlohmann::json::parse_error&) {
+  } catch (const nlohmann::json::exception&) {
+    // Not JSON, or a number beyond a double (out_of_range, "7e600"): a plain
+    // string, which a numeric option then refuses by name.
     return Json(text);
   }
 }

@@ -123,6 +123,27 @@ TEST(Options, DottedSet) {
   }
 }
 
+// A --set value beyond a double ("7e600", an input of the options fuzzer,
+// tests/fuzz/) is a plain string: a numeric option refuses it by name, a
+// string option takes it.
+TEST(Options, SetValueBeyondADoubleIsAString) {
+  EXPECT_EQ(ParseSetValue("7e600"), Json("7e600"));
+  EXPECT_EQ(ParseSetValue("-1e309"), Json("-1e309"));
+  EXPECT_EQ(ParseSetValue("1e308"), Json(1e308));
+  OuterOptions o;
+  try {
+    SetOption(&o, "connect3d.a=7e600");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("option 'connect3d.a' expects a number, got a string"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(SetOption(&o, "connect3d.count=1e400"), Error);
+  SetOption(&o, "connect3d.mode=7e600");
+  EXPECT_EQ(o.connect3d.mode, "7e600");
+}
+
 TEST(Options, CheckPrefixesThePath) {
   OuterOptions o;
   o.connect3d.count = 0;

@@ -175,6 +175,16 @@ TriangleMesh ReadObj(const std::filesystem::path& path, double metres_per_unit) 
 
 // ---------------------------------------------------------------- PLY
 
+// A list's item count, checked before it is used as a count: an ASCII token
+// may hold any number whatever the declared count type.
+int64_t ListCount(PlyValueReader& body, const PlyProperty& p, const std::string& where,
+                  const std::string& element, int64_t row) {
+  const double n = body.Next(p.count_type, "a list count");
+  HAIRLAB_CHECK(n >= 0 && n < 1e6 && n == std::floor(n), where, ": ", element, " ", row,
+                " has a bad item count ", n, " in list ", p.name);
+  return static_cast<int64_t>(n);
+}
+
 TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) {
   const std::string bytes = ReadFileBytes(path);
   const std::string where = path.string();
@@ -199,7 +209,7 @@ TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) 
         for (size_t k = 0; k < e.props.size(); ++k) {
           const auto& p = e.props[k];
           if (p.is_list) {
-            const int64_t n = static_cast<int64_t>(body.Next(p.count_type, "a list count"));
+            const int64_t n = ListCount(body, p, where, "vertex", i);
             for (int64_t j = 0; j < n; ++j) body.Next(p.type, p.name);
             continue;
           }
@@ -229,9 +239,7 @@ TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) 
             body.Next(p.type, p.name);
             continue;
           }
-          const double nd = body.Next(p.count_type, "a list count");
-          HAIRLAB_CHECK(nd >= 0 && nd < 1e6, where, ": face ", i, " has a bad vertex count ", nd);
-          const int64_t n = static_cast<int64_t>(nd);
+          const int64_t n = ListCount(body, p, where, "face", i);
           if (static_cast<int>(k) != il) {
             for (int64_t j = 0; j < n; ++j) body.Next(p.type, p.name);
             continue;
@@ -254,7 +262,7 @@ TriangleMesh ReadPly(const std::filesystem::path& path, double metres_per_unit) 
       for (int64_t i = 0; i < e.count; ++i)
         for (const auto& p : e.props) {
           if (p.is_list) {
-            const int64_t n = static_cast<int64_t>(body.Next(p.count_type, "a list count"));
+            const int64_t n = ListCount(body, p, where, e.name, i);
             for (int64_t j = 0; j < n; ++j) body.Next(p.type, p.name);
           } else {
             body.Next(p.type, p.name);

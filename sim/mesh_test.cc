@@ -175,6 +175,24 @@ TEST(Mesh, AbsurdPlyCountsFailBeforeAllocating) {
   }
   WriteText(dir / "faces.ply", PlyHeader("ascii", 3, 2000000000) + "0 0 0 1\n1 0 0 1\n0 1 0 1\n");
   ExpectErrorNamingFile(dir / "faces.ply");
+  // An ASCII list count beyond any integer, in an element the reader skips
+  // and in the faces (a meshply fuzzer input): an error, not a wrapped count.
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement edge 1\nproperty list uchar int vertex_indices\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n";
+  for (const char* rows : {"888888888888888888888883 0 1\n3 0 1 2\n", "2 0 1\n1e30 0 1 2\n",
+                           "2 0 1\n2.5 0 1 2\n"}) {
+    WriteText(dir / "count.ply", ascii + rows);
+    try {
+      ReadMesh(dir / "count.ply", 1.0);
+      ADD_FAILURE() << rows;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("count.ply"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("bad item count"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Mesh, WriteObjRoundTrip) {
