@@ -1,6 +1,6 @@
 // bench_eval_error_breakdown CAPTURE RECON [HAIR ...]: where the predicted
-// guides' mean error (eval's mean_error_pred_to_true_mm) comes from (issue 6:
-// the 3D mean error target). Each HAIR file (default RECON/guides.hair; a
+// guides' mean error (eval's mean_error_pred_to_true_mm) comes from (for the
+// 3D mean error target). Each HAIR file (default RECON/guides.hair; a
 // relative name is taken inside RECON) is moved into the truth frame as
 // `hairlab evaluate` does, sampled every 1 mm along each segment, and every
 // sample's nearest true-sample distance is broken down

@@ -1,6 +1,6 @@
 // bench_sim_capture_diff OLD NEW: how much two simulated captures of the same
 // scene and seed differ, for simulator changes that are not byte-identical
-// (issue 3: quantify old vs new capture). Per sensor:
+// (how far a new simulator model version moves a capture). Per sensor:
 //   depth   share of pixels with identical values, valid pixels in each, and
 //           mean / max |difference|, mean signed difference and share within
 //           1 mm, where both are valid

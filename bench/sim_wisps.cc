@@ -1,4 +1,4 @@
-// Wisp visibility diagnostic (issues 3 and 5): are the simulated wisps visible
+// Wisp visibility diagnostic: are the simulated wisps visible
 // as wisps in the color image, so that "a 2D connection joins two segments of
 // the same wisp" (eval/metrics2d.cc) can be right or wrong? Not a timing
 // benchmark: it reads a simulated capture's truth and prints, per sensor,
@@ -17,14 +17,14 @@
 // RECON/<sensor>/strands2d.json scored as eval does, with its segments' wisp
 // purity, its gap and its turn, so one sees what wrong joins look like.
 // Also: bench/bench_sim_wisps maskeval OUTDIR CAPTURE... [--set k=v]...: the
-// computed hair mask against the truth, per sensor (issue 5); maskcues
+// computed hair mask against the truth, per sensor; maskcues
 // CAPTURE... [--set k=v]...: its true and false pixels by IR and depth cues.
 // Also: bench/bench_sim_wisps joinclass CAPTURE RECON [OUT.csv]: the wrong
 // connections, scored exactly as eval scores them, in classes (mixed segment,
 // pure segments of two wisps, off hair, evaluation artefact); see JoinClass.
 // Also: bench/bench_sim_wisps cues CAPTURE OUT.csv [--set k=v]...: runs the 2D
 // pipeline and writes every candidate join grow2d considered, with its cues and
-// truth label; prints how well each cue ranks right joins first (issue 5).
+// truth label; prints how well each cue ranks right joins first.
 // Also: bench/bench_sim_wisps crop IN OUT.png X Y W H [scale] (a PNG crop of an
 // image, for looking at a capture's color.jpg beside the paper's figures).
 #include <algorithm>
