@@ -3,7 +3,7 @@
 # evaluate the reconstruction against the known strands (with each guide
 # point's error in errors.ply), print the metrics and write the reports (the
 # HTML one has a 3D view). Each step runs only when its subcommand exists in this
-# build (the harness grows issue by issue); nothing is ever faked.
+# build; nothing is ever faked.
 set -euo pipefail
 build="${1:-build}"
 hairlab="$build/hairlab"

@@ -181,6 +181,49 @@ TEST(Mesh, BadFilesGiveErrorsNamingTheFile) {
   ExpectErrorNamingFile(dir / "missing.obj");
 }
 
+// Counts far beyond what the file holds are refused before anything is
+// allocated by them (an input of the meshply fuzzer, tests/fuzz/: 5e11
+// vertices announced in a 254-byte file).
+TEST(Mesh, AbsurdPlyCountsFailBeforeAllocating) {
+  testing::ScratchDir dir;
+  const std::string good = BinaryPly(false);
+  const std::string body = good.substr(good.find("end_header\n") + 11);
+  for (const char* vertices : {"499999999999", "9223372036854775807", "5"}) {
+    std::string ply = good.substr(0, good.find("end_header\n") + 11);
+    ply.replace(ply.find("element vertex 4"), 16, std::string("element vertex ") + vertices);
+    WriteText(dir / "huge.ply", ply + body);
+    try {
+      ReadMesh(dir / "huge.ply", 1.0);
+      ADD_FAILURE() << vertices;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("huge.ply"), std::string::npos) << e.what();
+      if (std::string(vertices) != "5") {
+        EXPECT_NE(std::string(e.what()).find("more than the"), std::string::npos) << e.what();
+      }
+    }
+  }
+  WriteText(dir / "faces.ply", PlyHeader("ascii", 3, 2000000000) + "0 0 0 1\n1 0 0 1\n0 1 0 1\n");
+  ExpectErrorNamingFile(dir / "faces.ply");
+  // An ASCII list count beyond any integer, in an element the reader skips
+  // and in the faces (a meshply fuzzer input): an error, not a wrapped count.
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement edge 1\nproperty list uchar int vertex_indices\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n";
+  for (const char* rows : {"888888888888888888888883 0 1\n3 0 1 2\n", "2 0 1\n1e30 0 1 2\n",
+                           "2 0 1\n2.5 0 1 2\n"}) {
+    WriteText(dir / "count.ply", ascii + rows);
+    try {
+      ReadMesh(dir / "count.ply", 1.0);
+      ADD_FAILURE() << rows;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("count.ply"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("bad item count"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Mesh, WriteObjRoundTrip) {
   testing::ScratchDir dir;
   TriangleMesh m;
