@@ -5,6 +5,7 @@ hairlab_add_library(NAME hairlab_eval
   SOURCES
     # metrics (issue 4)
     alignment_metrics.cc
+    difficulty.cc
     evaluate.cc
     metrics2d.cc
     null_model.cc
@@ -20,6 +21,7 @@ hairlab_add_library(NAME hairlab_eval
 
 hairlab_add_tests(MODULE eval
   SOURCES
+    difficulty_test.cc
     evaluate_test.cc
     metrics2d_test.cc
     null_model_test.cc

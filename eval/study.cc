@@ -103,7 +103,63 @@ std::string Canonical(const Json& j) {
   return s;
 }
 
+// The file of a "config" axis value ("default": none).
+fs::path ConfigAxisFile(const Study& study, const Json& value) {
+  const std::string v = value.get<std::string>();
+  if (v == "default") return {};
+  return Resolve(study.file.parent_path(), v);
+}
+
+std::string ConfigAxisName(const Json& value) {
+  const std::string v = value.get<std::string>();
+  return v == "default" ? v : fs::path(v).stem().string();
+}
+
+// The canonical text of config files, for hashes (a changed file is a new point).
+Json ConfigTexts(const std::vector<fs::path>& files) {
+  Json texts = Json::array();
+  for (const auto& f : files) texts.push_back(Canonical(ReadJsonFile(f)));
+  return texts;
+}
+
 }  // namespace
+
+Split ReadSplit(const fs::path& file) {
+  const std::string where = file.string();
+  const Json j = ReadJsonFile(file);
+  CheckKeys(j, {"format", "version", "name", "scene_dir", "scenes"}, "", where);
+  if (j.contains("format") && j["format"] != "hairlab.split")
+    Fail(where, ": 'format' must be \"hairlab.split\", got ", j["format"].dump());
+  if (j.contains("version") && j["version"] != 1)
+    Fail(where, ": 'version' ", j["version"].dump(),
+         " is not supported (this hairlab reads version 1)");
+  Split split;
+  split.file = fs::absolute(file);
+  split.name = j.contains("name") ? JsonString(j["name"], where + ": name") : file.stem().string();
+  const fs::path dir = Resolve(split.file.parent_path(),
+                               JsonString(JsonAt(j, "scene_dir", where), where + ": scene_dir"));
+  const Json& scenes = JsonAt(j, "scenes", where);
+  if (!scenes.is_array() || scenes.empty())
+    Fail(where, ": 'scenes' must be a non-empty list of scene names");
+  for (size_t i = 0; i < scenes.size(); ++i) {
+    const std::string name = JsonString(scenes[i], StrCat(where, ": scenes[", i, "]"));
+    if (name.empty() || name.find('/') != std::string::npos)
+      Fail(where, ": scenes[", i, "] '", name, "' is not a scene name (scene_dir/NAME.json)");
+    if (std::find(split.scene_names.begin(), split.scene_names.end(), name) !=
+        split.scene_names.end())
+      Fail(where, ": scene '", name, "' is listed twice");
+    split.scene_names.push_back(name);
+    split.scenes.push_back(dir / (name + ".json"));
+  }
+  return split;
+}
+
+std::vector<fs::path> SweepPoint::ConfigFiles(const Study& study) const {
+  std::vector<fs::path> files = study.command_configs;
+  if (!study.base_config.empty()) files.push_back(study.base_config);
+  if (!config_file.empty()) files.push_back(config_file);
+  return files;
+}
 
 std::vector<std::string> LinkedAxisPaths(const std::string& axis) {
   std::vector<std::string> paths;
@@ -134,8 +190,8 @@ std::string HashHex(const std::string& bytes) {
 Study StudyFromJson(const Json& j, const fs::path& file) {
   const std::string where = file.string();
   CheckKeys(j,
-            {"format", "version", "name", "scenes", "seeds", "base_config", "set", "evaluate_set",
-             "until", "axes", "design", "center", "sampling"},
+            {"format", "version", "name", "scenes", "splits", "seeds", "base_config", "set",
+             "evaluate_set", "until", "axes", "design", "center", "sampling"},
             "", where);
   if (j.contains("format") && j["format"] != "hairlab.study")
     Fail(where, ": 'format' must be \"hairlab.study\", got ", j["format"].dump());
@@ -147,12 +203,37 @@ Study StudyFromJson(const Json& j, const fs::path& file) {
   const fs::path base = study.file.parent_path();
   study.name = j.contains("name") ? JsonString(j["name"], where + ": name") : file.stem().string();
 
-  const Json& scenes = JsonAt(j, "scenes", where);
-  if (!scenes.is_array() || scenes.empty())
-    Fail(where, ": 'scenes' must be a non-empty list of scene files");
-  for (size_t i = 0; i < scenes.size(); ++i)
-    study.scenes.push_back(
-        Resolve(base, JsonString(scenes[i], StrCat(where, ": scenes[", i, "]"))));
+  if (!j.contains("scenes") && !j.contains("splits"))
+    Fail(where, ": needs 'scenes' (scene files) or 'splits' (split names), or both");
+  auto add_scene = [&](const fs::path& scene, const std::string& split) {
+    if (std::find(study.scenes.begin(), study.scenes.end(), scene) != study.scenes.end())
+      Fail(where, ": scene ", scene.string(), " is listed twice",
+           split.empty() ? "" : StrCat(" (again in split '", split, "')"));
+    study.scenes.push_back(scene);
+    study.scene_splits.push_back(split);
+  };
+  if (j.contains("scenes")) {
+    const Json& scenes = j["scenes"];
+    if (!scenes.is_array() || scenes.empty())
+      Fail(where, ": 'scenes' must be a non-empty list of scene files");
+    for (size_t i = 0; i < scenes.size(); ++i)
+      add_scene(Resolve(base, JsonString(scenes[i], StrCat(where, ": scenes[", i, "]"))), "");
+  }
+  if (j.contains("splits")) {
+    const Json& splits = j["splits"];
+    if (!splits.is_array() || splits.empty())
+      Fail(where, ": 'splits' must be a non-empty list of split names (e.g. [\"tune\"])");
+    for (size_t i = 0; i < splits.size(); ++i) {
+      const std::string name = JsonString(splits[i], StrCat(where, ": splits[", i, "]"));
+      const bool is_path = name.size() > 5 && name.substr(name.size() - 5) == ".json";
+      const fs::path file = is_path ? Resolve(base, name) : Resolve(base, "../splits/" + name + ".json");
+      std::error_code ec;
+      if (!fs::is_regular_file(file, ec))
+        Fail(where, ": splits[", i, "] '", name, "': no split file ", file.string());
+      const Split split = ReadSplit(file);
+      for (const auto& scene : split.scenes) add_scene(scene, split.name);
+    }
+  }
 
   const Json& seeds = JsonAt(j, "seeds", where);
   if (!seeds.is_array() || seeds.empty())
@@ -197,6 +278,21 @@ Study StudyFromJson(const Json& j, const fs::path& file) {
           Fail(where, ": axis '", it.key(), "' is not a dotted option path",
                paths.size() > 1 ? " (or several joined by '+')" : "");
       std::vector<Json> values = AxisValues(it.value(), it.key(), where);
+      if (it.key() == kConfigAxis) {
+        std::vector<std::string> names;
+        for (const Json& v : values) {
+          if (!v.is_string() || v.get<std::string>().empty())
+            Fail(where, ": every value of the axis 'config' must be a config file (relative to "
+                        "the study file) or \"default\"; got ", v.dump());
+          const std::string name = ConfigAxisName(v);
+          if (std::find(names.begin(), names.end(), name) != names.end())
+            Fail(where, ": the axis 'config' has two values named '", name,
+                 "' (file stems must differ)");
+          names.push_back(name);
+        }
+      } else if (std::find(paths.begin(), paths.end(), kConfigAxis) != paths.end()) {
+        Fail(where, ": the axis 'config' cannot be linked with other axes");
+      }
       if (paths.size() > 1)
         for (const Json& v : values)
           if (!v.is_array() || v.size() != paths.size())
@@ -282,6 +378,11 @@ Json Study::Describe() const {
   d["name"] = name;
   d["file"] = file.string();
   d["design"] = design;
+  Json splits = Json::array();
+  for (const auto& sp : scene_splits)
+    if (!sp.empty() && std::find(splits.begin(), splits.end(), Json(sp)) == splits.end())
+      splits.push_back(sp);
+  d["splits"] = splits;
   d["evaluate_set"] = evaluate_sets;
   d["center"] = center;
   Json axes_json = Json::object();
@@ -298,7 +399,8 @@ Study ReadStudy(const fs::path& file) { return StudyFromJson(ReadJsonFile(file),
 std::vector<std::string> SweepPoint::ReconSets(const Study& study) const {
   std::vector<std::string> sets = study.sets;
   for (auto it = options.begin(); it != options.end(); ++it)
-    sets.push_back(it.key() + "=" +
+    if (it.key() != kConfigAxis)
+      sets.push_back(it.key() + "=" +
                    (it.value().is_string() ? it.value().get<std::string>() : it.value().dump()));
   return sets;
 }
@@ -383,7 +485,14 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
       10000000)
     Fail(study.file.string(), ": the study has more than 10 million points");
   std::vector<SweepPoint> points;
-  for (const auto& scene : study.scenes) {
+  for (size_t scene_index = 0; scene_index < study.scenes.size(); ++scene_index) {
+    const fs::path& scene = study.scenes[scene_index];
+    std::error_code ec;
+    if (!fs::is_regular_file(scene, ec))
+      Fail(study.file.string(), ": scene ", scene.string(), " does not exist",
+           study.scene_splits.size() > scene_index && !study.scene_splits[scene_index].empty()
+               ? StrCat(" (listed in split '", study.scene_splits[scene_index], "')")
+               : "");
     const std::string scene_text = Canonical(ReadJsonFile(scene));
     for (const int64_t seed : study.seeds) {
       for (int64_t g = 0; g < grid_size; ++g) {
@@ -392,8 +501,12 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
           p.index = static_cast<int64_t>(points.size());
           p.scene = scene;
           p.seed = seed;
+          if (scene_index < study.scene_splits.size()) p.split = study.scene_splits[scene_index];
           auto put = [&](const std::string& path, const Json& value) {
-            if (path.rfind("scene.", 0) == 0)
+            if (path == kConfigAxis) {
+              p.options[path] = ConfigAxisName(value);
+              p.config_file = ConfigAxisFile(study, value);
+            } else if (path.rfind("scene.", 0) == 0)
               p.scene_options[path.substr(6)] = value;
             else
               p.options[path] = value;
@@ -424,6 +537,9 @@ std::vector<SweepPoint> ExpandStudy(const Study& study) {
           config["until"] = study.until;
           // Only when given, so the hashes of studies without it stay as they were.
           if (!study.evaluate_sets.empty()) config["evaluate_set"] = study.evaluate_sets;
+          if (!study.command_configs.empty())
+            config["command_configs"] = ConfigTexts(study.command_configs);
+          if (!p.config_file.empty()) config["config_file"] = ConfigTexts({p.config_file});
           p.config_hash = HashHex(Canonical(config));
           points.push_back(std::move(p));
         }

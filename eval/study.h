@@ -6,12 +6,15 @@
 //     "format": "hairlab.study", "version": 1,          (both optional)
 //     "name": "cone",                                    (optional; default: file stem)
 //     "scenes": ["../scenes/default.json"],              relative to the study file
+//     "splits": ["tune"],                                scenes of benchmark splits (below)
 //     "seeds": [1, 2, 3],
 //     "base_config": "base.json",                        optional reconstruct --config
 //     "set": ["icp.enabled=true"],                       optional fixed --set for every point
 //     "evaluate_set": ["null_model.enabled=false"],      optional `evaluate --set` for every point
 //     "until": "3d",                                     optional: "2d" or "3d" (default)
 //     "axes": {                                          the grid: every combination
+//       "config": ["default", "../configs/paper.json"],  reconstruct --config files to
+//                                                        compare ("default": none)
 //       "connect3d.cone_angle_deg": [20, 30, 40],        a value list
 //       "connect3d.a": {"from": 1, "to": 9, "step": 2},  a range (inclusive)
 //       "connect3d.b": {"from": 10, "to": 80, "count": 8},  evenly spaced
@@ -29,6 +32,26 @@
 //                  "orientation.num_orientations": {"range": [8, 64], "integer": true}}
 //     }
 //   }
+//
+// A split (experiments/splits/<name>.json) lists scene names:
+//
+//   {"format": "hairlab.split", "version": 1, "name": "tune",
+//    "scene_dir": "../../scenes", "scenes": ["default", "wavy", ...]}
+//
+// scene_dir is relative to the split file; a scene name N is scene_dir/N.json.
+// A study's "splits" entry is a split name (found as ../splits/<name>.json
+// from the study file) or a path to a split file (ending in .json). A study
+// needs "scenes", "splits" or both; a scene listed twice is an error. Each
+// point of a split's scene carries the split's name (rows' "split" key), so
+// summaries can report tune and test apart. The rule the splits exist for: a
+// default may be chosen on tune scenes only; test scenes are reported, never
+// tuned on.
+//
+// The "config" axis compares whole configurations: each value is a
+// reconstruct config file (relative to the study file), applied after
+// base_config and before "set" and the other axes, or "default" for none.
+// A point's options record the value's file stem ("paper") or "default".
+// Config files given to `sweep --config` come before everything else.
 //
 // "one_at_a_time" (for ablations and coefficient slices) runs the centre, then
 // each axis's other values with every other axis at the centre: 1 + sum(n_i - 1)
@@ -78,6 +101,9 @@ struct Study {
   std::filesystem::path file;  // absolute path of the study file
   std::string name;
   std::vector<std::filesystem::path> scenes;  // absolute
+  std::vector<std::string> scene_splits;      // per scene: its split's name, or empty
+  // Config files applied before base_config (sweep --config), absolute.
+  std::vector<std::filesystem::path> command_configs;
   std::vector<int64_t> seeds;
   std::filesystem::path base_config;  // absolute, or empty
   std::vector<std::string> sets;
@@ -106,6 +132,12 @@ struct SweepPoint {
   int64_t seed = 0;
   Json options = Json::object();        // dotted path -> value (recon), in axis order
   Json scene_options = Json::object();  // dotted path -> value (simulator, without "scene.")
+  std::string split;                    // the scene's split, or empty
+  std::filesystem::path config_file;    // the "config" axis's file, or empty
+
+  // The reconstruct --config files of the point, in order: the command's,
+  // the study's base_config, the "config" axis's.
+  std::vector<std::filesystem::path> ConfigFiles(const Study& study) const;
 
   // "key=value" assignments for --set (values as JSON text).
   std::vector<std::string> ReconSets(const Study& study) const;
@@ -113,6 +145,17 @@ struct SweepPoint {
 };
 
 std::vector<SweepPoint> ExpandStudy(const Study& study);
+
+// The axis that compares configuration files.
+inline constexpr char kConfigAxis[] = "config";
+
+struct Split {
+  std::filesystem::path file;  // absolute
+  std::string name;
+  std::vector<std::string> scene_names;
+  std::vector<std::filesystem::path> scenes;  // absolute, one per name
+};
+Split ReadSplit(const std::filesystem::path& file);
 
 // A 128-bit hex digest of a string (two independent 64-bit hashes); used for
 // config hashes and capture keys. Stable across machines and versions.

@@ -23,6 +23,7 @@
 #include "core/fs.h"
 #include "core/log.h"
 #include "core/progress.h"
+#include "eval/difficulty.h"
 
 extern char** environ;
 
@@ -365,9 +366,9 @@ Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study,
                                    "--quiet",
                                    "--threads",
                                    threads};
-  if (!study.base_config.empty()) {
+  for (const auto& config : point.ConfigFiles(study)) {
     argv.push_back("--config");
-    argv.push_back(study.base_config.string());
+    argv.push_back(config.string());
   }
   for (const auto& s : point.ReconSets(study)) {
     argv.push_back("--set");
@@ -406,6 +407,13 @@ Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study,
   }
   Json result;
   result["metrics"] = FlattenJson(ReadJsonFile(eval_json));
+  // How hard the capture is (eval/difficulty.h), beside the scores it explains.
+  for (const SensorIncoherence& inc : CaptureIncoherence(capture)) {
+    const std::string key = "difficulty." + inc.sensor;
+    result["metrics"][key + ".truth_incoherence_deg"] =
+        inc.incoherence.median_deg ? Json(*inc.incoherence.median_deg) : Json(nullptr);
+    result["metrics"][key + ".truth_hair_pixels"] = inc.incoherence.hair_pixels;
+  }
   result["timings"] = timings;
   if (!options.keep_outputs) fs::remove_all(recon, ec);
   return result;
@@ -496,6 +504,7 @@ SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunn
       row["status"] = "ok";
       row["error"] = nullptr;
       row["scene"] = p.scene.filename().string();
+      if (!p.split.empty()) row["split"] = p.split;
       row["seed"] = p.seed;
       row["options"] = p.options;
       row["scene_options"] = p.scene_options;

@@ -102,6 +102,111 @@ TEST(Study, LatinHypercubeFillsEveryStratum) {
   EXPECT_EQ(strata.size(), 10u);
 }
 
+// A repository in miniature: scenes/, experiments/splits/, experiments/studies/.
+struct SplitFixture {
+  testing::ScratchDir dir;
+  fs::path studies;
+  SplitFixture() {
+    for (const char* name : {"a", "b", "c"})
+      AtomicWriteFile(dir / "scenes" / (std::string(name) + ".json"),
+                      StrCat(R"({"wig": {"count": )", name[0] - 'a' + 10, "}}"));
+    AtomicWriteFile(dir / "experiments" / "splits" / "tune.json",
+                    R"({"format": "hairlab.split", "version": 1, "name": "tune",
+                        "scene_dir": "../../scenes", "scenes": ["a", "b"]})");
+    AtomicWriteFile(dir / "experiments" / "splits" / "test.json",
+                    R"({"name": "test", "scene_dir": "../../scenes", "scenes": ["c"]})");
+    AtomicWriteFile(dir / "configs" / "paper.json", R"({"connect3d": {"g": 0.25}})");
+    AtomicWriteFile(dir / "configs" / "other.json", R"({"connect3d": {"g": 0.75}})");
+    studies = dir / "experiments" / "studies";
+  }
+  Study Read(const std::string& body) {
+    AtomicWriteFile(studies / "study.json", body);
+    return ReadStudy(studies / "study.json");
+  }
+};
+
+TEST(Study, SplitsNameTheirScenesAndTagEveryPoint) {
+  SplitFixture f;
+  const Study study = f.Read(R"({"splits": ["tune", "test"], "seeds": [1, 2]})");
+  ASSERT_EQ(study.scenes.size(), 3u);
+  EXPECT_EQ(study.scenes[2], fs::weakly_canonical(f.dir / "scenes" / "c.json"));
+  const auto points = ExpandStudy(study);
+  ASSERT_EQ(points.size(), 6u);
+  EXPECT_EQ(points[0].split, "tune");
+  EXPECT_EQ(points[3].split, "tune");
+  EXPECT_EQ(points[4].split, "test");
+  EXPECT_EQ(points[4].scene.filename(), "c.json");
+  // The same scenes listed by file give the same points (hashes) as by split.
+  const Study listed = f.Read(R"({"scenes": ["../../scenes/a.json", "../../scenes/b.json",
+                                            "../../scenes/c.json"], "seeds": [1, 2]})");
+  const auto same = ExpandStudy(listed);
+  for (size_t i = 0; i < points.size(); ++i) {
+    EXPECT_EQ(same[i].config_hash, points[i].config_hash);
+    EXPECT_TRUE(same[i].split.empty());
+  }
+  // A split by path.
+  EXPECT_EQ(f.Read(R"({"splits": ["../splits/test.json"], "seeds": [1]})").scenes.size(), 1u);
+}
+
+TEST(Study, BadSplitsNameTheProblem) {
+  SplitFixture f;
+  auto expect_error = [&](const std::string& body, const std::string& needle) {
+    try {
+      ExpandStudy(f.Read(body));
+      ADD_FAILURE() << "no error for " << body;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_error(R"({"splits": ["nope"], "seeds": [1]})", "no split file");
+  expect_error(R"({"splits": ["tune", "tune"], "seeds": [1]})", "listed twice");
+  expect_error(R"({"scenes": ["../../scenes/a.json"], "splits": ["tune"], "seeds": [1]})",
+               "listed twice");
+  expect_error(R"({"seeds": [1]})", "'splits'");
+  AtomicWriteFile(f.dir / "experiments" / "splits" / "bad.json",
+                  R"({"scene_dir": "../../scenes", "scenes": ["a", "missing"]})");
+  expect_error(R"({"splits": ["bad"], "seeds": [1]})", "listed in split 'bad'");
+  AtomicWriteFile(f.dir / "experiments" / "splits" / "typo.json",
+                  R"({"scene_dir": "../../scenes", "scene": ["a"]})");
+  expect_error(R"({"splits": ["typo"], "seeds": [1]})", "unknown option 'scene'");
+}
+
+TEST(Study, ConfigAxisComparesConfigFilesAfterTheCommandsAndBase) {
+  SplitFixture f;
+  AtomicWriteFile(f.studies / "base.json", R"({"connect3d": {"a": 2}})");
+  Study study = f.Read(R"({"splits": ["test"], "seeds": [1], "base_config": "base.json",
+                           "axes": {"config": ["default", "../../configs/paper.json"],
+                                    "connect3d.b": [10, 20]}})");
+  study.command_configs = {f.dir / "configs" / "other.json"};
+  const auto points = ExpandStudy(study);
+  ASSERT_EQ(points.size(), 4u);
+  EXPECT_EQ(points[0].options["config"], "default");
+  EXPECT_EQ(points[2].options["config"], "paper");
+  EXPECT_TRUE(points[0].config_file.empty());
+  const auto files = points[2].ConfigFiles(study);
+  ASSERT_EQ(files.size(), 3u);
+  EXPECT_EQ(files[0], f.dir / "configs" / "other.json");
+  EXPECT_EQ(files[1].filename(), "base.json");
+  EXPECT_EQ(files[2].filename(), "paper.json");
+  EXPECT_EQ(points[0].ConfigFiles(study).size(), 2u);
+  // The axis is not an option for --set.
+  EXPECT_EQ(points[2].ReconSets(study), std::vector<std::string>{"connect3d.b=10"});
+  // A config file's contents are part of the hash, as are the command's configs.
+  const std::string before = points[2].config_hash;
+  AtomicWriteFile(f.dir / "configs" / "paper.json", R"({"connect3d": {"g": 0.3}})");
+  EXPECT_NE(ExpandStudy(study)[2].config_hash, before);
+  EXPECT_EQ(ExpandStudy(study)[0].config_hash, points[0].config_hash);
+  study.command_configs.clear();
+  EXPECT_NE(ExpandStudy(study)[0].config_hash, points[0].config_hash);
+  // Two values with one name, and a linked config axis, are errors.
+  EXPECT_THROW(f.Read(R"({"splits": ["test"], "seeds": [1], "axes": {"config":
+                         ["../../configs/paper.json", "../splits/paper.json"]}})"),
+               Error);
+  EXPECT_THROW(f.Read(R"({"splits": ["test"], "seeds": [1], "axes": {"config+connect3d.a":
+                         [["default", 1]]}})"),
+               Error);
+}
+
 TEST(Study, BadStudiesNameTheProblem) {
   auto expect_error = [](const std::string& body, const std::string& needle) {
     testing::ScratchDir dir;

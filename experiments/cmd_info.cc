@@ -1,6 +1,7 @@
 // `hairlab info PATH [--json]`: facts about a strand file (strands, points,
 // points per strand, bounds, lengths) or a capture folder (sensors, image
-// sizes, valid depth, calibration summary, truth).
+// sizes, valid depth, calibration summary, truth and its orientation
+// incoherence per sensor, eval/difficulty.h).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "core/hair_io.h"
 #include "core/json_io.h"
 #include "core/units.h"
+#include "eval/difficulty.h"
 #include "experiments/command.h"
 
 namespace hairlab {
@@ -75,6 +77,8 @@ Json CaptureSummary(const fs::path& dir) {
   j["has_truth"] = HasTruth(dir);
   j["has_mask"] = false;
   Json sensors = Json::array();
+  // The difficulty of the truth (eval/difficulty.h); empty without truth.
+  const std::vector<SensorIncoherence> incoherence = CaptureIncoherence(dir);
   const Sensor& ref = info.GetSensor(info.reference_sensor);
   for (const Sensor& s : info.sensors) {
     const SensorFrames frames = ReadSensorFrames(dir, s);
@@ -98,6 +102,13 @@ Json CaptureSummary(const fs::path& dir) {
     js["pose_from_reference"] = {
         {"distance_m", ref_from_depth.translation.norm()},
         {"rotation_deg", Deg(RotationDistance(Rigid3::Identity(), ref_from_depth))}};
+    js["truth_incoherence_deg"] = nullptr;
+    js["truth_hair_pixels"] = nullptr;
+    for (const SensorIncoherence& inc : incoherence) {
+      if (inc.sensor != s.name) continue;
+      if (inc.incoherence.median_deg) js["truth_incoherence_deg"] = *inc.incoherence.median_deg;
+      js["truth_hair_pixels"] = inc.incoherence.hair_pixels;
+    }
     sensors.push_back(js);
   }
   j["sensors"] = sensors;
@@ -158,6 +169,13 @@ void PrintCapture(const Json& j) {
     std::printf("    from reference    %.3f m, %.2f deg\n",
                 s["pose_from_reference"]["distance_m"].get<double>(),
                 s["pose_from_reference"]["rotation_deg"].get<double>());
+    if (!s["truth_hair_pixels"].is_null()) {
+      const Json& inc = s["truth_incoherence_deg"];
+      char value[32] = "-";
+      if (!inc.is_null()) std::snprintf(value, sizeof(value), "%.2f", inc.get<double>());
+      std::printf("    truth             incoherence %s deg over %lld hair pixels\n", value,
+                  s["truth_hair_pixels"].get<long long>());
+    }
   }
 }
 

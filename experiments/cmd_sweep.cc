@@ -35,6 +35,7 @@ struct SweepArgs {
   std::string capture_cache;
   std::string reuse_captures;
   std::string seeds;  // "1,2": overrides the study's seeds
+  std::vector<std::string> configs;  // reconstruct --config files before the study's own
   bool no_summary = false;
   bool captures_only = false;
   CommonArgs common;
@@ -111,6 +112,11 @@ void RunSweepCommand(const SweepArgs& args) {
   options.Check();
   Study study = ReadStudy(args.study);
   if (!args.seeds.empty()) study.seeds = ParseSeeds(args.seeds);
+  for (const auto& c : args.configs) {
+    std::error_code ec;
+    HAIRLAB_CHECK(fs::is_regular_file(c, ec), "--config ", c, ": no such file");
+    study.command_configs.push_back(fs::absolute(c));
+  }
   if (args.list) {
     for (const auto& p : ExpandStudy(study)) {
       Json row;
@@ -128,6 +134,10 @@ void RunSweepCommand(const SweepArgs& args) {
   if (args.emit_slurm > 0) {
     std::vector<std::string> extra;
     if (!args.seeds.empty()) extra = {"--seeds", args.seeds};
+    for (const auto& c : study.command_configs) {
+      extra.push_back("--config");
+      extra.push_back(c.string());
+    }
     // Threads per point: what the command line asked for (0: each node's cores / jobs).
     options.threads_per_point = args.threads_per_point;
     const fs::path script =
@@ -178,6 +188,11 @@ void SetupSweep(CLI::App* app) {
                   "seed match")
       ->check(CLI::ExistingDirectory);
   app->add_option("--seeds", args->seeds, "run these seeds instead of the study's (e.g. 1,2)");
+  app->add_option("--config", args->configs,
+                  "reconstruct config file for every point (repeatable; e.g. configs/paper.json), "
+                  "applied before the study's own settings: its base_config, 'config' axis, "
+                  "'set' and axes override it; part of each point's config hash")
+      ->check(CLI::ExistingFile);
   app->add_flag("--no-summary", args->no_summary, "do not write OUT/summary/ after the run");
   app->add_flag("--captures-only", args->captures_only,
                 "simulate the captures the points need (into the capture cache), then stop");

@@ -11,6 +11,7 @@ hairlab_add_library(NAME hairlab_sim
     tof_depth.cc
     truth_render.cc
     wig.cc
+    wig_style.cc
   LIBS hairlab_core embree TBB::tbb)
 
 hairlab_add_tests(MODULE sim

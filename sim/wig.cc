@@ -62,7 +62,12 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
 // The generator's state shared by all strands (read-only while growing).
 class Grower {
  public:
-  Grower(const WigOptions& o, const Head& head, uint64_t seed) : o_(o), head_(head), seed_(seed) {
+  Grower(const WigOptions& o, const Head& head, uint64_t seed)
+      : o_(o),
+        head_(head),
+        seed_(seed),
+        style_(o.style, head, o.parting_x_m,
+               head.top_y() - static_cast<float>(head.options().hairline_back_m)) {
     step_ = static_cast<float>(o.segment_length_m);
     alpha_ = std::min(1.0f, static_cast<float>(o.segment_length_m / o.bend_length_m));
     noise_step_ = static_cast<float>(o.direction_noise_deg) * kDegToRad * std::sqrt(step_ / 0.01f);
@@ -101,7 +106,8 @@ class Grower {
       comb += w_crown * (std::cos(tw) * radial + std::sin(tw) * n.cross(radial));
     }
     const float len = comb.norm();
-    return len > 1e-6f ? Eigen::Vector3f(comb / len) : Perpendicular(n);
+    comb = len > 1e-6f ? Eigen::Vector3f(comb / len) : Perpendicular(n);
+    return style_.active() ? style_.Comb(p, n, comb) : comb;
   }
 
   // Steering away from the face: in front of the face (below the forehead
@@ -133,12 +139,16 @@ class Grower {
   }
 
   // Grows the axis of a strand from its root: `count` steps of step_ each.
+  // `style`: the strand's style draws (null: no style).
   void GrowAxis(const ScalpPoint& root, int count, float volume_offset, Rng& rng,
-                std::vector<Eigen::Vector3f>* axis) const {
+                std::vector<Eigen::Vector3f>* axis, const StrandStyle* style = nullptr) const {
     axis->clear();
     axis->reserve(count + 1);
     Eigen::Vector3f p = root.position + kRootOffset * root.normal;
-    const float lift = static_cast<float>(o_.root_lift_deg) * kDegToRad;
+    const float lift = style && style->lift_rad >= 0
+                           ? style->lift_rad
+                           : static_cast<float>(o_.root_lift_deg) * kDegToRad;
+    StyleGrowth growth;
     Eigen::Vector3f d =
         (std::cos(lift) * Comb(p, root.normal) + std::sin(lift) * root.normal).normalized();
     d = RandomTurn(d, static_cast<float>(o_.root_noise_deg) * kDegToRad, rng);
@@ -146,7 +156,7 @@ class Grower {
       d = (d + (0.05f - d.dot(root.normal)) * root.normal).normalized();
     axis->push_back(p);
     const Eigen::Vector3f down = -Eigen::Vector3f::UnitY();
-    const float gravity = static_cast<float>(o_.gravity);
+    const float gravity = static_cast<float>(o_.gravity) * (style ? style->gravity_scale : 1.0f);
     const float comb_length = static_cast<float>(o_.comb_length_m);
     Eigen::Vector3f normal = root.normal;  // head normal near p, refreshed every few steps
     for (int k = 1; k <= count; ++k) {
@@ -156,6 +166,10 @@ class Grower {
       if (wc > 0.02f) {
         if (k % 4 == 0) normal = head_.Gradient(p);
         target += wc * Comb(p, normal);
+      }
+      if (style) {
+        if (k % 4 == 0 && wc <= 0.02f) normal = head_.Gradient(p);
+        style_.Steer(*style, &growth, p, s, normal, &target);
       }
       const float tl = target.norm();
       if (tl > 1e-6f) d = (d + alpha_ * (target / tl - d)).normalized();
@@ -175,6 +189,10 @@ class Grower {
         q = head_.PushOut(p + step_ * d, clearance);
         q = p + step_ * (q - p).normalized();
       }
+      if (style) {
+        style_.Constrain(*style, &growth, s + step_, &q);
+        if (head_.SignedDistance(q) < clearance) q = head_.PushOut(q, clearance);
+      }
       d = (q - p).normalized();
       p = q;
       axis->push_back(p);
@@ -190,6 +208,7 @@ class Grower {
   Eigen::Vector3f crown_;
   float low_y_ = 0;
   float face_top_y_ = 0;
+  StyleField style_;
 };
 
 // Parallel-transport frames along a polyline (n1 starts as `n1_root`, made perpendicular).
@@ -302,6 +321,7 @@ void WigOptions::Check() const {
   CheckRange("curl_radius_sigma", curl_radius_sigma, 0.0, 1.0);
   CheckRange("style_ramp_m", style_ramp_m, 0.0, 1.0);
   CheckRange("phase_jitter_rad", phase_jitter_rad, 0.0, 10.0);
+  style.Check();
 }
 
 WigOptions WigPreset(std::string_view name) {
@@ -510,10 +530,24 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
     float length;
     int axis_steps;
   };
-  auto draw_length = [&](Rng& rng) {
+  // The style's draws of every strand (layer lengths, sweeps, turns, flyaways).
+  std::vector<StrandStyle> styles;
+  if (o.style.active()) {
+    styles.resize(n);
+    ParallelFor(
+        0, n,
+        [&](int64_t i) { styles[i] = grower.style_.Draw(seed, i, wig.wisp_id[i], roots[i]); },
+        256);
+  }
+  const StrandStyle* no_style = nullptr;
+  auto style_of = [&](int64_t i) { return styles.empty() ? no_style : &styles[i]; };
+  auto draw_length = [&](Rng& rng, int64_t i) {
     StrandDraw d;
     d.length = static_cast<float>(
         std::clamp(rng.Normal(o.length_m, o.length_sigma_m), o.length_min_m, o.length_max_m));
+    if (!styles.empty() && styles[i].length_m > 0)
+      d.length = static_cast<float>(
+          std::clamp<double>(styles[i].length_m, o.length_min_m, o.length_max_m));
     // Grown longer than needed (clumping and collision change the arc a little)
     // and cut to the length after styling.
     const double axis_len = d.length / arc_ratio * 1.1 + 0.01;
@@ -525,9 +559,9 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
   ParallelFor(0, num_wisps, [&](int64_t w) {
     const int64_t i = centre[w];
     Rng rng(seed, {2, static_cast<uint64_t>(i)});
-    const StrandDraw d = draw_length(rng);
+    const StrandDraw d = draw_length(rng, i);
     grower.GrowAxis(roots[i], d.axis_steps, grower.VolumeOffset(roots[i].position), rng,
-                    &centre_axis[w]);
+                    &centre_axis[w], style_of(i));
   });
   std::vector<float> wisp_phase(num_wisps), wisp_phase2(num_wisps);
   for (int32_t w = 0; w < num_wisps; ++w) {
@@ -543,16 +577,19 @@ Wig ProceduralWig(const WigOptions& o, const Head& head, uint64_t seed) {
       0, n,
       [&](int64_t i) {
         Rng rng(seed, {2, static_cast<uint64_t>(i)});
-        const StrandDraw d = draw_length(rng);
+        const StrandDraw d = draw_length(rng, i);
         const float volume = grower.VolumeOffset(roots[i].position);
         std::vector<Eigen::Vector3f> axis;
-        grower.GrowAxis(roots[i], d.axis_steps, volume, rng, &axis);
+        grower.GrowAxis(roots[i], d.axis_steps, volume, rng, &axis, style_of(i));
         const int32_t w = wig.wisp_id[i];
         // 4. Clumping: pull toward the closest point of the centre strand's axis
         // (a lateral pull, so the arc length and the tip's place along the wisp
         // stay; pulling toward the same arc length would also drag along the wisp).
-        if (centre[w] != i && (o.clump_strength > 0 || o.clump_normal_strength > 0 ||
-                               o.wisp_radius_m > 0 || o.wisp_thickness_m > 0)) {
+        const bool same_group =
+            styles.empty() || StyleGroup(styles[i]) == StyleGroup(styles[centre[w]]);
+        if (centre[w] != i && same_group &&
+            (o.clump_strength > 0 || o.clump_normal_strength > 0 || o.wisp_radius_m > 0 ||
+             o.wisp_thickness_m > 0)) {
           const auto& c = centre_axis[w];
           const float strength = static_cast<float>(o.clump_strength);
           const float power = static_cast<float>(o.clump_power);

@@ -69,6 +69,11 @@
 // so wisp_id[i] is in [0, number of wisps).
 // eval scores 2D connections by these ids.
 //
+// Styles (style.kind, sim/wig_style.h): side_swept, layered, ponytail and
+// messy steer the growth of step 3 (their combing field, per-strand pulls,
+// layer lengths, the ponytail's tie) so that strands cross; "none" leaves
+// every step as above.
+//
 // Presets (WigPreset): "long_straight" (30 cm), "wavy" (30 cm, 1 cm waves of 5 cm),
 // "curly" (25 cm fibre, 8 mm helix of 2.5 cm period), "short" (6.5 cm, combed).
 // A scene sets them as JSON with these field names, e.g. curly:
@@ -90,6 +95,7 @@
 #include "core/hair.h"
 #include "core/options.h"
 #include "sim/head.h"
+#include "sim/wig_style.h"
 
 namespace hairlab {
 
@@ -155,6 +161,9 @@ struct WigOptions {
   double style_ramp_m = 0.02;      // arc length over which wave and curl grow in
   double phase_jitter_rad = 0.4;   // per-strand phase spread within a wisp
 
+  // A hairstyle whose strands cross (sim/wig_style.h); "none": the plain wig.
+  WigStyleOptions style;
+
   template <class V>
   void Fields(V& v) {
     v("enabled", enabled, "false: no hair");
@@ -211,6 +220,7 @@ struct WigOptions {
     v("curl_radius_sigma", curl_radius_sigma, "relative per-strand spread of the curl radius");
     v("style_ramp_m", style_ramp_m, "arc length over which wave and curl grow in, metres");
     v("phase_jitter_rad", phase_jitter_rad, "per-strand wave/curl phase spread in a wisp, rad");
+    v("style", style);
   }
   void Check() const;
 };
