@@ -13,6 +13,7 @@ hairlab_add_library(NAME hairlab_sim
     tof_depth.cc
     truth_render.cc
     wig.cc
+    wig_style.cc
     wig_children.cc
   LIBS hairlab_core embree TBB::tbb)
 
