@@ -27,6 +27,7 @@ hairlab_add_tests(MODULE sim
     scene_test.cc
     simulate_test.cc
     tof_depth_test.cc
+    wig_style_test.cc
     wig_test.cc
     wig_children_test.cc
   LIBS hairlab_sim)

@@ -116,6 +116,9 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
   if (!active()) return st;
   Rng rng(seed, {5, static_cast<uint64_t>(strand)});
   const float f = HeightShare(root.position);
+  Rng wisp_rng(seed, {6, static_cast<uint64_t>(std::max(0, wisp))});
+  st.wisp_turn_rad = static_cast<float>(wisp_rng.Normal() * o_.wisp_turn_deg) * kDegToRad;
+  st.wisp_hold_m = static_cast<float>(o_.turn_length_m);
   if (o_.kind == "side_swept") {
     st.swept = f >= o_.sweep_min_height;
     st.hold_m = static_cast<float>(o_.sweep_length_m *
@@ -142,16 +145,13 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
     st.fan = static_cast<float>(spread) *
              (static_cast<float>(std::cos(phi)) * u + static_cast<float>(std::sin(phi)) * w);
   } else if (o_.kind == "messy") {
-    Rng wisp_rng(seed, {6, static_cast<uint64_t>(std::max(0, wisp))});
-    st.turn_rad = static_cast<float>(wisp_rng.Normal() * o_.wisp_turn_deg) * kDegToRad;
-    st.hold_m = static_cast<float>(o_.turn_length_m);
     if (rng.Uniform() < o_.flyaway_share) {
       st.flyaway = true;
       st.lift_rad = static_cast<float>(o_.flyaway_lift_deg) * kDegToRad;
       st.gravity_scale = static_cast<float>(o_.flyaway_gravity);
       // A flyaway goes its own way, not its wisp's.
-      st.turn_rad = static_cast<float>(rng.Normal() * 2 * o_.wisp_turn_deg) * kDegToRad;
-      st.hold_m = static_cast<float>(2 * o_.turn_length_m);
+      st.wisp_turn_rad = static_cast<float>(rng.Normal() * 2 * o_.wisp_turn_deg) * kDegToRad;
+      st.wisp_hold_m = static_cast<float>(2 * o_.turn_length_m);
     }
   }
   return st;
@@ -163,7 +163,7 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
     const float w = st.swept ? static_cast<float>(o_.sweep_strength) * Hold(st.hold_m, s) : 0.0f;
     if (w > 0)
       *target += w * TurnAround(Comb(p, normal, Eigen::Vector3f::Zero()), normal, st.turn_rad);
-  } else if (o_.kind == "layered" || o_.kind == "messy") {
+  } else if (o_.kind == "layered") {
     const float a = st.turn_rad * Hold(st.hold_m, s);
     if (a != 0) *target = TurnAround(*target, normal, a);
   } else if (o_.kind == "ponytail") {
@@ -190,6 +190,8 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
       *target = (1 - lift) * *target + (1 + lift) * out;
     }
   }
+  const float a = st.wisp_turn_rad * Hold(st.wisp_hold_m, s);
+  if (a != 0) *target = TurnAround(*target, normal, a);
 }
 
 void StyleField::Constrain(const StrandStyle&, StyleGrowth* growth, float s,

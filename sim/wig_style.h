@@ -25,10 +25,14 @@
 //    another at different angles), and below the tie the tail falls, its
 //    strands fanning by up to tail_spread_deg and wound around its axis at
 //    tail_twist_deg (a twisted tail: its near side crosses its far side).
-//  - "messy": each wisp's flow is turned by its own angle (wisp_turn_deg,
-//    a normal draw per wisp) over its first turn_length_m, so neighbouring
-//    wisps cross; a flyaway_share of strands leave the hair surface
-//    (flyaway_lift_deg, little gravity, stiffer) and arc over the others.
+//  - "messy": wisps that cross (below) and a flyaway_share of strands that
+//    leave the hair surface (flyaway_lift_deg, little gravity) and arc over
+//    the others, each on its own turn.
+//
+// In every style each wisp's flow is turned around the head's normal by its
+// own angle (wisp_turn_deg, a normal draw per wisp) over its first
+// turn_length_m of arc: neighbouring wisps lie across one another, as the
+// wisps of real hair do, instead of side by side.
 //
 // Draws: per strand from Rng(seed, {5, strand}), per wisp from
 // Rng(seed, {6, wisp}); "none" draws nothing, so the plain wig is unchanged.
@@ -70,9 +74,11 @@ struct WigStyleOptions {
   double tail_lift_m = 0.04;      // arc below the tie over which the tail leaves the head
   double tail_twist_deg = 20.0;   // helix angle of the tail's strands around its axis
 
-  // messy
+  // every style: wisps that cross one another
   double wisp_turn_deg = 25.0;    // standard deviation of a wisp's flow turn, degrees
   double turn_length_m = 0.12;    // arc over which that turn holds
+
+  // messy
   double flyaway_share = 0.08;    // share of strands that leave the hair surface
   double flyaway_lift_deg = 40.0; // their root lift above the scalp, degrees
   double flyaway_gravity = 0.25;  // their weight of gravity (of WigOptions::gravity)
@@ -100,8 +106,8 @@ struct WigStyleOptions {
     v("tail_spread_deg", tail_spread_deg, "ponytail: fan of the tail below the tie, deg");
     v("tail_lift_m", tail_lift_m, "ponytail: arc below the tie over which the tail leaves, m");
     v("tail_twist_deg", tail_twist_deg, "ponytail: helix angle of the tail's strands, deg");
-    v("wisp_turn_deg", wisp_turn_deg, "messy: standard deviation of a wisp's flow turn, deg");
-    v("turn_length_m", turn_length_m, "messy: arc over which a wisp's turn holds, m");
+    v("wisp_turn_deg", wisp_turn_deg, "standard deviation of a wisp's flow turn, deg (0: none)");
+    v("turn_length_m", turn_length_m, "arc over which a wisp's turn holds, m");
     v("flyaway_share", flyaway_share, "messy: share of strands that leave the hair surface");
     v("flyaway_lift_deg", flyaway_lift_deg, "messy: root lift of a flyaway, deg");
     v("flyaway_gravity", flyaway_gravity, "messy: a flyaway's share of the gravity");
@@ -114,7 +120,9 @@ struct WigStyleOptions {
 struct StrandStyle {
   int layer = 0;            // layered: 0 = top
   float hold_m = 0;         // arc over which the style's flow holds
-  float turn_rad = 0;       // flow turn around the head normal
+  float turn_rad = 0;       // flow turn around the head normal (sweep fan, layer)
+  float wisp_turn_rad = 0;  // the wisp's (or a flyaway's own) flow turn
+  float wisp_hold_m = 0;    // arc over which that turn holds
   float length_m = -1;      // > 0: the strand's length (layered)
   bool swept = false;       // side_swept: a swept strand
   bool flyaway = false;     // messy

@@ -1,0 +1,188 @@
+#include "sim/wig_style.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "sim/placement.h"
+#include "sim/wig.h"
+#include "tests/testing.h"
+
+namespace hairlab {
+namespace {
+
+const Head& TestHead() {
+  static const Head head = Head::Build(HeadOptions{}, ".");
+  return head;
+}
+
+WigOptions StyledWig(const std::string& kind, int64_t strands) {
+  WigOptions o;
+  o.num_strands = strands;
+  o.wisp_size = 100;
+  o.style.kind = kind;
+  return o;
+}
+
+float LowY(const Head& head) {
+  return head.top_y() - static_cast<float>(head.options().hairline_back_m);
+}
+
+// Every bundled procedural style scene: at least 95 % of the roots within
+// 5 mm of the scalp and no point more than 1 mm inside the head.
+class StyleScenePlacement : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(StyleScenePlacement, RootsOnTheScalpAndNothingInsideTheHead) {
+  const PlacementStats st = CheckScenePlacement(
+      testing::SourceDir() / "scenes" / (std::string(GetParam()) + ".json"),
+      {"wig.num_strands=10000"});
+  EXPECT_TRUE(st.Ok()) << GetParam() << ": " << st.Report();
+  EXPECT_EQ(st.strands, 10000) << GetParam();
+}
+
+INSTANTIATE_TEST_SUITE_P(BundledScenes, StyleScenePlacement,
+                         ::testing::Values("side_swept", "layered", "ponytail", "messy"));
+
+TEST(WigStyle, EachStyleIsTheSameAtOneAndTwoThreads) {
+  for (const char* kind : {"side_swept", "layered", "ponytail", "messy"}) {
+    const WigOptions o = StyledWig(kind, 1200);
+    SetThreadCount(1);
+    const Wig a = GenerateWig(o, TestHead(), 7, ".");
+    SetThreadCount(2);
+    const Wig b = GenerateWig(o, TestHead(), 7, ".");
+    SetThreadCount(0);
+    ASSERT_EQ(a.strands.offsets, b.strands.offsets) << kind;
+    EXPECT_EQ(a.wisp_id, b.wisp_id) << kind;
+    EXPECT_TRUE(a.strands.points == b.strands.points) << kind;
+  }
+}
+
+TEST(WigStyle, NoneLeavesThePlainWigAsItWas) {
+  WigOptions plain;
+  plain.num_strands = 800;
+  WigOptions none = plain;
+  none.style.sweep_length_m = 0.3;  // style options without a style change nothing
+  none.style.layer_angle_deg = 60;
+  none.style.flyaway_share = 0.5;
+  const Wig a = GenerateWig(plain, TestHead(), 3, ".");
+  const Wig b = GenerateWig(none, TestHead(), 3, ".");
+  EXPECT_TRUE(a.strands.points == b.strands.points);
+  const Wig c = GenerateWig(StyledWig("messy", 800), TestHead(), 3, ".");
+  EXPECT_FALSE(a.strands.points == c.strands.points);
+}
+
+TEST(WigStyle, LayeredLengthsFollowTheLayersTopShortest) {
+  WigOptions o = StyledWig("layered", 3000);
+  o.style.layer_lengths_m = {0.10, 0.20, 0.30};
+  o.style.layer_length_sigma_m = 0.0;
+  o.style.layer_jitter = 0.0;
+  const Wig wig = GenerateWig(o, TestHead(), 1, ".");
+  const StyleField field(o.style, TestHead(), o.parting_x_m, LowY(TestHead()));
+  double sum[3] = {0, 0, 0};
+  int count[3] = {0, 0, 0};
+  const std::vector<double> lengths = wig.strands.StrandLengths();
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const float f = field.HeightShare(wig.strands.Strand(i)[0]);
+    const int layer = std::min(2, static_cast<int>((1 - f) * 3));
+    sum[layer] += lengths[i];
+    ++count[layer];
+  }
+  for (int l = 0; l < 3; ++l) {
+    ASSERT_GT(count[l], 100) << l;
+    EXPECT_NEAR(sum[l] / count[l], o.style.layer_lengths_m[l], 0.01) << l;
+  }
+}
+
+TEST(WigStyle, PonytailStrandsPassThroughTheTie) {
+  const WigOptions o = StyledWig("ponytail", 2000);
+  const Wig wig = GenerateWig(o, TestHead(), 1, ".");
+  const StyleField field(o.style, TestHead(), o.parting_x_m, LowY(TestHead()));
+  int64_t through = 0;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    float nearest = 1;
+    for (const auto& p : wig.strands.Strand(i)) nearest = std::min(nearest, (p - field.tie()).norm());
+    if (nearest < 2 * o.style.tie_radius_m) ++through;
+  }
+  EXPECT_GT(through, 0.9 * wig.strands.NumStrands());
+  // The tail hangs below the tie.
+  int64_t below = 0;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i)
+    if (wig.strands.Strand(i).back().y() < field.tie().y() - 0.05f) ++below;
+  EXPECT_GT(below, 0.8 * wig.strands.NumStrands());
+}
+
+TEST(WigStyle, SideSweptStrandsCrossTheCrownToTheFarSide) {
+  WigOptions o = StyledWig("side_swept", 3000);
+  o.parting_x_m = 0.045;
+  const Wig wig = GenerateWig(o, TestHead(), 1, ".");
+  const StyleField field(o.style, TestHead(), o.parting_x_m, LowY(TestHead()));
+  double swept_dx = 0, low_dx = 0;
+  int swept = 0, low = 0;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    const float dx = s[s.size() / 2].x() - s[0].x();
+    const float f = field.HeightShare(s[0]);
+    if (s[0].x() < o.parting_x_m && f > 0.7f) {
+      swept_dx += dx;
+      ++swept;
+    } else if (f < 0.3f) {
+      low_dx += std::abs(dx);
+      ++low;
+    }
+  }
+  ASSERT_GT(swept, 100);
+  ASSERT_GT(low, 100);
+  EXPECT_LT(swept_dx / swept, -0.03);        // across the crown toward -x
+  EXPECT_LT(low_dx / low, 0.5 * std::abs(swept_dx / swept));  // the hair below falls
+}
+
+TEST(WigStyle, MessyFlyawaysAndWispTurns) {
+  WigStyleOptions o;
+  o.kind = "messy";
+  const StyleField field(o, TestHead(), 0.0, LowY(TestHead()));
+  ScalpPoint root;
+  root.position = Eigen::Vector3f(0, 0.1f, -0.05f);
+  int flyaways = 0, other_turns = 0;
+  double turn2 = 0;
+  const int n = 20000;
+  std::vector<float> wisp_turn(n / 100, 100.0f);  // 100: none seen yet
+  for (int i = 0; i < n; ++i) {
+    const StrandStyle st = field.Draw(1, i, i / 100, root);
+    if (st.flyaway) {
+      ++flyaways;
+      EXPECT_GT(st.lift_rad, 0.5f);
+      continue;
+    }
+    turn2 += st.wisp_turn_rad * st.wisp_turn_rad;
+    // One turn per wisp for all but its flyaways.
+    float& t = wisp_turn[i / 100];
+    if (t == 100.0f) t = st.wisp_turn_rad;
+    if (st.wisp_turn_rad != t) ++other_turns;
+  }
+  EXPECT_EQ(other_turns, 0);
+  EXPECT_NEAR(static_cast<double>(flyaways) / n, o.flyaway_share, 0.01);
+  EXPECT_NEAR(std::sqrt(turn2 / (n - flyaways)) * 180 / M_PI, o.wisp_turn_deg, 5.0);
+}
+
+TEST(WigStyle, BadOptionsNameTheOption) {
+  WigOptions o = StyledWig("curtain", 100);
+  try {
+    GenerateWig(o, TestHead(), 1, ".");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("style.kind"), std::string::npos) << e.what();
+  }
+  o.style.kind = "layered";
+  o.style.layer_lengths_m.clear();
+  EXPECT_THROW(GenerateWig(o, TestHead(), 1, "."), Error);
+  o.style.layer_lengths_m = {0.1};
+  o.style.tie_radius_m = 0;
+  EXPECT_THROW(GenerateWig(o, TestHead(), 1, "."), Error);
+}
+
+}  // namespace
+}  // namespace hairlab
