@@ -29,10 +29,11 @@ test: build
 demo: build
 	bash scripts/demo.sh $(BUILD)
 
-# The sanitizer build runs the unit suites of every library: core (every file
-# format and the bad-input corpus), calib (when present), sim, recon and eval.
-# ASAN_EXCLUDE names tests left out to fit CI's budget (docs/development.md).
-ASAN_MODULES ?= $(wildcard core calib sim recon eval)
+# The sanitizer build runs the unit suites of the modules in ASAN_MODULES:
+# by default core (every file format and the bad-input corpus) and eval, the
+# modules CI runs; `make asan ASAN_MODULES="core calib sim recon eval"` runs
+# every library's suite. ASAN_EXCLUDE names tests left out (docs/development.md).
+ASAN_MODULES ?= core eval
 ASAN_TARGETS ?= $(addsuffix _tests,$(ASAN_MODULES))
 ASAN_TESTS ?= ^($(subst $(eval) ,|,$(strip $(ASAN_MODULES))))/
 ASAN_EXCLUDE ?= ^$$

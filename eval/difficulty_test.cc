@@ -61,7 +61,7 @@ TEST(Incoherence, OfTwoCrossingFamiliesGrowsWithTheirAngle) {
     cv::Mat orientation(100, 100, CV_32FC1);
     for (int y = 0; y < 100; ++y)
       for (int x = 0; x < 100; ++x)
-        orientation.at<float>(y, x) = static_cast<float>((1.0 + (x % 2) * cross / 180) * kPi / 2);
+        orientation.at<float>(y, x) = static_cast<float>(kPi / 2 + (x % 2) * cross * kPi / 180);
     const Incoherence inc = OrientationIncoherence(orientation, cv::Mat(), 2.0);
     ASSERT_TRUE(inc.median_deg.has_value());
     EXPECT_NEAR(*inc.median_deg, cross / 2, 0.1 * cross);

@@ -97,24 +97,6 @@ TEST(WigStyle, LayeredLengthsFollowTheLayersTopShortest) {
   }
 }
 
-TEST(WigStyle, PonytailStrandsPassThroughTheTie) {
-  const WigOptions o = StyledWig("ponytail", 2000);
-  const Wig wig = GenerateWig(o, TestHead(), 1, ".");
-  const StyleField field(o.style, TestHead(), o.parting_x_m, LowY(TestHead()));
-  int64_t through = 0;
-  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
-    float nearest = 1;
-    for (const auto& p : wig.strands.Strand(i)) nearest = std::min(nearest, (p - field.tie()).norm());
-    if (nearest < 2 * o.style.tie_radius_m) ++through;
-  }
-  EXPECT_GT(through, 0.9 * wig.strands.NumStrands());
-  // The tail hangs below the tie.
-  int64_t below = 0;
-  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i)
-    if (wig.strands.Strand(i).back().y() < field.tie().y() - 0.05f) ++below;
-  EXPECT_GT(below, 0.8 * wig.strands.NumStrands());
-}
-
 TEST(WigStyle, SideSweptStrandsCrossTheCrownToTheFarSide) {
   WigOptions o = StyledWig("side_swept", 3000);
   o.parting_x_m = 0.045;

@@ -68,16 +68,17 @@ TEST(PaperPreset, ReadmeGivesAReasonForEveryKey) {
 TEST(PaperPreset, TurnsOffWhatThePaperDoesNotDo) {
   ReconstructOptions options;
   ResolveOptions(&options, {(testing::SourceDir() / "configs" / "paper.json").string()}, {});
-  EXPECT_EQ(options.orientation.downsample, 1);
-  EXPECT_EQ(options.orientation.pool_sigma_px, 0.0);
-  EXPECT_EQ(options.trace.max_field_deviation_deg, 0.0);
-  EXPECT_FALSE(options.grow2d.require_facing);
-  EXPECT_EQ(options.grow2d.max_gap_angle_deg, 0.0);
-  EXPECT_EQ(options.grow2d.max_gap_field_deg, 0.0);
+  EXPECT_EQ(options.stages2d.orientation.downsample, 1);
+  EXPECT_EQ(options.stages2d.orientation.pool_sigma_px, 0.0);
+  EXPECT_EQ(options.stages2d.trace.max_field_deviation_deg, 0.0);
+  EXPECT_FALSE(options.stages2d.grow2d.require_facing);
+  EXPECT_EQ(options.stages2d.grow2d.max_gap_angle_deg, 0.0);
+  EXPECT_EQ(options.stages2d.grow2d.max_gap_field_deg, 0.0);
   EXPECT_EQ(options.lift.robust_window, 0);
   EXPECT_EQ(options.lift.max_ir_ratio, 0.0);
   EXPECT_FALSE(options.merge.join_extensions);
-  EXPECT_FALSE(options.mask.refine);
+  EXPECT_FALSE(options.stages2d.mask.refine);
+  EXPECT_FALSE(options.stages2d.streamlines.enabled);
   EXPECT_FALSE(options.icp.use_planes);
   EXPECT_EQ(options.icp.trim_fraction, 0.0);
   EXPECT_EQ(options.icp.max_fit_rms_m, 0.0);
