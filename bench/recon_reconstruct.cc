@@ -2,26 +2,49 @@
 // figures off: the time `hairlab reconstruct` reports as compute_seconds plus
 // reading and writing. The capture comes from $HAIRLAB_BENCH_CAPTURE (e.g. the
 // default scene: `hairlab simulate --scene scenes/default.json --out CAP`);
-// without it the benchmark is skipped. Counters: compute_seconds and the
-// per-stage seconds of the last run.
+// without it the bundled small scene (scenes/regress_small.json) is simulated
+// once into a temporary folder, outside the timing. Counters: compute_seconds
+// and the per-stage seconds of the last run.
 //
 //   HAIRLAB_BENCH_CAPTURE=CAP bench_recon_reconstruct --benchmark_min_time=1
 #include <cstdlib>
 #include <filesystem>
+#include <string>
 
 #include <benchmark/benchmark.h>
 
+#include "core/error.h"
 #include "recon/reconstruct.h"
+#include "sim/scene.h"
+#include "sim/simulate.h"
 
 namespace hairlab {
 namespace {
 
+// $HAIRLAB_BENCH_CAPTURE, else the small bundled scene simulated once.
+std::filesystem::path Capture() {
+  static const std::filesystem::path capture = [] {
+    const char* env = std::getenv("HAIRLAB_BENCH_CAPTURE");
+    if (env != nullptr && *env) {
+      HAIRLAB_CHECK(std::filesystem::exists(std::filesystem::path(env) / "capture.json"),
+                    "HAIRLAB_BENCH_CAPTURE=", env, ": no capture.json there");
+      return std::filesystem::path(env);
+    }
+    const std::filesystem::path out =
+        std::filesystem::temp_directory_path() / "hairlab_bench_reconstruct_capture";
+    std::filesystem::remove_all(out);
+    SimulateOptions options;
+    options.progress = false;
+    options.write_preview = false;
+    Simulate(LoadScene(std::filesystem::path(HAIRLAB_SOURCE_DIR) / "scenes" / "regress_small.json"),
+             out, options);
+    return out;
+  }();
+  return capture;
+}
+
 void BM_Reconstruct(benchmark::State& state) {
-  const char* cap = std::getenv("HAIRLAB_BENCH_CAPTURE");
-  if (cap == nullptr || !std::filesystem::exists(std::filesystem::path(cap) / "capture.json")) {
-    state.SkipWithError("set HAIRLAB_BENCH_CAPTURE to a capture folder");
-    return;
-  }
+  const std::string cap = Capture().string();
   const std::filesystem::path out =
       std::filesystem::temp_directory_path() / "hairlab_bench_reconstruct";
   ReconstructRun run;
