@@ -48,6 +48,7 @@ BENCH_MIN_TIME ?= 0.5
 BENCH_FILTER ?= .
 bench: build
 	@set -e; for b in $(BUILD)/bench/bench_*_*; do \
+	  [ -f "$$b" ] && [ -x "$$b" ] || continue; \
 	  echo "== $$b"; \
 	  $$b --benchmark_min_time=$(BENCH_MIN_TIME) --benchmark_filter='$(BENCH_FILTER)'; \
 	done
