@@ -24,7 +24,7 @@
 // (the two upper arms of a crossing, a "V"), which growing toward each other
 // cannot produce.
 //
-// On the tune scenes (`default`, `wavy`; bench_sim_wisps "joins", "cues")
+// On the tune scenes (`default`, `wavy`; tools/sim_wisps "joins", "cues")
 // wrong joins (different wisps) come mostly from segments that straddle
 // wisps, not from the join's geometry: no cue recon has (gap, turn, lateral
 // offset, depth step, colour, confidence, or a regression on all of them)
@@ -111,7 +111,7 @@ struct JoinImages {
 
 // One candidate join GrowAndConnect considered (mutual reach under the connect
 // distance), with its cues: for measuring which cue tells right joins from
-// wrong ones (bench_sim_wisps cues). Lengths px, angles deg, -1 = unknown.
+// wrong ones (tools/sim_wisps cues). Lengths px, angles deg, -1 = unknown.
 struct JoinCandidate {
   int round = 0;
   int segment_a = -1, segment_b = -1;  // the segments whose ends meet

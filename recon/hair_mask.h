@@ -40,7 +40,7 @@
 namespace hairlab {
 
 // The refinement's and the IR cue's values were chosen by mean IoU against
-// the truth mask over the tune scenes' views (`bench_sim_wisps maskeval`;
+// the truth mask over the tune scenes' views (`tools/sim_wisps maskeval`;
 // `default`, `wavy`, `curly`, `short`, `blonde`, `straight_dark`): 0.865
 // without the refinement, 0.920 with it; the tables are in this header at
 // commit b845650.
