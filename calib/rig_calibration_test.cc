@@ -34,10 +34,9 @@ const calib_testing::SynthRig& Rig() {
 // the sector-based fallback finds, and three views per side sensor need it).
 CalibrationOptions TestOptions() { return CalibrationOptions(); }
 
-// Issue 7 asks 0.1° and 1 mm (met on the simulator's calibration_board scene,
-// each side sensor seeing all six views: worst 0.027°/0.27 mm on model 2's
-// noise, 0.022°/0.22 mm on model 3's, with the board-plane depth; corners
-// alone 0.086°/0.85 and 0.108°/1.13 mm). These synthetic rigs give each side
+// The calibration target is 0.1° and 1 mm, met on the simulator's
+// calibration_board scene (results in tests/calibration_scene_test.cc).
+// These synthetic rigs give each side
 // sensor three views, and the bounds are what those meet with some margin
 // (measured numbers beside each call), not the goal.
 void ExpectMatchesTruth(const CalibrationResult& result, const calib_testing::SynthRig& rig,
