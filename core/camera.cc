@@ -72,7 +72,7 @@ void CheckFinite(double v, const std::string& where, const char* name) {
 }  // namespace
 
 CameraModel CameraModel::KinectV2Depth() {
-  // First device of libfreenect2 issue 41 (docs/references.md).
+  // First device of libfreenect2 GitHub thread 41 (docs/references.md).
   CameraModel c;
   c.width = 512;
   c.height = 424;

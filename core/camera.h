@@ -30,7 +30,7 @@ struct CameraModel {
   double fx = 0, fy = 0, cx = 0, cy = 0;
   Distortion distortion;
 
-  // Kinect v2 factory defaults (docs/references.md, libfreenect2 issue 41).
+  // Kinect v2 factory defaults (docs/references.md, libfreenect2 GitHub thread 41).
   static CameraModel KinectV2Depth();
   static CameraModel KinectV2Color();
 

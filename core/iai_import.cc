@@ -1,7 +1,7 @@
 // iai_kinect2 recordings to a capture folder.
 //
 // The mirroring, kept straight: libfreenect2 delivers every Kinect v2 frame
-// mirrored (libfreenect2 issue 172; iai_kinect2's author: "all images are
+// mirrored (libfreenect2 GitHub thread 172; iai_kinect2's author: "all images are
 // mirrored, you can flip them using cv::flip(image, mirrored, 1)"), and
 // kinect2_bridge applies exactly that cv::flip(..., 1) to the color, IR and
 // depth images before publishing them. The frames that kinect2_calibration
