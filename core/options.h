@@ -146,8 +146,9 @@ struct FromJsonVisitor {
 template <class T>
 void ValueFromJson(const Json& j, T* value, const std::string& path, const std::string& where) {
   auto type_error = [&](const char* expected) {
+    // replace: a --set string need not be valid UTF-8, and dump() would throw.
     Fail(where, ": option '", path, "' expects ", expected, ", got ", JsonTypeName(j), " ",
-         j.dump());
+         j.dump(-1, ' ', false, Json::error_handler_t::replace));
   };
   if constexpr (HasFields<T>) {
     if (!j.is_object()) type_error("an object");

@@ -143,6 +143,8 @@ TEST(Options, SetValueBeyondADoubleIsAString) {
   EXPECT_THROW(SetOption(&o, "connect3d.count=1e400"), Error);
   SetOption(&o, "connect3d.mode=7e600");
   EXPECT_EQ(o.connect3d.mode, "7e600");
+  // Not UTF-8 (an options fuzzer input): the type error still names the option.
+  EXPECT_THROW(SetOption(&o, "connect3d.count=2\xff\xff"), Error);
 }
 
 TEST(Options, CheckPrefixesThePath) {
