@@ -18,7 +18,7 @@ using namespace hairlab;
 
 void ExerciseCamera(const CameraModel& camera) {
   const double w = camera.width, h = camera.height;
-  for (const Eigen::Vector2d px : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w - 1, h - 1),
+  for (const Eigen::Vector2d& px : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w - 1, h - 1),
                                    Eigen::Vector2d(0.5 * w, 0.5 * h)}) {
     volatile double sink = camera.Project(camera.PixelToRay(px)).sum();
     (void)sink;
