@@ -27,17 +27,13 @@ std::string Header(const StageSummary& s) {
 }  // namespace stage_internal
 
 std::string StageSummary::BriefReport() const {
-  std::string out = stage_internal::Header(*this);
-  if (!enabled) return out;
-  for (const auto& [key, value] : counts) out += ", " + key + "=" + stage_internal::FormatCount(value);
-  return out;
+  return stage_internal::Header(*this);
 }
 
 Json StageSummary::ToJson() const {
   Json j = Json::object();
   j["enabled"] = enabled;
   j["seconds"] = seconds;
-  for (const auto& [key, value] : counts) j[key] = value;
   return j;
 }
 

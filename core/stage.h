@@ -49,14 +49,9 @@ struct StageSummary {
   std::string name;
   bool enabled = true;
   double seconds = 0.0;
-  // Counts named at run time, in insertion order, for a summary without
-  // typed Fields(); typed summaries leave it empty.
-  std::vector<std::pair<std::string, double>> counts;
-
-  void Count(const std::string& key, double value) { counts.emplace_back(key, value); }
-  // "orientation: 0.132 s, pixels=812345, ..."
+  // "orientation: 0.132 s" (a typed summary's BriefReport adds its fields)
   std::string BriefReport() const;
-  // {"enabled": true, "seconds": 0.132, "pixels": 812345, ...}
+  // {"enabled": true, "seconds": 0.132} (a typed summary's adds its fields)
   Json ToJson() const;
 };
 

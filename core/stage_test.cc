@@ -126,13 +126,12 @@ TEST(StageSummary, GroupsGiveNestedJsonOneReportLinePerStageAndSumAtOnce) {
   EXPECT_EQ(total.fake.seconds, 0.75);
 }
 
-TEST(StageSummary, RunTimeCountsStillReportForUntypedSummaries) {
+TEST(StageSummary, ABareSummaryReportsItsNameAndSeconds) {
   StageSummary s;
   s.name = "calibrate";
   s.seconds = 0.5;
-  s.Count("views", 3);
-  EXPECT_EQ(s.BriefReport(), "calibrate: 0.500 s, views=3");
-  EXPECT_EQ(s.ToJson()["views"], 3.0);
+  EXPECT_EQ(s.BriefReport(), "calibrate: 0.500 s");
+  EXPECT_EQ(s.ToJson(), Json({{"enabled", true}, {"seconds", 0.5}}));
 }
 
 TEST(Math, MedianAveragesTheMiddlePairAndMedianHighPicksAValue) {
