@@ -9,6 +9,7 @@ hairlab_add_library(NAME hairlab_core
     iai_import.cc
     image_io.cc
     json_io.cc
+    kd_tree.cc
     log.cc
     options.cc
     parallel.cc
@@ -25,7 +26,7 @@ hairlab_add_library(NAME hairlab_core
     Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs
     nlohmann_json::nlohmann_json TBB::tbb Threads::Threads
   PRIVATE_LIBS
-    OpenEXR::OpenEXR)
+    OpenEXR::OpenEXR nanoflann::nanoflann)
 
 hairlab_add_tests(MODULE core
   SOURCES
@@ -34,6 +35,7 @@ hairlab_add_tests(MODULE core
     hair_io_test.cc
     hair_test.cc
     iai_import_test.cc
+    kd_tree_test.cc
     image_io_test.cc
     options_test.cc
     ply_test.cc

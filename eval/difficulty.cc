@@ -7,6 +7,7 @@
 
 #include "core/capture.h"
 #include "core/error.h"
+#include "core/math.h"
 #include "core/truth.h"
 #include "eval/metrics2d.h"
 
@@ -55,14 +56,7 @@ Incoherence OrientationIncoherence(const cv::Mat& orientation, const cv::Mat& ha
       angles.push_back(static_cast<float>(OrientationDifferenceDeg(o[x], mean)));
     }
   }
-  const size_t mid = angles.size() / 2;
-  std::nth_element(angles.begin(), angles.begin() + mid, angles.end());
-  double median = angles[mid];
-  if (angles.size() % 2 == 0) {
-    const float below = *std::max_element(angles.begin(), angles.begin() + mid);
-    median = 0.5 * (median + below);
-  }
-  out.median_deg = median;
+  out.median_deg = Median(std::move(angles));
   return out;
 }
 

@@ -15,7 +15,6 @@ hairlab_add_library(NAME hairlab_recon
     # Section 5: 3D hair model
     point_cloud.cc
     icp.cc
-    kd_tree.cc
     lift.cc
     merge_views.cc
     connect3d.cc

@@ -7,7 +7,7 @@
 #include "core/error.h"
 #include "core/math.h"
 #include "core/options.h"
-#include "recon/kd_tree.h"
+#include "core/kd_tree.h"
 
 namespace hairlab {
 

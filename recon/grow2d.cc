@@ -184,6 +184,260 @@ SegmentCues ComputeSegmentCues(const Segment2D& seg, const JoinImages& im, doubl
   return c;
 }
 
+// The chains of segments being joined; each starts as its one segment, and
+// a joined chain leaves its place empty and points at the chain it joined.
+class Chains {
+ public:
+  Chains(std::vector<Segment2D>* segments, double tangent_length)
+      : segs_(*segments), tangent_length_(tangent_length), links_(segs_.size()),
+        joined_to_(segs_.size()) {
+    for (int i = 0; i < size(); ++i) {
+      links_[i].push_back({i, false});
+      joined_to_[i] = i;
+    }
+  }
+  int size() const { return static_cast<int>(links_.size()); }
+  bool Live(int c) const { return !links_[c].empty(); }
+  const std::deque<Link>& Links(int c) const { return links_[c]; }
+  // The live chain that chain c is now part of.
+  int Find(int c) const {
+    while (links_[c].empty()) c = joined_to_[c];
+    return c;
+  }
+  // End `side` (0 = front, 1 = back) of chain c. The front of a chain is its
+  // first segment's head unless that segment is walked reversed.
+  End EndOf(int c, int side) const {
+    const auto [segment, at_tail] = EndSegment(c, side);
+    return SegmentEnd(segs_[segment], at_tail, tangent_length_);
+  }
+  // The segment at `side` of chain c, and whether its tail is the chain's end.
+  std::pair<int, bool> EndSegment(int c, int side) const {
+    const Link& l = side == 0 ? links_[c].front() : links_[c].back();
+    return {l.segment, (side == 0) == l.reversed};
+  }
+  void Reverse(int c) {
+    std::reverse(links_[c].begin(), links_[c].end());
+    for (auto& l : links_[c]) l.reversed = !l.reversed;
+  }
+  // Appends live chain b to live chain a, joining a's end at `ea` to b's end
+  // at `eb` (each found by its point, as the chains may have turned since).
+  void Join(int a, const End& ea, int b, const End& eb) {
+    if (SideOf(a, ea) == 0) Reverse(a);
+    if (SideOf(b, eb) == 1) Reverse(b);
+    for (const auto& l : links_[b]) links_[a].push_back(l);
+    links_[b].clear();
+    joined_to_[b] = a;
+  }
+
+ private:
+  int SideOf(int c, const End& e) const {
+    return (EndOf(c, 0).point - e.point).squaredNorm() < 1e-6f ? 0 : 1;
+  }
+
+  const std::vector<Segment2D>& segs_;
+  double tangent_length_;
+  std::vector<std::deque<Link>> links_;
+  std::vector<int> joined_to_;
+};
+
+// A live chain's end in one round.
+struct ChainEnd {
+  int chain, side;
+  End end;
+};
+
+// A pair of ends that passed every rule: their reach and their candidate
+// record (-1 when none is kept).
+struct JoinPair {
+  double d;
+  int a, b;
+  int candidate;
+};
+
+// Every cue of a considered join, for the candidate record.
+JoinCandidate DescribeJoin(int round, double reach_px, const End& a, const End& b,
+                           std::pair<int, bool> end_a, std::pair<int, bool> end_b,
+                           const std::vector<Segment2D>& segs,
+                           const std::vector<SegmentCues>& cues, const cv::Mat& orientation) {
+  JoinCandidate jc;
+  jc.round = round;
+  const auto [sa, ta] = end_a;
+  const auto [sb, tb] = end_b;
+  jc.segment_a = segs[sa].id;
+  jc.segment_b = segs[sb].id;
+  jc.a_at_tail = ta;
+  jc.b_at_tail = tb;
+  jc.reach_px = reach_px;
+  const Eigen::Vector2f g = b.point - a.point;
+  jc.gap_px = g.norm();
+  jc.lateral_px = std::max(Lateral(b.point, a), Lateral(a.point, b));
+  jc.turn_deg = Degrees(Angle(a.dir, -b.dir));
+  if (jc.gap_px >= 2) {
+    const double f = FieldDeviation(orientation, 0.5f * (a.point + b.point), g);
+    jc.gap_field_deg = f < 0 ? -1 : Degrees(f);
+  }
+  const double fa = FieldDeviation(orientation, a.point, a.dir);
+  const double fb = FieldDeviation(orientation, b.point, b.dir);
+  if (fa >= 0 && fb >= 0) jc.end_field_deg = Degrees(std::max(fa, fb));
+  const SegmentCues& ca = cues[sa];
+  const SegmentCues& cb = cues[sb];
+  if (ca.depth_mm[ta] > 0 && cb.depth_mm[tb] > 0)
+    jc.depth_step_mm = std::abs(ca.depth_mm[ta] - cb.depth_mm[tb]);
+  if (ca.has_colour && cb.has_colour) jc.colour_step = (ca.colour[ta] - cb.colour[tb]).norm();
+  jc.length_a = ca.length;
+  jc.length_b = cb.length;
+  jc.field_dev_a = ca.field_dev;
+  jc.field_dev_b = cb.field_dev;
+  jc.depth_jump_a = ca.depth_jump;
+  jc.depth_jump_b = cb.depth_jump;
+  jc.bright_a = ca.bright;
+  jc.bright_b = cb.bright;
+  jc.conf_a = ca.confidence;
+  jc.conf_b = cb.confidence;
+  return jc;
+}
+
+// The join rules past the reach (Step 4's distance is checked before):
+// facing ends, the gap's angle, the turn, the lateral offset, the field at
+// the ends and across the gap, and the depth step. `za`, `zb`: the ends'
+// depths (mm, <= 0 unknown).
+bool PassesJoinRules(const End& a, const End& b, float za, float zb, const cv::Mat& orientation,
+                     const Grow2DOptions& options) {
+  const double max_turn = Radians(options.max_turn_deg);
+  const double max_gap = Radians(options.max_gap_angle_deg);
+  const Eigen::Vector2f gap = b.point - a.point;
+  if (options.require_facing && a.dir.dot(b.dir) > 0) return false;
+  if (options.max_gap_angle_deg > 0 && gap.norm() >= options.gap_angle_min_px &&
+      (Angle(a.dir, gap) > max_gap || Angle(-b.dir, gap) > max_gap))
+    return false;
+  if (options.check_direction) {
+    // Ends must face each other, and the gap must continue both.
+    if (Angle(a.dir, -b.dir) > max_turn) return false;
+    if (gap.norm() > 1.5f && (Angle(a.dir, gap) > max_turn || Angle(-b.dir, gap) > max_turn))
+      return false;
+  }
+  if (options.max_lateral_px > 0 &&
+      std::max(Lateral(b.point, a), Lateral(a.point, b)) >= options.max_lateral_px)
+    return false;
+  if (options.max_end_field_deg > 0) {
+    const double lim = Radians(options.max_end_field_deg);
+    if (FieldDeviation(orientation, a.point, a.dir) > lim ||
+        FieldDeviation(orientation, b.point, b.dir) > lim)
+      return false;
+  }
+  if (options.max_gap_field_deg > 0 && gap.norm() >= options.gap_angle_min_px &&
+      FieldDeviation(orientation, 0.5f * (a.point + b.point), gap) >
+          Radians(options.max_gap_field_deg))
+    return false;
+  if (options.max_depth_step_mm > 0 && za > 0 && zb > 0 &&
+      std::abs(za - zb) >= options.max_depth_step_mm)
+    return false;
+  return true;
+}
+
+// Steps 1, 2 and 4 of one round: every pair of ends of different chains
+// within mutual reach (grown `reach` px) and the connect distance that
+// passes the join rules; each considered pair is recorded in `candidates`
+// when given.
+std::vector<JoinPair> JoinablePairs(int round, double reach, const std::vector<ChainEnd>& ends,
+                                    const Chains& chains, const std::vector<Segment2D>& segs,
+                                    const std::vector<SegmentCues>& cues,
+                                    const cv::Mat& orientation, const Grow2DOptions& options,
+                                    std::vector<JoinCandidate>* candidates) {
+  // Ends hashed into a grid of cells of the search radius.
+  const double radius = reach + options.connect_distance_px + 1e-3;
+  const double cell = std::max(1.0, radius);
+  auto key = [&](const Eigen::Vector2f& p) {
+    const int64_t gx = static_cast<int64_t>(std::floor(p.x() / cell));
+    const int64_t gy = static_cast<int64_t>(std::floor(p.y() / cell));
+    return std::make_pair(gx, gy);
+  };
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  auto hash = [](int64_t gx, int64_t gy) { return gx * 1000003 + gy; };
+  for (int i = 0; i < static_cast<int>(ends.size()); ++i) {
+    const auto [gx, gy] = key(ends[i].end.point);
+    grid[hash(gx, gy)].push_back(i);
+  }
+  std::vector<JoinPair> pairs;
+  for (int i = 0; i < static_cast<int>(ends.size()); ++i) {
+    const auto [gx, gy] = key(ends[i].end.point);
+    for (int64_t ox = -1; ox <= 1; ++ox)
+      for (int64_t oy = -1; oy <= 1; ++oy) {
+        auto it = grid.find(hash(gx + ox, gy + oy));
+        if (it == grid.end()) continue;
+        for (int j : it->second) {
+          if (j <= i || ends[j].chain == ends[i].chain) continue;
+          const End& a = ends[i].end;
+          const End& b = ends[j].end;
+          if ((a.point - b.point).norm() > radius) continue;
+          const double d = std::max(PointToPiece(b.point, a, reach), PointToPiece(a.point, b, reach));
+          if (d >= options.connect_distance_px) continue;  // Step 4
+          const auto end_a = chains.EndSegment(ends[i].chain, ends[i].side);
+          const auto end_b = chains.EndSegment(ends[j].chain, ends[j].side);
+          if (candidates)
+            candidates->push_back(DescribeJoin(round, d, a, b, end_a, end_b, segs, cues, orientation));
+          float za = -1, zb = -1;
+          if (options.max_depth_step_mm > 0) {
+            za = cues[end_a.first].depth_mm[end_a.second];
+            zb = cues[end_b.first].depth_mm[end_b.second];
+          }
+          if (!PassesJoinRules(a, b, za, zb, orientation, options)) continue;
+          if (candidates) candidates->back().passed = true;
+          pairs.push_back({d, i, j, candidates ? static_cast<int>(candidates->size()) - 1 : -1});
+        }
+      }
+  }
+  return pairs;
+}
+
+// Step 3: joins the closest pairs first, each end once, skipping pairs whose
+// chains have already become one this round. Returns the joins made.
+int JoinClosestPairs(std::vector<JoinPair> pairs, const std::vector<ChainEnd>& ends,
+                     Chains* chains, std::vector<JoinCandidate>* candidates) {
+  std::sort(pairs.begin(), pairs.end(), [](const JoinPair& x, const JoinPair& y) {
+    return x.d != y.d ? x.d < y.d : (x.a != y.a ? x.a < y.a : x.b < y.b);
+  });
+  std::vector<char> used(ends.size(), 0);
+  int joins = 0;
+  for (const JoinPair& p : pairs) {
+    if (used[p.a] || used[p.b]) continue;
+    const int ca = chains->Find(ends[p.a].chain), cb = chains->Find(ends[p.b].chain);
+    if (ca == cb) continue;
+    used[p.a] = used[p.b] = 1;
+    chains->Join(ca, ends[p.a].end, cb, ends[p.b].end);
+    ++joins;
+    if (p.candidate >= 0) (*candidates)[p.candidate].accepted = true;
+  }
+  return joins;
+}
+
+// Orients every chain with the head rule (its root end nearer the crown),
+// flips its segments to agree, and concatenates them into a strand.
+std::vector<Strand2D> ChainsToStrands(Chains* chains, std::vector<Segment2D>* segments,
+                                      const Eigen::Vector2f& crown,
+                                      const SegmentOptions& segment_options, int64_t* flipped) {
+  std::vector<Strand2D> strands;
+  for (int c = 0; c < chains->size(); ++c) {
+    if (!chains->Live(c)) continue;
+    if (HeadIsLast({chains->EndOf(c, 0).point, chains->EndOf(c, 1).point}, crown, segment_options))
+      chains->Reverse(c);
+    Strand2D s;
+    s.id = static_cast<int>(strands.size());
+    for (const auto& l : chains->Links(c)) {
+      Segment2D& seg = (*segments)[l.segment];
+      if (l.reversed) {
+        std::reverse(seg.polyline.begin(), seg.polyline.end());
+        std::reverse(seg.control_points.begin(), seg.control_points.end());
+        ++*flipped;
+      }
+      s.segment_ids.push_back(seg.id);
+      s.polyline.insert(s.polyline.end(), seg.polyline.begin(), seg.polyline.end());
+    }
+    strands.push_back(std::move(s));
+  }
+  return strands;
+}
+
 }  // namespace
 
 void Grow2DOptions::Check() const {
@@ -204,242 +458,51 @@ void Grow2DOptions::Check() const {
 std::vector<Strand2D> GrowAndConnect(std::vector<Segment2D>* segments, const GrowInputs& inputs,
                                      const Grow2DOptions& options,
                                      const SegmentOptions& segment_options, Grow2DSummary* summary) {
-  const cv::Mat& mask = inputs.mask;
   const JoinImages& images = inputs.images;
   std::vector<JoinCandidate>* candidates = inputs.candidates;
   options.Check();
-  const cv::Mat& orientation = images.orientation;
-  HAIRLAB_CHECK(orientation.empty() || orientation.type() == CV_32FC1,
+  segment_options.Check();
+  HAIRLAB_CHECK(images.orientation.empty() || images.orientation.type() == CV_32FC1,
                 "grow2d: the orientation field must be CV_32FC1");
   HAIRLAB_CHECK(images.color.empty() || images.color.type() == CV_8UC3,
                 "grow2d: the color image must be CV_8UC3");
   HAIRLAB_CHECK(images.depth_m.empty() || images.depth_m.type() == CV_32FC1,
                 "grow2d: the depth in color pixels must be CV_32FC1");
-  segment_options.Check();
   Grow2DSummary local;
   Grow2DSummary* sum = summary ? summary : &local;
   sum->enabled = options.enabled;
   StageTimer timer(sum);
-  std::vector<Segment2D>& segs = *segments;
+  const std::vector<Segment2D>& segs = *segments;
   const int n = static_cast<int>(segs.size());
-  std::vector<std::deque<Link>> chains(n);
-  std::vector<int> chain_of(n);
-  for (int i = 0; i < n; ++i) {
-    chains[i].push_back({i, false});
-    chain_of[i] = i;
-  }
-  // End `side` (0 = front, 1 = back) of chain c.
-  auto chain_end = [&](int c, int side) {
-    const Link& l = side == 0 ? chains[c].front() : chains[c].back();
-    // Front of the chain is the segment's head unless reversed; back likewise.
-    const bool at_back = (side == 0) == l.reversed;
-    return SegmentEnd(segs[l.segment], at_back, options.tangent_length_px);
-  };
   std::vector<SegmentCues> cues;
-  const bool want_cues = candidates != nullptr || options.max_depth_step_mm > 0;
-  if (want_cues) {
+  if (candidates != nullptr || options.max_depth_step_mm > 0) {
     cues.reserve(n);
     for (int i = 0; i < n; ++i)
       cues.push_back(ComputeSegmentCues(segs[i], images, options.depth_end_px, 6.0, 10,
                                         candidates == nullptr));
   }
-  // The segment and end (true = tail) at `side` of chain c.
-  auto chain_end_segment = [&](int c, int side) {
-    const Link& l = side == 0 ? chains[c].front() : chains[c].back();
-    return std::make_pair(l.segment, (side == 0) == l.reversed);
-  };
-  int connections = 0;
-  const double max_turn = Radians(options.max_turn_deg);
-  const double max_gap = Radians(options.max_gap_angle_deg);
+  Chains chains(segments, options.tangent_length_px);
+  int64_t connections = 0;
   for (int round = 1; options.enabled && round <= options.iterations; ++round) {
     const double reach = round * options.grow_step_px;  // Step 1
-    // Ends of live chains, hashed into a grid.
-    struct E {
-      int chain, side;
-      End end;
-    };
-    std::vector<E> ends;
+    std::vector<ChainEnd> ends;
     for (int c = 0; c < n; ++c) {
-      if (chains[c].empty()) continue;
-      ends.push_back({c, 0, chain_end(c, 0)});
-      ends.push_back({c, 1, chain_end(c, 1)});
+      if (!chains.Live(c)) continue;
+      ends.push_back({c, 0, chains.EndOf(c, 0)});
+      ends.push_back({c, 1, chains.EndOf(c, 1)});
     }
-    const double radius = reach + options.connect_distance_px + 1e-3;
-    const double cell = std::max(1.0, radius);
-    auto key = [&](const Eigen::Vector2f& p) {
-      const int64_t gx = static_cast<int64_t>(std::floor(p.x() / cell));
-      const int64_t gy = static_cast<int64_t>(std::floor(p.y() / cell));
-      return std::make_pair(gx, gy);
-    };
-    std::unordered_map<int64_t, std::vector<int>> grid;
-    auto hash = [](int64_t gx, int64_t gy) { return gx * 1000003 + gy; };
-    for (int i = 0; i < static_cast<int>(ends.size()); ++i) {
-      const auto [gx, gy] = key(ends[i].end.point);
-      grid[hash(gx, gy)].push_back(i);
-    }
-    // Step 2: mutual reach of every nearby pair of ends of different chains.
-    struct Pair {
-      double d;
-      int a, b;
-      int candidate;  // index in *candidates, -1 none
-    };
-    std::vector<Pair> pairs;
-    for (int i = 0; i < static_cast<int>(ends.size()); ++i) {
-      const auto [gx, gy] = key(ends[i].end.point);
-      for (int64_t ox = -1; ox <= 1; ++ox)
-        for (int64_t oy = -1; oy <= 1; ++oy) {
-          auto it = grid.find(hash(gx + ox, gy + oy));
-          if (it == grid.end()) continue;
-          for (int j : it->second) {
-            if (j <= i || ends[j].chain == ends[i].chain) continue;
-            const End& a = ends[i].end;
-            const End& b = ends[j].end;
-            if ((a.point - b.point).norm() > radius) continue;
-            const double d = std::max(PointToPiece(b.point, a, reach), PointToPiece(a.point, b, reach));
-            if (d >= options.connect_distance_px) continue;  // Step 4
-            JoinCandidate* cand = nullptr;
-            if (candidates) {
-              JoinCandidate jc;
-              jc.round = round;
-              const auto [sa, ta] = chain_end_segment(ends[i].chain, ends[i].side);
-              const auto [sb, tb] = chain_end_segment(ends[j].chain, ends[j].side);
-              jc.segment_a = segs[sa].id;
-              jc.segment_b = segs[sb].id;
-              jc.a_at_tail = ta;
-              jc.b_at_tail = tb;
-              jc.reach_px = d;
-              const Eigen::Vector2f g = b.point - a.point;
-              jc.gap_px = g.norm();
-              jc.lateral_px = std::max(Lateral(b.point, a), Lateral(a.point, b));
-              jc.turn_deg = Degrees(Angle(a.dir, -b.dir));
-              if (jc.gap_px >= 2) {
-                const double f = FieldDeviation(orientation, 0.5f * (a.point + b.point), g);
-                jc.gap_field_deg = f < 0 ? -1 : Degrees(f);
-              }
-              const double fa = FieldDeviation(orientation, a.point, a.dir);
-              const double fb = FieldDeviation(orientation, b.point, b.dir);
-              if (fa >= 0 && fb >= 0) jc.end_field_deg = Degrees(std::max(fa, fb));
-              const SegmentCues& ca = cues[sa];
-              const SegmentCues& cb = cues[sb];
-              if (ca.depth_mm[ta] > 0 && cb.depth_mm[tb] > 0)
-                jc.depth_step_mm = std::abs(ca.depth_mm[ta] - cb.depth_mm[tb]);
-              if (ca.has_colour && cb.has_colour)
-                jc.colour_step = (ca.colour[ta] - cb.colour[tb]).norm();
-              jc.length_a = ca.length;
-              jc.length_b = cb.length;
-              jc.field_dev_a = ca.field_dev;
-              jc.field_dev_b = cb.field_dev;
-              jc.depth_jump_a = ca.depth_jump;
-              jc.depth_jump_b = cb.depth_jump;
-              jc.bright_a = ca.bright;
-              jc.bright_b = cb.bright;
-              jc.conf_a = ca.confidence;
-              jc.conf_b = cb.confidence;
-              candidates->push_back(jc);
-              cand = &candidates->back();
-            }
-            if (options.require_facing && a.dir.dot(b.dir) > 0) continue;
-            if (options.max_gap_angle_deg > 0) {
-              const Eigen::Vector2f gap = b.point - a.point;
-              if (gap.norm() >= options.gap_angle_min_px &&
-                  (Angle(a.dir, gap) > max_gap || Angle(-b.dir, gap) > max_gap))
-                continue;
-            }
-            if (options.check_direction) {
-              // Ends must face each other, and the gap must continue both.
-              if (Angle(a.dir, -b.dir) > max_turn) continue;
-              const Eigen::Vector2f gap = b.point - a.point;
-              if (gap.norm() > 1.5f && (Angle(a.dir, gap) > max_turn || Angle(-b.dir, gap) > max_turn))
-                continue;
-            }
-            if (options.max_lateral_px > 0 &&
-                std::max(Lateral(b.point, a), Lateral(a.point, b)) >= options.max_lateral_px)
-              continue;
-            if (options.max_end_field_deg > 0) {
-              const double lim = Radians(options.max_end_field_deg);
-              if (FieldDeviation(orientation, a.point, a.dir) > lim ||
-                  FieldDeviation(orientation, b.point, b.dir) > lim)
-                continue;
-            }
-            if (options.max_gap_field_deg > 0) {
-              const Eigen::Vector2f gap = b.point - a.point;
-              if (gap.norm() >= options.gap_angle_min_px &&
-                  FieldDeviation(orientation, 0.5f * (a.point + b.point), gap) >
-                      Radians(options.max_gap_field_deg))
-                continue;
-            }
-            if (options.max_depth_step_mm > 0) {
-              const auto [sa, ta] = chain_end_segment(ends[i].chain, ends[i].side);
-              const auto [sb, tb] = chain_end_segment(ends[j].chain, ends[j].side);
-              const float za = cues[sa].depth_mm[ta], zb = cues[sb].depth_mm[tb];
-              if (za > 0 && zb > 0 && std::abs(za - zb) >= options.max_depth_step_mm) continue;
-            }
-            if (cand) cand->passed = true;
-            pairs.push_back({d, i, j, cand ? static_cast<int>(candidates->size()) - 1 : -1});
-          }
-        }
-    }
-    // Step 3: closest pairs first, each end once.
-    std::sort(pairs.begin(), pairs.end(), [](const Pair& x, const Pair& y) {
-      return x.d != y.d ? x.d < y.d : (x.a != y.a ? x.a < y.a : x.b < y.b);
-    });
-    std::vector<char> used(ends.size(), 0);
-    for (const Pair& p : pairs) {
-      if (used[p.a] || used[p.b]) continue;
-      int ca = ends[p.a].chain, cb = ends[p.b].chain;
-      // Chains merge during the round: follow to the live chain; skip cycles.
-      while (chains[ca].empty()) ca = chain_of[ca];
-      while (chains[cb].empty()) cb = chain_of[cb];
-      if (ca == cb) continue;
-      used[p.a] = used[p.b] = 1;
-      // Orient A so the joined end is its back, B so it is its front.
-      auto reverse_chain = [&](int c) {
-        std::reverse(chains[c].begin(), chains[c].end());
-        for (auto& l : chains[c]) l.reversed = !l.reversed;
-      };
-      // Which side of the live chain the end is on now: compare the end point.
-      auto side_of = [&](int c, const End& e) {
-        const End f = chain_end(c, 0);
-        return (f.point - e.point).squaredNorm() < 1e-6f ? 0 : 1;
-      };
-      if (side_of(ca, ends[p.a].end) == 0) reverse_chain(ca);
-      if (side_of(cb, ends[p.b].end) == 1) reverse_chain(cb);
-      for (const auto& l : chains[cb]) chains[ca].push_back(l);
-      chains[cb].clear();
-      chain_of[cb] = ca;
-      ++connections;
-      if (p.candidate >= 0) (*candidates)[p.candidate].accepted = true;
-    }
-  }
-  // Orient every chain with the head rule and flip segments to agree with it.
-  const Eigen::Vector2f crown = CrownPoint(mask, segment_options);
-  std::vector<Strand2D> strands;
-  int flipped = 0;
-  for (int c = 0; c < n; ++c) {
-    if (chains[c].empty()) continue;
-    const End f = chain_end(c, 0), b = chain_end(c, 1);
-    if (HeadIsLast({f.point, b.point}, crown, segment_options)) {
-      std::reverse(chains[c].begin(), chains[c].end());
-      for (auto& l : chains[c]) l.reversed = !l.reversed;
-    }
-    Strand2D s;
-    s.id = static_cast<int>(strands.size());
-    for (const auto& l : chains[c]) {
-      Segment2D& seg = segs[l.segment];
-      if (l.reversed) {
-        std::reverse(seg.polyline.begin(), seg.polyline.end());
-        std::reverse(seg.control_points.begin(), seg.control_points.end());
-        ++flipped;
-      }
-      s.segment_ids.push_back(seg.id);
-      s.polyline.insert(s.polyline.end(), seg.polyline.begin(), seg.polyline.end());
-    }
-    strands.push_back(std::move(s));
+    connections += JoinClosestPairs(
+        JoinablePairs(round, reach, ends, chains, segs, cues, images.orientation, options,
+                      candidates),
+        ends, &chains, candidates);
   }
   sum->segments = n;
-  sum->strands = static_cast<int64_t>(strands.size());
   sum->connections = connections;
-  sum->segments_flipped = flipped;
+  sum->segments_flipped = 0;
+  std::vector<Strand2D> strands =
+      ChainsToStrands(&chains, segments, CrownPoint(inputs.mask, segment_options),
+                      segment_options, &sum->segments_flipped);
+  sum->strands = static_cast<int64_t>(strands.size());
   return strands;
 }
 

@@ -42,7 +42,7 @@
 #include "core/sensor.h"
 #include "core/stage.h"
 #include "core/transform.h"
-#include "recon/kd_tree.h"
+#include "core/kd_tree.h"
 #include "recon/point_cloud.h"
 
 namespace hairlab {

@@ -3,34 +3,21 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <nanoflann.hpp>
 #include <span>
 
 #include "core/error.h"
+#include "core/kd_tree.h"
 #include "core/parallel.h"
 #include "core/rng.h"
 
 namespace hairlab {
 namespace {
 
-struct RootCloud {
-  const std::vector<Eigen::Vector3f>* pts;
-  size_t kdtree_get_point_count() const { return pts->size(); }
-  float kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][d]; }
-  template <class B>
-  bool kdtree_get_bbox(B&) const {
-    return false;
-  }
-};
-using RootTree = nanoflann::KDTreeSingleIndexAdaptor<
-    nanoflann::L2_Simple_Adaptor<float, RootCloud>, RootCloud, 3, uint32_t>;
-
 // One strand file's guides: their roots and a tree over them.
 struct Layer {
   std::vector<int64_t> guides;  // indices into the guide model
   std::vector<Eigen::Vector3f> roots;
-  RootCloud cloud{&roots};
-  std::unique_ptr<RootTree> tree;
+  std::unique_ptr<CloudKdTree> tree;
 };
 
 // A guide's point at normalised arc length t in [0, 1].
@@ -126,8 +113,7 @@ HairModel MakeChildren(const HairModel& guides, const std::vector<int32_t>& laye
   }
   for (Layer& l : layers) {
     if (l.roots.empty()) continue;
-    l.tree = std::make_unique<RootTree>(3, l.cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-    l.tree->buildIndex();
+    l.tree = std::make_unique<CloudKdTree>(&l.roots, 10);
   }
   std::vector<ArcSampler> arc(n);
   std::vector<float> root_sd(n);
@@ -161,11 +147,11 @@ HairModel MakeChildren(const HairModel& guides, const std::vector<int32_t>& laye
       [&](int64_t g) {
         const Layer& l = layers[layer[g]];
         const size_t k = std::min<size_t>(o.parents, l.roots.size());
-        std::vector<uint32_t> nn(k);
-        std::vector<float> d2(k);
+        std::vector<uint32_t> nn;
+        std::vector<float> d2;
         const auto guide = guides.Strand(g);
         const Eigen::Vector3f& rg = guide[0];
-        l.tree->knnSearch(rg.data(), k, nn.data(), d2.data());
+        l.tree->Nearest(rg, static_cast<int>(k), &nn, &d2);
         // The parent's parallel-transported frame (for the noise offset).
         const size_t m = guide.size();
         std::vector<Eigen::Vector3f> n1(m), n2(m);
@@ -181,8 +167,8 @@ HairModel MakeChildren(const HairModel& guides, const std::vector<int32_t>& laye
             n2[i] = t.cross(u);
           }
         }
-        std::vector<uint32_t> pn(o.parents);
-        std::vector<float> pd2(o.parents);
+        std::vector<uint32_t> pn;
+        std::vector<float> pd2;
         std::vector<float> w(o.parents);
         for (int64_t j = 0; j < per; ++j) {
           Rng rng(seed, {5, static_cast<uint64_t>(g), static_cast<uint64_t>(j)});
@@ -208,7 +194,8 @@ HairModel MakeChildren(const HairModel& guides, const std::vector<int32_t>& laye
           const float na = noise * static_cast<float>(rng.Uniform(-1, 1));
           const float nb = noise * static_cast<float>(rng.Uniform(-1, 1));
           // 2. Interpolation weights over the nearest guide roots.
-          const size_t kp = l.tree->knnSearch(root.data(), k, pn.data(), pd2.data());
+          l.tree->Nearest(root, static_cast<int>(k), &pn, &pd2);
+          const size_t kp = pn.size();
           float wsum = 0;
           for (size_t q = 0; q < kp; ++q) {
             w[q] = 1.0f / (pd2[q] + kEps2);

@@ -1,5 +1,6 @@
-#include "recon/kd_tree.h"
+#include "core/kd_tree.h"
 
+#include <algorithm>
 #include <memory>
 
 #include <nanoflann.hpp>
@@ -26,10 +27,11 @@ struct CloudKdTree::Impl {
   std::unique_ptr<KdTree> tree;
 };
 
-CloudKdTree::CloudKdTree(const std::vector<Eigen::Vector3f>* points) : impl_(new Impl) {
+CloudKdTree::CloudKdTree(const std::vector<Eigen::Vector3f>* points, int leaf_size)
+    : impl_(new Impl) {
   impl_->adaptor.pts = points;
   impl_->tree = std::make_unique<KdTree>(3, impl_->adaptor,
-                                         nanoflann::KDTreeSingleIndexAdaptorParams(12));
+                                         nanoflann::KDTreeSingleIndexAdaptorParams(leaf_size));
   if (!points->empty()) impl_->tree->buildIndex();
 }
 
@@ -44,6 +46,17 @@ int CloudKdTree::Nearest(const Eigen::Vector3f& query, float* dist_sq) const {
   impl_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
   if (dist_sq) *dist_sq = d2;
   return static_cast<int>(index);
+}
+
+void CloudKdTree::Nearest(const Eigen::Vector3f& query, int k, std::vector<uint32_t>* indices,
+                          std::vector<float>* dist_sq) const {
+  const size_t want = std::min<size_t>(static_cast<size_t>(std::max(k, 0)), impl_->adaptor.pts->size());
+  indices->resize(want);
+  dist_sq->resize(want);
+  if (want == 0) return;
+  const size_t found = impl_->tree->knnSearch(query.data(), want, indices->data(), dist_sq->data());
+  indices->resize(found);
+  dist_sq->resize(found);
 }
 
 void CloudKdTree::Radius(const Eigen::Vector3f& query, float radius, std::vector<int>* out) const {
