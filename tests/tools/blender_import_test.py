@@ -1,11 +1,13 @@
 """scripts/blender/import_hairlab.py in headless Blender (Debian's 3.4.1) on
-the fixture's reconstruction: the objects' curve and point counts must be
-those `hairlab info --json` gives for the files, their bounding boxes the
-files' boxes mapped to Blender's frame ((x, y, z) -> (x, -z, y)), the errors
-a point attribute equal to the file's, the head the OBJ's mesh; a single
-strand file imports the same way; bad input exits 1 naming the file.
+the demo's reconstruction (scripts/demo.sh's outputs): the objects' curve
+and point counts must be those `hairlab info --json` gives for the files,
+their bounding boxes the files' boxes mapped to Blender's frame
+((x, y, z) -> (x, -z, y)), the errors a point attribute equal to the file's,
+the head the OBJ's mesh; a single strand file imports the same way; bad
+input exits 1 naming the file.
 
-Usage: blender_import_test.py HAIRLAB FIXTURE_DIR WORK_DIR
+Usage: blender_import_test.py HAIRLAB DEMO_DIR WORK_DIR
+(DEMO_DIR: with recon/, errors.ply and capture/truth/head.obj.)
 Exit 77 (CTest: skipped) with a message when blender is not installed.
 """
 import json
@@ -68,15 +70,15 @@ def check_strands(name, obj, facts):
 
 
 def main():
-    hairlab, fixture, work = sys.argv[1:4]
+    hairlab, demo, work = sys.argv[1:4]
     if shutil.which("blender") is None:
         print("SKIPPED: blender is not installed (Debian: apt-get install blender; CI installs it "
               "with HAIRLAB_SETUP_EXTRAS=1)")
         return 77
     os.makedirs(work, exist_ok=True)
-    recon = os.path.join(fixture, "recon")
-    errors = os.path.join(fixture, "errors.ply")
-    head = os.path.join(fixture, "capture", "truth", "head.obj")
+    recon = os.path.join(demo, "recon")
+    errors = os.path.join(demo, "errors.ply")
+    head = os.path.join(demo, "capture", "truth", "head.obj")
     blend = os.path.join(work, "scene.blend")
     dump = os.path.join(work, "scene.json")
     for f in (blend, dump):

@@ -1,12 +1,14 @@
-"""The reconstruction report in headless Chromium (Debian's chromium, software
-WebGL through SwiftShader): no JavaScript error on the console, the 3D view's
-canvas reports the vertices it drew (`data-drawn-vertices`, equal to what the
-report embeds as shown at first: the guides' segments and the head's
-triangles) and pixels that differ from its background, and a screenshot.
-Then a sweep report: two clicks on a metric's column header sort its rows
-high to low.
+"""The demo's reconstruction report in headless Chromium (Debian's chromium,
+software WebGL through SwiftShader): no JavaScript error on the console, the
+3D view's canvas reports the vertices it drew (`data-drawn-vertices`) equal
+to what the files say is shown at first (the guides' segments in the errors
+file and the head's triangles), pixels that differ from its background, and
+a screenshot. Then a sweep report: two clicks on a metric's column header
+sort its rows high to low.
 
-Usage: report_browser_test.py REPORT.html ERRORS.ply HEAD.obj WORK_DIR HAIRLAB
+Usage: report_browser_test.py DEMO_DIR WORK_DIR HAIRLAB
+(DEMO_DIR: scripts/demo.sh's output folder, with report.html, errors.ply,
+recon/strands.hair and capture/truth/head.obj.)
 Exit 77 (CTest: skipped) with a message when chromium is not installed.
 """
 import json
@@ -16,6 +18,8 @@ import shutil
 import subprocess
 import sys
 import time
+
+import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.dirname(os.path.dirname(HERE))
@@ -35,8 +39,15 @@ def chromium(binary, work, url, *extra):
     return r, time.monotonic() - start
 
 
+def segments(counts):
+    return int((counts[counts > 0] - 1).sum())
+
+
 def main():
-    report, errors, head, work, hairlab = sys.argv[1:6]
+    demo, work, hairlab = sys.argv[1:4]
+    report = os.path.join(demo, "report.html")
+    errors = os.path.join(demo, "errors.ply")
+    head = os.path.join(demo, "capture", "truth", "head.obj")
     binary = shutil.which("chromium") or shutil.which("chromium-browser")
     if binary is None:
         print("SKIPPED: chromium is not installed (Debian: apt-get install chromium; CI installs "
@@ -67,9 +78,12 @@ def main():
     m = re.search(r'data-drawn-vertices="(\d+)"', tag)
     check(m is not None, "the canvas carries data-drawn-vertices once drawn")
     # Shown at first: the guides (2 vertices a segment) and the head (3 a triangle).
-    points, counts, _, _ = import_hairlab.read_ply_strands(errors)
+    _, counts, _, _ = import_hairlab.read_ply_strands(errors)
+    _, guide_counts, _, _ = import_hairlab.read_cyhair(os.path.join(demo, "recon", "guides.hair"))
+    check(np.array_equal(counts, guide_counts[guide_counts > 0]),
+          f"errors.ply holds every guide of guides.hair ({len(counts)} strands)")
     _, tris = import_hairlab.read_mesh(head)
-    want = 2 * int((counts[counts > 0] - 1).sum()) + 3 * len(tris)
+    want = segments(counts) * 2 + 3 * len(tris)
     if m:
         check(int(m.group(1)) == want,
               f"data-drawn-vertices {m.group(1)} = 2 x guide segments + 3 x head triangles = {want}")
