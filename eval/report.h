@@ -1,7 +1,7 @@
 // Self-contained HTML reports that open offline in a browser: the metrics
 // table (with the null model beside), an interactive 3D view of the guides
-// coloured by their per-point errors, the true strands, the clouds and the
-// head (eval/report_view3d.h), every figure of a reconstruction embedded (as
+// coloured by their per-point errors, the true strands, the child strands,
+// the clouds and the head (eval/report_view3d.h), every figure of a reconstruction embedded (as
 // JPEG, so the default scene's report stays well under 20 MB; the page says
 // so and names the PNGs it came from), the resolved config, the per-stage
 // timings; and for a sweep, its rows as a table one can sort by any column,

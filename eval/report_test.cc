@@ -28,7 +28,7 @@ HairModel Strands(float dx) {
   return hair;
 }
 
-// A reconstruction folder with guides, a figure and a cloud; a capture with
+// A reconstruction folder with guides, child strands, a figure and a cloud; a capture with
 // true strands and a head; the per-point errors; stand-ins for three.js
 // (the real files are Debian's; tests/tools/ opens the report in Chromium).
 struct Fixture {
@@ -41,6 +41,7 @@ struct Fixture {
     fs::create_directories(capture / "truth");
     fs::create_directories(three / "examples" / "js" / "controls");
     WriteHair(recon / "guides.hair", Strands(0.001f));
+    WriteHair(recon / "strands.hair", Strands(0.0005f));
     const HairModel truth = Strands(0.0f);
     WriteHair(capture / "truth" / "strands.hair", truth);
     AtomicWriteFile(capture / "truth" / "head.obj", "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n");
@@ -79,13 +80,16 @@ TEST(Report, ReconstructionReportHasThe3dViewAndJpegFigures) {
   EXPECT_NE(page.find("/* orbit */"), std::string::npos);
   EXPECT_EQ(page.find("<script src"), std::string::npos);
   EXPECT_EQ(page.find("http"), std::string::npos) << "the report must open offline";
-  // The layers: guides with errors, truth, the cloud, the head.
+  // The layers: guides with errors, truth, the child strands, the cloud, the head.
   EXPECT_NE(page.find("\"name\":\"guides\""), std::string::npos);
   EXPECT_NE(page.find("\"err\":"), std::string::npos);
   EXPECT_NE(page.find("\"name\":\"truth\""), std::string::npos);
+  EXPECT_NE(page.find("\"name\":\"children\""), std::string::npos);
   EXPECT_NE(page.find("\"name\":\"cloud back\""), std::string::npos);
   EXPECT_NE(page.find("\"name\":\"head\""), std::string::npos);
-  EXPECT_EQ(Count(page, "data-layer="), 4);
+  EXPECT_EQ(Count(page, "data-layer="), 5);
+  EXPECT_NE(page.find("child strands: all of 3 (3 shown), their points as stored: 153 of the 153"),
+            std::string::npos);
   EXPECT_NE(page.find("guides: 3 strands, 153 points"), std::string::npos);
   EXPECT_NE(page.find("within 2 / 3 / 4 mm: 100.0 / 100.0 / 100.0 %"), std::string::npos);
   // Figures as JPEG, and the page says so.
@@ -93,6 +97,24 @@ TEST(Report, ReconstructionReportHasThe3dViewAndJpegFigures) {
   EXPECT_EQ(page.find("data:image/png;base64,"), std::string::npos);
   EXPECT_NE(page.find("JPEG (quality 85) re-encodings"), std::string::npos);
   EXPECT_NE(page.find("figures/fig6.png"), std::string::npos);
+}
+
+TEST(Report, ChildStrandsOverTheBudgetAreSubsampledByWholeStrandsAndThePageSaysSo) {
+  Fixture f;
+  ReconstructionReportOptions o = f.Options();
+  o.view3d.max_child_points = 60;  // 3 strands of 51 points: every 3rd strand
+  const fs::path html = f.dir / "report.html";
+  WriteReconstructionReport(f.recon, Json(nullptr), html, o);
+  const std::string page = ReadFileBytes(html);
+  EXPECT_NE(page.find("child strands: 1 strand in 3 of 3 (1 shown), their points as stored: 51 "
+                      "of the 153"),
+            std::string::npos);
+  // Hidden at first, so the first frame's vertex count does not include them.
+  EXPECT_NE(page.find("data-layer=2> <span class=swatch style=\"background:rgb(199,153,255)\">"
+                      "</span>child strands (subsampled)"),
+            std::string::npos);
+  o.view3d.max_child_points = -1;
+  EXPECT_ERROR_HAS(WriteReconstructionReport(f.recon, Json(nullptr), html, o), "max_child_points");
 }
 
 TEST(Report, WithoutErrorsOrCaptureTheViewShowsTheGuidesAndSaysWhatIsMissing) {

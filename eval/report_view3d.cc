@@ -25,6 +25,7 @@ void View3dOptions::Check() const {
   HAIRLAB_CHECK(max_true_points >= 0, "max_true_points must be >= 0, got ", max_true_points);
   HAIRLAB_CHECK(std::isfinite(true_step_mm) && true_step_mm > 0 && true_step_mm <= 100,
                 "true_step_mm must be in (0, 100], got ", true_step_mm);
+  HAIRLAB_CHECK(max_child_points >= 0, "max_child_points must be >= 0, got ", max_child_points);
   HAIRLAB_CHECK(max_cloud_points >= 0, "max_cloud_points must be >= 0, got ", max_cloud_points);
   HAIRLAB_CHECK(std::isfinite(max_error_mm) && max_error_mm > 0, "max_error_mm must be > 0, got ",
                 max_error_mm);
@@ -72,16 +73,23 @@ void PutStrands(const HairModel& h, Json* layer) {
   PutPositions(h.points, layer);
 }
 
-// Every k-th true strand, resampled, so that at most `max_points` remain.
-HairModel SubsampleStrands(const HairModel& truth, double step_m, int64_t max_points,
+// Every k-th strand, resampled every `step_m` (0: their points as stored),
+// with k chosen so that at most about `max_points` remain.
+HairModel SubsampleStrands(const HairModel& hair, double step_m, int64_t max_points,
                            int64_t* stride) {
-  const double total = truth.TotalLength();
-  const double points = total / step_m + truth.NumStrands();
+  const double points = step_m > 0 ? hair.TotalLength() / step_m + hair.NumStrands()
+                                   : static_cast<double>(hair.NumPoints());
   *stride = std::max<int64_t>(
       1, static_cast<int64_t>(std::ceil(points / std::max<int64_t>(1, max_points))));
   HairModel picked;
-  for (int64_t s = 0; s < truth.NumStrands(); s += *stride) picked.AddStrand(truth.Strand(s));
-  return ResampleByArcLength(picked, step_m);
+  for (int64_t s = 0; s < hair.NumStrands(); s += *stride) picked.AddStrand(hair.Strand(s));
+  return step_m > 0 ? ResampleByArcLength(picked, step_m) : picked;
+}
+
+// "all of N" or "1 strand in k of N", and how many are shown.
+std::string StrandsShown(int64_t stride, int64_t total, int64_t shown) {
+  return StrCat(stride == 1 ? std::string("all of ") : StrCat("1 strand in ", stride, " of "),
+                total, " (", shown, " shown)");
 }
 
 // x y z of a PLY point cloud (any format), every `stride`-th point.
@@ -170,7 +178,8 @@ const char* kViewStyle =
     "background:#1d2126;cursor:grab}#hl-view3d .controls label{margin-right:1.2em;"
     "white-space:nowrap}#hl-view3d .legend{display:inline-block;width:220px;height:12px;"
     "vertical-align:middle;background:linear-gradient(to right,#1a4dff,#19e0e0,#f5e31a,"
-    "#ff1a0d)}#hl-view3d .note{font-size:90%;color:#444}</style>\n";
+    "#ff1a0d)}#hl-view3d .swatch{display:inline-block;width:10px;height:10px;margin-right:4px;"
+    "border:1px solid #888}#hl-view3d .note{font-size:90%;color:#444}</style>\n";
 
 // The view: layers from HL_VIEW (see View3dHtml), three.js r111's API (the
 // renamed setAttribute with a fallback to addAttribute; VertexColors).
@@ -330,10 +339,18 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
                   "(apt-get install libjs-three; scripts/setup.sh does)");
   Json layers = Json::array();
   std::ostringstream toggles, notes;
+  // Each toggle with a swatch of its layer's colour (the error-coloured
+  // guides have the legend instead).
   auto add = [&](Json layer, const std::string& label) {
     toggles << "<label><input type=checkbox data-layer=" << layers.size()
-            << (layer["visible"].get<bool>() ? " checked" : "") << "> " << HtmlEscape(label)
-            << "</label>\n";
+            << (layer["visible"].get<bool>() ? " checked" : "") << "> ";
+    if (!layer.contains("err")) {
+      const Json& c = layer["color"];
+      toggles << "<span class=swatch style=\"background:rgb(" << std::lround(255 * c[0].get<double>())
+              << "," << std::lround(255 * c[1].get<double>()) << ","
+              << std::lround(255 * c[2].get<double>()) << ")\"></span>";
+    }
+    toggles << HtmlEscape(label) << "</label>\n";
     layers.push_back(std::move(layer));
   };
 
@@ -399,14 +416,39 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
                   {"opacity", 0.55},
                   {"color", {0.75, 0.75, 0.78}}};
     PutStrands(shown, &layer);
-    notes << "<li>true strands: "
-          << (stride == 1 ? std::string("all of ") : StrCat("1 strand in ", stride, " of "))
-          << truth.NumStrands() << " (" << shown.NumStrands() << " shown), resampled every "
-          << Fixed(options.true_step_mm, 1) << " mm: " << shown.NumPoints() << " of the "
-          << truth.NumPoints() << " points of " << HtmlEscape(truth_file.string()) << "</li>\n";
+    layer["stride"] = stride;
+    notes << "<li>true strands: " << StrandsShown(stride, truth.NumStrands(), shown.NumStrands())
+          << ", resampled every " << Fixed(options.true_step_mm, 1) << " mm: " << shown.NumPoints()
+          << " of the " << truth.NumPoints() << " points of " << HtmlEscape(truth_file.string())
+          << "</li>\n";
     add(std::move(layer), "true strands (subsampled)");
   } else {
     not_shown("true strands", truth_file);
+  }
+
+  // The child strands of the reconstruction, subsampled like the truth but
+  // with their points as stored (they are as coarse as the guides).
+  const fs::path children_file = in.recon_dir / "strands.hair";
+  if (fs::exists(children_file, ec)) {
+    const HairModel children = ReadHair(children_file);
+    int64_t stride = 1;
+    const HairModel shown = SubsampleStrands(children, 0.0, options.max_child_points, &stride);
+    Json layer = {{"name", "children"},
+                  {"visible", false},
+                  {"frame", false},
+                  {"opacity", 0.5},
+                  {"color", {0.78, 0.60, 1.00}}};  // violet: outside the error scale
+    PutStrands(shown, &layer);
+    layer["stride"] = stride;
+    notes << "<li>child strands: "
+          << StrandsShown(stride, children.NumStrands(), shown.NumStrands())
+          << ", their points as stored: " << shown.NumPoints() << " of the "
+          << children.NumPoints() << " points of " << HtmlEscape(children_file.string())
+          << "</li>\n";
+    add(std::move(layer), "child strands (subsampled)");
+  } else {
+    notes << "<li>child strands: not shown (" << HtmlEscape(children_file.string())
+          << " is absent)</li>\n";
   }
 
   // Each sensor's aligned cloud.

@@ -11,6 +11,8 @@
 // - the guides whole (the errors file's points, else guides.hair);
 // - the true strands subsampled: every k-th strand (k chosen so that at most
 //   `max_true_points` remain) resampled every `true_step_mm`;
+// - the child strands (strands.hair) every k-th strand, their points as
+//   stored, at most `max_child_points`;
 // - each cloud (clouds/<sensor>.ply) every k-th point, at most
 //   `max_cloud_points`; the head (the capture's truth/head.obj) whole.
 //
@@ -35,6 +37,7 @@ struct View3dOptions {
   std::filesystem::path three_dir = "/usr/share/javascript/three";
   int64_t max_true_points = 250000;   // true strands' points after subsampling (~1.5 MB)
   double true_step_mm = 2.0;          // resampling of the shown true strands
+  int64_t max_child_points = 250000;  // child strands' points after subsampling, as the truth's
   int64_t max_cloud_points = 100000;  // per sensor (~0.6 MB each)
   double max_error_mm = 4.0;          // colour scale's top: the largest match distance
 

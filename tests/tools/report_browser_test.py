@@ -3,8 +3,10 @@ software WebGL through SwiftShader): no JavaScript error on the console, the
 3D view's canvas reports the vertices it drew (`data-drawn-vertices`) equal
 to what the files say is shown at first (the guides' segments in the errors
 file and the head's triangles), pixels that differ from its background, and
-a screenshot. Then a sweep report: two clicks on a metric's column header
-sort its rows high to low.
+a screenshot. Then the child-strand toggle clicked: the count grows by the
+segments of every k-th strand of strands.hair (k the stride the page states).
+Then a sweep report: two clicks on a metric's column header sort its rows
+high to low.
 
 Usage: report_browser_test.py DEMO_DIR WORK_DIR HAIRLAB
 (DEMO_DIR: scripts/demo.sh's output folder, with report.html, errors.ply,
@@ -48,6 +50,7 @@ def main():
     report = os.path.join(demo, "report.html")
     errors = os.path.join(demo, "errors.ply")
     head = os.path.join(demo, "capture", "truth", "head.obj")
+    children = os.path.join(demo, "recon", "strands.hair")
     binary = shutil.which("chromium") or shutil.which("chromium-browser")
     if binary is None:
         print("SKIPPED: chromium is not installed (Debian: apt-get install chromium; CI installs "
@@ -63,7 +66,7 @@ def main():
             failures.append(what)
 
     size = os.path.getsize(report)
-    print(f"  report: {report}, {size / 1e6:.1f} MB")
+    check(size < 20e6, f"the demo's report (the default scene's) is under 20 MB: {size / 1e6:.1f} MB")
     r, seconds = chromium(binary, work, url, "--virtual-time-budget=30000", "--dump-dom")
     print(f"  --dump-dom took {seconds:.1f} s")
     check(r.returncode == 0, "chromium --dump-dom exits 0")
@@ -100,6 +103,33 @@ def main():
                           "--window-size=1280,1400", f"--screenshot={shot}")
     print(f"  --screenshot took {seconds:.1f} s: {shot}")
     check(os.path.isfile(shot) and os.path.getsize(shot) > 20000, "a screenshot was taken")
+
+    # The child strands shown: the toggle clicked after the first frame.
+    page = open(report, encoding="utf-8").read()
+    stride = re.search(r"child strands: (?:all of|1 strand in (\d+) of) (\d+) \((\d+) shown\)", page)
+    check(stride is not None, "the page says how the child strands are subsampled")
+    if stride:
+        k = int(stride.group(1) or 1)
+        _, child_counts, _, _ = import_hairlab.read_cyhair(children)
+        picked = child_counts[::k]
+        check(int(stride.group(2)) == len(child_counts) and int(stride.group(3)) == len(picked),
+              f"the page's child strands ({stride.group(0)}) are every {k}-th of the "
+              f"{len(child_counts)} of strands.hair: {len(picked)}")
+        clicked = os.path.join(work, "report_children.html")
+        click = ('<script>const box = Array.from(document.querySelectorAll("#hl-view3d input"))'
+                 '.find(b => b.parentElement.textContent.includes("child strands"));'
+                 'box.checked = true; box.dispatchEvent(new Event("change"));</script></body>')
+        with open(clicked, "w", encoding="utf-8") as f:
+            f.write(page.replace("</body>", click))
+        r, seconds = chromium(binary, work, "file://" + clicked, "--virtual-time-budget=30000",
+                              "--dump-dom")
+        js_errors = [l for l in r.stderr.splitlines() if ":CONSOLE" in l and not NOT_ERRORS.search(l)]
+        check(not js_errors, f"no JavaScript message with the child strands shown ({js_errors[:3]})")
+        c = re.search(r'<canvas[^>]*id="hl-canvas"[^>]*data-drawn-vertices="(\d+)"', r.stdout)
+        more = 2 * segments(picked)
+        check(c is not None and int(c.group(1)) == want + more,
+              f"with the child strands: data-drawn-vertices {c.group(1) if c else 'none'} = "
+              f"{want} + 2 x {more // 2} child segments ({seconds:.1f} s)")
 
     # The sweep report's table, sorted in the browser.
     sweep = os.path.join(work, "sweep")
