@@ -2,11 +2,10 @@
 // 1M-sample prediction against 1M true samples in at most 2 s on the 2-core
 // machine).
 //
-// The wig is synthetic and dense like real hair: 5000 strands of 200 mm
-// rooted on the upper half of a 10 cm sphere, leaving along the scalp normal
-// and bending down under gravity over the head; the prediction is the truth
-// with 1 mm smooth jitter (eval/perturb.h), so most queries find a match at
-// once and many fail only after a full 2 mm search, as in a real evaluation.
+// The wig is synthetic and dense like real hair (bench/dense_wig.h): 5000
+// strands of 200 mm; the prediction is the truth with 1 mm smooth jitter
+// (eval/perturb.h), so most queries find a match at once and many fail only
+// after a full 2 mm search, as in a real evaluation.
 //
 // With HAIRLAB_EVAL_CAPTURE=<capture folder> the benchmark BM_PerturbedTruth
 // also scores that capture's truth against perturbed copies of itself (1 mm
@@ -35,7 +34,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <numbers>
 #include <span>
 #include <string>
 #include <utility>
@@ -43,46 +41,18 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/dense_wig.h"
 #include "core/capture.h"
 #include "core/hair.h"
 #include "core/image_io.h"
 #include "core/json_io.h"
 #include "core/parallel.h"
-#include "core/rng.h"
 #include "eval/evaluate.h"
 #include "eval/perturb.h"
 #include "eval/strand_metrics.h"
 
 namespace hairlab {
 namespace {
-
-HairModel DenseWig(int strands, int points_per_strand, double step_m) {
-  HairModel hair;
-  hair.Reserve(strands, int64_t{strands} * points_per_strand);
-  const double radius = 0.1;
-  std::vector<Eigen::Vector3f> pts;
-  for (int s = 0; s < strands; ++s) {
-    Rng rng(7, {static_cast<uint64_t>(s)});
-    // Uniform on the upper half sphere (y > 0.2 R).
-    const double y = rng.Uniform(0.2, 1.0);
-    const double phi = rng.Uniform(0, 2 * std::numbers::pi);
-    const double r = std::sqrt(1 - y * y);
-    const Eigen::Vector3d n(r * std::cos(phi), y, r * std::sin(phi));
-    Eigen::Vector3d p = n * radius;
-    pts.clear();
-    const double lift = radius + rng.Uniform(0.002, 0.02);  // hair layer thickness
-    for (int k = 0; k < points_per_strand; ++k) {
-      pts.push_back(p.cast<float>());
-      const double w = std::min(1.0, k * step_m / 0.03);
-      Eigen::Vector3d d = (1 - w) * n + w * Eigen::Vector3d(0, -1, 0);
-      p += d.normalized() * step_m;
-      // Lie on the hair layer around the head, not through it.
-      if (p.norm() < lift) p = p.normalized() * lift;
-    }
-    hair.AddStrand(pts);
-  }
-  return hair;
-}
 
 void BM_StrandMetrics1M(benchmark::State& state) {
   const HairModel truth = DenseWig(5000, 200, 1e-3);
