@@ -5,13 +5,13 @@
 //
 //   bench_core_hair_io --benchmark_min_time=0.2
 #include <benchmark/benchmark.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <string>
 
+#include "bench/common.h"
 #include "core/fs.h"
 #include "core/hair.h"
 #include "core/hair_io.h"
@@ -38,21 +38,6 @@ const HairModel& Model() {
     return h;
   }();
   return model;
-}
-
-// A scratch folder for the bench files, removed at exit.
-const fs::path& Dir() {
-  static const struct Scratch {
-    fs::path path;
-    Scratch() : path(fs::temp_directory_path() / ("hairlab-bench-" + std::to_string(::getpid()))) {
-      fs::create_directories(path);
-    }
-    ~Scratch() {
-      std::error_code ec;
-      fs::remove_all(path, ec);
-    }
-  } scratch;
-  return scratch.path;
 }
 
 template <class T>
@@ -97,7 +82,7 @@ std::string MakeTfx(const HairModel& h, int version) {
 
 // The file to read for `name`, written once.
 fs::path FileFor(const std::string& name) {
-  const fs::path path = Dir() / name;
+  const fs::path path = BenchScratchDir() / name;
   if (!fs::exists(path)) {
     if (name == "model.bin") {
       AtomicWriteFile(path, MakeBin(Model()));
@@ -126,7 +111,7 @@ void BM_Read(benchmark::State& state, const std::string& name) {
 
 void BM_Write(benchmark::State& state, const std::string& name) {
   const HairModel& h = Model();
-  const fs::path path = Dir() / ("w_" + name);
+  const fs::path path = BenchScratchDir() / ("w_" + name);
   for (auto _ : state) WriteHair(path, h);
   state.SetBytesProcessed(state.iterations() * static_cast<int64_t>(fs::file_size(path)));
   fs::remove(path);

@@ -41,6 +41,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/common.h"
 #include "bench/dense_wig.h"
 #include "core/capture.h"
 #include "core/hair.h"
@@ -145,16 +146,6 @@ void BM_PerturbedTruth(benchmark::State& state) {
 BENCHMARK(BM_PerturbedTruth)->Unit(benchmark::kSecond)->Iterations(1);
 
 // --- Evaluation speed on a capture (see the top of this file) ---
-
-const char* EnvOrNull(const char* name) {
-  const char* v = std::getenv(name);
-  return v != nullptr && *v != '\0' ? v : nullptr;
-}
-
-void SetBenchThreads() {
-  const char* t = EnvOrNull("HAIRLAB_BENCH_THREADS");
-  SetThreadCount(t != nullptr ? std::atoi(t) : 0);
-}
 
 // SampleStrands in one sequential pass growing the vectors (its form before
 // the two-pass fill), kept as the benchmark's "before" and as the reference the
@@ -292,12 +283,8 @@ BENCHMARK(BM_LoadTruthCapture)->Unit(benchmark::kMillisecond)->Iterations(1)->Re
     ->MeasureProcessCPUTime()->UseRealTime();
 
 void BM_EvaluateReconstruction(benchmark::State& state) {
-  const char* dir = EnvOrNull("HAIRLAB_EVAL_CAPTURE");
-  const char* recon = EnvOrNull("HAIRLAB_EVAL_RECON");
-  if (dir == nullptr || recon == nullptr) {
-    state.SkipWithError("set HAIRLAB_EVAL_CAPTURE and HAIRLAB_EVAL_RECON (a reconstruction of it)");
-    return;
-  }
+  const char *dir, *recon;
+  if (!CaptureAndRecon(state, &dir, &recon)) return;
   SetBenchThreads();
   EvaluateOptions options;
   options.null_model.enabled = state.range(0) == 1;

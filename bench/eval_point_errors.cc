@@ -19,19 +19,17 @@
 //   bench_eval_point_errors
 // Threads: HAIRLAB_BENCH_THREADS (default: all cores).
 #include <benchmark/benchmark.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <memory>
 #include <span>
 #include <string>
 
+#include "bench/common.h"
 #include "bench/dense_wig.h"
 #include "core/hair.h"
-#include "core/parallel.h"
 #include "eval/evaluate.h"
 #include "eval/perturb.h"
 #include "eval/point_errors.h"
@@ -46,33 +44,6 @@ constexpr int kTruePointsPerStrand = 200;
 constexpr double kTrueStepM = 1.5e-3;
 constexpr int kPredEvery = 10;
 constexpr double kPredStepM = 3.2e-3;
-
-const char* EnvOrNull(const char* name) {
-  const char* v = std::getenv(name);
-  return v != nullptr && *v != '\0' ? v : nullptr;
-}
-
-void SetBenchThreads() {
-  const char* t = EnvOrNull("HAIRLAB_BENCH_THREADS");
-  SetThreadCount(t != nullptr ? std::atoi(t) : 0);
-}
-
-// A scratch folder for the written files, removed at exit.
-const fs::path& Dir() {
-  static const struct Scratch {
-    fs::path path;
-    Scratch()
-        : path(fs::temp_directory_path() /
-               ("hairlab-bench-point-errors-" + std::to_string(::getpid()))) {
-      fs::create_directories(path);
-    }
-    ~Scratch() {
-      std::error_code ec;
-      fs::remove_all(path, ec);
-    }
-  } scratch;
-  return scratch.path;
-}
 
 struct Scene {
   std::unique_ptr<StrandMetricsTruth> truth;
@@ -123,7 +94,7 @@ BENCHMARK(BM_ComputePointErrors)->Arg(3000)->Arg(30000)->Unit(benchmark::kMillis
 void BM_WritePointErrors(benchmark::State& state) {
   const Scene& s = SceneFor(static_cast<int>(state.range(0)));
   const PointErrors e = ComputePointErrors(s.pred, *s.truth);
-  const fs::path path = Dir() / "errors.ply";
+  const fs::path path = BenchScratchDir() / "errors.ply";
   for (auto _ : state) WritePointErrors(path, e);
   const double bytes = static_cast<double>(fs::file_size(path));
   Counters(state, s);
@@ -137,7 +108,7 @@ BENCHMARK(BM_WritePointErrors)->Arg(3000)->Arg(30000)->Unit(benchmark::kMillisec
 
 void BM_ReadPointErrors(benchmark::State& state) {
   const Scene& s = SceneFor(static_cast<int>(state.range(0)));
-  const fs::path path = Dir() / "read.ply";
+  const fs::path path = BenchScratchDir() / "read.ply";
   WritePointErrors(path, ComputePointErrors(s.pred, *s.truth));
   const double bytes = static_cast<double>(fs::file_size(path));
   for (auto _ : state) {
@@ -153,17 +124,13 @@ BENCHMARK(BM_ReadPointErrors)->Arg(3000)->Arg(30000)->Unit(benchmark::kMilliseco
     ->Iterations(3)->Repetitions(3)->MeasureProcessCPUTime()->UseRealTime();
 
 void BM_EvaluateWithErrors(benchmark::State& state) {
-  const char* dir = EnvOrNull("HAIRLAB_EVAL_CAPTURE");
-  const char* recon = EnvOrNull("HAIRLAB_EVAL_RECON");
-  if (dir == nullptr || recon == nullptr) {
-    state.SkipWithError("set HAIRLAB_EVAL_CAPTURE and HAIRLAB_EVAL_RECON (a reconstruction of it)");
-    return;
-  }
+  const char *dir, *recon;
+  if (!CaptureAndRecon(state, &dir, &recon)) return;
   SetBenchThreads();
   EvaluateOptions options;
   options.null_model.enabled = false;
   const bool with_errors = state.range(0) == 1;
-  const fs::path path = with_errors ? Dir() / "capture_errors.ply" : fs::path();
+  const fs::path path = with_errors ? BenchScratchDir() / "capture_errors.ply" : fs::path();
   for (auto _ : state) {
     const EvaluationResult r = EvaluateReconstruction(dir, recon, options, path);
     benchmark::DoNotOptimize(r.seconds);
