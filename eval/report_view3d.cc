@@ -346,8 +346,9 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
             << (layer["visible"].get<bool>() ? " checked" : "") << "> ";
     if (!layer.contains("err")) {
       const Json& c = layer["color"];
-      toggles << "<span class=swatch style=\"background:rgb(" << std::lround(255 * c[0].get<double>())
-              << "," << std::lround(255 * c[1].get<double>()) << ","
+      toggles << "<span class=swatch style=\"background:rgb("
+              << std::lround(255 * c[0].get<double>()) << ","
+              << std::lround(255 * c[1].get<double>()) << ","
               << std::lround(255 * c[2].get<double>()) << ")\"></span>";
     }
     toggles << HtmlEscape(label) << "</label>\n";
@@ -416,7 +417,6 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
                   {"opacity", 0.55},
                   {"color", {0.75, 0.75, 0.78}}};
     PutStrands(shown, &layer);
-    layer["stride"] = stride;
     notes << "<li>true strands: " << StrandsShown(stride, truth.NumStrands(), shown.NumStrands())
           << ", resampled every " << Fixed(options.true_step_mm, 1) << " mm: " << shown.NumPoints()
           << " of the " << truth.NumPoints() << " points of " << HtmlEscape(truth_file.string())
@@ -439,12 +439,10 @@ std::string View3dHtml(const View3dInputs& in, const View3dOptions& options) {
                   {"opacity", 0.5},
                   {"color", {0.78, 0.60, 1.00}}};  // violet: outside the error scale
     PutStrands(shown, &layer);
-    layer["stride"] = stride;
     notes << "<li>child strands: "
           << StrandsShown(stride, children.NumStrands(), shown.NumStrands())
-          << ", their points as stored: " << shown.NumPoints() << " of the "
-          << children.NumPoints() << " points of " << HtmlEscape(children_file.string())
-          << "</li>\n";
+          << ", their points as stored: " << shown.NumPoints() << " of the " << children.NumPoints()
+          << " points of " << HtmlEscape(children_file.string()) << "</li>\n";
     add(std::move(layer), "child strands (subsampled)");
   } else {
     notes << "<li>child strands: not shown (" << HtmlEscape(children_file.string())
