@@ -38,6 +38,8 @@ def chromium(binary, work, url, *extra):
     cmd = [binary, *FLAGS, f"--user-data-dir={os.path.join(work, 'profile')}", *extra, url]
     start = time.monotonic()
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    if r.returncode != 0 or ("--dump-dom" in extra and "<html" not in r.stdout):
+        print(f"  chromium exited {r.returncode} without a page; its stderr ends:\n{r.stderr[-2000:]}")
     return r, time.monotonic() - start
 
 
@@ -46,7 +48,7 @@ def segments(counts):
 
 
 def main():
-    demo, work, hairlab = sys.argv[1:4]
+    demo, work, hairlab = (os.path.abspath(a) for a in sys.argv[1:4])
     report = os.path.join(demo, "report.html")
     errors = os.path.join(demo, "errors.ply")
     head = os.path.join(demo, "capture", "truth", "head.obj")
