@@ -22,6 +22,8 @@ namespace hairlab {
 //     hair scene), interpolated children for strand-file wigs (wig.children,
 //     ~90k fibres by default), strand-file points pushed out of the head,
 //     quads split along the shorter diagonal and n-gons ear-clipped in OBJ heads
-inline constexpr int kSimulatorModelVersion = 4;
+//  5  procedural styles: the ponytail's strands guided through their slots in
+//     the tie, side_swept's wisps and strays, the sintel scene's placement
+inline constexpr int kSimulatorModelVersion = 5;
 
 }  // namespace hairlab

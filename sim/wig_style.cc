@@ -55,6 +55,7 @@ void WigStyleOptions::Check() const {
   CheckRange("style.tie_pull", tie_pull, 0.0, 100.0);
   CheckRange("style.tail_spread_deg", tail_spread_deg, 0.0, 60.0);
   CheckRange("style.tail_lift_m", tail_lift_m, 0.0, 0.5);
+  CheckRange("style.tie_guide_m", tie_guide_m, 0.0, 0.2);
   CheckRange("style.wisp_turn_deg", wisp_turn_deg, 0.0, 90.0);
   CheckRange("style.turn_length_m", turn_length_m, 0.0, 2.0);
   CheckRange("style.flyaway_share", flyaway_share, 0.0, 1.0);
@@ -138,6 +139,12 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
                   (above == 0 ? -0.5f : (above % 2 == 1 ? 1.0f : -1.0f));
     st.hold_m = static_cast<float>(o_.layer_hold_m);
   } else if (o_.kind == "ponytail") {
+    // The slot: on the side of the tie's disc the strand arrives from.
+    const Eigen::Vector3f from = root.position - tie_;
+    Eigen::Vector3f side = from - from.dot(tail_dir_) * tail_dir_;
+    const Eigen::Vector3f u0 = tail_dir_.cross(Eigen::Vector3f::UnitX()).normalized();
+    side = side.norm() > 1e-4f ? Eigen::Vector3f(side.normalized()) : u0;
+    st.slot = static_cast<float>(o_.tie_radius_m * std::sqrt(rng.Uniform())) * side;
     const double phi = rng.Uniform(0, 2 * std::numbers::pi);
     const double spread = std::tan(o_.tail_spread_deg * kDegToRad * std::sqrt(rng.Uniform()));
     const Eigen::Vector3f u = tail_dir_.cross(Eigen::Vector3f::UnitX()).normalized();
@@ -168,13 +175,17 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
     if (a != 0) *target = TurnAround(*target, normal, a);
   } else if (o_.kind == "ponytail") {
     if (!growth->tied) {
-      const Eigen::Vector3f to = tie_ - p;
+      const Eigen::Vector3f to = tie_ + st.slot - p;
       const float dist = to.norm();
-      // Over the scalp while far, straight in near the tie.
+      // Over the scalp while far, held to it by the pull toward the slot (a
+      // strand under tension wraps the head: the straight line to the slot
+      // points into the head, and the collision slides it along the scalp),
+      // straight in near the tie.
+      const Eigen::Vector3f chord = to / std::max(dist, 1e-6f);
       Eigen::Vector3f dir = Tangential(to, normal);
+      if (dir.norm() > 1e-6f) dir.normalize();
       const float near = SmoothStep(0.05f, 0.02f, dist);
-      dir = (1 - near) * (dir.norm() > 1e-6f ? Eigen::Vector3f(dir.normalized()) : dir) +
-            near * to / std::max(dist, 1e-6f);
+      dir = (1 - near) * (dir + chord).normalized() + near * chord;
       *target = static_cast<float>(o_.tie_pull) * dir + 0.2f * *target;
     } else {
       const float since = s - growth->tied_at_m;
@@ -194,15 +205,38 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
   if (a != 0) *target = TurnAround(*target, normal, a);
 }
 
-void StyleField::Constrain(const StrandStyle&, StyleGrowth* growth, float s,
+void StyleField::Constrain(const StrandStyle& st, StyleGrowth* growth, float s,
                            Eigen::Vector3f* q) const {
   if (o_.kind != "ponytail") return;
   const float r = static_cast<float>(o_.tie_radius_m);
   if (!growth->tied) {
-    if ((*q - tie_).norm() < r) {
+    // The gathering hand: near its slot the step turns toward it, fully at a
+    // third of tie_guide_m, keeping the step's length.
+    const Eigen::Vector3f slot = tie_ + st.slot;
+    if (growth->has_last) {
+      const Eigen::Vector3f& p = growth->last;
+      const Eigen::Vector3f to = slot - p;
+      const float dist = to.norm();
+      const float guide = static_cast<float>(o_.tie_guide_m);
+      const float w = guide > 0 ? SmoothStep(guide, guide / 3, dist) : 0.0f;
+      const Eigen::Vector3f step = *q - p;
+      const float len = step.norm();
+      if (w > 0 && dist > 1e-6f && len > 1e-9f) {
+        const Eigen::Vector3f dir = ((1 - w) * step / len + w * to / dist).normalized();
+        *q = p + std::min(len, dist) * dir;
+      }
+    }
+    // Tied: at its slot, or anywhere in the band's disc.
+    const Eigen::Vector3f off = *q - tie_;
+    const float along = off.dot(tail_dir_);
+    const float across = (off - along * tail_dir_).norm();
+    if ((*q - slot).norm() < 0.25f * r || off.norm() < r ||
+        (across < r && std::abs(along) < 0.25f * r)) {
       growth->tied = true;
       growth->tied_at_m = s;
     }
+    growth->has_last = true;
+    growth->last = *q;
     return;
   }
   // The band holds the bundle for its first centimetre below the tie.

@@ -25,6 +25,14 @@
 //    another at different angles), and below the tie the tail falls, its
 //    strands fanning by up to tail_spread_deg and wound around its axis at
 //    tail_twist_deg (a twisted tail: its near side crosses its far side).
+//    Each strand has its slot in the band: a point of the tie's disc (across
+//    the tail's axis) on the side it arrives from, at a radius whose square
+//    is uniform (the disc filled evenly), as a gathering hand keeps the hair
+//    from each side on that side. Over the scalp the strand heads for the
+//    slot along the head's surface; within tie_guide_m of it the gathering
+//    hand leads it straight in (the step turns toward the slot by a weight
+//    growing from 0 at tie_guide_m to 1 at a third of it: the band bends
+//    hair sharply), so every strand long enough passes through the band.
 //  - "messy": wisps that cross (below) and a flyaway_share of strands that
 //    leave the hair surface (flyaway_lift_deg, little gravity) and arc over
 //    the others, each on its own turn.
@@ -73,6 +81,7 @@ struct WigStyleOptions {
   double tail_spread_deg = 10.0;  // fan of the tail's strands below the tie, degrees
   double tail_lift_m = 0.04;      // arc below the tie over which the tail leaves the head
   double tail_twist_deg = 20.0;   // helix angle of the tail's strands around its axis
+  double tie_guide_m = 0.03;      // distance from its slot within which a strand is led into it
 
   // every style: wisps that cross one another
   double wisp_turn_deg = 25.0;    // standard deviation of a wisp's flow turn, degrees
@@ -106,6 +115,8 @@ struct WigStyleOptions {
     v("tail_spread_deg", tail_spread_deg, "ponytail: fan of the tail below the tie, deg");
     v("tail_lift_m", tail_lift_m, "ponytail: arc below the tie over which the tail leaves, m");
     v("tail_twist_deg", tail_twist_deg, "ponytail: helix angle of the tail's strands, deg");
+    v("tie_guide_m", tie_guide_m,
+      "ponytail: distance from its slot in the tie within which a strand is led in, m");
     v("wisp_turn_deg", wisp_turn_deg, "standard deviation of a wisp's flow turn, deg (0: none)");
     v("turn_length_m", turn_length_m, "arc over which a wisp's turn holds, m");
     v("flyaway_share", flyaway_share, "messy: share of strands that leave the hair surface");
@@ -128,7 +139,8 @@ struct StrandStyle {
   bool flyaway = false;     // messy
   float lift_rad = -1;      // >= 0: root lift (flyaways)
   float gravity_scale = 1;  // of WigOptions::gravity
-  Eigen::Vector3f fan = Eigen::Vector3f::Zero();  // ponytail: the tail's fan direction
+  Eigen::Vector3f fan = Eigen::Vector3f::Zero();   // ponytail: the tail's fan direction
+  Eigen::Vector3f slot = Eigen::Vector3f::Zero();  // ponytail: its place in the tie, from the tie
 };
 
 // Strands of different groups (layers; swept or not; flyaways) are not
@@ -137,10 +149,13 @@ inline int StyleGroup(const StrandStyle& s) {
   return 4 * s.layer + 2 * static_cast<int>(s.swept) + static_cast<int>(s.flyaway);
 }
 
-// The state of one strand while it grows (ponytail: whether it reached the tie).
+// The state of one strand while it grows (ponytail: whether it reached the
+// tie, and its last point, from which the next step is led to its slot).
 struct StyleGrowth {
   bool tied = false;
   float tied_at_m = 0;
+  bool has_last = false;
+  Eigen::Vector3f last = Eigen::Vector3f::Zero();
 };
 
 // The field of a style on one head (read-only while strands grow).
@@ -161,7 +176,8 @@ class StyleField {
   // head's normal near p.
   void Steer(const StrandStyle& strand, StyleGrowth* growth, const Eigen::Vector3f& p, float s,
              const Eigen::Vector3f& normal, Eigen::Vector3f* target) const;
-  // Where a step may go (ponytail: through the tie); q is the new point.
+  // Where a step may go (ponytail: led into its slot, then held by the
+  // band); q is the new point at arc length s. Called after every step.
   void Constrain(const StrandStyle& strand, StyleGrowth* growth, float s,
                  Eigen::Vector3f* q) const;
   const Eigen::Vector3f& tie() const { return tie_; }

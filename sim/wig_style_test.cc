@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "sim/placement.h"
+#include "sim/scene.h"
 #include "sim/wig.h"
 #include "tests/testing.h"
 
@@ -94,6 +95,50 @@ TEST(WigStyle, LayeredLengthsFollowTheLayersTopShortest) {
   for (int l = 0; l < 3; ++l) {
     ASSERT_GT(count[l], 100) << l;
     EXPECT_NEAR(sum[l] / count[l], o.style.layer_lengths_m[l], 0.01) << l;
+  }
+}
+
+// The share of a ponytail wig's strands that pass within 2 tie radii of the
+// tie, and of those whose tip hangs at least 5 cm below it.
+struct TieShares {
+  double through = 0;
+  double below = 0;
+};
+
+TieShares PonytailTieShares(const WigOptions& o, const Head& head, uint64_t seed) {
+  const Wig wig = GenerateWig(o, head, seed, ".");
+  const StyleField field(o.style, head, o.parting_x_m, LowY(head));
+  int64_t through = 0, below = 0;
+  const int64_t n = wig.strands.NumStrands();
+  for (int64_t i = 0; i < n; ++i) {
+    const auto s = wig.strands.Strand(i);
+    float nearest = 1;
+    for (const auto& p : s) nearest = std::min(nearest, (p - field.tie()).norm());
+    if (nearest < 2 * o.style.tie_radius_m) ++through;
+    if (s.back().y() < field.tie().y() - 0.05f) ++below;
+  }
+  return {static_cast<double>(through) / n, static_cast<double>(below) / n};
+}
+
+TEST(WigStyle, PonytailStrandsPassThroughTheTie) {
+  // The bundled scene (its head with the body) and the style's defaults on a
+  // plain head, at the scene's fibre length (the front strands need ~25 cm
+  // to reach the tie).
+  const Scene scene =
+      LoadScene(testing::SourceDir() / "scenes" / "ponytail.json", {"wig.num_strands=3000"});
+  const Head scene_head = Head::Build(scene.options.head, scene.base_dir);
+  WigOptions plain = StyledWig("ponytail", 3000);
+  plain.length_m = scene.options.wig.length_m;
+  struct Case {
+    const char* name;
+    WigOptions wig;
+    const Head* head;
+  };
+  for (const Case& c : {Case{"scene", scene.options.wig, &scene_head},
+                        Case{"defaults", plain, &TestHead()}}) {
+    const TieShares t = PonytailTieShares(c.wig, *c.head, 1);
+    EXPECT_GE(t.through, 0.9) << c.name << ": " << t.through << " through the tie";
+    EXPECT_GE(t.below, 0.8) << c.name << ": " << t.below << " hang 5 cm below it";
   }
 }
 
