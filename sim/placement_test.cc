@@ -80,7 +80,7 @@ TEST_P(StrandFileScenePlacement, RootsOnTheScalpAndNothingInsideTheHead) {
 }
 
 INSTANTIATE_TEST_SUITE_P(BundledScenes, StrandFileScenePlacement,
-                         ::testing::Values("ruby", "sintel_full", "bangs"));
+                         ::testing::Values("ruby", "sintel_full", "bangs", "sintel"));
 
 }  // namespace
 }  // namespace hairlab
