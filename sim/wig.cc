@@ -20,14 +20,8 @@ constexpr float kPi = std::numbers::pi_v<float>;
 constexpr float kRootOffset = 0.0003f;  // roots sit 0.3 mm above the scalp
 constexpr float kDegToRad = kPi / 180.0f;
 
-float SmoothStep(float e0, float e1, float x) {
-  const float t = std::clamp((x - e0) / (e1 - e0), 0.0f, 1.0f);
-  return t * t * (3 - 2 * t);
-}
-
-Eigen::Vector3f Tangential(const Eigen::Vector3f& v, const Eigen::Vector3f& n) {
-  return v - v.dot(n) * n;
-}
+using wig_geometry::SmoothStep;
+using wig_geometry::Tangential;
 
 // Any unit vector perpendicular to d.
 Eigen::Vector3f Perpendicular(const Eigen::Vector3f& d) {

@@ -16,14 +16,8 @@ namespace {
 
 constexpr float kDegToRad = std::numbers::pi_v<float> / 180.0f;
 
-float SmoothStep(float e0, float e1, float x) {
-  const float t = std::clamp((x - e0) / (e1 - e0), 0.0f, 1.0f);
-  return t * t * (3 - 2 * t);
-}
-
-Eigen::Vector3f Tangential(const Eigen::Vector3f& v, const Eigen::Vector3f& n) {
-  return v - v.dot(n) * n;
-}
+using wig_geometry::SmoothStep;
+using wig_geometry::Tangential;
 
 // 1 up to 0.6 of `hold`, fading to 0 at `hold`.
 float Hold(float hold, float s) { return hold > 0 ? SmoothStep(hold, 0.6f * hold, s) : 0.0f; }
@@ -41,6 +35,9 @@ void WigStyleOptions::Check() const {
   CheckRange("style.sweep_strength", sweep_strength, 0.0, 100.0);
   CheckRange("style.sweep_min_height", sweep_min_height, 0.0, 1.0);
   CheckRange("style.sweep_fan_deg", sweep_fan_deg, -90.0, 90.0);
+  CheckRange("style.sweep_wisp_deg", sweep_wisp_deg, 0.0, 90.0);
+  CheckRange("style.stray_share", stray_share, 0.0, 1.0);
+  CheckRange("style.stray_turn_deg", stray_turn_deg, 0.0, 90.0);
   CheckRange("style.tail_twist_deg", tail_twist_deg, -60.0, 60.0);
   HAIRLAB_CHECK(!layer_lengths_m.empty() && layer_lengths_m.size() <= 16,
                 "style.layer_lengths_m must hold 1 to 16 lengths, got ", layer_lengths_m.size());
@@ -122,11 +119,16 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
   st.wisp_hold_m = static_cast<float>(o_.turn_length_m);
   if (o_.kind == "side_swept") {
     st.swept = f >= o_.sweep_min_height;
-    st.hold_m = static_cast<float>(o_.sweep_length_m *
-                                   (1 + o_.sweep_length_spread * rng.Uniform(-1.0, 1.0)));
+    // The wisp's hold and sweep turn; its strands' holds around the wisp's.
+    const double wisp_hold = 1 + o_.sweep_length_spread * wisp_rng.Uniform(-1.0, 1.0);
+    const double wisp_sweep = wisp_rng.Normal() * o_.sweep_wisp_deg;
+    st.hold_m = static_cast<float>(
+        o_.sweep_length_m * wisp_hold * (1 + 0.1 * o_.sweep_length_spread * rng.Uniform(-1.0, 1.0)));
     // From the front of the parting (+z) to its back, over the cranium's ~16 cm.
     const float z = (root.position.z() - head_.cranium_centre().z()) / 0.08f;
-    st.turn_rad = static_cast<float>(o_.sweep_fan_deg) * kDegToRad * 0.5f * std::clamp(z, -1.0f, 1.0f);
+    st.turn_rad = static_cast<float>(o_.sweep_fan_deg * 0.5 * std::clamp(z, -1.0f, 1.0f) +
+                                     wisp_sweep) *
+                  kDegToRad;
   } else if (o_.kind == "layered") {
     const int layers = static_cast<int>(o_.layer_lengths_m.size());
     const double share = std::clamp(f + o_.layer_jitter * rng.Normal(), 0.0, 0.999);
@@ -160,6 +162,11 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
       st.wisp_turn_rad = static_cast<float>(rng.Normal() * 2 * o_.wisp_turn_deg) * kDegToRad;
       st.wisp_hold_m = static_cast<float>(2 * o_.turn_length_m);
     }
+  }
+  if (!st.flyaway && rng.Uniform() < o_.stray_share) {
+    st.stray = true;
+    st.wisp_turn_rad = static_cast<float>(rng.Normal() * o_.stray_turn_deg) * kDegToRad;
+    st.wisp_hold_m = static_cast<float>(o_.turn_length_m * rng.Uniform(0.5, 1.5));
   }
   return st;
 }
@@ -201,7 +208,10 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
       *target = (1 - lift) * *target + (1 + lift) * out;
     }
   }
-  const float a = st.wisp_turn_rad * Hold(st.wisp_hold_m, s);
+  // A ponytail's wisps and strays turn again below the tie: the tail's wisps
+  // fall across one another as the scalp's do.
+  const bool tail = o_.kind == "ponytail" && growth->tied;
+  const float a = st.wisp_turn_rad * Hold(st.wisp_hold_m, tail ? s - growth->tied_at_m : s);
   if (a != 0) *target = TurnAround(*target, normal, a);
 }
 

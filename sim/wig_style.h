@@ -9,10 +9,14 @@
 //  - "side_swept": a side parting at parting_x_m; the strands rooted above
 //    sweep_min_height are swept, on the parting's far side across the crown
 //    (a tangent flow toward -x and back), on its near side back behind the
-//    ear, held over sweep_length_m of arc (each strand's hold drawn around
-//    it), then fall: they lie over the hair rooted below them and cross it. The sweep turns by sweep_fan_deg
-//    from the front of the parting to its back, and strands that leave the
-//    sweep at different arc lengths fan out: swept strands cross one another.
+//    ear, held over sweep_length_m of arc, then fall: they lie over the hair
+//    rooted below them and cross it. The sweep turns by sweep_fan_deg from
+//    the front of the parting to its back. Swept hair lies in wisps that
+//    each take the sweep their own way: a wisp's hold is drawn around
+//    sweep_length_m (sweep_length_spread) and its sweep turned by its own
+//    angle (sweep_wisp_deg, a normal draw), its strands' holds spread by a
+//    tenth of that around the wisp's, so wisps leave the sweep at different
+//    places and directions and fall across one another.
 //  - "layered": the scalp in layers by root height (VolumeOffset's height
 //    share, boundaries jittered per strand), each layer with its length
 //    (layer_lengths_m, top first) and its flow turned by layer_angle_deg
@@ -40,12 +44,18 @@
 // In every style each wisp's flow is turned around the head's normal by its
 // own angle (wisp_turn_deg, a normal draw per wisp) over its first
 // turn_length_m of arc: neighbouring wisps lie across one another, as the
-// wisps of real hair do, instead of side by side.
+// wisps of real hair do, instead of side by side. And a stray_share of the
+// strands (not the flyaways) are strays: fibres that left their wisp in the
+// combing, not clumped into it, each turned by its own angle (stray_turn_deg,
+// a normal draw) over its own arc (turn_length_m times 0.5-1.5), so single
+// fibres cross the wisps they lie on at small angles, as in real hair
+// (where neighbouring fibres are never all parallel).
 //
 // Draws: per strand from Rng(seed, {5, strand}), per wisp from
 // Rng(seed, {6, wisp}); "none" draws nothing, so the plain wig is unchanged.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -55,6 +65,22 @@
 #include "sim/head.h"
 
 namespace hairlab {
+
+// Geometry shared by the wig generator (sim/wig.cc) and its styles.
+namespace wig_geometry {
+
+// Hermite smooth step: 0 at e0, 1 at e1 (either order), smooth between.
+inline float SmoothStep(float e0, float e1, float x) {
+  const float t = std::clamp((x - e0) / (e1 - e0), 0.0f, 1.0f);
+  return t * t * (3 - 2 * t);
+}
+
+// The part of v tangent to the plane of unit normal n.
+inline Eigen::Vector3f Tangential(const Eigen::Vector3f& v, const Eigen::Vector3f& n) {
+  return v - v.dot(n) * n;
+}
+
+}  // namespace wig_geometry
 
 struct WigStyleOptions {
   std::string kind = "none";  // none, side_swept, layered, ponytail, messy
@@ -66,6 +92,7 @@ struct WigStyleOptions {
   double sweep_strength = 3.0;       // weight of the sweep against gravity
   double sweep_min_height = 0.45;    // swept roots: root height share (0 nape .. 1 top) above this
   double sweep_fan_deg = 30.0;       // sweep turn between the front and the back of the parting
+  double sweep_wisp_deg = 12.0;      // standard deviation of a swept wisp's own sweep turn
 
   // layered
   std::vector<double> layer_lengths_m{0.13, 0.21, 0.32};  // fibre length per layer, top first
@@ -86,6 +113,8 @@ struct WigStyleOptions {
   // every style: wisps that cross one another
   double wisp_turn_deg = 25.0;    // standard deviation of a wisp's flow turn, degrees
   double turn_length_m = 0.12;    // arc over which that turn holds
+  double stray_share = 0.2;       // share of strands that are strays (not clumped, own turn)
+  double stray_turn_deg = 15.0;   // standard deviation of a stray's own flow turn, degrees
 
   // messy
   double flyaway_share = 0.08;    // share of strands that leave the hair surface
@@ -104,6 +133,8 @@ struct WigStyleOptions {
       "side_swept: roots above this height share (0 nape, 1 top) are swept");
     v("sweep_fan_deg", sweep_fan_deg,
       "side_swept: turn of the sweep from the parting's front to its back, deg");
+    v("sweep_wisp_deg", sweep_wisp_deg,
+      "side_swept: standard deviation of a swept wisp's own sweep turn, deg");
     v("layer_lengths_m", layer_lengths_m, "layered: fibre length per layer, top layer first, m");
     v("layer_angle_deg", layer_angle_deg, "layered: flow turn of a layer (the lowest: half), deg");
     v("layer_jitter", layer_jitter, "layered: per-strand jitter of the layer boundaries");
@@ -119,6 +150,8 @@ struct WigStyleOptions {
       "ponytail: distance from its slot in the tie within which a strand is led in, m");
     v("wisp_turn_deg", wisp_turn_deg, "standard deviation of a wisp's flow turn, deg (0: none)");
     v("turn_length_m", turn_length_m, "arc over which a wisp's turn holds, m");
+    v("stray_share", stray_share, "share of strands that are strays (not clumped, own turn)");
+    v("stray_turn_deg", stray_turn_deg, "standard deviation of a stray's flow turn, deg");
     v("flyaway_share", flyaway_share, "messy: share of strands that leave the hair surface");
     v("flyaway_lift_deg", flyaway_lift_deg, "messy: root lift of a flyaway, deg");
     v("flyaway_gravity", flyaway_gravity, "messy: a flyaway's share of the gravity");
@@ -137,16 +170,18 @@ struct StrandStyle {
   float length_m = -1;      // > 0: the strand's length (layered)
   bool swept = false;       // side_swept: a swept strand
   bool flyaway = false;     // messy
+  bool stray = false;       // a stray: not clumped, its own turn
   float lift_rad = -1;      // >= 0: root lift (flyaways)
   float gravity_scale = 1;  // of WigOptions::gravity
   Eigen::Vector3f fan = Eigen::Vector3f::Zero();   // ponytail: the tail's fan direction
   Eigen::Vector3f slot = Eigen::Vector3f::Zero();  // ponytail: its place in the tie, from the tie
 };
 
-// Strands of different groups (layers; swept or not; flyaways) are not
-// clumped into one wisp: their crossing is the style.
+// Strands of different groups (layers; swept or not; flyaways; strays, each
+// its own) are not clumped into one wisp: their crossing is the style.
 inline int StyleGroup(const StrandStyle& s) {
-  return 4 * s.layer + 2 * static_cast<int>(s.swept) + static_cast<int>(s.flyaway);
+  return 8 * s.layer + 4 * static_cast<int>(s.stray) + 2 * static_cast<int>(s.swept) +
+         static_cast<int>(s.flyaway);
 }
 
 // The state of one strand while it grows (ponytail: whether it reached the

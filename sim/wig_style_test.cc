@@ -173,7 +173,7 @@ TEST(WigStyle, MessyFlyawaysAndWispTurns) {
   const StyleField field(o, TestHead(), 0.0, LowY(TestHead()));
   ScalpPoint root;
   root.position = Eigen::Vector3f(0, 0.1f, -0.05f);
-  int flyaways = 0, other_turns = 0;
+  int flyaways = 0, strays = 0, other_turns = 0;
   double turn2 = 0;
   const int n = 20000;
   std::vector<float> wisp_turn(n / 100, 100.0f);  // 100: none seen yet
@@ -182,17 +182,23 @@ TEST(WigStyle, MessyFlyawaysAndWispTurns) {
     if (st.flyaway) {
       ++flyaways;
       EXPECT_GT(st.lift_rad, 0.5f);
+      EXPECT_FALSE(st.stray);
+      continue;
+    }
+    if (st.stray) {
+      ++strays;
       continue;
     }
     turn2 += st.wisp_turn_rad * st.wisp_turn_rad;
-    // One turn per wisp for all but its flyaways.
+    // One turn per wisp for all but its flyaways and strays.
     float& t = wisp_turn[i / 100];
     if (t == 100.0f) t = st.wisp_turn_rad;
     if (st.wisp_turn_rad != t) ++other_turns;
   }
   EXPECT_EQ(other_turns, 0);
   EXPECT_NEAR(static_cast<double>(flyaways) / n, o.flyaway_share, 0.01);
-  EXPECT_NEAR(std::sqrt(turn2 / (n - flyaways)) * 180 / M_PI, o.wisp_turn_deg, 5.0);
+  EXPECT_NEAR(static_cast<double>(strays) / (n - flyaways), o.stray_share, 0.015);
+  EXPECT_NEAR(std::sqrt(turn2 / (n - flyaways - strays)) * 180 / M_PI, o.wisp_turn_deg, 5.0);
 }
 
 TEST(WigStyle, BadOptionsNameTheOption) {
