@@ -15,6 +15,9 @@ namespace hairlab {
 namespace {
 
 constexpr float kDegToRad = std::numbers::pi_v<float> / 180.0f;
+// Ponytail: standard deviation of a slot's angle around the band from the
+// side its strand arrives from, degrees.
+constexpr float kSlotJitterDeg = 45.0f;
 
 using wig_geometry::SmoothStep;
 using wig_geometry::Tangential;
@@ -146,6 +149,10 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
     Eigen::Vector3f side = from - from.dot(tail_dir_) * tail_dir_;
     const Eigen::Vector3f u0 = tail_dir_.cross(Eigen::Vector3f::UnitX()).normalized();
     side = side.norm() > 1e-4f ? Eigen::Vector3f(side.normalized()) : u0;
+    // Give or take kSlotJitterDeg around the band: neighbouring strands
+    // converge on slots apart, so they cross at small angles on the way.
+    const float jitter = static_cast<float>(rng.Normal()) * kSlotJitterDeg * kDegToRad;
+    side = Eigen::AngleAxisf(jitter, tail_dir_) * side;
     st.slot = static_cast<float>(o_.tie_radius_m * std::sqrt(rng.Uniform())) * side;
     const double phi = rng.Uniform(0, 2 * std::numbers::pi);
     const double spread = std::tan(o_.tail_spread_deg * kDegToRad * std::sqrt(rng.Uniform()));
@@ -208,11 +215,19 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
       *target = (1 - lift) * *target + (1 + lift) * out;
     }
   }
-  // A ponytail's wisps and strays turn again below the tie: the tail's wisps
-  // fall across one another as the scalp's do.
+  // A ponytail's wisps and strays turn again below the tie, around the
+  // tail's surface normal (the strand's offset from the tail's axis): the
+  // tail's wisps fall across one another as the scalp's do.
   const bool tail = o_.kind == "ponytail" && growth->tied;
   const float a = st.wisp_turn_rad * Hold(st.wisp_hold_m, tail ? s - growth->tied_at_m : s);
-  if (a != 0) *target = TurnAround(*target, normal, a);
+  if (a == 0) return;
+  Eigen::Vector3f axis = normal;
+  if (tail) {
+    const Eigen::Vector3f off = p - tie_;
+    const Eigen::Vector3f radial = off - off.dot(tail_dir_) * tail_dir_;
+    if (radial.norm() > 1e-3f) axis = radial.normalized();
+  }
+  *target = TurnAround(*target, axis, a);
 }
 
 void StyleField::Constrain(const StrandStyle& st, StyleGrowth* growth, float s,

@@ -30,9 +30,11 @@
 //    strands fanning by up to tail_spread_deg and wound around its axis at
 //    tail_twist_deg (a twisted tail: its near side crosses its far side).
 //    Each strand has its slot in the band: a point of the tie's disc (across
-//    the tail's axis) on the side it arrives from, at a radius whose square
-//    is uniform (the disc filled evenly), as a gathering hand keeps the hair
-//    from each side on that side. Over the scalp the strand heads for the
+//    the tail's axis) on the side it arrives from, give or take 45 deg
+//    around the band (a normal draw), at a radius whose square is uniform
+//    (the disc filled evenly), as a gathering hand keeps the hair from each
+//    side on that side; neighbouring strands converge on slots apart, so
+//    they cross at small angles on the way. Over the scalp the strand heads for the
 //    slot along the head's surface; within tie_guide_m of it the gathering
 //    hand leads it straight in (the step turns toward the slot by a weight
 //    growing from 0 at tie_guide_m to 1 at a third of it: the band bends
@@ -44,7 +46,8 @@
 // In every style each wisp's flow is turned around the head's normal by its
 // own angle (wisp_turn_deg, a normal draw per wisp) over its first
 // turn_length_m of arc: neighbouring wisps lie across one another, as the
-// wisps of real hair do, instead of side by side. And a stray_share of the
+// wisps of real hair do, instead of side by side (a ponytail's turn again
+// below the tie, around the tail's surface normal). And a stray_share of the
 // strands (not the flyaways) are strays: fibres that left their wisp in the
 // combing, not clumped into it, each turned by its own angle (stray_turn_deg,
 // a normal draw) over its own arc (turn_length_m times 0.5-1.5), so single
