@@ -22,6 +22,7 @@ VIEWS = ["back", "left", "right"]
 COLUMNS = [
     # (header, function of a row's metrics -> value or None, format)
     ("F1 2mm/20°", lambda m: m.get("strands.f1.2mm_20deg"), "{:.3f}"),
+    ("null F1", lambda m: m.get("null_model.f1.2mm_20deg"), "{:.3f}"),
     ("margin", lambda m: diff(m.get("strands.f1.2mm_20deg"), m.get("null_model.f1.2mm_20deg")),
      "{:+.3f}"),
     ("precision", lambda m: m.get("strands.precision.2mm_20deg"), "{:.3f}"),
@@ -66,8 +67,10 @@ def main():
     # Only the points the study has now (a scene file that changed leaves rows
     # of its old points behind): `hairlab sweep --list` of the study.
     current = None
+    listed = []
     if len(sys.argv) == 4:
-        current = {json.loads(line)["config_hash"] for line in open(sys.argv[3]) if line.strip()}
+        listed = [json.loads(line) for line in open(sys.argv[3]) if line.strip()]
+        current = {p["config_hash"] for p in listed}
     rows = [json.loads(line) for line in open(f"{sweep_dir}/rows.jsonl") if line.strip()]
     if current is not None:
         rows = [r for r in rows if r["config_hash"] in current]
@@ -80,6 +83,9 @@ def main():
     rows = list(by_hash.values())
     failed = [r for r in rows if r.get("status") != "ok"]
     ok = [r for r in rows if r.get("status") == "ok"]
+    # Points of the study without a row yet (a run stopped part way).
+    have = {r["config_hash"] for r in rows}
+    missing = [p for p in listed if p["config_hash"] not in have]
 
     # (config, split, scene) -> list of per-seed rows
     groups = defaultdict(list)
@@ -100,7 +106,8 @@ def main():
 
     lines = ["# Generalization: tune and test, the paper's configuration and the defaults", ""]
     lines.append(
-        f"{len(ok)} ok rows, {len(failed)} failed; seeds per scene in the tables. "
+        f"{len(ok)} ok rows, {len(failed)} failed, {len(missing)} not run; seeds per scene in the "
+        "tables. "
         "Each value is the mean over the scene's seeds; a split's mean is the mean over its "
         "scenes. Guides (strands.*) at 2 mm / 20°; margin = F1 minus the null model's F1; "
         "orientation error median and mask IoU (computed mask) per view; incoh. = the truth's "
@@ -143,6 +150,14 @@ def main():
             lines.append(f"| {config} | {split} | {n} | " +
                          " | ".join(fmt(v, c[2]) for v, c in zip(m, COLUMNS)) + " |")
     lines.append("")
+    if missing:
+        lines.append("## Points not run")
+        lines.append("")
+        for p in missing:
+            config = p.get("options", {}).get("config", "default")
+            split = p.get("split") or split_of.get(p["scene"], "")
+            lines.append(f"- {split} {p['scene'].removesuffix('.json')} seed {p['seed']} `{config}`")
+        lines.append("")
     if failed:
         lines.append("## Failed points")
         lines.append("")
