@@ -22,8 +22,9 @@ namespace hairlab {
 //     hair scene), interpolated children for strand-file wigs (wig.children,
 //     ~90k fibres by default), strand-file points pushed out of the head,
 //     quads split along the shorter diagonal and n-gons ear-clipped in OBJ heads
-//  5  procedural styles: the ponytail's strands guided through their slots in
-//     the tie, side_swept's wisps and strays, the sintel scene's placement
+//  5  procedural styles (sim/wig_style.h): strays in every style, side_swept's
+//     wisps each on their own sweep, the ponytail's strands led through their
+//     slots in the tie and its tail's wisps turned again below it
 inline constexpr int kSimulatorModelVersion = 5;
 
 }  // namespace hairlab

@@ -7,7 +7,8 @@ means over the tune and the test split (results/generalization/summary.md).
 SWEEP_DIR is a `hairlab sweep` folder of experiments/studies/generalization.json
 (its rows.jsonl: each row has "split", options.config and the evaluation's
 flattened metrics); POINTS.jsonl, the output of `hairlab sweep --study STUDY
---list`, keeps only the study's current points. Per scene, each value is the mean over the seeds that ran;
+--list`, keeps only the study's current points and lists those without a row
+(a run stopped part way). Per scene, each value is the mean over the seeds that ran;
 a split's mean is the mean over its scenes of those (each scene weighs the
 same). Defaults may be chosen on tune scenes only: the test rows are reported,
 never tuned on.
