@@ -95,7 +95,7 @@ struct WigStyleOptions {
   double sweep_strength = 3.0;       // weight of the sweep against gravity
   double sweep_min_height = 0.45;    // swept roots: root height share (0 nape .. 1 top) above this
   double sweep_fan_deg = 30.0;       // sweep turn between the front and the back of the parting
-  double sweep_wisp_deg = 12.0;      // standard deviation of a swept wisp's own sweep turn
+  double sweep_wisp_deg = 12.0;      // sd of a swept wisp's own sweep turn (wisps cross by ~this)
 
   // layered
   std::vector<double> layer_lengths_m{0.13, 0.21, 0.32};  // fibre length per layer, top first
@@ -111,11 +111,14 @@ struct WigStyleOptions {
   double tail_spread_deg = 10.0;  // fan of the tail's strands below the tie, degrees
   double tail_lift_m = 0.04;      // arc below the tie over which the tail leaves the head
   double tail_twist_deg = 20.0;   // helix angle of the tail's strands around its axis
-  double tie_guide_m = 0.03;      // distance from its slot within which a strand is led into it
+  double tie_guide_m = 0.03;      // distance from its slot within which a strand is led in (~a hand)
 
   // every style: wisps that cross one another
   double wisp_turn_deg = 25.0;    // standard deviation of a wisp's flow turn, degrees
   double turn_length_m = 0.12;    // arc over which that turn holds
+  // Strays: 0.2 (one fibre in five out of its wisp) and 15 deg bring every
+  // procedural style scene into the 2.0-6.5 deg truth incoherence of
+  // artist-made hair (scenes/README.md), which wisp turns alone do not.
   double stray_share = 0.2;       // share of strands that are strays (not clumped, own turn)
   double stray_turn_deg = 15.0;   // standard deviation of a stray's own flow turn, degrees
 
