@@ -15,15 +15,12 @@ namespace hairlab {
 namespace {
 
 constexpr float kDegToRad = std::numbers::pi_v<float> / 180.0f;
+// Ponytail: standard deviation of a slot's angle around the band from the
+// side its strand arrives from, degrees.
+constexpr float kSlotJitterDeg = 45.0f;
 
-float SmoothStep(float e0, float e1, float x) {
-  const float t = std::clamp((x - e0) / (e1 - e0), 0.0f, 1.0f);
-  return t * t * (3 - 2 * t);
-}
-
-Eigen::Vector3f Tangential(const Eigen::Vector3f& v, const Eigen::Vector3f& n) {
-  return v - v.dot(n) * n;
-}
+using wig_geometry::SmoothStep;
+using wig_geometry::Tangential;
 
 // 1 up to 0.6 of `hold`, fading to 0 at `hold`.
 float Hold(float hold, float s) { return hold > 0 ? SmoothStep(hold, 0.6f * hold, s) : 0.0f; }
@@ -41,6 +38,9 @@ void WigStyleOptions::Check() const {
   CheckRange("style.sweep_strength", sweep_strength, 0.0, 100.0);
   CheckRange("style.sweep_min_height", sweep_min_height, 0.0, 1.0);
   CheckRange("style.sweep_fan_deg", sweep_fan_deg, -90.0, 90.0);
+  CheckRange("style.sweep_wisp_deg", sweep_wisp_deg, 0.0, 90.0);
+  CheckRange("style.stray_share", stray_share, 0.0, 1.0);
+  CheckRange("style.stray_turn_deg", stray_turn_deg, 0.0, 90.0);
   CheckRange("style.tail_twist_deg", tail_twist_deg, -60.0, 60.0);
   HAIRLAB_CHECK(!layer_lengths_m.empty() && layer_lengths_m.size() <= 16,
                 "style.layer_lengths_m must hold 1 to 16 lengths, got ", layer_lengths_m.size());
@@ -55,6 +55,7 @@ void WigStyleOptions::Check() const {
   CheckRange("style.tie_pull", tie_pull, 0.0, 100.0);
   CheckRange("style.tail_spread_deg", tail_spread_deg, 0.0, 60.0);
   CheckRange("style.tail_lift_m", tail_lift_m, 0.0, 0.5);
+  CheckRange("style.tie_guide_m", tie_guide_m, 0.0, 0.2);
   CheckRange("style.wisp_turn_deg", wisp_turn_deg, 0.0, 90.0);
   CheckRange("style.turn_length_m", turn_length_m, 0.0, 2.0);
   CheckRange("style.flyaway_share", flyaway_share, 0.0, 1.0);
@@ -121,11 +122,16 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
   st.wisp_hold_m = static_cast<float>(o_.turn_length_m);
   if (o_.kind == "side_swept") {
     st.swept = f >= o_.sweep_min_height;
-    st.hold_m = static_cast<float>(o_.sweep_length_m *
-                                   (1 + o_.sweep_length_spread * rng.Uniform(-1.0, 1.0)));
+    // The wisp's hold and sweep turn; its strands' holds around the wisp's.
+    const double wisp_hold = 1 + o_.sweep_length_spread * wisp_rng.Uniform(-1.0, 1.0);
+    const double wisp_sweep = wisp_rng.Normal() * o_.sweep_wisp_deg;
+    st.hold_m = static_cast<float>(
+        o_.sweep_length_m * wisp_hold * (1 + 0.1 * o_.sweep_length_spread * rng.Uniform(-1.0, 1.0)));
     // From the front of the parting (+z) to its back, over the cranium's ~16 cm.
     const float z = (root.position.z() - head_.cranium_centre().z()) / 0.08f;
-    st.turn_rad = static_cast<float>(o_.sweep_fan_deg) * kDegToRad * 0.5f * std::clamp(z, -1.0f, 1.0f);
+    st.turn_rad = static_cast<float>(o_.sweep_fan_deg * 0.5 * std::clamp(z, -1.0f, 1.0f) +
+                                     wisp_sweep) *
+                  kDegToRad;
   } else if (o_.kind == "layered") {
     const int layers = static_cast<int>(o_.layer_lengths_m.size());
     const double share = std::clamp(f + o_.layer_jitter * rng.Normal(), 0.0, 0.999);
@@ -138,6 +144,16 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
                   (above == 0 ? -0.5f : (above % 2 == 1 ? 1.0f : -1.0f));
     st.hold_m = static_cast<float>(o_.layer_hold_m);
   } else if (o_.kind == "ponytail") {
+    // The slot: on the side of the tie's disc the strand arrives from.
+    const Eigen::Vector3f from = root.position - tie_;
+    Eigen::Vector3f side = from - from.dot(tail_dir_) * tail_dir_;
+    const Eigen::Vector3f u0 = tail_dir_.cross(Eigen::Vector3f::UnitX()).normalized();
+    side = side.norm() > 1e-4f ? Eigen::Vector3f(side.normalized()) : u0;
+    // Give or take kSlotJitterDeg around the band: neighbouring strands
+    // converge on slots apart, so they cross at small angles on the way.
+    const float jitter = static_cast<float>(rng.Normal()) * kSlotJitterDeg * kDegToRad;
+    side = Eigen::AngleAxisf(jitter, tail_dir_) * side;
+    st.slot = static_cast<float>(o_.tie_radius_m * std::sqrt(rng.Uniform())) * side;
     const double phi = rng.Uniform(0, 2 * std::numbers::pi);
     const double spread = std::tan(o_.tail_spread_deg * kDegToRad * std::sqrt(rng.Uniform()));
     const Eigen::Vector3f u = tail_dir_.cross(Eigen::Vector3f::UnitX()).normalized();
@@ -154,6 +170,11 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
       st.wisp_hold_m = static_cast<float>(2 * o_.turn_length_m);
     }
   }
+  if (!st.flyaway && rng.Uniform() < o_.stray_share) {
+    st.stray = true;
+    st.wisp_turn_rad = static_cast<float>(rng.Normal() * o_.stray_turn_deg) * kDegToRad;
+    st.wisp_hold_m = static_cast<float>(o_.turn_length_m * rng.Uniform(0.5, 1.5));
+  }
   return st;
 }
 
@@ -168,13 +189,17 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
     if (a != 0) *target = TurnAround(*target, normal, a);
   } else if (o_.kind == "ponytail") {
     if (!growth->tied) {
-      const Eigen::Vector3f to = tie_ - p;
+      const Eigen::Vector3f to = tie_ + st.slot - p;
       const float dist = to.norm();
-      // Over the scalp while far, straight in near the tie.
+      // Over the scalp while far, held to it by the pull toward the slot (a
+      // strand under tension wraps the head: the straight line to the slot
+      // points into the head, and the collision slides it along the scalp),
+      // straight in near the tie.
+      const Eigen::Vector3f chord = to / std::max(dist, 1e-6f);
       Eigen::Vector3f dir = Tangential(to, normal);
+      if (dir.norm() > 1e-6f) dir.normalize();
       const float near = SmoothStep(0.05f, 0.02f, dist);
-      dir = (1 - near) * (dir.norm() > 1e-6f ? Eigen::Vector3f(dir.normalized()) : dir) +
-            near * to / std::max(dist, 1e-6f);
+      dir = (1 - near) * (dir + chord).normalized() + near * chord;
       *target = static_cast<float>(o_.tie_pull) * dir + 0.2f * *target;
     } else {
       const float since = s - growth->tied_at_m;
@@ -190,19 +215,53 @@ void StyleField::Steer(const StrandStyle& st, StyleGrowth* growth, const Eigen::
       *target = (1 - lift) * *target + (1 + lift) * out;
     }
   }
-  const float a = st.wisp_turn_rad * Hold(st.wisp_hold_m, s);
-  if (a != 0) *target = TurnAround(*target, normal, a);
+  // A ponytail's wisps and strays turn again below the tie, around the
+  // tail's surface normal (the strand's offset from the tail's axis): the
+  // tail's wisps fall across one another as the scalp's do.
+  const bool tail = o_.kind == "ponytail" && growth->tied;
+  const float a = st.wisp_turn_rad * Hold(st.wisp_hold_m, tail ? s - growth->tied_at_m : s);
+  if (a == 0) return;
+  Eigen::Vector3f axis = normal;
+  if (tail) {
+    const Eigen::Vector3f off = p - tie_;
+    const Eigen::Vector3f radial = off - off.dot(tail_dir_) * tail_dir_;
+    if (radial.norm() > 1e-3f) axis = radial.normalized();
+  }
+  *target = TurnAround(*target, axis, a);
 }
 
-void StyleField::Constrain(const StrandStyle&, StyleGrowth* growth, float s,
+void StyleField::Constrain(const StrandStyle& st, StyleGrowth* growth, float s,
                            Eigen::Vector3f* q) const {
   if (o_.kind != "ponytail") return;
   const float r = static_cast<float>(o_.tie_radius_m);
   if (!growth->tied) {
-    if ((*q - tie_).norm() < r) {
+    // The gathering hand: near its slot the step turns toward it, fully at a
+    // third of tie_guide_m, keeping the step's length.
+    const Eigen::Vector3f slot = tie_ + st.slot;
+    if (growth->has_last) {
+      const Eigen::Vector3f& p = growth->last;
+      const Eigen::Vector3f to = slot - p;
+      const float dist = to.norm();
+      const float guide = static_cast<float>(o_.tie_guide_m);
+      const float w = guide > 0 ? SmoothStep(guide, guide / 3, dist) : 0.0f;
+      const Eigen::Vector3f step = *q - p;
+      const float len = step.norm();
+      if (w > 0 && dist > 1e-6f && len > 1e-9f) {
+        const Eigen::Vector3f dir = ((1 - w) * step / len + w * to / dist).normalized();
+        *q = p + std::min(len, dist) * dir;
+      }
+    }
+    // Tied: at its slot, or anywhere in the band's disc.
+    const Eigen::Vector3f off = *q - tie_;
+    const float along = off.dot(tail_dir_);
+    const float across = (off - along * tail_dir_).norm();
+    if ((*q - slot).norm() < 0.25f * r || off.norm() < r ||
+        (across < r && std::abs(along) < 0.25f * r)) {
       growth->tied = true;
       growth->tied_at_m = s;
     }
+    growth->has_last = true;
+    growth->last = *q;
     return;
   }
   // The band holds the bundle for its first centimetre below the tie.

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "sim/placement.h"
+#include "sim/scene.h"
 #include "sim/wig.h"
 #include "tests/testing.h"
 
@@ -97,6 +98,50 @@ TEST(WigStyle, LayeredLengthsFollowTheLayersTopShortest) {
   }
 }
 
+// The share of a ponytail wig's strands that pass within 2 tie radii of the
+// tie, and of those whose tip hangs at least 5 cm below it.
+struct TieShares {
+  double through = 0;
+  double below = 0;
+};
+
+TieShares PonytailTieShares(const WigOptions& o, const Head& head, uint64_t seed) {
+  const Wig wig = GenerateWig(o, head, seed, ".");
+  const StyleField field(o.style, head, o.parting_x_m, LowY(head));
+  int64_t through = 0, below = 0;
+  const int64_t n = wig.strands.NumStrands();
+  for (int64_t i = 0; i < n; ++i) {
+    const auto s = wig.strands.Strand(i);
+    float nearest = 1;
+    for (const auto& p : s) nearest = std::min(nearest, (p - field.tie()).norm());
+    if (nearest < 2 * o.style.tie_radius_m) ++through;
+    if (s.back().y() < field.tie().y() - 0.05f) ++below;
+  }
+  return {static_cast<double>(through) / n, static_cast<double>(below) / n};
+}
+
+TEST(WigStyle, PonytailStrandsPassThroughTheTie) {
+  // The bundled scene (its head with the body) and the style's defaults on a
+  // plain head, at the scene's fibre length (the front strands need ~25 cm
+  // to reach the tie).
+  const Scene scene =
+      LoadScene(testing::SourceDir() / "scenes" / "ponytail.json", {"wig.num_strands=3000"});
+  const Head scene_head = Head::Build(scene.options.head, scene.base_dir);
+  WigOptions plain = StyledWig("ponytail", 3000);
+  plain.length_m = scene.options.wig.length_m;
+  struct Case {
+    const char* name;
+    WigOptions wig;
+    const Head* head;
+  };
+  for (const Case& c : {Case{"scene", scene.options.wig, &scene_head},
+                        Case{"defaults", plain, &TestHead()}}) {
+    const TieShares t = PonytailTieShares(c.wig, *c.head, 1);
+    EXPECT_GE(t.through, 0.9) << c.name << ": " << t.through << " through the tie";
+    EXPECT_GE(t.below, 0.8) << c.name << ": " << t.below << " hang 5 cm below it";
+  }
+}
+
 TEST(WigStyle, SideSweptStrandsCrossTheCrownToTheFarSide) {
   WigOptions o = StyledWig("side_swept", 3000);
   o.parting_x_m = 0.045;
@@ -128,7 +173,7 @@ TEST(WigStyle, MessyFlyawaysAndWispTurns) {
   const StyleField field(o, TestHead(), 0.0, LowY(TestHead()));
   ScalpPoint root;
   root.position = Eigen::Vector3f(0, 0.1f, -0.05f);
-  int flyaways = 0, other_turns = 0;
+  int flyaways = 0, strays = 0, other_turns = 0;
   double turn2 = 0;
   const int n = 20000;
   std::vector<float> wisp_turn(n / 100, 100.0f);  // 100: none seen yet
@@ -137,17 +182,23 @@ TEST(WigStyle, MessyFlyawaysAndWispTurns) {
     if (st.flyaway) {
       ++flyaways;
       EXPECT_GT(st.lift_rad, 0.5f);
+      EXPECT_FALSE(st.stray);
+      continue;
+    }
+    if (st.stray) {
+      ++strays;
       continue;
     }
     turn2 += st.wisp_turn_rad * st.wisp_turn_rad;
-    // One turn per wisp for all but its flyaways.
+    // One turn per wisp for all but its flyaways and strays.
     float& t = wisp_turn[i / 100];
     if (t == 100.0f) t = st.wisp_turn_rad;
     if (st.wisp_turn_rad != t) ++other_turns;
   }
   EXPECT_EQ(other_turns, 0);
   EXPECT_NEAR(static_cast<double>(flyaways) / n, o.flyaway_share, 0.01);
-  EXPECT_NEAR(std::sqrt(turn2 / (n - flyaways)) * 180 / M_PI, o.wisp_turn_deg, 5.0);
+  EXPECT_NEAR(static_cast<double>(strays) / (n - flyaways), o.stray_share, 0.015);
+  EXPECT_NEAR(std::sqrt(turn2 / (n - flyaways - strays)) * 180 / M_PI, o.wisp_turn_deg, 5.0);
 }
 
 TEST(WigStyle, BadOptionsNameTheOption) {
