@@ -307,9 +307,14 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
         poses.sensors[s.truth.name] = sp;
       }
       WriteRigPoses(writer.TruthDir() / "rig.json", poses);
-      // The head as rendered, for viewers (the Blender import, the report's
-      // 3D view); the same bytes for the same scene.
-      if (head) WriteObj(writer.TruthDir() / "head.obj", head->mesh());
+      // The head as rendered, with its body (the clothing) when the scene has
+      // one, for viewers (the Blender import, the report's 3D view); the same
+      // bytes for the same scene.
+      if (head) {
+        TriangleMesh shown = head->mesh();
+        shown.Append(head->body_mesh());
+        WriteObj(writer.TruthDir() / "head.obj", shown);
+      }
       if (pose >= 0) {
         // The board's true inner corners (world frame), for rig-calibration tests.
         const Rigid3 world_from_board = BoardPoseTransform(opt.board.poses[pose]);

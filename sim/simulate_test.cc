@@ -29,6 +29,7 @@ Scene SmallScene() {
   o.name = "small";
   o.seed = 5;
   o.head.mesh_voxel_m = 0.008;
+  o.head.body = true;
   o.wig.num_strands = 300;
   o.wig.length_m = 0.08;
   o.wig.wisp_size = 30;
@@ -73,10 +74,12 @@ TEST(Simulate, SameSeedGivesByteIdenticalCapturesAtOneAndTwoThreads) {
                         "truth/back/orientation.exr", "truth/back/strand_id.exr",
                         "truth/head.obj"})
     EXPECT_TRUE(a.count(f)) << f;
-  // The head as rendered, in the world frame: its top near y = 0.12 m.
+  // The head as rendered, in the world frame: its top near y = 0.12 m, and
+  // its body (the torso) reaching far below the neck.
   const TriangleMesh head = ReadMesh(dir / "one" / "truth" / "head.obj", 1.0);
   EXPECT_GT(head.triangles.size(), 1000u);
   EXPECT_NEAR(head.Bounds().max().y(), 0.12, 0.01);
+  EXPECT_LT(head.Bounds().min().y(), -0.4);
   // The reader accepts it; the written calibration is the perturbed one.
   const CaptureInfo info = ReadCaptureInfo(dir / "one");
   EXPECT_EQ(info.provenance, "synthetic");
