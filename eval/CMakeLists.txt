@@ -1,5 +1,5 @@
 # hairlab_eval: metrics against ground truth, reports, and the sweep engine.
-# Links core and nanoflann only: it drives sim and recon through the hairlab
+# Links core, nanoflann and OpenCV calib3d (the edge-rise statistic finds the board); it drives sim and recon through the hairlab
 # subcommands, never by linking them.
 hairlab_add_library(NAME hairlab_eval
   SOURCES
@@ -12,6 +12,7 @@ hairlab_add_library(NAME hairlab_eval
     perturb.cc
     point_errors.cc
     point_matcher.cc
+    sensor_stats.cc
     strand_metrics.cc
     # sweeps, regression baselines, reports
     html.cc
@@ -20,7 +21,7 @@ hairlab_add_library(NAME hairlab_eval
     report_view3d.cc
     study.cc
     sweep.cc
-  LIBS hairlab_core nanoflann::nanoflann TBB::tbb)
+  LIBS hairlab_core nanoflann::nanoflann TBB::tbb opencv_calib3d)
 
 hairlab_add_tests(MODULE eval
   SOURCES
@@ -32,6 +33,7 @@ hairlab_add_tests(MODULE eval
     point_errors_test.cc
     regress_test.cc
     report_test.cc
+    sensor_stats_test.cc
     strand_metrics_test.cc
     sweep_test.cc
   LIBS hairlab_eval)

@@ -23,7 +23,8 @@ TEST(Tools, EveryToolExplainsItselfWithHelp) {
                {"eval_error_breakdown", "--help", "RECON"},
                {"sim_wisps", "--help", "maskeval"},
                {"sim_wisps", "purity --help", "--grid"},
-               {"sim_wisps", "crop --help", "BOX"}};
+               {"sim_wisps", "crop --help", "BOX"},
+               {"sensor_stats", "--help", "--iai"}};
   for (const auto& c : cases) {
     std::string output;
     EXPECT_EQ(testing::RunProgram(Tool(c.tool), c.args, &output), 0) << c.tool << " " << output;
@@ -36,7 +37,8 @@ TEST(Tools, MissingCaptureFolderIsRefusedByName) {
   const std::string missing = "/nonexistent/hairlab_capture";
   for (const std::string& command :
        {"sim_capture_diff " + missing + " " + missing, "eval_error_breakdown " + missing + " .",
-        "sim_wisps purity " + missing, "sim_wisps joins " + missing + " ."}) {
+        "sim_wisps purity " + missing, "sim_wisps joins " + missing + " .",
+        "sensor_stats " + missing}) {
     const std::string tool = command.substr(0, command.find(' '));
     std::string output;
     EXPECT_NE(testing::RunProgram(Tool(tool), command.substr(tool.size() + 1), &output), 0)
