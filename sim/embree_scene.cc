@@ -73,6 +73,47 @@ void AddRectangle(const Eigen::Vector3d& c, const Eigen::Vector3d& u, const Eige
 
 Eigen::Vector3d Vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
 
+// The closed room's side walls, front wall, ceiling and furniture
+// (RoomOptions), each face turned toward the room's inside.
+void AddClosedRoom(const RoomOptions& room, std::vector<SolidPart>* solids) {
+  const WallOptions wall_defaults;
+  auto part = [&](const SurfaceMaterial& m) {
+    SolidPart p;
+    p.surface = Surface::kWall;
+    p.material = m;
+    return p;
+  };
+  const double hx = room.half_width_m, y0 = room.floor_y_m, y1 = room.ceiling_y_m;
+  const double z0 = room.front_z_m, z1 = room.back_z_m;
+  const double cy = 0.5 * (y0 + y1), hy = 0.5 * (y1 - y0);
+  const double cz = 0.5 * (z0 + z1), hz = 0.5 * (z1 - z0);
+  // AddRectangle's corners are counter-clockwise seen from u x v, its normal.
+  SolidPart walls = part(wall_defaults.material);
+  AddRectangle({-hx, cy, cz}, {0, 0, -hz}, {0, hy, 0}, &walls.mesh);  // normal +x
+  AddRectangle({hx, cy, cz}, {0, 0, hz}, {0, hy, 0}, &walls.mesh);    // normal -x
+  AddRectangle({0, cy, z0}, {hx, 0, 0}, {0, hy, 0}, &walls.mesh);     // normal +z
+  solids->push_back(std::move(walls));
+  SolidPart ceiling = part(room.ceiling_material);
+  AddRectangle({0, y1, cz}, {hx, 0, 0}, {0, 0, hz}, &ceiling.mesh);   // normal -y
+  solids->push_back(std::move(ceiling));
+  for (const BoxOptions& b : room.furniture) {
+    SolidPart box = part(b.material);
+    const Eigen::Matrix3d r =
+        Eigen::AngleAxisd(b.yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Eigen::Vector3d c = Vec(b.center_m);
+    const Eigen::Vector3d ex = r.col(0) * (0.5 * b.size_m[0]);
+    const Eigen::Vector3d ey = r.col(1) * (0.5 * b.size_m[1]);
+    const Eigen::Vector3d ez = r.col(2) * (0.5 * b.size_m[2]);
+    // Five faces, each outward (the bottom stands on the floor).
+    AddRectangle(c + ex, -ez, ey, &box.mesh);  // +x: (-z) x y = +x
+    AddRectangle(c - ex, ez, ey, &box.mesh);   // -x
+    AddRectangle(c + ez, ex, ey, &box.mesh);   // +z
+    AddRectangle(c - ez, -ex, ey, &box.mesh);  // -z
+    AddRectangle(c + ey, ez, ex, &box.mesh);   // +y: z x x = +y
+    solids->push_back(std::move(box));
+  }
+}
+
 // A packet of up to 16 rays; lanes past n repeat ray 0 and are masked off.
 void FillRayPacket16(int n, const Eigen::Vector3f* org, const Eigen::Vector3f* dir, float tnear,
                      RTCRayHit16* rh, int* valid) {
@@ -282,6 +323,7 @@ SceneGeometry MakeSceneGeometry(const SceneOptions& options, const TriangleMesh*
       AddRectangle({0, options.room.floor_y_m, 0}, {0, 0, h}, {h, 0, 0}, &floor.mesh);
       g.solids.push_back(std::move(floor));
     }
+    if (options.room.closed) AddClosedRoom(options.room, &g.solids);
   }
   if (board_pose >= 0) {
     const BoardOptions& b = options.board;

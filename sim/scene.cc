@@ -30,6 +30,27 @@ Eigen::Vector3d RandomDirection(Rng& rng) {
   return {s * std::cos(phi), s * std::sin(phi), z};
 }
 
+// A camera as a calibration writes it: the focal length off by `focal` (relative,
+// random sign), the principal point by `pp_px` in a random direction, and k1
+// changed so that the image corner moves by `distortion_px` (random sign).
+CameraModel CalibratedCamera(const CameraModel& truth, double focal, double pp_px,
+                             double distortion_px, Rng& rng) {
+  CameraModel c = truth;
+  const double focal_sign = rng.Uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0;
+  const double pp_angle = rng.Uniform(0.0, 2 * M_PI);
+  const double k1_sign = rng.Uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0;
+  c.fx *= 1 + focal_sign * focal;
+  c.fy *= 1 + focal_sign * focal;
+  c.cx += pp_px * std::cos(pp_angle);
+  c.cy += pp_px * std::sin(pp_angle);
+  // The corner's normalized radius r: d(pixel radius) = fx r^3 dk1.
+  const double rx = std::max(truth.cx + 0.5, truth.width - 0.5 - truth.cx) / truth.fx;
+  const double ry = std::max(truth.cy + 0.5, truth.height - 0.5 - truth.cy) / truth.fy;
+  const double r = std::hypot(rx, ry);
+  c.distortion.k1 += k1_sign * distortion_px / (truth.fx * r * r * r);
+  return c;
+}
+
 }  // namespace
 
 void SurfaceMaterial::Check() const {
@@ -55,8 +76,38 @@ void WallOptions::Check() const {
   CheckPositive("height_m", height_m);
 }
 
+void BoxOptions::Check() const {
+  for (double e : size_m)
+    if (!(e > 0 && e < 100)) Fail("size_m components must be in (0, 100) metres, got ", e);
+  CheckRange("yaw_deg", yaw_deg, -360.0, 360.0);
+}
+
+std::vector<BoxOptions> DefaultFurniture() {
+  // {centre, size (x, y, z), yaw, {albedo, 850 nm reflectance}}; the default
+  // floor is at y = -1.25, so a box of height h stands at y = -1.25 + h / 2.
+  const SurfaceMaterial wood{{0.45, 0.32, 0.2}, 0.5};
+  const SurfaceMaterial black_plastic{{0.02, 0.02, 0.02}, 0.04};
+  const SurfaceMaterial dark_fabric{{0.05, 0.05, 0.06}, 0.06};
+  return {
+      {{0.85, -0.875, 0.65}, {0.9, 0.75, 0.6}, 0, wood},            // desk behind the head
+      {{0.85, -0.33, 0.8}, {0.5, 0.3, 0.04}, 0, black_plastic},     // its monitor
+      {{-1.4, -0.875, -0.9}, {0.75, 0.75, 0.75}, 0, dark_fabric},  // armchair (left's view)
+      {{-1.62, -0.35, 0.45}, {0.35, 1.8, 0.8}, 0, wood},            // bookcase (left's view)
+      {{1.55, -1.0, -0.3}, {0.45, 0.5, 1.4}, 0, wood},              // low cabinet (right's view)
+      {{1.74, -0.42, -0.3}, {0.05, 0.5, 0.9}, 0, black_plastic},    // television on it
+  };
+}
+
 void RoomOptions::Check() const {
   CheckPositive("floor_size_m", floor_size_m);
+  if (closed) {
+    CheckRange("half_width_m", half_width_m, 0.2, 50.0);
+    if (!(front_z_m < back_z_m)) Fail("front_z_m must be below back_z_m, got ", front_z_m, " >= ", back_z_m);
+    if (!(ceiling_y_m > floor_y_m)) Fail("ceiling_y_m must be above floor_y_m, got ", ceiling_y_m);
+    if (2 * half_width_m > floor_size_m || std::max(-front_z_m, back_z_m) > 0.5 * floor_size_m)
+      Fail("the closed room (half_width_m ", half_width_m, ", front_z_m ", front_z_m,
+           ", back_z_m ", back_z_m, ") must fit on the floor of floor_size_m ", floor_size_m);
+  }
   CheckRgb("background_rgb", background_rgb, 100.0);
 }
 
@@ -89,6 +140,10 @@ void RigOptions::Check() const {
   if (!has_reference) Fail("reference '", reference, "' is not one of the sensors");
   CheckRange("sensor_count", sensor_count, 0, static_cast<int>(sensors.size()));
   if (distance_m != 0.0) CheckRange("distance_m", distance_m, 0.1, 18.75);
+  CameraModel color = CameraModel::KinectV2Color();
+  color.distortion = {color_distortion[0], color_distortion[1], color_distortion[2],
+                      color_distortion[3], color_distortion[4]};
+  color.Validate("color_distortion");
 }
 
 void DepthModelOptions::Check() const {
@@ -98,6 +153,7 @@ void DepthModelOptions::Check() const {
   CheckRange("phasor_noise", phasor_noise, 0.0, 1e4);
   CheckRange("phase_jitter_rad", phase_jitter_rad, 0.0, 1.0);
   CheckRange("lateral_jitter_px", lateral_jitter_px, 0.0, 10.0);
+  CheckRange("footprint_px", footprint_px, 0.1, 5.0);
   CheckRange("min_amplitude", min_amplitude, 0.0, 1e6);
   CheckRange("min_amplitude_sum", min_amplitude_sum, 0.0, 1e6);
   CheckRange("min_depth_m", min_depth_m, 0.0, 18.0);
@@ -123,6 +179,12 @@ void CalibrationErrorOptions::Check() const {
   CheckRange("true_depth_offset_mm", true_depth_offset_mm, -200.0, 200.0);
   CheckRange("depth_offset_spread_mm", depth_offset_spread_mm, 0.0, 100.0);
   CheckRange("depth_offset_error_mm", depth_offset_error_mm, 0.0, 100.0);
+  CheckRange("color_from_depth_rotation_error_deg", color_from_depth_rotation_error_deg, 0.0, 10.0);
+  CheckRange("color_from_depth_translation_error_mm", color_from_depth_translation_error_mm, 0.0,
+             100.0);
+  CheckRange("focal_error", focal_error, 0.0, 0.1);
+  CheckRange("principal_point_error_px", principal_point_error_px, 0.0, 50.0);
+  CheckRange("distortion_error_px", distortion_error_px, 0.0, 20.0);
 }
 
 void BoardPose::Check() const {
@@ -228,6 +290,8 @@ std::vector<SimSensor> BuildRig(const SceneOptions& options) {
     t.name = p.name;
     t.depth_camera = CameraModel::KinectV2Depth();
     t.color_camera = CameraModel::KinectV2Color();
+    const auto& cd = options.rig.color_distortion;
+    t.color_camera.distortion = {cd[0], cd[1], cd[2], cd[3], cd[4]};
     t.color_from_depth = color_from_depth;
     t.world_from_depth = Rigid3::CameraLookAt(Vec(p.eye_m), Vec(p.target_m), Vec(p.up)).Inverse();
     // Streams: 100 = calibration, per sensor index.
@@ -248,6 +312,21 @@ std::vector<SimSensor> BuildRig(const SceneOptions& options) {
       RandomDirection(rng);
     }
     s.written.depth_offset_mm = -s.true_offset_mm + rng.Normal() * cal.depth_offset_error_mm;
+    // Streams: 101 = intrinsics and color_from_depth errors, per sensor index
+    // (a stream of their own: the errors above stay as they were without them).
+    Rng irng(options.seed, {101, static_cast<uint64_t>(i)});
+    const Eigen::Vector3d cfd_axis = RandomDirection(irng);
+    const Eigen::Vector3d cfd_dir = RandomDirection(irng);
+    // On the depth side, as the pose errors: the rotation and translation
+    // distances to the truth are exactly the configured values.
+    s.written.color_from_depth =
+        t.color_from_depth *
+        Rigid3::FromAxisAngle(cfd_axis * cal.color_from_depth_rotation_error_deg * kDegToRad,
+                              cfd_dir * cal.color_from_depth_translation_error_mm * 1e-3);
+    s.written.depth_camera = CalibratedCamera(t.depth_camera, cal.focal_error,
+                                              cal.principal_point_error_px, cal.distortion_error_px, irng);
+    s.written.color_camera = CalibratedCamera(t.color_camera, cal.focal_error,
+                                              cal.principal_point_error_px, cal.distortion_error_px, irng);
     rig.push_back(std::move(s));
   }
   return rig;

@@ -20,6 +20,9 @@
 // RotationDistance and TranslationDistance to the truth equal the configured
 // values). Each sensor reads true_depth_offset_mm (+- a per-sensor spread) too far;
 // it writes depth_offset_mm = -(its true offset) + N(0, depth_offset_error_mm).
+// Every sensor's written intrinsics (focal length, principal point, k1) and
+// color_from_depth carry errors of the configured magnitudes
+// (CalibrationErrorOptions), drawn from their own stream.
 #pragma once
 
 #include <array>
@@ -101,6 +104,34 @@ struct WallOptions {
   void Check() const;
 };
 
+// A furniture-sized box standing on the floor (a cabinet, a sofa, a desk, a
+// monitor on it): five faces (no bottom), turned by yaw_deg about +y.
+struct BoxOptions {
+  std::array<double, 3> center_m{0, 0, 0};
+  std::array<double, 3> size_m{1, 1, 1};  // along x, y, z before the yaw
+  double yaw_deg = 0;
+  SurfaceMaterial material;
+
+  template <class V>
+  void Fields(V& v) {
+    v("center_m", center_m, "box centre, metres");
+    v("size_m", size_m, "box extent along x, y, z (before the yaw), metres");
+    v("yaw_deg", yaw_deg, "rotation about +y, degrees");
+    v("material", material, "box material");
+  }
+  void Check() const;
+};
+
+// The furniture of the default closed room, placed where each sensor's view
+// of the room holds some of it: a desk and a black monitor behind the head
+// (seen by `back`), a dark fabric sofa against the wall the `left` sensor faces,
+// a cabinet and a black television against the wall `right` faces. 850 nm
+// reflectances: black plastic and screens ~0.04, dark fabric ~0.06, painted or
+// veneered wood ~0.5 (the dark clothing's 0.08 as in the real iai_kinect2
+// frame, whose dark clothes drop out). These dark surfaces are where a real
+// room's depth drops out besides hair and clothes.
+std::vector<BoxOptions> DefaultFurniture();
+
 struct RoomOptions {
   bool enabled = true;
   std::vector<WallOptions> walls{WallOptions{}};  // default: 1 m behind the head
@@ -108,6 +139,20 @@ struct RoomOptions {
   double floor_y_m = -1.25;  // a seated person's head ~1.25 m above the floor
   double floor_size_m = 6.0;
   SurfaceMaterial floor_material{{0.35, 0.3, 0.25}, 0.5};
+  // The closed room: `walls` and the floor, plus side walls at x = +-half_width_m,
+  // a wall at z = front_z_m (behind the rig's back sensor), a ceiling, and the
+  // furniture; the side walls and the ceiling span z from front_z_m to back_z_m
+  // (the default wall's plane). A 3.6 x 3.2 m room 2.6 m high: the sensors then
+  // see walls 1.8-2.6 m away, as in a living room or lab (the real iai_kinect2
+  // frame's room: 1-3.5 m). closed = false is the one-wall room (walls + floor):
+  // rays past its edges escape and drop out.
+  bool closed = true;
+  double half_width_m = 1.8;
+  double front_z_m = -2.2;
+  double back_z_m = 1.0;
+  double ceiling_y_m = 1.35;  // 2.6 m above the default floor
+  SurfaceMaterial ceiling_material{{0.8, 0.8, 0.78}, 0.8};
+  std::vector<BoxOptions> furniture = DefaultFurniture();
   std::array<double, 3> background_rgb{0.05, 0.05, 0.06};  // radiance where rays escape
 
   template <class V>
@@ -118,6 +163,14 @@ struct RoomOptions {
     v("floor_y_m", floor_y_m, "floor height, metres");
     v("floor_size_m", floor_size_m, "floor square side, metres");
     v("floor_material", floor_material, "floor material");
+    v("closed", closed,
+      "close the room: side walls, a front wall, a ceiling and furniture (false: walls + floor)");
+    v("half_width_m", half_width_m, "closed room: side walls at x = +- this, metres");
+    v("front_z_m", front_z_m, "closed room: the wall behind the rig at this z, metres");
+    v("back_z_m", back_z_m, "closed room: side walls and ceiling end at this z, metres");
+    v("ceiling_y_m", ceiling_y_m, "closed room: ceiling height, metres");
+    v("ceiling_material", ceiling_material, "closed room: ceiling material");
+    v("furniture", furniture, "closed room: boxes standing in it");
     v("background_rgb", background_rgb, "color radiance of rays that escape the room");
   }
   void Check() const;
@@ -170,6 +223,13 @@ struct RigOptions {
   // +0.9) mm, the translation of color_from_depth), rotation ~identity.
   std::array<double, 3> color_from_depth_translation_m{-0.0520, -0.0005, 0.0009};
   std::array<double, 3> color_from_depth_rotation_deg{0.0, 0.0, 0.0};  // axis-angle, deg
+  // The color camera's lens distortion {k1, k2, p1, p2, k3} (OpenCV's order),
+  // rendered through CameraModel::Distort like the depth camera's. Default: the
+  // real device's board calibration in ../shared/data/kinect/iai_alberttjc/
+  // calib_color.yaml (k1 0.0255, k2 0.0388, p1 0.00092, p2 -0.00198, k3 -0.1312,
+  // of horizontally mirrored images: p2 changes sign unmirrored). All zero: a
+  // distortion-free color camera (KinectV2Color's factory model).
+  std::array<double, 5> color_distortion{0.0255, 0.0388, 0.00092, 0.00198, -0.1312};
   // Rig ablations (experiments): how many sensors, how far. sensor_count N > 0
   // keeps N sensors: the reference plus the first N - 1 others in the order of
   // `sensors` (so 1 = the reference alone, 2 = back + left by default). Each
@@ -192,6 +252,8 @@ struct RigOptions {
       "color_from_depth translation, metres");
     v("color_from_depth_rotation_deg", color_from_depth_rotation_deg,
       "color_from_depth rotation (axis-angle vector), degrees");
+    v("color_distortion", color_distortion,
+      "color camera distortion k1 k2 p1 p2 k3 (all 0: none)");
   }
   void Check() const;
 };
@@ -209,14 +271,21 @@ struct DepthModelOptions {
   // plane (z in {0.7, 1, 2, 3} m x theta in {0, 45, 70} deg: every point within
   // 16 % of the model by a min-max fit of the three terms, tof_depth_test).
   double noise_scale = 1.0;           // multiplies all three noise terms
-  double phasor_noise = 0.21;         // additive complex noise per component, ab units
-  double phase_jitter_rad = 0.007;    // multiplicative phase noise (a range-independent floor)
-  double lateral_jitter_px = 0.29;    // per-frame jitter of the pixel footprint (lateral noise)
+  double phasor_noise = 0.61;         // additive complex noise per component, ab units
+  double phase_jitter_rad = 0.025;    // multiplicative phase noise (a range-independent floor)
+  double lateral_jitter_px = 0.4;     // per-frame jitter of the pixel footprint (lateral noise)
+  // Side of the square a pixel's sub-rays sample, pixels: the pixel's aperture
+  // widened by the lens's blur, so that neighbouring pixels' footprints overlap.
+  double footprint_px = 1.0;
   // Invalidation as libfreenect2's cpu_depth_packet_processor.
   double min_amplitude = 3.0;         // smallest per-frequency amplitude
   double min_amplitude_sum = 10.0;    // sum of the three
   bool dealias_check = true;          // inconsistent phase unwrapping -> 0
   bool edge_filter = true;            // libfreenect2's flying-pixel (edge-aware) filter
+  // libfreenect2's joint bilateral filter of the phasors and its max-edge test
+  // (EnableBilateralFilter, on by default there and so in iai_kinect2's real
+  // frames): the source of flying pixels at silhouettes (sim/tof_depth.cc).
+  bool bilateral_filter = true;
   double min_depth_m = 0.5;
   double max_depth_m = 4.5;
   double ir_output_scale = 16.0;      // ir.png = scale * mean amplitude (clamped to 65535)
@@ -230,10 +299,13 @@ struct DepthModelOptions {
     v("phasor_noise", phasor_noise, "additive phasor noise per component (amplitude units)");
     v("phase_jitter_rad", phase_jitter_rad, "multiplicative phase noise, radians");
     v("lateral_jitter_px", lateral_jitter_px, "per-pixel footprint jitter, pixels (sigma)");
+    v("footprint_px", footprint_px, "side of the square each pixel's sub-rays sample, pixels");
     v("min_amplitude", min_amplitude, "invalid below this smallest per-frequency amplitude");
     v("min_amplitude_sum", min_amplitude_sum, "invalid below this amplitude sum");
     v("dealias_check", dealias_check, "invalidate inconsistent multi-frequency unwrapping");
     v("edge_filter", edge_filter, "libfreenect2's flying-pixel filter");
+    v("bilateral_filter", bilateral_filter,
+      "libfreenect2's joint bilateral phasor filter and max-edge test");
     v("min_depth_m", min_depth_m, "clip: nearer is invalid, metres");
     v("max_depth_m", max_depth_m, "clip: farther is invalid, metres");
     v("ir_output_scale", ir_output_scale, "ir.png value per unit of mean amplitude");
@@ -302,10 +374,35 @@ struct CalibrationErrorOptions {
   // with the errors scaled to 0.3 mm 1.22 / 1.58 mm, with the true offsets
   // 1.05 / 0.61 mm. experiments/studies/offset_error.json sweeps it.
   double depth_offset_error_mm = 0.3;
+  // Intrinsics and registration as written (every sensor, the reference too;
+  // exact magnitudes in random directions, like the pose errors). Factory and
+  // board calibrations of one device differ by about this much
+  // (docs/references.md: factory depth fx 368.10 vs board-calibrated 366.9,
+  // 0.3 %; principal points of two devices' factory calibrations 0.8-3 px
+  // apart; color_from_depth of a stereo board calibration to a few tenths of
+  // a degree and a few mm).
+  double color_from_depth_rotation_error_deg = 0.2;     // about a random axis
+  double color_from_depth_translation_error_mm = 2.0;   // in a random direction
+  double focal_error = 0.003;             // relative, sign random per camera (fx and fy alike)
+  double principal_point_error_px = 1.5;  // in a random image direction, per camera
+  // Radial distortion error: k1 changed (sign random per camera) so that the
+  // image corner moves by this many pixels. Chosen as the order of a board
+  // calibration's RMS reprojection error (0.1-0.5 px); no published
+  // repeatability of k1 was found.
+  double distortion_error_px = 0.5;
 
   template <class V>
   void Fields(V& v) {
     v("rotation_error_deg", rotation_error_deg, "written pose rotation error, degrees");
+    v("color_from_depth_rotation_error_deg", color_from_depth_rotation_error_deg,
+      "written color_from_depth rotation error, degrees");
+    v("color_from_depth_translation_error_mm", color_from_depth_translation_error_mm,
+      "written color_from_depth translation error, mm");
+    v("focal_error", focal_error, "written focal length relative error (both cameras)");
+    v("principal_point_error_px", principal_point_error_px,
+      "written principal point error, pixels (both cameras)");
+    v("distortion_error_px", distortion_error_px,
+      "written k1 error as the image corner's displacement, pixels (both cameras)");
     v("translation_error_mm", translation_error_mm, "written pose translation error, mm");
     v("true_depth_offset_mm", true_depth_offset_mm, "sensors read this much too far, mm");
     v("depth_offset_spread_mm", depth_offset_spread_mm, "per-sensor spread of that, +- mm");

@@ -40,13 +40,13 @@ inline void TwelveNormals(Rng& rng, float* out) {
 // (padded), so the loop vectorises (AVX2 too: the same IEEE operations).
 __attribute__((target_clones("avx2", "default"))) void SubRayOffsets(
     int m, const uint64_t* draws, const float* stratum_x, const float* stratum_y, float inv_cols,
-    float inv_rows, float* off_x, float* off_y) {
+    float inv_rows, float footprint, float* off_x, float* off_y) {
   for (int k = 0; k < 16; ++k) {
     const uint64_t u = draws[k];
     const float ux = static_cast<float>(static_cast<int32_t>(u >> 40)) * 0x1.0p-24f;
     const float uy = static_cast<float>(static_cast<int32_t>((u >> 16) & 0xFFFFFF)) * 0x1.0p-24f;
-    off_x[k] = k < m ? (stratum_x[k] + ux) * inv_cols - 0.5f : 0.0f;
-    off_y[k] = k < m ? (stratum_y[k] + uy) * inv_rows - 0.5f : 0.0f;
+    off_x[k] = k < m ? ((stratum_x[k] + ux) * inv_cols - 0.5f) * footprint : 0.0f;
+    off_y[k] = k < m ? ((stratum_y[k] + uy) * inv_rows - 0.5f) * footprint : 0.0f;
   }
 }
 
@@ -94,6 +94,66 @@ __attribute__((target_clones("avx2", "default"))) void AddPacketPhasors(
     for (int i = 0; i < 4; ++i) v[i] += v[i + 4];
     sum_f[f] += (v[0] + v[2]) + (v[1] + v[3]);
   }
+}
+
+// libfreenect2's joint bilateral filter of the phasors (filterPixelStage1 in
+// cpu_depth_packet_processor.cpp, EnableBilateralFilter on by default, its
+// parameters those of depth_packet_processor.cpp): per frequency, the 3x3
+// neighbourhood's phasors averaged with a Gaussian kernel times
+// exp(-5 log2(e) d), d = (1 - cos(phase difference)) / 2, over the neighbours
+// whose amplitude reaches 3 (when the pixel's own amplitude is below 3, every
+// neighbour with the kernel weight alone). Across a depth edge the three
+// frequencies' phases differ by different amounts, so they mix in different
+// proportions: that is where a real Kinect's flying pixels come from. The
+// summed d over the neighbours is the max-edge test: a pixel with 2.5 or more
+// at any frequency is invalid. Border pixels pass unfiltered.
+std::array<std::complex<double>, 3> BilateralPhasors(
+    const std::vector<std::array<double, 6>>& phasors, int w, int h, int x, int y,
+    bool* max_edge_ok) {
+  constexpr double kKernel[9] = {0.1069973, 0.1131098, 0.1069973, 0.1131098, 0.1195716,
+                                 0.1131098, 0.1069973, 0.1131098, 0.1069973};
+  constexpr double kAbThreshold = 3.0;  // joint_bilateral_ab_threshold (amplitude)
+  constexpr double kExp = 5.0;          // joint_bilateral_exp
+  constexpr double kMaxEdge = 2.5;      // joint_bilateral_max_edge
+  constexpr double kLog2E = 1.442695;
+  const std::array<double, 6>& own = phasors[static_cast<size_t>(y) * w + x];
+  std::array<std::complex<double>, 3> out;
+  *max_edge_ok = true;
+  if (x < 1 || y < 1 || x > w - 2 || y > h - 2) {
+    for (int f = 0; f < 3; ++f) out[f] = {own[2 * f], own[2 * f + 1]};
+    return out;
+  }
+  auto unit = [](double re, double im, double norm2) {
+    const double inv = norm2 > 0 ? 1.0 / std::sqrt(norm2) : 0.0;
+    return std::pair<double, double>{re * inv, im * inv};
+  };
+  for (int f = 0; f < 3; ++f) {
+    const double re = own[2 * f], im = own[2 * f + 1];
+    const double norm2 = re * re + im * im;
+    const auto [ur, ui] = unit(re, im, norm2);
+    double threshold2 = kAbThreshold * kAbThreshold, e = kExp;
+    if (norm2 < threshold2) threshold2 = 0, e = 0;
+    double wsum = kKernel[4], acc_re = kKernel[4] * re, acc_im = kKernel[4] * im, dist_acc = 0;
+    int j = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx, ++j) {
+        if (dx == 0 && dy == 0) continue;
+        const std::array<double, 6>& o = phasors[static_cast<size_t>(y + dy) * w + x + dx];
+        const double ore = o[2 * f], oim = o[2 * f + 1];
+        const double onorm2 = ore * ore + oim * oim;
+        if (onorm2 < threshold2) continue;
+        const auto [vr, vi] = unit(ore, oim, onorm2);
+        const double dist = 0.5 * (1.0 - (vr * ur + vi * ui));
+        const double weight = kKernel[j] * std::exp(-kLog2E * e * dist);
+        dist_acc += dist;
+        acc_re += weight * ore;
+        acc_im += weight * oim;
+        wsum += weight;
+      }
+    *max_edge_ok = *max_edge_ok && dist_acc < kMaxEdge;
+    out[f] = {acc_re / wsum, acc_im / wsum};
+  }
+  return out;
 }
 
 }  // namespace
@@ -267,6 +327,9 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   cv::Mat raw_depth = cv::Mat::zeros(h, w, CV_32FC1);  // mm, after offset; 0 = invalid
   std::atomic<int64_t> dropped_amp{0}, dropped_dealias{0}, clipped{0}, nrays{0};
 
+  // Each pixel's noisy phasor sums (re, im at 80, 16, 120 MHz), for pass 2.
+  std::vector<std::array<double, 6>> phasors(static_cast<size_t>(w) * h,
+                                             std::array<double, 6>{});
   // Sub-ray s sits in stratum (s % cols, s / cols) of the pixel.
   std::vector<float> stratum_x(n + 16, 0.0f), stratum_y(n + 16, 0.0f);  // padded: 16-lane reads
   for (int s = 0; s < n; ++s) {
@@ -274,6 +337,7 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
     stratum_y[s] = static_cast<float>(s / cols);
   }
   const float inv_cols = 1.0f / cols, inv_rows = 1.0f / rows;
+  const float footprint = static_cast<float>(options.footprint_px);
   const float k8f = static_cast<float>(k8);
   const float lateral = static_cast<float>(options.lateral_jitter_px * noise);
   const double phasor_sigma = options.phasor_noise * noise;
@@ -285,7 +349,7 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
     alignas(64) float off_x[16], off_y[16];
     alignas(64) float dir_x[16], dir_y[16], dir_z[16];
     ReturnPacket16 ret;
-    int64_t local_rays = 0, local_amp = 0, local_dealias = 0, local_clip = 0;
+    int64_t local_rays = 0;
     for (int x = roi.x; x < roi.x + roi.width; ++x) {
       const uint64_t pixel = static_cast<uint64_t>(y) * w + x;
       Rng rng(seed, {static_cast<uint64_t>(view.sensor_index), kDepthStream, pixel});
@@ -303,8 +367,8 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
         // One 64-bit draw per sub-ray (SubRayOffsets).
         uint64_t draws[16] = {};
         rng.NextU64s(draws, m);
-        SubRayOffsets(m, draws, &stratum_x[base], &stratum_y[base], inv_cols, inv_rows, off_x,
-                      off_y);
+        SubRayOffsets(m, draws, &stratum_x[base], &stratum_y[base], inv_cols, inv_rows,
+                      footprint, off_x, off_y);
         rays.WorldDirections16(px, py, off_x, off_y, dir_x, dir_y, dir_z);
         scene.IntersectReturns16(m, origin, dir_x, dir_y, dir_z, 0.0f, &ret);
         local_rays += m;
@@ -329,13 +393,41 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
           frame.truth_depth_m.at<float>(y, x) = (depth_rot * (position - origin)).z();
         }
       }
+      // The IR image is the unfiltered mean amplitude (libfreenect2's ir_out).
+      double asum_raw = 0;
+      for (int f = 0; f < 3; ++f) asum_raw += std::sqrt(std::norm(sum[f]));
+      frame.ir.at<uint16_t>(y, x) = static_cast<uint16_t>(
+          std::min(options.ir_output_scale * asum_raw / 3.0 + 0.5, 65535.0));
+      std::array<double, 6>& stored = phasors[pixel];
+      for (int f = 0; f < 3; ++f) {
+        stored[2 * f] = sum[f].real();
+        stored[2 * f + 1] = sum[f].imag();
+      }
+    }
+    nrays += local_rays;
+    if (progress) progress->Add(1);
+  });
+
+  // Pass 2: libfreenect2's joint bilateral filter of the phasors (optional),
+  // the unwrapping and the invalidation. Rows in parallel: each reads the
+  // phasors and writes its own row.
+  cv::Mat max_edge_failed = cv::Mat::zeros(h, w, CV_8UC1);
+  ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
+    int64_t local_amp = 0, local_dealias = 0, local_clip = 0;
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const size_t pixel = static_cast<size_t>(y) * w + x;
+      std::array<std::complex<double>, 3> sum;
+      bool edge_ok = true;
+      if (options.bilateral_filter) {
+        sum = BilateralPhasors(phasors, w, h, x, static_cast<int>(y), &edge_ok);
+      } else {
+        const std::array<double, 6>& p = phasors[pixel];
+        for (int f = 0; f < 3; ++f) sum[f] = {p[2 * f], p[2 * f + 1]};
+      }
       const TofResolve r = ResolveTofPhasors(sum);
       const double asum = r.amplitude[0] + r.amplitude[1] + r.amplitude[2];
       const double amin = std::min({r.amplitude[0], r.amplitude[1], r.amplitude[2]});
       amp_sum.at<float>(y, x) = static_cast<float>(asum);
-      // Round half up (asum >= 0: lround's result, without the libm call).
-      frame.ir.at<uint16_t>(y, x) = static_cast<uint16_t>(
-          std::min(options.ir_output_scale * asum / 3.0 + 0.5, 65535.0));
       if (amin < options.min_amplitude || asum < options.min_amplitude_sum) {
         ++local_amp;
         continue;
@@ -351,12 +443,11 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
         continue;
       }
       raw_depth.at<float>(y, x) = static_cast<float>(z_mm);
+      if (!edge_ok) max_edge_failed.at<uint8_t>(y, x) = 1;
     }
-    nrays += local_rays;
     dropped_amp += local_amp;
     dropped_dealias += local_dealias;
     clipped += local_clip;
-    if (progress) progress->Add(1);
   });
 
   // libfreenect2's edge-aware flying-pixel filter (depth_packet_processor.cpp
@@ -408,7 +499,8 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   for (int y = roi.y; y < roi.y + roi.height; ++y)
     for (int x = roi.x; x < roi.x + roi.width; ++x) {
       const float d = raw_depth.at<float>(y, x);
-      if (d > 0 && !dropped.at<uint8_t>(y, x)) {
+      if (d > 0 && max_edge_failed.at<uint8_t>(y, x) && !dropped.at<uint8_t>(y, x)) ++dropped_edge;
+      if (d > 0 && !dropped.at<uint8_t>(y, x) && !max_edge_failed.at<uint8_t>(y, x)) {
         frame.depth_mm.at<uint16_t>(y, x) = static_cast<uint16_t>(std::lround(d));
         ++valid;
       }

@@ -14,7 +14,11 @@
 // becomes distance by multi-frequency unwrapping: the wrap counts (up to the
 // 18.75 m unambiguous range) whose unwrapped phase vector lies nearest the line
 // phi_f = 4 pi f d / c, as in libfreenect2, whose perpendicular distance is also
-// its de-aliasing confidence test. Radial distance becomes planar Z, the sensor's
+// its de-aliasing confidence test. Before the unwrapping the phasors pass
+// libfreenect2's joint bilateral filter (optional, on by default as there): a
+// 3x3 average weighted by phase similarity per frequency, which mixes a
+// silhouette's foreground and background differently at each frequency, and
+// whose max-edge test drops pixels among very different neighbours. Radial distance becomes planar Z, the sensor's
 // systematic offset is added, and pixels are invalidated as libfreenect2 does:
 // smallest per-frequency amplitude < 3 or sum < 10, inconsistent unwrapping,
 // optionally its flying-pixel edge filter, and the 0.5-4.5 m clip. Flying

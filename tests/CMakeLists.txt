@@ -7,7 +7,8 @@ target_link_libraries(hairlab_testing PUBLIC hairlab_core GTest::gtest)
 hairlab_define_source_dir(hairlab_testing)
 
 file(GLOB HAIRLAB_E2E_TESTS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc")
-hairlab_add_tests(MODULE tests SOURCES ${HAIRLAB_E2E_TESTS} LIBS hairlab_core hairlab_recon)
+hairlab_add_tests(MODULE tests SOURCES ${HAIRLAB_E2E_TESTS} LIBS hairlab_core hairlab_recon hairlab_sim
+                  hairlab_eval)
 # The end-to-end tests run the built executable.
 add_dependencies(tests_tests hairlab)
 
