@@ -92,6 +92,46 @@ TEST(Scene, WrittenCalibrationDiffersFromTruthByTheConfiguredError) {
   EXPECT_NE(other[1].written.world_from_depth.translation, rig[1].written.world_from_depth.translation);
 }
 
+TEST(Scene, WrittenIntrinsicsAndRegistrationCarryTheConfiguredErrors) {
+  SceneOptions o;
+  const auto& cal = o.calibration;
+  const std::vector<SimSensor> rig = BuildRig(o);
+  for (const SimSensor& s : rig) {
+    SCOPED_TRACE(s.truth.name);
+    const Rigid3& t = s.truth.color_from_depth;
+    const Rigid3& w = s.written.color_from_depth;
+    EXPECT_NEAR(RotationDistance(t, w) * 180 / M_PI, cal.color_from_depth_rotation_error_deg, 1e-6);
+    EXPECT_NEAR((t.translation - w.translation).norm() * 1e3,
+                cal.color_from_depth_translation_error_mm, 1e-6);
+    for (const auto& [truth, written] :
+         {std::pair{s.truth.depth_camera, s.written.depth_camera},
+          std::pair{s.truth.color_camera, s.written.color_camera}}) {
+      EXPECT_NEAR(std::abs(written.fx / truth.fx - 1), cal.focal_error, 1e-12);
+      EXPECT_DOUBLE_EQ(written.fx / truth.fx, written.fy / truth.fy);
+      EXPECT_NEAR(std::hypot(written.cx - truth.cx, written.cy - truth.cy),
+                  cal.principal_point_error_px, 1e-9);
+      // The corner of the image moves by distortion_error_px through k1 alone.
+      const Eigen::Vector2d corner(-truth.cx - 0.5, -truth.cy - 0.5);
+      Eigen::Vector2d n(corner.x() / truth.fx, corner.y() / truth.fy);
+      CameraModel k1_only = truth;
+      k1_only.distortion.k1 = written.distortion.k1;
+      const double moved = ((k1_only.Distort(n) - truth.Distort(n)) * truth.fx).norm();
+      EXPECT_NEAR(moved, cal.distortion_error_px, 0.05);
+      EXPECT_EQ(written.distortion.k2, truth.distortion.k2);
+    }
+  }
+  // The real device's color distortion is the truth's by default, written
+  // with its k1 error; all zero gives the distortion-free camera.
+  EXPECT_NEAR(rig[0].truth.color_camera.distortion.k3, -0.1312, 1e-12);
+  o.rig.color_distortion = {0, 0, 0, 0, 0};
+  o.calibration.distortion_error_px = 0;
+  EXPECT_TRUE(BuildRig(o)[0].written.color_camera.distortion.IsZero());
+  // The pose and offset errors do not depend on the new ones (their own stream).
+  o.calibration.focal_error = 0;
+  EXPECT_EQ(BuildRig(o)[1].written.world_from_depth.translation,
+            rig[1].written.world_from_depth.translation);
+}
+
 TEST(Scene, SensorCountKeepsTheReferenceAndTheFirstOthers) {
   SceneOptions o;  // back (reference), left, right
   const std::vector<SimSensor> full = BuildRig(o);
