@@ -9,7 +9,11 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "eval/sensor_stats.h"
+#include "sim/color_render.h"
+#include "tests/testing.h"
 #include "sim/embree_scene.h"
 #include "sim/scene.h"
 #include "sim/tof_depth.h"
@@ -132,6 +136,30 @@ TEST(SensorRealism, PlaneNoiseIsWithinAQuarterOfTheRealFramesPerDistance) {
     ASSERT_GE(bin->blocks, 10) << c.z_m;
     EXPECT_NEAR(bin->median_sigma_mm / c.real_sigma_mm, 1.0, 0.25) << c.z_m;
   }
+}
+
+// The color camera's blur through its distorted lens: the checkerboard's edge
+// rise in a near-frontal view of the calibration scene (its first pose from
+// the back sensor), after the device's JPEG, within a quarter of the real
+// frame's 1.33 px.
+TEST(SensorRealism, TheBoardsColorEdgeRiseIsTheRealCamerasThroughTheDistortedLens) {
+  const Scene scene = LoadScene(testing::SourceDir() / "scenes" / "calibration_board.json");
+  const SceneOptions& o = scene.options;
+  ASSERT_FALSE(o.rig.color_distortion[4] == 0.0);  // the distorted lens is on
+  const std::vector<SimSensor> rig = BuildRig(o);
+  const EmbreeScene embree(MakeSceneGeometry(o, nullptr, nullptr, 0, nullptr), o);
+  ColorView view;
+  view.camera = rig[0].truth.color_camera;
+  view.world_from_color = rig[0].truth.world_from_color();
+  const ColorFrame frame = RenderColor(embree, view, o.color, o.seed);
+  std::vector<uint8_t> jpeg;
+  cv::imencode(".jpg", frame.color, jpeg, {cv::IMWRITE_JPEG_QUALITY, o.color.jpeg_quality});
+  const EdgeRiseStats e =
+      MeasureEdgeRise(cv::imdecode(jpeg, cv::IMREAD_COLOR), o.board.inner_cols, o.board.inner_rows);
+  std::printf("[ info ] board edge rise %.2f px over %d edges (square %.1f px), real 1.33 px\n",
+              e.median_rise_px, e.edges, e.square_px);
+  ASSERT_TRUE(e.found);
+  EXPECT_NEAR(e.median_rise_px / 1.33, 1.0, 0.25);
 }
 
 }  // namespace
