@@ -271,9 +271,9 @@ struct DepthModelOptions {
   // plane (z in {0.7, 1, 2, 3} m x theta in {0, 45, 70} deg: every point within
   // 16 % of the model by a min-max fit of the three terms, tof_depth_test).
   double noise_scale = 1.0;           // multiplies all three noise terms
-  double phasor_noise = 0.61;         // additive complex noise per component, ab units
-  double phase_jitter_rad = 0.025;    // multiplicative phase noise (a range-independent floor)
-  double lateral_jitter_px = 0.4;     // per-frame jitter of the pixel footprint (lateral noise)
+  double phasor_noise = 0.21;         // additive complex noise per component, ab units
+  double phase_jitter_rad = 0.007;    // multiplicative phase noise (a range-independent floor)
+  double lateral_jitter_px = 0.29;    // per-frame jitter of the pixel footprint (lateral noise)
   // Side of the square a pixel's sub-rays sample, pixels: the pixel's aperture
   // widened by the lens's blur, so that neighbouring pixels' footprints overlap.
   double footprint_px = 1.0;
@@ -284,8 +284,13 @@ struct DepthModelOptions {
   bool edge_filter = true;            // libfreenect2's flying-pixel (edge-aware) filter
   // libfreenect2's joint bilateral filter of the phasors and its max-edge test
   // (EnableBilateralFilter, on by default there and so in iai_kinect2's real
-  // frames): the source of flying pixels at silhouettes (sim/tof_depth.cc).
-  bool bilateral_filter = true;
+  // frames; sim/tof_depth.cc). Off by default here: with it on, ICP's
+  // alignment on regress_small went from 1.5 / 2.1 mm to 8-26 mm, not yet
+  // understood. The filter averages the noise over ~9 pixels, so with it on
+  // the noise above must be refitted: phasor_noise 0.61, phase_jitter_rad
+  // 0.025, lateral_jitter_px 0.4 keep Fankhauser within 0.86-1.18
+  // (BilateralNoise in tests/sensor_realism_test.cc).
+  bool bilateral_filter = false;
   double min_depth_m = 0.5;
   double max_depth_m = 4.5;
   double ir_output_scale = 16.0;      // ir.png = scale * mean amplitude (clamped to 65535)

@@ -289,7 +289,7 @@ TEST(TofDepth, DarkHairLosesMoreDepthThanBlonde) {
     std::printf("[ info ] hair ir_reflectance %.2f: %.1f %% of curtain pixels valid (%s)\n",
                 options.hair.ir_reflectance, 100 * valid[k], f.BriefReport().c_str());
   }
-  EXPECT_LT(valid[0], valid[1] - 0.2);
+  EXPECT_LT(valid[0], valid[1] - 0.3);
   EXPECT_GT(valid[1], 0.9);
 }
 

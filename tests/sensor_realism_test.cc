@@ -30,6 +30,14 @@ DepthView ViewOf(const SimSensor& s) {
   return v;
 }
 
+// libfreenect2's bilateral filter with the noise refitted behind it (sim/scene.h).
+void BilateralNoise(SceneOptions* o) {
+  o->depth.bilateral_filter = true;
+  o->depth.phasor_noise = 0.61;
+  o->depth.phase_jitter_rad = 0.025;
+  o->depth.lateral_jitter_px = 0.4;
+}
+
 DepthRealismStats Render(const SceneOptions& options, SceneGeometry g, const DepthView& view) {
   const EmbreeScene scene(std::move(g), options);
   return MeasureDepthRealism(RenderDepth(scene, view, options.depth, 7).depth_mm);
@@ -88,6 +96,7 @@ DepthView CentreView() {
 TEST(SensorRealism, ASilhouetteAgainstAWallHasFlyingPixelsFromTheSensorModel) {
   SceneOptions options;
   options.room.enabled = false;
+  BilateralNoise(&options);
   const DepthRealismStats st = Render(options, Silhouette(), CentreView());
   std::printf("[ info ] silhouette: %s\n", FormatDepthRealism(st).c_str());
   ASSERT_GT(st.discontinuity, 200);
@@ -124,6 +133,7 @@ SceneGeometry Plane(double z, double theta) {
 TEST(SensorRealism, PlaneNoiseIsWithinAQuarterOfTheRealFramesPerDistance) {
   SceneOptions options;
   options.room.enabled = false;
+  BilateralNoise(&options);
   const struct {
     double z_m, real_sigma_mm;
   } cases[] = {{1.25, 1.7}, {1.75, 2.0}, {2.25, 1.9}};
