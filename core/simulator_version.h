@@ -23,8 +23,8 @@ namespace hairlab {
 //     ~90k fibres by default), strand-file points pushed out of the head,
 //     quads split along the shorter diagonal and n-gons ear-clipped in OBJ heads
 //  5  sensor realism: the closed room with furniture (room.closed), libfreenect2's
-//     joint bilateral phasor filter and max-edge test (depth.bilateral_filter)
-//     with the noise refitted to Fankhauser behind it, the color camera's lens
+//     joint bilateral phasor filter and max-edge test as an option
+//     (depth.bilateral_filter, off by default), a depth footprint option, the color camera's lens
 //     distortion (rig.color_distortion), written intrinsics and color_from_depth
 //     errors (calibration.*_error*)
 inline constexpr int kSimulatorModelVersion = 5;

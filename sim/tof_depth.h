@@ -15,7 +15,8 @@
 // 18.75 m unambiguous range) whose unwrapped phase vector lies nearest the line
 // phi_f = 4 pi f d / c, as in libfreenect2, whose perpendicular distance is also
 // its de-aliasing confidence test. Before the unwrapping the phasors pass
-// libfreenect2's joint bilateral filter (optional, on by default as there): a
+// libfreenect2's joint bilateral filter (optional; on in libfreenect2, off by
+// default here, sim/scene.h): a
 // 3x3 average weighted by phase similarity per frequency, which mixes a
 // silhouette's foreground and background differently at each frequency, and
 // whose max-edge test drops pixels among very different neighbours. Radial distance becomes planar Z, the sensor's
