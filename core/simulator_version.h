@@ -25,6 +25,12 @@ namespace hairlab {
 //  5  procedural styles (sim/wig_style.h): strays in every style, side_swept's
 //     wisps each on their own sweep, the ponytail's strands led through their
 //     slots in the tie and its tail's wisps turned again below it
-inline constexpr int kSimulatorModelVersion = 5;
+//  6  sensor realism: the closed room with furniture (room.closed), libfreenect2's
+//     joint bilateral phasor filter and max-edge test as an option
+//     (depth.bilateral_filter, off by default), a depth footprint option, the
+//     color camera's lens distortion (rig.color_distortion), written intrinsics
+//     and color_from_depth errors (calibration.*_error*); truth/head.obj holds
+//     the body as rendered
+inline constexpr int kSimulatorModelVersion = 6;
 
 }  // namespace hairlab
