@@ -4,6 +4,7 @@
 hairlab_add_library(NAME hairlab_recon
   SOURCES
     # Section 4: 2D guide strands, then the streamline stage
+    head.cc
     hair_mask.cc
     orientation.cc
     enhance.cc
@@ -27,6 +28,7 @@ hairlab_add_library(NAME hairlab_recon
 
 hairlab_add_tests(MODULE recon
   SOURCES
+    head_test.cc
     hair_mask_test.cc
     orientation_test.cc
     enhance_test.cc

@@ -38,6 +38,26 @@ cv::Mat KeepLargeComponents(const cv::Mat& bin, double share) {
   return out;
 }
 
+// Keeps the components (8-connected) of `bin` that share a pixel with `seed`.
+cv::Mat KeepTouching(const cv::Mat& bin, const cv::Mat& seed) {
+  cv::Mat labels;
+  const int n = cv::connectedComponents(bin, labels, 8, CV_32S);
+  std::vector<uchar> keep(n, 0);
+  for (int y = 0; y < bin.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const uchar* s = seed.ptr<uchar>(y);
+    for (int x = 0; x < bin.cols; ++x)
+      if (s[x] && l[x] > 0) keep[l[x]] = 1;
+  }
+  cv::Mat out = cv::Mat::zeros(bin.size(), CV_8U);
+  for (int y = 0; y < bin.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* o = out.ptr<uchar>(y);
+    for (int x = 0; x < bin.cols; ++x) o[x] = keep[l[x]] ? 255 : 0;
+  }
+  return out;
+}
+
 // Fills holes: background regions not connected to the image border.
 cv::Mat FillHoles(const cv::Mat& bin) {
   cv::Mat inv = bin == 0;
@@ -47,9 +67,9 @@ cv::Mat FillHoles(const cv::Mat& bin) {
   return bin | padded(cv::Rect(1, 1, bin.cols, bin.rows));
 }
 
-// Depth pixel rays, cached per camera (undistortion is a Newton iteration per
-// pixel; a capture has a few cameras).
-std::vector<Eigen::Vector3f> CachedRays(const CameraModel& c) {
+}  // namespace
+
+std::vector<Eigen::Vector3f> CachedPixelRays(const CameraModel& c) {
   static std::mutex mutex;
   static std::vector<std::pair<CameraModel, std::shared_ptr<const std::vector<Eigen::Vector3f>>>> cache;
   auto same = [](const CameraModel& a, const CameraModel& b) {
@@ -69,6 +89,8 @@ std::vector<Eigen::Vector3f> CachedRays(const CameraModel& c) {
   cache.emplace_back(c, rays);
   return *rays;
 }
+
+namespace {
 
 // Flips connected components (8-connected) of `value` smaller than `min_px`.
 void RemoveSmallBlobs(cv::Mat* bin, int min_px, bool value) {
@@ -268,6 +290,7 @@ void MaskOptions::Check() const {
   CheckRange("max_depth_m", max_depth_m, min_depth_m, 50.0);
   CheckRange("near_percentile", near_percentile, 0.0, 50.0);
   CheckRange("subject_depth_m", subject_depth_m, 0.01, 10.0);
+  CheckRange("head_front_margin_m", head_front_margin_m, 0.0, 2.0);
   CheckRange("splat_radius_px", splat_radius_px, 0, 20);
   CheckRange("foreground_close_px", foreground_close_px, 0, 200);
   CheckRange("texture_wavelength_px", texture_wavelength_px, 2.0, 50.0);
@@ -313,7 +336,7 @@ void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* m
 
 cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
                                const MaskOptions& o, cv::Mat* color_depth, const cv::Mat& ir,
-                               cv::Mat* color_ir) {
+                               cv::Mat* color_ir, double near_m) {
   const CameraModel& dc = sensor.depth_camera;
   const CameraModel& cc = sensor.color_camera;
   HAIRLAB_CHECK(depth_mm.type() == CV_16UC1 && depth_mm.cols == dc.width && depth_mm.rows == dc.height,
@@ -341,7 +364,8 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
   const size_t k = std::min(valid.size() - 1,
                             static_cast<size_t>(o.near_percentile / 100.0 * valid.size()));
   std::nth_element(valid.begin(), valid.begin() + k, valid.end());
-  const float near = valid[k], far = static_cast<float>(near + o.subject_depth_m);
+  const float near = near_m > 0 ? static_cast<float>(near_m) : valid[k],
+              far = static_cast<float>(near + o.subject_depth_m);
   // The subject's layer in the depth image, its large components, and the
   // invalid pixels it encloses or nearly encloses (dark hair drops out: the
   // Kinect v2 reports 0 on low amplitude), which take the layer's median depth.
@@ -361,7 +385,7 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
   cv::Mat invalid = depth_mm == 0;
   cv::Mat holes = closed & invalid & ~layer;
 
-  const std::vector<Eigen::Vector3f> rays = CachedRays(dc);
+  const std::vector<Eigen::Vector3f> rays = CachedPixelRays(dc);
   cv::Mat zbuf(cc.height, cc.width, CV_32F, cv::Scalar(0.f));
   cv::Mat irbuf;  // shares *color_ir's zeros
   if (want_ir) irbuf = *color_ir;
@@ -405,7 +429,7 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
 }
 
 cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const MaskOptions& o,
-                        MaskSummary* summary) {
+                        MaskSummary* summary, const HeadLocation* head) {
   o.Check();
   MaskSummary local;
   MaskSummary* sum = summary ? summary : &local;
@@ -428,13 +452,24 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
                   "mask: sensor '", sensor.name, "': mask.png must be 8-bit, the color image's size");
     return finish(frames.mask > 127, 1);
   }
+  if (head != nullptr && !head->found) {
+    LogWarning("mask: sensor '", sensor.name, "': ", head->reason, "; no hair in this view");
+    sum->no_head = 1;
+    return finish(cv::Mat::zeros(cc.height, cc.width, CV_8U), 2);
+  }
+  HAIRLAB_CHECK(head == nullptr || (head->region.size() == frames.color.size() &&
+                                    head->disc.size() == frames.color.size()),
+                "mask: sensor '", sensor.name, "': the head region must be of the color size");
 
   // (a) depth foreground in the color image.
   cv::Mat color_ir;
   const bool want_ir =
       o.refine && o.refine_ir_ratio > 0 && (o.refine_ir_weight > 0 || o.refine_ir_penalty > 0);
+  const double head_front =
+      head != nullptr ? head->centre_depth.z() - head->radius_m - o.head_front_margin_m : 0;
   const cv::Mat fg_full = DepthForegroundInColor(sensor, frames.depth_mm, o, nullptr, frames.ir,
-                                                 want_ir ? &color_ir : nullptr);
+                                                 want_ir ? &color_ir : nullptr,
+                                                 std::max(0.0, head_front));
   const double s = o.grabcut_scale > 0 ? o.grabcut_scale : 0.25;
   cv::Mat fg;
   cv::resize(fg_full, fg, cv::Size(), s, s, cv::INTER_AREA);
@@ -442,7 +477,19 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   const int close_px = std::max(1, static_cast<int>(std::round(o.foreground_close_px * s)));
   cv::morphologyEx(fg, fg, cv::MORPH_CLOSE, Disc(close_px));
   fg = FillHoles(fg);
+  // The head's region and disc at the working scale: the subject outside the
+  // region (shoulders, clothes, a chair) is sure background for GrabCut.
+  cv::Mat region_s, disc_s;
+  if (head != nullptr) {
+    cv::resize(head->region, region_s, fg.size(), 0, 0, cv::INTER_AREA);
+    cv::resize(head->disc, disc_s, fg.size(), 0, 0, cv::INTER_AREA);
+    region_s = region_s > 127;
+    disc_s = disc_s > 127;
+    sum->outside_head_px = cv::countNonZero(fg & ~region_s);
+    fg &= region_s;
+  }
   fg = KeepLargeComponents(fg, o.min_component_share);
+  if (head != nullptr) fg = KeepTouching(fg, disc_s);
   if (cv::countNonZero(fg) == 0) return finish(cv::Mat::zeros(cc.height, cc.width, CV_8U), 2);
 
   // (b) oriented texture at full resolution inside the foreground's box:
@@ -524,6 +571,7 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
     result_s = textured;
   }
   cv::morphologyEx(result_s, result_s, cv::MORPH_CLOSE, Disc(1));
+  if (head != nullptr) result_s = KeepTouching(result_s & region_s(box_s), disc_s(box_s));
   result_s = FillHoles(KeepLargeComponents(result_s, o.min_component_share));
 
   // Back to full size, then clean at full resolution.
@@ -549,6 +597,7 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
     }
     sum->refine_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
+  if (head != nullptr) mask = KeepTouching(mask & head->region, head->disc);
   sum->foreground_share = cv::countNonZero(fg) / (static_cast<double>(fg.cols) * fg.rows);
   return finish(mask, 2);
 }

@@ -26,9 +26,15 @@
 //    the mask much brighter in IR than its median (skin, scalp or wall seen
 //    through wisp gaps) give that refinement a gap colour sample and are
 //    carved themselves (MaskOptions::refine_ir_*).
+// 3. With a head localisation (recon/head.h): a view where no head was found
+//    gets no hair (a warning says why); otherwise the depth foreground is cut
+//    to the head region before (b), GrabCut's outside is sure background, the
+//    components kept are those that touch the head's disc, and the refined
+//    mask stays in the region.
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -36,6 +42,7 @@
 #include "core/options.h"
 #include "core/sensor.h"
 #include "core/stage.h"
+#include "recon/head.h"
 
 namespace hairlab {
 
@@ -51,6 +58,7 @@ struct MaskOptions {
   double max_depth_m = 4.5;
   double near_percentile = 2.0;  // the subject's nearest surface: this percentile of valid depths
   double subject_depth_m = 0.45;  // subject depth behind it: a head with hair is ~0.35 m
+  double head_front_margin_m = 0.05;  // with a head found, the front is this far before its sphere
   int splat_radius_px = 2;  // depth pixel splat in color px (the color camera is ~2.9x finer)
   int foreground_close_px = 15;  // closing radius filling depth holes on dark fibres, px
   // Texture cue: coherent gradient energy over two of these wavelengths (px,
@@ -109,6 +117,8 @@ struct MaskOptions {
     v("max_depth_m", max_depth_m, "farthest valid depth, metres");
     v("near_percentile", near_percentile, "percentile of depths taken as the subject's front");
     v("subject_depth_m", subject_depth_m, "depth extent of the subject behind its front, metres");
+    v("head_front_margin_m", head_front_margin_m,
+      "with a head found: the subject's front this far before the head sphere, metres");
     v("splat_radius_px", splat_radius_px, "radius of a depth pixel splatted into color, px");
     v("foreground_close_px", foreground_close_px, "closing radius filling depth holes, px");
     v("texture_wavelength_px", texture_wavelength_px, "wavelength of the hair texture cue, px");
@@ -156,9 +166,13 @@ struct MaskOptions {
 // given, and the range-corrected IR amplitude of the same z-buffered depth
 // pixel (ir x range^2 in m^2, CV_32FC1, 0 = none; `ir` CV_16UC1 of the depth
 // size) when `color_ir` is given and `ir` is not empty.
+// `near_m` > 0 puts the subject's front there (planar depth, metres) in
+// place of the near_percentile of the valid depths (the head's front, when
+// the head was found: a small head in a large view is under 2 % of it).
 cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
                                const MaskOptions& options, cv::Mat* color_depth = nullptr,
-                               const cv::Mat& ir = cv::Mat(), cv::Mat* color_ir = nullptr);
+                               const cv::Mat& ir = cv::Mat(), cv::Mat* color_ir = nullptr,
+                               double near_m = 0);
 
 // Step 2d alone: refines `mask` (CV_8UC1 255 = hair, the size of the CV_8UC3
 // `color`) in place by colour in a band around it (MaskOptions::refine_*;
@@ -181,6 +195,8 @@ struct MaskSummary : Summary<MaskSummary> {
   double share = 0;             // hair pixels / image pixels
   double foreground_share = 0;  // depth foreground / image, at the working scale
   int grabcut_collapsed = 0;    // 1 when GrabCut lost its seed and the texture was kept
+  int no_head = 0;              // 1 when the view had no head (so no hair)
+  int64_t outside_head_px = 0;  // foreground pixels (working scale) outside the head region
   double refine_s = 0;          // seconds spent in the colour refinement
   template <class V>
   void Fields(V& v) {
@@ -189,12 +205,21 @@ struct MaskSummary : Summary<MaskSummary> {
     v("share", share, "hair pixels / image pixels", Combine::kMax);
     v("foreground_share", foreground_share, "depth foreground / image", Combine::kMax);
     v("grabcut_collapsed", grabcut_collapsed, "views where GrabCut lost its seed");
+    v("no_head", no_head, "views without a head, so without hair");
+    v("outside_head_px", outside_head_px, "foreground px (working scale) cut as outside the head region");
     v("refine_s", refine_s, "seconds in the colour refinement");
   }
 };
 
-// The hair mask (CV_8UC1, color size, 255 = hair).
+// The hair mask (CV_8UC1, color size, 255 = hair). `head`: the view's head
+// localisation (step 3); nullptr searches the whole depth foreground.
 cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames,
-                        const MaskOptions& options, MaskSummary* summary = nullptr);
+                        const MaskOptions& options, MaskSummary* summary = nullptr,
+                        const HeadLocation* head = nullptr);
+
+// Rays (z = 1) of every pixel of `camera` (CameraModel::PixelRays), cached
+// per camera: undistortion is a Newton iteration per pixel and a capture has
+// a few cameras.
+std::vector<Eigen::Vector3f> CachedPixelRays(const CameraModel& camera);
 
 }  // namespace hairlab

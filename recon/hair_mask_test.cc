@@ -19,9 +19,12 @@ double IoU(const cv::Mat& a, const cv::Mat& b) {
 TEST(HairMask, DepthForegroundProjectsTheNearLayer) {
   const testing2d::SyntheticView v = testing2d::MakeSyntheticView();
   MaskOptions o;
-  const cv::Mat fg = DepthForegroundInColor(v.sensor, v.frames.depth_mm, o);
+  // The sphere is under 2 % of the depth image: its front is given, as
+  // ComputeHairMask does with the head found.
+  const cv::Mat fg = DepthForegroundInColor(v.sensor, v.frames.depth_mm, o, nullptr, cv::Mat(),
+                                            nullptr, 0.75);
   // The near layer is the head disc (hair + face), not the wall.
-  EXPECT_GT(IoU(fg, v.head_color), 0.85);
+  EXPECT_GT(IoU(fg, v.head_color), 0.85) << cv::countNonZero(fg) << " fg px, " << cv::countNonZero(v.head_color) << " head px, " << cv::countNonZero(fg & v.head_color) << " both";
 }
 
 TEST(HairMask, ComputedMaskFindsTheTexturedHair) {

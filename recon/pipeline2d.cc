@@ -33,7 +33,7 @@ std::vector<cv::Point> ToCv(const std::vector<Eigen::Vector2f>& line) {
 }  // namespace
 
 double Summary2D::Seconds() const {
-  return mask.seconds + orientation.seconds + enhance.seconds + trace.seconds + segments.seconds +
+  return head.seconds + mask.seconds + orientation.seconds + enhance.seconds + trace.seconds + segments.seconds +
          grow2d.seconds + streamlines.seconds;
 }
 
@@ -46,7 +46,9 @@ View2D RunPipeline2D(const Inputs2D& inputs, const Options2D& options) {
   view.sensor = sensor.name;
   Summary2D& sum = view.summary;
 
-  view.mask = ComputeHairMask(sensor, frames, options.mask, &sum.mask);
+  view.head = LocateHead(sensor, frames, options.head, &sum.head);
+  view.mask = ComputeHairMask(sensor, frames, options.mask, &sum.mask,
+                              options.head.enabled ? &view.head : nullptr);
 
   const cv::Mat grey = GreyFloat(frames.color);
   OrientationField field = ComputeOrientationField(grey, view.mask, options.orientation, &sum.orientation);

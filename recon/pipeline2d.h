@@ -1,4 +1,5 @@
-// The paper's Section 4 for one sensor: hair mask, Gabor orientation field
+// The paper's Section 4 for one sensor: head localisation (recon/head.h),
+// hair mask, Gabor orientation field
 // (Fig. 2), Hong et al. enhancement (Fig. 3), thinning and tracing (Fig. 4),
 // segments of 10 control points and grow-and-connect (Fig. 5), then the
 // streamline stage (recon/streamlines.h) that prepares the lift's input.
@@ -22,6 +23,7 @@
 #include "recon/enhance.h"
 #include "recon/grow2d.h"
 #include "recon/hair_mask.h"
+#include "recon/head.h"
 #include "recon/orientation.h"
 #include "recon/segments.h"
 #include "recon/streamlines.h"
@@ -30,6 +32,7 @@
 namespace hairlab {
 
 struct Options2D {
+  HeadLocatorOptions head;
   MaskOptions mask;
   OrientationOptions orientation;
   EnhanceOptions enhance;
@@ -40,6 +43,7 @@ struct Options2D {
 
   template <class V>
   void Fields(V& v) {
+    v("head", head);
     v("mask", mask);
     v("orientation", orientation);
     v("enhance", enhance);
@@ -53,6 +57,7 @@ struct Options2D {
 // The 2D stages' summaries of one sensor (summed over sensors with
 // SumSummaries; see core/stage.h).
 struct Summary2D {
+  HeadSummary head;
   MaskSummary mask;
   OrientationSummary orientation;
   EnhanceSummary enhance;
@@ -63,6 +68,7 @@ struct Summary2D {
 
   template <class V>
   void Fields(V& v) {
+    v("head", head);
     v("mask", mask);
     v("orientation", orientation);
     v("enhance", enhance);
@@ -84,6 +90,7 @@ struct Inputs2D {
 
 struct View2D {
   std::string sensor;
+  HeadLocation head;      // the head localisation (found, reason, where)
   cv::Mat mask;         // CV_8UC1 color size, 255 = hair
   cv::Mat orientation;  // CV_32FC1 radians [0, pi), NaN off the mask
   cv::Mat confidence;   // CV_32FC1

@@ -23,7 +23,8 @@ TEST(Pipeline2D, SyntheticViewEndToEnd) {
   View2D view = RunPipeline2D({.sensor = v.sensor, .frames = v.frames}, o);
   std::vector<std::string> lines;
   AppendReports(view.summary, &lines);
-  ASSERT_EQ(lines.size(), 7u);  // mask ... grow2d, streamlines
+  ASSERT_EQ(lines.size(), 8u);  // head, mask ... grow2d, streamlines
+  EXPECT_TRUE(view.head.found) << view.head.reason;
   for (const auto& l : lines) std::cout << l << "\n";
   EXPECT_EQ(view.summary.grow2d.strands, static_cast<int64_t>(view.strands.strands.size()));
   EXPECT_EQ(view.streamlines.strands.size(),
@@ -45,7 +46,7 @@ TEST(Pipeline2D, SyntheticViewEndToEnd) {
   ASSERT_FALSE(err.empty());
   std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
   EXPECT_LT(err[err.size() / 2] * 180 / kPi, 5.0);
-  EXPECT_GT(view.strands.segments.size(), 30u);
+  EXPECT_GT(view.strands.segments.size(), 20u);  // the hair is a third of a 139 px disc
   EXPECT_GT(view.strands.NumConnections(), 0);
   EXPECT_LT(view.strands.strands.size(), view.strands.segments.size());
   // Segments stay on the hair, heads nearer the crown than tails.
@@ -108,7 +109,12 @@ TEST(Pipeline2D, RealRoomCaptureIsNotCalledHair) {
   for (const auto& l : lines) std::cout << l << "\n";
   ::testing::Test::RecordProperty("mask_share", std::to_string(share));
   ::testing::Test::RecordProperty("segments", static_cast<int>(view.strands.segments.size()));
-  EXPECT_LT(share, 0.25);  // a room with no hair: never most of the image
+  // A room with nobody in view: no head, so no hair at all (the issue's
+  // bound is 1 % of the image).
+  EXPECT_FALSE(view.head.found) << view.head.reason;
+  EXPECT_LE(share, 0.01);
+  EXPECT_EQ(view.summary.mask.no_head, 1);
+  EXPECT_TRUE(view.strands.segments.empty());
 }
 
 }  // namespace

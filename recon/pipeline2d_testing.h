@@ -1,5 +1,6 @@
-// A synthetic Kinect v2 view for the 2D stages' tests: a head-sized disc at
-// 0.8 m in front of a wall at 2 m; inside the disc, its upper part is "hair"
+// A synthetic Kinect v2 view for the 2D stages' tests: a head-sized sphere
+// whose front is at 0.8 m, in front of a wall at 2 m; inside its disc in the
+// colour image, the upper part is "hair"
 // (fine dark strands along a smooth flow field), the rest smooth "skin".
 // Only for tests (recon/*_test.cc).
 #pragma once
@@ -27,7 +28,7 @@ inline SyntheticView MakeSyntheticView() {
   v.sensor.color_camera = CameraModel::KinectV2Color();
   v.sensor.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
   const double head_z = 0.8, wall_z = 2.0, radius = 0.12;
-  const Eigen::Vector3d centre_color(0, 0, head_z);  // head centre in the color frame
+  const Eigen::Vector3d centre_color(0, 0, head_z + radius);  // head centre in the color frame
   const CameraModel& dc = v.sensor.depth_camera;
   const CameraModel& cc = v.sensor.color_camera;
   v.frames.depth_mm = cv::Mat(dc.height, dc.width, CV_16U);
@@ -37,9 +38,11 @@ inline SyntheticView MakeSyntheticView() {
   for (int y = 0; y < dc.height; ++y)
     for (int x = 0; x < dc.width; ++x) {
       const Eigen::Vector3d ray = dc.PixelToRay({double(x), double(y)});
-      const Eigen::Vector3d p = ray * head_z;
-      const bool on = std::hypot(p.x() - centre_depth.x(), p.y() - centre_depth.y()) < radius;
-      v.frames.depth_mm.at<uint16_t>(y, x) = static_cast<uint16_t>(std::lround((on ? head_z : wall_z) * 1000));
+      const Eigen::Vector3d d = ray.normalized();
+      const double b = d.dot(centre_depth),
+                   disc = b * b - centre_depth.squaredNorm() + radius * radius;
+      const double z = disc >= 0 ? (b - std::sqrt(disc)) * d.z() : wall_z;
+      v.frames.depth_mm.at<uint16_t>(y, x) = static_cast<uint16_t>(std::lround(z * 1000));
     }
   // Color: wall light grey, skin smooth, hair: dark with bright thin strands
   // along a flow that fans out from the crown.
@@ -47,7 +50,8 @@ inline SyntheticView MakeSyntheticView() {
   v.head_color = cv::Mat::zeros(cc.height, cc.width, CV_8U);
   v.hair_color = cv::Mat::zeros(cc.height, cc.width, CV_8U);
   const Eigen::Vector2d c = cc.Project(centre_color);
-  const double r_px = radius / head_z * cc.fx;
+  // The sphere's silhouette: its angular radius asin(radius / distance).
+  const double r_px = radius / std::sqrt(centre_color.squaredNorm() - radius * radius) * cc.fx;
   for (int y = 0; y < cc.height; ++y)
     for (int x = 0; x < cc.width; ++x) {
       const double dx = x - c.x(), dy = y - c.y();

@@ -10,6 +10,7 @@
 #include "core/fs.h"
 #include "core/hair_io.h"
 #include "core/json_io.h"
+#include "core/log.h"
 #include "core/parallel.h"
 #include "recon/model_figures.h"
 
@@ -211,7 +212,28 @@ void WriteReconstruction(const std::filesystem::path& dir, const CaptureInput& i
   RunTasks(tasks);
 }
 
+// summary.json's "head": found in any view, and per view why or where.
+Json HeadJson(const std::vector<std::string>& names, const std::vector<View2D>& views,
+              const ReconstructOptions& options) {
+  Json j = Json::object();
+  if (!options.stages2d.head.enabled) {
+    j["found"] = true;
+    j["reason"] = "head localisation off (head.enabled = false): the whole depth foreground searched";
+    return j;
+  }
+  bool found = false;
+  std::string reason;
+  for (size_t i = 0; i < views.size(); ++i) {
+    found = found || views[i].head.found;
+    reason += StrCat(i > 0 ? "; " : "", names[i], ": ", views[i].head.reason);
+  }
+  j["found"] = found;
+  j["reason"] = found ? reason : "no head in view (" + reason + ")";
+  return j;
+}
+
 Json SummaryFileJson(const CaptureInput& in, const ReconstructRun& run, const Model3D& m,
+                     const std::vector<View2D>& views, const ReconstructOptions& options,
                      const ReconstructSummary& sum, double total_seconds) {
   const bool full = run.until == "3d";
   Json sensors = Json::object();
@@ -236,6 +258,7 @@ Json SummaryFileJson(const CaptureInput& in, const ReconstructRun& run, const Mo
   j["capture_id"] = in.info.capture_id;
   j["until"] = run.until;
   j["reference_sensor"] = in.info.reference_sensor;
+  j["head"] = HeadJson(sum.sensor_names, views, options);
   j["sensors"] = sensors;
   j["stages"] = stages;
   j["counts"] = counts;
@@ -287,6 +310,9 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     sum.sensors[i].stages2d = views[i].summary;
   });
   sum.wall.stages2d = t.Seconds();
+  if (options.stages2d.head.enabled &&
+      std::none_of(views.begin(), views.end(), [](const View2D& v) { return v.head.found; }))
+    LogWarning("reconstruct: no head in view in any sensor; the model is empty");
 
   Model3D model;
   if (run.until == "3d") model = Run3D(in, views, options, &sensors, &sum);
@@ -302,7 +328,7 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
   sum.wall.write = t.Seconds();
 
   sum.compute_seconds = sum.wall.Compute();
-  sum.summary = SummaryFileJson(in, run, model, sum, total.Seconds());
+  sum.summary = SummaryFileJson(in, run, model, views, options, sum, total.Seconds());
   WriteJsonFile(dir / "summary.json", sum.summary);
   staging.Commit();
   return sum;

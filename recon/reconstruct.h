@@ -12,6 +12,7 @@
 //   config.json     the resolved ReconstructOptions (re-runnable with --config)
 //   summary.json    {"format": "hairlab.reconstruction_summary", "version": 2,
 //                    "capture_id", "until", "reference_sensor",
+//                    "head": {"found" (a head in any view), "reason" (per view)},
 //                    "sensors": {name: {stage: {"enabled", "seconds", counts...}}},
 //                    "stages": {stage: the same summed over sensors},
 //                    "counts": {"guides", "guide_points", "strands", "strand_points",

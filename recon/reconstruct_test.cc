@@ -53,36 +53,64 @@ TEST(Reconstruct, DeprecatedLiftStreamlineOptionsLoadIntoTheStreamlineStage) {
                Error);
 }
 
-TEST(Reconstruct, RealCaptureRunsThrough) {
+// The real iai_kinect2 room (a chair, a board, dark clothes, nobody in
+// view): no head, so no hair and an empty model, written whole.
+TEST(Reconstruct, RealRoomWithoutAHeadGivesAnEmptyModelAndEveryFile) {
+  HAIRLAB_REQUIRE_SHARED_DATA();
+  const std::filesystem::path rec = testing::SharedDataDir() / "kinect" / "iai_alberttjc";
+  if (!std::filesystem::exists(rec / "calib_color.yaml")) GTEST_SKIP() << rec << " is absent";
+  for (const char* frame : {"0000", "0001"}) {
+    testing::ScratchDir scratch;
+    IaiImportOptions io;
+    io.recordings.push_back({rec, "kinect0", frame});
+    const CaptureInfo info = ImportIai(io, scratch / "capture");
+    ReconstructRun run;
+    ReconstructOptions options;
+    Reconstruct(scratch / "capture", scratch / "recon", options, run);
+    const std::filesystem::path out = scratch / "recon";
+    for (const char* f :
+         {"guides.hair", "strands.hair", "guides.usda", "strands.usda", "guides.ply", "strands.ply",
+          "rig.json", "config.json", "summary.json", "clouds/kinect0.ply", "kinect0/strands2d.json",
+          "kinect0/streamlines2d.json", "kinect0/orientation.exr", "kinect0/confidence.exr",
+          "kinect0/mask.png", "figures/fig6_aligned_clouds.png", "figures/fig9_guides_connection.png",
+          "figures/fig10_model.png", "kinect0/figures/fig5_strands.png"})
+      EXPECT_TRUE(std::filesystem::exists(out / f)) << frame << ": " << f;
+    const Json summary = ReadJsonFile(out / "summary.json");
+    EXPECT_EQ(summary["capture_id"], info.capture_id);
+    EXPECT_FALSE(summary["head"]["found"].get<bool>()) << summary["head"].dump();
+    EXPECT_NE(summary["head"]["reason"].get<std::string>().find("no head"), std::string::npos);
+    EXPECT_EQ(summary["sensors"]["kinect0"]["mask"]["pixels"].get<int64_t>(), 0);
+    EXPECT_EQ(summary["counts"]["guides"].get<int64_t>(), 0);
+    // The empty model reads back as an empty model in every format.
+    for (const char* f : {"guides.hair", "strands.hair", "guides.ply", "strands.ply"})
+      EXPECT_EQ(ReadHair(out / f).NumStrands(), 0) << f;
+    // Re-running from the written config gives the same options.
+    ReconstructOptions again;
+    OptionsFromJson(ReadJsonFile(out / "config.json"), &again, "config.json");
+    EXPECT_EQ(OptionsToJson(again).dump(), OptionsToJson(options).dump());
+  }
+}
+
+// With the head localisation off, the room is searched as before: the
+// ablation still runs through and says so.
+TEST(Reconstruct, HeadLocalisationOffSearchesTheWholeForeground) {
   HAIRLAB_REQUIRE_SHARED_DATA();
   const std::filesystem::path rec = testing::SharedDataDir() / "kinect" / "iai_alberttjc";
   if (!std::filesystem::exists(rec / "calib_color.yaml")) GTEST_SKIP() << rec << " is absent";
   testing::ScratchDir scratch;
   IaiImportOptions io;
   io.recordings.push_back({rec, "kinect0", "0000"});
-  const CaptureInfo info = ImportIai(io, scratch / "capture");
+  ImportIai(io, scratch / "capture");
   ReconstructRun run;
   run.figures = false;
+  run.metrics_only = true;
   ReconstructOptions options;
-  const ReconstructSummary s = Reconstruct(scratch / "capture", scratch / "recon", options, run);
-  const std::filesystem::path out = scratch / "recon";
-  for (const char* f : {"guides.hair", "strands.hair", "guides.usda", "strands.usda", "guides.ply",
-                        "strands.ply", "rig.json", "config.json", "summary.json", "clouds/kinect0.ply",
-                        "kinect0/strands2d.json", "kinect0/streamlines2d.json", "kinect0/orientation.exr"})
-    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
-  const Json summary = ReadJsonFile(out / "summary.json");
-  EXPECT_EQ(summary["capture_id"], info.capture_id);
-  EXPECT_GT(summary["compute_seconds"].get<double>(), 0.0);
-  const HairModel guides = ReadHair(out / "guides.hair");
-  EXPECT_GT(guides.NumStrands(), 0);
-  // Guides lie in front of the sensor, at the range of the person (0.5-4.5 m).
-  const Eigen::AlignedBox3f b = guides.Bounds();
-  EXPECT_GT(b.min().z(), 0.3f);
-  EXPECT_LT(b.max().z(), 4.5f);
-  // Re-running from the written config gives the same options.
-  ReconstructOptions again;
-  OptionsFromJson(ReadJsonFile(out / "config.json"), &again, "config.json");
-  EXPECT_EQ(OptionsToJson(again).dump(), OptionsToJson(options).dump());
+  options.stages2d.head.enabled = false;
+  Reconstruct(scratch / "capture", scratch / "recon", options, run);
+  const Json summary = ReadJsonFile(scratch / "recon" / "summary.json");
+  EXPECT_TRUE(summary["head"]["found"].get<bool>());
+  EXPECT_NE(summary["head"]["reason"].get<std::string>().find("off"), std::string::npos);
+  EXPECT_GT(summary["sensors"]["kinect0"]["mask"]["pixels"].get<int64_t>(), 0);
 }
 
 }  // namespace
