@@ -20,6 +20,17 @@ cv::Mat Disc(int r) {
   return cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1});
 }
 
+// 255 where the label of `labels` (CV_32S) is kept.
+cv::Mat KeptLabels(const cv::Mat& labels, const std::vector<uchar>& keep) {
+  cv::Mat out = cv::Mat::zeros(labels.size(), CV_8U);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* o = out.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x) o[x] = keep[l[x]] ? 255 : 0;
+  }
+  return out;
+}
+
 // Keeps components at least `share` of the largest one's area.
 cv::Mat KeepLargeComponents(const cv::Mat& bin, double share) {
   cv::Mat labels, stats, centroids;
@@ -29,13 +40,7 @@ cv::Mat KeepLargeComponents(const cv::Mat& bin, double share) {
   std::vector<uchar> keep(n, 0);
   for (int i = 1; i < n; ++i)
     keep[i] = stats.at<int>(i, cv::CC_STAT_AREA) >= share * largest && largest > 0;
-  cv::Mat out = cv::Mat::zeros(bin.size(), CV_8U);
-  for (int y = 0; y < bin.rows; ++y) {
-    const int* l = labels.ptr<int>(y);
-    uchar* o = out.ptr<uchar>(y);
-    for (int x = 0; x < bin.cols; ++x) o[x] = keep[l[x]] ? 255 : 0;
-  }
-  return out;
+  return KeptLabels(labels, keep);
 }
 
 // Keeps the components (8-connected) of `bin` that share a pixel with `seed`.
@@ -49,13 +54,7 @@ cv::Mat KeepTouching(const cv::Mat& bin, const cv::Mat& seed) {
     for (int x = 0; x < bin.cols; ++x)
       if (s[x] && l[x] > 0) keep[l[x]] = 1;
   }
-  cv::Mat out = cv::Mat::zeros(bin.size(), CV_8U);
-  for (int y = 0; y < bin.rows; ++y) {
-    const int* l = labels.ptr<int>(y);
-    uchar* o = out.ptr<uchar>(y);
-    for (int x = 0; x < bin.cols; ++x) o[x] = keep[l[x]] ? 255 : 0;
-  }
-  return out;
+  return KeptLabels(labels, keep);
 }
 
 // Fills holes: background regions not connected to the image border.

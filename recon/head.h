@@ -51,7 +51,12 @@
 
 namespace hairlab {
 
-// Default values chosen on the tune split (results/head/README.md).
+// The thresholds were chosen on the tune split's captures (seed 1; the
+// candidates' numbers of `default`, `ponytail`, `wavy`, `straight_dark`)
+// against the real iai_kinect2 room (frames 0000, 0001), where every
+// candidate must fail: heads cover 0.48-0.63 of their disc, the room's
+// best candidates 0.29-0.33; shoulders are as round as heads but have 0.70-0.82
+// of their upper ring behind them, heads 0.85-0.98.
 struct HeadLocatorOptions {
   bool enabled = true;  // false: no localisation; the mask searches the whole depth foreground
   double min_depth_m = 0.4;  // head centre range: nearer than the Kinect v2's 0.5 m cannot be measured
@@ -66,9 +71,9 @@ struct HeadLocatorOptions {
   int max_candidates = 12;      // vote peaks checked
   double inlier_tolerance_m = 0.015;  // on the sphere: |distance - R| below this
   double max_normal_angle_deg = 35.0;  // and its normal this close to the sphere's
-  double min_coverage = 0.4;   // measured disc pixels on the sphere (a plane reaches ~0.25)
+  double min_coverage = 0.4;  // measured disc pixels on the sphere (a plane ~0.25, the room <= 0.33)
   double min_valid_share = 0.25;  // measured share of the disc
-  double max_front_share = 0.35;  // disc pixels in front of the sphere (an occluder, a concavity)
+  double max_front_share = 0.35;  // disc pixels in front of the sphere (`ponytail` back: its tail, 0.29)
   double ring_inner = 1.2;   // background ring, head radii
   double ring_outer = 1.6;
   double min_ring_background = 0.35;  // ring share behind the centre or unmeasured
@@ -76,8 +81,9 @@ struct HeadLocatorOptions {
   // Of the candidates scoring at least this share of the strongest (covered
   // area x background above squared), the highest in the image is the head.
   double min_score_share = 0.3;
-  // Head region in the colour image, head radii (region_radius: `default`
-  // back view sweater; region_down: the long styles' hair below the head).
+  // Head region in the colour image, head radii (region_down: `default`
+  // right view mask IoU 0.49 at 4 radii, 0.94 at 2.5: the sweater below the
+  // hair; `ponytail` right 0.86 -> 0.85).
   double region_radius = 2.0;
   double region_down = 2.5;
 
