@@ -322,6 +322,7 @@ void HeadLocatorOptions::Check() const {
   CheckRange("head.min_score_share", min_score_share, 0.0, 1.0);
   CheckRange("head.region_radius", region_radius, 1.0, 20.0);
   CheckRange("head.region_down", region_down, 0.0, 20.0);
+  CheckRange("head.agree_m", agree_m, 0.0, 1.0);
 }
 
 void PlaceHeadInColor(const Sensor& sensor, const HeadLocatorOptions& o, HeadLocation* head) {
@@ -342,6 +343,51 @@ void PlaceHeadInColor(const Sensor& sensor, const HeadLocatorOptions& o, HeadLoc
   cv::circle(head->region, below, rr, 255, cv::FILLED);
   cv::rectangle(head->region, cv::Point(centre.x - rr, centre.y), cv::Point(below.x + rr, below.y),
                 255, cv::FILLED);
+}
+
+void AgreeOnHead(const std::vector<Sensor>& sensors, const HeadLocatorOptions& o,
+                 std::vector<HeadLocation>* heads, std::vector<HeadSummary*> summaries) {
+  HAIRLAB_CHECK(heads->size() == sensors.size(), "head: one head per sensor expected, got ",
+                heads->size(), " for ", sensors.size());
+  if (!o.enabled || !o.multi_view) return;
+  const size_t n = sensors.size();
+  std::vector<Eigen::Vector3d> world(n);
+  for (size_t i = 0; i < n; ++i)
+    if ((*heads)[i].found) world[i] = sensors[i].world_from_depth * (*heads)[i].centre_depth;
+  // The largest group of views agreeing with one of them (the first such in
+  // sensor order on a tie).
+  std::vector<size_t> group;
+  for (size_t i = 0; i < n; ++i) {
+    if (!(*heads)[i].found) continue;
+    std::vector<size_t> g;
+    for (size_t j = 0; j < n; ++j)
+      if ((*heads)[j].found && (world[j] - world[i]).norm() < o.agree_m) g.push_back(j);
+    if (g.size() > group.size()) group = g;
+  }
+  if (group.size() < 2) return;
+  Eigen::Vector3d centre(0, 0, 0);
+  double radius = 0;
+  for (size_t j : group) centre += world[j], radius += (*heads)[j].radius_m;
+  centre /= static_cast<double>(group.size());
+  radius /= static_cast<double>(group.size());
+  for (size_t i = 0; i < n; ++i) {
+    HeadLocation& h = (*heads)[i];
+    if (h.found && (world[i] - centre).norm() < o.agree_m) continue;
+    const std::string own = h.reason;
+    h = HeadLocation();
+    h.found = true;
+    h.centre_depth = sensors[i].world_from_depth.Inverse() * centre;
+    h.radius_m = radius;
+    h.reason = StrCat("head of radius ", radius, " m at ", h.centre_depth.norm(), " m, where ",
+                      group.size(), " other views agree (own: ", own, ")");
+    PlaceHeadInColor(sensors[i], o, &h);
+    if (i < summaries.size() && summaries[i] != nullptr) {
+      summaries[i]->found = 1;
+      summaries[i]->from_views = 1;
+      summaries[i]->radius_m = radius;
+      summaries[i]->range_m = h.centre_depth.norm();
+    }
+  }
 }
 
 HeadLocation LocateHead(const Sensor& sensor, const SensorFrames& frames, const HeadLocatorOptions& o,

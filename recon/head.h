@@ -37,9 +37,14 @@
 //     projected centre, region_radius head radii wide, reaching region_down
 //     head radii further down the image (hair hangs; cameras are upright);
 //     the head disc is the sphere's projection.
+//  5. Across views (AgreeOnHead, run by Reconstruct before the masks): the
+//     sensors see one head, so where two or more views' heads agree in the
+//     world frame, a view whose own is elsewhere (a shoulder, a ponytail
+//     hiding the head) or missing takes the agreed one.
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -86,6 +91,12 @@ struct HeadLocatorOptions {
   // hair; `ponytail` right 0.86 -> 0.85).
   double region_radius = 2.0;
   double region_down = 2.5;
+  // Several sensors see one head: where at least two views' heads agree
+  // within agree_m (world frame), a view whose own head is elsewhere or
+  // missing takes theirs (`ponytail` back view: the tail hides the head, and
+  // a shoulder was taken for it).
+  bool multi_view = true;
+  double agree_m = 0.08;
 
   template <class V>
   void Fields(V& v) {
@@ -117,6 +128,8 @@ struct HeadLocatorOptions {
       "candidates scoring this share of the strongest compete; the highest in the image wins");
     v("region_radius", region_radius, "hair region half-width around the head centre, head radii");
     v("region_down", region_down, "hair region reach below the head centre (image down), head radii");
+    v("multi_view", multi_view, "views whose head disagrees with the others' take the agreed head");
+    v("agree_m", agree_m, "two views' heads agree within this distance (world frame), metres");
   }
   void Check() const;
 };
@@ -143,6 +156,7 @@ struct HeadSummary : Summary<HeadSummary> {
   double ring_background = 0; // ring share behind or unmeasured (best candidate)
   double radius_m = 0;        // head sphere radius (found)
   double range_m = 0;         // distance of its centre from the depth camera (found)
+  int from_views = 0;         // 1 when the head was placed from the other views' agreed head
   template <class V>
   void Fields(V& v) {
     v("found", found, "views where a head was found");
@@ -152,6 +166,7 @@ struct HeadSummary : Summary<HeadSummary> {
     v("ring_background", ring_background, "best candidate's ring share behind it", Combine::kMax);
     v("radius_m", radius_m, "head sphere radius, metres", Combine::kMax);
     v("range_m", range_m, "head centre distance from the depth camera, metres", Combine::kMax);
+    v("from_views", from_views, "views whose head was placed from the other views'");
   }
 };
 
@@ -159,6 +174,13 @@ struct HeadSummary : Summary<HeadSummary> {
 // (CV_16UC1 of the depth camera's size); frames.color is not read.
 HeadLocation LocateHead(const Sensor& sensor, const SensorFrames& frames, const HeadLocatorOptions& options,
                       HeadSummary* summary = nullptr);
+
+// The multi-view check (HeadLocatorOptions::multi_view): `heads[i]` is
+// sensors[i]'s; views that disagree with (or lack) a head on which at least
+// two views agree get it, projected into their own cameras (summaries[i],
+// when given, records it). Needs the sensors' world_from_depth.
+void AgreeOnHead(const std::vector<Sensor>& sensors, const HeadLocatorOptions& options,
+                 std::vector<HeadLocation>* heads, std::vector<HeadSummary*> summaries = {});
 
 // Step 4 alone: the head's disc and region in the colour image of `sensor`
 // for a sphere at `centre_depth` (depth camera frame) of `radius_m`; fills

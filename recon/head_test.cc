@@ -168,6 +168,46 @@ TEST(Head, AnEmptyDepthImageHasNoHeadAndOffFindsNothing) {
   EXPECT_FALSE(sum.enabled);
 }
 
+TEST(Head, ViewsThatDisagreeTakeTheHeadTwoOthersAgreeOn) {
+  // Three sensors around a head at the world origin, 0.8 m away.
+  std::vector<Sensor> sensors(3, TestSensor());
+  const Eigen::Vector3d eyes[3] = {{0, 0, -0.8}, {0.8, 0, 0}, {-0.8, 0, 0}};
+  for (int i = 0; i < 3; ++i)
+    sensors[i].world_from_depth =
+        Rigid3::CameraLookAt(eyes[i], Eigen::Vector3d::Zero(), {0, 1, 0}).Inverse();
+  auto head_at = [&](int i, const Eigen::Vector3d& world) {
+    HeadLocation h;
+    h.found = true;
+    h.radius_m = 0.09;
+    h.centre_depth = sensors[i].world_from_depth.Inverse() * world;
+    h.reason = "own";
+    return h;
+  };
+  HeadLocatorOptions o;
+  // Two agree (2 cm apart), the third took a shoulder 0.25 m below.
+  std::vector<HeadLocation> heads = {head_at(0, {0, -0.25, 0}), head_at(1, {0.01, 0, 0}),
+                                     head_at(2, {-0.01, 0, 0})};
+  HeadSummary s0;
+  AgreeOnHead(sensors, o, &heads, {&s0, nullptr, nullptr});
+  EXPECT_LT((sensors[0].world_from_depth * heads[0].centre_depth).norm(), 1e-9);
+  EXPECT_EQ(s0.from_views, 1);
+  EXPECT_FALSE(heads[0].region.empty());
+  EXPECT_EQ(heads[1].reason, "own");  // the agreeing views keep their own
+  // A view without a head gets it too; with one view alone nothing changes.
+  heads = {HeadLocation(), head_at(1, {0.01, 0, 0}), head_at(2, {-0.01, 0, 0})};
+  AgreeOnHead(sensors, o, &heads);
+  EXPECT_TRUE(heads[0].found);
+  heads = {HeadLocation(), head_at(1, {0.01, 0, 0}), HeadLocation()};
+  AgreeOnHead(sensors, o, &heads);
+  EXPECT_FALSE(heads[0].found);
+  EXPECT_FALSE(heads[2].found);
+  // Off: the views keep what they found.
+  o.multi_view = false;
+  heads = {head_at(0, {0, -0.25, 0}), head_at(1, {0.01, 0, 0}), head_at(2, {-0.01, 0, 0})};
+  AgreeOnHead(sensors, o, &heads);
+  EXPECT_EQ(heads[0].reason, "own");
+}
+
 TEST(Head, BadOptionsAndInputsAreRefusedByName) {
   HeadLocatorOptions o;
   o.max_radius_m = 0.01;

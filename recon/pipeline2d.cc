@@ -46,7 +46,12 @@ View2D RunPipeline2D(const Inputs2D& inputs, const Options2D& options) {
   view.sensor = sensor.name;
   Summary2D& sum = view.summary;
 
-  view.head = LocateHead(sensor, frames, options.head, &sum.head);
+  if (inputs.head != nullptr) {
+    view.head = *inputs.head;
+    if (inputs.head_summary != nullptr) sum.head = *inputs.head_summary;
+  } else {
+    view.head = LocateHead(sensor, frames, options.head, &sum.head);
+  }
   view.mask = ComputeHairMask(sensor, frames, options.mask, &sum.mask,
                               options.head.enabled ? &view.head : nullptr);
 

@@ -83,6 +83,10 @@ struct Summary2D {
 struct Inputs2D {
   const Sensor& sensor;
   const SensorFrames& frames;
+  // The head already found (and agreed between views: AgreeOnHead) with its
+  // summary; nullptr: RunPipeline2D finds it in this view alone.
+  const HeadLocation* head = nullptr;
+  const HeadSummary* head_summary = nullptr;
   // When given: every join grow2d considered, with its cues (JoinCandidate;
   // the depth cues from the depth image mapped to color pixels).
   std::vector<JoinCandidate>* candidates = nullptr;

@@ -304,9 +304,24 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
   sum.wall.read = t.Seconds();
 
   t = WallTimer();
+  // The head of every view first, so that views can agree on it.
+  std::vector<HeadLocation> heads(ns);
+  std::vector<HeadSummary> head_sums(ns);
+  ParallelFor(0, ns, [&](int64_t i) {
+    heads[i] = LocateHead(sensors[i], in.frames[i], options.stages2d.head, &head_sums[i]);
+  });
+  {
+    std::vector<HeadSummary*> ptrs;
+    for (HeadSummary& h : head_sums) ptrs.push_back(&h);
+    AgreeOnHead(sensors, options.stages2d.head, &heads, ptrs);
+  }
   std::vector<View2D> views(ns);
   ParallelFor(0, ns, [&](int64_t i) {
-    views[i] = RunPipeline2D({.sensor = sensors[i], .frames = in.frames[i]}, options.stages2d);
+    views[i] = RunPipeline2D({.sensor = sensors[i],
+                              .frames = in.frames[i],
+                              .head = &heads[i],
+                              .head_summary = &head_sums[i]},
+                             options.stages2d);
     sum.sensors[i].stages2d = views[i].summary;
   });
   sum.wall.stages2d = t.Seconds();
