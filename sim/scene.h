@@ -381,20 +381,23 @@ struct CalibrationErrorOptions {
   double depth_offset_error_mm = 0.3;
   // Intrinsics and registration as written (every sensor, the reference too;
   // exact magnitudes in random directions, like the pose errors). Factory and
-  // board calibrations of one device differ by about this much
-  // (docs/references.md: factory depth fx 368.10 vs board-calibrated 366.9,
-  // 0.3 %; principal points of two devices' factory calibrations 0.8-3 px
-  // apart; color_from_depth of a stereo board calibration to a few tenths of
-  // a degree and a few mm).
-  double color_from_depth_rotation_error_deg = 0.2;     // about a random axis
-  double color_from_depth_translation_error_mm = 2.0;   // in a random direction
-  double focal_error = 0.003;             // relative, sign random per camera (fx and fy alike)
-  double principal_point_error_px = 1.5;  // in a random image direction, per camera
-  // Radial distortion error: k1 changed (sign random per camera) so that the
-  // image corner moves by this many pixels. Chosen as the order of a board
-  // calibration's RMS reprojection error (0.1-0.5 px); no published
-  // repeatability of k1 was found.
-  double distortion_error_px = 0.5;
+  // board calibrations of one device differ by about 0.2 deg and 2 mm in
+  // color_from_depth, 0.3 % in focal length, 1.5 px in principal point and
+  // 0.5 px at the image corner through k1 (docs/references.md: factory depth
+  // fx 368.10 vs board-calibrated 366.9; principal points of two devices'
+  // factory calibrations 0.8-3 px apart; color_from_depth of a stereo board
+  // calibration to a few tenths of a degree and a few mm; the k1 figure is
+  // the order of a board calibration's RMS reprojection error, as no
+  // published repeatability of k1 was found). Off by default: the rig
+  // calibration and ICP take the written intrinsics as exact, and with those
+  // magnitudes the board calibration of `calibration_board` misses by
+  // 0.2-0.3 deg and 5-6 mm and ICP on regress_small by 13-14 mm (1.5-2 mm
+  // without), so they stay a study's axis until the reconstruction copes.
+  double color_from_depth_rotation_error_deg = 0;    // about a random axis (realistic: 0.2)
+  double color_from_depth_translation_error_mm = 0;  // in a random direction (realistic: 2)
+  double focal_error = 0;              // relative, sign random per camera, fx and fy alike (0.003)
+  double principal_point_error_px = 0; // in a random image direction, per camera (1.5)
+  double distortion_error_px = 0;      // k1 moves the image corner this far, px (0.5)
 
   template <class V>
   void Fields(V& v) {

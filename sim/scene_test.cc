@@ -94,6 +94,12 @@ TEST(Scene, WrittenCalibrationDiffersFromTruthByTheConfiguredError) {
 
 TEST(Scene, WrittenIntrinsicsAndRegistrationCarryTheConfiguredErrors) {
   SceneOptions o;
+  // The realistic magnitudes (sim/scene.h); off by default.
+  o.calibration.color_from_depth_rotation_error_deg = 0.2;
+  o.calibration.color_from_depth_translation_error_mm = 2.0;
+  o.calibration.focal_error = 0.003;
+  o.calibration.principal_point_error_px = 1.5;
+  o.calibration.distortion_error_px = 0.5;
   const auto& cal = o.calibration;
   const std::vector<SimSensor> rig = BuildRig(o);
   for (const SimSensor& s : rig) {
