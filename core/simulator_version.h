@@ -29,7 +29,7 @@ namespace hairlab {
 //     joint bilateral phasor filter and max-edge test as an option
 //     (depth.bilateral_filter, off by default), a depth footprint option, the
 //     color camera's lens distortion (rig.color_distortion), written intrinsics
-//     and color_from_depth errors (calibration.*_error*); truth/head.obj holds
+//     and color_from_depth errors (calibration.*_error*, off by default); truth/head.obj holds
 //     the body as rendered
 inline constexpr int kSimulatorModelVersion = 6;
 
