@@ -265,6 +265,11 @@ HairModel ReadCyHair(const Bytes& b) {
                 " strands and ", npoints, " points (", expected, " bytes), but the file has ",
                 b.size(), " bytes");
   b.ExpectEnd(expected, "cyHair");
+  // Without a segments array the strand count is bounded by nothing in the
+  // file's size but this product, so it is checked before the counts exist.
+  HAIRLAB_CHECK((flags & kHairSegments) || strands * (default_segments + 1) == npoints, w,
+                ": the header announces ", strands, " strands of ", default_segments + 1,
+                " points each (its default segments + 1), which is not its ", npoints, " points");
 
   HairModel h;
   std::vector<int64_t> counts(strands);

@@ -584,6 +584,15 @@ TEST_F(HairBadInput, AbsurdAndNegativeCounts) {
   seg += 1;
   std::memcpy(hair.data() + 128, &seg, 2);
   ExpectReadError(Put("seg.hair", hair), "add up to");
+  // .hair without a segments array announcing 536,871,423 strands of one
+  // point and no points (a fuzzer's input): must fail before allocating.
+  std::string nosegs(128, '\0');
+  std::memcpy(nosegs.data(), "HAIR", 4);
+  const uint32_t many = 0x200001ffu, no_points = 0, points_only = 2;
+  std::memcpy(nosegs.data() + 4, &many, 4);
+  std::memcpy(nosegs.data() + 8, &no_points, 4);
+  std::memcpy(nosegs.data() + 12, &points_only, 4);
+  ExpectReadError(Put("nosegs.hair", nosegs), "default segments");
 
   // TressFX announcing 2^32 - 1 strands of 2^32 - 1 points.
   std::string tfx = MakeTfx(4, 2, 4);
