@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/hair_io_testing.h"
 #include "tests/testing.h"
 
 namespace hairlab {
@@ -54,26 +55,6 @@ void WriteBytes(const fs::path& path, std::string_view bytes) {
 template <class T>
 void Append(std::string* s, const T& v) {
   s->append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-
-// TressFX files built by hand: v3 (296-byte header, float3) and v4 (160-byte
-// header, float4), `strands` strands of `per` points.
-std::string MakeTfx(int version, uint32_t strands, uint32_t per, float nan_at = -1) {
-  std::string s;
-  const uint32_t header = version == 3 ? 296 : 160;
-  s.assign(header, '\0');
-  const float v = static_cast<float>(version);
-  std::memcpy(s.data(), &v, 4);
-  std::memcpy(s.data() + 4, &strands, 4);
-  std::memcpy(s.data() + 8, &per, 4);
-  std::memcpy(s.data() + (version == 3 ? 144 : 12), &header, 4);
-  for (uint32_t i = 0; i < strands * per; ++i) {
-    Append(&s, 0.5f * i);
-    Append(&s, i == static_cast<uint32_t>(nan_at) ? std::numeric_limits<float>::quiet_NaN() : 1.0f);
-    Append(&s, -0.25f * i);
-    if (version == 4) Append(&s, 1.0f);
-  }
-  return s;
 }
 
 void ExpectSame(const HairModel& a, const HairModel& b, float tol, const std::string& what) {

@@ -19,6 +19,7 @@
 #include "core/fs.h"
 #include "core/hair.h"
 #include "core/hair_io.h"
+#include "core/hair_io_testing.h"
 #include "core/json_io.h"
 #include "core/options.h"
 #include "core/sensor.h"
@@ -80,25 +81,6 @@ std::string Written(const fs::path& scratch, const std::string& ext, const HairM
   return ReadFileBytes(p);
 }
 
-// TressFX binary: v3 (296-byte header, float3) or v4 (160-byte header, float4).
-std::string Tfx(int version, uint32_t strands, uint32_t per) {
-  std::string s;
-  const uint32_t header = version == 3 ? 296 : 160;
-  s.assign(header, '\0');
-  const float v = static_cast<float>(version);
-  std::memcpy(s.data(), &v, 4);
-  std::memcpy(s.data() + 4, &strands, 4);
-  std::memcpy(s.data() + 8, &per, 4);
-  std::memcpy(s.data() + (version == 3 ? 144 : 12), &header, 4);
-  for (uint32_t i = 0; i < strands * per; ++i) {
-    Append(&s, 0.5f * i);
-    Append(&s, 1.0f);
-    Append(&s, -0.25f * i);
-    if (version == 4) Append(&s, 1.0f);
-  }
-  return s;
-}
-
 // CT2Hair .bin: int32 strand count, then per strand an int32 point count and
 // 7 floats a point.
 std::string Ct2Hair() {
@@ -126,8 +108,8 @@ void HairSeeds(const fs::path& out, const fs::path& scratch) {
                   "element strand 1\nproperty int nsegs\nend_header\n") +
           std::string("\0\0\0\x07", 4) + std::string(24, '\0') + std::string("\0\0\0\x01", 4));
   PutWithCuts(out / "hairbin", "two.bin", Ct2Hair());
-  PutWithCuts(out / "hairtfx", "v3.tfx", Tfx(3, 2, 4));
-  PutWithCuts(out / "hairtfx", "v4.tfx", Tfx(4, 3, 2));
+  PutWithCuts(out / "hairtfx", "v3.tfx", MakeTfx(3, 2, 4));
+  PutWithCuts(out / "hairtfx", "v4.tfx", MakeTfx(4, 3, 2));
 }
 
 void MeshSeeds(const fs::path& out) {
