@@ -49,79 +49,74 @@ void SensorCloud::Transform(const Rigid3& world_from_depth) {
   }
 }
 
-SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
-                             const PointCloudOptions& options, PointCloudSummary* summary) {
-  PointCloudSummary local;
-  PointCloudSummary& sum = summary ? *summary : local;
-  StageTimer timer(&sum);
-  const CameraModel& dc = sensor.depth_camera;
-  const CameraModel& cc = sensor.color_camera;
-  HAIRLAB_CHECK(frames.depth_mm.type() == CV_16UC1 && frames.depth_mm.cols == dc.width &&
-                    frames.depth_mm.rows == dc.height,
-                "sensor '", sensor.name, "': depth must be CV_16UC1 ", dc.width, "x", dc.height);
-  const bool has_color = !frames.color.empty();
-  if (has_color)
-    HAIRLAB_CHECK(frames.color.type() == CV_8UC3 && frames.color.cols == cc.width &&
-                      frames.color.rows == cc.height,
-                  "sensor '", sensor.name, "': color must be CV_8UC3 ", cc.width, "x", cc.height);
-  const int w = dc.width, h = dc.height;
-  SensorCloud cloud;
-  cloud.sensor = sensor.name;
+namespace {
 
-  // Raw depth + offset -> planar Z -> points through the undistorted rays.
+// Raw depth + offset -> planar Z -> points through the undistorted rays;
+// NaN where there is no depth or it falls outside the clip range.
+cv::Mat UnprojectDepth(const Sensor& sensor, const cv::Mat& depth_mm,
+                       const PointCloudOptions& options, int64_t* valid) {
+  const CameraModel& dc = sensor.depth_camera;
+  const int w = dc.width, h = dc.height;
   const std::vector<Eigen::Vector3f> rays = dc.PixelRays();
   cv::Mat raw(h, w, CV_32FC3, cv::Scalar(kNaN, kNaN, kNaN));
-  int64_t valid = 0;
+  *valid = 0;
   for (int y = 0; y < h; ++y) {
-    const uint16_t* d = frames.depth_mm.ptr<uint16_t>(y);
+    const uint16_t* d = depth_mm.ptr<uint16_t>(y);
     for (int x = 0; x < w; ++x) {
       if (d[x] == 0) continue;
       const double z = (d[x] + sensor.depth_offset_mm) * 1e-3;
       if (!(z >= options.min_depth_m && z <= options.max_depth_m)) continue;
       const Eigen::Vector3f p = rays[y * w + x] * static_cast<float>(z);
       raw.at<cv::Vec3f>(y, x) = cv::Vec3f(p.x(), p.y(), p.z());
-      ++valid;
+      ++*valid;
     }
   }
-  sum.valid_pixels = valid;
+  return raw;
+}
 
-  // Flying-pixel filter: isolated depths and mixed pixels at silhouettes.
-  cloud.points_depth = raw.clone();
-  int64_t removed = 0;
-  if (options.min_neighbors > 0) {
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const cv::Vec3f& p = raw.at<cv::Vec3f>(y, x);
-        if (!Valid(p)) continue;
-        const float jump = static_cast<float>(options.max_neighbor_jump_m);
-        int close = 0, available = 0;
-        for (int dy = -1; dy <= 1; ++dy) {
-          for (int dx = -1; dx <= 1; ++dx) {
-            if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= w || y + dy >= h)
-              continue;
-            ++available;
-            const cv::Vec3f& q = raw.at<cv::Vec3f>(y + dy, x + dx);
-            if (Valid(q) && std::abs(q[2] - p[2]) <= jump) ++close;
-          }
+// Flying-pixel filter: isolated depths and mixed pixels at silhouettes. A
+// pixel stays when enough of its 8 neighbours (scaled at the image border,
+// where fewer exist) are valid and close in depth.
+cv::Mat RemoveFlyingPixels(const cv::Mat& raw, const PointCloudOptions& options,
+                           int64_t* removed) {
+  cv::Mat kept = raw.clone();
+  *removed = 0;
+  if (options.min_neighbors == 0) return kept;
+  const int w = raw.cols, h = raw.rows;
+  const float jump = static_cast<float>(options.max_neighbor_jump_m);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const cv::Vec3f& p = raw.at<cv::Vec3f>(y, x);
+      if (!Valid(p)) continue;
+      int close = 0, available = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= w || y + dy >= h)
+            continue;
+          ++available;
+          const cv::Vec3f& q = raw.at<cv::Vec3f>(y + dy, x + dx);
+          if (Valid(q) && std::abs(q[2] - p[2]) <= jump) ++close;
         }
-        // Scaled at the image border, where fewer than 8 neighbours exist.
-        if (close * 8 < options.min_neighbors * available) {
-          cloud.points_depth.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
-          ++removed;
-        }
+      }
+      if (close * 8 < options.min_neighbors * available) {
+        kept.at<cv::Vec3f>(y, x) = cv::Vec3f(kNaN, kNaN, kNaN);
+        ++*removed;
       }
     }
   }
-  sum.flying_removed = removed;
+  return kept;
+}
 
-  // Normals by central differences on the grid (one-sided where a side is
-  // missing or across a jump), facing the sensor.
-  cloud.normals_depth = cv::Mat(h, w, CV_32FC3, cv::Scalar(kNaN, kNaN, kNaN));
+// Normals by central differences on the grid (one-sided where a side is
+// missing or across a jump), facing the sensor; NaN where neither side works.
+cv::Mat GridNormals(const cv::Mat& points, const PointCloudOptions& options) {
+  const int w = points.cols, h = points.rows;
+  cv::Mat normals(h, w, CV_32FC3, cv::Scalar(kNaN, kNaN, kNaN));
   const int s = options.normal_step_px;
   const float jump = static_cast<float>(options.max_neighbor_jump_m) * s;
   auto at = [&](int x, int y) -> const cv::Vec3f* {
     if (x < 0 || y < 0 || x >= w || y >= h) return nullptr;
-    const cv::Vec3f& q = cloud.points_depth.at<cv::Vec3f>(y, x);
+    const cv::Vec3f& q = points.at<cv::Vec3f>(y, x);
     return Valid(q) ? &q : nullptr;
   };
   ParallelForRange(0, h, 8, [&](int64_t y0, int64_t y1) {
@@ -146,39 +141,48 @@ SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
         if (!(len > 0)) continue;
         n /= len;
         if (n.dot(ToEigen(*c)) > 0) n = -n;
-        cloud.normals_depth.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
+        normals.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
       }
     }
   });
+  return normals;
+}
 
-  if (!frames.ir.empty()) {
-    HAIRLAB_CHECK(frames.ir.type() == CV_16UC1 && frames.ir.size() == frames.depth_mm.size(),
-                  "sensor '", sensor.name, "': ir must be CV_16UC1 ", dc.width, "x", dc.height);
-    cloud.ir_reflectance = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) {
-        const cv::Vec3f& p = cloud.points_depth.at<cv::Vec3f>(y, x);
-        if (Valid(p))
-          cloud.ir_reflectance.at<float>(y, x) =
-              frames.ir.at<uint16_t>(y, x) * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-      }
-  }
+// The IR amplitude times the squared range at every valid point, 0 elsewhere.
+cv::Mat IrReflectance(const cv::Mat& points, const cv::Mat& ir) {
+  cv::Mat reflectance(points.rows, points.cols, CV_32FC1, cv::Scalar(0));
+  for (int y = 0; y < points.rows; ++y)
+    for (int x = 0; x < points.cols; ++x) {
+      const cv::Vec3f& p = points.at<cv::Vec3f>(y, x);
+      if (Valid(p))
+        reflectance.at<float>(y, x) = ir.at<uint16_t>(y, x) * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    }
+  return reflectance;
+}
 
-  // The mapping: rasterise the depth mesh into the color image with a z-buffer.
-  cloud.color_depth = cv::Mat(cc.height, cc.width, CV_32FC1, cv::Scalar(0));
-  std::vector<Eigen::Vector3f> proj(static_cast<size_t>(w) * h,
-                                    Eigen::Vector3f(kNaN, kNaN, kNaN));  // color px x, y, color z
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const cv::Vec3f& p = cloud.points_depth.at<cv::Vec3f>(y, x);
+// Every valid depth pixel projected into the color camera: (color x, color y,
+// color-frame z), NaN where invalid or behind the color camera.
+std::vector<Eigen::Vector3f> ProjectToColor(const Sensor& sensor, const cv::Mat& points) {
+  std::vector<Eigen::Vector3f> proj(points.total(), Eigen::Vector3f(kNaN, kNaN, kNaN));
+  for (int y = 0; y < points.rows; ++y) {
+    for (int x = 0; x < points.cols; ++x) {
+      const cv::Vec3f& p = points.at<cv::Vec3f>(y, x);
       if (!Valid(p)) continue;
       const Eigen::Vector3d pc = sensor.color_from_depth * Eigen::Vector3d(ToEigen(p).cast<double>());
       if (pc.z() <= 1e-3) continue;
-      const Eigen::Vector2d px = cc.Project(pc);
-      proj[y * w + x] = Eigen::Vector3f(px.x(), px.y(), pc.z());
+      const Eigen::Vector2d px = sensor.color_camera.Project(pc);
+      proj[y * points.cols + x] = Eigen::Vector3f(px.x(), px.y(), pc.z());
     }
   }
-  cv::Mat& zbuf = cloud.color_depth;
+  return proj;
+}
+
+// The mapping: the depth grid (`proj`, w x h) rasterised as a triangle mesh into
+// a color-size z-buffer, nearest surface wins; triangles across a depth jump
+// are not drawn. 0 where no triangle covers the pixel.
+cv::Mat RasterizeColorDepth(const std::vector<Eigen::Vector3f>& proj, int w, int h,
+                            const CameraModel& cc, const PointCloudOptions& options) {
+  cv::Mat zbuf(cc.height, cc.width, CV_32FC1, cv::Scalar(0));
   auto raster = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c) {
     const float zmin = std::min({a.z(), b.z(), c.z()}), zmax = std::max({a.z(), b.z(), c.z()});
     if (zmax - zmin > options.max_edge_jump_m + options.relative_edge_jump * zmin) return;
@@ -219,57 +223,95 @@ SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
       if (!v10 && v00 && v01 && v11) raster(p00, p11, p01);
     }
   }
-  // Single valid pixels (no triangle) still mark their own color pixel.
-  int64_t mapped = 0;
-  for (int y = 0; y < cc.height; ++y) {
-    const float* row = zbuf.ptr<float>(y);
-    for (int x = 0; x < cc.width; ++x) mapped += row[x] > 0;
-  }
-  sum.color_pixels_mapped = mapped;
+  return zbuf;
+}
 
-  // World-frame list with colors and the occlusion test.
-  const int stride = options.stride;
+// The pixels of the world-frame list: every `stride`-th point with a normal.
+std::vector<int> ListedPixels(const cv::Mat& points, const cv::Mat& normals, int stride) {
+  std::vector<int> pixel;
   int64_t count = 0;
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      if (!Valid(cloud.points_depth.at<cv::Vec3f>(y, x)) ||
-          std::isnan(cloud.normals_depth.at<cv::Vec3f>(y, x)[2]))
+  for (int y = 0; y < points.rows; ++y) {
+    for (int x = 0; x < points.cols; ++x) {
+      if (!Valid(points.at<cv::Vec3f>(y, x)) || std::isnan(normals.at<cv::Vec3f>(y, x)[2]))
         continue;
       if (count++ % stride != 0) continue;
-      cloud.pixel.push_back(y * w + x);
+      pixel.push_back(y * points.cols + x);
     }
   }
+  return pixel;
+}
+
+// libfreenect2-style occlusion test over a 5x3 window of the z-buffer: the
+// listed points the color camera sees take their color from `color` (when
+// given) and are marked in seen_by_color. Returns how many are seen.
+int64_t ColorTheSeenPoints(const std::vector<Eigen::Vector3f>& proj, const cv::Mat& color,
+                           const PointCloudOptions& options, SensorCloud* cloud) {
+  const cv::Mat& zbuf = cloud->color_depth;
+  int64_t seen = 0;
+  for (size_t i = 0; i < cloud->pixel.size(); ++i) {
+    const Eigen::Vector3f& pr = proj[cloud->pixel[i]];
+    if (std::isnan(pr.z())) continue;
+    const int px = static_cast<int>(std::lround(pr.x())), py = static_cast<int>(std::lround(pr.y()));
+    if (px < 0 || py < 0 || px >= zbuf.cols || py >= zbuf.rows) continue;
+    float zref = std::numeric_limits<float>::infinity();
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -2; dx <= 2; ++dx) {
+        const int qx = px + dx, qy = py + dy;
+        if (qx < 0 || qy < 0 || qx >= zbuf.cols || qy >= zbuf.rows) continue;
+        const float z = zbuf.at<float>(qy, qx);
+        if (z > 0) zref = std::min(zref, z);
+      }
+    if (!(pr.z() <= zref * (1.0 + options.occlusion_tolerance)) && std::isfinite(zref)) continue;
+    cloud->seen_by_color[i] = 1;
+    ++seen;
+    if (!color.empty()) {
+      const cv::Vec3b bgr = color.at<cv::Vec3b>(py, px);
+      cloud->colors[i] = Eigen::Vector3f(bgr[2], bgr[1], bgr[0]) / 255.0f;
+    }
+  }
+  return seen;
+}
+
+}  // namespace
+
+SensorCloud BuildSensorCloud(const Sensor& sensor, const SensorFrames& frames,
+                             const PointCloudOptions& options, PointCloudSummary* summary) {
+  PointCloudSummary local;
+  PointCloudSummary& sum = summary ? *summary : local;
+  StageTimer timer(&sum);
+  const CameraModel& dc = sensor.depth_camera;
+  const CameraModel& cc = sensor.color_camera;
+  HAIRLAB_CHECK(frames.depth_mm.type() == CV_16UC1 && frames.depth_mm.cols == dc.width &&
+                    frames.depth_mm.rows == dc.height,
+                "sensor '", sensor.name, "': depth must be CV_16UC1 ", dc.width, "x", dc.height);
+  if (!frames.color.empty())
+    HAIRLAB_CHECK(frames.color.type() == CV_8UC3 && frames.color.cols == cc.width &&
+                      frames.color.rows == cc.height,
+                  "sensor '", sensor.name, "': color must be CV_8UC3 ", cc.width, "x", cc.height);
+  if (!frames.ir.empty())
+    HAIRLAB_CHECK(frames.ir.type() == CV_16UC1 && frames.ir.size() == frames.depth_mm.size(),
+                  "sensor '", sensor.name, "': ir must be CV_16UC1 ", dc.width, "x", dc.height);
+
+  SensorCloud cloud;
+  cloud.sensor = sensor.name;
+  const cv::Mat raw = UnprojectDepth(sensor, frames.depth_mm, options, &sum.valid_pixels);
+  cloud.points_depth = RemoveFlyingPixels(raw, options, &sum.flying_removed);
+  cloud.normals_depth = GridNormals(cloud.points_depth, options);
+  if (!frames.ir.empty()) cloud.ir_reflectance = IrReflectance(cloud.points_depth, frames.ir);
+
+  const std::vector<Eigen::Vector3f> proj = ProjectToColor(sensor, cloud.points_depth);
+  cloud.color_depth = RasterizeColorDepth(proj, dc.width, dc.height, cc, options);
+  sum.color_pixels_mapped = cv::countNonZero(cloud.color_depth > 0);
+
+  cloud.pixel = ListedPixels(cloud.points_depth, cloud.normals_depth, options.stride);
   const size_t n = cloud.pixel.size();
   cloud.points.resize(n);
   cloud.normals.resize(n);
   cloud.colors.assign(n, Eigen::Vector3f(0.5f, 0.5f, 0.5f));
   cloud.seen_by_color.assign(n, 0);
   cloud.Transform(sensor.world_from_depth);
-  int64_t seen = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3f& pr = proj[cloud.pixel[i]];
-    if (std::isnan(pr.z())) continue;
-    const int px = static_cast<int>(std::lround(pr.x())), py = static_cast<int>(std::lround(pr.y()));
-    if (px < 0 || py < 0 || px >= cc.width || py >= cc.height) continue;
-    // libfreenect2-style test over a small window of the z-buffer.
-    float zref = std::numeric_limits<float>::infinity();
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -2; dx <= 2; ++dx) {
-        const int qx = px + dx, qy = py + dy;
-        if (qx < 0 || qy < 0 || qx >= cc.width || qy >= cc.height) continue;
-        const float z = zbuf.at<float>(qy, qx);
-        if (z > 0) zref = std::min(zref, z);
-      }
-    if (!(pr.z() <= zref * (1.0 + options.occlusion_tolerance)) && std::isfinite(zref)) continue;
-    cloud.seen_by_color[i] = 1;
-    ++seen;
-    if (has_color) {
-      const cv::Vec3b bgr = frames.color.at<cv::Vec3b>(py, px);
-      cloud.colors[i] = Eigen::Vector3f(bgr[2], bgr[1], bgr[0]) / 255.0f;
-    }
-  }
   sum.points = static_cast<int64_t>(n);
-  sum.seen_by_color = seen;
+  sum.seen_by_color = ColorTheSeenPoints(proj, frames.color, options, &cloud);
   return cloud;
 }
 
