@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/iai_import.h"
 #include "core/options.h"
+#include "core/sensor_testing.h"
 #include "tests/testing.h"
 
 namespace hairlab {
@@ -74,15 +75,6 @@ Primitive Cylinder(double x, double z, double r, double y_lo, double y_hi) {
   };
 }
 
-Sensor TestSensor() {
-  Sensor s;
-  s.name = "test";
-  s.depth_camera = CameraModel::KinectV2Depth();
-  s.color_camera = CameraModel::KinectV2Color();
-  s.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
-  return s;
-}
-
 SensorFrames Render(const Sensor& sensor, const std::vector<Primitive>& scene) {
   const CameraModel& dc = sensor.depth_camera;
   SensorFrames f;
@@ -105,7 +97,7 @@ SensorFrames Render(const Sensor& sensor, const std::vector<Primitive>& scene) {
 }
 
 TEST(Head, AHeadOnShouldersIsFoundAtItsTruePosition) {
-  const Sensor sensor = TestSensor();
+  const Sensor sensor = KinectV2TestSensor();
   const Eigen::Vector3d centre(0.04, -0.06, 0.85);
   // Head, neck and a torso below it, a wall behind.
   const SensorFrames f = Render(
@@ -129,7 +121,7 @@ TEST(Head, AHeadOnShouldersIsFoundAtItsTruePosition) {
 }
 
 TEST(Head, ASmallFarHeadAndALargeNearOneAreBothFound) {
-  const Sensor sensor = TestSensor();
+  const Sensor sensor = KinectV2TestSensor();
   for (const auto& [centre, r] :
        {std::pair{Eigen::Vector3d(-0.1, 0.0, 1.3), 0.085}, std::pair{Eigen::Vector3d(0, 0.05, 0.7), 0.13}}) {
     const SensorFrames f = Render(sensor, {Sphere(centre, r), Wall(3.0)});
@@ -141,7 +133,7 @@ TEST(Head, ASmallFarHeadAndALargeNearOneAreBothFound) {
 }
 
 TEST(Head, NoHeadInARoomOfPlanesBoxesAndATorso) {
-  const Sensor sensor = TestSensor();
+  const Sensor sensor = KinectV2TestSensor();
   // A wall, a box (a chair seat, a backpack), a board, and a torso-sized
   // cylinder: curved, but far larger than a head.
   const SensorFrames f = Render(
@@ -156,7 +148,7 @@ TEST(Head, NoHeadInARoomOfPlanesBoxesAndATorso) {
 }
 
 TEST(Head, AnEmptyDepthImageHasNoHeadAndOffFindsNothing) {
-  const Sensor sensor = TestSensor();
+  const Sensor sensor = KinectV2TestSensor();
   const SensorFrames f = Render(sensor, {});
   const HeadLocation h = LocateHead(sensor, f, HeadLocatorOptions());
   EXPECT_FALSE(h.found);
@@ -170,7 +162,7 @@ TEST(Head, AnEmptyDepthImageHasNoHeadAndOffFindsNothing) {
 
 TEST(Head, ViewsThatDisagreeTakeTheHeadTwoOthersAgreeOn) {
   // Three sensors around a head at the world origin, 0.8 m away.
-  std::vector<Sensor> sensors(3, TestSensor());
+  std::vector<Sensor> sensors(3, KinectV2TestSensor());
   const Eigen::Vector3d eyes[3] = {{0, 0, -0.8}, {0.8, 0, 0}, {-0.8, 0, 0}};
   for (int i = 0; i < 3; ++i)
     sensors[i].world_from_depth =
@@ -220,7 +212,7 @@ TEST(Head, BadOptionsAndInputsAreRefusedByName) {
   EXPECT_ERROR_HAS(o.Check(), "head.ring_outer");
   o = HeadLocatorOptions();
   EXPECT_THROW(SetOption(&o, "bogus=1"), Error);
-  const Sensor sensor = TestSensor();
+  const Sensor sensor = KinectV2TestSensor();
   SensorFrames f;
   f.depth_mm = cv::Mat::zeros(10, 10, CV_16U);
   EXPECT_ERROR_HAS(LocateHead(sensor, f, HeadLocatorOptions()), "depth must be CV_16UC1");

@@ -7,9 +7,9 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
-#include "core/sensor.h"
-
 #include "core/rng.h"
+#include "core/sensor.h"
+#include "core/sensor_testing.h"
 #include "recon/point_cloud.h"
 
 namespace hairlab {
@@ -317,13 +317,7 @@ TEST(Icp, PlaneInliersTakeThePlaneNormal) {
 
 // A Kinect v2 depth sensor at `world_from_depth` (no color image needed).
 Sensor DepthSensor(const std::string& name, const Rigid3& world_from_depth) {
-  Sensor s;
-  s.name = name;
-  s.depth_camera = CameraModel::KinectV2Depth();
-  s.color_camera = CameraModel::KinectV2Color();
-  s.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
-  s.world_from_depth = world_from_depth;
-  return s;
+  return KinectV2TestSensor(name, world_from_depth);
 }
 
 // Depth (mm) of a room corner and a head: a wall z = 1.5 m, a floor y = 0.3 m

@@ -5,19 +5,14 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/sensor_testing.h"
 
 namespace hairlab {
 namespace {
 
 Sensor TestSensor() {
-  Sensor s;
-  s.name = "test";
-  s.depth_camera = CameraModel::KinectV2Depth();
-  s.color_camera = CameraModel::KinectV2Color();
-  s.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
-  s.world_from_depth =
-      Rigid3::FromAxisAngle(Eigen::Vector3d(0.1, 0.4, 0), Eigen::Vector3d(0.1, 0, 0.2));
-  return s;
+  return KinectV2TestSensor(
+      "test", Rigid3::FromAxisAngle(Eigen::Vector3d(0.1, 0.4, 0), Eigen::Vector3d(0.1, 0, 0.2)));
 }
 
 Strands2D OneLine(Eigen::Vector2f a, Eigen::Vector2f b) {

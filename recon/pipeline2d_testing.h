@@ -11,6 +11,7 @@
 
 #include "core/capture.h"
 #include "core/sensor.h"
+#include "core/sensor_testing.h"
 
 namespace hairlab::testing2d {
 
@@ -23,10 +24,7 @@ struct SyntheticView {
 
 inline SyntheticView MakeSyntheticView() {
   SyntheticView v;
-  v.sensor.name = "test";
-  v.sensor.depth_camera = CameraModel::KinectV2Depth();
-  v.sensor.color_camera = CameraModel::KinectV2Color();
-  v.sensor.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
+  v.sensor = KinectV2TestSensor();
   const double head_z = 0.8, wall_z = 2.0, radius = 0.12;
   const Eigen::Vector3d centre_color(0, 0, head_z + radius);  // head centre in the color frame
   const CameraModel& dc = v.sensor.depth_camera;

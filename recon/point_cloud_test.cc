@@ -5,18 +5,14 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/sensor_testing.h"
 
 namespace hairlab {
 namespace {
 
 Sensor PlaneSensor() {
-  Sensor s;
-  s.name = "test";
-  s.depth_camera = CameraModel::KinectV2Depth();
-  s.color_camera = CameraModel::KinectV2Color();
-  // The color camera 52 mm to the side (the Kinect v2 baseline).
-  s.color_from_depth.translation = Eigen::Vector3d(-0.052, 0, 0);
-  s.world_from_depth = Rigid3::FromAxisAngle(Eigen::Vector3d(0, 0.3, 0), Eigen::Vector3d(0.1, 0.2, 0.3));
+  Sensor s = KinectV2TestSensor(
+      "test", Rigid3::FromAxisAngle(Eigen::Vector3d(0, 0.3, 0), Eigen::Vector3d(0.1, 0.2, 0.3)));
   s.depth_offset_mm = 5.0;
   return s;
 }
