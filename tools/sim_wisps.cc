@@ -90,6 +90,31 @@ Path Trace(const cv::Mat& orientation, const cv::Mat& ids, double x0, double y0,
   return path;
 }
 
+// What every truth-reading subcommand starts from: the capture's layout and
+// its true strands (with their wisp ids).
+struct CaptureTruth {
+  CaptureInfo info;
+  TruthStrands truth;
+};
+
+CaptureTruth ReadCaptureTruth(const std::filesystem::path& dir) {
+  return {ReadCaptureInfo(dir), ReadTruthStrands(dir / "truth")};
+}
+
+// The pixel of `image` nearest to `p`, clamped into the image.
+cv::Point NearestPixel(const cv::Mat& image, const Eigen::Vector2f& p) {
+  return {std::clamp(static_cast<int>(std::lround(p.x())), 0, image.cols - 1),
+          std::clamp(static_cast<int>(std::lround(p.y())), 0, image.rows - 1)};
+}
+
+// The depth (mm) of the foreground in the colour frame, as the mask sees it
+// with its default options.
+cv::Mat ColorFrameDepth(const Sensor& sensor, const SensorFrames& frames) {
+  cv::Mat cdepth;
+  DepthForegroundInColor(sensor, frames.depth_mm, MaskOptions(), &cdepth);
+  return cdepth;
+}
+
 uint32_t MajorityStrand(const std::vector<uint32_t>& s, size_t b, size_t e) {
   std::map<uint32_t, int> votes;
   for (size_t i = b; i < e; ++i) ++votes[s[i]];
@@ -165,23 +190,19 @@ std::vector<uint32_t> PolylineStrands(const std::vector<Eigen::Vector2f>& line, 
 // scored as eval does, with its segments' wisp purity, its gap and its turn,
 // so one sees what wrong joins look like.
 void Joins(const std::filesystem::path& dir, const std::filesystem::path& recon) {
-  const CaptureInfo info = ReadCaptureInfo(dir);
-  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const auto [info, truth] = ReadCaptureTruth(dir);
   const std::vector<int32_t>& wisp = truth.wisp_id;
   for (const Sensor& sensor : info.sensors) {
     const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
     const Strands2D s2 = ReadStrands2D(recon / sensor.name / "strands2d.json");
-    const SensorFrames frames = ReadSensorFrames(dir, sensor);
-    cv::Mat cdepth;
-    DepthForegroundInColor(sensor, frames.depth_mm, MaskOptions(), &cdepth);
+    const cv::Mat cdepth = ColorFrameDepth(sensor, ReadSensorFrames(dir, sensor));
     // Median depth (mm) of the first (head) or last 10 points of a polyline.
     auto end_depth = [&](const std::vector<Eigen::Vector2f>& l, bool last) {
       std::vector<float> v;
       const int n = static_cast<int>(l.size());
       for (int k = 0; k < std::min(n, 10); ++k) {
         const Eigen::Vector2f& p = l[last ? n - 1 - k : k];
-        const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, cdepth.cols - 1);
-        const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, cdepth.rows - 1);
+        const auto [x, y] = NearestPixel(cdepth, p);
         if (cdepth.at<float>(y, x) > 0) v.push_back(cdepth.at<float>(y, x));
       }
       if (v.empty()) return -1.f;
@@ -448,8 +469,7 @@ void MaskCues(const std::vector<std::string>& captures, const std::vector<std::s
 // after a point) and the mean colour difference between the two sides of the
 // line (3 px off it), binned by purity.
 void SegCues(const std::filesystem::path& dir, const std::filesystem::path& recon) {
-  const CaptureInfo info = ReadCaptureInfo(dir);
-  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const auto [info, truth] = ReadCaptureTruth(dir);
   const std::vector<int32_t>& wisp = truth.wisp_id;
   for (const Sensor& sensor : info.sensors) {
     const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
@@ -459,17 +479,14 @@ void SegCues(const std::filesystem::path& dir, const std::filesystem::path& reco
     const SensorFrames frames = ReadSensorFrames(dir, sensor);
     const cv::Mat conf = ReadExr(recon / sensor.name / "confidence.exr");
     const cv::Mat field = ReadExr(recon / sensor.name / "orientation.exr");
-    cv::Mat cdepth;
-    DepthForegroundInColor(sensor, frames.depth_mm, MaskOptions(), &cdepth);
+    const cv::Mat cdepth = ColorFrameDepth(sensor, frames);
     auto dat = [&](Eigen::Vector2f p) {
-      const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, cf.cols - 1);
-      const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, cf.rows - 1);
+      const auto [x, y] = NearestPixel(cf, p);
       return cdepth.at<float>(y, x);
     };
     cv::GaussianBlur(cf, cf, cv::Size(), 1.0);
     auto at = [&](Eigen::Vector2f p) {
-      const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, cf.cols - 1);
-      const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, cf.rows - 1);
+      const auto [x, y] = NearestPixel(cf, p);
       return cf.at<cv::Vec3f>(y, x);
     };
     // bins by purity: count, sum jump, sum side
@@ -511,8 +528,7 @@ void SegCues(const std::filesystem::path& dir, const std::filesystem::path& reco
       double cs = 0, dv = 0, br = 0;
       int nc = 0, nd = 0;
       for (int i = 0; i < n; ++i) {
-        const int x = std::clamp(static_cast<int>(std::lround(l[i].x())), 0, cf.cols - 1);
-        const int y = std::clamp(static_cast<int>(std::lround(l[i].y())), 0, cf.rows - 1);
+        const auto [x, y] = NearestPixel(cf, l[i]);
         cs += conf.at<float>(y, x);
         const cv::Vec3f cc = cf.at<cv::Vec3f>(y, x);
         br += (cc[0] + cc[1] + cc[2]) / 3;
@@ -562,8 +578,7 @@ void SegCues(const std::filesystem::path& dir, const std::filesystem::path& reco
 // crops (colour with the segment in red | true wisp map) of impure segments.
 void ShowSeg(const std::filesystem::path& dir, const std::filesystem::path& recon,
              const std::string& name, const std::string& prefix, double maxp, int count) {
-  const CaptureInfo info = ReadCaptureInfo(dir);
-  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const auto [info, truth] = ReadCaptureTruth(dir);
   const std::vector<int32_t>& wisp = truth.wisp_id;
   for (const Sensor& sensor : info.sensors) {
     if (sensor.name != name) continue;
@@ -714,8 +729,7 @@ void JoinClass(const std::filesystem::path& dir, const std::filesystem::path& re
     std::fprintf(csv,
                  "sensor,a,b,good,cls,pa,pb,la,lb,gap,lateral,turn,ca,cb,devmaxa,devmaxb,"
                  "devmeda,devmedb,fa,fb,fgap\n");
-  const CaptureInfo info = ReadCaptureInfo(dir);
-  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const auto [info, truth] = ReadCaptureTruth(dir);
   const std::vector<int32_t>& wisp = truth.wisp_id;
   for (const Sensor& sensor : info.sensors) {
     const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
@@ -763,8 +777,7 @@ void JoinClass(const std::filesystem::path& dir, const std::filesystem::path& re
         }
         // Field agreement at the join: each end's tangent and the gap.
         auto field_dev = [&](Eigen::Vector2f p, Eigen::Vector2f d) {
-          const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, field.cols - 1);
-          const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, field.rows - 1);
+          const auto [x, y] = NearestPixel(field, p);
           const float th = field.at<float>(y, x);
           if (!std::isfinite(th) || d.norm() < 1e-6) return -1.0;
           return OrientationDifferenceDeg(std::atan2(d.y(), d.x()), th);
@@ -813,8 +826,7 @@ void Cues(const std::filesystem::path& dir, const std::string& csv_path,
   std::fprintf(csv,
                "sensor,round,a,b,passed,accepted,good,pa,pb,reach,gap,lateral,turn,gapfield,"
                "endfield,dstep,cstep,la,lb,fda,fdb,dja,djb,ba,bb,cfa,cfb\n");
-  const CaptureInfo info = ReadCaptureInfo(dir);
-  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const auto [info, truth] = ReadCaptureTruth(dir);
   const std::vector<int32_t>& wisp = truth.wisp_id;
   for (const Sensor& sensor : info.sensors) {
     const TruthSensorImages t = ReadTruthSensor(dir / "truth", sensor);
@@ -906,8 +918,7 @@ void Cues(const std::filesystem::path& dir, const std::string& csv_path,
 // the purity of paths traced along the true orientation field and the
 // oracle connection score (the top of this file).
 void Purity(const std::filesystem::path& dir, int len, int grid) {
-  const CaptureInfo info = ReadCaptureInfo(dir);
-  const TruthStrands truth = ReadTruthStrands(dir / "truth");
+  const auto [info, truth] = ReadCaptureTruth(dir);
   const std::vector<int32_t>& wisp = truth.wisp_id;
   std::printf("%s: %lld strands, %d wisps\n", dir.string().c_str(),
               static_cast<long long>(truth.strands.NumStrands()),
