@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -105,44 +106,93 @@ Eigen::Vector2d CameraModel::Distort(const Eigen::Vector2d& n) const {
 Eigen::Vector2d CameraModel::Undistort(const Eigen::Vector2d& target) const {
   if (distortion.IsZero()) return target;
   const Distortion& d = distortion;
-  // Start from the radial-only inverse guess; Newton on the 2x2 Jacobian then
-  // converges in 3-5 steps inside the image.
-  Eigen::Vector2d p = target;
+  // Newton on the 2x2 Jacobian from `p`; the answer when it converges onto
+  // the inner branch (the radial map increasing up to it).
+  auto newton = [&](Eigen::Vector2d p) -> std::optional<Eigen::Vector2d> {
+    constexpr int kMaxIterations = 50;
+    for (int it = 0; it < kMaxIterations; ++it) {
+      const double x = p.x(), y = p.y();
+      const double x2 = x * x, y2 = y * y, xy = x * y, r2 = x2 + y2;
+      const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+      const double dradial = d.k1 + r2 * (2 * d.k2 + r2 * 3 * d.k3);  // d radial / d r2
+      const Eigen::Vector2d f(x * radial + 2 * d.p1 * xy + d.p2 * (r2 + 2 * x2) - target.x(),
+                              y * radial + d.p1 * (r2 + 2 * y2) + 2 * d.p2 * xy - target.y());
+      const double j00 = radial + 2 * x2 * dradial + 2 * d.p1 * y + 6 * d.p2 * x;
+      const double j01 = 2 * xy * dradial + 2 * d.p1 * x + 2 * d.p2 * y;
+      const double j10 = 2 * xy * dradial + 2 * d.p1 * x + 2 * d.p2 * y;
+      const double j11 = radial + 2 * y2 * dradial + 6 * d.p1 * y + 2 * d.p2 * x;
+      const double det = j00 * j11 - j01 * j10;
+      if (!(std::abs(det) > 1e-300)) break;
+      const Eigen::Vector2d step((j11 * f.x() - j01 * f.y()) / det,
+                                 (-j10 * f.x() + j00 * f.y()) / det);
+      p -= step;
+      if (!p.allFinite()) break;
+      if (step.norm() < 1e-12) break;
+    }
+    if (p.allFinite() && (Distort(p) - target).norm() < 1e-10 && RadialMapIncreasesTo(p.norm()))
+      return p;
+    return std::nullopt;
+  };
+  // The radial-only inverse guess: Newton then converges in 3-5 steps inside
+  // the image.
+  Eigen::Vector2d guess = target;
   {
-    const double r2 = p.squaredNorm();
+    const double r2 = guess.squaredNorm();
     const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
-    if (radial > 0.1) p /= radial;
+    if (radial > 0.1) guess /= radial;
   }
-  constexpr int kMaxIterations = 50;
-  for (int it = 0; it < kMaxIterations; ++it) {
-    const double x = p.x(), y = p.y();
-    const double x2 = x * x, y2 = y * y, xy = x * y, r2 = x2 + y2;
-    const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
-    const double dradial = d.k1 + r2 * (2 * d.k2 + r2 * 3 * d.k3);  // d radial / d r2
-    const Eigen::Vector2d f(x * radial + 2 * d.p1 * xy + d.p2 * (r2 + 2 * x2) - target.x(),
-                            y * radial + d.p1 * (r2 + 2 * y2) + 2 * d.p2 * xy - target.y());
-    const double j00 = radial + 2 * x2 * dradial + 2 * d.p1 * y + 6 * d.p2 * x;
-    const double j01 = 2 * xy * dradial + 2 * d.p1 * x + 2 * d.p2 * y;
-    const double j10 = 2 * xy * dradial + 2 * d.p1 * x + 2 * d.p2 * y;
-    const double j11 = radial + 2 * y2 * dradial + 6 * d.p1 * y + 2 * d.p2 * x;
-    const double det = j00 * j11 - j01 * j10;
-    if (!(std::abs(det) > 1e-300)) break;
-    const Eigen::Vector2d step((j11 * f.x() - j01 * f.y()) / det,
-                               (-j10 * f.x() + j00 * f.y()) / det);
-    p -= step;
-    if (!p.allFinite()) break;
-    if (step.norm() < 1e-12) return p;
-  }
-  if (p.allFinite() && (Distort(p) - target).norm() < 1e-10) return p;
-  // No inverse: the target lies beyond the radius where the model folds
-  // (fitted calibrations often do so in the image corners, where the board
-  // never was; Validate() accepts a fold beyond the edge midpoints). Return
-  // the point at the fold radius in the target's direction, the nearest the
-  // model can reach.
-  const RadialFold fold = FindRadialFold(d, target.norm());
-  const double r = std::isfinite(fold.fold_r) ? fold.fold_r : target.norm();
+  if (const auto p = newton(guess)) return *p;
+
   const double tn = target.norm();
-  return tn > 0 ? Eigen::Vector2d(target * (r / tn)) : Eigen::Vector2d(target);
+  if (!(tn > 0)) return target;
+  auto radial_map = [&](double r) {
+    const double r2 = r * r;
+    return r * (1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3)));
+  };
+  const RadialFold fold = FindRadialFold(d, std::numeric_limits<double>::infinity());
+  if (std::isfinite(fold.fold_r) && fold.max_distorted_r < tn) {
+    // No inverse: the target lies beyond the radius where the model folds
+    // (fitted calibrations often do so in the image corners, where the board
+    // never was; Validate() accepts a fold beyond the edge midpoints). Return
+    // the point at the fold radius in the target's direction, the nearest the
+    // model can reach.
+    return target * (fold.fold_r / tn);
+  }
+  // Near a fold the radial guess can lead Newton onto the outer branch: the
+  // radius whose radial image is |target| on the inner branch (bisection
+  // below the fold) is a guess close enough for Newton to stay inside.
+  double lo = 0, hi = std::isfinite(fold.fold_r) ? fold.fold_r : tn;
+  while (!std::isfinite(fold.fold_r) && radial_map(hi) < tn && hi < 1e6) hi *= 2;  // monotone
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (radial_map(mid) < tn ? lo : hi) = mid;
+  }
+  if (const auto p = newton(target * (lo / tn))) return *p;
+  // The tangential terms put the target just beyond the fold in its direction
+  // though the radial map reaches it: the fold point, as above.
+  return target * ((std::isfinite(fold.fold_r) ? fold.fold_r : lo) / tn);
+}
+
+bool CameraModel::RadialMapIncreasesTo(double r) const {
+  // The slope is g(s) = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 in s = r^2, with
+  // g(0) = 1: it stays positive on [0, s] when it is positive at s and at the
+  // critical points of g inside (the roots of g'(s) = 3 k1 + 10 k2 s + 21 k3 s^2).
+  const Distortion& d = distortion;
+  const double s = r * r;
+  auto slope = [&](double t) { return 1 + t * (3 * d.k1 + t * (5 * d.k2 + t * 7 * d.k3)); };
+  if (!(slope(s) > 0)) return false;
+  const double a = 21 * d.k3, b = 10 * d.k2, c = 3 * d.k1;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  double critical[2] = {nan, nan};
+  if (a == 0) {
+    if (b != 0) critical[0] = -c / b;
+  } else if (const double disc = b * b - 4 * a * c; disc >= 0) {
+    critical[0] = (-b - std::sqrt(disc)) / (2 * a);
+    critical[1] = (-b + std::sqrt(disc)) / (2 * a);
+  }
+  for (double t : critical)
+    if (t > 0 && t < s && !(slope(t) > 0)) return false;
+  return true;
 }
 
 Eigen::Vector2d CameraModel::Project(const Eigen::Vector3d& pc) const {

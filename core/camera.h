@@ -36,8 +36,15 @@ struct CameraModel {
 
   Eigen::Vector2d Distort(const Eigen::Vector2d& normalized) const;
   // Inverse of Distort by Newton iteration to 1e-12 (a cv::undistortPoints
-  // with 5 fixed iterations is ~0.1 px off at the Kinect IR corners).
+  // with 5 fixed iterations is ~0.1 px off at the Kinect IR corners), on the
+  // branch where the radial map increases from the centre: beyond a fold
+  // (fitted calibrations fold in their corners) a second, outer preimage
+  // exists that Newton can reach; it is refused, and a target beyond the fold
+  // undistorts to the fold point in its direction.
   Eigen::Vector2d Undistort(const Eigen::Vector2d& distorted) const;
+  // Whether the radial map r -> r (1 + k1 r^2 + k2 r^4 + k3 r^6) increases on
+  // [0, r] for this undistorted radius: the points Undistort may return.
+  bool RadialMapIncreasesTo(double r) const;
 
   // Camera-frame point to pixel (through the distortion). z must be > 0.
   Eigen::Vector2d Project(const Eigen::Vector3d& point_camera) const;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
@@ -239,6 +240,53 @@ TEST(Camera, ValidateAcceptsRealCalibrationThatFoldsInTheCorners) {
       EXPECT_LT((c.Project(c.PixelToRay(px)) - px).norm(), 1e-4);
     }
   }
+}
+
+// The simulator's colour camera (calib_color.yaml's distortion on the factory
+// intrinsics) folds before its left and right edges' corners, where a second,
+// outer preimage of each pixel exists. Every ray stays on the inner branch:
+// each ray's direction agrees in sign with its pixel's offset from the centre,
+// and along each column the rays' y rises with the pixel row (within a few
+// pixels' worth where the corner pixels beyond the fold meet those just
+// inside it, where the inverse is ill-conditioned).
+TEST(Camera, UndistortNeverReturnsTheOuterPreimageBeyondAFold) {
+  CameraModel c = CameraModel::KinectV2Color();
+  c.distortion = {0.0255, 0.0388, 0.00092, 0.00198, -0.1312};
+  EXPECT_NO_THROW(c.Validate("color"));
+  for (int x : {0, 1, 40, 200, 960, 1720, 1919}) {
+    double last_y = -std::numeric_limits<double>::infinity();
+    for (int y = 0; y < c.height; ++y) {
+      const Eigen::Vector3d ray = c.PixelToRay({double(x), double(y)});
+      ASSERT_TRUE(ray.allFinite()) << x << " " << y;
+      ASSERT_GE(ray.y(), last_y - 5 / c.fy) << "pixel (" << x << ", " << y << ")";
+      last_y = ray.y();
+      if (y < c.cy) {
+        ASSERT_LT(ray.y(), 0) << "pixel (" << x << ", " << y << ")";
+      }
+      if (x < c.cx) {
+        ASSERT_LT(ray.x(), 0) << "pixel (" << x << ", " << y << ")";
+      }
+      // Inside the fold, or at it (a corner beyond the fold undistorts to it).
+      ASSERT_TRUE(c.RadialMapIncreasesTo(Eigen::Vector2d(ray.x(), ray.y()).norm() * (1 - 1e-9)));
+    }
+  }
+}
+
+TEST(Camera, RadialMapIncreasesToItsFoldAndNotBeyond) {
+  CameraModel c;
+  c.distortion = {-1.0, 0, 0, 0, 0};  // slope 1 - 3 r^2: folds at 1/sqrt(3)
+  EXPECT_TRUE(c.RadialMapIncreasesTo(0.5));
+  EXPECT_FALSE(c.RadialMapIncreasesTo(0.6));
+  EXPECT_FALSE(c.RadialMapIncreasesTo(3.0));
+  // k1 = -1, k2 = 0.4: slope (1 - s)(1 - 2 s) in s = r^2, negative on r in
+  // (0.71, 1) and positive again beyond: the far radius is not reached from
+  // the centre.
+  c.distortion = {-1.0, 0.4, 0, 0, 0};
+  EXPECT_TRUE(c.RadialMapIncreasesTo(0.6));
+  EXPECT_FALSE(c.RadialMapIncreasesTo(0.8));
+  EXPECT_FALSE(c.RadialMapIncreasesTo(1.2));
+  c.distortion = {};
+  EXPECT_TRUE(c.RadialMapIncreasesTo(100.0));
 }
 
 TEST(Camera, JsonRoundTripAndErrors) {

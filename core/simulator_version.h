@@ -31,6 +31,9 @@ namespace hairlab {
 //     color camera's lens distortion (rig.color_distortion), written intrinsics
 //     and color_from_depth errors (calibration.*_error*, off by default); truth/head.obj holds
 //     the body as rendered
-inline constexpr int kSimulatorModelVersion = 6;
+//  7  the color camera's rays on the inner branch of its distortion where the
+//     model folds in the corners (CameraModel::Undistort, CameraRays): rows
+//     of the color image and its truth no longer look along the outer branch
+inline constexpr int kSimulatorModelVersion = 7;
 
 }  // namespace hairlab

@@ -219,6 +219,9 @@ CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camer
           if (!p.allFinite()) break;
           done = step.norm() < 1e-9;
         }
+        // Beyond a fold the warm start can converge on the outer preimage and
+        // carry it along the row; that answer is not the undistortion.
+        if (done && !camera.RadialMapIncreasesTo(p.norm())) done = false;
       }
       if (!done) p = camera.Undistort(target);
       warm2 = warm && p.allFinite();

@@ -82,6 +82,24 @@ TEST(CameraRays, FootprintLanesMatchCameraRayExactly) {
   }
 }
 
+// The table's warm-started undistortion gives PixelToRay's rays, also where
+// the distortion folds in the image corners (the simulator's default colour
+// camera): a warm start beyond the fold must not carry the outer preimage
+// along the row.
+TEST(CameraRays, TableMatchesPixelToRayWhereTheDistortionFolds) {
+  CameraModel cam = CameraModel::KinectV2Color();
+  cam.distortion = {0.0255, 0.0388, 0.00092, 0.00198, -0.1312};
+  const CameraRays rays(cam, Rigid3::Identity());
+  for (int y = 0; y < cam.height; y += 3) {
+    for (int x = 0; x < cam.width; x += 7) {
+      const Eigen::Vector3d want = cam.PixelToRay({double(x), double(y)});
+      const Eigen::Vector3f got = rays.CameraRay(static_cast<float>(x), static_cast<float>(y));
+      ASSERT_NEAR(got.x(), want.x(), 1e-5) << "pixel (" << x << ", " << y << ")";
+      ASSERT_NEAR(got.y(), want.y(), 1e-5) << "pixel (" << x << ", " << y << ")";
+    }
+  }
+}
+
 // The ToF model's lean query reports each lane's distance, |cos| (hair: the
 // fibre tangent's cosine) and IR reflectance as the full hit record gives them.
 TEST(EmbreeScene, ReturnPacketMatchesTheHitRecords) {
