@@ -15,9 +15,6 @@ namespace hairlab {
 namespace {
 
 constexpr float kDegToRad = std::numbers::pi_v<float> / 180.0f;
-// Ponytail: standard deviation of a slot's angle around the band from the
-// side its strand arrives from, degrees.
-constexpr float kSlotJitterDeg = 45.0f;
 
 using wig_geometry::SmoothStep;
 using wig_geometry::Tangential;
@@ -52,6 +49,7 @@ void WigStyleOptions::Check() const {
   CheckRange("style.layer_hold_m", layer_hold_m, 0.0, 2.0);
   CheckRange("style.tie_back_deg", tie_back_deg, 0.0, 150.0);
   CheckRange("style.tie_radius_m", tie_radius_m, 0.002, 0.05);
+  CheckRange("style.slot_jitter_deg", slot_jitter_deg, 0.0, 180.0);
   CheckRange("style.tie_pull", tie_pull, 0.0, 100.0);
   CheckRange("style.tail_spread_deg", tail_spread_deg, 0.0, 60.0);
   CheckRange("style.tail_lift_m", tail_lift_m, 0.0, 0.5);
@@ -149,9 +147,10 @@ StrandStyle StyleField::Draw(uint64_t seed, int64_t strand, int32_t wisp,
     Eigen::Vector3f side = from - from.dot(tail_dir_) * tail_dir_;
     const Eigen::Vector3f u0 = tail_dir_.cross(Eigen::Vector3f::UnitX()).normalized();
     side = side.norm() > 1e-4f ? Eigen::Vector3f(side.normalized()) : u0;
-    // Give or take kSlotJitterDeg around the band: neighbouring strands
+    // Give or take slot_jitter_deg around the band: neighbouring strands
     // converge on slots apart, so they cross at small angles on the way.
-    const float jitter = static_cast<float>(rng.Normal()) * kSlotJitterDeg * kDegToRad;
+    const float jitter =
+        static_cast<float>(rng.Normal()) * static_cast<float>(o_.slot_jitter_deg) * kDegToRad;
     side = Eigen::AngleAxisf(jitter, tail_dir_) * side;
     st.slot = static_cast<float>(o_.tie_radius_m * std::sqrt(rng.Uniform())) * side;
     const double phi = rng.Uniform(0, 2 * std::numbers::pi);

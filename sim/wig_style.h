@@ -112,6 +112,11 @@ struct WigStyleOptions {
   double tail_lift_m = 0.04;      // arc below the tie over which the tail leaves the head
   double tail_twist_deg = 20.0;   // helix angle of the tail's strands around its axis
   double tie_guide_m = 0.03;      // distance from its slot within which a strand is led in (~a hand)
+  // Standard deviation of a slot's angle around the band from the side its
+  // strand arrives from: neighbouring strands converge on slots apart, so they
+  // cross at small angles on the way (0: every strand takes the slot it
+  // arrives at, and none cross).
+  double slot_jitter_deg = 45.0;
 
   // every style: wisps that cross one another
   double wisp_turn_deg = 25.0;    // standard deviation of a wisp's flow turn, degrees
@@ -154,6 +159,8 @@ struct WigStyleOptions {
     v("tail_twist_deg", tail_twist_deg, "ponytail: helix angle of the tail's strands, deg");
     v("tie_guide_m", tie_guide_m,
       "ponytail: distance from its slot in the tie within which a strand is led in, m");
+    v("slot_jitter_deg", slot_jitter_deg,
+      "ponytail: standard deviation of a slot's angle around the band from the strand's side, deg");
     v("wisp_turn_deg", wisp_turn_deg, "standard deviation of a wisp's flow turn, deg (0: none)");
     v("turn_length_m", turn_length_m, "arc over which a wisp's turn holds, m");
     v("stray_share", stray_share, "share of strands that are strays (not clumped, own turn)");

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -142,6 +143,58 @@ TEST(WigStyle, PonytailStrandsPassThroughTheTie) {
   }
 }
 
+// The median angle between a ponytail strand's direction and its nearest
+// neighbour's, 1.5-3 cm before the strands reach the tie: where the hand
+// gathers them into their slots.
+double PonytailConvergenceSpreadDeg(const WigOptions& o) {
+  const Wig wig = GenerateWig(o, TestHead(), 1, ".");
+  const StyleField field(o.style, TestHead(), o.parting_x_m, LowY(TestHead()));
+  std::vector<Eigen::Vector3f> points, tangents;
+  for (int64_t i = 0; i < wig.strands.NumStrands(); ++i) {
+    const auto s = wig.strands.Strand(i);
+    for (size_t k = 1; k < s.size(); ++k) {
+      const float d = (s[k] - field.tie()).norm();
+      if (d > 0.015f && d < 0.03f && k % 3 == 0) {
+        points.push_back(s[k]);
+        tangents.push_back((s[k] - s[k - 1]).normalized());
+      }
+    }
+  }
+  std::vector<double> angles;
+  for (size_t i = 0; i < points.size(); i += 7) {
+    float best = 1e9f;
+    size_t nearest = i;
+    for (size_t j = 0; j < points.size(); ++j) {
+      const float d = (points[j] - points[i]).squaredNorm();
+      if (j != i && d < best && d > 1e-8f) {
+        best = d;
+        nearest = j;
+      }
+    }
+    const float c = std::abs(tangents[i].dot(tangents[nearest]));
+    angles.push_back(std::acos(std::min(1.0f, c)) * 180 / 3.14159265);
+  }
+  std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+  return angles.empty() ? 0 : angles[angles.size() / 2];
+}
+
+// Slots given or taken around the band cross the strands on their way in
+// (about 6, 9.5 and 11 deg at jitter 0, 45 and 90 on this wig).
+TEST(WigStyle, PonytailSlotJitterCrossesTheConvergingStrands) {
+  // Strays and wisp turns off: they cross strands everywhere.
+  WigOptions o = StyledWig("ponytail", 2000);
+  o.length_m = 0.3;
+  o.style.stray_share = 0;
+  o.style.wisp_turn_deg = 0;
+  std::vector<double> spread;
+  for (double jitter : {0.0, 45.0, 90.0}) {
+    o.style.slot_jitter_deg = jitter;
+    spread.push_back(PonytailConvergenceSpreadDeg(o));
+  }
+  EXPECT_GT(spread[1], spread[0] + 2.0) << "jitter 0: " << spread[0] << " deg, 45: " << spread[1];
+  EXPECT_GT(spread[2], spread[1]) << "jitter 45: " << spread[1] << " deg, 90: " << spread[2];
+}
+
 TEST(WigStyle, SideSweptStrandsCrossTheCrownToTheFarSide) {
   WigOptions o = StyledWig("side_swept", 3000);
   o.parting_x_m = 0.045;
@@ -214,6 +267,9 @@ TEST(WigStyle, BadOptionsNameTheOption) {
   EXPECT_THROW(GenerateWig(o, TestHead(), 1, "."), Error);
   o.style.layer_lengths_m = {0.1};
   o.style.tie_radius_m = 0;
+  EXPECT_THROW(GenerateWig(o, TestHead(), 1, "."), Error);
+  o.style.tie_radius_m = 0.012;
+  o.style.slot_jitter_deg = -1;
   EXPECT_THROW(GenerateWig(o, TestHead(), 1, "."), Error);
 }
 
