@@ -396,3 +396,39 @@ BENCHMARK(BM_VisibilitySubset)->Unit(benchmark::kMillisecond)->UseRealTime()->It
 
 }  // namespace
 }  // namespace hairlab
+namespace hairlab {
+namespace {
+// The visibility pass on one thread over every 5th strand, process CPU time
+// (manual time: load on the machine changes it little), no Embree clock.
+void BM_VisibilityCpu(benchmark::State& state) {
+  const World& w = GetWorld();
+  const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
+  HairModel subset;
+  for (int64_t i = 0; i < w.wig.strands.NumStrands(); i += 5) {
+    std::vector<Eigen::Vector3f> pts(w.wig.strands.points.begin() + w.wig.strands.offsets[i],
+                                     w.wig.strands.points.begin() + w.wig.strands.offsets[i + 1]);
+    subset.AddStrand(pts);
+  }
+  std::vector<std::string> names;
+  std::vector<ColorView> views;
+  for (const SimSensor& s : w.rig) {
+    names.push_back(s.truth.name);
+    views.push_back({s.truth.color_camera, s.truth.world_from_color(), s.index});
+  }
+  const int threads = ThreadCount();
+  SetThreadCount(1);
+  int64_t rays = 0;
+  for (auto _ : state) {
+    const double t0 = CpuSeconds();
+    VisibilitySummary vs;
+    ComputeVisibility(scene, subset, names, views, w.scene.options.truth.visibility_tolerance_m,
+                      &vs);
+    state.SetIterationTime(CpuSeconds() - t0);
+    rays += vs.rays;
+  }
+  SetThreadCount(threads);
+  state.counters["rays"] = static_cast<double>(rays) / state.iterations();
+}
+BENCHMARK(BM_VisibilityCpu)->Unit(benchmark::kMillisecond)->UseManualTime()->Iterations(3);
+}  // namespace
+}  // namespace hairlab

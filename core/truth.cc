@@ -47,18 +47,23 @@ void CheckPerStrandArrays(const Json& extra, int64_t strands, const std::string&
 }  // namespace
 
 void WriteTruthStrands(const fs::path& truth_dir, const TruthStrands& truth) {
-  const int64_t n = truth.strands.NumStrands();
+  WriteTruthStrands(truth_dir, truth.strands, truth.wisp_id, truth.extra);
+}
+
+void WriteTruthStrands(const fs::path& truth_dir, const HairModel& strands,
+                       const std::vector<int32_t>& wisp_id, const Json& extra) {
+  const int64_t n = strands.NumStrands();
   const std::string where = (truth_dir / "strands.json").string();
-  HAIRLAB_CHECK(static_cast<int64_t>(truth.wisp_id.size()) == n, where, ": ", truth.wisp_id.size(),
+  HAIRLAB_CHECK(static_cast<int64_t>(wisp_id.size()) == n, where, ": ", wisp_id.size(),
                 " wisp ids for ", n, " strands");
-  CheckPerStrandArrays(truth.extra, n, where);
+  CheckPerStrandArrays(extra, n, where);
   fs::create_directories(truth_dir);
-  WriteHair(truth_dir / "strands.hair", truth.strands);
+  WriteHair(truth_dir / "strands.hair", strands);
   Json j = Json::object();
   j["format"] = "hairlab.truth_strands";
   j["version"] = 1;
-  j["wisp_id"] = truth.wisp_id;
-  for (auto it = truth.extra.begin(); it != truth.extra.end(); ++it) j[it.key()] = it.value();
+  j["wisp_id"] = wisp_id;
+  for (auto it = extra.begin(); it != extra.end(); ++it) j[it.key()] = it.value();
   WriteJsonFile(truth_dir / "strands.json", j);
 }
 

@@ -57,6 +57,9 @@ struct TruthSensorImages {
 };
 
 void WriteTruthStrands(const std::filesystem::path& truth_dir, const TruthStrands& truth);
+// The same from the parts (no TruthStrands copy of a large model).
+void WriteTruthStrands(const std::filesystem::path& truth_dir, const HairModel& strands,
+                       const std::vector<int32_t>& wisp_id, const Json& extra = Json::object());
 TruthStrands ReadTruthStrands(const std::filesystem::path& truth_dir);
 
 void WriteVisibility(const std::filesystem::path& path, const Visibility& visibility);
