@@ -33,8 +33,11 @@
 // same wig, for the choice in scene.h.
 //
 // BM_VisibilitySubset runs the visibility pass on one thread over every 20th
-// strand, for quick comparisons. HAIRLAB_BENCH_SCENE=FILE benchmarks another
-// scene file than scenes/default.json (e.g. a frozen copy for before/after).
+// strand, for quick comparisons; BM_VisibilityCpu over every 5th, timed in
+// process CPU time (steadier on a shared machine) without the Embree clock.
+// BM_ColorRenderPlain/N renders sensor N (0 back, 1 left, 2 right).
+// HAIRLAB_BENCH_SCENE=FILE benchmarks another scene file than
+// scenes/default.json (e.g. a frozen copy for before/after).
 //
 //   build/bench/bench_sim_render --benchmark_min_time=0.1
 #include <algorithm>
@@ -303,7 +306,7 @@ BENCHMARK(BM_DepthRenderPlain)->Unit(benchmark::kMillisecond);
 void BM_ColorRenderPlain(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
-  const SimSensor& s = w.rig[0];
+  const SimSensor& s = w.rig[state.range(0)];
   const ColorView view = ColorViewWithTable(s);
   const int threads = ThreadCount();
   SetThreadCount(1);
@@ -311,7 +314,8 @@ void BM_ColorRenderPlain(benchmark::State& state) {
     benchmark::DoNotOptimize(RenderColor(scene, view, w.scene.options.color, 1).rays());
   SetThreadCount(threads);
 }
-BENCHMARK(BM_ColorRenderPlain)->Unit(benchmark::kMillisecond);
+// Argument: the sensor (0 back, 1 left, 2 right in the default rig).
+BENCHMARK(BM_ColorRenderPlain)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // Building a sensor's ray table (CameraRays) on one thread: what a render
 // paid per frame before the table was built once per sensor (DepthView::rays,
@@ -356,22 +360,34 @@ void BM_Visibility(benchmark::State& state) {
 }
 BENCHMARK(BM_Visibility)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
+// What the visibility pass reads for every `every`-th strand of the wig.
+struct VisibilityInputs {
+  HairModel strands;
+  std::vector<std::string> names;
+  std::vector<ColorView> views;
+};
+VisibilityInputs VisibilitySubsetInputs(const World& w, int every) {
+  VisibilityInputs in;
+  for (int64_t i = 0; i < w.wig.strands.NumStrands(); i += every) {
+    std::vector<Eigen::Vector3f> pts(w.wig.strands.points.begin() + w.wig.strands.offsets[i],
+                                     w.wig.strands.points.begin() + w.wig.strands.offsets[i + 1]);
+    in.strands.AddStrand(pts);
+  }
+  for (const SimSensor& s : w.rig) {
+    in.names.push_back(s.truth.name);
+    in.views.push_back({s.truth.color_camera, s.truth.world_from_color(), s.index});
+  }
+  return in;
+}
+
 // The visibility pass on one thread over every 20th strand (quick comparisons).
 void BM_VisibilitySubset(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
-  HairModel subset;
-  for (int64_t i = 0; i < w.wig.strands.NumStrands(); i += 20) {
-    std::vector<Eigen::Vector3f> pts(w.wig.strands.points.begin() + w.wig.strands.offsets[i],
-                                     w.wig.strands.points.begin() + w.wig.strands.offsets[i + 1]);
-    subset.AddStrand(pts);
-  }
-  std::vector<std::string> names;
-  std::vector<ColorView> views;
-  for (const SimSensor& s : w.rig) {
-    names.push_back(s.truth.name);
-    views.push_back({s.truth.color_camera, s.truth.world_from_color(), s.index});
-  }
+  const VisibilityInputs in = VisibilitySubsetInputs(w, 20);
+  const HairModel& subset = in.strands;
+  const std::vector<std::string>& names = in.names;
+  const std::vector<ColorView>& views = in.views;
   const int threads = ThreadCount();
   SetThreadCount(1);
   int64_t rays = 0, visible = 0;
@@ -394,35 +410,20 @@ void BM_VisibilitySubset(benchmark::State& state) {
 }
 BENCHMARK(BM_VisibilitySubset)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
-}  // namespace
-}  // namespace hairlab
-namespace hairlab {
-namespace {
 // The visibility pass on one thread over every 5th strand, process CPU time
 // (manual time: load on the machine changes it little), no Embree clock.
 void BM_VisibilityCpu(benchmark::State& state) {
   const World& w = GetWorld();
   const EmbreeScene& scene = GetScene(w.scene.options.render.hair_curve);
-  HairModel subset;
-  for (int64_t i = 0; i < w.wig.strands.NumStrands(); i += 5) {
-    std::vector<Eigen::Vector3f> pts(w.wig.strands.points.begin() + w.wig.strands.offsets[i],
-                                     w.wig.strands.points.begin() + w.wig.strands.offsets[i + 1]);
-    subset.AddStrand(pts);
-  }
-  std::vector<std::string> names;
-  std::vector<ColorView> views;
-  for (const SimSensor& s : w.rig) {
-    names.push_back(s.truth.name);
-    views.push_back({s.truth.color_camera, s.truth.world_from_color(), s.index});
-  }
+  const VisibilityInputs in = VisibilitySubsetInputs(w, 5);
   const int threads = ThreadCount();
   SetThreadCount(1);
   int64_t rays = 0;
   for (auto _ : state) {
     const double t0 = CpuSeconds();
     VisibilitySummary vs;
-    ComputeVisibility(scene, subset, names, views, w.scene.options.truth.visibility_tolerance_m,
-                      &vs);
+    ComputeVisibility(scene, in.strands, in.names, in.views,
+                      w.scene.options.truth.visibility_tolerance_m, &vs);
     state.SetIterationTime(CpuSeconds() - t0);
     rays += vs.rays;
   }

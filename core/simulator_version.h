@@ -31,6 +31,10 @@ namespace hairlab {
 //     color camera's lens distortion (rig.color_distortion), written intrinsics
 //     and color_from_depth errors (calibration.*_error*, off by default); truth/head.obj holds
 //     the body as rendered
-inline constexpr int kSimulatorModelVersion = 6;
+//  7  the color camera's ray table keeps the undistorted solution inside the
+//     distortion's fold (rows near the top and bottom of the distorted color
+//     image took the folded solution and were streaked); color images and
+//     the color-frame truth images change, depth and visibility do not
+inline constexpr int kSimulatorModelVersion = 7;
 
 }  // namespace hairlab

@@ -174,6 +174,53 @@ void FillRay1(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnea
   ray->flags = 0;
 }
 
+
+// One Newton step toward the undistorted point of `target` from p, on the
+// distortion's 2x2 Jacobian: false where the Jacobian is singular.
+inline bool UndistortStep(const Distortion& d, const Eigen::Vector2d& p,
+                          const Eigen::Vector2d& target, Eigen::Vector2d* step) {
+  const double px = p.x(), py = p.y();
+  const double x2 = px * px, y2 = py * py, xy = px * py, r2 = x2 + y2;
+  const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+  const double dradial = d.k1 + r2 * (2 * d.k2 + r2 * 3 * d.k3);
+  const double fx = px * radial + 2 * d.p1 * xy + d.p2 * (r2 + 2 * x2) - target.x();
+  const double fy = py * radial + d.p1 * (r2 + 2 * y2) + 2 * d.p2 * xy - target.y();
+  const double j00 = radial + 2 * x2 * dradial + 2 * d.p1 * py + 6 * d.p2 * px;
+  const double j01 = 2 * xy * dradial + 2 * d.p1 * px + 2 * d.p2 * py;
+  const double j11 = radial + 2 * y2 * dradial + 6 * d.p1 * py + 2 * d.p2 * px;
+  const double det = j00 * j11 - j01 * j01;
+  if (!(std::abs(det) > 1e-300)) return false;
+  *step = Eigen::Vector2d((j11 * fx - j01 * fy) / det, (-j01 * fx + j00 * fy) / det);
+  return true;
+}
+
+// The undistorted point of `target` inside the fold radius: Newton on the
+// 2x2 Jacobian from the radial-only guess, each step held inside the disc of
+// radius 0.999 fold_r (inside it the model is one-to-one). Where it finds no
+// solution (the target lies beyond what the model reaches), the fold radius
+// in the target's direction, as CameraModel::Undistort answers there.
+Eigen::Vector2d InnerUndistort(const CameraModel& camera, const Eigen::Vector2d& target,
+                               double fold_r) {
+  const Distortion& d = camera.distortion;
+  const double limit = 0.999 * fold_r;
+  auto inside = [&](Eigen::Vector2d q) {
+    const double n = q.norm();
+    return n > limit ? Eigen::Vector2d(q * (limit / n)) : q;
+  };
+  const double tr2 = target.squaredNorm();
+  const double guess = 1 + tr2 * (d.k1 + tr2 * (d.k2 + tr2 * d.k3));
+  Eigen::Vector2d p = inside(guess > 0.1 ? Eigen::Vector2d(target / guess) : target);
+  for (int it = 0; it < 50; ++it) {
+    Eigen::Vector2d step;
+    if (!UndistortStep(d, p, target, &step)) break;
+    p = inside(p - step);
+    if (!p.allFinite()) break;
+    if (step.norm() < 1e-12 && (camera.Distort(p) - target).norm() < 1e-10) return p;
+  }
+  const double tn = target.norm();
+  return tn > 0 ? Eigen::Vector2d(target * (fold_r / tn)) : target;
+}
+
 }  // namespace
 
 CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camera)
@@ -191,6 +238,32 @@ CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camer
   // ~1e-18, far below the float the table keeps. CameraModel::Undistort where
   // the warm start does not converge quickly.
   const Distortion& d = camera.distortion;
+  // The radius where the radial model folds over (d(r radial(r))/dr turns
+  // non-positive; infinite when it never does within r < 20). A fitted
+  // colour calibration (the default rig's) folds inside the image corners:
+  // beyond the fold a distorted point has a second undistorted solution, and
+  // Newton warm-started from a neighbour beyond the fold converges to it,
+  // sending whole rows of rays the wrong way. Only solutions inside the fold
+  // are kept; the others go to CameraModel::Undistort (the solution inside
+  // the fold, or the fold radius where there is none).
+  double fold_r = std::numeric_limits<double>::infinity();
+  if (!d.IsZero()) {
+    auto slope = [&](double r) {
+      const double r2 = r * r;
+      return 1 + r2 * (3 * d.k1 + r2 * (5 * d.k2 + r2 * 7 * d.k3));
+    };
+    for (double r = 0; r < 20.0; r += 1e-3)
+      if (slope(r + 1e-3) <= 0) {  // then bisection on the sign change
+        double lo = r, hi = r + 1e-3;
+        for (int i = 0; i < 60; ++i) {
+          const double mid = 0.5 * (lo + hi);
+          (slope(mid) > 0 ? lo : hi) = mid;
+        }
+        fold_r = lo;
+        break;
+      }
+  }
+  const double fold_r2 = fold_r * fold_r;
   ParallelFor(0, th_, [&](int64_t y) {
     Eigen::Vector2d p(0, 0), prev(0, 0);
     bool warm = false, warm2 = false;
@@ -203,24 +276,22 @@ CameraRays::CameraRays(const CameraModel& camera, const Rigid3& world_from_camer
       bool done = false;
       if (warm && !d.IsZero()) {
         for (int it = 0; it < 8 && !done; ++it) {
-          const double px = p.x(), py = p.y();
-          const double x2 = px * px, y2 = py * py, xy = px * py, r2 = x2 + y2;
-          const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
-          const double dradial = d.k1 + r2 * (2 * d.k2 + r2 * 3 * d.k3);
-          const double fx = px * radial + 2 * d.p1 * xy + d.p2 * (r2 + 2 * x2) - target.x();
-          const double fy = py * radial + d.p1 * (r2 + 2 * y2) + 2 * d.p2 * xy - target.y();
-          const double j00 = radial + 2 * x2 * dradial + 2 * d.p1 * py + 6 * d.p2 * px;
-          const double j01 = 2 * xy * dradial + 2 * d.p1 * px + 2 * d.p2 * py;
-          const double j11 = radial + 2 * y2 * dradial + 6 * d.p1 * py + 2 * d.p2 * px;
-          const double det = j00 * j11 - j01 * j01;
-          if (!(std::abs(det) > 1e-300)) break;
-          const Eigen::Vector2d step((j11 * fx - j01 * fy) / det, (-j01 * fx + j00 * fy) / det);
+          Eigen::Vector2d step;
+          if (!UndistortStep(d, p, target, &step)) break;
           p -= step;
           if (!p.allFinite()) break;
           done = step.norm() < 1e-9;
         }
       }
-      if (!done) p = camera.Undistort(target);
+      if (done && !(p.squaredNorm() < fold_r2)) done = false;  // the folded solution
+      if (!done) {
+        p = camera.Undistort(target);
+        // Undistort's answer where it is no solution inside the fold (a
+        // folded one, or its fallback where it finds none) is replaced.
+        if (std::isfinite(fold_r) &&
+            !(p.squaredNorm() < fold_r2 && (camera.Distort(p) - target).norm() < 1e-10))
+          p = InnerUndistort(camera, target, fold_r);
+      }
       warm2 = warm && p.allFinite();
       warm = p.allFinite();
       table_[static_cast<size_t>(y) * tw_ + x] = p.cast<float>();

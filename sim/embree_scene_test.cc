@@ -7,6 +7,7 @@
 
 #include "core/rng.h"
 #include "sim/fast_math.h"
+#include "sim/scene.h"
 
 namespace hairlab {
 namespace {
@@ -80,6 +81,41 @@ TEST(CameraRays, FootprintLanesMatchCameraRayExactly) {
       ASSERT_EQ(cy[i], c.y()) << x << " " << y << " lane " << i;
     }
   }
+}
+
+// The default rig's color distortion folds over inside the image corners.
+// Along every row the table's rays stay on the solution inside the fold:
+// wherever the model has an inverse there, the ray projects back onto its
+// pixel and its undistorted x never decreases from one such pixel to the next
+// (on the folded solution it runs backwards).
+TEST(CameraRays, DistortionThatFoldsInTheCornersKeepsEveryRowOnTheInnerSolution) {
+  CameraModel cam = CameraModel::KinectV2Color();
+  const RigOptions rig;
+  cam.distortion = {rig.color_distortion[0], rig.color_distortion[1], rig.color_distortion[2],
+                    rig.color_distortion[3], rig.color_distortion[4]};
+  const CameraRays rays(cam, Rigid3::Identity());
+  int64_t projected = 0;
+  for (int y = 0; y < cam.height; y += 7) {
+    float last_x = -1e30f;
+    for (int x = 0; x < cam.width; ++x) {
+      const Eigen::Vector3f c = rays.CameraRay(static_cast<float>(x), static_cast<float>(y));
+      const Eigen::Vector2d back = cam.Project(c.cast<double>());
+      const Eigen::Vector2d target((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy);
+      const Eigen::Vector2d inverse = cam.Undistort(target);
+      // An inverse inside the fold: the radial slope is still positive there.
+      const Distortion& d = cam.distortion;
+      const double r2 = inverse.squaredNorm();
+      const double slope = 1 + r2 * (3 * d.k1 + r2 * (5 * d.k2 + r2 * 7 * d.k3));
+      if ((cam.Distort(inverse) - target).norm() < 1e-9 && slope > 0) {
+        ASSERT_GE(c.x(), last_x) << "row " << y << " pixel " << x;
+        last_x = c.x();
+        EXPECT_NEAR(back.x(), x, 1e-2) << "row " << y;
+        EXPECT_NEAR(back.y(), y, 1e-2) << "row " << y;
+        ++projected;
+      }
+    }
+  }
+  EXPECT_GT(projected, 150 * cam.width);  // most of the image has an inverse
 }
 
 // The ToF model's lean query reports each lane's distance, |cos| (hair: the

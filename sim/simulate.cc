@@ -13,7 +13,6 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/options.h"
-#include "core/parallel.h"
 #include "core/progress.h"
 #include "core/truth.h"
 #include "core/units.h"
@@ -35,13 +34,6 @@ double Since(std::chrono::steady_clock::time_point t) {
 double CpuNow() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-// CPU time of the calling thread, seconds.
-double ThreadCpuNow() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
@@ -107,52 +99,6 @@ cv::Mat MakePreview(const DepthFrame& depth, const ColorFrame& color) {
   cv::hconcat(FitTile(depth_color, tw, th), FitTile(ir_color, tw, th), bottom);
   cv::vconcat(top, bottom, out);
   return out;
-}
-
-// truth/: the strands, the rig's true poses, the head as rendered and, for
-// a board pose, the board's true corners: everything of truth/ but the
-// visibility and the per-sensor images.
-void WriteTruthFiles(const std::filesystem::path& truth_dir, const SceneOptions& opt,
-                     const std::vector<SimSensor>& rig, const std::optional<Head>& head, int pose,
-                     const Wig& wig) {
-  WriteTruthStrands(truth_dir, wig.strands, wig.wisp_id);
-  RigPoses poses;
-  poses.reference_sensor = opt.rig.reference;
-  for (const auto& s : rig) {
-    SensorPose sp;
-    sp.world_from_depth = s.truth.world_from_depth;
-    sp.depth_offset_mm = s.truth.depth_offset_mm;
-    sp.has_color_from_depth = true;
-    sp.color_from_depth = s.truth.color_from_depth;
-    poses.sensors[s.truth.name] = sp;
-  }
-  WriteRigPoses(truth_dir / "rig.json", poses);
-  // The head as rendered, with its body (the clothing) when the scene has
-  // one, for viewers (the Blender import, the report's 3D view); the same
-  // bytes for the same scene.
-  if (head) {
-    TriangleMesh shown = head->mesh();
-    shown.Append(head->body_mesh());
-    WriteObj(truth_dir / "head.obj", shown);
-  }
-  if (pose >= 0) {
-    // The board's true inner corners (world frame), for rig-calibration tests.
-    const Rigid3 world_from_board = BoardPoseTransform(opt.board.poses[pose]);
-    Json board = Json::object();
-    board["format"] = "hairlab.truth_board";
-    board["version"] = 1;
-    board["inner_cols"] = opt.board.inner_cols;
-    board["inner_rows"] = opt.board.inner_rows;
-    board["square_m"] = opt.board.square_m;
-    board["world_from_board"] = RigidToJson(world_from_board);
-    Json corners = Json::array();
-    for (const auto& c : BoardCorners(opt.board)) {
-      const Eigen::Vector3d w = world_from_board * c;
-      corners.push_back({w.x(), w.y(), w.z()});
-    }
-    board["corners_world_m"] = corners;
-    WriteJsonFile(truth_dir / "board.json", board);
-  }
 }
 
 }  // namespace
@@ -273,9 +219,6 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
     CaptureWriter writer(dir);
     std::vector<ColorView> color_views;
     std::vector<std::string> names;
-    // Each sensor's frames, kept until the writing below.
-    std::vector<DepthFrame> depths;
-    std::vector<ColorFrame> colors;
     // Per-sensor random streams also depend on the capture (board pose).
     const uint64_t seed = num_poses > 0 ? MixSeed(opt.seed, {300, static_cast<uint64_t>(capture)})
                                         : opt.seed;
@@ -298,8 +241,7 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
       c0 = CpuNow();
       std::optional<Progress> pd;
       if (sim_options.progress) pd.emplace(StrCat(truth.name, " depth"), dv.camera.height);
-      depths.push_back(RenderDepth(embree, dv, opt.depth, seed, {}, pd ? &*pd : nullptr));
-      const DepthFrame& depth = depths.back();
+      const DepthFrame depth = RenderDepth(embree, dv, opt.depth, seed, {}, pd ? &*pd : nullptr);
       if (pd) pd->Finish();
       summary.seconds_depth += depth.seconds;
       summary.cpu_depth += CpuNow() - c0;
@@ -311,72 +253,86 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
       c0 = CpuNow();
       std::optional<Progress> pc;
       if (sim_options.progress) pc.emplace(StrCat(truth.name, " color"), cv_view.camera.height);
-      colors.push_back(RenderColor(embree, cv_view, opt.color, seed, {}, pc ? &*pc : nullptr));
-      const ColorFrame& color = colors.back();
+      const ColorFrame color = RenderColor(embree, cv_view, opt.color, seed, {}, pc ? &*pc : nullptr);
       if (pc) pc->Finish();
       summary.seconds_color += color.seconds;
       summary.cpu_color += CpuNow() - c0;
       summary.color_rays += color.rays();
       LogInfo(truth.name, " ", color.BriefReport());
+
+      t0 = std::chrono::steady_clock::now();
+      c0 = CpuNow();
+      SensorFrames frames;
+      frames.depth_mm = depth.depth_mm;
+      frames.ir = depth.ir;
+      frames.color = color.color;
+      writer.WriteFrames(truth.name, frames, opt.color.jpeg_quality, opt.color.write_png);
+      if (sim_options.write_preview) writer.WritePreview(truth.name, MakePreview(depth, color));
+      if (opt.truth.enabled) {
+        TruthSensorImages images;
+        images.depth_m = depth.truth_depth_m;
+        images.hair_mask = color.hair_mask;
+        images.orientation = color.orientation;
+        images.strand_id = color.strand_id;
+        WriteTruthSensor(writer.TruthDir(), truth.name, images);
+      }
+      summary.seconds_write += Since(t0);
+      summary.cpu_write += CpuNow() - c0;
     }
 
-    // Everything but the visibility, written on one thread (the files in a
-    // fixed order) while the visibility pass runs on the others: the PNG,
-    // JPEG and EXR encoders are serial, and the pass needs none of it. The
-    // strands are written from the wig as they are (no copy).
-    double write_wall = 0, write_cpu = 0;
-    auto write_files = [&] {
-      const auto w0 = std::chrono::steady_clock::now();
-      const double wc0 = ThreadCpuNow();
-      for (size_t i = 0; i < rig.size(); ++i) {
-        const std::string& name = names[i];
-        SensorFrames frames;
-        frames.depth_mm = depths[i].depth_mm;
-        frames.ir = depths[i].ir;
-        frames.color = colors[i].color;
-        writer.WriteFrames(name, frames, opt.color.jpeg_quality, opt.color.write_png);
-        if (sim_options.write_preview) writer.WritePreview(name, MakePreview(depths[i], colors[i]));
-        if (opt.truth.enabled) {
-          TruthSensorImages images;
-          images.depth_m = depths[i].truth_depth_m;
-          images.hair_mask = colors[i].hair_mask;
-          images.orientation = colors[i].orientation;
-          images.strand_id = colors[i].strand_id;
-          WriteTruthSensor(writer.TruthDir(), name, images);
-        }
-      }
-      if (opt.truth.enabled) WriteTruthFiles(writer.TruthDir(), opt, rig, head, pose, wig);
-      write_wall = Since(w0);
-      write_cpu = ThreadCpuNow() - wc0;
-    };
     if (opt.truth.enabled) {
       c0 = CpuNow();
       VisibilitySummary vs;
-      Visibility vis;
-      ParallelFor(0, 2, [&](int64_t job) {
-        if (job == 0) {
-          vis = ComputeVisibility(embree, wig.strands, names, color_views,
-                                  opt.truth.visibility_tolerance_m, &vs);
-        } else {
-          write_files();
-        }
-      });
+      const Visibility vis = ComputeVisibility(embree, wig.strands, names, color_views,
+                                               opt.truth.visibility_tolerance_m, &vs);
       summary.seconds_visibility += vs.seconds;
-      summary.cpu_visibility += CpuNow() - c0 - write_cpu;
+      summary.cpu_visibility += CpuNow() - c0;
       summary.visibility_rays += vs.rays;
       LogInfo(vs.BriefReport());
       t0 = std::chrono::steady_clock::now();
       c0 = CpuNow();
+      WriteTruthStrands(writer.TruthDir(), wig.strands, wig.wisp_id);  // no copy of the strands
       WriteVisibility(writer.TruthDir() / "visibility.bin", vis);
-      summary.seconds_write += write_wall + Since(t0);
-      summary.cpu_write += write_cpu + CpuNow() - c0;
-    } else {
-      write_files();
-      summary.seconds_write += write_wall;
-      summary.cpu_write += write_cpu;
+      RigPoses poses;
+      poses.reference_sensor = opt.rig.reference;
+      for (const auto& s : rig) {
+        SensorPose sp;
+        sp.world_from_depth = s.truth.world_from_depth;
+        sp.depth_offset_mm = s.truth.depth_offset_mm;
+        sp.has_color_from_depth = true;
+        sp.color_from_depth = s.truth.color_from_depth;
+        poses.sensors[s.truth.name] = sp;
+      }
+      WriteRigPoses(writer.TruthDir() / "rig.json", poses);
+      // The head as rendered, with its body (the clothing) when the scene has
+      // one, for viewers (the Blender import, the report's 3D view); the same
+      // bytes for the same scene.
+      if (head) {
+        TriangleMesh shown = head->mesh();
+        shown.Append(head->body_mesh());
+        WriteObj(writer.TruthDir() / "head.obj", shown);
+      }
+      if (pose >= 0) {
+        // The board's true inner corners (world frame), for rig-calibration tests.
+        const Rigid3 world_from_board = BoardPoseTransform(opt.board.poses[pose]);
+        Json board = Json::object();
+        board["format"] = "hairlab.truth_board";
+        board["version"] = 1;
+        board["inner_cols"] = opt.board.inner_cols;
+        board["inner_rows"] = opt.board.inner_rows;
+        board["square_m"] = opt.board.square_m;
+        board["world_from_board"] = RigidToJson(world_from_board);
+        Json corners = Json::array();
+        for (const auto& c : BoardCorners(opt.board)) {
+          const Eigen::Vector3d w = world_from_board * c;
+          corners.push_back({w.x(), w.y(), w.z()});
+        }
+        board["corners_world_m"] = corners;
+        WriteJsonFile(writer.TruthDir() / "board.json", board);
+      }
+      summary.seconds_write += Since(t0);
+      summary.cpu_write += CpuNow() - c0;
     }
-    depths.clear();
-    colors.clear();
 
     t0 = std::chrono::steady_clock::now();
     c0 = CpuNow();
