@@ -291,10 +291,7 @@ SimulateSummary Simulate(const Scene& scene, const std::filesystem::path& out_di
       LogInfo(vs.BriefReport());
       t0 = std::chrono::steady_clock::now();
       c0 = CpuNow();
-      TruthStrands ts;
-      ts.strands = wig.strands;
-      ts.wisp_id = wig.wisp_id;
-      WriteTruthStrands(writer.TruthDir(), ts);
+      WriteTruthStrands(writer.TruthDir(), wig.strands, wig.wisp_id);  // no copy of the strands
       WriteVisibility(writer.TruthDir() / "visibility.bin", vis);
       RigPoses poses;
       poses.reference_sensor = opt.rig.reference;
