@@ -11,6 +11,7 @@ hairlab_add_library(NAME hairlab_eval
     null_model.cc
     perturb.cc
     point_errors.cc
+    point_index.cc
     point_matcher.cc
     sensor_stats.cc
     strand_metrics.cc

@@ -44,8 +44,8 @@ TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& option
   if (!has_visibility)
     LogWarning(vis_path.string(), " is absent: recall_visible and f1_visible are null");
   // Independent work side by side: task 0 reads the visibility and prepares
-  // the strand metrics' truth (resampling and a KD-tree over 9M samples,
-  // whose build is sequential), the others decode the sensors' truth images.
+  // the strand metrics' truth (resampling and indexing 9M samples),
+  // the others decode the sensors' truth images.
   // Exceptions are carried out of the workers.
   const int64_t num_sensors = static_cast<int64_t>(t.info.sensors.size());
   t.images.resize(num_sensors);
@@ -90,7 +90,7 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
                                                           options.strands);
   // The prediction's metrics and the null model's (built, then scored) are
   // independent: side by side, so that the sequential parts of one (the
-  // prediction's KD-tree, the null model's per-view preparation, medians)
+  // prediction's index, the null model's per-view preparation, medians)
   // overlap the other's parallel queries.
   const bool null_model = options.null_model.enabled;
   StrandMetrics m, nm;

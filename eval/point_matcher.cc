@@ -1,31 +1,18 @@
 #include "eval/point_matcher.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
 
-#include <nanoflann.hpp>
-
+#include "core/error.h"
 #include "core/math.h"
 #include "core/parallel.h"
+#include "eval/point_index.h"
 
 namespace hairlab {
 namespace {
-
-struct CloudAdaptor {
-  const std::vector<Eigen::Vector3f>* points;
-  size_t kdtree_get_point_count() const { return points->size(); }
-  float kdtree_get_pt(size_t i, size_t d) const { return (*points)[i][d]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-
-using KdTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>,
-                                        CloudAdaptor, 3, uint32_t>;
 
 // The tests one query runs, squared radii and cosines precomputed.
 struct Tests {
@@ -55,12 +42,10 @@ Tests MakeTests(const SampleMatcherOptions& options) {
 
 constexpr uint16_t kAllTests = (1u << (2 * kNumThresholds + 1)) - 1;
 
-// nanoflann result set (the RadiusResultSet interface). Its worstDist() is the
-// search radius (squared), shrinking as tests pass; see point_matcher.h.
+// The visitor of PointIndex::Search. Its Radius2() is the search radius
+// (squared), shrinking as tests pass; see point_matcher.h.
 class MatchCollector {
  public:
-  using DistanceType = float;
-  using IndexType = uint32_t;
 
   // `nearest_bound2`: a squared distance the nearest target is known not to
   // exceed (+inf: unknown). It only narrows the search; flags and the nearest
@@ -78,18 +63,19 @@ class MatchCollector {
     UpdateNeeded();
   }
 
-  bool full() const { return true; }
-  size_t size() const { return 0; }
-  float worstDist() const { return worst_; }
+  float Radius2() const { return worst_; }
 
-  bool addPoint(float d2, uint32_t index) {
-    if (d2 < best_) {
+  bool Visit(float d2, uint32_t index) {
+    // Ties go to the lower target index, so the nearest does not depend on
+    // the order the index visits its points in.
+    const bool nearest = d2 < best_ || (d2 == best_ && index < best_index_);
+    if (nearest) {
       best_ = d2;
       best_index_ = index;
       limit_ = std::min(limit_, d2);
       worst_ = std::max(needed_, limit_);
     }
-    if (d2 > needed_) return true;
+    if (d2 > needed_) return nearest;
     const float dot = tangent_.dot(target_tangents_[index]);
     const float adot = std::abs(dot);
     uint16_t f = flags_;
@@ -115,7 +101,7 @@ class MatchCollector {
       }
     }
     if (update) UpdateNeeded();
-    return true;
+    return nearest;
   }
 
   uint16_t flags() const { return flags_; }
@@ -133,10 +119,8 @@ class MatchCollector {
     }
     if (!(flags_ & kCoverageBit)) need = std::max(need, tests_.coverage_r2);
     if (collect_) need = std::max(need, std::min(tests_.r2[tests_.consistency], match_d2_));
-    // nanoflann offers only d2 < worstDist(); a target exactly at a radius counts.
-    needed_ = flags_ == kAllTests && !collect_
-                  ? -1.0f
-                  : std::nextafter(need, std::numeric_limits<float>::infinity());
+    // The index visits d2 <= Radius2(): a target exactly at a radius counts.
+    needed_ = flags_ == kAllTests && !collect_ ? -1.0f : need;
     worst_ = std::max(needed_, limit_);
   }
 
@@ -161,16 +145,11 @@ struct StrandSampleIndex::Impl {
   const std::vector<Eigen::Vector3f>& points;
   const std::vector<Eigen::Vector3f>& tangents;
   const std::vector<int32_t>& strand;
-  CloudAdaptor adaptor;
-  KdTree tree;
+  PointIndex tree;
 
   Impl(const std::vector<Eigen::Vector3f>& p, const std::vector<Eigen::Vector3f>& t,
        const std::vector<int32_t>& s)
-      : points(p),
-        tangents(t),
-        strand(s),
-        adaptor{&points},
-        tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+      : points(p), tangents(t), strand(s), tree(p, 16) {}
 };
 
 StrandSampleIndex::StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
@@ -180,9 +159,84 @@ StrandSampleIndex::StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
 
 StrandSampleIndex::~StrandSampleIndex() = default;
 
+namespace {
+
+// The queries of one leaf of the query index, searched together: one
+// traversal of the target index serves all of them (consecutive Morton
+// points are close, so they need mostly the same target leaves).
+class QueryBatch {
+ public:
+  QueryBatch(const Tests& tests, const StrandSampleIndex::Impl& target, bool collect_strands)
+      : tests_(tests), target_(target), collect_(collect_strands) {}
+
+  void Reset(const PointIndex& queries, uint32_t begin, uint32_t end,
+             const std::vector<Eigen::Vector3f>& tangents) {
+    collectors_.clear();
+    q_.clear();
+    for (uint32_t slot = begin; slot < end; ++slot) {
+      q_.push_back({queries.x(slot), queries.y(slot), queries.z(slot)});
+      collectors_.emplace_back(tests_, tangents[queries.index(slot)], target_.tangents,
+                               target_.strand, collect_, std::numeric_limits<float>::infinity());
+    }
+    UpdateRadius();
+  }
+
+  float Radius2() const { return radius2_; }
+
+  void Leaf(const PointIndex& t, uint32_t begin, uint32_t end, const float* lo, const float* hi) {
+    for (size_t i = 0; i < collectors_.size(); ++i) {
+      MatchCollector& c = collectors_[i];
+      const std::array<float, 3>& q = q_[i];
+      float box2 = 0;
+      for (int k = 0; k < 3; ++k) {
+        const float g = std::max(std::max(lo[k] - q[k], q[k] - hi[k]), 0.0f);
+        box2 += g * g;
+      }
+      if (box2 > c.Radius2()) continue;
+      for (uint32_t s = begin; s < end; ++s) {
+        const float dx = t.x(s) - q[0], dy = t.y(s) - q[1], dz = t.z(s) - q[2];
+        float d2 = dx * dx;
+        d2 += dy * dy;
+        d2 += dz * dz;
+        if (d2 <= c.Radius2()) c.Visit(d2, t.index(s));
+      }
+    }
+    UpdateRadius();
+  }
+
+  const MatchCollector& collector(size_t i) const { return collectors_[i]; }
+
+ private:
+  void UpdateRadius() {
+    radius2_ = -1.0f;
+    for (const MatchCollector& c : collectors_) radius2_ = std::max(radius2_, c.Radius2());
+  }
+
+  const Tests& tests_;
+  const StrandSampleIndex::Impl& target_;
+  bool collect_;
+  std::vector<MatchCollector> collectors_;
+  std::vector<std::array<float, 3>> q_;
+  float radius2_ = -1.0f;
+};
+
+}  // namespace
+
+const PointIndex& StrandSampleIndex::points_index() const { return impl_->tree; }
+
 SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleIndex& target,
-                         const SampleMatcherOptions& options, bool collect_strands) {
+                                 const SampleMatcherOptions& options, bool collect_strands) {
+  const StrandSampleIndex query_index(query.points, query.tangents, query.strand);
+  return MatchStrandSamples(query, query_index, target, options, collect_strands);
+}
+
+SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleIndex& query_index,
+                                 const StrandSampleIndex& target,
+                                 const SampleMatcherOptions& options, bool collect_strands) {
   const StrandSampleIndex::Impl& index = target.impl();
+  const PointIndex& queries = query_index.points_index();
+  HAIRLAB_CHECK(queries.size() == query.NumPoints(), "MatchStrandSamples: the query index has ",
+                queries.size(), " points, the query ", query.NumPoints());
   const Tests tests = MakeTests(options);
   SampleMatches out;
   const int64_t n = query.NumPoints();
@@ -190,42 +244,32 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
   out.nearest_m.assign(n, std::numeric_limits<float>::infinity());
   if (options.collect_nearest_index) out.nearest_index.assign(n, 0);
   if (collect_strands) out.best_strand_share.assign(query.NumStrands(), 0.0f);
-  if (index.points.empty()) return out;
-  const nanoflann::SearchParams params(32, 0.0f, false);
-  constexpr float kInf = std::numeric_limits<float>::infinity();
-  ParallelForRange(0, query.NumStrands(), 8, [&](int64_t s_begin, int64_t s_end) {
+  if (index.points.empty() || n == 0) return out;
+  std::vector<int32_t> match(collect_strands ? n : 0, -1);
+  ParallelForRange(0, queries.num_leaves(), 16, [&](int64_t l_begin, int64_t l_end) {
+    QueryBatch batch(tests, index, collect_strands);
+    for (int64_t l = l_begin; l < l_end; ++l) {
+      const uint32_t begin = queries.leaf_begin(l), end = queries.leaf_end(l);
+      batch.Reset(queries, begin, end, query.tangents);
+      index.tree.SearchBox(queries.leaf_lo(l), queries.leaf_hi(l), batch);
+      for (uint32_t slot = begin; slot < end; ++slot) {
+        const MatchCollector& c = batch.collector(slot - begin);
+        const uint32_t i = queries.index(slot);
+        out.flags[i] = c.flags();
+        out.nearest_m[i] = c.nearest();
+        if (options.collect_nearest_index) out.nearest_index[i] = c.nearest_index();
+        if (collect_strands) match[i] = c.match_strand();
+      }
+    }
+  });
+  if (!collect_strands) return out;
+  ParallelForRange(0, query.NumStrands(), 64, [&](int64_t s_begin, int64_t s_end) {
     std::vector<int32_t> strand_hits;
-    uint32_t previous_nearest = 0;
     for (int64_t s = s_begin; s < s_end; ++s) {
       strand_hits.clear();
-      for (int64_t i = query.offsets[s]; i < query.offsets[s + 1]; ++i) {
-        // Consecutive samples of a strand are a step apart, so the previous
-        // sample's nearest target is within (its distance + the step) of this
-        // one: starting the search at this sample's distance to it (slightly
-        // widened against rounding) keeps a sample far from every target (most
-        // true samples against a sparse prediction) from opening half the
-        // tree. The answer is the same exact nearest.
-        float bound2 = kInf;
-        if (i > query.offsets[s]) {
-          const float d2 = (query.points[i] - index.points[previous_nearest]).squaredNorm();
-          bound2 = d2 * (1 + 1e-5f) + 1e-12f;
-        }
-        auto search = [&](float limit2) {
-          MatchCollector collector(tests, query.tangents[i], index.tangents, index.strand,
-                                   collect_strands, limit2);
-          index.tree.findNeighbors(collector, query.points[i].data(), params);
-          if (!collector.found()) return false;
-          out.flags[i] = collector.flags();
-          out.nearest_m[i] = collector.nearest();
-          if (options.collect_nearest_index) out.nearest_index[i] = collector.nearest_index();
-          previous_nearest = collector.nearest_index();
-          if (collector.match_strand() >= 0) strand_hits.push_back(collector.match_strand());
-          return true;
-        };
-        // Rounding beating the margin would leave nothing found: search again unbounded.
-        if (!search(bound2)) search(kInf);
-      }
-      if (!collect_strands || strand_hits.empty()) continue;
+      for (int64_t i = query.offsets[s]; i < query.offsets[s + 1]; ++i)
+        if (match[i] >= 0) strand_hits.push_back(match[i]);
+      if (strand_hits.empty()) continue;
       std::sort(strand_hits.begin(), strand_hits.end());
       int64_t best = 0;
       for (size_t a = 0; a < strand_hits.size();) {

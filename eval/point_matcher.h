@@ -4,12 +4,16 @@
 // passes, its nearest target distance, and optionally the target strand it is
 // assigned to for strand consistency.
 //
-// One nanoflann KD-tree search per query sample with a result set whose
-// search radius is max(the largest radius a still-unsatisfied test needs, the
+// Both sets are indexed by eval/point_index.h. The queries are searched a
+// leaf of their own index at a time (a few Morton-adjacent samples, one
+// traversal of the target index for all of them); each query keeps a search
+// radius of max(the largest radius a still-unsatisfied test needs, the
 // nearest distance so far): once a test passes it stops widening the search,
 // so a sample in dense hair looks at a handful of neighbours instead of every
 // sample within 4 mm. The answers are exact (no approximate search): a test
-// fails only after every target within its radius was seen.
+// fails only after every target within its radius was seen, and ties of the
+// nearest go to the lower target index, so nothing depends on the order of
+// the search or the thread count.
 //
 // For strand consistency each query sample is assigned to the strand of its
 // nearest target sample that passes the consistency threshold (ties: the
@@ -34,7 +38,9 @@ namespace hairlab {
 inline constexpr int kCoverageShift = 2 * kNumThresholds;
 inline constexpr uint16_t kCoverageBit = 1u << kCoverageShift;
 
-// A KD-tree over target samples; keeps references to the vectors given.
+// The index over a set of samples; keeps references to the vectors given.
+class PointIndex;  // eval/point_index.h
+
 class StrandSampleIndex {
  public:
   StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
@@ -45,6 +51,7 @@ class StrandSampleIndex {
 
   struct Impl;
   const Impl& impl() const { return *impl_; }
+  const PointIndex& points_index() const;
 
  private:
   std::unique_ptr<Impl> impl_;
@@ -63,7 +70,12 @@ struct SampleMatches {
   std::vector<float> best_strand_share; // per query strand (collect_strands only)
 };
 
+// `query_index`: an index over query.points (the queries are searched a leaf
+// of it at a time); without it, one is built for the call.
+SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleIndex& query_index,
+                                 const StrandSampleIndex& target,
+                                 const SampleMatcherOptions& options, bool collect_strands);
 SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleIndex& target,
-                         const SampleMatcherOptions& options, bool collect_strands);
+                                 const SampleMatcherOptions& options, bool collect_strands);
 
 }  // namespace hairlab

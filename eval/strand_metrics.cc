@@ -7,8 +7,6 @@
 #include <memory>
 #include <numbers>
 
-#include <nanoflann.hpp>
-
 #include "core/error.h"
 #include "core/math.h"
 #include "core/parallel.h"
@@ -226,8 +224,8 @@ StrandMetrics ComputeStrandMetrics(const HairModel& pred, const StrandMetricsTru
   SampleMatches pm, tm;
   {
     const StrandSampleIndex pred_index(ps.points, ps.tangents, ps.strand);
-    pm = MatchStrandSamples(ps, truth.index(), mo, /*collect_strands=*/false);
-    tm = MatchStrandSamples(ts, pred_index, mo, /*collect_strands=*/true);
+    pm = MatchStrandSamples(ps, pred_index, truth.index(), mo, /*collect_strands=*/false);
+    tm = MatchStrandSamples(ts, truth.index(), pred_index, mo, /*collect_strands=*/true);
   }
 
   // Precision: predicted samples matched by the truth.

@@ -31,11 +31,11 @@
 // recall without visibility or with no visible true sample. An empty truth is
 // an error. Counts report the input strands and the resampled samples.
 //
-// Matching is exact: one KD-tree (nanoflann) radius search per query sample
-// whose radius shrinks to what the still-unsatisfied tests need (and to the
-// nearest distance found so far), so dense hair costs no more than it must;
-// queries run in parallel (ParallelFor) and the result does not depend on
-// the thread count.
+// Matching is exact (eval/point_matcher.h): a bounding-volume hierarchy
+// search per query whose radius shrinks to what the still-unsatisfied tests
+// need (and to the nearest distance found so far), so dense hair costs no
+// more than it must; queries run in parallel (ParallelFor) and the result
+// does not depend on the thread count.
 #pragma once
 
 #include <array>
@@ -134,7 +134,7 @@ class StrandSampleIndex;  // eval/point_matcher.h
 // The truth side of the metrics, resampled and indexed once, so that scoring
 // several predictions against one truth (a reconstruction and its null model,
 // perturbed copies, a sweep's points) costs only their own queries: on the
-// default scene the truth is 9M samples, whose resampling and KD-tree take
+// default scene the truth is 9M samples, whose resampling and index take
 // longer than scoring a reconstruction's guides against them.
 class StrandMetricsTruth {
  public:

@@ -1,0 +1,148 @@
+#include "eval/point_index.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/parallel.h"
+
+namespace hairlab {
+namespace {
+
+// Spreads the low 21 bits of v to every third bit.
+uint64_t Spread3(uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+// Stable LSD radix sort of `keys` by their bits [low_bit, 64), 11 bits a
+// pass: keys equal there keep their order.
+void RadixSortHigh(std::vector<uint64_t>* keys, int low_bit) {
+  std::vector<uint64_t> tmp(keys->size());
+  std::vector<size_t> count(2049);
+  for (int shift = low_bit; shift < 64; shift += 11) {
+    std::fill(count.begin(), count.end(), 0);
+    for (uint64_t k : *keys) ++count[((k >> shift) & 0x7ff) + 1];
+    for (int b = 0; b < 2048; ++b) count[b + 1] += count[b];
+    for (uint64_t k : *keys) tmp[count[(k >> shift) & 0x7ff]++] = k;
+    keys->swap(tmp);
+  }
+}
+
+}  // namespace
+
+PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size) {
+  HAIRLAB_CHECK(leaf_size >= 1 && leaf_size <= 1024, "PointIndex: leaf size must be in [1, 1024], got ",
+                leaf_size);
+  const int64_t n = static_cast<int64_t>(points.size());
+  HAIRLAB_CHECK(n < (int64_t{1} << 32), "PointIndex: ", n, " points, at most 2^32 - 1 supported");
+  if (n == 0) return;
+  // Keys: a Morton code of 10 bits per axis (cells of a thousandth of the
+  // extent: the leaves split finer cells by index) in the high 30 bits, the
+  // point index in the low 32. A stable sort by the code keeps equal codes
+  // in index order, so the order is fixed and three passes suffice.
+  constexpr int index_bits = 32;
+  constexpr int axis_bits = 10;
+  Eigen::Vector3f lo = points[0], hi = points[0];
+  for (const Eigen::Vector3f& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const float cells = static_cast<float>((uint64_t{1} << axis_bits) - 1);
+  Eigen::Vector3f scale;
+  for (int k = 0; k < 3; ++k) scale[k] = hi[k] > lo[k] ? cells / (hi[k] - lo[k]) : 0.0f;
+  std::vector<uint64_t> keys(n);
+  ParallelForRange(0, n, 1 << 16, [&](int64_t b, int64_t e) {
+    for (int64_t i = b; i < e; ++i) {
+      uint64_t code = 0;
+      for (int k = 0; k < 3; ++k) {
+        const float c = std::clamp((points[i][k] - lo[k]) * scale[k], 0.0f, cells);
+        code |= Spread3(static_cast<uint64_t>(c)) << k;
+      }
+      keys[i] = code << index_bits | static_cast<uint64_t>(i);
+    }
+  });
+  RadixSortHigh(&keys, index_bits);
+  index_.resize(n);
+  x_.resize(n);
+  y_.resize(n);
+  z_.resize(n);
+  const uint64_t mask = (uint64_t{1} << index_bits) - 1;
+  ParallelForRange(0, n, 1 << 16, [&](int64_t b, int64_t e) {
+    for (int64_t i = b; i < e; ++i) {
+      const uint32_t j = static_cast<uint32_t>(keys[i] & mask);
+      index_[i] = j;
+      x_[i] = points[j].x();
+      y_[i] = points[j].y();
+      z_[i] = points[j].z();
+    }
+  });
+  // The nodes, in pre-order (sequential: a binary search per node, no data
+  // moved), then the leaf boxes in parallel and the inner boxes bottom-up.
+  struct Range {
+    uint32_t begin, end, parent;
+    bool second;  // the parent's second child (the first follows the parent)
+  };
+  std::vector<Range> todo = {{0, static_cast<uint32_t>(n), 0, false}};
+  nodes_.reserve(static_cast<size_t>(4 * n / leaf_size + 1));
+  leaves_.reserve(static_cast<size_t>(2 * n / leaf_size + 1));
+  std::vector<uint32_t>& leaves = leaves_;
+  while (!todo.empty()) {
+    const Range r = todo.back();
+    todo.pop_back();
+    const uint32_t id = static_cast<uint32_t>(nodes_.size());
+    if (r.second) nodes_[r.parent].second = id;
+    nodes_.push_back(Node{{0, 0, 0}, {0, 0, 0}, r.begin, r.end, 0});
+    if (r.end - r.begin <= static_cast<uint32_t>(leaf_size)) {
+      leaves.push_back(id);
+      continue;
+    }
+    // Split at the highest bit where the run's first and last keys differ:
+    // the keys are sorted, so the run is those without it, then those with it.
+    const uint64_t diff = keys[r.begin] ^ keys[r.end - 1];
+    const uint64_t bit = uint64_t{1} << (63 - std::countl_zero(diff));
+    const uint32_t split = static_cast<uint32_t>(
+        std::partition_point(keys.begin() + r.begin, keys.begin() + r.end,
+                             [&](uint64_t k) { return (k & bit) == 0; }) -
+        keys.begin());
+    // Pre-order: the first child is handled next (pushed last).
+    todo.push_back({split, r.end, id, true});
+    todo.push_back({r.begin, split, id, false});
+  }
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  ParallelForRange(0, static_cast<int64_t>(leaves.size()), 4096, [&](int64_t b, int64_t e) {
+    for (int64_t l = b; l < e; ++l) {
+      Node& nd = nodes_[leaves[l]];
+      for (int k = 0; k < 3; ++k) {
+        nd.lo[k] = kInf;
+        nd.hi[k] = -kInf;
+      }
+      for (uint32_t i = nd.begin; i < nd.end; ++i) {
+        const float p[3] = {x_[i], y_[i], z_[i]};
+        for (int k = 0; k < 3; ++k) {
+          nd.lo[k] = std::min(nd.lo[k], p[k]);
+          nd.hi[k] = std::max(nd.hi[k], p[k]);
+        }
+      }
+    }
+  });
+  // Children follow their parent in pre-order: reverse order sees them first.
+  for (size_t i = nodes_.size(); i-- > 0;) {
+    Node& nd = nodes_[i];
+    if (nd.second == 0) continue;
+    const Node& a = nodes_[i + 1];
+    const Node& c = nodes_[nd.second];
+    for (int k = 0; k < 3; ++k) {
+      nd.lo[k] = std::min(a.lo[k], c.lo[k]);
+      nd.hi[k] = std::max(a.hi[k], c.hi[k]);
+    }
+  }
+}
+
+}  // namespace hairlab
