@@ -88,13 +88,14 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
   if (!prepared || prepared->resample_step_mm() != options.strands.resample_step_mm)
     prepared = std::make_shared<const StrandMetricsTruth>(truth.truth.strands, truth.visible,
                                                           options.strands);
-  // The prediction's metrics and the null model's (built, then scored) are
-  // independent: side by side, so that the sequential parts of one (the
-  // prediction's index, the null model's per-view preparation, medians)
-  // overlap the other's parallel queries.
+  // The prediction's metrics side by side with building the null model (its
+  // per-view preparation is sequential), then the null model scored. The two
+  // scorings do not overlap: each is parallel inside, and each holds a few
+  // per-sample arrays over the truth's samples (a 100k-strand truth has 30M).
   const bool null_model = options.null_model.enabled;
   StrandMetrics m, nm;
   NullModelSummary ns;
+  HairModel null_hair;
   std::exception_ptr errors[2];
   ParallelFor(0, null_model ? 2 : 1, [&](int64_t task) {
     try {
@@ -111,14 +112,14 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
                                       ExpectedSize{s.depth_camera.width, s.depth_camera.height}),
                          truth.images[i].hair_mask});
       }
-      const HairModel null_hair = BuildNullModel(views, pred.StrandLengths(), options.null_model, &ns);
-      nm = ComputeStrandMetrics(null_hair, *prepared, options.strands);
+      null_hair = BuildNullModel(views, pred.StrandLengths(), options.null_model, &ns);
     } catch (...) {
       errors[task] = std::current_exception();
     }
   });
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
+  if (null_model) nm = ComputeStrandMetrics(null_hair, *prepared, options.strands);
   LogInfo(m.BriefReport());
   if (!errors_ply.empty()) {
     const auto t0 = std::chrono::steady_clock::now();

@@ -37,7 +37,8 @@ void RadixSortHigh(std::vector<uint64_t>* keys, int low_bit) {
 
 }  // namespace
 
-PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size) {
+PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size)
+    : points_(points) {
   HAIRLAB_CHECK(leaf_size >= 1 && leaf_size <= 1024, "PointIndex: leaf size must be in [1, 1024], got ",
                 leaf_size);
   const int64_t n = static_cast<int64_t>(points.size());
@@ -69,20 +70,16 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size) {
     }
   });
   RadixSortHigh(&keys, index_bits);
+  // The order, and the Morton bits as 32-bit codes for the splits below.
   index_.resize(n);
-  x_.resize(n);
-  y_.resize(n);
-  z_.resize(n);
-  const uint64_t mask = (uint64_t{1} << index_bits) - 1;
+  std::vector<uint32_t> codes(n);
   ParallelForRange(0, n, 1 << 16, [&](int64_t b, int64_t e) {
     for (int64_t i = b; i < e; ++i) {
-      const uint32_t j = static_cast<uint32_t>(keys[i] & mask);
-      index_[i] = j;
-      x_[i] = points[j].x();
-      y_[i] = points[j].y();
-      z_[i] = points[j].z();
+      index_[i] = static_cast<uint32_t>(keys[i]);
+      codes[i] = static_cast<uint32_t>(keys[i] >> index_bits);
     }
   });
+  std::vector<uint64_t>().swap(keys);
   // The nodes, in pre-order (sequential: a binary search per node, no data
   // moved), then the leaf boxes in parallel and the inner boxes bottom-up.
   struct Range {
@@ -103,14 +100,17 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size) {
       leaves.push_back(id);
       continue;
     }
-    // Split at the highest bit where the run's first and last keys differ:
-    // the keys are sorted, so the run is those without it, then those with it.
-    const uint64_t diff = keys[r.begin] ^ keys[r.end - 1];
-    const uint64_t bit = uint64_t{1} << (63 - std::countl_zero(diff));
-    const uint32_t split = static_cast<uint32_t>(
-        std::partition_point(keys.begin() + r.begin, keys.begin() + r.end,
-                             [&](uint64_t k) { return (k & bit) == 0; }) -
-        keys.begin());
+    // Split at the highest bit where the run's first and last codes differ:
+    // the codes are sorted, so the run is those without it, then those with
+    // it. A run within one Morton cell is halved (its points in index order).
+    uint32_t split = r.begin + (r.end - r.begin) / 2;
+    if (const uint32_t diff = codes[r.begin] ^ codes[r.end - 1]; diff != 0) {
+      const uint32_t bit = uint32_t{1} << (31 - std::countl_zero(diff));
+      split = static_cast<uint32_t>(
+          std::partition_point(codes.begin() + r.begin, codes.begin() + r.end,
+                               [&](uint32_t c) { return (c & bit) == 0; }) -
+          codes.begin());
+    }
     // Pre-order: the first child is handled next (pushed last).
     todo.push_back({split, r.end, id, true});
     todo.push_back({r.begin, split, id, false});
@@ -124,7 +124,7 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size) {
         nd.hi[k] = -kInf;
       }
       for (uint32_t i = nd.begin; i < nd.end; ++i) {
-        const float p[3] = {x_[i], y_[i], z_[i]};
+        const Eigen::Vector3f& p = points[index_[i]];
         for (int k = 0; k < 3; ++k) {
           nd.lo[k] = std::min(nd.lo[k], p[k]);
           nd.hi[k] = std::max(nd.hi[k], p[k]);

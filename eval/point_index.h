@@ -4,12 +4,12 @@
 // The points are sorted along a Morton (Z-order) curve; a node holds a run of
 // that order and splits it where the highest differing Morton bit changes
 // (an octree cell cut in two, so the children are spatially apart), down to
-// runs of at most `leaf_size` points; every node holds the tight box of its
+// runs of at most `leaf_size` points (a run inside one cell is halved);
+// every node holds the tight box of its
 // points. The sort (a radix sort of unique keys) and the leaf boxes are
 // parallel and the result does not depend on the thread count:
 // the 9M-sample truth of the default scene is indexed in a fraction of the
-// time a sequential KD-tree build takes, and the leaf coordinates are stored
-// contiguously (x, y, z apart) for the scans.
+// time a sequential KD-tree build takes.
 //
 // SearchBox serves the queries of one box together (a leaf of the query
 // set's own index): it visits the nodes nearest first and hands every leaf
@@ -33,7 +33,9 @@ namespace hairlab {
 
 class PointIndex {
  public:
-  // Keeps no reference to `points`.
+  // Keeps a reference to `points`, which must outlive the index (it stores
+  // only their order: a copy would cost 12 bytes a point, 360 MB for the
+  // 30M samples of a 100k-strand truth).
   explicit PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size = 8);
 
   int64_t size() const { return static_cast<int64_t>(index_.size()); }
@@ -46,9 +48,7 @@ class PointIndex {
   const float* leaf_lo(int64_t l) const { return nodes_[leaves_[l]].lo; }
   const float* leaf_hi(int64_t l) const { return nodes_[leaves_[l]].hi; }
   uint32_t index(uint32_t slot) const { return index_[slot]; }
-  float x(uint32_t slot) const { return x_[slot]; }
-  float y(uint32_t slot) const { return y_[slot]; }
-  float z(uint32_t slot) const { return z_[slot]; }
+  const Eigen::Vector3f& point(uint32_t slot) const { return points_[index_[slot]]; }
 
   // Many queries at once: the queries of one box [lo, hi] (a leaf of
   // another index). Visits, nearest box first, every leaf whose box lies
@@ -67,7 +67,7 @@ class PointIndex {
     uint32_t begin, end;  // run of the sorted points
     uint32_t second;      // 0: a leaf
   };
-  std::vector<float> x_, y_, z_;  // in Morton order
+  std::span<const Eigen::Vector3f> points_;
   std::vector<uint32_t> index_;   // input index of each sorted point
   std::vector<Node> nodes_;       // 0 = root
   std::vector<uint32_t> leaves_;  // node of each leaf, in Morton order

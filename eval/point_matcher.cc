@@ -174,7 +174,8 @@ class QueryBatch {
     collectors_.clear();
     q_.clear();
     for (uint32_t slot = begin; slot < end; ++slot) {
-      q_.push_back({queries.x(slot), queries.y(slot), queries.z(slot)});
+      const Eigen::Vector3f& p = queries.point(slot);
+      q_.push_back({p.x(), p.y(), p.z()});
       collectors_.emplace_back(tests_, tangents[queries.index(slot)], target_.tangents,
                                target_.strand, collect_, std::numeric_limits<float>::infinity());
     }
@@ -194,7 +195,8 @@ class QueryBatch {
       }
       if (box2 > c.Radius2()) continue;
       for (uint32_t s = begin; s < end; ++s) {
-        const float dx = t.x(s) - q[0], dy = t.y(s) - q[1], dz = t.z(s) - q[2];
+        const Eigen::Vector3f& p = t.point(s);
+        const float dx = p.x() - q[0], dy = p.y() - q[1], dz = p.z() - q[2];
         float d2 = dx * dx;
         d2 += dy * dy;
         d2 += dz * dz;

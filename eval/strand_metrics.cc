@@ -6,6 +6,7 @@
 #include <limits>
 #include <memory>
 #include <numbers>
+#include <utility>
 
 #include "core/error.h"
 #include "core/math.h"
@@ -264,8 +265,9 @@ StrandMetrics ComputeStrandMetrics(const HairModel& pred, const StrandMetricsTru
     for (float d : tm.nearest_m) st += d;
     m.mean_error_pred_to_true_mm = 1e3 * sp / m.pred_points;
     m.mean_error_true_to_pred_mm = 1e3 * st / m.true_points;
-    m.median_error_pred_to_true_mm = 1e3 * Median(pm.nearest_m);
-    m.median_error_true_to_pred_mm = 1e3 * Median(tm.nearest_m);
+    // The distances are not needed after: their medians reorder them in place.
+    m.median_error_pred_to_true_mm = 1e3 * Median(std::move(pm.nearest_m));
+    m.median_error_true_to_pred_mm = 1e3 * Median(std::move(tm.nearest_m));
   }
   m.true_length_covered = Ratio(covered, total_weight);
   double consistency = 0;
