@@ -32,6 +32,7 @@ hairlab_add_tests(MODULE eval
     null_model_test.cc
     perturb_test.cc
     point_errors_test.cc
+    point_index_test.cc
     regress_test.cc
     report_test.cc
     sensor_stats_test.cc
