@@ -1,5 +1,5 @@
 # hairlab_eval: metrics against ground truth, reports, and the sweep engine.
-# Links core, nanoflann and OpenCV calib3d (the edge-rise statistic finds the board); it drives sim and recon through the hairlab
+# Links core, TBB and OpenCV calib3d (the edge-rise statistic finds the board); it drives sim and recon through the hairlab
 # subcommands, never by linking them.
 hairlab_add_library(NAME hairlab_eval
   SOURCES
@@ -22,7 +22,7 @@ hairlab_add_library(NAME hairlab_eval
     report_view3d.cc
     study.cc
     sweep.cc
-  LIBS hairlab_core nanoflann::nanoflann TBB::tbb opencv_calib3d)
+  LIBS hairlab_core TBB::tbb opencv_calib3d)
 
 hairlab_add_tests(MODULE eval
   SOURCES
