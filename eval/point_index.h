@@ -6,10 +6,10 @@
 // (an octree cell cut in two, so the children are spatially apart), down to
 // runs of at most `leaf_size` points (a run inside one cell is halved);
 // every node holds the tight box of its
-// points. The sort (a radix sort of unique keys) and the leaf boxes are
-// parallel and the result does not depend on the thread count:
-// the 9M-sample truth of the default scene is indexed in a fraction of the
-// time a sequential KD-tree build takes.
+// points. The sort (a stable radix sort of the codes, ties in index order)
+// and the leaf boxes are parallel, and the result does not depend on the
+// thread count; the 9M samples of the default scene's truth are indexed in
+// about half the CPU time of a sequential KD-tree build (bench_eval_matching).
 //
 // SearchBox serves the queries of one box together (a leaf of the query
 // set's own index): it visits the nodes nearest first and hands every leaf
