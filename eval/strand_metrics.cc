@@ -6,8 +6,7 @@
 #include <limits>
 #include <memory>
 #include <numbers>
-
-#include <nanoflann.hpp>
+#include <utility>
 
 #include "core/error.h"
 #include "core/math.h"
@@ -226,8 +225,8 @@ StrandMetrics ComputeStrandMetrics(const HairModel& pred, const StrandMetricsTru
   SampleMatches pm, tm;
   {
     const StrandSampleIndex pred_index(ps.points, ps.tangents, ps.strand);
-    pm = MatchStrandSamples(ps, truth.index(), mo, /*collect_strands=*/false);
-    tm = MatchStrandSamples(ts, pred_index, mo, /*collect_strands=*/true);
+    pm = MatchStrandSamples(ps, pred_index, truth.index(), mo, /*collect_strands=*/false);
+    tm = MatchStrandSamples(ts, truth.index(), pred_index, mo, /*collect_strands=*/true);
   }
 
   // Precision: predicted samples matched by the truth.
@@ -266,8 +265,9 @@ StrandMetrics ComputeStrandMetrics(const HairModel& pred, const StrandMetricsTru
     for (float d : tm.nearest_m) st += d;
     m.mean_error_pred_to_true_mm = 1e3 * sp / m.pred_points;
     m.mean_error_true_to_pred_mm = 1e3 * st / m.true_points;
-    m.median_error_pred_to_true_mm = 1e3 * Median(pm.nearest_m);
-    m.median_error_true_to_pred_mm = 1e3 * Median(tm.nearest_m);
+    // The distances are not needed after: their medians reorder them in place.
+    m.median_error_pred_to_true_mm = 1e3 * Median(std::move(pm.nearest_m));
+    m.median_error_true_to_pred_mm = 1e3 * Median(std::move(tm.nearest_m));
   }
   m.true_length_covered = Ratio(covered, total_weight);
   double consistency = 0;
