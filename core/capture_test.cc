@@ -1,6 +1,8 @@
 #include "core/capture.h"
 
+#include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -443,6 +445,74 @@ TEST(Strands2D, RoundTripAndValidation) {
   j["segments"][1]["id"] = 3;
   WriteJsonFile(scratch / "bad.json", j);
   EXPECT_ERROR_HAS(ReadStrands2D(scratch / "bad.json"), "segment id 3 is used twice");
+}
+
+// The file is the text nlohmann's dump(2) gives the same document (the
+// document built as a JSON tree here, as the writer once did), for
+// coordinates of every kind: whole, fractional, negative, zero and minus
+// zero, tiny and large.
+TEST(Strands2D, FileIsTheTextOfTheJsonDocumentItHolds) {
+  testing::ScratchDir scratch;
+  Strands2D s;
+  s.sensor = "left-1";
+  s.image_width = 512;
+  s.image_height = 424;
+  const std::vector<float> values = {878.0f, 0.5f, -3.0f,    0.0f,   -0.0f,  1e-7f,  123456.79f,
+                                     1e6f,   -2.25f, 1919.999f, 0.1f, 3e-5f, 65535.5f, 7.0f / 3};
+  Segment2D seg;
+  seg.id = 4;
+  for (size_t i = 0; i + 1 < values.size(); ++i) seg.polyline.emplace_back(values[i], values[i + 1]);
+  for (int k = 0; k < kControlPointsPerSegment; ++k) seg.control_points[k] = seg.polyline[k];
+  s.segments.push_back(seg);
+  Strand2D st;
+  st.id = 2;
+  st.segment_ids = {4};
+  st.polyline = {{values[5], values[6]}};
+  s.strands.push_back(st);
+  Strand2D empty;
+  empty.id = 3;
+  s.strands.push_back(empty);
+  auto short_float = [](float v) {
+    char buf[32];
+    *std::to_chars(buf, buf + sizeof(buf), v).ptr = '\0';
+    return std::strtod(buf, nullptr);
+  };
+  auto polyline = [&](const Eigen::Vector2f* p, size_t n) {
+    Json j = Json::array();
+    for (size_t i = 0; i < n; ++i) j.push_back({short_float(p[i].x()), short_float(p[i].y())});
+    return j;
+  };
+  Json j = Json::object();
+  j["format"] = "hairlab.strands2d";
+  j["version"] = 1;
+  j["sensor"] = s.sensor;
+  j["image_size"] = {s.image_width, s.image_height};
+  j["segments"] = Json::array();
+  for (const auto& g : s.segments)
+    j["segments"].push_back({{"id", g.id},
+                             {"polyline", polyline(g.polyline.data(), g.polyline.size())},
+                             {"control_points", polyline(g.control_points.data(), g.control_points.size())}});
+  j["strands"] = Json::array();
+  for (const auto& t : s.strands)
+    j["strands"].push_back({{"id", t.id},
+                            {"segments", t.segment_ids},
+                            {"polyline", polyline(t.polyline.data(), t.polyline.size())}});
+  WriteStrands2D(scratch / "s.json", s);
+  EXPECT_EQ(ReadFileBytes(scratch / "s.json"), j.dump(2) + "\n");
+
+  Strands2D none;
+  none.sensor = "back";
+  none.image_width = 1920;
+  none.image_height = 1080;
+  WriteStrands2D(scratch / "none.json", none);
+  Json k = Json::object();
+  k["format"] = "hairlab.strands2d";
+  k["version"] = 1;
+  k["sensor"] = "back";
+  k["image_size"] = {1920, 1080};
+  k["segments"] = Json::array();
+  k["strands"] = Json::array();
+  EXPECT_EQ(ReadFileBytes(scratch / "none.json"), k.dump(2) + "\n");
 }
 
 }  // namespace

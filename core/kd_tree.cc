@@ -48,6 +48,20 @@ int CloudKdTree::Nearest(const Eigen::Vector3f& query, float* dist_sq) const {
   return static_cast<int>(index);
 }
 
+int CloudKdTree::NearestWithin(const Eigen::Vector3f& query, float max_dist_sq,
+                               float* dist_sq) const {
+  if (impl_->adaptor.pts->empty()) return -1;
+  uint32_t index = 0;
+  float d2 = 0;
+  nanoflann::KNNResultSet<float, uint32_t> result(1);
+  result.init(&index, &d2);
+  d2 = max_dist_sq;  // the result's worst distance: a point must be nearer to be kept
+  impl_->tree->findNeighbors(result, query.data(), nanoflann::SearchParams());
+  if (result.size() == 0) return -1;
+  if (dist_sq) *dist_sq = d2;
+  return static_cast<int>(index);
+}
+
 void CloudKdTree::Nearest(const Eigen::Vector3f& query, int k, std::vector<uint32_t>* indices,
                           std::vector<float>* dist_sq) const {
   const size_t want = std::min<size_t>(static_cast<size_t>(std::max(k, 0)), impl_->adaptor.pts->size());

@@ -22,6 +22,12 @@ class CloudKdTree {
   CloudKdTree& operator=(const CloudKdTree&) = delete;
   // Nearest point index (-1 when empty) and its squared distance.
   int Nearest(const Eigen::Vector3f& query, float* dist_sq) const;
+  // The nearest point closer than sqrt(max_dist_sq) (squared distance strictly
+  // below it), or -1 when there is none. When it finds one it is the point
+  // Nearest() returns (the same one of equally near points): the bound only
+  // prunes branches that hold no point as near, so a query far from every
+  // point (ICP's gated correspondences) stops early.
+  int NearestWithin(const Eigen::Vector3f& query, float max_dist_sq, float* dist_sq) const;
   // The min(k, size) nearest points, nearest first: indices and squared
   // distances (both resized to the count found).
   void Nearest(const Eigen::Vector3f& query, int k, std::vector<uint32_t>* indices,

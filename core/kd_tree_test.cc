@@ -65,5 +65,37 @@ TEST(CloudKdTree, AskingForMoreThanThereAreGivesEveryPointAndAnEmptyTreeNone) {
   EXPECT_TRUE(in.empty());
 }
 
+// Within a bound the nearest point is Nearest()'s (ties included: a grid of
+// equally near points), and nothing is found when every point is at or
+// beyond it.
+TEST(CloudKdTree, NearestWithinABoundIsTheNearestOrNone) {
+  std::vector<Eigen::Vector3f> pts = RandomCloud(3000, 5);
+  for (int x = 0; x < 4; ++x)
+    for (int y = 0; y < 4; ++y) pts.emplace_back(2.0f + 0.25f * x, 2.0f + 0.25f * y, 0.0f);
+  for (int leaf : {1, 12}) {
+    const CloudKdTree tree(&pts, leaf);
+    std::vector<Eigen::Vector3f> queries = RandomCloud(200, 6);
+    for (auto& q : RandomCloud(50, 7)) queries.push_back(q * 3.0f);
+    queries.emplace_back(2.125f, 2.125f, 0.0f);  // four grid points equally near
+    for (const auto& q : queries) {
+      float d2 = 0;
+      const int nearest = tree.Nearest(q, &d2);
+      for (float bound : {1e-4f, 1e-3f, 0.01f, 0.1f, 1.0f}) {
+        float bd2 = -1;
+        const int within = tree.NearestWithin(q, bound, &bd2);
+        if (d2 < bound) {
+          EXPECT_EQ(within, nearest) << "leaf " << leaf << " bound " << bound;
+          EXPECT_EQ(bd2, d2);
+        } else {
+          EXPECT_EQ(within, -1) << "leaf " << leaf << " bound " << bound;
+        }
+      }
+      EXPECT_EQ(tree.NearestWithin(q, d2, nullptr), -1);  // strictly nearer only
+    }
+  }
+  const std::vector<Eigen::Vector3f> none;
+  EXPECT_EQ(CloudKdTree(&none).NearestWithin(Eigen::Vector3f::Zero(), 1.0f, nullptr), -1);
+}
+
 }  // namespace
 }  // namespace hairlab

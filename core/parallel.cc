@@ -1,5 +1,7 @@
 #include "core/parallel.h"
 
+#include <deque>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -7,6 +9,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include "core/error.h"
 
@@ -45,6 +48,62 @@ void ParallelForRange(int64_t begin, int64_t end, int64_t grain,
   }
   tbb::parallel_for(tbb::blocked_range<int64_t>(begin, end, static_cast<size_t>(grain)),
                     [&](const tbb::blocked_range<int64_t>& r) { fn(r.begin(), r.end()); });
+}
+
+void ParallelTasks(const std::vector<std::function<void()>>& tasks) {
+  std::vector<std::exception_ptr> errors(tasks.size());
+  ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t i) {
+    try {
+      tasks[i]();
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+struct BackgroundTasks::Impl {
+  tbb::task_group group;
+  std::mutex mutex;
+  std::deque<std::exception_ptr> errors;  // one per task, in start order
+};
+
+BackgroundTasks::BackgroundTasks() : impl_(std::make_unique<Impl>()) {}
+
+BackgroundTasks::~BackgroundTasks() {
+  try {
+    impl_->group.wait();
+  } catch (...) {
+  }
+}
+
+void BackgroundTasks::Run(std::function<void()> task) {
+  std::exception_ptr* slot;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    slot = &impl_->errors.emplace_back();  // deque: earlier slots stay put
+  }
+  impl_->group.run([task = std::move(task), slot, impl = impl_.get()] {
+    try {
+      task();
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(impl->mutex);
+      *slot = std::current_exception();
+    }
+  });
+}
+
+void BackgroundTasks::Wait() {
+  impl_->group.wait();
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  for (auto& e : impl_->errors)
+    if (e) {
+      const std::exception_ptr first = e;
+      impl_->errors.clear();
+      std::rethrow_exception(first);
+    }
+  impl_->errors.clear();
 }
 
 }  // namespace hairlab

@@ -4,8 +4,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "core/error.h"
+#include "core/fs.h"
 #include "core/json_io.h"
 
 namespace hairlab {
@@ -19,12 +22,6 @@ double ShortFloat(float v) {
   const auto r = std::to_chars(buf, buf + sizeof(buf), v);
   *r.ptr = '\0';
   return std::strtod(buf, nullptr);
-}
-
-Json PolylineToJson(const Eigen::Vector2f* p, size_t n) {
-  Json j = Json::array();
-  for (size_t i = 0; i < n; ++i) j.push_back({ShortFloat(p[i].x()), ShortFloat(p[i].y())});
-  return j;
 }
 
 std::vector<Eigen::Vector2f> PolylineFromJson(const Json& j, const std::string& where) {
@@ -69,31 +66,148 @@ int Strands2D::NumConnections() const {
   return n;
 }
 
+namespace {
+
+// The text WriteJsonFile gives the same document (nlohmann's dump(2): two
+// spaces an indent level, every array element on its own line, numbers as
+// nlohmann formats them), written straight into one string without building
+// the JSON tree: the files hold up to a million coordinates.
+class PrettyJson {
+ public:
+  std::string text;
+
+  void Key(const char* key) {
+    Separator();
+    text += '"';
+    text += key;
+    text += "\": ";
+    pending_value_ = true;
+  }
+  void Open(char bracket) {
+    Separator();
+    text += bracket;
+    first_.push_back(true);
+  }
+  void Close(char bracket) {
+    const bool empty = first_.back();
+    first_.pop_back();
+    if (!empty) {
+      text += '\n';
+      Indent();
+    }
+    text += bracket;
+  }
+  void Int(int64_t v) {
+    Separator();
+    char buf[24];
+    text.append(buf, std::to_chars(buf, buf + sizeof(buf), v).ptr);
+  }
+  void String(const std::string& v) {
+    Separator();
+    text += Json(v).dump();
+  }
+  // A coordinate as the double of its float's shortest form (ShortFloat),
+  // printed as nlohmann prints a double.
+  void Coordinate(float v) {
+    Separator();
+    char buf[64];
+    if (v != 0 && std::abs(v) < 1e9f && v == std::trunc(v)) {
+      // Whole numbers (most skeleton pixels): nlohmann writes "878.0".
+      char* end = std::to_chars(buf, buf + sizeof(buf), static_cast<int64_t>(v)).ptr;
+      *end++ = '.';
+      *end++ = '0';
+      text.append(buf, end);
+      return;
+    }
+    const double d = ShortFloat(v);
+    if (!std::isfinite(d)) {
+      text += "null";
+      return;
+    }
+    text.append(buf, nlohmann::detail::to_chars(buf, buf + sizeof(buf), d));
+  }
+  void Polyline(const Eigen::Vector2f* p, size_t n) {
+    Open('[');
+    for (size_t i = 0; i < n; ++i) {
+      Open('[');
+      Coordinate(p[i].x());
+      Coordinate(p[i].y());
+      Close(']');
+    }
+    Close(']');
+  }
+
+ private:
+  // Before a value: the comma and new line of an array or object element
+  // (nothing after a key).
+  void Separator() {
+    if (pending_value_) {
+      pending_value_ = false;
+      return;
+    }
+    if (first_.empty()) return;
+    if (!first_.back()) text += ',';
+    first_.back() = false;
+    text += '\n';
+    Indent();
+  }
+  void Indent() { text.append(2 * first_.size(), ' '); }
+
+  std::vector<bool> first_;  // per open bracket: no element yet
+  bool pending_value_ = false;
+};
+
+}  // namespace
+
 void WriteStrands2D(const std::filesystem::path& path, const Strands2D& s) {
-  Json j = Json::object();
-  j["format"] = "hairlab.strands2d";
-  j["version"] = 1;
-  j["sensor"] = s.sensor;
-  j["image_size"] = {s.image_width, s.image_height};
-  Json segments = Json::array();
+  PrettyJson j;
+  size_t points = 0;
+  for (const auto& seg : s.segments) points += seg.polyline.size() + seg.control_points.size();
+  for (const auto& st : s.strands) points += st.polyline.size();
+  j.text.reserve(256 + 64 * points);
+  j.Open('{');
+  j.Key("format");
+  j.String("hairlab.strands2d");
+  j.Key("version");
+  j.Int(1);
+  j.Key("sensor");
+  j.String(s.sensor);
+  j.Key("image_size");
+  j.Open('[');
+  j.Int(s.image_width);
+  j.Int(s.image_height);
+  j.Close(']');
+  j.Key("segments");
+  j.Open('[');
   for (const auto& seg : s.segments) {
-    Json js = Json::object();
-    js["id"] = seg.id;
-    js["polyline"] = PolylineToJson(seg.polyline.data(), seg.polyline.size());
-    js["control_points"] = PolylineToJson(seg.control_points.data(), seg.control_points.size());
-    segments.push_back(js);
+    j.Open('{');
+    j.Key("id");
+    j.Int(seg.id);
+    j.Key("polyline");
+    j.Polyline(seg.polyline.data(), seg.polyline.size());
+    j.Key("control_points");
+    j.Polyline(seg.control_points.data(), seg.control_points.size());
+    j.Close('}');
   }
-  j["segments"] = segments;
-  Json strands = Json::array();
+  j.Close(']');
+  j.Key("strands");
+  j.Open('[');
   for (const auto& st : s.strands) {
-    Json js = Json::object();
-    js["id"] = st.id;
-    js["segments"] = st.segment_ids;
-    js["polyline"] = PolylineToJson(st.polyline.data(), st.polyline.size());
-    strands.push_back(js);
+    j.Open('{');
+    j.Key("id");
+    j.Int(st.id);
+    j.Key("segments");
+    j.Open('[');
+    for (int id : st.segment_ids) j.Int(id);
+    j.Close(']');
+    j.Key("polyline");
+    j.Polyline(st.polyline.data(), st.polyline.size());
+    j.Close('}');
   }
-  j["strands"] = strands;
-  WriteJsonFile(path, j);
+  j.Close(']');
+  j.Close('}');
+  j.text += '\n';
+  AtomicWriteFile(path, j.text);
 }
 
 Strands2D ReadStrands2D(const std::filesystem::path& path) {

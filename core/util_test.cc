@@ -1,12 +1,16 @@
 // Tests of the small core utilities: files, JSON, units.
+#include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/json_io.h"
+#include "core/parallel.h"
 #include "core/units.h"
 #include "tests/testing.h"
 
@@ -138,6 +142,41 @@ TEST(Units, MetresPerUnit) {
   } catch (const Error& e) {
     EXPECT_EQ(std::string(e.what()), "--units must be m, cm or mm, got 'in'");
   }
+}
+
+// Every task runs beside the caller's own parallel work; Wait() rethrows the
+// first failure in start order (not in finishing order) after all have run.
+TEST(BackgroundTasks, RunEveryTaskAndRethrowTheFirstFailureInStartOrder) {
+  for (int threads : {1, 2}) {
+    SetThreadCount(threads);
+    std::atomic<int> ran{0};
+    BackgroundTasks tasks;
+    for (int i = 0; i < 20; ++i) tasks.Run([&] { ++ran; });
+    std::atomic<int64_t> sum{0};
+    ParallelFor(0, 1000, [&](int64_t i) { sum += i; });
+    tasks.Wait();
+    EXPECT_EQ(ran, 20);
+    EXPECT_EQ(sum, 499500);
+
+    tasks.Run([&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      Fail("first started");
+    });
+    tasks.Run([] { Fail("second started"); });
+    tasks.Run([&] { ++ran; });
+    EXPECT_ERROR_HAS(tasks.Wait(), "first started");
+    EXPECT_EQ(ran, 21);
+    tasks.Wait();  // the errors were reported once
+  }
+  SetThreadCount(0);
+}
+
+TEST(ParallelTasks, RunEveryTaskAndRethrowTheFirstFailureInTaskOrder) {
+  std::atomic<int> ran{0};
+  EXPECT_ERROR_HAS(ParallelTasks({[&] { ++ran; }, [] { Fail("task 1"); }, [] { Fail("task 2"); },
+                                  [&] { ++ran; }}),
+                   "task 1");
+  EXPECT_EQ(ran, 2);
 }
 
 }  // namespace

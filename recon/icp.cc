@@ -134,14 +134,21 @@ IcpResult AlignPointToPlane(const std::vector<Eigen::Vector3f>& source,
                         frac * (options.final_correspondence_m - options.max_correspondence_m);
     const Eigen::Matrix3f rot = total.rotation.cast<float>();
     const Eigen::Vector3f tr = total.translation.cast<float>();
+    // The search stops at the gate: the smallest float above gate^2, so that
+    // a point is found exactly when its squared distance passes d2 <= gate^2
+    // (the same matches as an unbounded search followed by that test).
+    const double gate_sq = gate * gate;
+    float bound = static_cast<float>(gate_sq);
+    if (static_cast<double>(bound) <= gate_sq)
+      bound = std::nextafter(bound, std::numeric_limits<float>::infinity());
     ParallelForRange(0, n, 512, [&](int64_t b, int64_t e) {
       for (int64_t k = b; k < e; ++k) {
         const int i = src_ids[k];
         const Eigen::Vector3f p = rot * src_point(i) + tr;
         float d2 = 0;
-        const int j = index.Nearest(p, &d2);
+        const int j = index.NearestWithin(p, bound, &d2);
         match[k] = -1;
-        if (j < 0 || d2 > gate * gate) continue;
+        if (j < 0 || d2 > gate_sq) continue;
         const Eigen::Vector3f np = rot * source_normals[i];
         if (np.dot(target_normals[j]) < cos_normal) continue;
         match[k] = j;

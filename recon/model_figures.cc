@@ -2,11 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/image_io.h"
+#include "core/parallel.h"
 
 namespace hairlab {
 
@@ -112,14 +116,34 @@ cv::Mat RenderStrands(const HairModel& hair, const Eigen::Vector3f& view_dir,
   return img;
 }
 
-void WriteModelFigures(const std::filesystem::path& dir, const ModelFigureInputs& in) {
+namespace {
+
+constexpr int kFigureSize = 640;  // pixels, each panel
+
+Eigen::Vector3f ReferenceDir(const ModelFigureInputs& in) {
+  return (in.reference.world_from_depth.rotation * Eigen::Vector3d(0, 0, 1)).cast<float>();
+}
+
+// A quarter turn about the rig's up: the side views.
+Eigen::AngleAxisf Side(const ModelFigureInputs& in) {
+  return Eigen::AngleAxisf(static_cast<float>(M_PI / 2), in.up);
+}
+
+// Renders the panels side by side (each its own task), then joins them.
+cv::Mat Panels(const std::vector<std::function<cv::Mat()>>& panels) {
+  std::vector<cv::Mat> images(panels.size());
+  ParallelFor(0, static_cast<int64_t>(panels.size()), [&](int64_t i) { images[i] = panels[i](); });
+  return HConcat(images);
+}
+
+}  // namespace
+
+void WriteFigure6(const std::filesystem::path& dir, const ModelFigureInputs& in) {
   std::filesystem::create_directories(dir);
   const std::vector<SensorCloud>& clouds = *in.clouds;
   const Eigen::Vector3f& up = in.up;
-  const Eigen::Vector3f ref_dir =
-      (in.reference.world_from_depth.rotation * Eigen::Vector3d(0, 0, 1)).cast<float>();
-  const int size = 640;
-  // Figure 6: each cloud in its own tint (alignment), then textured.
+  const Eigen::Vector3f ref_dir = ReferenceDir(in);
+  // Each cloud in its own tint (alignment), then textured.
   const std::vector<Eigen::Vector3f> tints{{1, 0.3f, 0.3f}, {0.3f, 1, 0.3f}, {0.3f, 0.5f, 1},
                                            {1, 1, 0.3f}, {1, 0.3f, 1}, {0.3f, 1, 1}};
   std::vector<Eigen::Vector3f> pts, tint, tex;
@@ -129,19 +153,48 @@ void WriteModelFigures(const std::filesystem::path& dir, const ModelFigureInputs
       tint.push_back(tints[i % tints.size()]);
       tex.push_back(clouds[i].colors[k]);
     }
-  const Eigen::AngleAxisf side(static_cast<float>(M_PI / 2), up);
+  const Eigen::AngleAxisf side = Side(in);
   WritePng(dir / "fig6_aligned_clouds.png",
-           HConcat({Label(RenderPoints(pts, tint, ref_dir, up, size), "aligned (per sensor)"),
-                    Label(RenderPoints(pts, tex, ref_dir, up, size), "textured"),
-                    Label(RenderPoints(pts, tex, side * ref_dir, up, size), "textured, side")}));
+           Panels({[&] {
+                     return Label(RenderPoints(pts, tint, ref_dir, up, kFigureSize),
+                                  "aligned (per sensor)");
+                   },
+                   [&] { return Label(RenderPoints(pts, tex, ref_dir, up, kFigureSize), "textured"); },
+                   [&] {
+                     return Label(RenderPoints(pts, tex, side * ref_dir, up, kFigureSize),
+                                  "textured, side");
+                   }}));
+}
+
+void WriteFigure9(const std::filesystem::path& dir, const ModelFigureInputs& in) {
+  std::filesystem::create_directories(dir);
+  const Eigen::Vector3f ref_dir = ReferenceDir(in);
   WritePng(dir / "fig9_guides_connection.png",
-           HConcat({Label(RenderStrands(*in.guides_before, ref_dir, up, size, true), "before connection"),
-                    Label(RenderStrands(*in.guides, ref_dir, up, size, true), "after connection")}));
+           Panels({[&] {
+                     return Label(RenderStrands(*in.guides_before, ref_dir, in.up, kFigureSize, true),
+                                  "before connection");
+                   },
+                   [&] {
+                     return Label(RenderStrands(*in.guides, ref_dir, in.up, kFigureSize, true),
+                                  "after connection");
+                   }}));
+}
+
+void WriteFigure10(const std::filesystem::path& dir, const ModelFigureInputs& in) {
+  std::filesystem::create_directories(dir);
+  const Eigen::Vector3f ref_dir = ReferenceDir(in);
+  const Eigen::AngleAxisf side = Side(in);
   const HairModel& full = *in.strands;
-  WritePng(dir / "fig10_model.png",
-           HConcat({Label(RenderStrands(full, ref_dir, up, size, false), "model"),
-                    Label(RenderStrands(full, side * ref_dir, up, size, false), "side"),
-                    Label(RenderStrands(full, side.inverse() * ref_dir, up, size, false), "other side")}));
+  auto view = [&](const Eigen::Vector3f& d, const char* label) {
+    return [&, d, label] { return Label(RenderStrands(full, d, in.up, kFigureSize, false), label); };
+  };
+  WritePng(dir / "fig10_model.png", Panels({view(ref_dir, "model"), view(side * ref_dir, "side"),
+                                            view(side.inverse() * ref_dir, "other side")}));
+}
+
+void WriteModelFigures(const std::filesystem::path& dir, const ModelFigureInputs& in) {
+  ParallelTasks({[&] { WriteFigure6(dir, in); }, [&] { WriteFigure9(dir, in); },
+                 [&] { WriteFigure10(dir, in); }});
 }
 
 }  // namespace hairlab

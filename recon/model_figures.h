@@ -33,7 +33,14 @@ struct ModelFigureInputs {
   Eigen::Vector3f up{0, 1, 0};              // the rig's up (EstimateUp)
 };
 
-// <dir>/fig6_aligned_clouds.png, fig9_guides_connection.png, fig10_model.png.
+// <dir>/fig6_aligned_clouds.png, fig9_guides_connection.png, fig10_model.png,
+// side by side.
 void WriteModelFigures(const std::filesystem::path& dir, const ModelFigureInputs& inputs);
+// The figures one at a time: Figure 6 needs only the aligned clouds (a
+// pipeline may write it while the later stages run), Figure 9 the guides,
+// Figure 10 the full model.
+void WriteFigure6(const std::filesystem::path& dir, const ModelFigureInputs& inputs);
+void WriteFigure9(const std::filesystem::path& dir, const ModelFigureInputs& inputs);
+void WriteFigure10(const std::filesystem::path& dir, const ModelFigureInputs& inputs);
 
 }  // namespace hairlab

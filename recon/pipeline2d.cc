@@ -3,11 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/parallel.h"
 
 namespace hairlab {
 namespace {
@@ -155,19 +158,24 @@ cv::Mat Figure5Strands(const View2D& view, const cv::Mat& color) {
 
 void WriteView2D(const View2D& view, const SensorFrames& frames, const std::filesystem::path& dir,
                  bool figures, bool metrics_only) {
-  std::filesystem::create_directories(dir);
-  WriteExr(dir / "orientation.exr", view.orientation);
-  if (!metrics_only) WriteExr(dir / "confidence.exr", view.confidence);
-  WritePng(dir / "mask.png", view.mask);
-  WriteStrands2D(dir / "strands2d.json", view.strands);
-  if (!metrics_only) WriteStrands2D(dir / "streamlines2d.json", view.streamlines);
-  if (!figures) return;
   const auto fig = dir / "figures";
-  std::filesystem::create_directories(fig);
-  WritePng(fig / "fig2_gabor_response.png", Figure2Response(view));
-  WritePng(fig / "fig3_enhanced.png", Figure3Enhanced(view));
-  WritePng(fig / "fig4_segments.png", Figure4Segments(view));
-  WritePng(fig / "fig5_strands.png", Figure5Strands(view, frames.color));
+  std::filesystem::create_directories(figures ? fig : dir);
+  // Each file is its own task: the figures' PNG encoding is most of the time.
+  std::vector<std::function<void()>> files = {
+      [&] { WriteExr(dir / "orientation.exr", view.orientation); },
+      [&] { WritePng(dir / "mask.png", view.mask); },
+      [&] { WriteStrands2D(dir / "strands2d.json", view.strands); }};
+  if (!metrics_only) {
+    files.push_back([&] { WriteExr(dir / "confidence.exr", view.confidence); });
+    files.push_back([&] { WriteStrands2D(dir / "streamlines2d.json", view.streamlines); });
+  }
+  if (figures) {
+    files.push_back([&] { WritePng(fig / "fig5_strands.png", Figure5Strands(view, frames.color)); });
+    files.push_back([&] { WritePng(fig / "fig2_gabor_response.png", Figure2Response(view)); });
+    files.push_back([&] { WritePng(fig / "fig3_enhanced.png", Figure3Enhanced(view)); });
+    files.push_back([&] { WritePng(fig / "fig4_segments.png", Figure4Segments(view)); });
+  }
+  ParallelTasks(files);
 }
 
 }  // namespace hairlab

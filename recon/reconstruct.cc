@@ -80,16 +80,18 @@ HairVolume VolumeOf(const std::vector<SensorCloud>& clouds, const ChildOptions& 
   return HairVolume(pts, cols, seen, options.voxel_m, options.volume_tolerance_m);
 }
 
-// Section 5 on the 2D views: every stage in order.
-Model3D Run3D(const CaptureInput& in, const std::vector<View2D>& views,
-              const ReconstructOptions& options, std::vector<Sensor>* sensors,
-              ReconstructSummary* sum) {
+// Section 5 on the 2D views: every stage in order, into *m. `on_aligned`
+// runs once the clouds are final (after ICP), so that their files can be
+// written while the later stages run.
+void Run3D(const CaptureInput& in, const std::vector<View2D>& views,
+           const ReconstructOptions& options, std::vector<Sensor>* sensors,
+           ReconstructSummary* sum, Model3D* m, const std::function<void()>& on_aligned) {
   const int ns = static_cast<int>(sensors->size());
-  Model3D m;
-  m.clouds.resize(ns);
+  m->clouds.resize(ns);
   WallTimer t;
   ParallelFor(0, ns, [&](int64_t i) {
-    m.clouds[i] = BuildSensorCloud((*sensors)[i], in.frames[i], options.cloud, &sum->sensors[i].cloud);
+    m->clouds[i] =
+        BuildSensorCloud((*sensors)[i], in.frames[i], options.cloud, &sum->sensors[i].cloud);
   });
   sum->wall.cloud = t.Seconds();
 
@@ -97,19 +99,20 @@ Model3D Run3D(const CaptureInput& in, const std::vector<View2D>& views,
   AlignInputs align{.reference = in.info.reference_sensor};
   for (const View2D& v : views) align.hair_masks.push_back(v.mask);  // hair points for ICP
   std::vector<IcpSummary> icp;
-  AlignSensors(align, options.icp, sensors, &m.clouds, &icp);
+  AlignSensors(align, options.icp, sensors, &m->clouds, &icp);
   for (int i = 0; i < ns; ++i) sum->sensors[i].icp = icp[i];
   sum->wall.icp = t.Seconds();
+  on_aligned();
 
   t = WallTimer();
-  m.up = EstimateUp(*sensors);
+  m->up = EstimateUp(*sensors);
   std::vector<Strands3D> lifted(ns);
   ParallelFor(0, ns, [&](int64_t i) {
     lifted[i] = LiftStrands({.sensor = (*sensors)[i],
                              .sensor_index = static_cast<int>(i),
-                             .cloud = m.clouds[i],
+                             .cloud = m->clouds[i],
                              .strands = views[i].streamlines,
-                             .up = m.up,
+                             .up = m->up,
                              .hair_mask = views[i].mask},
                             options.lift, &sum->sensors[i].lift);
   });
@@ -120,97 +123,118 @@ Model3D Run3D(const CaptureInput& in, const std::vector<View2D>& views,
 
   const Strands3D merged = MergeViews(all, options.merge, &sum->model.merge);
   sum->wall.merge = sum->model.merge.seconds;
-  m.guides_before = ToHairModel(merged);
+  m->guides_before = ToHairModel(merged);
 
   const Strands3D connected = Connect3D(merged, options.connect3d, &sum->model.connect3d);
   sum->wall.connect3d = sum->model.connect3d.seconds;
 
   t = WallTimer();
-  const HairVolume volume = VolumeOf(m.clouds, options.children);
+  const HairVolume volume = VolumeOf(m->clouds, options.children);
   const double volume_s = t.Seconds();
-  m.strands = GrowChildren(connected, volume, options.children, &sum->model.children);
+  m->strands = GrowChildren(connected, volume, options.children, &sum->model.children);
   sum->model.children.seconds += volume_s;
   sum->wall.children = sum->model.children.seconds;
-  m.guides = GuidesOf(connected, m.strands);
-  return m;
+  m->guides = GuidesOf(connected, m->strands);
 }
 
-// Runs independent tasks side by side; an exception (a full disk, a bad
-// path) is carried out of the workers and the first in task order rethrown.
-void RunTasks(const std::vector<std::function<void()>>& tasks) {
-  std::vector<std::exception_ptr> errors(tasks.size());
-  ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t i) {
-    try {
-      tasks[i]();
-    } catch (...) {
-      errors[i] = std::current_exception();
-    }
-  });
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
-}
+// Writes the reconstruction folder as the stages make its parts: every file
+// is its own background task, started as soon as what it holds is final
+// (each view's 2D outputs after the 2D stage, the clouds and Figure 6 after
+// ICP, the model's files and figures at the end), so that writing and PNG
+// encoding fill the cores the stages leave idle. With run.metrics_only, only
+// what `hairlab evaluate` reads.
+class ReconstructionWriter {
+ public:
+  ReconstructionWriter(const std::filesystem::path& dir, const CaptureInput& in,
+                       const ReconstructRun& run)
+      : dir_(dir),
+        in_(in),
+        run_(run),
+        full_(run.until == "3d"),
+        figures_(run.figures && !run.metrics_only) {}
 
-// Every output file is its own task (the files are independent, and the
-// largest, strands.usda, is as long as all the others together), largest
-// first so that no big file starts last. With run.metrics_only, only what
-// `hairlab evaluate` reads. The figures of the model are a task too;
-// *figure_seconds gets their own time.
-void WriteReconstruction(const std::filesystem::path& dir, const CaptureInput& in,
-                         const std::vector<Sensor>& sensors, const std::vector<View2D>& views,
-                         const Model3D& m, const ReconstructOptions& options,
-                         const ReconstructRun& run, double* figure_seconds) {
-  const bool full = run.until == "3d";
-  const bool figures = run.figures && !run.metrics_only;
-  std::vector<std::function<void()>> tasks;
-  if (full && !run.metrics_only)
-    for (const std::string ext : {".usda", ".ply", ".hair"})
-      tasks.push_back([&, ext] { WriteHair(dir / ("strands" + ext), m.strands); });
-  if (full && figures)
-    tasks.push_back([&] {
-      const WallTimer t;
-      const int ref = std::max(0, in.info.SensorIndex(in.info.reference_sensor));
-      WriteModelFigures(dir / "figures", {.reference = sensors[ref],
-                                          .clouds = &m.clouds,
-                                          .guides_before = &m.guides_before,
-                                          .guides = &m.guides,
-                                          .strands = &m.strands,
-                                          .up = m.up});
-      *figure_seconds = t.Seconds();
-    });
-  if (full)
-    for (const std::string ext : {".hair", ".usda", ".ply"}) {
-      if (run.metrics_only && ext != ".hair") continue;  // evaluate reads guides.hair
-      tasks.push_back([&, ext] { WriteHair(dir / ("guides" + ext), m.guides); });
-    }
-  if (full && !run.metrics_only) {
-    std::filesystem::create_directories(dir / "clouds");
+  // WriteView2D's figures are counted as writing.
+  void Views(const std::vector<Sensor>& sensors, const std::vector<View2D>& views) {
     for (size_t i = 0; i < sensors.size(); ++i)
-      tasks.push_back([&, i] {
-        WriteCloudPly(dir / "clouds" / (sensors[i].name + ".ply"), m.clouds[i].points,
-                      m.clouds[i].normals, m.clouds[i].colors);
+      tasks_.Run([this, &views, i, view_dir = dir_ / sensors[i].name] {
+        WriteView2D(views[i], in_.frames[i], view_dir, figures_, run_.metrics_only);
       });
   }
-  // WriteView2D's figures are counted as writing.
-  for (size_t i = 0; i < sensors.size(); ++i)
-    tasks.push_back([&, i] {
-      WriteView2D(views[i], in.frames[i], dir / sensors[i].name, figures, run.metrics_only);
-    });
-  tasks.push_back([&] {
-    RigPoses rig;
-    rig.reference_sensor = in.info.reference_sensor;
-    for (const Sensor& s : sensors) {
-      SensorPose p;
-      p.world_from_depth = s.world_from_depth;
-      p.depth_offset_mm = s.depth_offset_mm;
-      rig.sensors[s.name] = p;
+
+  void Clouds(const std::vector<Sensor>& sensors, const Model3D& m) {
+    if (!full_ || run_.metrics_only) return;
+    std::filesystem::create_directories(dir_ / "clouds");
+    for (size_t i = 0; i < sensors.size(); ++i)
+      tasks_.Run([this, &sensors, &m, i] {
+        WriteCloudPly(dir_ / "clouds" / (sensors[i].name + ".ply"), m.clouds[i].points,
+                      m.clouds[i].normals, m.clouds[i].colors);
+      });
+    if (figures_) Figure(&WriteFigure6, sensors, m, 0);
+  }
+
+  // The model's files, largest first so that no big file starts last.
+  void Model(const std::vector<Sensor>& sensors, const Model3D& m) {
+    if (!full_) return;
+    if (!run_.metrics_only)
+      for (const std::string ext : {".usda", ".ply", ".hair"})
+        tasks_.Run([this, &m, ext] { WriteHair(dir_ / ("strands" + ext), m.strands); });
+    if (figures_) {
+      Figure(&WriteFigure10, sensors, m, 2);
+      Figure(&WriteFigure9, sensors, m, 1);
     }
-    Json rig_report = Json::object();
-    rig_report["source"] = full && options.icp.enabled ? "icp" : "calibration";
-    WriteRigPoses(dir / "rig.json", rig, rig_report);
-    WriteJsonFile(dir / "config.json", OptionsToJson(options));
-  });
-  RunTasks(tasks);
-}
+    for (const std::string ext : {".hair", ".usda", ".ply"}) {
+      if (run_.metrics_only && ext != ".hair") continue;  // evaluate reads guides.hair
+      tasks_.Run([this, &m, ext] { WriteHair(dir_ / ("guides" + ext), m.guides); });
+    }
+  }
+
+  // rig.json (the poses used: after ICP when it ran) and config.json.
+  void RigAndConfig(const std::vector<Sensor>& sensors, const ReconstructOptions& options) {
+    tasks_.Run([this, &sensors, &options] {
+      RigPoses rig;
+      rig.reference_sensor = in_.info.reference_sensor;
+      for (const Sensor& s : sensors) {
+        SensorPose p;
+        p.world_from_depth = s.world_from_depth;
+        p.depth_offset_mm = s.depth_offset_mm;
+        rig.sensors[s.name] = p;
+      }
+      Json rig_report = Json::object();
+      rig_report["source"] = full_ && options.icp.enabled ? "icp" : "calibration";
+      WriteRigPoses(dir_ / "rig.json", rig, rig_report);
+      WriteJsonFile(dir_ / "config.json", OptionsToJson(options));
+    });
+  }
+
+  // Waits for every file; rethrows the first failure.
+  void Wait() { tasks_.Wait(); }
+
+  // The model figures' own seconds, added.
+  double FigureSeconds() const { return figure_seconds_[0] + figure_seconds_[1] + figure_seconds_[2]; }
+
+ private:
+  using FigureFn = void (*)(const std::filesystem::path&, const ModelFigureInputs&);
+  void Figure(FigureFn write, const std::vector<Sensor>& sensors, const Model3D& m, int slot) {
+    tasks_.Run([this, write, &sensors, &m, slot] {
+      const WallTimer t;
+      const int ref = std::max(0, in_.info.SensorIndex(in_.info.reference_sensor));
+      write(dir_ / "figures", {.reference = sensors[ref],
+                               .clouds = &m.clouds,
+                               .guides_before = &m.guides_before,
+                               .guides = &m.guides,
+                               .strands = &m.strands,
+                               .up = m.up});
+      figure_seconds_[slot] = t.Seconds();
+    });
+  }
+
+  const std::filesystem::path dir_;
+  const CaptureInput& in_;
+  const ReconstructRun& run_;
+  const bool full_, figures_;
+  double figure_seconds_[3] = {0, 0, 0};
+  BackgroundTasks tasks_;  // last: destroyed (waited for) first
+};
 
 // summary.json's "head": found in any view, and per view why or where.
 Json HeadJson(const std::vector<std::string>& names, const std::vector<View2D>& views,
@@ -303,6 +327,12 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
   sum.sensors.resize(ns);
   sum.wall.read = t.Seconds();
 
+  StagingDir staging(out_dir);
+  std::vector<View2D> views(ns);
+  Model3D model;
+  // After everything its tasks read, so that it is destroyed (and waits) first.
+  ReconstructionWriter writer(staging.path(), in, run);
+
   t = WallTimer();
   // The head of every view first, so that views can agree on it.
   std::vector<HeadLocation> heads(ns);
@@ -315,7 +345,6 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     for (HeadSummary& h : head_sums) ptrs.push_back(&h);
     AgreeOnHead(sensors, options.stages2d.head, &heads, ptrs);
   }
-  std::vector<View2D> views(ns);
   ParallelFor(0, ns, [&](int64_t i) {
     views[i] = RunPipeline2D({.sensor = sensors[i],
                               .frames = in.frames[i],
@@ -325,26 +354,29 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     sum.sensors[i].stages2d = views[i].summary;
   });
   sum.wall.stages2d = t.Seconds();
+  writer.Views(sensors, views);
   if (options.stages2d.head.enabled &&
       std::none_of(views.begin(), views.end(), [](const View2D& v) { return v.head.found; }))
     LogWarning("reconstruct: no head in view in any sensor; the model is empty");
 
-  Model3D model;
-  if (run.until == "3d") model = Run3D(in, views, options, &sensors, &sum);
-  if (run.until != "3d") {
+  if (run.until == "3d") {
+    Run3D(in, views, options, &sensors, &sum, &model, [&] { writer.Clouds(sensors, model); });
+    writer.Model(sensors, model);
+  } else {
     // The 3D stages did not run.
     for (SensorSummary& s : sum.sensors) s.cloud.enabled = s.icp.enabled = s.lift.enabled = false;
   }
+  writer.RigAndConfig(sensors, options);
 
+  // The files were written beside the stages: what is left is the writing's tail.
   t = WallTimer();
-  StagingDir staging(out_dir);
-  const std::filesystem::path dir = staging.path();
-  WriteReconstruction(dir, in, sensors, views, model, options, run, &sum.wall.figures);
+  writer.Wait();
   sum.wall.write = t.Seconds();
+  sum.wall.figures = writer.FigureSeconds();
 
   sum.compute_seconds = sum.wall.Compute();
   sum.summary = SummaryFileJson(in, run, model, views, options, sum, total.Seconds());
-  WriteJsonFile(dir / "summary.json", sum.summary);
+  WriteJsonFile(staging.path() / "summary.json", sum.summary);
   staging.Commit();
   return sum;
 }

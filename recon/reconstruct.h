@@ -22,9 +22,11 @@
 //                    "compute_seconds" (every stage, without reading, writing or figures),
 //                    "read_seconds", "write_seconds", "figure_seconds", "total_seconds"}
 //                   A stage's "seconds" in "stages" add its sensors' times (the
-//                   sensors run in parallel); "wall_seconds" are elapsed, and
-//                   the files and figures are written side by side, so
-//                   "figures" is a part of "write".
+//                   sensors run in parallel); "wall_seconds" are elapsed. Each
+//                   file is written as soon as what it holds is final, beside
+//                   the stages that follow, so "write" is the writing's tail
+//                   after the last stage and "figures" the model figures' own
+//                   seconds (added; they run beside the other files).
 //   clouds/<sensor>.ply   aligned clouds, world frame
 //   <sensor>/...          WriteView2D's outputs (and <sensor>/figures/)
 //   figures/fig6_aligned_clouds.png, fig9_guides_connection.png, fig10_model.png
