@@ -3,9 +3,13 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <memory>
+#include <mutex>
 #include <sstream>
+#include <string>
 
 #include "core/error.h"
+#include "core/fs.h"
 #include "core/hair_io.h"
 #include "core/image_io.h"
 #include "core/log.h"
@@ -72,6 +76,47 @@ TruthCapture LoadTruthCapture(const fs::path& dir, const EvaluateOptions& option
     if (e) std::rethrow_exception(e);
   if (fs::exists(truth_dir / "rig.json")) t.rig = ReadRigPoses(truth_dir / "rig.json");
   return t;
+}
+
+namespace {
+
+std::mutex g_truth_mutex;
+bool g_truth_caching = false;
+std::string g_truth_key;
+std::shared_ptr<const TruthCapture> g_truth;
+
+// What a cached truth must match: the folder, its capture.json, the truth
+// strands' size and time, and the options.
+std::string TruthKey(const fs::path& dir, const EvaluateOptions& options) {
+  const fs::path strands = dir / "truth" / "strands.hair";
+  std::error_code ec;
+  const auto size = fs::file_size(strands, ec);
+  const auto time = fs::last_write_time(strands, ec).time_since_epoch().count();
+  return StrCat(fs::absolute(dir).lexically_normal().string(), "\n", ReadFileBytes(dir / "capture.json"),
+                "\n", size, " ", time, "\n", OptionsToJson(options).dump());
+}
+
+}  // namespace
+
+void SetTruthCaching(bool on) {
+  std::lock_guard<std::mutex> lock(g_truth_mutex);
+  g_truth_caching = on;
+  if (!on) g_truth.reset(), g_truth_key.clear();
+}
+
+std::shared_ptr<const TruthCapture> LoadTruthCaptureCached(const fs::path& dir,
+                                                           const EvaluateOptions& options) {
+  std::unique_lock<std::mutex> lock(g_truth_mutex);
+  if (!g_truth_caching) {
+    lock.unlock();
+    return std::make_shared<const TruthCapture>(LoadTruthCapture(dir, options));
+  }
+  const std::string key = TruthKey(dir, options);
+  if (g_truth && key == g_truth_key) return g_truth;
+  g_truth.reset();  // one truth at a time: they are large
+  g_truth = std::make_shared<const TruthCapture>(LoadTruthCapture(dir, options));
+  g_truth_key = key;
+  return g_truth;
 }
 
 void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
@@ -158,7 +203,8 @@ EvaluationResult EvaluateStrandsFile(const fs::path& capture, const fs::path& st
                                      const fs::path& errors_ply) {
   CheckOptions(options);
   const auto start = std::chrono::steady_clock::now();
-  const TruthCapture truth = LoadTruthCapture(capture, options);
+  const std::shared_ptr<const TruthCapture> loaded = LoadTruthCaptureCached(capture, options);
+  const TruthCapture& truth = *loaded;
   const HairModel pred = ReadHair(strands, metres_per_unit);
   EvaluationResult r;
   r.json = Header(truth);
@@ -184,7 +230,8 @@ EvaluationResult EvaluateReconstruction(const fs::path& capture, const fs::path&
   const std::string recon_capture_id =
       JsonString(JsonAt(summary, "capture_id", summary_path.string()),
                  summary_path.string() + ": capture_id");
-  const TruthCapture truth = LoadTruthCapture(capture, options);
+  const std::shared_ptr<const TruthCapture> loaded = LoadTruthCaptureCached(capture, options);
+  const TruthCapture& truth = *loaded;
   HAIRLAB_CHECK(recon_capture_id == truth.info.capture_id, recon.string(),
                 ": this reconstruction is of capture '", recon_capture_id, "', not of '",
                 truth.info.capture_id, "' (", capture.string(), ")");

@@ -75,6 +75,17 @@ struct TruthCapture {
 // Throws Error when the folder has no truth/ or the truth has no strands.
 TruthCapture LoadTruthCapture(const std::filesystem::path& dir, const EvaluateOptions& options);
 
+// A process that scores many reconstructions of the same capture (a sweep's
+// point worker, experiments/cmd_sweep_worker.cc) loads its truth once: with
+// caching on, EvaluateStrandsFile and EvaluateReconstruction keep the last
+// truth they loaded and reuse it while the capture folder, its capture.json,
+// its truth/strands.hair (size and time) and the options are the same. Off by
+// default: one `hairlab evaluate` loads its truth once anyway.
+void SetTruthCaching(bool on);
+// The truth as LoadTruthCapture gives it, from the cache when caching is on.
+std::shared_ptr<const TruthCapture> LoadTruthCaptureCached(const std::filesystem::path& dir,
+                                                           const EvaluateOptions& options);
+
 struct EvaluationResult {
   Json json;
   std::string table;

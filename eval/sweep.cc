@@ -4,6 +4,7 @@
 #include <spawn.h>
 #include <sys/file.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -316,6 +317,98 @@ fs::path FindReusableCapture(const SweepPoint& point, const fs::path& reuse_dir)
   return fs::absolute(dir);
 }
 
+PointWorker::PointWorker(const fs::path& hairlab_binary) {
+  int sv[2];
+  if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
+    Fail("sweep: cannot make a socket for a point worker: ", std::strerror(errno));
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  // Requests on its standard input, answers on its standard output.
+  posix_spawn_file_actions_adddup2(&actions, sv[1], STDIN_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, sv[1], STDOUT_FILENO);
+  const std::string binary = hairlab_binary.string();
+  std::vector<char*> args = {const_cast<char*>(binary.c_str()), const_cast<char*>("sweep-worker"),
+                             nullptr};
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, binary.c_str(), &actions, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  ::close(sv[1]);
+  if (rc != 0) {
+    ::close(sv[0]);
+    Fail(binary, ": cannot start a point worker: ", std::strerror(rc));
+  }
+  pid_ = pid;
+  fd_ = sv[0];
+}
+
+PointWorker::~PointWorker() {
+  if (fd_ >= 0) {
+    ::shutdown(fd_, SHUT_WR);  // end of its input: it exits
+    ::close(fd_);
+    fd_ = -1;
+  }
+  if (pid_ > 0) {
+    int status = 0;
+    while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+    }
+  }
+}
+
+int PointWorker::Died() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  int status = 0;
+  while (::waitpid(pid_, &status, 0) < 0) {
+    if (errno != EINTR) return -1;
+  }
+  pid_ = -1;
+  if (WIFSIGNALED(status)) return -WTERMSIG(status);
+  if (WIFEXITED(status) && WEXITSTATUS(status) != 0) return WEXITSTATUS(status);
+  return -1;
+}
+
+int PointWorker::Run(const std::vector<std::string>& args, const fs::path& log,
+                     ProcessTimes* times) {
+  HAIRLAB_CHECK(alive(), "sweep: the point worker has exited");
+  const double start = Now();
+  Json request = Json::object();
+  request["argv"] = args;
+  request["log"] = fs::absolute(log).string();
+  const std::string line = request.dump() + "\n";
+  for (size_t done = 0; done < line.size();) {
+    const ssize_t n = ::send(fd_, line.data() + done, line.size() - done, MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return Died();
+    done += static_cast<size_t>(n);
+  }
+  std::string answer;
+  char buf[4096];
+  while (answer.empty() || answer.back() != '\n') {
+    const ssize_t n = ::read(fd_, buf, sizeof(buf));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return Died();  // it crashed (or was killed) while running the command
+    answer.append(buf, static_cast<size_t>(n));
+  }
+  const Json a = ParseJson(answer, "sweep: a point worker's answer");
+  HAIRLAB_CHECK(a.is_object() && a.contains("code") && a["code"].is_number_integer(),
+                "sweep: a point worker answered ", answer);
+  if (times != nullptr) {
+    times->wall_seconds = Now() - start;
+    times->cpu_seconds = a.value("cpu_seconds", 0.0);
+  }
+  return a["code"].get<int>();
+}
+
+struct ProcessPointRunner::Impl {
+  std::mutex mutex;
+  std::vector<std::unique_ptr<PointWorker>> idle;  // workers between points
+  // Per capture folder: its truth's difficulty (eval/difficulty.h), computed once.
+  std::map<std::string, std::vector<SensorIncoherence>> incoherence;
+};
+
+ProcessPointRunner::ProcessPointRunner() : impl_(std::make_unique<Impl>()) {}
+ProcessPointRunner::~ProcessPointRunner() = default;
+
 fs::path ProcessPointRunner::EnsureCapture(const SweepPoint& point, const Study&,
                                            const SweepOptions& options) {
   const fs::path reused = FindReusableCapture(point, options.reuse_captures);
@@ -376,8 +469,43 @@ Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study,
     argv.push_back("--set");
     argv.push_back(s);
   }
+  // A worker of this runner's own for the whole point (both commands), or a
+  // process per command.
+  std::unique_ptr<PointWorker> worker;
+  if (options.point_workers) {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    if (!impl_->idle.empty()) {
+      worker = std::move(impl_->idle.back());
+      impl_->idle.pop_back();
+    }
+  }
+  if (options.point_workers && !worker) worker = std::make_unique<PointWorker>(options.hairlab_binary);
+  auto run = [&](const std::vector<std::string>& command, const std::string& what) {
+    if (!worker) return RunOrFail(command, log, what);
+    ProcessTimes times;
+    const int code =
+        worker->Run(std::vector<std::string>(command.begin() + 1, command.end()), log, &times);
+    if (code != 0) {
+      const std::string last = TailOfFile(log, 4000);
+      Fail(what, code < 0 ? StrCat(" killed by signal ", -code) : StrCat(" exited with ", code),
+           last.empty() ? "" : ": " + last);
+    }
+    return times;
+  };
+  // The worker goes back to the pool when the point is done (failed or not)
+  // unless it died.
+  struct ReturnWorker {
+    Impl* impl;
+    std::unique_ptr<PointWorker>* worker;
+    ~ReturnWorker() {
+      if (!*worker || !(*worker)->alive()) return;
+      std::lock_guard<std::mutex> lock(impl->mutex);
+      impl->idle.push_back(std::move(*worker));
+    }
+  } return_worker{impl_.get(), &worker};
+
   Json timings = Json::object();
-  const ProcessTimes recon_times = RunOrFail(argv, log, "hairlab reconstruct");
+  const ProcessTimes recon_times = run(argv, "hairlab reconstruct");
   timings["reconstruct_s"] = recon_times.wall_seconds;
   timings["reconstruct_cpu_s"] = recon_times.cpu_seconds;
 
@@ -397,7 +525,7 @@ Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study,
     eval_argv.push_back("--set");
     eval_argv.push_back(s);
   }
-  const ProcessTimes eval_times = RunOrFail(eval_argv, log, "hairlab evaluate");
+  const ProcessTimes eval_times = run(eval_argv, "hairlab evaluate");
   timings["evaluate_s"] = eval_times.wall_seconds;
   timings["evaluate_cpu_s"] = eval_times.cpu_seconds;
 
@@ -410,7 +538,18 @@ Json ProcessPointRunner::RunPoint(const SweepPoint& point, const Study& study,
   Json result;
   result["metrics"] = FlattenJson(ReadJsonFile(eval_json));
   // How hard the capture is (eval/difficulty.h), beside the scores it explains.
-  for (const SensorIncoherence& inc : CaptureIncoherence(capture)) {
+  std::vector<SensorIncoherence> incoherence;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    auto it = impl_->incoherence.find(capture.string());
+    if (it != impl_->incoherence.end()) incoherence = it->second;
+  }
+  if (incoherence.empty()) {
+    incoherence = CaptureIncoherence(capture);
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->incoherence[capture.string()] = incoherence;
+  }
+  for (const SensorIncoherence& inc : incoherence) {
     const std::string key = "difficulty." + inc.sensor;
     result["metrics"][key + ".truth_incoherence_deg"] =
         inc.incoherence.median_deg ? Json(*inc.incoherence.median_deg) : Json(nullptr);
@@ -652,6 +791,7 @@ fs::path EmitSlurm(const fs::path& study_file, const SweepOptions& options, int 
     args.push_back("--threads-per-point");
     args.push_back(std::to_string(options.threads_per_point));
   }
+  if (!options.point_workers) args.push_back("--process-per-command");
   s << "set -euo pipefail\n"
     << "exec " << ShellQuote(fs::absolute(options.hairlab_binary).string()) << " sweep --study "
     << ShellQuote(fs::absolute(study_file).string()) << " --out " << ShellQuote(out.string())

@@ -23,6 +23,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <set>
 #include <string>
 #include <vector>
@@ -53,6 +54,12 @@ struct SweepOptions {
   // Simulate the captures this shard's points need, then stop without running
   // a point (pre-simulating on a cluster, or before timing the points alone).
   bool captures_only = false;
+  // Each job runs its points' commands in one `hairlab sweep-worker` process
+  // (experiments/cmd_sweep_worker.cc) that outlives its points, so that what
+  // the points of a capture share (the evaluation's truth) is loaded once; a
+  // worker that crashes fails its point and is replaced. False: a process per
+  // command, as on a cluster node that runs one point.
+  bool point_workers = true;
 
   void Check() const;
 };
@@ -92,13 +99,22 @@ class PointRunner {
                         const std::filesystem::path& point_dir, const SweepOptions& options) = 0;
 };
 
-// Runs `hairlab simulate`, `hairlab reconstruct` and `hairlab evaluate`.
+class PointWorker;
+
+// Runs `hairlab simulate`, `hairlab reconstruct` and `hairlab evaluate`
+// (the last two in a point worker, see SweepOptions::point_workers).
 class ProcessPointRunner : public PointRunner {
  public:
+  ProcessPointRunner();
+  ~ProcessPointRunner() override;
   std::filesystem::path EnsureCapture(const SweepPoint& point, const Study& study,
                                       const SweepOptions& options) override;
   Json RunPoint(const SweepPoint& point, const Study& study, const std::filesystem::path& capture,
                 const std::filesystem::path& point_dir, const SweepOptions& options) override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 SweepSummary RunSweep(const Study& study, const SweepOptions& options, PointRunner* runner);
@@ -142,6 +158,26 @@ struct ProcessTimes {
 // (-signal when killed by a signal).
 int RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& log,
                ProcessTimes* times = nullptr);
+
+// A `hairlab sweep-worker` process (SweepOptions::point_workers): runs one
+// command at a time as `hairlab ARGS...` would, inside the worker.
+class PointWorker {
+ public:
+  explicit PointWorker(const std::filesystem::path& hairlab_binary);
+  ~PointWorker();  // ends its input and waits for it
+  PointWorker(const PointWorker&) = delete;
+  PointWorker& operator=(const PointWorker&) = delete;
+  // `args` after "hairlab"; output appended to `log`. Returns the exit code,
+  // or -signal (or -1) when the worker died, after which alive() is false.
+  int Run(const std::vector<std::string>& args, const std::filesystem::path& log,
+          ProcessTimes* times = nullptr);
+  bool alive() const { return fd_ >= 0; }
+
+ private:
+  int Died();  // reaps the process: -signal, or its exit code
+  int pid_ = -1;
+  int fd_ = -1;
+};
 
 // The capture folder under `reuse_dir` that a point may use instead of
 // simulating (see SweepOptions::reuse_captures), or empty.

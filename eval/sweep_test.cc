@@ -595,5 +595,36 @@ TEST(Sweep, CsvCellsQuoteOnlyWhatNeedsIt) {
   EXPECT_EQ(CsvCell(Json::array({1, 2})), "\"[1,2]\"");
 }
 
+// A stand-in for `hairlab sweep-worker`: a script that answers each request
+// with an exit code, or dies on a request naming "crash".
+fs::path FakeWorker(const fs::path& dir) {
+  const fs::path script = dir / "fake_hairlab";
+  AtomicWriteFile(script, R"(#!/bin/sh
+[ "$1" = sweep-worker ] || exit 9
+while read -r line; do
+  case "$line" in
+    *crash*) kill -SEGV $$ ;;
+    *fail*) echo "the command failed" >&2; echo '{"code": 1, "wall_seconds": 0, "cpu_seconds": 0}' ;;
+    *) echo '{"code": 0, "wall_seconds": 0.1, "cpu_seconds": 0.25}' ;;
+  esac
+done
+)");
+  fs::permissions(script, fs::perms::owner_exec, fs::perm_options::add);
+  return script;
+}
+
+TEST(PointWorker, AnswersEachCommandAndReportsItsDeath) {
+  testing::ScratchDir dir;
+  PointWorker worker(FakeWorker(dir.path()));
+  ProcessTimes times;
+  EXPECT_EQ(worker.Run({"reconstruct", "--capture", "x"}, dir / "log.txt", &times), 0);
+  EXPECT_DOUBLE_EQ(times.cpu_seconds, 0.25);
+  EXPECT_EQ(worker.Run({"evaluate", "fail"}, dir / "log.txt"), 1);
+  EXPECT_TRUE(worker.alive());
+  EXPECT_EQ(worker.Run({"evaluate", "crash"}, dir / "log.txt"), -SIGSEGV);
+  EXPECT_FALSE(worker.alive());
+  EXPECT_ERROR_HAS(worker.Run({"evaluate"}, dir / "log.txt"), "the point worker has exited");
+}
+
 }  // namespace
 }  // namespace hairlab

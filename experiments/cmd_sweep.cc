@@ -38,6 +38,7 @@ struct SweepArgs {
   std::vector<std::string> configs;  // reconstruct --config files before the study's own
   bool no_summary = false;
   bool captures_only = false;
+  bool process_per_command = false;
   CommonArgs common;
 };
 
@@ -109,6 +110,7 @@ void RunSweepCommand(const SweepArgs& args) {
   options.capture_cache = args.capture_cache;
   options.reuse_captures = args.reuse_captures;
   options.captures_only = args.captures_only;
+  options.point_workers = !args.process_per_command;
   options.Check();
   Study study = ReadStudy(args.study);
   if (!args.seeds.empty()) study.seeds = ParseSeeds(args.seeds);
@@ -194,6 +196,9 @@ void SetupSweep(CLI::App* app) {
                   "'set' and axes override it; part of each point's config hash")
       ->check(CLI::ExistingFile);
   app->add_flag("--no-summary", args->no_summary, "do not write OUT/summary/ after the run");
+  app->add_flag("--process-per-command", args->process_per_command,
+                "run each point's reconstruct and evaluate as processes of their own, instead of "
+                "in one `hairlab sweep-worker` per job that loads each capture's truth once");
   app->add_flag("--captures-only", args->captures_only,
                 "simulate the captures the points need (into the capture cache), then stop");
   AddCommonArgs(app, &args->common, /*with_options=*/false);

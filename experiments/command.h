@@ -33,6 +33,13 @@ struct CommandSpec {
 
 std::vector<CommandSpec>& CommandRegistry();
 
+// Parses argv (argv[0] the program) against every registered subcommand and
+// runs the one named: what main() does, and what a sweep's point worker
+// (cmd_sweep_worker.cc) does for each command it is sent. Returns the exit
+// code: 0, 1 after printing "hairlab <command>: error: <message>", 2 for a
+// usage error.
+int RunCommandLine(int argc, char** argv);
+
 struct CommandRegistrar {
   CommandRegistrar(const char* name, const char* summary, std::function<void(CLI::App*)> setup) {
     CommandRegistry().push_back({name, summary, std::move(setup)});
