@@ -67,7 +67,8 @@ void SetupReconstruct(CLI::App* app) {
   app->add_flag("--no-figures", args->no_figures, "skip the figures");
   app->add_flag("--metrics-only", args->metrics_only,
                 "write only what `hairlab evaluate` reads (summary, config, rig, guides.hair, "
-                "each sensor's orientation.exr, mask.png, strands2d.json); no figures");
+                "each sensor's orientation.exr, mask.png, strands2d.json); no figures, no child "
+                "strands grown");
   app->add_flag("--list-options", args->list_options, "print every option (dotted path, default, doc)");
   AddCommonArgs(app, &args->common);
   app->callback([args] { RunReconstruct(*args); });

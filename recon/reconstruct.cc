@@ -80,12 +80,14 @@ HairVolume VolumeOf(const std::vector<SensorCloud>& clouds, const ChildOptions& 
   return HairVolume(pts, cols, seen, options.voxel_m, options.volume_tolerance_m);
 }
 
-// Section 5 on the 2D views: every stage in order, into *m. `on_aligned`
-// runs once the clouds are final (after ICP), so that their files can be
-// written while the later stages run.
+// Section 5 on the 2D views: every stage in order, into *m (without
+// children unless `grow_children`). `on_aligned` runs once the clouds are
+// final (after ICP), so that their files can be written while the later
+// stages run.
 void Run3D(const CaptureInput& in, const std::vector<View2D>& views,
            const ReconstructOptions& options, std::vector<Sensor>* sensors,
-           ReconstructSummary* sum, Model3D* m, const std::function<void()>& on_aligned) {
+           bool grow_children, ReconstructSummary* sum, Model3D* m,
+           const std::function<void()>& on_aligned) {
   const int ns = static_cast<int>(sensors->size());
   m->clouds.resize(ns);
   WallTimer t;
@@ -131,7 +133,11 @@ void Run3D(const CaptureInput& in, const std::vector<View2D>& views,
   t = WallTimer();
   const HairVolume volume = VolumeOf(m->clouds, options.children);
   const double volume_s = t.Seconds();
-  m->strands = GrowChildren(connected, volume, options.children, &sum->model.children);
+  // The children are in strands.* and Figure 10 only: a metrics-only run
+  // colours the guides (the same guides.hair) and grows none.
+  ChildOptions children = options.children;
+  if (!grow_children) children.count_per_guide = 0;
+  m->strands = GrowChildren(connected, volume, children, &sum->model.children);
   sum->model.children.seconds += volume_s;
   sum->wall.children = sum->model.children.seconds;
   m->guides = GuidesOf(connected, m->strands);
@@ -360,7 +366,8 @@ ReconstructSummary Reconstruct(const std::filesystem::path& capture_dir,
     LogWarning("reconstruct: no head in view in any sensor; the model is empty");
 
   if (run.until == "3d") {
-    Run3D(in, views, options, &sensors, &sum, &model, [&] { writer.Clouds(sensors, model); });
+    Run3D(in, views, options, &sensors, !run.metrics_only, &sum, &model,
+          [&] { writer.Clouds(sensors, model); });
     writer.Model(sensors, model);
   } else {
     // The 3D stages did not run.

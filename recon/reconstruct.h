@@ -80,7 +80,9 @@ struct ReconstructRun {
   bool figures = true;
   // Only what `hairlab evaluate` reads (summary.json, config.json, rig.json,
   // guides.hair, each sensor's orientation.exr, mask.png and strands2d.json):
-  // a sweep point whose folder is scored and deleted. No figures.
+  // a sweep point whose folder is scored and deleted. No figures, and no
+  // child strands grown (only strands.* and Figure 10 hold them): the files
+  // written are the plain run's, byte for byte; summary.json counts no children.
   bool metrics_only = false;
 };
 
