@@ -8,6 +8,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "core/kd_tree.h"
 #include "core/rng.h"
 #include "recon/icp.h"
 
@@ -61,6 +62,37 @@ void BM_Icp(benchmark::State& state, const char* solver) {
 }
 BENCHMARK_CAPTURE(BM_Icp, gauss_newton, "gauss_newton")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Icp, ceres, "ceres")->Unit(benchmark::kMillisecond);
+
+// ICP's correspondence search: the nearest target point of every source
+// point, kept when within the gate (6 mm, the last iterations'). Half the
+// queries lie 2-5 cm off the target, as the parts of a sensor's cloud the
+// reference sensor does not see. Arg 0: an unbounded search, then the gate
+// (b724fa0); 1: the search bounded by the gate (NearestWithin). Counter: the
+// matches (equal in both).
+void BM_GatedNearest(benchmark::State& state) {
+  std::vector<Eigen::Vector3f> target, tn, queries, qn;
+  Sample(1, 100000, &target, &tn);
+  Sample(3, 50000, &queries, &qn);
+  Rng rng(4);
+  for (size_t i = 0; i < queries.size(); i += 2)
+    queries[i] += qn[i] * static_cast<float>(-rng.Uniform(0.02, 0.05));
+  const CloudKdTree index(&target);
+  const double gate = 0.006;
+  const float bound = std::nextafter(static_cast<float>(gate * gate), 1.0f);
+  int64_t matches = 0;
+  for (auto _ : state) {
+    matches = 0;
+    for (const Eigen::Vector3f& q : queries) {
+      float d2 = 0;
+      const int j = state.range(0) == 0 ? index.Nearest(q, &d2) : index.NearestWithin(q, bound, &d2);
+      if (j >= 0 && d2 <= gate * gate) ++matches;
+    }
+    benchmark::DoNotOptimize(matches);
+  }
+  state.counters["matches"] = static_cast<double>(matches);
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(queries.size()));
+}
+BENCHMARK(BM_GatedNearest)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_KdTreeBuild(benchmark::State& state) {
   std::vector<Eigen::Vector3f> target, tn;
