@@ -66,8 +66,8 @@ BENCHMARK_CAPTURE(BM_Icp, ceres, "ceres")->Unit(benchmark::kMillisecond);
 // ICP's correspondence search: the nearest target point of every source
 // point, kept when within the gate (6 mm, the last iterations'). Half the
 // queries lie 2-5 cm off the target, as the parts of a sensor's cloud the
-// reference sensor does not see. Arg 0: an unbounded search, then the gate
-// (b724fa0); 1: the search bounded by the gate (NearestWithin). Counter: the
+// reference sensor does not see. Arg 0: an unbounded search (Nearest), then
+// the gate; 1: the search bounded by the gate (NearestWithin). Counter: the
 // matches (equal in both).
 void BM_GatedNearest(benchmark::State& state) {
   std::vector<Eigen::Vector3f> target, tn, queries, qn;

@@ -447,10 +447,9 @@ TEST(Strands2D, RoundTripAndValidation) {
   EXPECT_ERROR_HAS(ReadStrands2D(scratch / "bad.json"), "segment id 3 is used twice");
 }
 
-// The file is the text nlohmann's dump(2) gives the same document (the
-// document built as a JSON tree here, as the writer once did), for
-// coordinates of every kind: whole, fractional, negative, zero and minus
-// zero, tiny and large.
+// The file is the text nlohmann's dump(2) gives the same document (built
+// here as a JSON tree), for coordinates of every kind: whole, fractional,
+// negative, zero and minus zero, tiny and large.
 TEST(Strands2D, FileIsTheTextOfTheJsonDocumentItHolds) {
   testing::ScratchDir scratch;
   Strands2D s;
