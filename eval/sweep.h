@@ -1,7 +1,9 @@
-// The sweep engine: runs every point of a study, one process per
-// point through the `hairlab` subcommands (a crash costs one point, and Slurm
-// runs the very same thing), and appends one JSON row a point to
-// DIR/rows.jsonl (plus DIR/rows.csv, rewritten from it).
+// The sweep engine: runs every point of a study through the `hairlab`
+// subcommands (`hairlab simulate` a process per capture; a point's
+// `reconstruct` and `evaluate` in its job's `hairlab sweep-worker`, or a
+// process per command; a crash costs one point, and Slurm runs the very same
+// thing), and appends one JSON row a point to DIR/rows.jsonl (plus
+// DIR/rows.csv, rewritten from it).
 //
 // Guarantees:
 // - Resumable: a re-run skips points whose config_hash already has a row.
