@@ -1,38 +1,36 @@
 // hairlab: one executable, subcommands registered by experiments/cmd_*.cc.
-#include <algorithm>
-#include <cstdio>
-#include <exception>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <cstring>
 #include <string>
 
-#include "core/error.h"
 #include "experiments/command.h"
 
+namespace {
+
+// The images, clouds and strand arrays hairlab allocates are tens of MB
+// each, and on a machine whose transparent huge pages are "madvise" every
+// 4 KB page of them costs a page fault: about a tenth of a reconstruction's
+// CPU time. glibc backs its large allocations with huge pages when its
+// tunable glibc.malloc.hugetlb is 1, and reads its tunables only at start,
+// so the process re-executes itself once with it added (the outputs do not
+// change; HAIRLAB_NO_HUGEPAGES=1 keeps the system's setting).
+void UseHugePagesForLargeAllocations(char** argv) {
+  const char* off = std::getenv("HAIRLAB_NO_HUGEPAGES");
+  if (off != nullptr && *off != '\0' && std::strcmp(off, "0") != 0) return;
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  const std::string current = tunables != nullptr ? tunables : "";
+  if (current.find("glibc.malloc.hugetlb") != std::string::npos) return;  // set: by us or the user
+  const std::string value = current.empty() ? "glibc.malloc.hugetlb=1"
+                                            : current + ":glibc.malloc.hugetlb=1";
+  if (::setenv("GLIBC_TUNABLES", value.c_str(), 1) != 0) return;
+  ::execv("/proc/self/exe", argv);  // returns only on failure: run as we are
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  CLI::App app{
-      "hairlab: hair capture with Kinect v2 sensors, as a research harness with synthetic "
-      "ground truth (simulate, reconstruct, evaluate, sweep)."};
-  app.require_subcommand(1);
-  app.set_version_flag("--version", "hairlab 0.1");
-
-  auto& registry = hairlab::CommandRegistry();
-  std::sort(registry.begin(), registry.end(),
-            [](const auto& a, const auto& b) { return a.name < b.name; });
-  for (const auto& spec : registry) spec.setup(app.add_subcommand(spec.name, spec.summary));
-
-  std::string command = "hairlab";
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const hairlab::Error& e) {
-    // Callbacks run inside parse(); name the subcommand in the message.
-    for (auto* sub : app.get_subcommands()) command = "hairlab " + sub->get_name();
-    std::fprintf(stderr, "%s: error: %s\n", command.c_str(), e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    for (auto* sub : app.get_subcommands()) command = "hairlab " + sub->get_name();
-    std::fprintf(stderr, "%s: internal error: %s\n", command.c_str(), e.what());
-    return 1;
-  }
-  return 0;
+  UseHugePagesForLargeAllocations(argv);
+  return hairlab::RunCommandLine(argc, argv);
 }
