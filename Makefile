@@ -30,13 +30,13 @@ demo: build
 	bash scripts/demo.sh $(BUILD)
 
 # The sanitizer build runs the unit suites of the modules in ASAN_MODULES:
-# by default core (every file format and the bad-input corpus), recon and
-# eval, as CI runs them; `make asan ASAN_MODULES="core calib sim recon eval"` runs
-# every library's suite. ASAN_EXCLUDE names tests left out: by default the
+# by default core (every file format and the bad-input corpus), sim, recon
+# and eval, as CI runs them; `make asan ASAN_MODULES="core calib sim recon eval"`
+# runs every library's suite. ASAN_EXCLUDE names tests left out: by default the
 # bundled scenes' placement checks (geometry over 30k-90k-fibre wigs, the
 # slowest third of sim's suite under ASan, no reader the other tests miss);
 # ASAN_EXCLUDE='^$' runs them too (docs/development.md).
-ASAN_MODULES ?= core recon eval
+ASAN_MODULES ?= core sim recon eval
 ASAN_TARGETS ?= $(addsuffix _tests,$(ASAN_MODULES))
 ASAN_TESTS ?= ^($(subst $(eval) ,|,$(strip $(ASAN_MODULES))))/
 ASAN_EXCLUDE ?= BundledScenes/
