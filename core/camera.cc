@@ -19,50 +19,36 @@ double EdgeRadius(const CameraModel& c) {
   return std::max(dx, dy);
 }
 
-double CornerRadius(const CameraModel& c) {
-  const double dx = std::max(c.cx + 0.5, c.width - 0.5 - c.cx) / c.fx;
-  const double dy = std::max(c.cy + 0.5, c.height - 0.5 - c.cy) / c.fy;
-  return std::hypot(dx, dy);
-}
-
-// d/dr of r * (1 + k1 r^2 + k2 r^4 + k3 r^6).
-double RadialSlope(const Distortion& d, double r) {
+// The radial map r -> r (1 + k1 r^2 + k2 r^4 + k3 r^6).
+double RadialMap(const Distortion& d, double r) {
   const double r2 = r * r;
-  return 1 + r2 * (3 * d.k1 + r2 * (5 * d.k2 + r2 * 7 * d.k3));
+  return r * (1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3)));
 }
 
-// The smallest undistorted radius (up to r_limit) where the radial map stops
-// increasing, and the largest distorted radius reached before it; fold_r is
-// +inf when the map is monotone up to r_limit.
+// The smallest undistorted radius where the radial map stops increasing, and
+// the distorted radius it reaches there; fold_r is +inf when the map
+// increases out to a radius of 1000 (89.9 degrees off axis).
 struct RadialFold {
   double fold_r = std::numeric_limits<double>::infinity();
-  double max_distorted_r = 0;
+  double max_distorted_r = std::numeric_limits<double>::infinity();
 };
 
-RadialFold FindRadialFold(const Distortion& d, double distorted_limit) {
+// Bisection on the exact test CameraModel::RadialMapIncreasesTo, which holds
+// on [0, fold) and fails beyond.
+RadialFold FindRadialFold(const CameraModel& c) {
   RadialFold out;
-  auto distorted = [&](double r) {
-    const double r2 = r * r;
-    return r * (1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3)));
-  };
-  // Coarse walk outward until the slope turns non-positive or the distorted
-  // radius passes the limit; then bisection on the slope's sign change.
-  const double step = 1e-3;
-  double r = 0;
-  for (; r < 20.0; r += step) {
-    if (RadialSlope(d, r + step) <= 0) {
-      double lo = r, hi = r + step;
-      for (int i = 0; i < 60; ++i) {
-        const double mid = 0.5 * (lo + hi);
-        (RadialSlope(d, mid) > 0 ? lo : hi) = mid;
-      }
-      out.fold_r = lo;
-      out.max_distorted_r = distorted(lo);
-      return out;
-    }
-    out.max_distorted_r = distorted(r + step);
-    if (out.max_distorted_r > distorted_limit) return out;
+  if (c.RadialMapIncreasesTo(1e3)) return out;
+  double lo = 0, hi = 1;
+  while (c.RadialMapIncreasesTo(hi)) {
+    lo = hi;
+    hi *= 2;
   }
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (c.RadialMapIncreasesTo(mid) ? lo : hi) = mid;
+  }
+  out.fold_r = lo;
+  out.max_distorted_r = RadialMap(c.distortion, lo);
   return out;
 }
 
@@ -145,11 +131,7 @@ Eigen::Vector2d CameraModel::Undistort(const Eigen::Vector2d& target) const {
 
   const double tn = target.norm();
   if (!(tn > 0)) return target;
-  auto radial_map = [&](double r) {
-    const double r2 = r * r;
-    return r * (1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3)));
-  };
-  const RadialFold fold = FindRadialFold(d, std::numeric_limits<double>::infinity());
+  const RadialFold fold = FindRadialFold(*this);
   if (std::isfinite(fold.fold_r) && fold.max_distorted_r < tn) {
     // No inverse: the target lies beyond the radius where the model folds
     // (fitted calibrations often do so in the image corners, where the board
@@ -162,10 +144,10 @@ Eigen::Vector2d CameraModel::Undistort(const Eigen::Vector2d& target) const {
   // radius whose radial image is |target| on the inner branch (bisection
   // below the fold) is a guess close enough for Newton to stay inside.
   double lo = 0, hi = std::isfinite(fold.fold_r) ? fold.fold_r : tn;
-  while (!std::isfinite(fold.fold_r) && radial_map(hi) < tn && hi < 1e6) hi *= 2;  // monotone
+  while (!std::isfinite(fold.fold_r) && RadialMap(d, hi) < tn && hi < 1e6) hi *= 2;  // monotone
   for (int i = 0; i < 100; ++i) {
     const double mid = 0.5 * (lo + hi);
-    (radial_map(mid) < tn ? lo : hi) = mid;
+    (RadialMap(d, mid) < tn ? lo : hi) = mid;
   }
   if (const auto p = newton(target * (lo / tn))) return *p;
   // The tangential terms put the target just beyond the fold in its direction
@@ -257,13 +239,12 @@ void CameraModel::Validate(const std::string& where) const {
   // 0.945 vs 1.055), where no board was ever seen. Corner pixels beyond a
   // fold undistort to the fold radius (see Undistort).
   const double edge = EdgeRadius(*this);
-  const RadialFold fold = FindRadialFold(d, edge);
-  HAIRLAB_CHECK(!std::isfinite(fold.fold_r), where,
+  const RadialFold fold = FindRadialFold(*this);
+  HAIRLAB_CHECK(!(fold.max_distorted_r < edge), where,
                 ".distortion folds inside the image: the radial map stops increasing at "
                 "normalized radius ", fold.fold_r, " (distorted ", fold.max_distorted_r,
                 ") before the image edge at distorted radius ", edge, " (k1 ", d.k1, " k2 ", d.k2,
                 " k3 ", d.k3, ")");
-  (void)CornerRadius;
 }
 
 Json CameraToJson(const CameraModel& c) {
