@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "core/parallel.h"
 #include "core/rng.h"
 #include "eval/point_matcher.h"
@@ -173,7 +174,7 @@ TEST(PointIndex, MatcherAnswersEqualAScanOfEveryTarget) {
   SampleMatcherOptions mo;
   mo.collect_nearest_index = true;
   const SampleMatches m = MatchStrandSamples(ps, target, mo, /*collect_strands=*/true);
-  const float r2 = 9e-6f, cos30 = static_cast<float>(std::cos(30.0 * 3.14159265358979 / 180));
+  const float r2 = 9e-6f, cos30 = static_cast<float>(std::cos(Radians(30.0)));
   std::vector<int32_t> match(ps.NumPoints(), -1);
   for (int64_t i = 0; i < ps.NumPoints(); ++i) {
     float best = std::numeric_limits<float>::infinity(), match_d2 = best;

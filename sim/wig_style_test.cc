@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "core/parallel.h"
 #include "sim/placement.h"
 #include "sim/scene.h"
@@ -172,10 +173,9 @@ double PonytailConvergenceSpreadDeg(const WigOptions& o) {
       }
     }
     const float c = std::abs(tangents[i].dot(tangents[nearest]));
-    angles.push_back(std::acos(std::min(1.0f, c)) * 180 / 3.14159265);
+    angles.push_back(Degrees(std::acos(std::min(1.0f, c))));
   }
-  std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
-  return angles.empty() ? 0 : angles[angles.size() / 2];
+  return angles.empty() ? 0 : Median(angles);
 }
 
 // Slots given or taken around the band cross the strands on their way in
