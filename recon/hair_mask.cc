@@ -294,6 +294,8 @@ void MaskOptions::Check() const {
   CheckRange("foreground_close_px", foreground_close_px, 0, 200);
   CheckRange("texture_wavelength_px", texture_wavelength_px, 2.0, 50.0);
   CheckRange("texture_threshold", texture_threshold, 0.0, 10.0);
+  if (texture_reference != "head" && texture_reference != "foreground")
+    Fail("texture_reference must be \"head\" or \"foreground\", got \"", texture_reference, "\"");
   CheckRange("grabcut_scale", grabcut_scale, 0.0, 1.0);
   CheckRange("grabcut_iterations", grabcut_iterations, 1, 20);
   CheckRange("grabcut_min_seed_share", grabcut_min_seed_share, 0.0, 1.0);
@@ -519,12 +521,19 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
   cv::Mat texture_s;
   cv::resize(texture, texture_s, box_s.size(), 0, 0, cv::INTER_AREA);
   cv::Mat fg_box = fg(box_s);
-  // Relative to the foreground's 90th percentile: the hair is the most
-  // textured part of the subject whatever its colour and lighting.
+  // Relative to a 90th percentile: of the head's disc (hair covers the top of
+  // a head, so the disc says how textured this hair is under this light), or
+  // of the whole foreground (the hair as its most textured part, which dark
+  // clothes break).
+  cv::Mat reference = fg_box;
+  if (head != nullptr && o.texture_reference == "head") {
+    const cv::Mat on_disc = fg_box & disc_s(box_s);
+    if (cv::countNonZero(on_disc) >= 50) reference = on_disc;  // else too few to say
+  }
   std::vector<float> tv;
   for (int y = 0; y < texture_s.rows; ++y)
     for (int x = 0; x < texture_s.cols; ++x)
-      if (fg_box.at<uchar>(y, x)) tv.push_back(texture_s.at<float>(y, x));
+      if (reference.at<uchar>(y, x)) tv.push_back(texture_s.at<float>(y, x));
   float p90 = 0;
   if (!tv.empty()) {
     std::nth_element(tv.begin(), tv.begin() + tv.size() * 9 / 10, tv.end());

@@ -62,9 +62,16 @@ struct MaskOptions {
   int splat_radius_px = 2;  // depth pixel splat in color px (the color camera is ~2.9x finer)
   int foreground_close_px = 15;  // closing radius filling depth holes on dark fibres, px
   // Texture cue: coherent gradient energy over two of these wavelengths (px,
-  // the ridge spacing), hair above texture_threshold of the foreground's 90th percentile.
+  // the ridge spacing), hair above texture_threshold of a reference: the
+  // 90th percentile over the head's disc ("head", when a head was found) or
+  // over the whole depth foreground ("foreground"). Dark clothes score high
+  // on this brightness-relative measure, so with a body in the region the
+  // foreground's percentile sat above bright hair: on the tune scenes'
+  // bodies (simulator model 7) "head" took `blonde`'s right view IoU 0.30 ->
+  // 0.89 and `short`'s left 0.40 -> 0.80, the other tune views within 0.01.
   double texture_wavelength_px = 6.0;
   double texture_threshold = 0.3;
+  std::string texture_reference = "head";
   double grabcut_scale = 0.25;  // GrabCut at this image scale (0: off); full size costs ~10 s per view
   int grabcut_iterations = 3;
   // GrabCut's hair must cover this share of its textured seed, else the seed
@@ -123,6 +130,8 @@ struct MaskOptions {
     v("foreground_close_px", foreground_close_px, "closing radius filling depth holes, px");
     v("texture_wavelength_px", texture_wavelength_px, "wavelength of the hair texture cue, px");
     v("texture_threshold", texture_threshold, "texture above this share of its 90th percentile looks like hair");
+    v("texture_reference", texture_reference,
+      "where that percentile is taken: head (the head's disc, when found) or foreground");
     v("grabcut_scale", grabcut_scale, "GrabCut image scale (0: no GrabCut)");
     v("grabcut_iterations", grabcut_iterations, "GrabCut iterations");
     v("grabcut_min_seed_share", grabcut_min_seed_share,

@@ -12,8 +12,8 @@
 // toward +y (down): 0 = horizontal, pi/2 = vertical.
 //
 // Choices the paper leaves open (the paper's "hair orientation"): the kernel
-// shape of Chai et al. 2012's lineage (gamma 0.75, even/odd Gabor) at twice
-// its size (sigma 3.2 px, lambda 8 px; see OrientationOptions);
+// of Chai et al. 2012's lineage (even/odd Gabor, lambda 4 px), elongated
+// along the strand (gamma 0.5; see OrientationOptions);
 // response = the quadrature energy |even + i odd| (phase-invariant, so a
 // pixel between a ridge and a valley still answers; `quadrature` false uses
 // |even| as Chai does); confidence = the resultant length of the responses
@@ -33,8 +33,8 @@
 // a parabola in log space, so this is exact for it), removing the
 // 180/num_orientations quantization at no extra filtering cost.
 //
-// Speed: work is restricted to the mask's bounding box, at half resolution by
-// default (`downsample`, the kernel scaled with it); each kernel is applied
+// Speed: work is restricted to the mask's bounding box, at full resolution by
+// default (`downsample` > 1 scales the kernel with it); each kernel is applied
 // as a sum of separable rank-1 terms (SVD of the kernel, truncated where the
 // residual is below `separable_tolerance`), in float32, orientations in parallel.
 #pragma once
@@ -46,25 +46,34 @@
 
 namespace hairlab {
 
-// The kernel size and the pooling scales were measured on the tune scenes
-// (`default`, `wavy`, `curly`; median orientation error and F1 2mm_20deg, on
-// simulator model 3); the tables are in this header at commit b845650.
+// The kernel, its resolution and the pooling scales were chosen on the tune
+// scenes only (experiments/splits/tune.json; median orientation error per
+// view inside the true hair mask, `tools/orientation_probe`, simulator model
+// 7, seed 1; F1 2mm_20deg of the whole reconstruction); results/orientation/
+// holds the tables.
 struct OrientationOptions {
   int num_orientations = 10;  // fixed path, docs/formats.md; the paper's 10
-  bool continuous = false;    // fixed path, docs/formats.md; false = the paper's bins
-  // Kernel, px: twice Chai et al. 2012's (sigma 1.8, lambda 4): the strand
-  // texture of a 1080p Kinect at 0.8 m is coarser than in close-up photos
-  // (median error 16-19 deg with theirs, 10-11 deg with this one on `default`).
-  double sigma_px = 3.2;
-  double gamma = 0.75;  // aspect: sigma along the strand = sigma_px / gamma (Chai's)
-  double lambda_px = 8.0;
+  // Sub-bin refinement (fixed path, docs/formats.md; false = the paper's
+  // bins): 10 bins alone leave up to 4.5 deg of quantization on straight hair.
+  bool continuous = true;
+  // Kernel, px, at full resolution: Chai et al. 2012's wavelength, elongated
+  // (sigma along the strand = sigma_px / gamma = 3.2 px). The fibres' texture
+  // at 1080p is 3-5 px across; the earlier kernel (sigma 3.2, lambda 8,
+  // gamma 0.75 at half resolution) answered to wisps and shading instead and
+  // spanned a wave's crest: mean of the tune views' medians 10.8 -> 7.2 deg
+  // (curly 24-45 -> 11-23 deg, default 2.0-3.1 -> 1.5-2.1 deg, wavy's right
+  // view 24.6 -> 26.7 deg).
+  double sigma_px = 1.6;
+  double gamma = 0.5;  // aspect: sigma along the strand = sigma_px / gamma
+  double lambda_px = 4.0;
   double half_size_sigmas = 3.0;  // kernel half size in larger sigmas (99.7 %)
   bool quadrature = true;         // quadrature energy; false = |even response| (Chai)
   double presmooth_sigma_px = 0.0;  // Gaussian pre-smoothing, px (JPEG blocks; 0 = none)
   double separable_tolerance = 0.01;  // relative rank-1 split error (0: full cv::filter2D)
   // Filter at 1/downsample resolution (kernel scaled; the field interpolated
-  // back in doubled angles): a lambda 8 px kernel is still 4 px at half size.
-  int downsample = 2;
+  // back in doubled angles), for speed: 2 with lambda 5 costs a third and
+  // gives up a sixth of the gain above (mean 8.4 deg).
+  int downsample = 1;
   // Energy pooling before the argmax, full-resolution px (0 = none): the
   // shaded hair's texture is far below its pixel noise; 16 px took `default`'s
   // median error from 12-34 deg to 1.4-5.7 deg (8 px: 2.4-18 deg).

@@ -43,23 +43,37 @@ void Errors(const OrientationField& f, double theta, double* median, double* max
   *max_err = e.back();
 }
 
-// docs/references.md's kernel (Chai et al.), for gratings of wavelength 4 px.
+// docs/references.md's kernel (Chai et al.), for gratings of wavelength 4 px,
+// with the paper's bins (no sub-bin refinement).
 OrientationOptions Chai() {
   OrientationOptions o;
   o.sigma_px = 1.8;
+  o.gamma = 0.75;
   o.lambda_px = 4.0;
   o.downsample = 1;
+  o.continuous = false;
+  return o;
+}
+
+// The kernel of the default field before it moved to full resolution:
+// twice Chai's, at half resolution (configs/paper.json keeps it).
+OrientationOptions HalfResolutionKernel() {
+  OrientationOptions o;
+  o.sigma_px = 3.2;
+  o.gamma = 0.75;
+  o.lambda_px = 8.0;
+  o.downsample = 2;
   return o;
 }
 
 TEST(Orientation, ContinuousGratingUnderOneDegreeDefaultKernel) {
-  OrientationOptions o;  // sigma 3.2, lambda 8, at half resolution, pooled over 16 and 4 px
-  o.continuous = true;
-  EXPECT_EQ(o.downsample, 2);
+  const OrientationOptions o;  // pooled over 16 and 4 px, sub-bin refined
+  ASSERT_TRUE(o.continuous);
   for (double deg : {0.0, 13.0, 47.5, 90.0, 101.0, 166.0}) {
     const double theta = deg * kPi / 180;
     // Large enough that the pooling window stays clear of the image border.
-    OrientationField f = ComputeOrientationField(Grating(200, 200, theta, 8.0), cv::Mat(), o);
+    OrientationField f =
+        ComputeOrientationField(Grating(200, 200, theta, o.lambda_px), cv::Mat(), o);
     double med, mx;
     Errors(f, theta, &med, &mx);
     EXPECT_LT(mx * 180 / kPi, 1.0) << "grating at " << deg << " deg";
@@ -122,11 +136,11 @@ TEST(Orientation, MaskRestrictsAndConfidenceRanks) {
   EXPECT_LT(f.response.at<float>(50, 100), 1e-4f);
 }
 
-// A 200 x 200 grating (wavelength 8 px) far below its pixel noise (amplitude
-// 0.4, noise sigma 2: the shaded side of the default capture's hair is like
-// this), seeded.
+// A 200 x 200 grating at the default kernel's wavelength far below its pixel
+// noise (amplitude 0.4, noise sigma 2: the shaded side of the default
+// capture's hair is like this), seeded.
 cv::Mat NoisyGrating(double theta) {
-  cv::Mat img = Grating(200, 200, theta, 8.0);
+  cv::Mat img = Grating(200, 200, theta, OrientationOptions().lambda_px);
   cv::Mat noise(img.size(), CV_32F);
   cv::RNG rng(7);
   rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
@@ -155,7 +169,7 @@ TEST(Orientation, PoolingRecoversANoisyGrating) {
 // is conclusive at 4 px and the field follows the turns.
 TEST(Orientation, TwoPoolingScalesFollowAWave) {
   const int w = 260, h = 260;
-  const double amplitude = 13, k = 2 * kPi / 65, lambda = 8;
+  const double amplitude = 13, k = 2 * kPi / 65, lambda = OrientationOptions().lambda_px;
   cv::Mat img(h, w, CV_32F);
   cv::Mat truth(h, w, CV_32F);
   for (int y = 0; y < h; ++y)
@@ -181,15 +195,15 @@ TEST(Orientation, TwoPoolingScalesFollowAWave) {
   const double two_scales = median_error_deg(o);
   o.pool_fine_sigma_px = 0;
   const double coarse = median_error_deg(o);
-  EXPECT_LT(two_scales, 8.0);  // 5.9 measured at 4 px alone; the straight 26 px kernel limits it
-  EXPECT_GT(coarse, 1.8 * two_scales);  // 14.2 measured
+  EXPECT_LT(two_scales, 8.0);           // 5.2 measured
+  EXPECT_GT(coarse, 1.8 * two_scales);  // 15.9 measured
 }
 
 // Where the texture is too faint for the fine window (the noisy grating of
 // PoolingRecoversANoisyGrating) its confidence stays low and the coarse
 // scale decides nearly everywhere: two scales stay near the coarse one alone
-// (2.0 against 0.9 deg median measured), while the fine scale alone is lost
-// in the noise (6.9 deg).
+// (3.3 against 2.8 deg median measured), while the fine scale alone is lost
+// in the noise (22.8 deg).
 TEST(Orientation, FaintTextureKeepsTheCoarseScale) {
   const double theta = 100 * kPi / 180;
   const cv::Mat img = NoisyGrating(theta);
@@ -204,6 +218,87 @@ TEST(Orientation, FaintTextureKeepsTheCoarseScale) {
   EXPECT_LT(two_median * 180 / kPi, 4.0);
   EXPECT_LT(two_median - coarse_median, 1.5 * kPi / 180);
   EXPECT_GT(fine_median, 2.5 * two_median);
+}
+
+// Ridges of wavelength `lambda` that zig-zag down the image: their
+// direction alternates between 90 - `tilt_deg` and 90 + `tilt_deg` in bands
+// `band` px tall (a wavy strand's crests, or layers crossing), the ridges
+// continuous across the bands. Pixel noise of `noise` (seeded).
+void ZigzagBands(int size, double band, double tilt_deg, double lambda, double noise, cv::Mat* img,
+                 cv::Mat* truth) {
+  img->create(size, size, CV_32F);
+  truth->create(size, size, CV_32F);
+  const double slope = std::tan(tilt_deg * kPi / 180);
+  for (int y = 0; y < size; ++y) {
+    // Offset of the ridges: a triangle wave of y with slopes +-slope.
+    const double phase = std::fmod(y / band, 2.0);
+    const double offset = slope * band * (phase < 1 ? phase : 2 - phase);
+    const double dir = phase < 1 ? slope : -slope;  // dx/dy of the ridges
+    for (int x = 0; x < size; ++x) {
+      img->at<float>(y, x) = static_cast<float>(0.5 + 0.4 * std::cos(2 * kPi * (x - offset) / lambda));
+      truth->at<float>(y, x) = static_cast<float>(std::atan2(1.0, dir));
+    }
+  }
+  cv::Mat n(img->size(), CV_32F);
+  cv::RNG rng(11);
+  rng.fill(n, cv::RNG::NORMAL, 0.0, noise);
+  *img += n;
+}
+
+// Median error over the image centre, skipping `guard` px either side of
+// every band boundary (where the true direction jumps).
+double BandMedianDeg(const OrientationField& f, const cv::Mat& truth, double band, int guard) {
+  std::vector<double> e;
+  for (int y = 24; y < truth.rows - 24; ++y) {
+    const double d = std::fmod(y, band);
+    if (d < guard || d > band - guard) continue;
+    for (int x = 24; x < truth.cols - 24; ++x)
+      e.push_back(AngleDiff(f.orientation.at<float>(y, x), truth.at<float>(y, x)));
+  }
+  std::sort(e.begin(), e.end());
+  return e[e.size() / 2] * 180 / kPi;
+}
+
+// Two gratings that meet along a line, each keeping its own orientation up
+// to a few pixels from where they meet (pooling must not carry one into the
+// other), under the shaded side's pixel noise.
+TEST(Orientation, TwoGratingsThatMeetKeepTheirOwnOrientations) {
+  const int size = 240;
+  const double a = 30 * kPi / 180, b = 120 * kPi / 180;
+  cv::Mat img = Grating(size, size, a, 5.0);
+  Grating(size, size, b, 5.0)(cv::Rect(size / 2, 0, size / 2, size)).copyTo(img(cv::Rect(size / 2, 0, size / 2, size)));
+  cv::Mat noise(img.size(), CV_32F);
+  cv::RNG rng(3);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 0.5);
+  img += noise;
+  const OrientationField f = ComputeOrientationField(img, cv::Mat(), OrientationOptions());
+  std::vector<double> left, right;
+  for (int y = 30; y < size - 30; ++y)
+    for (int x = 30; x < size - 30; ++x) {
+      if (std::abs(x - size / 2) < 12) continue;
+      (x < size / 2 ? left : right).push_back(AngleDiff(f.orientation.at<float>(y, x), x < size / 2 ? a : b));
+    }
+  for (auto* side : {&left, &right}) {
+    std::sort(side->begin(), side->end());
+    EXPECT_LT((*side)[side->size() / 2] * 180 / kPi, 2.0);
+    EXPECT_LT((*side)[side->size() * 95 / 100] * 180 / kPi, 10.0);
+  }
+}
+
+// Bands 24 px tall whose ridges turn by 60 deg from one band to the next (a
+// wave's crests at 1080p, 0.8 m): the default field resolves the bands; the
+// coarser kernel at half resolution that preceded it blurs them toward the
+// mean direction.
+TEST(Orientation, ZigzagBandsAreResolvedBandByBand) {
+  const double band = 24;
+  cv::Mat img, truth;
+  ZigzagBands(240, band, 30.0, 5.0, 0.5, &img, &truth);
+  const double now_deg =
+      BandMedianDeg(ComputeOrientationField(img, cv::Mat(), OrientationOptions()), truth, band, 6);
+  const double before_deg = BandMedianDeg(
+      ComputeOrientationField(img, cv::Mat(), HalfResolutionKernel()), truth, band, 6);
+  EXPECT_LT(now_deg, 3.0);      // 1.0 measured
+  EXPECT_GT(before_deg, 20.0);  // 38 measured: the 26 px kernel spans a band and a half
 }
 
 TEST(Orientation, MatchesOpenCVBankArgmax) {
@@ -226,6 +321,7 @@ TEST(Orientation, OptionsAreChecked) {
   o.num_orientations = 181;
   EXPECT_THROW(o.Check(), Error);
   o = OrientationOptions();
+  o.downsample = 2;
   o.lambda_px = 4;  // 2 px at half resolution: below Nyquist
   EXPECT_THROW(o.Check(), Error);
   OrientationOptions p;

@@ -24,7 +24,8 @@ TEST(Tools, EveryToolExplainsItselfWithHelp) {
                {"sim_wisps", "--help", "maskeval"},
                {"sim_wisps", "purity --help", "--grid"},
                {"sim_wisps", "crop --help", "BOX"},
-               {"sensor_stats", "--help", "--iai"}};
+               {"sensor_stats", "--help", "--iai"},
+               {"orientation_probe", "--help", "--truth-sigma"}};
   for (const auto& c : cases) {
     std::string output;
     EXPECT_EQ(testing::RunProgram(Tool(c.tool), c.args, &output), 0) << c.tool << " " << output;
@@ -38,7 +39,7 @@ TEST(Tools, MissingCaptureFolderIsRefusedByName) {
   for (const std::string& command :
        {"sim_capture_diff " + missing + " " + missing, "eval_error_breakdown " + missing + " .",
         "sim_wisps purity " + missing, "sim_wisps joins " + missing + " .",
-        "sensor_stats " + missing}) {
+        "sensor_stats " + missing, "orientation_probe " + missing}) {
     const std::string tool = command.substr(0, command.find(' '));
     std::string output;
     EXPECT_NE(testing::RunProgram(Tool(tool), command.substr(tool.size() + 1), &output), 0)
