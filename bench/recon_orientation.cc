@@ -1,6 +1,7 @@
-// The Gabor orientation field on a 1080p view (target: at most 0.15 s for 10
-// orientations, continuous mode no slower), side by side with the plain
-// OpenCV bank (getGaborKernel + filter2D over the whole image, ~0.45 s here).
+// The Gabor orientation field on a 1080p view: the default kernel at full
+// resolution, and the twice-as-large kernel at half resolution (the cheaper
+// setting, `half_resolution` below), side by side with the plain OpenCV bank
+// (getGaborKernel + filter2D over the whole image, ~0.45 s here).
 // The view: a hair-like flow field (thin bright strands on dark) filling a
 // head-sized region (~430 x 640 px, as the simulator's default capture at
 // 0.8 m), the rest flat wall.
@@ -37,9 +38,16 @@ const View& TestView() {
   return v;
 }
 
-void BM_GaborField(benchmark::State& state, bool continuous, bool masked, bool quadrature) {
+void BM_GaborField(benchmark::State& state, bool continuous, bool masked, bool quadrature,
+                   bool half_resolution = false) {
   const View& v = TestView();
   hairlab::OrientationOptions o;
+  if (half_resolution) {
+    o.sigma_px = 3.2;
+    o.lambda_px = 8.0;
+    o.gamma = 0.75;
+    o.downsample = 2;
+  }
   o.num_orientations = static_cast<int>(state.range(0));
   o.continuous = continuous;
   o.quadrature = quadrature;
@@ -62,6 +70,7 @@ void BM_OpenCVBank(benchmark::State& state) {
 
 BENCHMARK_CAPTURE(BM_GaborField, bins_masked, false, true, true)->Arg(10)->Arg(32)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_GaborField, continuous_masked, true, true, true)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_GaborField, continuous_masked_half_resolution, true, true, true, true)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_GaborField, bins_masked_even_only, false, true, false)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_GaborField, bins_whole_image, false, false, true)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_OpenCVBank)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -164,8 +164,12 @@ std::vector<float> BinHistogram(const cv::Mat& idx, const cv::Mat& sel, const in
 // Step 2d: full-resolution colour refinement of `mask` (see MaskOptions::refine).
 // `color_ir` (CV_32FC1 range-corrected IR in color pixels, 0 = none; may be
 // empty) gives the gap sample (MaskOptions::refine_ir_ratio).
+// `ir_reference` (CV_8UC1 colour size; may be empty: the whole mask) is
+// where the IR median is taken, within the mask; fewer than
+// kMinIrReferencePx valid pixels there fall back to the whole mask.
+constexpr size_t kMinIrReferencePx = 200;
 void RefineMask(const cv::Mat& color, const cv::Mat& color_ir, const MaskOptions& o,
-                cv::Mat* mask) {
+                cv::Mat* mask, const cv::Mat& ir_reference = cv::Mat()) {
   const cv::Rect roi = PaddedMaskBox(*mask, o.refine_band_px + o.refine_ring_px + 2);
   if (roi.empty()) return;
   const cv::Mat m = (*mask)(roi), c = color(roi);
@@ -182,11 +186,21 @@ void RefineMask(const cv::Mat& color, const cv::Mat& color_ir, const MaskOptions
   if (o.refine_ir_ratio > 0 && !color_ir.empty()) {
     const cv::Mat ir = color_ir(roi);
     std::vector<float> v;
+    const cv::Mat ref = ir_reference.empty() ? m : cv::Mat(m & ir_reference(roi));
     for (int y = 0; y < roi.height; ++y) {
       const float* a = ir.ptr<float>(y);
-      const uchar* mm = m.ptr<uchar>(y);
+      const uchar* mm = ref.ptr<uchar>(y);
       for (int x = 0; x < roi.width; ++x)
         if (mm[x] && a[x] > 0) v.push_back(a[x]);
+    }
+    if (v.size() < kMinIrReferencePx && !ir_reference.empty()) {
+      v.clear();
+      for (int y = 0; y < roi.height; ++y) {
+        const float* a = ir.ptr<float>(y);
+        const uchar* mm = m.ptr<uchar>(y);
+        for (int x = 0; x < roi.width; ++x)
+          if (mm[x] && a[x] > 0) v.push_back(a[x]);
+      }
     }
     if (!v.empty()) {
       std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -294,6 +308,8 @@ void MaskOptions::Check() const {
   CheckRange("foreground_close_px", foreground_close_px, 0, 200);
   CheckRange("texture_wavelength_px", texture_wavelength_px, 2.0, 50.0);
   CheckRange("texture_threshold", texture_threshold, 0.0, 10.0);
+  if (refine_ir_reference != "head" && refine_ir_reference != "mask")
+    Fail("refine_ir_reference must be \"head\" or \"mask\", got \"", refine_ir_reference, "\"");
   if (texture_reference != "head" && texture_reference != "foreground")
     Fail("texture_reference must be \"head\" or \"foreground\", got \"", texture_reference, "\"");
   CheckRange("grabcut_scale", grabcut_scale, 0.0, 1.0);
@@ -595,7 +611,18 @@ cv::Mat ComputeHairMask(const Sensor& sensor, const SensorFrames& frames, const 
     const auto t0 = std::chrono::steady_clock::now();
     MaskOptions ro = o;
     if (collapsed && o.refine_collapsed_band_px > 0) ro.refine_band_px = o.refine_collapsed_band_px;
-    RefineMask(frames.color, color_ir, ro, &mask);
+    // The IR reference: the upper half of the head's disc, which hair covers
+    // in every view (MaskOptions::refine_ir_reference).
+    cv::Mat ir_ref;
+    if (head != nullptr && o.refine_ir_reference == "head") {
+      ir_ref = head->disc.clone();
+      const cv::Rect db = PaddedMaskBox(ir_ref, 0);
+      if (!db.empty()) {
+        const int cut = db.y + db.height / 2;
+        ir_ref(cv::Rect(0, cut, ir_ref.cols, ir_ref.rows - cut)).setTo(0);
+      }
+    }
+    RefineMask(frames.color, color_ir, ro, &mask, ir_ref);
     if (ro.refine_band_px > o.refine_band_px) {
       // The wide reach stays within refine_band_px of the depth foreground.
       cv::Mat fg_up;

@@ -111,6 +111,14 @@ struct MaskOptions {
   // they take refine_ir_penalty log-odds against hair (`default` IoU
   // 0.91 -> 0.93 per view).
   double refine_ir_ratio = 3.0;
+  // Where that median is taken: "head", the mask inside the upper half of
+  // the head's disc (hair covers it in every view; when a head was found),
+  // or "mask", the whole mask. A face or neck in the mask raised the whole
+  // mask's median until skin no longer looked bright: on the tune scenes
+  // (simulator model 7) "head" took `short`'s right view IoU 0.42 -> 0.78
+  // and its back 0.73 -> 0.76, `straight_dark`'s back 0.68 -> 0.70, every
+  // other tune view within 0.003.
+  std::string refine_ir_reference = "head";
   double refine_ir_weight = 0.5;
   double refine_ir_hair_share = 5.0;
   double refine_ir_penalty = 8.0;
@@ -158,6 +166,8 @@ struct MaskOptions {
       "refinement reach when GrabCut collapsed onto its seed, px (0: refine_band_px)");
     v("refine_ir_ratio", refine_ir_ratio,
       "mask pixels brighter in IR than this times the mask's median give the gap sample (0: off)");
+    v("refine_ir_reference", refine_ir_reference,
+      "where the IR median is taken: head (the upper half of the head's disc) or mask");
     v("refine_ir_weight", refine_ir_weight,
       "weight of the gap sample added to the background histogram");
     v("refine_ir_hair_share", refine_ir_hair_share,
