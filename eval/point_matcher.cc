@@ -2,7 +2,13 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstring>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <limits>
 #include <numbers>
 
@@ -42,119 +48,70 @@ Tests MakeTests(const SampleMatcherOptions& options) {
 
 constexpr uint16_t kAllTests = (1u << (2 * kNumThresholds + 1)) - 1;
 
-// The visitor of PointIndex::Search. Its Radius2() is the search radius
-// (squared), shrinking as tests pass; see point_matcher.h.
-class MatchCollector {
- public:
+// Four floats and four lanes of a comparison (GCC/Clang vector extensions:
+// plain IEEE arithmetic lane by lane, so every lane computes exactly what the
+// scalar expression would, on any instruction set).
+typedef float F4 __attribute__((vector_size(16)));
+typedef int32_t I4 __attribute__((vector_size(16)));
+constexpr int kLeaf = 16;  // the leaf size of both indices
+constexpr int kChunks = kLeaf / 4;
+constexpr float kInf = std::numeric_limits<float>::infinity();
 
-  // `nearest_bound2`: a squared distance the nearest target is known not to
-  // exceed (+inf: unknown). It only narrows the search; flags and the nearest
-  // distance are those of targets actually visited.
-  MatchCollector(const Tests& tests, const Eigen::Vector3f& tangent,
-                 const std::vector<Eigen::Vector3f>& target_tangents,
-                 const std::vector<int32_t>& target_strand, bool collect_strand,
-                 float nearest_bound2)
-      : tests_(tests),
-        tangent_(tangent),
-        target_tangents_(target_tangents),
-        target_strand_(target_strand),
-        collect_(collect_strand),
-        limit_(nearest_bound2) {
-    UpdateNeeded();
-  }
-
-  float Radius2() const { return worst_; }
-
-  bool Visit(float d2, uint32_t index) {
-    // Ties go to the lower target index, so the nearest does not depend on
-    // the order the index visits its points in.
-    const bool nearest = d2 < best_ || (d2 == best_ && index < best_index_);
-    if (nearest) {
-      best_ = d2;
-      best_index_ = index;
-      limit_ = std::min(limit_, d2);
-      worst_ = std::max(needed_, limit_);
-    }
-    if (d2 > needed_) return nearest;
-    const float dot = tangent_.dot(target_tangents_[index]);
-    const float adot = std::abs(dot);
-    uint16_t f = flags_;
-    for (int k = 0; k < kNumThresholds; ++k) {
-      if (d2 > tests_.r2[k]) continue;
-      if (adot > tests_.cos_undirected[k]) f |= 1u << k;
-      if (dot > tests_.cos_directed[k]) f |= 1u << (kNumThresholds + k);
-    }
-    if (d2 <= tests_.coverage_r2) f |= kCoverageBit;
-    bool update = f != flags_;
-    flags_ = f;
-    if (collect_) {
-      // The nearest target passing the consistency test; ties go to the
-      // lower strand index, so the answer does not depend on the tree order.
-      const int c = tests_.consistency;
-      if (d2 <= tests_.r2[c] && adot > tests_.cos_undirected[c]) {
-        const int32_t s = target_strand_[index];
-        if (d2 < match_d2_ || (d2 == match_d2_ && s < match_strand_)) {
-          match_d2_ = d2;
-          match_strand_ = s;
-          update = true;
-        }
-      }
-    }
-    if (update) UpdateNeeded();
-    return nearest;
-  }
-
-  uint16_t flags() const { return flags_; }
-  bool found() const { return best_ < std::numeric_limits<float>::infinity(); }
-  float nearest() const { return std::sqrt(best_); }
-  uint32_t nearest_index() const { return best_index_; }
-  int32_t match_strand() const { return match_strand_; }
-
- private:
-  void UpdateNeeded() {
-    float need = 0;
-    for (int k = 0; k < kNumThresholds; ++k) {
-      const uint16_t both = (1u << k) | (1u << (kNumThresholds + k));
-      if ((flags_ & both) != both) need = std::max(need, tests_.r2[k]);
-    }
-    if (!(flags_ & kCoverageBit)) need = std::max(need, tests_.coverage_r2);
-    if (collect_) need = std::max(need, std::min(tests_.r2[tests_.consistency], match_d2_));
-    // The index visits d2 <= Radius2(): a target exactly at a radius counts.
-    needed_ = flags_ == kAllTests && !collect_ ? -1.0f : need;
-    worst_ = std::max(needed_, limit_);
-  }
-
-  const Tests& tests_;
-  Eigen::Vector3f tangent_;
-  const std::vector<Eigen::Vector3f>& target_tangents_;
-  const std::vector<int32_t>& target_strand_;
-  bool collect_;
-  uint16_t flags_ = 0;
-  float match_d2_ = std::numeric_limits<float>::infinity();
-  int32_t match_strand_ = -1;
-  float best_ = std::numeric_limits<float>::infinity();
-  uint32_t best_index_ = 0;
-  float limit_;  // min(best_, the bound given): the nearest search's radius
-  float needed_ = 0;
-  float worst_ = std::numeric_limits<float>::infinity();
-};
+F4 Load4(const float* p) {
+  F4 v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+F4 Splat(float v) { return F4{v, v, v, v}; }
+F4 Max4(F4 a, F4 b) { return a > b ? a : b; }
+F4 Min4(F4 a, F4 b) { return a < b ? a : b; }
+// Bit j set when lane j of `m` is (all ones).
+int Mask(I4 m) {
+#if defined(__SSE2__)
+  return _mm_movemask_ps(reinterpret_cast<__m128>(m));
+#else
+  return (m[0] & 1) | (m[1] & 2) | (m[2] & 4) | (m[3] & 8);
+#endif
+}
+bool Any(I4 m) { return Mask(m) != 0; }
+float HorizontalMin(F4 v) { return std::min(std::min(v[0], v[1]), std::min(v[2], v[3])); }
 
 }  // namespace
 
+// The samples copied into the index's order, coordinates apart (structure
+// of arrays), padded by a leaf so a leaf's four-lane chunks never read past
+// the end: a leaf is scanned a chunk at a time.
 struct StrandSampleIndex::Impl {
-  const std::vector<Eigen::Vector3f>& points;
-  const std::vector<Eigen::Vector3f>& tangents;
-  const std::vector<int32_t>& strand;
   PointIndex tree;
+  std::vector<float> x, y, z, tx, ty, tz;
+  std::vector<int32_t> strand;
 
   Impl(const std::vector<Eigen::Vector3f>& p, const std::vector<Eigen::Vector3f>& t,
        const std::vector<int32_t>& s)
-      : points(p), tangents(t), strand(s), tree(p, 16) {}
+      : tree(p, kLeaf) {
+    HAIRLAB_CHECK(t.size() == p.size() && s.size() == p.size(), "StrandSampleIndex: ", p.size(),
+                  " points, ", t.size(), " tangents, ", s.size(), " strand ids");
+    const size_t n = p.size() + kLeaf;
+    for (auto* v : {&x, &y, &z, &tx, &ty, &tz}) v->assign(n, 0.0f);
+    strand.assign(n, 0);
+    ParallelForRange(0, static_cast<int64_t>(p.size()), 1 << 15, [&](int64_t b, int64_t e) {
+      for (int64_t slot = b; slot < e; ++slot) {
+        const uint32_t i = tree.index(static_cast<uint32_t>(slot));
+        x[slot] = p[i].x();
+        y[slot] = p[i].y();
+        z[slot] = p[i].z();
+        tx[slot] = t[i].x();
+        ty[slot] = t[i].y();
+        tz[slot] = t[i].z();
+        strand[slot] = s[i];
+      }
+    });
+  }
 };
 
 StrandSampleIndex::StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
-                       const std::vector<Eigen::Vector3f>& tangents,
-                       const std::vector<int32_t>& strand)
+                                     const std::vector<Eigen::Vector3f>& tangents,
+                                     const std::vector<int32_t>& strand)
     : impl_(std::make_unique<Impl>(points, tangents, strand)) {}
 
 StrandSampleIndex::~StrandSampleIndex() = default;
@@ -163,62 +120,190 @@ namespace {
 
 // The queries of one leaf of the query index, searched together: one
 // traversal of the target index serves all of them (consecutive Morton
-// points are close, so they need mostly the same target leaves).
+// points are close, so they need mostly the same target leaves). Each query
+// keeps its search radius (squared): max(the largest radius a test it has
+// not passed needs, its nearest distance so far); the batch's radius is the
+// largest of them. A target leaf is first checked against the queries' radii
+// four queries at a time (its box), then scanned against each query within
+// reach four targets at a time; the tests run only on a chunk that holds a
+// target within the radius a test still needs.
 class QueryBatch {
  public:
-  QueryBatch(const Tests& tests, const StrandSampleIndex::Impl& target, bool collect_strands)
-      : tests_(tests), target_(target), collect_(collect_strands) {}
+  QueryBatch(const Tests& tests, const StrandSampleIndex::Impl& target, bool collect_strands,
+             bool collect_nearest_index)
+      : tests_(tests),
+        target_(target),
+        collect_(collect_strands),
+        collect_index_(collect_nearest_index) {}
 
-  void Reset(const PointIndex& queries, uint32_t begin, uint32_t end,
-             const std::vector<Eigen::Vector3f>& tangents) {
-    collectors_.clear();
-    q_.clear();
-    for (uint32_t slot = begin; slot < end; ++slot) {
-      const Eigen::Vector3f& p = queries.point(slot);
-      q_.push_back({p.x(), p.y(), p.z()});
-      collectors_.emplace_back(tests_, tangents[queries.index(slot)], target_.tangents,
-                               target_.strand, collect_, std::numeric_limits<float>::infinity());
+  void Reset(const StrandSampleIndex::Impl& queries, uint32_t begin, uint32_t end) {
+    n_ = static_cast<int>(end - begin);
+    for (int i = 0; i < kLeaf; ++i) {
+      const uint32_t s = begin + std::min(i, n_ - 1);  // lanes past the leaf: never within reach
+      qx_[i] = queries.x[s];
+      qy_[i] = queries.y[s];
+      qz_[i] = queries.z[s];
+      qtx_[i] = queries.tx[s];
+      qty_[i] = queries.ty[s];
+      qtz_[i] = queries.tz[s];
+      flags_[i] = 0;
+      best_[i] = kInf;
+      best_index_[i] = 0;
+      match_d2_[i] = kInf;
+      match_strand_[i] = -1;
+      UpdateNeeded(i);
     }
+    for (int i = n_; i < kLeaf; ++i) radius_[i] = -1.0f;
     UpdateRadius();
   }
 
   float Radius2() const { return radius2_; }
 
-  void Leaf(const PointIndex& t, uint32_t begin, uint32_t end, const float* lo, const float* hi) {
-    for (size_t i = 0; i < collectors_.size(); ++i) {
-      MatchCollector& c = collectors_[i];
-      const std::array<float, 3>& q = q_[i];
-      float box2 = 0;
-      for (int k = 0; k < 3; ++k) {
-        const float g = std::max(std::max(lo[k] - q[k], q[k] - hi[k]), 0.0f);
-        box2 += g * g;
+  void Leaf(const PointIndex&, uint32_t begin, uint32_t end, const float* lo, const float* hi) {
+    // The queries within reach of the leaf's box (the box-to-point distance
+    // never exceeds the float distance of a point inside, see point_index.h).
+    const F4 lx = Splat(lo[0]), ly = Splat(lo[1]), lz = Splat(lo[2]);
+    const F4 hx = Splat(hi[0]), hy = Splat(hi[1]), hz = Splat(hi[2]);
+    const F4 zero = Splat(0.0f);
+    int reach = 0;
+    for (int c = 0; c < kChunks; ++c) {
+      const F4 qx = Load4(qx_ + 4 * c), qy = Load4(qy_ + 4 * c), qz = Load4(qz_ + 4 * c);
+      const F4 gx = Max4(Max4(lx - qx, qx - hx), zero);
+      const F4 gy = Max4(Max4(ly - qy, qy - hy), zero);
+      const F4 gz = Max4(Max4(lz - qz, qz - hz), zero);
+      F4 box2 = gx * gx;
+      box2 += gy * gy;
+      box2 += gz * gz;
+      reach |= Mask(box2 <= Load4(radius_ + 4 * c)) << (4 * c);
+    }
+    if (reach == 0) return;
+    const StrandSampleIndex::Impl& T = target_;
+    const int m = static_cast<int>(end - begin);
+    const int chunks = (m + 3) / 4;
+    F4 px[kChunks], py[kChunks], pz[kChunks];
+    for (int c = 0; c < chunks; ++c) {
+      px[c] = Load4(&T.x[begin + 4 * c]);
+      py[c] = Load4(&T.y[begin + 4 * c]);
+      pz[c] = Load4(&T.z[begin + 4 * c]);
+    }
+    const I4 lane = {0, 1, 2, 3};
+    for (; reach != 0; reach &= reach - 1) {
+      const int i = std::countr_zero(static_cast<unsigned>(reach));
+      const F4 qx = Splat(qx_[i]), qy = Splat(qy_[i]), qz = Splat(qz_[i]);
+      const F4 radius = Splat(radius_[i]);
+      F4 d2[kChunks];
+      I4 within[kChunks];
+      int any = 0;
+      F4 nearest = Splat(kInf);
+      for (int c = 0; c < chunks; ++c) {
+        // The squared distance as the scalar code forms it: (dx² + dy²) + dz².
+        const F4 dx = px[c] - qx, dy = py[c] - qy, dz = pz[c] - qz;
+        d2[c] = dx * dx;
+        d2[c] += dy * dy;
+        d2[c] += dz * dz;
+        within[c] = (lane < (m - 4 * c)) & (d2[c] <= radius);
+        any |= Mask(within[c]);
+        nearest = Min4(nearest, within[c] ? d2[c] : Splat(kInf));
       }
-      if (box2 > c.Radius2()) continue;
-      for (uint32_t s = begin; s < end; ++s) {
-        const Eigen::Vector3f& p = t.point(s);
-        const float dx = p.x() - q[0], dy = p.y() - q[1], dz = p.z() - q[2];
-        float d2 = dx * dx;
-        d2 += dy * dy;
-        d2 += dz * dz;
-        if (d2 <= c.Radius2()) c.Visit(d2, t.index(s));
+      if (any == 0) continue;
+      bool update = false;
+      // The nearest: ties go to the lower target index, so the answer does
+      // not depend on the order the index visits its points in.
+      const float mn = HorizontalMin(nearest);
+      if (mn < best_[i]) {
+        best_[i] = mn;
+        best_index_[i] = std::numeric_limits<uint32_t>::max();
+        update = true;
       }
+      if (collect_index_ && mn == best_[i]) {
+        for (int c = 0; c < chunks; ++c)
+          for (int j = 0; j < 4; ++j)
+            if (within[c][j] && d2[c][j] == mn)
+              best_index_[i] = std::min(best_index_[i], T.tree.index(begin + 4 * c + j));
+      }
+      const F4 needed = Splat(needed_[i]);
+      for (int c = 0; c < chunks; ++c) {
+        const I4 tested = within[c] & (d2[c] <= needed);
+        if (Any(tested)) update = Tests4(i, begin + 4 * c, d2[c], tested) || update;
+      }
+      if (update) UpdateNeeded(i);
     }
     UpdateRadius();
   }
 
-  const MatchCollector& collector(size_t i) const { return collectors_[i]; }
+  uint16_t flags(int i) const { return flags_[i]; }
+  float nearest(int i) const { return std::sqrt(best_[i]); }
+  uint32_t nearest_index(int i) const { return best_index_[i]; }
+  int32_t match_strand(int i) const { return match_strand_[i]; }
 
  private:
+  // The tests of query i on the four targets from `slot`, `tested` the lanes
+  // within the radius a test still needs. True when a flag or the
+  // consistency match changed.
+  bool Tests4(int i, uint32_t slot, F4 d2, I4 tested) {
+    const StrandSampleIndex::Impl& T = target_;
+    const F4 dot = Load4(&T.tx[slot]) * Splat(qtx_[i]) + Load4(&T.ty[slot]) * Splat(qty_[i]) +
+                   Load4(&T.tz[slot]) * Splat(qtz_[i]);
+    const F4 adot = dot < 0.0f ? -dot : dot;
+    uint16_t f = flags_[i];
+    for (int k = 0; k < kNumThresholds; ++k) {
+      const I4 near = tested & (d2 <= Splat(tests_.r2[k]));
+      if (Any(near & (adot > Splat(tests_.cos_undirected[k])))) f |= 1u << k;
+      if (Any(near & (dot > Splat(tests_.cos_directed[k])))) f |= 1u << (kNumThresholds + k);
+    }
+    if (Any(tested & (d2 <= Splat(tests_.coverage_r2)))) f |= kCoverageBit;
+    bool update = f != flags_[i];
+    flags_[i] = f;
+    if (!collect_) return update;
+    // The nearest target passing the consistency test; ties go to the lower
+    // strand index, so the answer does not depend on the tree order.
+    const int c = tests_.consistency;
+    const int passes =
+        Mask(tested & (d2 <= Splat(tests_.r2[c])) & (adot > Splat(tests_.cos_undirected[c])));
+    for (int j = 0; j < 4; ++j) {
+      if (!(passes >> j & 1)) continue;
+      const int32_t s = T.strand[slot + j];
+      if (d2[j] < match_d2_[i] || (d2[j] == match_d2_[i] && s < match_strand_[i])) {
+        match_d2_[i] = d2[j];
+        match_strand_[i] = s;
+        update = true;
+      }
+    }
+    return update;
+  }
+
+  void UpdateNeeded(int i) {
+    const uint16_t flags = flags_[i];
+    float need = 0;
+    for (int k = 0; k < kNumThresholds; ++k) {
+      const uint16_t both = (1u << k) | (1u << (kNumThresholds + k));
+      if ((flags & both) != both) need = std::max(need, tests_.r2[k]);
+    }
+    if (!(flags & kCoverageBit)) need = std::max(need, tests_.coverage_r2);
+    if (collect_) need = std::max(need, std::min(tests_.r2[tests_.consistency], match_d2_[i]));
+    // The index visits d2 <= Radius2(): a target exactly at a radius counts.
+    needed_[i] = flags == kAllTests && !collect_ ? -1.0f : need;
+    radius_[i] = std::max(needed_[i], best_[i]);
+  }
+
   void UpdateRadius() {
-    radius2_ = -1.0f;
-    for (const MatchCollector& c : collectors_) radius2_ = std::max(radius2_, c.Radius2());
+    F4 r = Load4(radius_);
+    for (int c = 1; c < kChunks; ++c) r = Max4(r, Load4(radius_ + 4 * c));
+    radius2_ = std::max(std::max(r[0], r[1]), std::max(r[2], r[3]));
   }
 
   const Tests& tests_;
   const StrandSampleIndex::Impl& target_;
-  bool collect_;
-  std::vector<MatchCollector> collectors_;
-  std::vector<std::array<float, 3>> q_;
+  bool collect_, collect_index_;
+  int n_ = 0;
+  float qx_[kLeaf], qy_[kLeaf], qz_[kLeaf], qtx_[kLeaf], qty_[kLeaf], qtz_[kLeaf];
+  uint16_t flags_[kLeaf];
+  float best_[kLeaf];  // nearest squared distance so far
+  uint32_t best_index_[kLeaf];
+  float match_d2_[kLeaf];  // the consistency match's squared distance
+  int32_t match_strand_[kLeaf];
+  float needed_[kLeaf];  // the largest squared radius a test not yet passed needs; -1: none
+  float radius_[kLeaf];  // max(needed_, best_); -1 past the leaf's queries
   float radius2_ = -1.0f;
 };
 
@@ -236,7 +321,8 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
                                  const StrandSampleIndex& target,
                                  const SampleMatcherOptions& options, bool collect_strands) {
   const StrandSampleIndex::Impl& index = target.impl();
-  const PointIndex& queries = query_index.points_index();
+  const StrandSampleIndex::Impl& qindex = query_index.impl();
+  const PointIndex& queries = qindex.tree;
   HAIRLAB_CHECK(queries.size() == query.NumPoints(), "MatchStrandSamples: the query index has ",
                 queries.size(), " points, the query ", query.NumPoints());
   const Tests tests = MakeTests(options);
@@ -246,21 +332,21 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
   out.nearest_m.assign(n, std::numeric_limits<float>::infinity());
   if (options.collect_nearest_index) out.nearest_index.assign(n, 0);
   if (collect_strands) out.best_strand_share.assign(query.NumStrands(), 0.0f);
-  if (index.points.empty() || n == 0) return out;
+  if (index.tree.size() == 0 || n == 0) return out;
   std::vector<int32_t> match(collect_strands ? n : 0, -1);
   ParallelForRange(0, queries.num_leaves(), 16, [&](int64_t l_begin, int64_t l_end) {
-    QueryBatch batch(tests, index, collect_strands);
+    QueryBatch batch(tests, index, collect_strands, options.collect_nearest_index);
     for (int64_t l = l_begin; l < l_end; ++l) {
       const uint32_t begin = queries.leaf_begin(l), end = queries.leaf_end(l);
-      batch.Reset(queries, begin, end, query.tangents);
+      batch.Reset(qindex, begin, end);
       index.tree.SearchBox(queries.leaf_lo(l), queries.leaf_hi(l), batch);
       for (uint32_t slot = begin; slot < end; ++slot) {
-        const MatchCollector& c = batch.collector(slot - begin);
+        const int q = static_cast<int>(slot - begin);
         const uint32_t i = queries.index(slot);
-        out.flags[i] = c.flags();
-        out.nearest_m[i] = c.nearest();
-        if (options.collect_nearest_index) out.nearest_index[i] = c.nearest_index();
-        if (collect_strands) match[i] = c.match_strand();
+        out.flags[i] = batch.flags(q);
+        out.nearest_m[i] = batch.nearest(q);
+        if (options.collect_nearest_index) out.nearest_index[i] = batch.nearest_index(q);
+        if (collect_strands) match[i] = batch.match_strand(q);
       }
     }
   });
