@@ -56,7 +56,7 @@ PointErrors ComputePointErrors(const HairModel& pred, const StrandMetricsTruth& 
     e.true_strand[i] = target.strand[j];
     const Eigen::Vector3f& t = query.tangents[i];
     if (t.squaredNorm() > 0) {
-      const float dot = std::clamp(t.dot(target.tangents[j]), -1.0f, 1.0f);
+      const float dot = std::clamp(t.dot(m.nearest_tangent[i]), -1.0f, 1.0f);
       e.angle_deg[i] = std::acos(std::abs(dot)) * kDeg;
       e.directed_angle_deg[i] = std::acos(dot) * kDeg;
     } else {

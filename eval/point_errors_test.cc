@@ -88,7 +88,7 @@ TEST(PointErrors, DistancesAreTheBruteForceNearestTrueSample) {
     pred.AddStrand(pts);
   }
   const PointErrors e = ComputePointErrors(pred, prepared);
-  const StrandSamples& t = prepared.samples();
+  const StrandSamples t = SampleStrands(truth, 1e-3);
   for (int64_t i = 0; i < pred.NumPoints(); ++i) {
     double best = 1e9;
     for (const auto& q : t.points)

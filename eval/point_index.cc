@@ -21,35 +21,22 @@ uint64_t Spread3(uint64_t v) {
   return v;
 }
 
-// Stable LSD radix sort of `keys` by their bits [low_bit, 64), 11 bits a
-// pass: keys equal there keep their order.
-void RadixSortHigh(std::vector<uint64_t>* keys, int low_bit) {
-  std::vector<uint64_t> tmp(keys->size());
-  std::vector<size_t> count(2049);
-  for (int shift = low_bit; shift < 64; shift += 11) {
-    std::fill(count.begin(), count.end(), 0);
-    for (uint64_t k : *keys) ++count[((k >> shift) & 0x7ff) + 1];
-    for (int b = 0; b < 2048; ++b) count[b + 1] += count[b];
-    for (uint64_t k : *keys) tmp[count[(k >> shift) & 0x7ff]++] = k;
-    keys->swap(tmp);
-  }
-}
-
 }  // namespace
 
-PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size)
-    : points_(points) {
+PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size) {
   HAIRLAB_CHECK(leaf_size >= 1 && leaf_size <= 1024, "PointIndex: leaf size must be in [1, 1024], got ",
                 leaf_size);
   const int64_t n = static_cast<int64_t>(points.size());
   HAIRLAB_CHECK(n < (int64_t{1} << 32), "PointIndex: ", n, " points, at most 2^32 - 1 supported");
   if (n == 0) return;
-  // Keys: a Morton code of 10 bits per axis (cells of a thousandth of the
-  // extent: the leaves split finer cells by index) in the high 30 bits, the
-  // point index in the low 32. A stable sort by the code keeps equal codes
-  // in index order, so the order is fixed and three passes suffice.
-  constexpr int index_bits = 32;
+  // A Morton code of 10 bits per axis (cells of a thousandth of the extent:
+  // the leaves split finer cells by index) per point, the points ordered by
+  // (code, index): a counting sort by the code's top bits (stable, chunks in
+  // index order), then each bucket sorted alone. The order is fixed, and the
+  // memory is three 32-bit arrays (a sort of 64-bit keys needed six).
   constexpr int axis_bits = 10;
+  constexpr int top_bits = 16;
+  constexpr int low_bits = 3 * axis_bits - top_bits;
   Eigen::Vector3f lo = points[0], hi = points[0];
   for (const Eigen::Vector3f& p : points) {
     lo = lo.cwiseMin(p);
@@ -58,28 +45,73 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size)
   const float cells = static_cast<float>((uint64_t{1} << axis_bits) - 1);
   Eigen::Vector3f scale;
   for (int k = 0; k < 3; ++k) scale[k] = hi[k] > lo[k] ? cells / (hi[k] - lo[k]) : 0.0f;
-  std::vector<uint64_t> keys(n);
-  ParallelForRange(0, n, 1 << 16, [&](int64_t b, int64_t e) {
-    for (int64_t i = b; i < e; ++i) {
-      uint64_t code = 0;
-      for (int k = 0; k < 3; ++k) {
-        const float c = std::clamp((points[i][k] - lo[k]) * scale[k], 0.0f, cells);
-        code |= Spread3(static_cast<uint64_t>(c)) << k;
-      }
-      keys[i] = code << index_bits | static_cast<uint64_t>(i);
-    }
-  });
-  RadixSortHigh(&keys, index_bits);
-  // The order, and the Morton bits as 32-bit codes for the splits below.
-  index_.resize(n);
   std::vector<uint32_t> codes(n);
-  ParallelForRange(0, n, 1 << 16, [&](int64_t b, int64_t e) {
-    for (int64_t i = b; i < e; ++i) {
-      index_[i] = static_cast<uint32_t>(keys[i]);
-      codes[i] = static_cast<uint32_t>(keys[i] >> index_bits);
+  // At most 16 chunks of at least 64k points: the per-chunk counts stay
+  // small (4 MB), and the chunks depend on n only, not on the thread count.
+  const int64_t kChunk = std::max<int64_t>(int64_t{1} << 16, (n + 15) / 16);
+  const int64_t num_chunks = (n + kChunk - 1) / kChunk;
+  constexpr size_t kBuckets = size_t{1} << top_bits;
+  // Per chunk, its count of each bucket, then (in place) where its first
+  // point of each bucket goes.
+  std::vector<uint32_t> counts(static_cast<size_t>(num_chunks) * kBuckets, 0);
+  ParallelForRange(0, num_chunks, 1, [&](int64_t cb, int64_t ce) {
+    for (int64_t c = cb; c < ce; ++c) {
+      uint32_t* count = &counts[static_cast<size_t>(c) * kBuckets];
+      for (int64_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i) {
+        uint32_t code = 0;
+        for (int k = 0; k < 3; ++k) {
+          const float v = std::clamp((points[i][k] - lo[k]) * scale[k], 0.0f, cells);
+          code |= static_cast<uint32_t>(Spread3(static_cast<uint64_t>(v)) << k);
+        }
+        codes[i] = code;
+        ++count[code >> low_bits];
+      }
     }
   });
-  std::vector<uint64_t>().swap(keys);
+  std::vector<uint32_t> bucket_begin(kBuckets + 1, 0);
+  {
+    uint32_t at = 0;
+    for (size_t b = 0; b < kBuckets; ++b) {
+      bucket_begin[b] = at;
+      for (int64_t c = 0; c < num_chunks; ++c) {
+        uint32_t& count = counts[static_cast<size_t>(c) * kBuckets + b];
+        const uint32_t m = count;
+        count = at;
+        at += m;
+      }
+    }
+    bucket_begin[kBuckets] = at;
+  }
+  index_.resize(n);
+  ParallelForRange(0, num_chunks, 1, [&](int64_t cb, int64_t ce) {
+    for (int64_t c = cb; c < ce; ++c) {
+      uint32_t* next = &counts[static_cast<size_t>(c) * kBuckets];
+      for (int64_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i)
+        index_[next[codes[i] >> low_bits]++] = static_cast<uint32_t>(i);
+    }
+  });
+  std::vector<uint32_t>().swap(counts);
+  // Each bucket holds its points in index order; sorted by (code, index).
+  ParallelForRange(0, static_cast<int64_t>(kBuckets), 256, [&](int64_t bb, int64_t be) {
+    std::vector<uint64_t> keys;
+    for (int64_t b = bb; b < be; ++b) {
+      const uint32_t first = bucket_begin[b], last = bucket_begin[b + 1];
+      if (last - first < 2) continue;
+      keys.clear();
+      for (uint32_t k = first; k < last; ++k)
+        keys.push_back(uint64_t{codes[index_[k]]} << 32 | index_[k]);
+      std::sort(keys.begin(), keys.end());
+      for (uint32_t k = first; k < last; ++k) index_[k] = static_cast<uint32_t>(keys[k - first]);
+    }
+  });
+  // The codes in the sorted order, for the splits below.
+  {
+    std::vector<uint32_t> sorted(n);
+    ParallelForRange(0, n, 1 << 16, [&](int64_t b, int64_t e) {
+      for (int64_t i = b; i < e; ++i) sorted[i] = codes[index_[i]];
+    });
+    codes.swap(sorted);
+  }
   // The nodes, in pre-order (sequential: a binary search per node, no data
   // moved), then the leaf boxes in parallel and the inner boxes bottom-up.
   struct Range {

@@ -33,9 +33,8 @@ namespace hairlab {
 
 class PointIndex {
  public:
-  // Keeps a reference to `points`, which must outlive the index (it stores
-  // only their order: a copy would cost 12 bytes a point, 360 MB for the
-  // 30M samples of a 100k-strand truth).
+  // Keeps no reference to `points` (it stores only their order and the
+  // boxes); index(slot) maps the order back to them.
   explicit PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size = 8);
 
   int64_t size() const { return static_cast<int64_t>(index_.size()); }
@@ -48,7 +47,6 @@ class PointIndex {
   const float* leaf_lo(int64_t l) const { return nodes_[leaves_[l]].lo; }
   const float* leaf_hi(int64_t l) const { return nodes_[leaves_[l]].hi; }
   uint32_t index(uint32_t slot) const { return index_[slot]; }
-  const Eigen::Vector3f& point(uint32_t slot) const { return points_[index_[slot]]; }
 
   // Many queries at once: the queries of one box [lo, hi] (a leaf of
   // another index). Visits, nearest box first, every leaf whose box lies
@@ -67,7 +65,6 @@ class PointIndex {
     uint32_t begin, end;  // run of the sorted points
     uint32_t second;      // 0: a leaf
   };
-  std::span<const Eigen::Vector3f> points_;
   std::vector<uint32_t> index_;   // input index of each sorted point
   std::vector<Node> nodes_;       // 0 = root
   std::vector<uint32_t> leaves_;  // node of each leaf, in Morton order

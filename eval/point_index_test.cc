@@ -20,6 +20,7 @@ namespace {
 // Records every point handed to it within a fixed radius of any of its
 // queries; the radius never shrinks, so the search must hand over all of them.
 struct RecordingBatch {
+  const std::vector<Eigen::Vector3f>* points = nullptr;  // the indexed points
   std::vector<Eigen::Vector3f> queries;
   float radius2 = 0;
   std::vector<std::vector<uint32_t>> found;  // per query
@@ -28,7 +29,7 @@ struct RecordingBatch {
   void Leaf(const PointIndex& t, uint32_t begin, uint32_t end, const float*, const float*) {
     for (size_t q = 0; q < queries.size(); ++q)
       for (uint32_t s = begin; s < end; ++s) {
-        const Eigen::Vector3f& p = t.point(s);
+        const Eigen::Vector3f& p = (*points)[t.index(s)];
         const float dx = p.x() - queries[q].x(), dy = p.y() - queries[q].y(),
                     dz = p.z() - queries[q].z();
         float d2 = dx * dx;
@@ -67,6 +68,7 @@ TEST(PointIndex, SearchBoxHandsOverExactlyThePointsWithinTheRadius) {
       Rng rng(9, {static_cast<uint64_t>(leaf)});
       for (int trial = 0; trial < 20; ++trial) {
         RecordingBatch batch;
+        batch.points = &points;
         Eigen::Vector3f c = points[rng.UniformInt(points.size())];
         float lo[3], hi[3];
         for (int k = 0; k < 3; ++k) lo[k] = hi[k] = c[k];
@@ -135,6 +137,7 @@ TEST(PointIndex, EmptyAndSinglePointSetsAreSearchable) {
   EXPECT_TRUE(batch.found[0].empty());
   const std::vector<Eigen::Vector3f> one = {Eigen::Vector3f(1, 2, 3)};
   const PointIndex single(one);
+  batch.points = &one;
   single.SearchBox(lo, hi, batch);
   EXPECT_EQ(batch.found[0], std::vector<uint32_t>{0});
   EXPECT_THROW(PointIndex(one, 0), Error);

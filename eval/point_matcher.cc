@@ -78,41 +78,57 @@ float HorizontalMin(F4 v) { return std::min(std::min(v[0], v[1]), std::min(v[2],
 
 }  // namespace
 
-// The samples copied into the index's order, coordinates apart (structure
-// of arrays), padded by a leaf so a leaf's four-lane chunks never read past
-// the end: a leaf is scanned a chunk at a time.
+// The points and tangents copied into the index's order, coordinates apart
+// (structure of arrays), padded by a leaf so a leaf's four-lane chunks never
+// read past the end: a leaf is scanned a chunk at a time. Strand ids stay
+// with the caller (only the consistency test reads them, by input index).
 struct StrandSampleIndex::Impl {
   PointIndex tree;
   std::vector<float> x, y, z, tx, ty, tz;
-  std::vector<int32_t> strand;
+  const std::vector<int32_t>& strand;  // by input index
 
   Impl(const std::vector<Eigen::Vector3f>& p, const std::vector<Eigen::Vector3f>& t,
        const std::vector<int32_t>& s)
-      : tree(p, kLeaf) {
+      : tree(p, kLeaf), strand(s) {
     HAIRLAB_CHECK(t.size() == p.size() && s.size() == p.size(), "StrandSampleIndex: ", p.size(),
                   " points, ", t.size(), " tangents, ", s.size(), " strand ids");
-    const size_t n = p.size() + kLeaf;
-    for (auto* v : {&x, &y, &z, &tx, &ty, &tz}) v->assign(n, 0.0f);
-    strand.assign(n, 0);
-    ParallelForRange(0, static_cast<int64_t>(p.size()), 1 << 15, [&](int64_t b, int64_t e) {
-      for (int64_t slot = b; slot < e; ++slot) {
-        const uint32_t i = tree.index(static_cast<uint32_t>(slot));
-        x[slot] = p[i].x();
-        y[slot] = p[i].y();
-        z[slot] = p[i].z();
-        tx[slot] = t[i].x();
-        ty[slot] = t[i].y();
-        tz[slot] = t[i].z();
-        strand[slot] = s[i];
+  }
+
+  // The three coordinates of `v` (input order) in slot order.
+  void Copy(const std::vector<Eigen::Vector3f>& v, std::vector<float>* a, std::vector<float>* b,
+            std::vector<float>* c) const {
+    const size_t n = v.size();
+    for (auto* w : {a, b, c}) w->resize(n + kLeaf);
+    ParallelForRange(0, static_cast<int64_t>(n), 1 << 15, [&](int64_t begin, int64_t end) {
+      for (int64_t slot = begin; slot < end; ++slot) {
+        const Eigen::Vector3f& e = v[tree.index(static_cast<uint32_t>(slot))];
+        (*a)[slot] = e.x();
+        (*b)[slot] = e.y();
+        (*c)[slot] = e.z();
       }
     });
+    for (auto* w : {a, b, c}) std::fill(w->begin() + n, w->end(), 0.0f);
   }
 };
 
 StrandSampleIndex::StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
                                      const std::vector<Eigen::Vector3f>& tangents,
                                      const std::vector<int32_t>& strand)
-    : impl_(std::make_unique<Impl>(points, tangents, strand)) {}
+    : impl_(std::make_unique<Impl>(points, tangents, strand)) {
+  impl_->Copy(points, &impl_->x, &impl_->y, &impl_->z);
+  impl_->Copy(tangents, &impl_->tx, &impl_->ty, &impl_->tz);
+}
+
+StrandSampleIndex::StrandSampleIndex(std::vector<Eigen::Vector3f>&& points,
+                                     std::vector<Eigen::Vector3f>&& tangents,
+                                     const std::vector<int32_t>& strand)
+    : impl_(std::make_unique<Impl>(points, tangents, strand)) {
+  // Each input released once copied: the peak holds one of them twice, not both.
+  impl_->Copy(points, &impl_->x, &impl_->y, &impl_->z);
+  std::vector<Eigen::Vector3f>().swap(points);
+  impl_->Copy(tangents, &impl_->tx, &impl_->ty, &impl_->tz);
+  std::vector<Eigen::Vector3f>().swap(tangents);
+}
 
 StrandSampleIndex::~StrandSampleIndex() = default;
 
@@ -149,6 +165,7 @@ class QueryBatch {
       flags_[i] = 0;
       best_[i] = kInf;
       best_index_[i] = 0;
+      best_slot_[i] = 0;
       match_d2_[i] = kInf;
       match_strand_[i] = -1;
       UpdateNeeded(i);
@@ -217,9 +234,13 @@ class QueryBatch {
       }
       if (collect_index_ && mn == best_[i]) {
         for (int c = 0; c < chunks; ++c)
-          for (int j = 0; j < 4; ++j)
-            if (within[c][j] && d2[c][j] == mn)
-              best_index_[i] = std::min(best_index_[i], T.tree.index(begin + 4 * c + j));
+          for (int j = 0; j < 4; ++j) {
+            const uint32_t slot = begin + 4 * c + j;
+            if (within[c][j] && d2[c][j] == mn && T.tree.index(slot) < best_index_[i]) {
+              best_index_[i] = T.tree.index(slot);
+              best_slot_[i] = slot;
+            }
+          }
       }
       const F4 needed = Splat(needed_[i]);
       for (int c = 0; c < chunks; ++c) {
@@ -234,6 +255,7 @@ class QueryBatch {
   uint16_t flags(int i) const { return flags_[i]; }
   float nearest(int i) const { return std::sqrt(best_[i]); }
   uint32_t nearest_index(int i) const { return best_index_[i]; }
+  uint32_t nearest_slot(int i) const { return best_slot_[i]; }
   int32_t match_strand(int i) const { return match_strand_[i]; }
 
  private:
@@ -262,7 +284,7 @@ class QueryBatch {
         Mask(tested & (d2 <= Splat(tests_.r2[c])) & (adot > Splat(tests_.cos_undirected[c])));
     for (int j = 0; j < 4; ++j) {
       if (!(passes >> j & 1)) continue;
-      const int32_t s = T.strand[slot + j];
+      const int32_t s = T.strand[T.tree.index(slot + j)];
       if (d2[j] < match_d2_[i] || (d2[j] == match_d2_[i] && s < match_strand_[i])) {
         match_d2_[i] = d2[j];
         match_strand_[i] = s;
@@ -299,7 +321,8 @@ class QueryBatch {
   float qx_[kLeaf], qy_[kLeaf], qz_[kLeaf], qtx_[kLeaf], qty_[kLeaf], qtz_[kLeaf];
   uint16_t flags_[kLeaf];
   float best_[kLeaf];  // nearest squared distance so far
-  uint32_t best_index_[kLeaf];
+  uint32_t best_index_[kLeaf];  // the nearest's input index (collect_nearest_index)
+  uint32_t best_slot_[kLeaf];   // and its slot in the target index
   float match_d2_[kLeaf];  // the consistency match's squared distance
   int32_t match_strand_[kLeaf];
   float needed_[kLeaf];  // the largest squared radius a test not yet passed needs; -1: none
@@ -330,7 +353,10 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
   const int64_t n = query.NumPoints();
   out.flags.assign(n, 0);
   out.nearest_m.assign(n, std::numeric_limits<float>::infinity());
-  if (options.collect_nearest_index) out.nearest_index.assign(n, 0);
+  if (options.collect_nearest_index) {
+    out.nearest_index.assign(n, 0);
+    out.nearest_tangent.assign(n, Eigen::Vector3f::Zero());
+  }
   if (collect_strands) out.best_strand_share.assign(query.NumStrands(), 0.0f);
   if (index.tree.size() == 0 || n == 0) return out;
   std::vector<int32_t> match(collect_strands ? n : 0, -1);
@@ -345,7 +371,11 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
         const uint32_t i = queries.index(slot);
         out.flags[i] = batch.flags(q);
         out.nearest_m[i] = batch.nearest(q);
-        if (options.collect_nearest_index) out.nearest_index[i] = batch.nearest_index(q);
+        if (options.collect_nearest_index && batch.nearest(q) < kInf) {
+          const uint32_t t = batch.nearest_slot(q);
+          out.nearest_index[i] = batch.nearest_index(q);
+          out.nearest_tangent[i] = Eigen::Vector3f(index.tx[t], index.ty[t], index.tz[t]);
+        }
         if (collect_strands) match[i] = batch.match_strand(q);
       }
     }

@@ -38,13 +38,19 @@ namespace hairlab {
 inline constexpr int kCoverageShift = 2 * kNumThresholds;
 inline constexpr uint16_t kCoverageBit = 1u << kCoverageShift;
 
-// The index over a set of samples; keeps references to the vectors given.
+// The index over a set of samples: their points and tangents copied in the
+// index's order (the vectors given may be released after); keeps a
+// reference to the strand ids, which must outlive it.
 class PointIndex;  // eval/point_index.h
 
 class StrandSampleIndex {
  public:
   StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
              const std::vector<Eigen::Vector3f>& tangents, const std::vector<int32_t>& strand);
+  // The same, emptying `points` and `tangents` as soon as each is copied (a
+  // truth's 30M samples hold 720 MB in the two).
+  StrandSampleIndex(std::vector<Eigen::Vector3f>&& points, std::vector<Eigen::Vector3f>&& tangents,
+                    const std::vector<int32_t>& strand);
   ~StrandSampleIndex();
   StrandSampleIndex(const StrandSampleIndex&) = delete;
   StrandSampleIndex& operator=(const StrandSampleIndex&) = delete;
@@ -67,6 +73,7 @@ struct SampleMatches {
   std::vector<uint16_t> flags;          // per query sample
   std::vector<float> nearest_m;         // per query sample; +inf when the target is empty
   std::vector<uint32_t> nearest_index;  // per query sample, into the target (collect_nearest_index)
+  std::vector<Eigen::Vector3f> nearest_tangent;  // that target's tangent (collect_nearest_index)
   std::vector<float> best_strand_share; // per query strand (collect_strands only)
 };
 

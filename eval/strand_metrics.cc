@@ -183,7 +183,9 @@ StrandMetricsTruth::StrandMetricsTruth(const HairModel& truth, std::span<const u
   samples_ = SampleStrands(truth, resample_step_mm_ * 1e-3, visible);
   HAIRLAB_CHECK(samples_.NumPoints() > 0,
                 "the true strand set has no strand of positive length: nothing to score against");
-  index_ = std::make_unique<StrandSampleIndex>(samples_.points, samples_.tangents, samples_.strand);
+  // The index keeps its own copy of the points and tangents (in its order).
+  index_ = std::make_unique<StrandSampleIndex>(std::move(samples_.points),
+                                               std::move(samples_.tangents), samples_.strand);
 }
 
 StrandMetricsTruth::~StrandMetricsTruth() = default;

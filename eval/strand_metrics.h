@@ -95,7 +95,9 @@ struct StrandSamples {
   std::vector<uint8_t> flag;              // input point flag carried over (see below)
   std::vector<int64_t> offsets{0};        // per scored strand
 
-  int64_t NumPoints() const { return static_cast<int64_t>(points.size()); }
+  // strand has one entry per sample even where points and tangents were
+  // released (a StrandMetricsTruth's: its index holds them).
+  int64_t NumPoints() const { return static_cast<int64_t>(strand.size()); }
   int64_t NumStrands() const { return static_cast<int64_t>(offsets.size()) - 1; }
 };
 
@@ -147,6 +149,8 @@ class StrandMetricsTruth {
   StrandMetricsTruth(const StrandMetricsTruth&) = delete;
   StrandMetricsTruth& operator=(const StrandMetricsTruth&) = delete;
 
+  // The samples without points and tangents (released: index() holds them);
+  // weights, strand ids, flags and offsets as SampleStrands made them.
   const StrandSamples& samples() const { return samples_; }
   const StrandSampleIndex& index() const { return *index_; }
   double resample_step_mm() const { return resample_step_mm_; }
