@@ -127,8 +127,9 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size) {
     todo.pop_back();
     const uint32_t id = static_cast<uint32_t>(nodes_.size());
     if (r.second) nodes_[r.parent].second = id;
-    nodes_.push_back(Node{{0, 0, 0}, {0, 0, 0}, r.begin, r.end, 0});
+    nodes_.push_back(Node{{0, 0, 0}, {0, 0, 0}, r.begin, r.end, 0, 0});
     if (r.end - r.begin <= static_cast<uint32_t>(leaf_size)) {
+      nodes_.back().leaf = static_cast<uint32_t>(leaves.size());
       leaves.push_back(id);
       continue;
     }

@@ -51,7 +51,8 @@ class PointIndex {
   // Many queries at once: the queries of one box [lo, hi] (a leaf of
   // another index). Visits, nearest box first, every leaf whose box lies
   // within sqrt(batch.Radius2()) of [lo, hi] and calls
-  // batch.Leaf(*this, begin, end, leaf_lo, leaf_hi) on its sorted points.
+  // batch.Leaf(*this, leaf, begin, end, leaf_lo, leaf_hi) on its sorted
+  // points (`leaf`: its number, as num_leaves() counts them).
   // Batch::Radius2() is the largest squared radius any of its queries still
   // needs; a leaf it skips holds no point within that radius of any point
   // of the box (see above).
@@ -64,6 +65,7 @@ class PointIndex {
     float lo[3], hi[3];
     uint32_t begin, end;  // run of the sorted points
     uint32_t second;      // 0: a leaf
+    uint32_t leaf;        // a leaf's number
   };
   std::vector<uint32_t> index_;   // input index of each sorted point
   std::vector<Node> nodes_;       // 0 = root
@@ -104,7 +106,7 @@ void PointIndex::SearchBox(const float lo[3], const float hi[3], Batch& batch) c
         node_d2 = a_first ? da : db;
         continue;
       }
-      batch.Leaf(*this, nd.begin, nd.end, nd.lo, nd.hi);
+      batch.Leaf(*this, nd.leaf, nd.begin, nd.end, nd.lo, nd.hi);
     }
     if (top == 0) return;
     --top;

@@ -26,7 +26,10 @@ struct RecordingBatch {
   std::vector<std::vector<uint32_t>> found;  // per query
 
   float Radius2() const { return radius2; }
-  void Leaf(const PointIndex& t, uint32_t begin, uint32_t end, const float*, const float*) {
+  void Leaf(const PointIndex& t, int64_t leaf, uint32_t begin, uint32_t end, const float*,
+            const float*) {
+    EXPECT_EQ(t.leaf_begin(leaf), begin);
+    EXPECT_EQ(t.leaf_end(leaf), end);
     for (size_t q = 0; q < queries.size(); ++q)
       for (uint32_t s = begin; s < end; ++s) {
         const Eigen::Vector3f& p = (*points)[t.index(s)];

@@ -85,6 +85,7 @@ float HorizontalMin(F4 v) { return std::min(std::min(v[0], v[1]), std::min(v[2],
 struct StrandSampleIndex::Impl {
   PointIndex tree;
   std::vector<float> x, y, z, tx, ty, tz;
+  std::vector<float> tangent_box;  // per leaf: the tangents' lo x y z, hi x y z
   const std::vector<int32_t>& strand;  // by input index
 
   Impl(const std::vector<Eigen::Vector3f>& p, const std::vector<Eigen::Vector3f>& t,
@@ -109,6 +110,24 @@ struct StrandSampleIndex::Impl {
     });
     for (auto* w : {a, b, c}) std::fill(w->begin() + n, w->end(), 0.0f);
   }
+
+  void TangentBoxes() {
+    tangent_box.resize(6 * tree.num_leaves());
+    ParallelForRange(0, tree.num_leaves(), 4096, [&](int64_t begin, int64_t end) {
+      for (int64_t l = begin; l < end; ++l) {
+        float* box = &tangent_box[6 * l];
+        const std::vector<float>* t[3] = {&tx, &ty, &tz};
+        for (int k = 0; k < 3; ++k) {
+          box[k] = kInf;
+          box[3 + k] = -kInf;
+          for (uint32_t s = tree.leaf_begin(l); s < tree.leaf_end(l); ++s) {
+            box[k] = std::min(box[k], (*t[k])[s]);
+            box[3 + k] = std::max(box[3 + k], (*t[k])[s]);
+          }
+        }
+      }
+    });
+  }
 };
 
 StrandSampleIndex::StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
@@ -117,6 +136,7 @@ StrandSampleIndex::StrandSampleIndex(const std::vector<Eigen::Vector3f>& points,
     : impl_(std::make_unique<Impl>(points, tangents, strand)) {
   impl_->Copy(points, &impl_->x, &impl_->y, &impl_->z);
   impl_->Copy(tangents, &impl_->tx, &impl_->ty, &impl_->tz);
+  impl_->TangentBoxes();
 }
 
 StrandSampleIndex::StrandSampleIndex(std::vector<Eigen::Vector3f>&& points,
@@ -128,6 +148,7 @@ StrandSampleIndex::StrandSampleIndex(std::vector<Eigen::Vector3f>&& points,
   std::vector<Eigen::Vector3f>().swap(points);
   impl_->Copy(tangents, &impl_->tx, &impl_->ty, &impl_->tz);
   std::vector<Eigen::Vector3f>().swap(tangents);
+  impl_->TangentBoxes();
 }
 
 StrandSampleIndex::~StrandSampleIndex() = default;
@@ -176,13 +197,15 @@ class QueryBatch {
 
   float Radius2() const { return radius2_; }
 
-  void Leaf(const PointIndex&, uint32_t begin, uint32_t end, const float* lo, const float* hi) {
+  void Leaf(const PointIndex&, int64_t leaf, uint32_t begin, uint32_t end, const float* lo,
+            const float* hi) {
     // The queries within reach of the leaf's box (the box-to-point distance
     // never exceeds the float distance of a point inside, see point_index.h).
     const F4 lx = Splat(lo[0]), ly = Splat(lo[1]), lz = Splat(lo[2]);
     const F4 hx = Splat(hi[0]), hy = Splat(hi[1]), hz = Splat(hi[2]);
     const F4 zero = Splat(0.0f);
     int reach = 0;
+    float box2s[kLeaf];
     for (int c = 0; c < kChunks; ++c) {
       const F4 qx = Load4(qx_ + 4 * c), qy = Load4(qy_ + 4 * c), qz = Load4(qz_ + 4 * c);
       const F4 gx = Max4(Max4(lx - qx, qx - hx), zero);
@@ -191,6 +214,7 @@ class QueryBatch {
       F4 box2 = gx * gx;
       box2 += gy * gy;
       box2 += gz * gz;
+      std::memcpy(box2s + 4 * c, &box2, sizeof(box2));
       reach |= Mask(box2 <= Load4(radius_ + 4 * c)) << (4 * c);
     }
     if (reach == 0) return;
@@ -206,6 +230,12 @@ class QueryBatch {
     const I4 lane = {0, 1, 2, 3};
     for (; reach != 0; reach &= reach - 1) {
       const int i = std::countr_zero(static_cast<unsigned>(reach));
+      // Beyond the nearest, only the tests this leaf's tangents can pass.
+      float need = needed_[i];
+      if (need > best_[i]) {
+        need = LeafNeed(i, &T.tangent_box[6 * leaf]);
+        if (box2s[i] > std::max(need, best_[i])) continue;
+      }
       const F4 qx = Splat(qx_[i]), qy = Splat(qy_[i]), qz = Splat(qz_[i]);
       const F4 radius = Splat(radius_[i]);
       F4 d2[kChunks];
@@ -242,7 +272,7 @@ class QueryBatch {
             }
           }
       }
-      const F4 needed = Splat(needed_[i]);
+      const F4 needed = Splat(need);
       for (int c = 0; c < chunks; ++c) {
         const I4 tested = within[c] & (d2[c] <= needed);
         if (Any(tested)) update = Tests4(i, begin + 4 * c, d2[c], tested) || update;
@@ -259,6 +289,33 @@ class QueryBatch {
   int32_t match_strand(int i) const { return match_strand_[i]; }
 
  private:
+  // The squared radius within which a target of a leaf whose tangents lie
+  // in `box` (lo x y z, hi x y z) could still change query i's answers: the
+  // tests not passed yet that some tangent in the box could pass (a bound
+  // of the dot product over the box, with a margin far above the float
+  // rounding of either), the coverage test, the consistency match.
+  float LeafNeed(int i, const float* box) const {
+    const float q[3] = {qtx_[i], qty_[i], qtz_[i]};
+    float ub = 0, lb = 0;
+    for (int k = 0; k < 3; ++k) {
+      const float a = q[k] * box[k], b = q[k] * box[3 + k];
+      ub += std::max(a, b);
+      lb += std::min(a, b);
+    }
+    constexpr float kMargin = 1e-5f;
+    const float max_abs = std::max(ub, -lb) + kMargin, max_dot = ub + kMargin;
+    const uint16_t f = flags_[i];
+    float need = f & kCoverageBit ? 0.0f : tests_.coverage_r2;
+    for (int k = 0; k < kNumThresholds; ++k) {
+      if ((!(f >> k & 1) && max_abs > tests_.cos_undirected[k]) ||
+          (!(f >> (kNumThresholds + k) & 1) && max_dot > tests_.cos_directed[k]))
+        need = std::max(need, tests_.r2[k]);
+    }
+    if (collect_ && max_abs > tests_.cos_undirected[tests_.consistency])
+      need = std::max(need, std::min(tests_.r2[tests_.consistency], match_d2_[i]));
+    return std::min(need, needed_[i]);
+  }
+
   // The tests of query i on the four targets from `slot`, `tested` the lanes
   // within the radius a test still needs. True when a flag or the
   // consistency match changed.
