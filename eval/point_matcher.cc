@@ -55,6 +55,8 @@ typedef float F4 __attribute__((vector_size(16)));
 typedef int32_t I4 __attribute__((vector_size(16)));
 constexpr int kLeaf = 16;  // the leaf size of both indices
 constexpr int kChunks = kLeaf / 4;
+constexpr int kMaxBatch = 2 * kLeaf;  // queries searched together, at most
+constexpr int kMaxBatchChunks = kMaxBatch / 4;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 F4 Load4(const float* p) {
@@ -175,7 +177,8 @@ class QueryBatch {
 
   void Reset(const StrandSampleIndex::Impl& queries, uint32_t begin, uint32_t end) {
     n_ = static_cast<int>(end - begin);
-    for (int i = 0; i < kLeaf; ++i) {
+    chunks_ = (n_ + 3) / 4;
+    for (int i = 0; i < 4 * chunks_; ++i) {
       const uint32_t s = begin + std::min(i, n_ - 1);  // lanes past the leaf: never within reach
       qx_[i] = queries.x[s];
       qy_[i] = queries.y[s];
@@ -191,7 +194,7 @@ class QueryBatch {
       match_strand_[i] = -1;
       UpdateNeeded(i);
     }
-    for (int i = n_; i < kLeaf; ++i) radius_[i] = -1.0f;
+    for (int i = n_; i < 4 * chunks_; ++i) radius_[i] = -1.0f;
     UpdateRadius();
   }
 
@@ -204,9 +207,9 @@ class QueryBatch {
     const F4 lx = Splat(lo[0]), ly = Splat(lo[1]), lz = Splat(lo[2]);
     const F4 hx = Splat(hi[0]), hy = Splat(hi[1]), hz = Splat(hi[2]);
     const F4 zero = Splat(0.0f);
-    int reach = 0;
-    float box2s[kLeaf];
-    for (int c = 0; c < kChunks; ++c) {
+    uint32_t reach = 0;
+    float box2s[kMaxBatch];
+    for (int c = 0; c < chunks_; ++c) {
       const F4 qx = Load4(qx_ + 4 * c), qy = Load4(qy_ + 4 * c), qz = Load4(qz_ + 4 * c);
       const F4 gx = Max4(Max4(lx - qx, qx - hx), zero);
       const F4 gy = Max4(Max4(ly - qy, qy - hy), zero);
@@ -215,7 +218,7 @@ class QueryBatch {
       box2 += gy * gy;
       box2 += gz * gz;
       std::memcpy(box2s + 4 * c, &box2, sizeof(box2));
-      reach |= Mask(box2 <= Load4(radius_ + 4 * c)) << (4 * c);
+      reach |= static_cast<uint32_t>(Mask(box2 <= Load4(radius_ + 4 * c))) << (4 * c);
     }
     if (reach == 0) return;
     const StrandSampleIndex::Impl& T = target_;
@@ -229,7 +232,7 @@ class QueryBatch {
     }
     const I4 lane = {0, 1, 2, 3};
     for (; reach != 0; reach &= reach - 1) {
-      const int i = std::countr_zero(static_cast<unsigned>(reach));
+      const int i = std::countr_zero(reach);
       // Beyond the nearest, only the tests this leaf's tangents can pass.
       float need = needed_[i];
       if (need > best_[i]) {
@@ -367,23 +370,23 @@ class QueryBatch {
 
   void UpdateRadius() {
     F4 r = Load4(radius_);
-    for (int c = 1; c < kChunks; ++c) r = Max4(r, Load4(radius_ + 4 * c));
+    for (int c = 1; c < chunks_; ++c) r = Max4(r, Load4(radius_ + 4 * c));
     radius2_ = std::max(std::max(r[0], r[1]), std::max(r[2], r[3]));
   }
 
   const Tests& tests_;
   const StrandSampleIndex::Impl& target_;
   bool collect_, collect_index_;
-  int n_ = 0;
-  float qx_[kLeaf], qy_[kLeaf], qz_[kLeaf], qtx_[kLeaf], qty_[kLeaf], qtz_[kLeaf];
-  uint16_t flags_[kLeaf];
-  float best_[kLeaf];  // nearest squared distance so far
-  uint32_t best_index_[kLeaf];  // the nearest's input index (collect_nearest_index)
-  uint32_t best_slot_[kLeaf];   // and its slot in the target index
-  float match_d2_[kLeaf];  // the consistency match's squared distance
-  int32_t match_strand_[kLeaf];
-  float needed_[kLeaf];  // the largest squared radius a test not yet passed needs; -1: none
-  float radius_[kLeaf];  // max(needed_, best_); -1 past the leaf's queries
+  int n_ = 0, chunks_ = 0;  // queries, and their four-lane chunks
+  float qx_[kMaxBatch], qy_[kMaxBatch], qz_[kMaxBatch], qtx_[kMaxBatch], qty_[kMaxBatch], qtz_[kMaxBatch];
+  uint16_t flags_[kMaxBatch];
+  float best_[kMaxBatch];  // nearest squared distance so far
+  uint32_t best_index_[kMaxBatch];  // the nearest's input index (collect_nearest_index)
+  uint32_t best_slot_[kMaxBatch];   // and its slot in the target index
+  float match_d2_[kMaxBatch];  // the consistency match's squared distance
+  int32_t match_strand_[kMaxBatch];
+  float needed_[kMaxBatch];  // the largest squared radius a test not yet passed needs; -1: none
+  float radius_[kMaxBatch];  // max(needed_, best_); -1 past the leaf's queries
   float radius2_ = -1.0f;
 };
 
@@ -417,12 +420,30 @@ SampleMatches MatchStrandSamples(const StrandSamples& query, const StrandSampleI
   if (collect_strands) out.best_strand_share.assign(query.NumStrands(), 0.0f);
   if (index.tree.size() == 0 || n == 0) return out;
   std::vector<int32_t> match(collect_strands ? n : 0, -1);
-  ParallelForRange(0, queries.num_leaves(), 16, [&](int64_t l_begin, int64_t l_end) {
+  // A batch is one query leaf, or two consecutive ones when the target is
+  // the sparser set (truth against a prediction): its searches are driven
+  // by the nearest distance, and one traversal for two leaves costs less
+  // than the wider batch radius. Against a denser target the tests' radii
+  // drive them, and a wider batch reaches many more target leaves.
+  const int64_t per_batch = index.tree.size() < queries.size() ? 2 : 1;
+  const int64_t num_batches = (queries.num_leaves() + per_batch - 1) / per_batch;
+  ParallelForRange(0, num_batches, 16 / per_batch, [&](int64_t b_begin, int64_t b_end) {
     QueryBatch batch(tests, index, collect_strands, options.collect_nearest_index);
-    for (int64_t l = l_begin; l < l_end; ++l) {
-      const uint32_t begin = queries.leaf_begin(l), end = queries.leaf_end(l);
+    for (int64_t b = b_begin; b < b_end; ++b) {
+      // Consecutive leaves: a run of slots, within the union of their boxes.
+      const int64_t l0 = b * per_batch, l1 = std::min(l0 + per_batch, queries.num_leaves());
+      float lo[3], hi[3];
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = queries.leaf_lo(l0)[k];
+        hi[k] = queries.leaf_hi(l0)[k];
+        for (int64_t l = l0 + 1; l < l1; ++l) {
+          lo[k] = std::min(lo[k], queries.leaf_lo(l)[k]);
+          hi[k] = std::max(hi[k], queries.leaf_hi(l)[k]);
+        }
+      }
+      const uint32_t begin = queries.leaf_begin(l0), end = queries.leaf_end(l1 - 1);
       batch.Reset(qindex, begin, end);
-      index.tree.SearchBox(queries.leaf_lo(l), queries.leaf_hi(l), batch);
+      index.tree.SearchBox(lo, hi, batch);
       for (uint32_t slot = begin; slot < end; ++slot) {
         const int q = static_cast<int>(slot - begin);
         const uint32_t i = queries.index(slot);
