@@ -33,6 +33,7 @@ hairlab_add_tests(MODULE eval
     perturb_test.cc
     point_errors_test.cc
     point_index_test.cc
+    point_matcher_test.cc
     regress_test.cc
     report_test.cc
     sensor_stats_test.cc
