@@ -6,10 +6,11 @@
 // (an octree cell cut in two, so the children are spatially apart), down to
 // runs of at most `leaf_size` points (a run inside one cell is halved);
 // every node holds the tight box of its
-// points. The sort (a stable radix sort of the codes, ties in index order)
-// and the leaf boxes are parallel, and the result does not depend on the
-// thread count; the 9M samples of the default scene's truth are indexed in
-// about half the CPU time of a sequential KD-tree build (bench_eval_matching).
+// points. The sort (by code, ties in index order: a counting sort of the
+// codes' top bits, then each bucket alone) and the leaf boxes are parallel,
+// and the result does not depend on the thread count; the 9M samples of the
+// default scene's truth are indexed in about half the CPU time of a
+// sequential KD-tree build (bench_eval_matching).
 //
 // SearchBox serves the queries of one box together (a leaf of the query
 // set's own index): it visits the nodes nearest first and hands every leaf

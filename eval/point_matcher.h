@@ -5,15 +5,19 @@
 // assigned to for strand consistency.
 //
 // Both sets are indexed by eval/point_index.h. The queries are searched a
-// leaf of their own index at a time (a few Morton-adjacent samples, one
-// traversal of the target index for all of them); each query keeps a search
-// radius of max(the largest radius a still-unsatisfied test needs, the
-// nearest distance so far): once a test passes it stops widening the search,
-// so a sample in dense hair looks at a handful of neighbours instead of every
-// sample within 4 mm. The answers are exact (no approximate search): a test
-// fails only after every target within its radius was seen, and ties of the
-// nearest go to the lower target index, so nothing depends on the order of
-// the search or the thread count.
+// leaf of their own index at a time (two against a sparser target: a few
+// Morton-adjacent samples, one traversal of the target index for all of
+// them); each query keeps a search radius of max(the largest radius a
+// still-unsatisfied test needs, the nearest distance so far): once a test
+// passes it stops widening the search, so a sample in dense hair looks at a
+// handful of neighbours instead of every sample within 4 mm, and beyond the
+// nearest a target leaf is scanned only for the tests its tangents (their
+// box) can pass. Each target leaf is scanned four samples at a time (vector
+// arithmetic lane by lane as the scalar code computes it). The answers are
+// exact (no approximate search): a test fails only after every target
+// within its radius that could pass it was seen, and ties of the nearest go
+// to the lower target index, so nothing depends on the order of the search
+// or the thread count.
 //
 // For strand consistency each query sample is assigned to the strand of its
 // nearest target sample that passes the consistency threshold (ties: the
