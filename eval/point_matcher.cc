@@ -5,12 +5,12 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <numbers>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
-#include <limits>
-#include <numbers>
 
 #include "core/error.h"
 #include "core/math.h"
@@ -56,7 +56,6 @@ typedef int32_t I4 __attribute__((vector_size(16)));
 constexpr int kLeaf = 16;  // the leaf size of both indices
 constexpr int kChunks = kLeaf / 4;
 constexpr int kMaxBatch = 2 * kLeaf;  // queries searched together, at most
-constexpr int kMaxBatchChunks = kMaxBatch / 4;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 F4 Load4(const float* p) {
