@@ -6,10 +6,11 @@
 // (an octree cell cut in two, so the children are spatially apart), down to
 // runs of at most `leaf_size` points (a run inside one cell is halved);
 // every node holds the tight box of its
-// points. The sort (a stable radix sort of the codes, ties in index order)
-// and the leaf boxes are parallel, and the result does not depend on the
-// thread count; the 9M samples of the default scene's truth are indexed in
-// about half the CPU time of a sequential KD-tree build (bench_eval_matching).
+// points. The sort (by code, ties in index order: a counting sort of the
+// codes' top bits, then each bucket alone) and the leaf boxes are parallel,
+// and the result does not depend on the thread count; the 9M samples of the
+// default scene's truth are indexed in about half the CPU time of a
+// sequential KD-tree build (bench_eval_matching).
 //
 // SearchBox serves the queries of one box together (a leaf of the query
 // set's own index): it visits the nodes nearest first and hands every leaf
@@ -33,9 +34,8 @@ namespace hairlab {
 
 class PointIndex {
  public:
-  // Keeps a reference to `points`, which must outlive the index (it stores
-  // only their order: a copy would cost 12 bytes a point, 360 MB for the
-  // 30M samples of a 100k-strand truth).
+  // Keeps no reference to `points` (it stores only their order and the
+  // boxes); index(slot) maps the order back to them.
   explicit PointIndex(std::span<const Eigen::Vector3f> points, int leaf_size = 8);
 
   int64_t size() const { return static_cast<int64_t>(index_.size()); }
@@ -48,12 +48,12 @@ class PointIndex {
   const float* leaf_lo(int64_t l) const { return nodes_[leaves_[l]].lo; }
   const float* leaf_hi(int64_t l) const { return nodes_[leaves_[l]].hi; }
   uint32_t index(uint32_t slot) const { return index_[slot]; }
-  const Eigen::Vector3f& point(uint32_t slot) const { return points_[index_[slot]]; }
 
   // Many queries at once: the queries of one box [lo, hi] (a leaf of
   // another index). Visits, nearest box first, every leaf whose box lies
   // within sqrt(batch.Radius2()) of [lo, hi] and calls
-  // batch.Leaf(*this, begin, end, leaf_lo, leaf_hi) on its sorted points.
+  // batch.Leaf(*this, leaf, begin, end, leaf_lo, leaf_hi) on its sorted
+  // points (`leaf`: its number, as num_leaves() counts them).
   // Batch::Radius2() is the largest squared radius any of its queries still
   // needs; a leaf it skips holds no point within that radius of any point
   // of the box (see above).
@@ -66,8 +66,8 @@ class PointIndex {
     float lo[3], hi[3];
     uint32_t begin, end;  // run of the sorted points
     uint32_t second;      // 0: a leaf
+    uint32_t leaf;        // a leaf's number
   };
-  std::span<const Eigen::Vector3f> points_;
   std::vector<uint32_t> index_;   // input index of each sorted point
   std::vector<Node> nodes_;       // 0 = root
   std::vector<uint32_t> leaves_;  // node of each leaf, in Morton order
@@ -107,7 +107,7 @@ void PointIndex::SearchBox(const float lo[3], const float hi[3], Batch& batch) c
         node_d2 = a_first ? da : db;
         continue;
       }
-      batch.Leaf(*this, nd.begin, nd.end, nd.lo, nd.hi);
+      batch.Leaf(*this, nd.leaf, nd.begin, nd.end, nd.lo, nd.hi);
     }
     if (top == 0) return;
     --top;
