@@ -339,7 +339,7 @@ void MaskOptions::Check() const {
 }
 
 void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask,
-                    const cv::Mat& color_ir) {
+                    const cv::Mat& color_ir, const cv::Mat& ir_reference) {
   options.Check();
   HAIRLAB_CHECK(color.type() == CV_8UC3, "mask refinement: color must be CV_8UC3");
   HAIRLAB_CHECK(mask != nullptr && mask->type() == CV_8UC1 && mask->size() == color.size(),
@@ -348,7 +348,10 @@ void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* m
   HAIRLAB_CHECK(
       color_ir.empty() || (color_ir.type() == CV_32FC1 && color_ir.size() == color.size()),
       "mask refinement: color_ir must be CV_32FC1 of the color image's size");
-  RefineMask(color, color_ir, options, mask);
+  HAIRLAB_CHECK(
+      ir_reference.empty() || (ir_reference.type() == CV_8UC1 && ir_reference.size() == color.size()),
+      "mask refinement: ir_reference must be CV_8UC1 of the color image's size");
+  RefineMask(color, color_ir, options, mask, ir_reference);
 }
 
 cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,

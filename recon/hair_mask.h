@@ -15,7 +15,8 @@
 //    subject is never foreground. (b) inside the foreground, hair is told from
 //    skin and clothes by oriented texture (structure-tensor coherent energy at
 //    the hair's scale relative to the local brightness, thresholded relative
-//    to the foreground's 90th percentile), which seeds (c) a GrabCut (color
+//    to its 90th percentile over the head's disc, or over the foreground when
+//    no head was found), which seeds (c) a GrabCut (color
 //    GMMs; outside the foreground is sure background) at reduced resolution (full-size GrabCut
 //    costs ~10 s per 1080p view); the result is upsampled, restricted to the
 //    depth foreground, cleaned by morphology and small-component removal;
@@ -23,7 +24,8 @@
 //    recovers the rim the reduced resolution loses and carves gaps between
 //    wisps where the background shows (MaskOptions::refine). The refined mask
 //    may leave the depth foreground by at most `refine_band_px`. Pixels of
-//    the mask much brighter in IR than its median (skin, scalp or wall seen
+//    the mask much brighter in IR than the hair's median (taken in the upper
+//    half of the head's disc when a head was found; skin, scalp or wall seen
 //    through wisp gaps) give that refinement a gap colour sample and are
 //    carved themselves (MaskOptions::refine_ir_*).
 // 3. With a head localisation (recon/head.h): a view where no head was found
@@ -197,9 +199,12 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
 // `color`) in place by colour in a band around it (MaskOptions::refine_*;
 // runs whatever `options.refine` says). Leaves it unchanged when either sure
 // sample has under 100 pixels. `color_ir` (optional, CV_32FC1 of the color
-// size, 0 = none: DepthForegroundInColor's) gives the IR gap sample.
+// size, 0 = none: DepthForegroundInColor's) gives the IR gap sample;
+// `ir_reference` (optional, CV_8UC1 of the color size) is where, within the
+// mask, the IR median is taken (ComputeHairMask passes the upper half of the
+// head's disc; empty or under 200 valid pixels: the whole mask).
 void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask,
-                    const cv::Mat& color_ir = cv::Mat());
+                    const cv::Mat& color_ir = cv::Mat(), const cv::Mat& ir_reference = cv::Mat());
 
 // Step (c)'s guard: GrabCut's hair (`grabcut`, CV_8UC1) when it covers at
 // least `min_seed_share` of the textured `seed` it started from, else the

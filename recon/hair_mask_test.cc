@@ -220,6 +220,52 @@ TEST(HairMask, IrBrightSkinHolesAreCarvedAndTeachTheirColour) {
   EXPECT_THROW(bad.Check(), Error);
 }
 
+// A face filling most of the mask (a side view of short hair): its IR, 3.5x
+// the hair's, is the mask's median, so against the whole mask nothing looks
+// bright and the skin stays hair; against the hair at the top of the head
+// (refine_ir_reference "head": the upper half of the head's disc) the skin is
+// carved and the hair kept.
+TEST(HairMask, IrMedianFromTheHeadTopCarvesAFaceFillingTheMask) {
+  GapScene s = MakeGapScene();
+  cv::Mat face = cv::Mat::zeros(s.color.size(), CV_8U);
+  cv::rectangle(face, {0, s.centre.y - 60}, {s.color.cols, s.color.rows}, 255, -1);
+  face &= s.hair | s.gap;
+  cv::Mat skin(s.color.size(), CV_8UC3, cv::Scalar(120, 150, 190));
+  cv::Mat noise(s.color.size(), CV_16SC3);
+  cv::RNG rng(13);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
+  cv::Mat s16;
+  skin.convertTo(s16, CV_16SC3);
+  cv::Mat(s16 + noise).convertTo(skin, CV_8UC3);
+  skin.copyTo(s.color, face);
+  cv::Mat disc = cv::Mat::zeros(s.color.size(), CV_8U);
+  cv::circle(disc, s.centre, s.radius, 255, -1);
+  const cv::Mat hair = disc & ~face;
+  ASSERT_GT(cv::countNonZero(face), cv::countNonZero(hair));  // the face is most of the mask
+  cv::Mat ir = cv::Mat::zeros(s.color.size(), CV_32F);
+  ir.setTo(1.0f, hair);
+  ir.setTo(3.5f, face);
+  cv::Mat top = disc.clone();
+  top(cv::Rect(0, s.centre.y, top.cols, top.rows - s.centre.y)).setTo(0);
+  cv::Mat face_core;
+  cv::erode(face, face_core, cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9}));
+  const MaskOptions o;
+  cv::Mat m = disc.clone();
+  RefineHairMask(s.color, o, &m, ir);
+  EXPECT_GT(cv::countNonZero(m & face_core), 0.9 * cv::countNonZero(face_core));
+  m = disc.clone();
+  RefineHairMask(s.color, o, &m, ir, top);
+  EXPECT_LT(cv::countNonZero(m & face_core), 0.05 * cv::countNonZero(face_core));
+  EXPECT_GT(cv::countNonZero(m & hair), 0.9 * cv::countNonZero(hair));
+  EXPECT_THROW(RefineHairMask(s.color, o, &m, ir, cv::Mat::zeros(10, 10, CV_8U)), Error);
+  MaskOptions bad;
+  bad.refine_ir_reference = "disc";
+  EXPECT_THROW(bad.Check(), Error);
+  bad = MaskOptions();
+  bad.texture_reference = "disc";
+  EXPECT_THROW(bad.Check(), Error);
+}
+
 // What refine_collapsed_band_px relies on: from a seed far smaller than the
 // hair (a collapsed GrabCut's textured seed), a refinement reaching 200 px
 // finds the whole disc; the usual 40 px stops 40 px beyond the seed.
