@@ -34,6 +34,9 @@ namespace hairlab {
 //  7  the color camera's rays on the inner branch of its distortion where the
 //     model folds in the corners (CameraModel::Undistort, CameraRays): rows
 //     of the color image and its truth no longer look along the outer branch
-inline constexpr int kSimulatorModelVersion = 7;
+//  8  the edge filter's least mean amplitude sum is libfreenect2's 50 in the
+//     model's amplitude units (it was 50 / ir_output_scale): fewer edge
+//     pixels of dim surfaces dropped
+inline constexpr int kSimulatorModelVersion = 8;
 
 }  // namespace hairlab

@@ -19,6 +19,8 @@ constexpr int kBlock = 9;                   // plane-fit block side, pixels
 constexpr double kMaxResidualMm = 10.0;     // blocks with a larger residual are not planes
 constexpr double kBinMm = 500.0;
 constexpr double kFirstBinMm = 500.0, kLastBinMm = 4500.0;
+// Upper edges of the jump bins of the flying share (the last is open).
+constexpr double kJumpEdgesMm[] = {200.0, 300.0, 500.0, 1000.0, 2000.0, 1e9};
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -61,6 +63,11 @@ DepthRealismStats MeasureDepthRealism(const cv::Mat& depth_mm) {
   DepthRealismStats s;
   const int w = depth_mm.cols, h = depth_mm.rows;
   s.pixels = static_cast<int64_t>(w) * h;
+  double lo_edge = kDiscontinuityMm;
+  for (const double hi_edge : kJumpEdgesMm) {
+    s.flying_by_jump.push_back({lo_edge, hi_edge, 0, 0, 0});
+    lo_edge = hi_edge;
+  }
   for (int y = 0; y < h; ++y) {
     const uint16_t* row = depth_mm.ptr<uint16_t>(y);
     for (int x = 0; x < w; ++x) {
@@ -83,9 +90,18 @@ DepthRealismStats MeasureDepthRealism(const cv::Mat& depth_mm) {
       }
       if (hi - lo <= kDiscontinuityMm) continue;
       ++s.discontinuity;
-      if (d - lo > kFlyingMm && hi - d > kFlyingMm) ++s.flying;
+      const bool flying = d - lo > kFlyingMm && hi - d > kFlyingMm;
+      if (flying) ++s.flying;
+      for (FlyingBin& b : s.flying_by_jump)
+        if (hi - lo <= b.hi_mm) {
+          ++b.discontinuity;
+          if (flying) ++b.flying;
+          break;
+        }
     }
   }
+  for (FlyingBin& b : s.flying_by_jump)
+    b.share = b.discontinuity > 0 ? static_cast<double>(b.flying) / b.discontinuity : 0;
   s.invalid_share = s.pixels > 0 ? static_cast<double>(s.invalid) / s.pixels : 0;
   s.flying_share = s.discontinuity > 0 ? static_cast<double>(s.flying) / s.discontinuity : 0;
 
@@ -241,6 +257,16 @@ std::string FormatDepthRealism(const DepthRealismStats& s) {
     if (b.blocks == 0) continue;
     out += StrCat(" ", Fixed(b.lo_mm / 1000, 1), "-", Fixed(b.hi_mm / 1000, 1), "m ",
                   Fixed(b.median_sigma_mm, 2), " (", b.blocks, ")");
+  }
+  return out;
+}
+
+std::string FormatFlyingByJump(const DepthRealismStats& s) {
+  std::string out = "flying by jump mm:";
+  for (const FlyingBin& b : s.flying_by_jump) {
+    if (b.discontinuity == 0) continue;
+    out += StrCat(" ", Fixed(b.lo_mm, 0), b.hi_mm < 1e8 ? StrCat("-", Fixed(b.hi_mm, 0)) : "+",
+                  " ", Fixed(b.share, 2), " (", b.discontinuity, ")");
   }
   return out;
 }

@@ -7,6 +7,10 @@
 //    range (max - min) of the valid depths in its 3x3 neighbourhood exceeds
 //    100 mm; it is flying when its depth is more than 30 mm from both that
 //    minimum and that maximum. The share is flying / discontinuity pixels.
+//    The same share per bin of the jump (the 3x3 range): how much of a frame's
+//    share is its scene (a room's 100-300 mm steps keep half their edge
+//    pixels flying, a head before a wall 1-2 m behind a tenth, in the real
+//    frames as in the model) and how much the sensor.
 //  - Invalid share: pixels with depth 0 over all pixels.
 //  - Plane sigma. On the 9x9 blocks of a grid over the image with every pixel
 //    valid, z = a x + b y + c is fitted by least squares (x, y in pixels, z in
@@ -34,6 +38,13 @@ struct PlaneSigmaBin {
   double median_sigma_mm = 0;   // 0 when blocks == 0
 };
 
+struct FlyingBin {
+  double lo_mm = 0, hi_mm = 0;  // (lo, hi] of the discontinuity's 3x3 range
+  int64_t discontinuity = 0;
+  int64_t flying = 0;
+  double share = 0;             // flying / discontinuity (0 when none)
+};
+
 struct DepthRealismStats {
   int64_t pixels = 0;
   int64_t invalid = 0;
@@ -41,6 +52,9 @@ struct DepthRealismStats {
   int64_t discontinuity = 0;  // valid pixels with a 3x3 range > 100 mm
   int64_t flying = 0;         // of those, > 30 mm from both the min and the max
   double flying_share = 0;    // flying / discontinuity (0 when none)
+  // Per jump: (100, 200], (200, 300], (300, 500], (500, 1000], (1000, 2000],
+  // (2000, inf) mm.
+  std::vector<FlyingBin> flying_by_jump;
   std::vector<PlaneSigmaBin> plane_sigma;  // 500 mm bins from 500 to 4500 mm
   // The bin holding depth_mm (nullptr outside 500-4500 mm).
   const PlaneSigmaBin* Bin(double depth_mm) const;
@@ -70,6 +84,10 @@ double StepRise(const std::vector<double>& profile, double spacing);
 std::vector<int> NearFrontal(const std::vector<EdgeRiseStats>& views);
 
 // One line per statistic, for a table: "invalid 5.2 %  flying 0.43 (n=...)  sigma ...".
+// The flying share per jump is FormatFlyingByJump's.
 std::string FormatDepthRealism(const DepthRealismStats& s);
+
+// "flying by jump mm: 100-200 0.54 (3155) 200-300 ..." (bins with pixels).
+std::string FormatFlyingByJump(const DepthRealismStats& s);
 
 }  // namespace hairlab

@@ -27,6 +27,28 @@ TEST(SensorStats, CountsInvalidDiscontinuityAndFlyingPixelsByTheirDefinitions) {
   EXPECT_EQ(s.discontinuity, 3 * 40);
   EXPECT_EQ(s.flying, 40);
   EXPECT_NEAR(s.flying_share, 1.0 / 3, 1e-12);
+  // Per jump: columns 19 and 21 span 250 mm, column 20 500 mm (bins are
+  // (lo, hi], so 500 falls in (300, 500]).
+  ASSERT_EQ(s.flying_by_jump.size(), 6u);
+  EXPECT_EQ(s.flying_by_jump[1].lo_mm, 200);
+  EXPECT_EQ(s.flying_by_jump[1].discontinuity, 2 * 40);
+  EXPECT_EQ(s.flying_by_jump[1].flying, 0);
+  EXPECT_EQ(s.flying_by_jump[2].discontinuity, 40);
+  EXPECT_EQ(s.flying_by_jump[2].flying, 40);
+  EXPECT_DOUBLE_EQ(s.flying_by_jump[2].share, 1.0);
+  int64_t sum = 0;
+  for (const FlyingBin& b : s.flying_by_jump) sum += b.discontinuity;
+  EXPECT_EQ(sum, s.discontinuity);
+  EXPECT_EQ(FormatFlyingByJump(s), "flying by jump mm: 200-300 0.00 (80) 300-500 1.00 (40)");
+}
+
+TEST(SensorStats, AJumpBeyondTwoMetresFallsInTheOpenLastBin) {
+  cv::Mat d(20, 20, CV_16UC1, cv::Scalar(800));
+  d.colRange(10, 20).setTo(4000);
+  const DepthRealismStats s = MeasureDepthRealism(d);
+  EXPECT_EQ(s.flying_by_jump.back().discontinuity, 2 * 20);
+  EXPECT_EQ(s.flying_by_jump.back().flying, 0);
+  EXPECT_EQ(FormatFlyingByJump(s), "flying by jump mm: 2000+ 0.00 (40)");
 }
 
 TEST(SensorStats, PlaneSigmaIsTheResidualSpreadOfTiltedNoisyPlanesPerBin) {
@@ -114,6 +136,12 @@ TEST(SensorStats, TheRealFrameHasFlyingPixelsDropoutAndMillimetrePlaneNoise) {
   const DepthRealismStats s = MeasureDepthRealism(d);
   EXPECT_NEAR(s.invalid_share, 0.052, 0.01);
   EXPECT_NEAR(s.flying_share, 0.43, 0.05);
+  // Most of the room's discontinuities are 100-200 mm steps, half of their
+  // pixels flying; across jumps of a metre or more about a tenth are.
+  EXPECT_GT(s.flying_by_jump[0].discontinuity, s.discontinuity / 2);
+  EXPECT_NEAR(s.flying_by_jump[0].share, 0.54, 0.05);
+  EXPECT_NEAR(s.flying_by_jump[4].share, 0.08, 0.04);
+  EXPECT_NEAR(s.flying_by_jump[5].share, 0.10, 0.04);
   for (double z : {1250.0, 1750.0, 2250.0}) {
     ASSERT_GE(s.Bin(z)->blocks, 10) << z;
     EXPECT_GT(s.Bin(z)->median_sigma_mm, 1.0) << z;

@@ -19,6 +19,10 @@ constexpr double kTwoPi = 2.0 * M_PI;
 // Wrap counts within the 18.75 m unambiguous range (8 MHz = gcd of the three).
 constexpr std::array<int, 3> kWraps{10, 2, 15};
 
+// libfreenect2's edge_ab_avg_min_value: the edge filter's least mean
+// amplitude sum (depth_packet_processor.cpp).
+constexpr double kEdgeAmplitudeFloor = 50.0;
+
 // Stream tags of Rng(seed, {sensor, tag, pixel}).
 constexpr uint64_t kDepthStream = 1;
 
@@ -450,10 +454,16 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
     clipped += local_clip;
   });
 
-  // libfreenect2's edge-aware flying-pixel filter (depth_packet_processor.cpp
-  // defaults): drop a pixel whose 3x3 amplitude spread is >= 5 % of the mean and
-  // whose depth is far from both the nearest (> 50 mm) and the farthest (> 30 mm)
-  // valid neighbour, the largest difference exceeding 100 mm.
+  // libfreenect2's edge-aware flying-pixel filter (filterPixelStage2 in
+  // cpu_depth_packet_processor.cpp and opencl_depth_packet_processor.cl, the
+  // constants of depth_packet_processor.cpp): drop a pixel whose 3x3 standard
+  // deviation of the amplitude sum is >= 5 % (edge_ab_std_dev_threshold) of
+  // the mean, the mean taken as at least 50 (edge_ab_avg_min_value, in the
+  // same amplitude units as the 3 / 10 dropout thresholds, not ir.png's), and
+  // whose depth is far from both the nearest (> 50 mm) and the farthest
+  // (> 30 mm) valid neighbour, the largest difference exceeding 100 mm. So a
+  // pixel midway across a 100-200 mm step survives as a flying pixel, as in
+  // real frames (docs/simulator.md, "Matching the real sensor").
   // The depth tests come first (cheap, and they drop almost every pixel from
   // consideration); the amplitude spread is computed only where they pass. Rows
   // run in parallel: each reads raw_depth and amp_sum and writes its own row of dropped.
@@ -486,7 +496,7 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
             s2 += a * a;
           }
         const double spread = std::sqrt(std::max(0.0, 9 * s2 - s * s)) / 9.0;
-        const double rel = spread / std::max(s / 9.0, 50.0 / options.ir_output_scale);
+        const double rel = spread / std::max(s / 9.0, kEdgeAmplitudeFloor);
         if (rel >= 0.05) {
           dropped.at<uint8_t>(y, x) = 1;
           ++local;

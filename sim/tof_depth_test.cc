@@ -293,6 +293,17 @@ TEST(TofDepth, DarkHairLosesMoreDepthThanBlonde) {
   EXPECT_GT(valid[1], 0.9);
 }
 
+// Pixels of `roi` whose depth lies strictly between lo and hi mm.
+int PixelsBetween(const DepthFrame& f, cv::Rect roi, int lo_mm, int hi_mm) {
+  int n = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const int d = f.depth_mm.at<uint16_t>(y, x);
+      if (d > lo_mm && d < hi_mm) ++n;
+    }
+  return n;
+}
+
 TEST(TofDepth, SilhouetteAgainstAWallMakesMixedPixelsNotAStep) {
   // A plane at 0.8 m covering the left half, a wall at 1.2 m returning about
   // as much light: pixels at the edge mix both and read in between (flying
@@ -318,27 +329,69 @@ TEST(TofDepth, SilhouetteAgainstAWallMakesMixedPixelsNotAStep) {
   depth.dealias_check = false;
   const cv::Rect roi(200, 100, 112, 200);
   const DepthFrame f = RenderDepth(scene, CentreView(), depth, 9, roi);
-  int between = 0;
-  for (int y = roi.y; y < roi.y + roi.height; ++y)
-    for (int x = roi.x; x < roi.x + roi.width; ++x) {
-      const int d = f.depth_mm.at<uint16_t>(y, x);
-      if (d > 830 && d < 1170) ++between;
-    }
+  const int between = PixelsBetween(f, roi, 830, 1170);
   std::printf("[ info ] edge: %d flying pixels unfiltered\n", between);
   EXPECT_GT(between, 50);  // up to one flying pixel per row along the edge
   // With the libfreenect2 checks on, most of them go.
   depth.edge_filter = true;
   depth.dealias_check = true;
   const DepthFrame h = RenderDepth(scene, CentreView(), depth, 9, roi);
-  int between_filtered = 0;
-  for (int y = roi.y; y < roi.y + roi.height; ++y)
-    for (int x = roi.x; x < roi.x + roi.width; ++x) {
-      const int d = h.depth_mm.at<uint16_t>(y, x);
-      if (d > 830 && d < 1170) ++between_filtered;
-    }
+  const int between_filtered = PixelsBetween(h, roi, 830, 1170);
   std::printf("[ info ] edge: %d flying pixels after the dealias check and edge filter\n",
               between_filtered);
   EXPECT_LT(between_filtered, between / 2);
+}
+
+
+// Pixels of a step 300 mm deep, 2.0 / 2.3 m away, between front + 30 and
+// wall - 30 mm (flying), with the edge filter on and off; the wall returns
+// `wall_ratio` times the front's amplitude.
+struct FlyingCount {
+  int unfiltered = 0, filtered = 0;
+};
+FlyingCount StepFlyingPixels(double front_reflectance, double wall_ratio) {
+  SceneOptions options;
+  options.room.enabled = false;
+  SceneGeometry g;
+  SolidPart wall, front;
+  wall.surface = Surface::kWall;
+  front = wall;
+  front.material.ir_reflectance = front_reflectance;
+  wall.material.ir_reflectance = wall_ratio * front_reflectance * (2.3 * 2.3) / (2.0 * 2.0);
+  auto rect = [](SolidPart* p, float x0, float x1, float z) {
+    p->mesh.vertices = {{x0, -5, z}, {x1, -5, z}, {x1, 5, z}, {x0, 5, z}};
+    p->mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  };
+  rect(&wall, -8, 8, 2.3f);
+  rect(&front, -8, 0.0f, 2.0f);
+  g.solids = {wall, front};
+  const EmbreeScene scene(std::move(g), options);
+  const cv::Rect roi(236, 100, 40, 220);
+  FlyingCount count;
+  for (const bool filter : {false, true}) {
+    DepthModelOptions depth;
+    depth.edge_filter = filter;
+    const DepthFrame f = RenderDepth(scene, CentreView(), depth, 5, roi);
+    (filter ? count.filtered : count.unfiltered) = PixelsBetween(f, roi, 2030, 2270);
+  }
+  return count;
+}
+
+TEST(TofDepth, TheEdgeFiltersAmplitudeTestIsRelativeToAtLeastLibfreenect2sFifty) {
+  // libfreenect2 divides the 3x3 spread of the amplitude sum by the mean sum
+  // but by no less than 50 (edge_ab_avg_min_value), in the units of its 3 / 10
+  // dropout thresholds. A dim step whose two sides return the same amplitude
+  // (sums ~18: the mixed pixels' dip spreads the sums by ~10 % of their mean
+  // but ~4 % of 50) keeps its flying pixels; with the wall twice as bright
+  // (spread ~15 % of 50) the filter removes most of them.
+  const FlyingCount even = StepFlyingPixels(0.12, 1.0);
+  const FlyingCount contrast = StepFlyingPixels(0.12, 2.0);
+  std::printf("[ info ] flying pixels unfiltered / filtered: even %d / %d, contrast %d / %d\n",
+              even.unfiltered, even.filtered, contrast.unfiltered, contrast.filtered);
+  ASSERT_GT(even.unfiltered, 100);  // about one per row of the 220
+  ASSERT_GT(contrast.unfiltered, 100);
+  EXPECT_GT(even.filtered, 0.8 * even.unfiltered);
+  EXPECT_LT(contrast.filtered, 0.3 * contrast.unfiltered);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // sensor_stats: the sensor-realism statistics (eval/sensor_stats.h) of capture
 // folders and of real iai_kinect2 frames, one line per view: invalid share,
-// flying share of discontinuity pixels, median 9x9 plane sigma per 500 mm bin
+// flying share of discontinuity pixels (and, on a second line, per jump size),
+// median 9x9 plane sigma per 500 mm bin
 // and, with --board, the color image's checkerboard edge rise (and the
 // near-frontal views' median over all views given).
 //
@@ -53,7 +54,7 @@ void Report(const std::string& name, const cv::Mat& depth, const cv::Mat& color,
     g_rises.push_back(e);
     g_rise_names.push_back(name);
   }
-  std::printf("\n");
+  std::printf("\n%-28s %s\n", "", FormatFlyingByJump(s).c_str());
 }
 
 cv::Mat Read(const std::filesystem::path& p) {
