@@ -285,8 +285,9 @@ struct DepthModelOptions {
   // libfreenect2's joint bilateral filter of the phasors and its max-edge test
   // (EnableBilateralFilter, on by default there and so in iai_kinect2's real
   // frames; sim/tof_depth.cc). Off by default here: with it on, ICP's
-  // alignment on regress_small went from 1.5 / 2.1 mm to 8-26 mm, not yet
-  // understood. The filter averages the noise over ~9 pixels, so with it on
+  // alignment on regress_small goes from 6.2 / 2.4 mm to 8.5 / 18.2 mm (left
+  // / right) and guides' F1 at 2 mm/20 deg from 0.428 to 0.409, not yet
+  // understood (results/realism). The filter averages the noise over ~9 pixels, so with it on
   // the noise above must be refitted: phasor_noise 0.61, phase_jitter_rad
   // 0.025, lateral_jitter_px 0.4 keep Fankhauser within 0.86-1.18
   // (BilateralNoise in tests/sensor_realism_test.cc).
