@@ -7,10 +7,10 @@
 //    range (max - min) of the valid depths in its 3x3 neighbourhood exceeds
 //    100 mm; it is flying when its depth is more than 30 mm from both that
 //    minimum and that maximum. The share is flying / discontinuity pixels.
-//    The same share per bin of the jump (the 3x3 range): how much of a frame's
-//    share is its scene (a room's 100-300 mm steps keep half their edge
-//    pixels flying, a head before a wall 1-2 m behind a tenth, in the real
-//    frames as in the model) and how much the sensor.
+//    The same share per bin of the jump (the 3x3 range) separates the scene
+//    from the sensor: in the real frames a room's 100-200 mm steps have half
+//    their edge pixels flying, jumps of a metre or more a tenth, so a frame's
+//    share follows the jumps its scene has.
 //  - Invalid share: pixels with depth 0 over all pixels.
 //  - Plane sigma. On the 9x9 blocks of a grid over the image with every pixel
 //    valid, z = a x + b y + c is fitted by least squares (x, y in pixels, z in

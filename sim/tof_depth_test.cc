@@ -342,7 +342,6 @@ TEST(TofDepth, SilhouetteAgainstAWallMakesMixedPixelsNotAStep) {
   EXPECT_LT(between_filtered, between / 2);
 }
 
-
 // Pixels of a step 300 mm deep, 2.0 / 2.3 m away, between front + 30 and
 // wall - 30 mm (flying), with the edge filter on and off; the wall returns
 // `wall_ratio` times the front's amplitude.
@@ -381,8 +380,8 @@ TEST(TofDepth, TheEdgeFiltersAmplitudeTestIsRelativeToAtLeastLibfreenect2sFifty)
   // libfreenect2 divides the 3x3 spread of the amplitude sum by the mean sum
   // but by no less than 50 (edge_ab_avg_min_value), in the units of its 3 / 10
   // dropout thresholds. A dim step whose two sides return the same amplitude
-  // (sums ~18: the mixed pixels' dip spreads the sums by ~10 % of their mean
-  // but ~4 % of 50) keeps its flying pixels; with the wall twice as bright
+  // (sums ~18: the mixed pixels' dip spreads the sums by 5-10 % of their
+  // mean but 2-4 % of 50) keeps its flying pixels; with the wall twice as bright
   // (spread ~15 % of 50) the filter removes most of them.
   const FlyingCount even = StepFlyingPixels(0.12, 1.0);
   const FlyingCount contrast = StepFlyingPixels(0.12, 2.0);
