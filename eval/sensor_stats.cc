@@ -19,6 +19,7 @@ constexpr int kBlock = 9;                   // plane-fit block side, pixels
 constexpr double kMaxResidualMm = 10.0;     // blocks with a larger residual are not planes
 constexpr double kBinMm = 500.0;
 constexpr double kFirstBinMm = 500.0, kLastBinMm = 4500.0;
+constexpr int kStepMm = 500;  // neighbours this far apart make a step pixel
 // Upper edges of the jump bins of the flying share (the last is open).
 constexpr double kJumpEdgesMm[] = {200.0, 300.0, 500.0, 1000.0, 2000.0, 1e9};
 
@@ -102,6 +103,32 @@ DepthRealismStats MeasureDepthRealism(const cv::Mat& depth_mm) {
   }
   for (FlyingBin& b : s.flying_by_jump)
     b.share = b.discontinuity > 0 ? static_cast<double>(b.flying) / b.discontinuity : 0;
+  // Step pixels.
+  int64_t invalid = 0, near = 0, far = 0, between = 0;
+  for (int y = 1; y + 1 < h; ++y)
+    for (int x = 1; x + 1 < w; ++x)
+      for (const auto [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
+        const int a = depth_mm.at<uint16_t>(y - dy, x - dx), b = depth_mm.at<uint16_t>(y + dy, x + dx);
+        if (a == 0 || b == 0 || std::abs(a - b) <= kStepMm) continue;
+        const int d = depth_mm.at<uint16_t>(y, x);
+        const int lo = std::min(a, b), hi = std::max(a, b);
+        if (d == 0)
+          ++invalid;
+        else if (std::abs(d - lo) <= kFlyingMm)
+          ++near;
+        else if (std::abs(d - hi) <= kFlyingMm)
+          ++far;
+        else
+          ++between;
+      }
+  s.step_pixels = invalid + near + far + between;
+  if (s.step_pixels > 0) {
+    const double n = static_cast<double>(s.step_pixels);
+    s.step_invalid = invalid / n;
+    s.step_near = near / n;
+    s.step_far = far / n;
+    s.step_between = between / n;
+  }
   s.invalid_share = s.pixels > 0 ? static_cast<double>(s.invalid) / s.pixels : 0;
   s.flying_share = s.discontinuity > 0 ? static_cast<double>(s.flying) / s.discontinuity : 0;
 
@@ -268,6 +295,9 @@ std::string FormatFlyingByJump(const DepthRealismStats& s) {
     out += StrCat(" ", Fixed(b.lo_mm, 0), b.hi_mm < 1e8 ? StrCat("-", Fixed(b.hi_mm, 0)) : "+",
                   " ", Fixed(b.share, 2), " (", b.discontinuity, ")");
   }
+  out += StrCat("  steps > ", kStepMm, " mm: ", s.step_pixels, ", invalid ", Fixed(s.step_invalid, 2),
+                " near ", Fixed(s.step_near, 2), " far ", Fixed(s.step_far, 2), " between ",
+                Fixed(s.step_between, 2));
   return out;
 }
 

@@ -11,6 +11,12 @@
 //    from the sensor: in the real frames a room's 100-200 mm steps have half
 //    their edge pixels flying, jumps of a metre or more a tenth, so a frame's
 //    share follows the jumps its scene has.
+//  - Step pixels: a pixel whose two neighbours on opposite sides (left and
+//    right, or above and below) are valid and differ by more than 500 mm,
+//    once per such pair: the shares that are invalid, within 30 mm of the
+//    nearer or of the farther neighbour, or between. A real Kinect v2
+//    (libfreenect2's bilateral filter and its max-edge test) drops most of
+//    them; the pixels that stay read one side, not between.
 //  - Invalid share: pixels with depth 0 over all pixels.
 //  - Plane sigma. On the 9x9 blocks of a grid over the image with every pixel
 //    valid, z = a x + b y + c is fitted by least squares (x, y in pixels, z in
@@ -55,6 +61,8 @@ struct DepthRealismStats {
   // Per jump: (100, 200], (200, 300], (300, 500], (500, 1000], (1000, 2000],
   // (2000, inf) mm.
   std::vector<FlyingBin> flying_by_jump;
+  int64_t step_pixels = 0;  // (pixel, direction) pairs across a > 500 mm step
+  double step_invalid = 0, step_near = 0, step_far = 0, step_between = 0;  // shares of those
   std::vector<PlaneSigmaBin> plane_sigma;  // 500 mm bins from 500 to 4500 mm
   // The bin holding depth_mm (nullptr outside 500-4500 mm).
   const PlaneSigmaBin* Bin(double depth_mm) const;
@@ -87,7 +95,8 @@ std::vector<int> NearFrontal(const std::vector<EdgeRiseStats>& views);
 // The flying share per jump is FormatFlyingByJump's.
 std::string FormatDepthRealism(const DepthRealismStats& s);
 
-// "flying by jump mm: 100-200 0.54 (3155) 200-300 ..." (bins with pixels).
+// "flying by jump mm: 100-200 0.54 (3155) 200-300 ...  steps > 500 mm: ..."
+// (bins with pixels, then the step pixels' shares).
 std::string FormatFlyingByJump(const DepthRealismStats& s);
 
 }  // namespace hairlab

@@ -39,7 +39,9 @@ TEST(SensorStats, CountsInvalidDiscontinuityAndFlyingPixelsByTheirDefinitions) {
   int64_t sum = 0;
   for (const FlyingBin& b : s.flying_by_jump) sum += b.discontinuity;
   EXPECT_EQ(sum, s.discontinuity);
-  EXPECT_EQ(FormatFlyingByJump(s), "flying by jump mm: 200-300 0.00 (80) 300-500 1.00 (40)");
+  EXPECT_EQ(FormatFlyingByJump(s),
+            "flying by jump mm: 200-300 0.00 (80) 300-500 1.00 (40)  steps > 500 mm: 0, invalid "
+            "0.00 near 0.00 far 0.00 between 0.00");
 }
 
 TEST(SensorStats, AJumpBeyondTwoMetresFallsInTheOpenLastBin) {
@@ -48,7 +50,29 @@ TEST(SensorStats, AJumpBeyondTwoMetresFallsInTheOpenLastBin) {
   const DepthRealismStats s = MeasureDepthRealism(d);
   EXPECT_EQ(s.flying_by_jump.back().discontinuity, 2 * 20);
   EXPECT_EQ(s.flying_by_jump.back().flying, 0);
-  EXPECT_EQ(FormatFlyingByJump(s), "flying by jump mm: 2000+ 0.00 (40)");
+  // The pixels beside the step are step pixels that read their own side.
+  EXPECT_EQ(s.step_pixels, 2 * 18);  // rows 1-18: columns 9 and 10
+  EXPECT_DOUBLE_EQ(s.step_near, 0.5);
+  EXPECT_DOUBLE_EQ(s.step_far, 0.5);
+}
+
+TEST(SensorStats, StepPixelsAreSortedIntoInvalidNearFarAndBetween) {
+  // 1000 mm left of column 10, 2000 mm from column 11 on; column 10 holds,
+  // from row 1, 0 (invalid), 1020 (near), 1990 (far) and 1500 (between).
+  cv::Mat d(6, 20, CV_16UC1, cv::Scalar(1000));
+  d.colRange(11, 20).setTo(2000);
+  const uint16_t middle[] = {1500, 0, 1020, 1990, 1500, 1500};
+  for (int y = 0; y < 6; ++y) d.at<uint16_t>(y, 10) = middle[y];
+  const DepthRealismStats s = MeasureDepthRealism(d);
+  // Row 1: column 10 (invalid). Row 2: column 10 (near) and column 11, whose
+  // neighbours 1020 and 2000 differ by 980 (far). Row 3: column 10 (far) and
+  // column 9 (near). Row 4: column 10 (between); its neighbours 9 and 11 see
+  // 500 mm, not more. No vertical pair differs by more than 500 mm.
+  EXPECT_EQ(s.step_pixels, 6);
+  EXPECT_DOUBLE_EQ(s.step_invalid, 1.0 / 6);
+  EXPECT_DOUBLE_EQ(s.step_near, 2.0 / 6);
+  EXPECT_DOUBLE_EQ(s.step_far, 2.0 / 6);
+  EXPECT_DOUBLE_EQ(s.step_between, 1.0 / 6);
 }
 
 TEST(SensorStats, PlaneSigmaIsTheResidualSpreadOfTiltedNoisyPlanesPerBin) {
@@ -142,6 +166,10 @@ TEST(SensorStats, TheRealFrameHasFlyingPixelsDropoutAndMillimetrePlaneNoise) {
   EXPECT_NEAR(s.flying_by_jump[0].share, 0.54, 0.05);
   EXPECT_NEAR(s.flying_by_jump[4].share, 0.08, 0.04);
   EXPECT_NEAR(s.flying_by_jump[5].share, 0.10, 0.04);
+  // Across steps of over half a metre most pixels are dropped.
+  EXPECT_GT(s.step_pixels, 500);
+  EXPECT_NEAR(s.step_invalid, 0.71, 0.05);
+  EXPECT_LT(s.step_between, 0.1);
   for (double z : {1250.0, 1750.0, 2250.0}) {
     ASSERT_GE(s.Bin(z)->blocks, 10) << z;
     EXPECT_GT(s.Bin(z)->median_sigma_mm, 1.0) << z;
