@@ -69,7 +69,7 @@ TEST(SensorRealism, TheClosedRoomDropsOutLikeARealRoomAndTheOneWallRoomDoesNot) 
 // where the real frame's discontinuity pixels mostly are (larger jumps lose
 // their edge pixels to the bilateral filter's max-edge test, in the real
 // frame as in the model).
-SceneGeometry Silhouette() {
+SceneGeometry Silhouette(float wall_z = 1.0f) {
   SceneGeometry g;
   SolidPart wall, front;
   wall.surface = Surface::kWall;
@@ -80,7 +80,7 @@ SceneGeometry Silhouette() {
     p->mesh.vertices = {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
     p->mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
   };
-  rect(&wall, -5, 5, -5, 5, 1.0f);
+  rect(&wall, -5 * wall_z, 5 * wall_z, -5 * wall_z, 5 * wall_z, wall_z);
   rect(&front, -0.15f, 0.15f, -0.2f, 0.2f, 0.8f);
   g.solids = {wall, front};
   return g;
@@ -107,6 +107,28 @@ TEST(SensorRealism, ASilhouetteAgainstAWallHasFlyingPixelsFromTheSensorModel) {
   const DepthRealismStats raw = Render(options, Silhouette(), CentreView());
   std::printf("[ info ] silhouette, no bilateral filter: %s\n", FormatDepthRealism(raw).c_str());
   EXPECT_LT(raw.flying_share, st.flying_share);
+}
+
+// The real frames drop two thirds of the pixels between two neighbours more
+// than 500 mm apart (their step pixels: 0.71 / 0.66 invalid), by
+// libfreenect2's bilateral filter's max-edge test: a pixel whose neighbours'
+// phases differ from its own by a summed (1 - cos) / 2 of 2.5 or more at any
+// frequency is dropped. Across a 1 m step the 80 MHz phases differ by 3.35
+// rad, so the three neighbours across a straight edge sum to 2.97 and the
+// pixels on both sides go; without the filter most stay.
+TEST(SensorRealism, AOneMetreStepLosesBothSidesEdgePixelsToTheBilateralFiltersMaxEdgeTest) {
+  SceneOptions options;
+  options.room.enabled = false;
+  BilateralNoise(&options);
+  const DepthRealismStats st = Render(options, Silhouette(1.8f), CentreView());
+  std::printf("[ info ] 1 m step, bilateral filter: %s\n", FormatFlyingByJump(st).c_str());
+  ASSERT_GT(st.step_pixels, 150);
+  EXPECT_GT(st.step_invalid, 0.9);
+  options.depth.bilateral_filter = false;
+  const DepthRealismStats raw = Render(options, Silhouette(1.8f), CentreView());
+  std::printf("[ info ] 1 m step, no bilateral filter: %s\n", FormatFlyingByJump(raw).c_str());
+  ASSERT_GT(raw.step_pixels, 150);
+  EXPECT_LT(raw.step_invalid, 0.4);
 }
 
 // A plane of a painted wall's reflectance filling the view, through (0, 0, z),
