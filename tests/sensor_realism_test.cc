@@ -1,6 +1,7 @@
 // The simulated Kinect v2 against the real one, statistic by statistic
 // (eval/sensor_stats.h), each on a scene built for it: the closed room's
-// invalid share, a silhouette's flying pixels, plane noise at three distances.
+// invalid share, a silhouette's flying pixels, a one-metre step's edge
+// pixels, plane noise at three distances.
 // The real values are those of ../shared/data/kinect/iai_alberttjc frame 0000
 // (invalid 5.2 %, flying share 0.43, 9x9 plane sigma 1.7 / 2.0 / 1.9 mm at
 // 1-1.5 / 1.5-2 / 2-2.5 m).
