@@ -7,6 +7,16 @@
 //    range (max - min) of the valid depths in its 3x3 neighbourhood exceeds
 //    100 mm; it is flying when its depth is more than 30 mm from both that
 //    minimum and that maximum. The share is flying / discontinuity pixels.
+//    The same share per bin of the jump (the 3x3 range) separates the scene
+//    from the sensor: in the real frames a room's 100-200 mm steps have half
+//    their edge pixels flying, jumps of a metre or more a tenth, so a frame's
+//    share follows the jumps its scene has.
+//  - Step pixels: a pixel whose two neighbours on opposite sides (left and
+//    right, or above and below) are valid and differ by more than 500 mm,
+//    once per such pair: the shares that are invalid, within 30 mm of the
+//    nearer or of the farther neighbour, or between. A real Kinect v2
+//    (libfreenect2's bilateral filter and its max-edge test) drops most of
+//    them; the pixels that stay read one side, not between.
 //  - Invalid share: pixels with depth 0 over all pixels.
 //  - Plane sigma. On the 9x9 blocks of a grid over the image with every pixel
 //    valid, z = a x + b y + c is fitted by least squares (x, y in pixels, z in
@@ -34,6 +44,13 @@ struct PlaneSigmaBin {
   double median_sigma_mm = 0;   // 0 when blocks == 0
 };
 
+struct FlyingBin {
+  double lo_mm = 0, hi_mm = 0;  // (lo, hi] of the discontinuity's 3x3 range
+  int64_t discontinuity = 0;
+  int64_t flying = 0;
+  double share = 0;             // flying / discontinuity (0 when none)
+};
+
 struct DepthRealismStats {
   int64_t pixels = 0;
   int64_t invalid = 0;
@@ -41,6 +58,11 @@ struct DepthRealismStats {
   int64_t discontinuity = 0;  // valid pixels with a 3x3 range > 100 mm
   int64_t flying = 0;         // of those, > 30 mm from both the min and the max
   double flying_share = 0;    // flying / discontinuity (0 when none)
+  // Per jump: (100, 200], (200, 300], (300, 500], (500, 1000], (1000, 2000],
+  // (2000, inf) mm.
+  std::vector<FlyingBin> flying_by_jump;
+  int64_t step_pixels = 0;  // (pixel, direction) pairs across a > 500 mm step
+  double step_invalid = 0, step_near = 0, step_far = 0, step_between = 0;  // shares of those
   std::vector<PlaneSigmaBin> plane_sigma;  // 500 mm bins from 500 to 4500 mm
   // The bin holding depth_mm (nullptr outside 500-4500 mm).
   const PlaneSigmaBin* Bin(double depth_mm) const;
@@ -70,6 +92,11 @@ double StepRise(const std::vector<double>& profile, double spacing);
 std::vector<int> NearFrontal(const std::vector<EdgeRiseStats>& views);
 
 // One line per statistic, for a table: "invalid 5.2 %  flying 0.43 (n=...)  sigma ...".
+// The flying share per jump is FormatFlyingByJump's.
 std::string FormatDepthRealism(const DepthRealismStats& s);
+
+// "flying by jump mm: 100-200 0.54 (3155) 200-300 ...  steps > 500 mm: ..."
+// (bins with pixels, then the step pixels' shares).
+std::string FormatFlyingByJump(const DepthRealismStats& s);
 
 }  // namespace hairlab
