@@ -164,9 +164,24 @@ std::vector<float> BinHistogram(const cv::Mat& idx, const cv::Mat& sel, const in
 // Step 2d: full-resolution colour refinement of `mask` (see MaskOptions::refine).
 // `color_ir` (CV_32FC1 range-corrected IR in color pixels, 0 = none; may be
 // empty) gives the gap sample (MaskOptions::refine_ir_ratio).
-// `ir_reference` (CV_8UC1 colour size; may be empty: the whole mask) is
-// where the IR median is taken, within the mask; fewer than
-// kMinIrReferencePx valid pixels there fall back to the whole mask.
+// The median of `values`' positive pixels under `where` (CV_8UC1), or 0 when
+// there are fewer than `min_count` of them.
+float ValidMedian(const cv::Mat& values, const cv::Mat& where, size_t min_count = 1) {
+  std::vector<float> v;
+  for (int y = 0; y < values.rows; ++y) {
+    const float* a = values.ptr<float>(y);
+    const uchar* w = where.ptr<uchar>(y);
+    for (int x = 0; x < values.cols; ++x)
+      if (w[x] && a[x] > 0) v.push_back(a[x]);
+  }
+  if (v.size() < std::max<size_t>(1, min_count)) return 0.f;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// `ir_reference` (CV_8UC1 colour size; may be empty) is a second place, within
+// the mask, to take the hair's IR level from; with fewer than
+// kMinIrReferencePx valid pixels there it is not used.
 constexpr size_t kMinIrReferencePx = 200;
 void RefineMask(const cv::Mat& color, const cv::Mat& color_ir, const MaskOptions& o,
                 cv::Mat* mask, const cv::Mat& ir_reference = cv::Mat()) {
@@ -179,32 +194,22 @@ void RefineMask(const cv::Mat& color, const cv::Mat& color_ir, const MaskOptions
   cv::Mat sure_hair = din > o.refine_inset_px;
   const cv::Mat sure_bg = (dout > o.refine_band_px) & (dout <= o.refine_band_px + o.refine_ring_px);
   // The gap sample: pixels of the mask and its band whose registered IR is far
-  // brighter than the mask's median (skin, scalp or wall seen between wisps,
+  // brighter than the hair's IR level (skin, scalp or wall seen between wisps,
   // skin at the rim; see refine_ir_ratio). `bright` are the same pixels,
   // penalised whatever the sample's size.
   cv::Mat gap, bright;
   if (o.refine_ir_ratio > 0 && !color_ir.empty()) {
     const cv::Mat ir = color_ir(roi);
-    std::vector<float> v;
-    const cv::Mat ref = ir_reference.empty() ? m : cv::Mat(m & ir_reference(roi));
-    for (int y = 0; y < roi.height; ++y) {
-      const float* a = ir.ptr<float>(y);
-      const uchar* mm = ref.ptr<uchar>(y);
-      for (int x = 0; x < roi.width; ++x)
-        if (mm[x] && a[x] > 0) v.push_back(a[x]);
+    // The hair's IR level: the mask's median, or the reference's where that
+    // is lower (a face filling the mask raises the mask's; scalp seen through
+    // a thin crown raises the reference's).
+    float level = ValidMedian(ir, m);
+    if (!ir_reference.empty()) {
+      const float r = ValidMedian(ir, m & ir_reference(roi), kMinIrReferencePx);
+      if (r > 0 && (level <= 0 || r < level)) level = r;
     }
-    if (v.size() < kMinIrReferencePx && !ir_reference.empty()) {
-      v.clear();
-      for (int y = 0; y < roi.height; ++y) {
-        const float* a = ir.ptr<float>(y);
-        const uchar* mm = m.ptr<uchar>(y);
-        for (int x = 0; x < roi.width; ++x)
-          if (mm[x] && a[x] > 0) v.push_back(a[x]);
-      }
-    }
-    if (!v.empty()) {
-      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-      gap = (ir > o.refine_ir_ratio * v[v.size() / 2]) & (dout <= o.refine_band_px);
+    if (level > 0) {
+      gap = (ir > o.refine_ir_ratio * level) & (dout <= o.refine_band_px);
       bright = gap.clone();
       if (cv::countNonZero(gap) < o.refine_ir_min_px) {
         gap.release();

@@ -24,10 +24,10 @@
 //    recovers the rim the reduced resolution loses and carves gaps between
 //    wisps where the background shows (MaskOptions::refine). The refined mask
 //    may leave the depth foreground by at most `refine_band_px`. Pixels of
-//    the mask much brighter in IR than the hair's median (taken in the upper
-//    half of the head's disc when a head was found; skin, scalp or wall seen
-//    through wisp gaps) give that refinement a gap colour sample and are
-//    carved themselves (MaskOptions::refine_ir_*).
+//    the mask much brighter in IR than the hair's (the lower of the mask's
+//    and the head top's median; skin, scalp or wall seen through wisp gaps)
+//    give that refinement a gap colour sample and are carved themselves
+//    (MaskOptions::refine_ir_*).
 // 3. With a head localisation (recon/head.h): a view where no head was found
 //    gets no hair (a warning says why); otherwise the depth foreground is cut
 //    to the head region before (b), GrabCut's outside is sure background, the
@@ -113,13 +113,15 @@ struct MaskOptions {
   // they take refine_ir_penalty log-odds against hair (`default` IoU
   // 0.91 -> 0.93 per view).
   double refine_ir_ratio = 3.0;
-  // Where that median is taken: "head", the mask inside the upper half of
-  // the head's disc (hair covers it in every view; when a head was found),
-  // or "mask", the whole mask. A face or neck in the mask raised the whole
-  // mask's median until skin no longer looked bright: on the tune scenes
+  // The hair's IR level that ratio multiplies: "head", the lower of the
+  // mask's median and the median inside the upper half of the head's disc
+  // (hair covers it in every view; when a head was found), or "mask", the
+  // mask's median. A face or neck filling the mask raised the mask's median
+  // until skin no longer looked bright; scalp seen through a thin crown
+  // raises the disc's, hence the lower of the two. On the tune scenes
   // (simulator model 7) "head" took `short`'s right view IoU 0.42 -> 0.78
-  // and its back 0.73 -> 0.76, `straight_dark`'s back 0.68 -> 0.70, every
-  // other tune view within 0.003.
+  // and its back 0.73 -> 0.76, every other tune view (regress_small's too)
+  // within 0.003.
   std::string refine_ir_reference = "head";
   double refine_ir_weight = 0.5;
   double refine_ir_hair_share = 5.0;
@@ -169,7 +171,7 @@ struct MaskOptions {
     v("refine_ir_ratio", refine_ir_ratio,
       "mask pixels brighter in IR than this times the mask's median give the gap sample (0: off)");
     v("refine_ir_reference", refine_ir_reference,
-      "where the IR median is taken: head (the upper half of the head's disc) or mask");
+      "the hair's IR level: head (the lower of the mask's and the head top's median) or mask");
     v("refine_ir_weight", refine_ir_weight,
       "weight of the gap sample added to the background histogram");
     v("refine_ir_hair_share", refine_ir_hair_share,
@@ -200,9 +202,10 @@ cv::Mat DepthForegroundInColor(const Sensor& sensor, const cv::Mat& depth_mm,
 // runs whatever `options.refine` says). Leaves it unchanged when either sure
 // sample has under 100 pixels. `color_ir` (optional, CV_32FC1 of the color
 // size, 0 = none: DepthForegroundInColor's) gives the IR gap sample;
-// `ir_reference` (optional, CV_8UC1 of the color size) is where, within the
-// mask, the IR median is taken (ComputeHairMask passes the upper half of the
-// head's disc; empty or under 200 valid pixels: the whole mask).
+// `ir_reference` (optional, CV_8UC1 of the color size) is a second place,
+// within the mask, to take the hair's IR median from, used where it is the
+// lower one (ComputeHairMask passes the upper half of the head's disc; under
+// 200 valid pixels there: not used).
 void RefineHairMask(const cv::Mat& color, const MaskOptions& options, cv::Mat* mask,
                     const cv::Mat& color_ir = cv::Mat(), const cv::Mat& ir_reference = cv::Mat());
 
