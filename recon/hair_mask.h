@@ -68,7 +68,7 @@ struct MaskOptions {
   // 90th percentile over the head's disc ("head", when a head was found) or
   // over the whole depth foreground ("foreground"). Dark clothes score high
   // on this brightness-relative measure, so with a body in the region the
-  // foreground's percentile sat above bright hair: on the tune scenes'
+  // foreground's percentile lies above bright hair: on the tune scenes'
   // bodies (simulator model 7) "head" took `blonde`'s right view IoU 0.30 ->
   // 0.89 and `short`'s left 0.40 -> 0.80, the other tune views within 0.01.
   double texture_wavelength_px = 6.0;
@@ -116,9 +116,9 @@ struct MaskOptions {
   // The hair's IR level that ratio multiplies: "head", the lower of the
   // mask's median and the median inside the upper half of the head's disc
   // (hair covers it in every view; when a head was found), or "mask", the
-  // mask's median. A face or neck filling the mask raised the mask's median
-  // until skin no longer looked bright; scalp seen through a thin crown
-  // raises the disc's, hence the lower of the two. On the tune scenes
+  // mask's median. A face or neck filling the mask raises the mask's median
+  // until skin does not look bright; scalp seen through a thin crown raises
+  // the disc's, hence the lower of the two. On the tune scenes
   // (simulator model 7) "head" took `short`'s right view IoU 0.42 -> 0.78
   // and its back 0.73 -> 0.76, every other tune view (regress_small's too)
   // within 0.003.

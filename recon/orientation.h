@@ -58,11 +58,11 @@ struct OrientationOptions {
   bool continuous = true;
   // Kernel, px, at full resolution: Chai et al. 2012's wavelength, elongated
   // (sigma along the strand = sigma_px / gamma = 3.2 px). The fibres' texture
-  // at 1080p is 3-5 px across; the earlier kernel (sigma 3.2, lambda 8,
-  // gamma 0.75 at half resolution) answered to wisps and shading instead and
-  // spanned a wave's crest: mean of the tune views' medians 10.8 -> 7.2 deg
-  // (curly 24-45 -> 11-23 deg, default 2.0-3.1 -> 1.5-2.1 deg, wavy's right
-  // view 24.6 -> 26.7 deg).
+  // at 1080p is 3-5 px across; a twice-as-large kernel (sigma 3.2, lambda 8,
+  // gamma 0.75, at half resolution) answers to wisps and shading instead and
+  // spans a wave's crest: mean of the tune views' medians 10.8 deg with it,
+  // 7.2 with this one (curly 24-45 against 11-23 deg, default 2.0-3.1
+  // against 1.5-2.1; wavy's right view 24.6 against 26.7).
   double sigma_px = 1.6;
   double gamma = 0.5;  // aspect: sigma along the strand = sigma_px / gamma
   double lambda_px = 4.0;

@@ -55,8 +55,8 @@ OrientationOptions Chai() {
   return o;
 }
 
-// The kernel of the default field before it moved to full resolution:
-// twice Chai's, at half resolution (configs/paper.json keeps it).
+// Twice Chai's kernel at half resolution: the cheaper setting
+// (OrientationOptions::downsample).
 OrientationOptions HalfResolutionKernel() {
   OrientationOptions o;
   o.sigma_px = 3.2;
@@ -286,9 +286,9 @@ TEST(Orientation, TwoGratingsThatMeetKeepTheirOwnOrientations) {
 }
 
 // Bands 24 px tall whose ridges turn by 60 deg from one band to the next (a
-// wave's crests at 1080p, 0.8 m): the default field resolves the bands; the
-// coarser kernel at half resolution that preceded it blurs them toward the
-// mean direction.
+// wave's crests at 1080p, 0.8 m): the default field resolves the bands; a
+// twice-as-large kernel at half resolution blurs them toward the mean
+// direction.
 TEST(Orientation, ZigzagBandsAreResolvedBandByBand) {
   const double band = 24;
   cv::Mat img, truth;
