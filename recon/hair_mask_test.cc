@@ -157,6 +157,19 @@ TEST(HairMask, RefinementCarvesABackgroundGapThroughTheHair) {
   EXPECT_THROW(bad.Check(), Error);
 }
 
+// Paints skin (BGR 120, 150, 190 with sigma 6 noise from `seed`) into
+// `color` where `where` is set.
+void PaintSkin(const cv::Mat& where, uint64_t seed, cv::Mat* color) {
+  cv::Mat skin(color->size(), CV_8UC3, cv::Scalar(120, 150, 190));
+  cv::Mat noise(color->size(), CV_16SC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
+  cv::Mat s16;
+  skin.convertTo(s16, CV_16SC3);
+  cv::Mat(s16 + noise).convertTo(skin, CV_8UC3);
+  skin.copyTo(*color, where);
+}
+
 // Skin seen through two holes in the hair (the crown's scalp, a neck between
 // wisps): inside the coarse mask and more than refine_inset_px deep, so the
 // sure-hair sample holds their colour and colour alone keeps them. Only hole
@@ -169,14 +182,7 @@ TEST(HairMask, IrBrightSkinHolesAreCarvedAndTeachTheirColour) {
   cv::circle(hole_a, a, 20, 255, -1);
   cv::circle(holes, b, 20, 255, -1);
   holes |= hole_a;
-  cv::Mat skin(s.color.size(), CV_8UC3, cv::Scalar(120, 150, 190));
-  cv::Mat noise(s.color.size(), CV_16SC3);
-  cv::RNG rng(11);
-  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
-  cv::Mat s16;
-  skin.convertTo(s16, CV_16SC3);
-  cv::Mat(s16 + noise).convertTo(skin, CV_8UC3);
-  skin.copyTo(s.color, holes);
+  PaintSkin(holes, 11, &s.color);
   const cv::Mat hair = s.hair & ~holes;
   cv::Mat ir = cv::Mat::zeros(s.color.size(), CV_32F);
   ir.setTo(1.0f, s.hair);
@@ -230,14 +236,7 @@ TEST(HairMask, IrMedianFromTheHeadTopCarvesAFaceFillingTheMask) {
   cv::Mat face = cv::Mat::zeros(s.color.size(), CV_8U);
   cv::rectangle(face, {0, s.centre.y - 60}, {s.color.cols, s.color.rows}, 255, -1);
   face &= s.hair | s.gap;
-  cv::Mat skin(s.color.size(), CV_8UC3, cv::Scalar(120, 150, 190));
-  cv::Mat noise(s.color.size(), CV_16SC3);
-  cv::RNG rng(13);
-  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
-  cv::Mat s16;
-  skin.convertTo(s16, CV_16SC3);
-  cv::Mat(s16 + noise).convertTo(skin, CV_8UC3);
-  skin.copyTo(s.color, face);
+  PaintSkin(face, 13, &s.color);
   cv::Mat disc = cv::Mat::zeros(s.color.size(), CV_8U);
   cv::circle(disc, s.centre, s.radius, 255, -1);
   const cv::Mat hair = disc & ~face;
