@@ -52,7 +52,11 @@ namespace hairlab {
 
 struct Connect3DOptions {
   bool enabled = true;
-  bool short_enabled = true;
+  // The paper's short-distance connection (true in configs/paper.json). Off
+  // by default: on the nine tune scenes (simulator model 7, seeds 1 and 2)
+  // every scene's guides' F1 2mm_20deg rose without it, by 0.004-0.018
+  // (mean 0.365 -> 0.377; results/ablations, results/generalization).
+  bool short_enabled = false;
   bool long_enabled = true;
   double short_distance_m = 0.006;          // ~4 lifting samples (the paper leaves d open)
   double short_max_tangent_angle_deg = 35;  // ends must run the same way

@@ -93,6 +93,7 @@ TEST(Connect3D, LongConnectionPicksTheHighestWeight) {
 
 TEST(Connect3D, ShortDistanceCases) {
   Connect3DOptions o;
+  o.short_enabled = true;
   o.long_enabled = false;
   struct Case {
     Eigen::Vector3f tail;
@@ -118,6 +119,7 @@ TEST(Connect3D, ShortDistanceCases) {
 
 TEST(Connect3D, NearestTailWinsAndEachEndIsUsedOnce) {
   Connect3DOptions o;
+  o.short_enabled = true;
   o.long_enabled = false;
   // Two targets end near one reference head; the nearer one is joined.
   Strands3D s{EndingAt({0.001f, 0.003f, 0}, kDown), EndingAt({0, 0.002f, 0}, kDown),
