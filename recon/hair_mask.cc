@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/math.h"
 #include "core/parallel.h"
 #include "recon/mask_box.h"
 
@@ -164,7 +165,7 @@ std::vector<float> BinHistogram(const cv::Mat& idx, const cv::Mat& sel, const in
 // Step 2d: full-resolution colour refinement of `mask` (see MaskOptions::refine).
 // `color_ir` (CV_32FC1 range-corrected IR in color pixels, 0 = none; may be
 // empty) gives the gap sample (MaskOptions::refine_ir_ratio).
-// The median of `values`' positive pixels under `where` (CV_8UC1), or 0 when
+// The upper median of `values`' positive pixels under `where` (CV_8UC1), or 0 when
 // there are fewer than `min_count` of them.
 float ValidMedian(const cv::Mat& values, const cv::Mat& where, size_t min_count = 1) {
   std::vector<float> v;
@@ -175,8 +176,7 @@ float ValidMedian(const cv::Mat& values, const cv::Mat& where, size_t min_count 
       if (w[x] && a[x] > 0) v.push_back(a[x]);
   }
   if (v.size() < std::max<size_t>(1, min_count)) return 0.f;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
+  return MedianHigh(std::move(v));
 }
 
 // `ir_reference` (CV_8UC1 colour size; may be empty) is a second place, within

@@ -7,8 +7,8 @@
 // inside a mask: the true hair mask by default, or RECON/<sensor>/mask.png
 // (the reconstruction's computed mask, so the numbers are `evaluate`'s
 // `views.<sensor>.orientation_error_deg`). The error is the undirected angle
-// (mod 180 deg) on true-hair pixels where both orientations are defined, as
-// eval/metrics2d.cc counts it. Printed per view: pixels, median, mean, share
+// (mod 180 deg, eval's OrientationDifferenceDeg) on true-hair pixels where
+// both orientations are defined, as eval/metrics2d.cc counts it. Printed per view: pixels, median, mean, share
 // under 10 deg, 90th percentile, and the median split by the field's own
 // confidence (lower and upper half), which says whether the errors sit where
 // the field knows it is unsure. With --images, DIR/<sensor>_error.png shows
@@ -35,6 +35,7 @@
 #include "core/math.h"
 #include "core/options.h"
 #include "core/truth.h"
+#include "eval/metrics2d.h"
 #include "recon/orientation.h"
 #include "recon/reconstruct.h"
 
@@ -43,7 +44,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = M_PI;
 
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
@@ -59,7 +60,7 @@ cv::Mat Hues(const cv::Mat& orientation, const cv::Mat& mask) {
     for (int x = 0; x < orientation.cols; ++x) {
       const float t = orientation.at<float>(y, x);
       if (!mask.at<uchar>(y, x) || !std::isfinite(t)) continue;
-      hsv.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(std::clamp(t / kPi * 180.0, 0.0, 179.0)),
+      hsv.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(std::clamp(Degrees(t), 0.0, 179.0)),
                                           255, 255);
     }
   cv::Mat bgr;
@@ -130,9 +131,7 @@ void Run(const fs::path& capture, const std::string& recon, const ReconstructOpt
         if (!truth.hair_mask.at<uchar>(y, x)) continue;
         const float t = truth.orientation.at<float>(y, x), e = field.orientation.at<float>(y, x);
         if (!std::isfinite(t) || !std::isfinite(e)) continue;
-        double d = std::fabs(static_cast<double>(t) - e);
-        d = std::fmod(d, kPi);
-        d = std::min(d, kPi - d) * 180.0 / kPi;
+        const double d = OrientationDifferenceDeg(t, e);
         errors.push_back(d);
         conf.push_back(field.confidence.at<float>(y, x));
         error_image.at<uchar>(y, x) = static_cast<uchar>(std::min(255.0, d / 45.0 * 255.0));
@@ -143,12 +142,12 @@ void Run(const fs::path& capture, const std::string& recon, const ReconstructOpt
       below += e < 10.0;
     }
     const double n = std::max<size_t>(1, errors.size());
-    const double c_median = Percentile(conf, 0.5);
+    const double c_median = Median(conf);
     std::vector<double> lo, hi;
     for (size_t i = 0; i < errors.size(); ++i) (conf[i] < c_median ? lo : hi).push_back(errors[i]);
     std::printf("%-8s %9zu %8.2f %8.2f %8.3f %8.2f %10.2f %10.2f %7.2f\n", sensor.name.c_str(),
-                errors.size(), Percentile(errors, 0.5), mean / n, below / n, Percentile(errors, 0.9),
-                Percentile(lo, 0.5), Percentile(hi, 0.5), seconds);
+                errors.size(), Median(errors), mean / n, below / n, Percentile(errors, 0.9),
+                Median(lo), Median(hi), seconds);
     if (!images.empty()) {
       WritePng(fs::path(images) / (sensor.name + "_error.png"), error_image);
       cv::Mat both;
