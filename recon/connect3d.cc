@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <numeric>
+
+#include <Eigen/Eigenvalues>
 
 #include "core/error.h"
 #include "core/math.h"
@@ -27,6 +30,13 @@ void Connect3DOptions::Check() const {
   CheckPositive("eps_slope", eps_slope);
   CheckPositive("eps_distance", eps_distance);
   CheckPositive("eps_curvature", eps_curvature);
+  CheckRange("support_radius_m", support_radius_m, 0.0, 0.1);
+  CheckRange("support_step_m", support_step_m, 1e-4, 0.1);
+  CheckRange("support_max_angle_deg", support_max_angle_deg, 0.0, 90.0);
+  CheckRange("support_max_contradiction", support_max_contradiction, 0.0, 1.0);
+  CheckRange("bridge_snap_radius_m", bridge_snap_radius_m, 0.0, 0.1);
+  CheckRange("bridge_snap_step_m", bridge_snap_step_m, 1e-4, 0.1);
+  CheckRange("bridge_snap_smooth", bridge_snap_smooth, 0, 100);
 }
 
 namespace {
@@ -160,6 +170,58 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
   std::iota(parent.begin(), parent.end(), 0);
   std::vector<int> del_tail(n, 0), del_head(n, 0);
   std::vector<uint8_t> long_next(n, 0);  // the link to next[i] is a long connection
+  // The support check's index: every strand point with its unit tangent
+  // (central difference) and its strand.
+  std::vector<Eigen::Vector3f> all_points, all_tangents;
+  std::vector<int> point_strand;
+  std::unique_ptr<CloudKdTree> point_index;
+  const bool support = options.long_enabled && options.support_radius_m > 0;
+  const bool snap = options.long_enabled && options.bridge_snap_radius_m > 0;
+  if (support || snap) {
+    for (int i = 0; i < n; ++i) {
+      const auto& p = strands[i].points;
+      const int m = static_cast<int>(p.size());
+      for (int k = 0; k < m; ++k) {
+        const Eigen::Vector3f d = p[std::min(k + 1, m - 1)] - p[std::max(k - 1, 0)];
+        const float len = d.norm();
+        if (len == 0) continue;
+        all_points.push_back(p[k]);
+        all_tangents.push_back(d / len);
+        point_strand.push_back(i);
+      }
+    }
+    point_index = std::make_unique<CloudKdTree>(&all_points);
+  }
+  const float support_r2 = static_cast<float>(options.support_radius_m * options.support_radius_m);
+  const float support_cos = static_cast<float>(std::cos(Radians(options.support_max_angle_deg)));
+  std::vector<uint32_t> near_idx;
+  std::vector<float> near_d2;
+  // Whether the observed hair along the chord from `t`'s tail to `r`'s head
+  // runs its way (Connect3DOptions::support_*).
+  auto supported = [&](int t, int r) {
+    const Eigen::Vector3f a = tails[t].point, b = heads[r].point;
+    const float len = (b - a).norm();
+    if (len <= 2 * options.support_radius_m) return true;
+    const Eigen::Vector3f dir = (b - a) / len;
+    int observed = 0, contradicting = 0;
+    for (float u = static_cast<float>(options.support_radius_m);
+         u <= len - options.support_radius_m; u += static_cast<float>(options.support_step_m)) {
+      point_index->Nearest(a + u * dir, 8, &near_idx, &near_d2);
+      bool seen = false, agrees = false;
+      for (size_t j = 0; j < near_idx.size() && near_d2[j] <= support_r2; ++j) {
+        const int s = point_strand[near_idx[j]];
+        if (s == t || s == r) continue;
+        seen = true;
+        if (std::abs(all_tangents[near_idx[j]].dot(dir)) >= support_cos) {
+          agrees = true;
+          break;
+        }
+      }
+      observed += seen;
+      contradicting += seen && !agrees;
+    }
+    return observed < 2 || contradicting <= options.support_max_contradiction * observed;
+  };
   auto accept = [&](std::vector<Link>& links) {
     std::sort(links.begin(), links.end(), [](const Link& x, const Link& y) {
       return x.score != y.score ? x.score > y.score
@@ -173,6 +235,10 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
       const int left_t = static_cast<int>(strands[l.target].points.size()) - del_head[l.target] - l.delete_tail;
       const int left_r = static_cast<int>(strands[l.reference].points.size()) - del_tail[l.reference] - l.delete_head;
       if (left_t < 2 || left_r < 2) continue;
+      if (l.is_long && support && !supported(l.target, l.reference)) {
+        ++sum.long_refused;
+        continue;
+      }
       next[l.target] = l.reference;
       prev[l.reference] = l.target;
       long_next[l.target] = l.is_long;
@@ -241,12 +307,54 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
       const auto& p = strands[c].points;
       const int b = del_head[c], e = static_cast<int>(p.size()) - del_tail[c];
       for (int k = b; k < e; ++k) s.points.push_back(p[k]);
-      if (next[c] >= 0 && long_next[c] && options.bridge_step_m > 0) {
+      if (next[c] >= 0 && long_next[c] && (options.bridge_step_m > 0 || snap)) {
         const int r = next[c];
-        for (const Eigen::Vector3f& q : HermiteBridge(tails[c].point, tails[c].tangent,
-                                                      heads[r].point, heads[r].tangent,
-                                                      options.bridge_step_m))
-          s.points.push_back(q);
+        std::vector<Eigen::Vector3f> bridge;
+        if (options.bridge_step_m > 0) {
+          bridge = HermiteBridge(tails[c].point, tails[c].tangent, heads[r].point,
+                                 heads[r].tangent, snap ? options.bridge_snap_step_m
+                                                        : options.bridge_step_m);
+        } else {
+          const Eigen::Vector3f a = tails[c].point, b = heads[r].point;
+          const int steps = static_cast<int>(std::ceil((b - a).norm() / options.bridge_snap_step_m));
+          for (int k = 1; k < steps; ++k) bridge.push_back(a + (b - a) * (static_cast<float>(k) / steps));
+        }
+        if (snap) {
+          // Each sample's offset onto the plane of its neighbours (along the
+          // plane's normal, so it is not drawn sideways into a denser wisp),
+          // then the offsets smoothed along the bridge.
+          std::vector<int> near;
+          std::vector<Eigen::Vector3f> offset(bridge.size(), Eigen::Vector3f::Zero());
+          for (size_t k = 0; k < bridge.size(); ++k) {
+            point_index->Radius(bridge[k], static_cast<float>(options.bridge_snap_radius_m), &near);
+            if (near.size() < 6) continue;
+            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+            for (int j : near) mean += all_points[j].cast<double>();
+            mean /= static_cast<double>(near.size());
+            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+            for (int j : near) {
+              const Eigen::Vector3d d = all_points[j].cast<double>() - mean;
+              cov += d * d.transpose();
+            }
+            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+            const Eigen::Vector3d normal = eig.eigenvectors().col(0);
+            offset[k] = (normal * normal.dot(mean - bridge[k].cast<double>())).cast<float>();
+          }
+          const int half = options.bridge_snap_smooth;
+          for (size_t k = 0; k < bridge.size(); ++k) {
+            Eigen::Vector3f acc = Eigen::Vector3f::Zero();
+            float w = 0;
+            for (int j = -half; j <= half; ++j) {
+              const long m = static_cast<long>(k) + j;
+              if (m < 0 || m >= static_cast<long>(bridge.size())) continue;
+              const float wj = static_cast<float>(half + 1 - std::abs(j));
+              acc += wj * offset[m];
+              w += wj;
+            }
+            bridge[k] += acc / w;
+          }
+        }
+        for (const Eigen::Vector3f& q : bridge) s.points.push_back(q);
       }
     }
     out.push_back(std::move(s));

@@ -80,6 +80,37 @@ struct Connect3DOptions {
   double eps_slope = 0.01;       // radians
   double eps_distance = 0.1;     // millimetres
   double eps_curvature = 0.1;    // 1/m
+  // Bridge support (not in the paper; 0 radius = off, as in
+  // configs/paper.json): a long connection is refused when the observed hair
+  // along its chord runs another way, so a guide stops there instead of
+  // bridging. The chord is sampled every support_step_m (its first and last
+  // support_radius_m left out); a sample is observed when another strand
+  // (neither of the two joined) has a point within support_radius_m, and it
+  // contradicts when none of those points' tangents is within
+  // support_max_angle_deg of the chord. More than support_max_contradiction
+  // of the observed samples contradicting (and at least two observed):
+  // refused, and the head takes its next candidate. On the nine tune scenes
+  // (simulator model 7, seeds 1 and 2) 4 mm and 0.6 kept the mean F1
+  // 2mm_20deg (0.377 -> 0.378; `wavy` -0.012, `default` and `straight_dark`
+  // +0.005 to +0.008) and raised the guides' precision 0.547 -> 0.562 and
+  // lowered their mean error 1.64 -> 1.62 mm; 2 mm or 0.3 lowered F1.
+  double support_radius_m = 0.004;
+  double support_step_m = 0.002;
+  double support_max_angle_deg = 30.0;
+  double support_max_contradiction = 0.6;
+  // Bridges onto the hair (not in the paper; 0 = off): a long bridge is
+  // sampled every bridge_snap_step_m (on its Hermite curve when
+  // bridge_step_m > 0, else on the chord) and each sample is moved along the
+  // normal of the strand points within bridge_snap_radius_m (at least six)
+  // onto their plane, the offsets smoothed along the bridge. A chord across
+  // a head's curve runs inside the hair (a 12 cm chord of a 10 cm sphere,
+  // 2 cm deep); the observed strands around it lie on the hair's surface.
+  // Off: on the nine tune scenes (seed 1) radii of 6 and 12 mm lowered the
+  // mean error 1.60 -> 1.52-1.56 mm but the mean F1 2mm_20deg 0.382 ->
+  // 0.361-0.366 (taking the centroid instead, 0.357-0.359).
+  double bridge_snap_radius_m = 0.0;
+  double bridge_snap_step_m = 0.002;
+  int bridge_snap_smooth = 3;  // offsets averaged over this many samples each side (triangle)
 
   template <class V>
   void Fields(V& v) {
@@ -102,6 +133,18 @@ struct Connect3DOptions {
     v("eps_slope", eps_slope, "added to |dS| (radians)");
     v("eps_distance", eps_distance, "added to d (mm)");
     v("eps_curvature", eps_curvature, "added to |dK| (1/m)");
+    v("support_radius_m", support_radius_m,
+      "long connections: observed hair this close to the chord is checked against it (0: off)");
+    v("support_step_m", support_step_m, "long connections: chord sample step of the support check");
+    v("support_max_angle_deg", support_max_angle_deg,
+      "an observed sample agrees when a nearby tangent is this close to the chord, deg");
+    v("support_max_contradiction", support_max_contradiction,
+      "refuse a long connection when more of its observed samples contradict it");
+    v("bridge_snap_radius_m", bridge_snap_radius_m,
+      "long bridges: samples move to the centroid of the strand points this close (0: off)");
+    v("bridge_snap_step_m", bridge_snap_step_m, "long bridges: sample step of the snapped bridge");
+    v("bridge_snap_smooth", bridge_snap_smooth,
+      "long bridges: snap offsets averaged over this many samples each side");
   }
   void Check() const;
 };
@@ -129,6 +172,7 @@ struct Connect3DSummary : Summary<Connect3DSummary> {
   int64_t strands_in = 0, strands_out = 0;
   // Connections by the paper's cases (Section 5.3).
   int64_t overlapped = 0, missed = 0, regular = 0, long_connections = 0;
+  int64_t long_refused = 0;  // long candidates refused by the support check
   template <class V>
   void Fields(V& v) {
     v("strands_in", strands_in, "strands in");
@@ -137,6 +181,7 @@ struct Connect3DSummary : Summary<Connect3DSummary> {
     v("missed", missed, "short case: missed ends");
     v("regular", regular, "short case: regular ends");
     v("long", long_connections, "long connections");
+    v("long_refused", long_refused, "long candidates refused: the observed hair runs another way");
   }
 };
 

@@ -91,6 +91,56 @@ TEST(Connect3D, LongConnectionPicksTheHighestWeight) {
   EXPECT_TRUE(found);
 }
 
+// A gap of 40 mm between a target (above) and a reference (below), both
+// running down; observed hair lies 8 mm beside the gap's middle (its ends
+// outside the reference's cone), either along the chord or across it.
+Strands3D GapWithHairBetween(const Eigen::Vector3f& between_dir) {
+  Strands3D s;
+  s.push_back(Line({0, 0, 0}, kDown));                // reference: head at the origin
+  s.push_back(EndingAt({0, 0.04f, 0}, kDown));        // target: tail 40 mm above
+  const Eigen::Vector3f centre(0.008f, 0.02f, 0);
+  s.push_back(Line(centre - between_dir.normalized() * 0.014f, between_dir, 15));
+  return s;
+}
+
+TEST(Connect3D, SupportCheckRefusesABridgeAcrossHairThatRunsAnotherWay) {
+  Connect3DOptions o;
+  o.bridge_step_m = 0;
+  o.support_radius_m = 0.01;
+  Connect3DSummary along_sum, across_sum, off_sum;
+  // Along the chord: the bridge is supported and made.
+  Connect3D(GapWithHairBetween(kDown), o, &along_sum);
+  EXPECT_EQ(along_sum.long_connections, 1);
+  EXPECT_EQ(along_sum.long_refused, 0);
+  // Across it (60 degrees off): refused.
+  Connect3D(GapWithHairBetween(Eigen::Vector3f(0.87f, -0.5f, 0)), o, &across_sum);
+  EXPECT_EQ(across_sum.long_connections, 0);
+  EXPECT_EQ(across_sum.long_refused, 1);
+  // The check off: the paper's connection, whatever lies between.
+  o.support_radius_m = 0;
+  Connect3D(GapWithHairBetween(Eigen::Vector3f(0.87f, -0.5f, 0)), o, &off_sum);
+  EXPECT_EQ(off_sum.long_connections, 1);
+  // Absurd values are refused.
+  Connect3DOptions bad;
+  bad.support_max_contradiction = 1.5;
+  EXPECT_THROW(bad.Check(), Error);
+  bad = Connect3DOptions();
+  bad.support_step_m = 0;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
+TEST(Connect3D, SupportCheckLetsABridgeThroughUnobservedSpace) {
+  Connect3DOptions o;
+  o.bridge_step_m = 0;
+  o.support_radius_m = 0.002;
+  Strands3D s{Line({0, 0, 0}, kDown), EndingAt({0, 0.04f, 0}, kDown),
+              Line({0.02f, 0.03f, 0}, Eigen::Vector3f(1, 0, 0))};  // 20 mm away: unseen
+  Connect3DSummary sum;
+  Connect3D(s, o, &sum);
+  EXPECT_EQ(sum.long_connections, 1);
+  EXPECT_EQ(sum.long_refused, 0);
+}
+
 TEST(Connect3D, ShortDistanceCases) {
   Connect3DOptions o;
   o.short_enabled = true;
@@ -170,6 +220,44 @@ TEST(Connect3D, LongBridgesFollowTheEndTangents) {
   EXPECT_EQ(chord[0].points.size(), 2u * n);
   const Eigen::Vector3f mid = 0.5f * (chord[0].points[n - 1] + chord[0].points[n]);
   EXPECT_NEAR(R - mid.norm(), R * (1 - std::cos(10 * M_PI / 180)), 0.2e-3);
+}
+
+TEST(Connect3D, SnappedBridgesLieOnTheObservedHair) {
+  // The same 20 degree gap on a circle of radius 10 cm, with observed
+  // neighbours beside it: arcs of the same circle 3 mm above and below the
+  // plane (z = +-3 mm) spanning the gap. The chord's middle runs 1.5 mm
+  // inside the circle; each snapped sample moves to the centroid of the
+  // neighbours within 8 mm, on the circle.
+  const float R = 0.1f, step = 0.002f;
+  auto arc = [&](float from_deg, float to_deg, float z) {
+    Strand3D s;
+    const float a0 = from_deg * static_cast<float>(M_PI) / 180,
+                a1 = to_deg * static_cast<float>(M_PI) / 180;
+    const int n = static_cast<int>(std::round(R * (a0 - a1) / step)) + 1;
+    for (int k = 0; k < n; ++k) {
+      const float a = a0 + (a1 - a0) * k / (n - 1);
+      s.points.emplace_back(R * std::cos(a), R * std::sin(a), z);
+    }
+    return s;
+  };
+  // The neighbours' ends lie outside the cones of the two pieces' ends.
+  const Strands3D in{arc(60, 40, 0), arc(20, 0, 0), arc(45, 15, 0.003f), arc(45, 15, -0.003f)};
+  Connect3DOptions o;
+  o.bridge_snap_radius_m = 0.008;
+  Connect3DSummary sum;
+  const Strands3D out = Connect3D(in, o, &sum);
+  EXPECT_EQ(sum.long_connections, 1);
+  const Strand3D* joined = nullptr;
+  for (const auto& st : out)
+    if (std::abs(st.points.front().z()) < 1e-6 && st.points.size() > 30) joined = &st;
+  ASSERT_NE(joined, nullptr);
+  int inner = 0;
+  for (const auto& q : joined->points) {
+    EXPECT_NEAR(q.norm(), R, 0.4e-3);
+    const float deg = std::atan2(q.y(), q.x()) * 180 / static_cast<float>(M_PI);
+    inner += deg > 21 && deg < 39;
+  }
+  EXPECT_GE(inner, 10);  // the bridge is sampled, not a chord
 }
 
 }  // namespace
