@@ -606,7 +606,7 @@ void EmbreeScene::Trace16(int n, const Eigen::Vector3f& org, const float* dir_x,
 // many calls keeps them: Embree writes only tfar and the hit).
 void EmbreeScene::TraceFilled16(int n, const Eigen::Vector3f& org, const float* dir_x,
                                 const float* dir_y, const float* dir_z, float tnear,
-                                void* ray_hit) const {
+                                void* ray_hit, const uint8_t* active) const {
   RTCRayHit16& rh = *static_cast<RTCRayHit16*>(ray_hit);
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
@@ -614,7 +614,7 @@ void EmbreeScene::TraceFilled16(int n, const Eigen::Vector3f& org, const float* 
   alignas(64) int valid[16];
   for (int i = 0; i < 16; ++i) {
     const int j = i < n ? i : 0;
-    valid[i] = i < n ? -1 : 0;
+    valid[i] = i < n && (active == nullptr || active[i] != 0) ? -1 : 0;
     rh.ray.dir_x[i] = dir_x[j];
     rh.ray.dir_y[i] = dir_y[j];
     rh.ray.dir_z[i] = dir_z[j];
@@ -679,6 +679,26 @@ void EmbreeScene::IntersectReturns16(int n, const Eigen::Vector3f& org, const fl
     packet.tnear = tnear;
   }
   TraceFilled16(n, org, dir_x, dir_y, dir_z, tnear, &rh);
+  ReturnsFromHits16(n, org, dir_x, dir_y, dir_z, &rh, out);
+}
+
+void EmbreeScene::IntersectReturnsBeyond16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                                           const float* dir_y, const float* dir_z,
+                                           const float* tnear, const uint8_t* active,
+                                           ReturnPacket16* out) const {
+  HAIRLAB_CHECK(n >= 0 && n <= 16, "IntersectReturnsBeyond16: n must be in [0, 16]");
+  // Its own packet: the thread's reused packet keeps one tnear for all lanes.
+  alignas(64) RTCRayHit16 rh;
+  FillPacketConstants16(org, 0.0f, &rh);
+  for (int i = 0; i < 16; ++i) rh.ray.tnear[i] = i < n ? tnear[i] : 0.0f;
+  TraceFilled16(n, org, dir_x, dir_y, dir_z, 0.0f, &rh, active);
+  ReturnsFromHits16(n, org, dir_x, dir_y, dir_z, &rh, out);
+}
+
+void EmbreeScene::ReturnsFromHits16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                                    const float* dir_y, const float* dir_z, const void* ray_hit,
+                                    ReturnPacket16* out) const {
+  const RTCRayHit16& rh = *static_cast<const RTCRayHit16*>(ray_hit);
   const float hair_ir = static_cast<float>(options_.hair.ir_reflectance);
   // Per lane: the distance, and for hair the segment's vertex difference and
   // albedo scale (from its two vertices, just read by Embree) for HairLanes16;

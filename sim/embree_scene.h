@@ -100,6 +100,12 @@ class EmbreeScene {
   void IntersectReturns16(int n, const Eigen::Vector3f& org, const float* dir_x,
                           const float* dir_y, const float* dir_z, float tnear,
                           ReturnPacket16* returns) const;
+  // The same for the lanes with active[i] != 0, each from its own tnear[i]
+  // (the depth model's sub-rays continuing past a fibre they crossed); the
+  // other lanes return no hit.
+  void IntersectReturnsBeyond16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                                const float* dir_y, const float* dir_z, const float* tnear,
+                                const uint8_t* active, ReturnPacket16* returns) const;
   // Whether anything lies along the segment (tnear, tfar).
   bool Occluded(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tnear,
                 float tfar) const;
@@ -132,8 +138,14 @@ class EmbreeScene {
                     bool* occluded) const;
   void Trace16(int n, const Eigen::Vector3f& org, const float* dir_x, const float* dir_y,
                const float* dir_z, float tnear, void* ray_hit) const;
+  // active (optional): only the lanes i < n with active[i] != 0 are traced.
   void TraceFilled16(int n, const Eigen::Vector3f& org, const float* dir_x, const float* dir_y,
-                     const float* dir_z, float tnear, void* ray_hit) const;
+                     const float* dir_z, float tnear, void* ray_hit,
+                     const uint8_t* active = nullptr) const;
+  // IntersectReturns16's read of a traced packet (`ray_hit`, an RTCRayHit16).
+  void ReturnsFromHits16(int n, const Eigen::Vector3f& org, const float* dir_x,
+                         const float* dir_y, const float* dir_z, const void* ray_hit,
+                         ReturnPacket16* returns) const;
   void FillHit(unsigned geom, unsigned prim, float u, float v, const Eigen::Vector3f& ng, float t,
                const Eigen::Vector3f& org, const Eigen::Vector3f& dir, Hit* hit) const;
 

@@ -156,6 +156,8 @@ void DepthModelOptions::Check() const {
   CheckRange("footprint_px", footprint_px, 0.1, 5.0);
   CheckRange("min_amplitude", min_amplitude, 0.0, 1e6);
   CheckRange("min_amplitude_sum", min_amplitude_sum, 0.0, 1e6);
+  CheckRange("fibre_transmission", fibre_transmission, 0.0, 1.0);
+  CheckRange("max_fibre_passes", max_fibre_passes, 1, 64);
   CheckRange("min_depth_m", min_depth_m, 0.0, 18.0);
   CheckRange("max_depth_m", max_depth_m, min_depth_m, 18.75);
   CheckPositive("ir_output_scale", ir_output_scale);

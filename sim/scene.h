@@ -292,6 +292,15 @@ struct DepthModelOptions {
   // 0.025, lateral_jitter_px 0.4 keep Fankhauser within 0.86-1.18
   // (BilateralNoise in tests/sensor_realism_test.cc).
   bool bilateral_filter = false;
+  // Near-infrared transmission through hair fibres (sim/tof_depth.h,
+  // FibreTransmittance): each sub-ray that hits a fibre continues past it
+  // with this share of the fibre's modelled transmittance, which follows the
+  // hair's colour at 850 nm (hair.ir_reflectance: light hair transmits more).
+  // 0: opaque fibres. Off by default: the captures of simulator model 8 are
+  // made without it; kRecommendedFibreTransmission (sim/tof_depth.h) is the
+  // model as the literature gives it (results/realism measures both).
+  double fibre_transmission = 0.0;
+  int max_fibre_passes = 8;  // fibres a sub-ray may pass (its share after 8 is < 0.01 for brown hair)
   double min_depth_m = 0.5;
   double max_depth_m = 4.5;
   double ir_output_scale = 16.0;      // ir.png = scale * mean amplitude (clamped to 65535)
@@ -312,6 +321,9 @@ struct DepthModelOptions {
     v("edge_filter", edge_filter, "libfreenect2's flying-pixel filter");
     v("bilateral_filter", bilateral_filter,
       "libfreenect2's joint bilateral phasor filter and max-edge test");
+    v("fibre_transmission", fibre_transmission,
+      "share of a fibre's modelled 850 nm transmittance a sub-ray keeps past it (0: opaque)");
+    v("max_fibre_passes", max_fibre_passes, "fibres a sub-ray may pass with transmission on");
     v("min_depth_m", min_depth_m, "clip: nearer is invalid, metres");
     v("max_depth_m", max_depth_m, "clip: farther is invalid, metres");
     v("ir_output_scale", ir_output_scale, "ir.png value per unit of mean amplitude");

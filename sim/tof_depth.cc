@@ -58,7 +58,8 @@ __attribute__((target_clones("avx2", "default"))) void SubRayOffsets(
 // MHz). Lane-wise; compiled for AVX2 too where the CPU has it (the same IEEE
 // operations on wider registers, no FMA: identical results).
 __attribute__((target_clones("avx2", "default"))) void AddPacketPhasors(
-    const ReturnPacket16& ret, float gain, float fibre_factor, float k8f, float* sum_f) {
+    const ReturnPacket16& ret, float gain, float fibre_factor, float k8f, const float* weight,
+    float* sum_f) {
   alignas(64) float amp[16];
   alignas(64) float acc[6][16];
   // Each hit is one return of amplitude gain * rho * shading / t^2 (0: none).
@@ -70,6 +71,9 @@ __attribute__((target_clones("avx2", "default"))) void AddPacketPhasors(
     const float t2 = t > 0 ? t * t : 1.0f;
     amp[i] = gain * ret.ir[i] * shading / t2;
   }
+  // Fibre transmission's weights (the returns' shares of the light).
+  if (weight != nullptr)
+    for (int i = 0; i < 16; ++i) amp[i] *= weight[i];
   // The three phasors of each return from one sincos: 80, 16 and 120 MHz
   // are 10, 2 and 15 times 8 MHz, so exp(i k_f t) = z^10, z^2, z^15 with
   // z = exp(i k_8 t) (path length 2t is in k_8).
@@ -160,7 +164,65 @@ std::array<std::complex<double>, 3> BilateralPhasors(
   return out;
 }
 
+// FibreTransmittance per |fibre tangent . ray| in [0, 1], linearly
+// interpolated from kTransmittanceSteps + 1 samples.
+constexpr int kTransmittanceSteps = 64;
+struct TransmittanceTable {
+  std::array<float, kTransmittanceSteps + 2> value{};  // one padding entry
+  float At(float sin_theta) const {
+    const float u = std::min(std::abs(sin_theta), 1.0f) * kTransmittanceSteps;
+    const int i = static_cast<int>(u);
+    const float f = u - static_cast<float>(i);
+    return value[i] + f * (value[i + 1] - value[i]);
+  }
+};
+
+// Sub-rays whose remaining share of the light is below this stop (the rest of
+// their returns could move a pixel's phasor by < 1 %).
+constexpr float kMinThroughput = 0.01f;
+
 }  // namespace
+
+double FibreAbsorptionPerRadius(double ir_reflectance) {
+  // Chiang, Bitterli, Tappan and Burley 2016, section 4.2 (pbrt-v3's
+  // HairBSDF::SigmaAFromReflectance), beta_n = 0.3.
+  constexpr double b = 0.3;
+  const double d = 5.969 - 0.215 * b + 2.532 * b * b - 10.73 * std::pow(b, 3) +
+                   5.574 * std::pow(b, 4) + 0.245 * std::pow(b, 5);
+  const double c = std::clamp(ir_reflectance, 1e-4, 1.0);
+  const double x = std::log(c) / d;
+  return x * x;
+}
+
+double FibreTransmittance(double sigma_a_per_radius, double sin_theta) {
+  constexpr double kEta = 1.55;  // keratin (Marschner et al. 2003)
+  constexpr int kSteps = 256;
+  const double st = std::clamp(std::abs(sin_theta), 0.0, 0.999);
+  const double ct = std::sqrt(1.0 - st * st);
+  // Refraction out of the normal plane (theta_t) and Bravais' index for the
+  // refraction within it.
+  const double sin_tt = st / kEta;
+  const double cos_tt = std::sqrt(1.0 - sin_tt * sin_tt);
+  const double eta_p = std::sqrt(kEta * kEta - st * st) / ct;
+  double sum = 0;
+  for (int k = 0; k < kSteps; ++k) {
+    const double h = (k + 0.5) / kSteps;  // |h|: symmetric about the axis
+    const double cos_gi = std::sqrt(1.0 - h * h);
+    const double sin_gt = h / eta_p;
+    const double cos_gt = std::sqrt(1.0 - sin_gt * sin_gt);
+    // Unpolarised Fresnel reflectance at the true incidence angle (cos =
+    // cos(theta) cos(gamma_i), as pbrt's FrDielectric is called).
+    const double ci = ct * cos_gi;
+    const double si = std::sqrt(std::max(0.0, 1.0 - ci * ci));
+    const double sr = si / kEta;
+    const double cr = std::sqrt(std::max(0.0, 1.0 - sr * sr));
+    const double rs = (ci - kEta * cr) / (ci + kEta * cr);
+    const double rp = (kEta * ci - cr) / (kEta * ci + cr);
+    const double f = 0.5 * (rs * rs + rp * rp);
+    sum += (1 - f) * (1 - f) * std::exp(-sigma_a_per_radius * 2.0 * cos_gt / cos_tt);
+  }
+  return sum / kSteps;
+}
 
 std::string DepthFrame::BriefReport() const {
   return StrCat("depth: ", pixels, " px, ", valid, " valid, dropped amplitude ", dropped_amplitude,
@@ -346,6 +408,22 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
   const float lateral = static_cast<float>(options.lateral_jitter_px * noise);
   const double phasor_sigma = options.phasor_noise * noise;
   const float jitter_sigma = static_cast<float>(options.phase_jitter_rad * noise);
+  // Fibre transmission (off: the sub-rays stop at their first hit).
+  const bool transmit = options.fibre_transmission > 0 && scene.geometry().hair.NumStrands() > 0;
+  TransmittanceTable transmittance;
+  if (transmit) {
+    const double sigma = FibreAbsorptionPerRadius(scene.options().hair.ir_reflectance);
+    for (int k = 0; k <= kTransmittanceSteps; ++k)
+      transmittance.value[k] = static_cast<float>(
+          options.fibre_transmission *
+          FibreTransmittance(sigma, static_cast<double>(k) / kTransmittanceSteps));
+    transmittance.value[kTransmittanceSteps + 1] = transmittance.value[kTransmittanceSteps];
+  }
+  // A continuing sub-ray starts this far past the fibre it crossed, along
+  // the ray (times 1 / sin of its angle to the fibre: the chord grows as the
+  // ray turns along the fibre), so it leaves a round fibre's far side too.
+  const float skip = 2.2f * scene.geometry().fibre_radius_m;
+  const int max_passes = options.max_fibre_passes;
 
   ParallelFor(roi.y, roi.y + roi.height, [&](int64_t y) {
     // Lane-wise (structure-of-arrays) state of one packet of sub-rays: the
@@ -376,7 +454,39 @@ DepthFrame RenderDepth(const EmbreeScene& scene, const DepthView& view,
         rays.WorldDirections16(px, py, off_x, off_y, dir_x, dir_y, dir_z);
         scene.IntersectReturns16(m, origin, dir_x, dir_y, dir_z, 0.0f, &ret);
         local_rays += m;
-        AddPacketPhasors(ret, gain, fibre_factor, k8f, sum_f);
+        if (!transmit) {
+          AddPacketPhasors(ret, gain, fibre_factor, k8f, nullptr, sum_f);
+          continue;
+        }
+        // Each fibre keeps (1 - T^2) of the light reaching it as its own
+        // return; T^2 (through it and back) goes on to what lies behind.
+        alignas(64) float weight[16], through[16], tnear[16];
+        alignas(16) uint8_t active[16];
+        auto pass = [&](const float* reaching) {
+          int more = 0;
+          for (int k = 0; k < 16; ++k) {
+            const float r = reaching != nullptr ? reaching[k] : 1.0f;
+            const float c = ret.cosine[k];
+            const float tt = ret.hair[k] ? transmittance.At(c) : 0.0f;
+            const float t2 = tt * tt;
+            weight[k] = r * (1.0f - t2);
+            through[k] = r * t2;
+            active[k] = k < m && ret.hair[k] && through[k] >= kMinThroughput;
+            const float across = std::sqrt(std::max(0.0f, 1.0f - c * c));
+            tnear[k] = ret.t[k] + skip / std::max(across, 0.05f);
+            more += active[k];
+          }
+          AddPacketPhasors(ret, gain, fibre_factor, k8f, weight, sum_f);
+          return more;
+        };
+        int more = pass(nullptr);
+        for (int p = 0; p < max_passes && more > 0; ++p) {
+          scene.IntersectReturnsBeyond16(m, origin, dir_x, dir_y, dir_z, tnear, active, &ret);
+          local_rays += more;
+          alignas(64) float reaching[16];
+          for (int k = 0; k < 16; ++k) reaching[k] = active[k] ? through[k] : 0.0f;
+          more = pass(reaching);
+        }
       }
       std::array<std::complex<double>, 3> sum;
       for (int f = 0; f < 3; ++f) {

@@ -26,6 +26,13 @@
 // pixels at silhouettes and the bias of hair depth into the hair volume are not
 // painted on: they come from the phasor sums of mixed returns.
 //
+// With depth.fibre_transmission > 0 a sub-ray that hits a fibre also
+// continues past it (near-infrared transmission, FibreTransmittance below):
+// its returns from behind are weighted by the product of T^2 of the fibres in
+// front (out and back through each), and each fibre's own return by (1 - T^2),
+// so a hair volume too dense to see through still returns its
+// hair.ir_reflectance in total while the return's depth spreads into it.
+//
 // Noise defaults are fitted so that a matte plane of IR reflectance 0.8 follows
 // Fankhauser et al. 2015, sigma_z(z, theta) (tof_depth_test checks it).
 #pragma once
@@ -80,6 +87,31 @@ struct TofResolve {
 TofResolve ResolveTofPhasors(const std::array<std::complex<double>, 3>& phasors);
 // libfreenect2's de-aliasing tolerance (radians) for the largest amplitude.
 double DealiasTolerance(double max_amplitude);
+
+// Near-infrared transmission through a hair fibre (docs/references.md, "Hair
+// fibres at 850 nm"). The fibre's absorption coefficient at 850 nm, per fibre
+// radius (pbrt's and d'Eon et al.'s normalisation), from the hair's
+// reflectance at 850 nm (hair.ir_reflectance) by Chiang et al. 2016's map from
+// a hair colour to its absorption, sigma_a = (ln c / D(beta_n))^2, D the
+// quintic in the azimuthal roughness beta_n = 0.3 (pbrt's default), applied
+// at one wavelength as pbrt applies it per spectral sample. For the bundled
+// colours it gives 0.02 (blonde, 0.4) to 0.28 (dark, 0.045) per radius,
+// 0.13 for medium brown (0.12): through the eumelanin absorption of d'Eon et
+// al. 2011 (0.419 per radius per unit concentration in red) and melanin's
+// lambda^-3.33 fall (Donner and Jensen 2006; Jacques' melanosome fit,
+// lambda^-3.48), concentrations 0.2, 2 and 0.9, pbrt's blonde (0.3), dark brown
+// (between 1.3 and 8) and brown (1.3).
+double FibreAbsorptionPerRadius(double ir_reflectance);
+// The share of the light that passes a fibre straight through (Marschner et
+// al. 2003's TT path): averaged over the impact parameter h in [-1, 1], the
+// Fresnel transmittance in and out, (1 - F)^2 (unpolarised, eta 1.55), times
+// exp(-sigma_a 2 cos(gamma_t) / cos(theta_t)), the chord through the fibre in
+// radii (pbrt's Ap), with Bravais' index for the azimuthal refraction.
+// sin_theta = |fibre tangent . ray| (0: the ray crosses the fibre at right
+// angles). At most 0.86 (Fresnel alone); 0.68 for medium brown, 0.51 dark, 0.82 blonde.
+double FibreTransmittance(double sigma_a_per_radius, double sin_theta);
+// depth.fibre_transmission's recommended value: the model as published.
+inline constexpr double kRecommendedFibreTransmission = 1.0;
 
 // Renders one sensor's depth and IR. `roi` (empty: the whole image) limits the
 // pixels rendered (tests); the rest stay 0. `progress` gets one unit per row.

@@ -293,6 +293,77 @@ TEST(TofDepth, DarkHairLosesMoreDepthThanBlonde) {
   EXPECT_GT(valid[1], 0.9);
 }
 
+TEST(TofDepth, FibreTransmittanceFallsWithAbsorptionAndDarkHairAbsorbsMore) {
+  // No absorption: Fresnel in and out alone (about 0.86 at eta 1.55).
+  EXPECT_NEAR(FibreTransmittance(0.0, 0.0), 0.86, 0.02);
+  const double dark = FibreAbsorptionPerRadius(0.045), brown = FibreAbsorptionPerRadius(0.12),
+               blonde = FibreAbsorptionPerRadius(0.4);
+  EXPECT_GT(dark, brown);
+  EXPECT_GT(brown, blonde);
+  EXPECT_NEAR(brown, 0.13, 0.01);  // pbrt's brown at 850 nm (sim/tof_depth.h)
+  double last = 1.0;
+  for (double sigma : {0.0, blonde, brown, dark, 1.0, 5.0}) {
+    const double t = FibreTransmittance(sigma, 0.0);
+    EXPECT_LT(t, last) << sigma;
+    EXPECT_LT(FibreTransmittance(sigma, 0.8), t + 1e-9) << sigma;  // a longer, oblique chord
+    last = t;
+  }
+  EXPECT_LT(FibreTransmittance(5.0, 0.0), 0.05);
+}
+
+// Three sparse layers of vertical fibres 0.8 m away, a wall 0.9 m away behind
+// them, with the hair's 850 nm reflectance `ir`.
+SceneGeometry CurtainBeforeWall(double ir, SceneOptions* options) {
+  SceneGeometry g = Curtain(options);
+  options->hair.albedo_variation = 0.0;
+  options->hair.ir_reflectance = ir;
+  SceneOptions unused;
+  g.solids = Plane(0.9, 0.0, 0.5, &unused).solids;
+  return g;
+}
+
+// The mean valid depth of `roi`, mm, and the valid share.
+std::pair<double, double> MeanDepth(const DepthFrame& f, cv::Rect roi) {
+  double sum = 0;
+  int n = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x)
+      if (const int d = f.depth_mm.at<uint16_t>(y, x); d > 0) sum += d, ++n;
+  return {n > 0 ? sum / n : 0.0, static_cast<double>(n) / roi.area()};
+}
+
+TEST(TofDepth, FibreTransmissionMixesACurtainsDepthTowardTheWallBehindMoreForLightHair) {
+  const cv::Rect roi(216, 172, 80, 80);  // inside the curtain
+  double shift[2];
+  for (int k = 0; k < 2; ++k) {
+    const double ir = k == 0 ? 0.045 : 0.4;  // dark, blonde (scenes/*.json)
+    SceneOptions options;
+    const EmbreeScene scene(CurtainBeforeWall(ir, &options), options);
+    DepthModelOptions off;
+    DepthModelOptions on = off;
+    on.fibre_transmission = kRecommendedFibreTransmission;
+    const DepthFrame f_off = RenderDepth(scene, CentreView(), off, 3, roi);
+    const DepthFrame f_on = RenderDepth(scene, CentreView(), on, 3, roi);
+    // Off, the model is the opaque-fibre one: bit for bit whatever the passes.
+    DepthModelOptions off_more = off;
+    off_more.max_fibre_passes = 1;
+    const DepthFrame f_off_more = RenderDepth(scene, CentreView(), off_more, 3, roi);
+    EXPECT_EQ(cv::norm(f_off.depth_mm, f_off_more.depth_mm, cv::NORM_INF), 0);
+    EXPECT_EQ(f_on.truth_depth_m.at<float>(200, 250), f_off.truth_depth_m.at<float>(200, 250));
+    const auto [mean_off, valid_off] = MeanDepth(f_off, roi);
+    const auto [mean_on, valid_on] = MeanDepth(f_on, roi);
+    shift[k] = mean_on - mean_off;
+    std::printf("[ info ] hair ir %.3f: curtain depth %.1f mm off, %.1f mm on (valid %.2f, %.2f)\n",
+                ir, mean_off, mean_on, valid_off, valid_on);
+    EXPECT_GT(valid_off, 0.5);
+    EXPECT_GT(valid_on, 0.5);
+    EXPECT_GT(mean_off, 800);
+    EXPECT_LT(mean_on, 900);
+  }
+  EXPECT_GT(shift[0], 2.0);             // dark hair transmits some
+  EXPECT_GT(shift[1], shift[0] + 5.0);  // light hair more
+}
+
 // Pixels of `roi` whose depth lies strictly between lo and hi mm.
 int PixelsBetween(const DepthFrame& f, cv::Rect roi, int lo_mm, int hi_mm) {
   int n = 0;
