@@ -176,6 +176,22 @@ TEST(Scene, SensorCountKeepsTheReferenceAndTheFirstOthers) {
   EXPECT_ERROR_HAS(CheckOptions(o), "sensor_count");
 }
 
+TEST(Scene, FibreTransmissionIsAShareAndItsPassesAreBounded) {
+  SceneOptions o;
+  EXPECT_EQ(o.depth.fibre_transmission, 0.0);  // off by default
+  ASSERT_NO_THROW(SetOption(&o, "depth.fibre_transmission=1"));
+  ASSERT_NO_THROW(CheckOptions(o));
+  o.depth.fibre_transmission = 1.5;
+  EXPECT_ERROR_HAS(CheckOptions(o), "fibre_transmission");
+  o.depth.fibre_transmission = -0.1;
+  EXPECT_ERROR_HAS(CheckOptions(o), "fibre_transmission");
+  o.depth.fibre_transmission = std::nan("");
+  EXPECT_ERROR_HAS(CheckOptions(o), "fibre_transmission");
+  o.depth.fibre_transmission = 1;
+  o.depth.max_fibre_passes = 0;
+  EXPECT_ERROR_HAS(CheckOptions(o), "max_fibre_passes");
+}
+
 TEST(Scene, DistanceMovesEveryEyeAlongItsLineOfSight) {
   SceneOptions o;
   const std::vector<SimSensor> placed = BuildRig(o);
