@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "core/rng.h"
 #include "sim/embree_scene.h"
 
@@ -362,6 +363,23 @@ TEST(TofDepth, FibreTransmissionMixesACurtainsDepthTowardTheWallBehindMoreForLig
   }
   EXPECT_GT(shift[0], 2.0);             // dark hair transmits some
   EXPECT_GT(shift[1], shift[0] + 5.0);  // light hair more
+}
+
+TEST(TofDepth, FibreTransmissionIsTheSameAtOneAndTwoThreads) {
+  SceneOptions options;
+  const EmbreeScene scene(CurtainBeforeWall(0.12, &options), options);
+  DepthModelOptions on;
+  on.fibre_transmission = kRecommendedFibreTransmission;
+  const cv::Rect roi(216, 172, 80, 40);
+  const int threads = ThreadCount();
+  SetThreadCount(1);
+  const DepthFrame one = RenderDepth(scene, CentreView(), on, 3, roi);
+  SetThreadCount(2);
+  const DepthFrame two = RenderDepth(scene, CentreView(), on, 3, roi);
+  SetThreadCount(threads);
+  EXPECT_EQ(one.rays, two.rays);
+  EXPECT_EQ(cv::norm(one.depth_mm, two.depth_mm, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(one.ir, two.ir, cv::NORM_INF), 0);
 }
 
 // Pixels of `roi` whose depth lies strictly between lo and hi mm.
