@@ -37,6 +37,9 @@ namespace hairlab {
 //  8  the edge filter's least mean amplitude sum is libfreenect2's 50 in the
 //     model's amplitude units (it was 50 / ir_output_scale): fewer edge
 //     pixels of dim surfaces dropped
-inline constexpr int kSimulatorModelVersion = 8;
+//  9  capture.json's scene options list the fibres' near-infrared
+//     transmission (depth.fibre_transmission, off by default, and
+//     depth.max_fibre_passes); images and truth are byte-identical to 8
+inline constexpr int kSimulatorModelVersion = 9;
 
 }  // namespace hairlab
