@@ -203,10 +203,29 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
     const float len = (b - a).norm();
     if (len <= 2 * options.support_radius_m) return true;
     const Eigen::Vector3f dir = (b - a) / len;
+    const double share = options.support_max_contradiction;
     int observed = 0, contradicting = 0;
+    std::vector<float> at;
     for (float u = static_cast<float>(options.support_radius_m);
-         u <= len - options.support_radius_m; u += static_cast<float>(options.support_step_m)) {
-      point_index->Nearest(a + u * dir, 8, &near_idx, &near_d2);
+         u <= len - options.support_radius_m; u += static_cast<float>(options.support_step_m))
+      at.push_back(u);
+    for (size_t i = 0; i < at.size(); ++i) {
+      // Decided whatever the remaining samples show: stop (the same answer).
+      const int remaining = static_cast<int>(at.size() - i);
+      if (contradicting >= 2 && contradicting > share * (observed + remaining)) return false;
+      if (contradicting + remaining <= share * (observed + remaining) && observed >= 2) return true;
+      const Eigen::Vector3f q = a + at[i] * dir;
+      // The nearest point within the radius settles most samples: none (not
+      // observed) or one of another strand that agrees; else the 8 nearest.
+      float d2 = 0;
+      const int nearest = point_index->NearestWithin(q, support_r2 * (1 + 1e-6f), &d2);
+      if (nearest < 0 || d2 > support_r2) continue;
+      const int ns = point_strand[nearest];
+      if (ns != t && ns != r && std::abs(all_tangents[nearest].dot(dir)) >= support_cos) {
+        ++observed;
+        continue;
+      }
+      point_index->Nearest(q, 8, &near_idx, &near_d2);
       bool seen = false, agrees = false;
       for (size_t j = 0; j < near_idx.size() && near_d2[j] <= support_r2; ++j) {
         const int s = point_strand[near_idx[j]];
