@@ -7,6 +7,7 @@ hairlab_add_library(NAME hairlab_recon
     head.cc
     hair_mask.cc
     orientation.cc
+    orientation_bins.cc
     enhance.cc
     trace.cc
     streamlines.cc
@@ -30,6 +31,7 @@ hairlab_add_tests(MODULE recon
     head_test.cc
     hair_mask_test.cc
     orientation_test.cc
+    orientation_bins_test.cc
     enhance_test.cc
     trace_test.cc
     streamlines_test.cc

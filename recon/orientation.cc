@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -10,6 +12,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "recon/mask_box.h"
+#include "recon/orientation_bins.h"
 
 namespace hairlab {
 namespace {
@@ -64,17 +67,17 @@ int TermCount(const SeparableKernel& k) { return k.rows.empty() ? 1 : static_cas
 
 // dst = src (*) kernel (correlation, OpenCV's), CV_32F, same size; the border
 // is replicated (callers pad their crops with real image data).
+// `term` is scratch (kept by the caller so its pages are reused).
 void Apply(const cv::Mat& src, const SeparableKernel& kernel, const cv::Mat& local_mean,
-           cv::Mat* dst) {
+           cv::Mat* dst, cv::Mat* term) {
   if (kernel.rows.empty()) {
     cv::filter2D(src, *dst, CV_32F, kernel.full, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
     return;
   }
-  cv::Mat term;
   for (size_t i = 0; i < kernel.rows.size(); ++i) {
-    cv::sepFilter2D(src, i == 0 ? *dst : term, CV_32F, kernel.rows[i], kernel.cols[i],
+    cv::sepFilter2D(src, i == 0 ? *dst : *term, CV_32F, kernel.rows[i], kernel.cols[i],
                     cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
-    if (i > 0) *dst += term;
+    if (i > 0) *dst += *term;
   }
   if (kernel.dc != 0.f) cv::scaleAdd(local_mean, -kernel.dc, *dst, *dst);
 }
@@ -106,57 +109,6 @@ bool MaskBox(const cv::Mat& mask, cv::Rect* box) {
 
 OrientationField Downsampled(const cv::Mat& grey, const cv::Mat& mask,
                              const OrientationOptions& options, OrientationSummary* sum);
-
-struct BinChoice {
-  double theta = 0;       // radians [0, pi)
-  double confidence = 0;  // [0, 1]
-};
-
-// The orientation of one pixel from its energies rows[i][x] at the bins
-// theta_i = i pi / n: the argmax bin (refined by the log-parabola through it
-// and its neighbours when `continuous`), and the confidence.
-BinChoice ChooseBin(const std::vector<const float*>& rows, int x, const std::vector<double>& cos2,
-                    const std::vector<double>& sin2, bool continuous) {
-  const int n = static_cast<int>(rows.size());
-  const float tiny = 1e-12f;
-  int bi = 0;
-  float rb = -1.f, mn = std::numeric_limits<float>::max();
-  double sr = 0, sc = 0, ss = 0;
-  for (int i = 0; i < n; ++i) {
-    const float v = rows[i][x];
-    if (v > rb) {
-      rb = v;
-      bi = i;
-    }
-    mn = std::min(mn, v);
-    sr += v;
-    sc += v * cos2[i];
-    ss += v * sin2[i];
-  }
-  BinChoice c;
-  double theta = bi * kPi / n;
-  if (continuous) {
-    // Wrap-around neighbours: bin 0's previous is bin n-1.
-    const float rm = rows[(bi + n - 1) % n][x], rp = rows[(bi + 1) % n][x];
-    const double lm = std::log(std::max(rm, tiny)), l0 = std::log(std::max(rb, tiny)),
-                 lp = std::log(std::max(rp, tiny));
-    const double denom = lm - 2 * l0 + lp;
-    if (denom < 0) {
-      const double delta = std::clamp(0.5 * (lm - lp) / denom, -0.5, 0.5);
-      theta += delta * kPi / n;
-    }
-  }
-  theta = std::fmod(theta, kPi);
-  if (theta < 0) theta += kPi;
-  if (theta >= kPi) theta -= kPi;
-  c.theta = theta;
-  // Confidence: resultant length of the min-subtracted responses over
-  // doubled angles; sum(cos2) and sum(sin2) over equidistant bins vanish,
-  // so the minimum drops out of the vector sum.
-  const double total = sr - n * static_cast<double>(mn);
-  if (total > 1e-12) c.confidence = std::min(1.0, std::sqrt(sc * sc + ss * ss) / total);
-  return c;
-}
 
 }  // namespace
 
@@ -248,7 +200,6 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
 
   // Kernels and their separable forms.
   std::vector<SeparableKernel> even(n), odd(n);
-  std::vector<double> cos2(n), sin2(n);
   int terms = 0;
   for (int i = 0; i < n; ++i) {
     const double theta = i * kPi / n;
@@ -260,8 +211,6 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
       odd[i] = Separate(o, options.separable_tolerance);
       terms += TermCount(odd[i]);
     }
-    cos2[i] = std::cos(2 * theta);
-    sin2[i] = std::sin(2 * theta);
   }
 
   // The box with `half` pixels of real image data around it (border
@@ -279,47 +228,98 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
            cv::BORDER_REPLICATE);
   const cv::Rect inner(box.x - px0, box.y - py0, box.width, box.height);
   const int bw = box.width, bh = box.height;
-  // One energy image per orientation over the box, orientations in parallel;
-  // then (pool_sigma_px) each is averaged over a Gaussian window: energy
-  // pooling, which averages the noise of the quadrature energy down without
-  // blurring the orientation itself; with two scales also over the finer
-  // window (pool_fine_sigma_px).
-  const bool two_scales = options.pool_sigma_px > 0 && options.pool_fine_sigma_px > 0;
-  std::vector<cv::Mat> energy(n), raw(options.pool_sigma_px > 0 ? n : 0);
-  std::vector<cv::Mat> fine(two_scales ? n : 0);
-  ParallelFor(0, n, [&](int64_t i) {
-    cv::Mat re, ro;
-    Apply(src, even[i], local_mean, &re);
-    if (options.quadrature) Apply(src, odd[i], local_mean, &ro);
-    cv::Mat e(bh, bw, CV_32F);
-    for (int y = 0; y < bh; ++y) {
-      const float* pe = re.ptr<float>(y + inner.y) + inner.x;
-      const float* po = options.quadrature ? ro.ptr<float>(y + inner.y) + inner.x : nullptr;
-      float* pr = e.ptr<float>(y);
-      for (int x = 0; x < bw; ++x)
-        pr[x] = po ? std::sqrt(pe[x] * pe[x] + po[x] * po[x]) : std::abs(pe[x]);
-    }
-    if (options.pool_sigma_px > 0) {
-      // Pool the power (squared energy), then back to an amplitude: for a
-      // kernel off the grating's orientation the even and odd answers differ
-      // in gain, so the energy ripples across the ridges; the power's mean is
-      // the ripple-free value (pooling amplitudes or log amplitudes biased the
-      // sub-bin refinement more on gratings, and scored worse on the default
-      // capture: right view 6.9 and 9.6 deg against 5.7).
-      raw[i] = e;
-      const cv::Mat power = e.mul(e);
-      cv::Mat pooled;
-      cv::GaussianBlur(power, pooled, cv::Size(), options.pool_sigma_px, 0, cv::BORDER_REPLICATE);
-      cv::sqrt(pooled, energy[i]);
-      if (two_scales) {
-        cv::GaussianBlur(power, pooled, cv::Size(), options.pool_fine_sigma_px, 0,
-                         cv::BORDER_REPLICATE);
-        cv::sqrt(pooled, fine[i]);
+  // The energy images of a group of orientations at a time, the group's
+  // orientations in parallel, each then folded into the per-pixel bin choice
+  // in orientation order (OrientationBinReducer: the same arithmetic as
+  // gathering every orientation's energy per pixel, for any group size), so
+  // the bank holds a group's images instead of n. With pool_sigma_px each
+  // energy is averaged over a Gaussian window first: energy pooling, which
+  // averages the noise of the quadrature energy down without blurring the
+  // orientation itself; with two scales also over the finer window
+  // (pool_fine_sigma_px), folded into a second choice.
+  const bool pooled = options.pool_sigma_px > 0;
+  const bool two_scales = pooled && options.pool_fine_sigma_px > 0;
+  OrientationBinReducer coarse(n, bw, bh);
+  std::unique_ptr<OrientationBinReducer> fine;
+  if (two_scales) fine = std::make_unique<OrientationBinReducer>(n, bw, bh);
+  // The paper's response image: the largest unpooled energy.
+  cv::Mat response = cv::Mat::zeros(bh, bw, CV_32F);
+  // A group's images, one set per orientation, and the filtering's
+  // temporaries, one set per task running (kept, so their pages are reused).
+  struct Images {
+    cv::Mat raw, energy, fine;
+  };
+  struct Scratch {
+    cv::Mat re, ro, term, power, pooled;
+  };
+  constexpr int kGroup = 16;  // orientations per group: the reducer's state is read once a group
+  const int group = std::min(n, kGroup);
+  std::vector<Images> images(group);
+  std::vector<std::unique_ptr<Scratch>> free_scratch;
+  std::mutex scratch_mutex;
+  for (int g0 = 0; g0 < n; g0 += group) {
+    const int g1 = std::min(n, g0 + group);
+    ParallelFor(g0, g1, [&](int64_t i) {
+      std::unique_ptr<Scratch> s;
+      {
+        std::lock_guard<std::mutex> lock(scratch_mutex);
+        if (!free_scratch.empty()) {
+          s = std::move(free_scratch.back());
+          free_scratch.pop_back();
+        }
       }
-    } else {
-      energy[i] = e;
+      if (!s) s = std::make_unique<Scratch>();
+      Images& im = images[i - g0];
+      Apply(src, even[i], local_mean, &s->re, &s->term);
+      if (options.quadrature) Apply(src, odd[i], local_mean, &s->ro, &s->term);
+      im.raw.create(bh, bw, CV_32F);
+      for (int y = 0; y < bh; ++y) {
+        const float* pe = s->re.ptr<float>(y + inner.y) + inner.x;
+        const float* po = options.quadrature ? s->ro.ptr<float>(y + inner.y) + inner.x : nullptr;
+        float* pr = im.raw.ptr<float>(y);
+        for (int x = 0; x < bw; ++x)
+          pr[x] = po ? std::sqrt(pe[x] * pe[x] + po[x] * po[x]) : std::abs(pe[x]);
+      }
+      if (pooled) {
+        // Pool the power (squared energy), then back to an amplitude: for a
+        // kernel off the grating's orientation the even and odd answers differ
+        // in gain, so the energy ripples across the ridges; the power's mean is
+        // the ripple-free value (pooling amplitudes or log amplitudes biased the
+        // sub-bin refinement more on gratings, and scored worse on the default
+        // capture: right view 6.9 and 9.6 deg against 5.7).
+        cv::multiply(im.raw, im.raw, s->power);
+        cv::GaussianBlur(s->power, s->pooled, cv::Size(), options.pool_sigma_px, 0,
+                         cv::BORDER_REPLICATE);
+        cv::sqrt(s->pooled, im.energy);
+        if (two_scales) {
+          cv::GaussianBlur(s->power, s->pooled, cv::Size(), options.pool_fine_sigma_px, 0,
+                           cv::BORDER_REPLICATE);
+          cv::sqrt(s->pooled, im.fine);
+        }
+      }
+      std::lock_guard<std::mutex> lock(scratch_mutex);
+      free_scratch.push_back(std::move(s));
+    });
+    std::vector<const cv::Mat*> coarse_in, fine_in;
+    for (int i = g0; i < g1; ++i) {
+      const Images& im = images[i - g0];
+      coarse_in.push_back(pooled ? &im.energy : &im.raw);
+      fine_in.push_back(&im.fine);
     }
-  });
+    constexpr int kRowGrain = 8;
+    ParallelForRange(0, bh, kRowGrain, [&](int64_t y0, int64_t y1) {
+      coarse.AddRows(g0, coarse_in, static_cast<int>(y0), static_cast<int>(y1));
+      if (fine) fine->AddRows(g0, fine_in, static_cast<int>(y0), static_cast<int>(y1));
+      for (int i = g0; i < g1; ++i) {
+        const cv::Mat& raw = images[i - g0].raw;
+        for (int64_t y = y0; y < y1; ++y) {
+          const float* pr = raw.ptr<float>(y);
+          float* r = response.ptr<float>(y);
+          for (int x = 0; x < bw; ++x) r[x] = std::max(r[x], pr[x]);
+        }
+      }
+    });
+  }
   ParallelFor(0, bh, [&](int64_t yy) {
     const int y = static_cast<int>(yy);
     const int gy = box.y + y;
@@ -327,20 +327,14 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
     float* out_o = field.orientation.ptr<float>(gy) + box.x;
     float* out_c = field.confidence.ptr<float>(gy) + box.x;
     float* out_r = field.response.ptr<float>(gy) + box.x;
-    std::vector<const float*> rows(n), fine_rows(fine.size()), raw_rows(raw.size());
-    for (int i = 0; i < n; ++i) rows[i] = energy[i].ptr<float>(y);
-    for (size_t i = 0; i < fine.size(); ++i) fine_rows[i] = fine[i].ptr<float>(y);
-    for (size_t i = 0; i < raw.size(); ++i) raw_rows[i] = raw[i].ptr<float>(y);
+    const float* r = response.ptr<float>(y);
     for (int x = 0; x < bw; ++x) {
       if (pm && !pm[x]) continue;
-      // The response image is the paper's: the largest (unpooled) response.
-      float r = 0.f;
-      for (const float* row : raw_rows.empty() ? rows : raw_rows) r = std::max(r, row[x]);
-      out_r[x] = r;
-      BinChoice c = ChooseBin(rows, x, cos2, sin2, options.continuous);
-      if (!fine_rows.empty()) {
+      out_r[x] = r[x];
+      BinChoice c = coarse.Choose(x, y, options.continuous);
+      if (fine) {
         // The fine scale where its texture alone is conclusive (OrientationOptions).
-        const BinChoice f = ChooseBin(fine_rows, x, cos2, sin2, options.continuous);
+        const BinChoice f = fine->Choose(x, y, options.continuous);
         if (f.confidence >= options.pool_fine_min_confidence) c = f;
       }
       out_o[x] = static_cast<float>(c.theta);
