@@ -1,4 +1,5 @@
-// The Gabor orientation field on a 1080p view: the default kernel at full
+// The Gabor orientation field on a 1080p view (10, 32 and 180 orientations
+// for the bins alone): the default kernel at full
 // resolution, and the twice-as-large kernel at half resolution (the cheaper
 // setting, `half_resolution` below), side by side with the plain OpenCV bank
 // (getGaborKernel + filter2D over the whole image, ~0.45 s here).
@@ -68,7 +69,7 @@ void BM_OpenCVBank(benchmark::State& state) {
   }
 }
 
-BENCHMARK_CAPTURE(BM_GaborField, bins_masked, false, true, true)->Arg(10)->Arg(32)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_GaborField, bins_masked, false, true, true)->Arg(10)->Arg(32)->Arg(180)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_GaborField, continuous_masked, true, true, true)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_GaborField, continuous_masked_half_resolution, true, true, true, true)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_GaborField, bins_masked_even_only, false, true, false)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();

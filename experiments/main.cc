@@ -16,14 +16,29 @@ namespace {
 // tunable glibc.malloc.hugetlb is 1, and reads its tunables only at start,
 // so the process re-executes itself once with it added (the outputs do not
 // change; HAIRLAB_NO_HUGEPAGES=1 keeps the system's setting).
+//
+// The same start sets two more of glibc's tunables, unless the user set
+// them: blocks up to 32 MB come from the heap instead of their own mapping
+// (glibc's default maps anything above 128 KB-32 MB afresh, and the kernel
+// clears every page of each new mapping), and the heap is not trimmed back,
+// so the per-image and per-stage buffers reuse pages already faulted in.
+// Measured on the default scene (tune): evaluate at 100k strands 3.3 -> 1.6
+// CPU s of system time at the same peak memory (2.17 GB), a sweep point's
+// `reconstruct --metrics-only` 3.1 -> 3.0 CPU s.
 void UseHugePagesForLargeAllocations(char** argv) {
   const char* off = std::getenv("HAIRLAB_NO_HUGEPAGES");
   if (off != nullptr && *off != '\0' && std::strcmp(off, "0") != 0) return;
   const char* tunables = std::getenv("GLIBC_TUNABLES");
-  const std::string current = tunables != nullptr ? tunables : "";
-  if (current.find("glibc.malloc.hugetlb") != std::string::npos) return;  // set: by us or the user
-  const std::string value = current.empty() ? "glibc.malloc.hugetlb=1"
-                                            : current + ":glibc.malloc.hugetlb=1";
+  std::string value = tunables != nullptr ? tunables : "";
+  if (value.find("glibc.malloc.hugetlb") != std::string::npos) return;  // set: by us or the user
+  auto add = [&value](const char* name, const char* setting) {
+    if (value.find(name) != std::string::npos) return;  // the user's own setting wins
+    value += value.empty() ? "" : ":";
+    value += std::string(name) + "=" + setting;
+  };
+  add("glibc.malloc.hugetlb", "1");
+  add("glibc.malloc.mmap_threshold", "33554432");
+  add("glibc.malloc.trim_threshold", "4294967296");
   if (::setenv("GLIBC_TUNABLES", value.c_str(), 1) != 0) return;
   ::execv("/proc/self/exe", argv);  // returns only on failure: run as we are
 }
