@@ -36,7 +36,10 @@
 // Speed: work is restricted to the mask's bounding box, at full resolution by
 // default (`downsample` > 1 scales the kernel with it); each kernel is applied
 // as a sum of separable rank-1 terms (SVD of the kernel, truncated where the
-// residual is below `separable_tolerance`), in float32, orientations in parallel.
+// residual is below `separable_tolerance`), in float32, orientations in parallel;
+// each group of orientations' energies is folded into the per-pixel choice
+// as it is made (recon/orientation_bins.h), so memory does not grow with
+// `num_orientations`.
 #pragma once
 
 #include <opencv2/core.hpp>

@@ -38,8 +38,8 @@ OrientationBinReducer::OrientationBinReducer(int num_bins, int width, int height
 void OrientationBinReducer::AddRows(int first_bin, const std::vector<const cv::Mat*>& energies,
                                     int y0, int y1) {
   const int k = static_cast<int>(energies.size());
-  HAIRLAB_CHECK(first_bin >= 0 && first_bin + k <= n_, "orientation bins: bins ", first_bin,
-                " to ", first_bin + k - 1, " of ", n_);
+  HAIRLAB_CHECK(first_bin >= 0 && first_bin + k <= n_, "orientation bins: bins ", first_bin, " to ",
+                first_bin + k - 1, " of ", n_);
   HAIRLAB_CHECK(y0 >= 0 && y0 <= y1 && static_cast<size_t>(y1) * width_ <= best_.size(),
                 "orientation bins: rows ", y0, " to ", y1, " outside the reducer's");
   for (const cv::Mat* e : energies)
