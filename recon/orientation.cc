@@ -239,9 +239,10 @@ OrientationField ComputeOrientationField(const cv::Mat& grey_in, const cv::Mat& 
   // (pool_fine_sigma_px), folded into a second choice.
   const bool pooled = options.pool_sigma_px > 0;
   const bool two_scales = pooled && options.pool_fine_sigma_px > 0;
-  OrientationBinReducer coarse(n, bw, bh);
+  const cv::Mat box_mask = mask.empty() ? cv::Mat() : mask(box);
+  OrientationBinReducer coarse(n, bw, bh, box_mask);
   std::unique_ptr<OrientationBinReducer> fine;
-  if (two_scales) fine = std::make_unique<OrientationBinReducer>(n, bw, bh);
+  if (two_scales) fine = std::make_unique<OrientationBinReducer>(n, bw, bh, box_mask);
   // The paper's response image: the largest unpooled energy.
   cv::Mat response = cv::Mat::zeros(bh, bw, CV_32F);
   // A group's images, one set per orientation, and the filtering's

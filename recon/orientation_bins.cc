@@ -13,26 +13,25 @@ constexpr double kPi = 3.14159265358979323846;
 
 }  // namespace
 
-OrientationBinReducer::OrientationBinReducer(int num_bins, int width, int height)
-    : n_(num_bins), width_(width), cos2_(num_bins), sin2_(num_bins) {
+OrientationBinReducer::OrientationBinReducer(int num_bins, int width, int height,
+                                             const cv::Mat& mask)
+    : n_(num_bins), width_(width), height_(height), mask_(mask), cos2_(num_bins), sin2_(num_bins) {
   HAIRLAB_CHECK(num_bins >= 2, "orientation bins: need at least 2, got ", num_bins);
   HAIRLAB_CHECK(width >= 0 && height >= 0, "orientation bins: bad size ", width, "x", height);
+  HAIRLAB_CHECK(
+      mask.empty() || (mask.type() == CV_8UC1 && mask.cols == width && mask.rows == height),
+      "orientation bins: mask must be CV_8UC1 of ", width, "x", height);
   for (int i = 0; i < n_; ++i) {
     const double theta = i * kPi / n_;
     cos2_[i] = std::cos(2 * theta);
     sin2_[i] = std::sin(2 * theta);
   }
   const size_t pixels = static_cast<size_t>(width) * height;
-  best_.assign(pixels, -1.f);
-  min_.assign(pixels, std::numeric_limits<float>::max());
-  prev_.assign(pixels, 0.f);
-  first_.assign(pixels, 0.f);
-  before_.assign(pixels, 0.f);
-  after_.assign(pixels, 0.f);
-  bin_.assign(pixels, 0);
-  sum_.assign(pixels, 0.0);
-  sum_cos_.assign(pixels, 0.0);
-  sum_sin_.assign(pixels, 0.0);
+  for (auto* a : {&best_, &min_, &prev_, &first_, &before_, &after_})
+    *a = std::make_unique_for_overwrite<float[]>(pixels);
+  bin_ = std::make_unique_for_overwrite<int32_t[]>(pixels);
+  for (auto* a : {&sum_, &sum_cos_, &sum_sin_})
+    *a = std::make_unique_for_overwrite<double[]>(pixels);
 }
 
 void OrientationBinReducer::AddRows(int first_bin, const std::vector<const cv::Mat*>& energies,
@@ -40,22 +39,30 @@ void OrientationBinReducer::AddRows(int first_bin, const std::vector<const cv::M
   const int k = static_cast<int>(energies.size());
   HAIRLAB_CHECK(first_bin >= 0 && first_bin + k <= n_, "orientation bins: bins ", first_bin, " to ",
                 first_bin + k - 1, " of ", n_);
-  HAIRLAB_CHECK(y0 >= 0 && y0 <= y1 && static_cast<size_t>(y1) * width_ <= best_.size(),
-                "orientation bins: rows ", y0, " to ", y1, " outside the reducer's");
+  HAIRLAB_CHECK(y0 >= 0 && y0 <= y1 && y1 <= height_, "orientation bins: rows ", y0, " to ", y1,
+                " outside the reducer's ", height_);
   for (const cv::Mat* e : energies)
-    HAIRLAB_CHECK(e->type() == CV_32FC1 && e->cols == width_ &&
-                      static_cast<size_t>(e->rows) * width_ == best_.size(),
+    HAIRLAB_CHECK(e->type() == CV_32FC1 && e->cols == width_ && e->rows == height_,
                   "orientation bins: energy must be CV_32FC1 of the reducer's size");
   std::vector<const float*> rows(k);
   for (int y = y0; y < y1; ++y) {
     for (int i = 0; i < k; ++i) rows[i] = energies[i]->ptr<float>(y);
+    const uchar* m = mask_.empty() ? nullptr : mask_.ptr<uchar>(y);
     const size_t row = static_cast<size_t>(y) * width_;
-    if (first_bin == 0 && k > 0) std::copy(rows[0], rows[0] + width_, first_.data() + row);
     for (int x = 0; x < width_; ++x) {
+      if (m && !m[x]) continue;
       const size_t p = row + x;
-      float best = best_[p], mn = min_[p], prev = prev_[p], before = before_[p], after = after_[p];
-      int32_t bi = bin_[p];
-      double sr = sum_[p], sc = sum_cos_[p], ss = sum_sin_[p];
+      float best = -1.f, mn = std::numeric_limits<float>::max(), prev = 0.f, before = 0.f,
+            after = 0.f;
+      int32_t bi = 0;
+      double sr = 0, sc = 0, ss = 0;
+      if (first_bin > 0) {
+        best = best_[p], mn = min_[p], prev = prev_[p], before = before_[p], after = after_[p];
+        bi = bin_[p];
+        sr = sum_[p], sc = sum_cos_[p], ss = sum_sin_[p];
+      } else if (k > 0) {
+        first_[p] = rows[0][x];
+      }
       for (int i = 0; i < k; ++i) {
         const int bin = first_bin + i;
         const float v = rows[i][x];

@@ -24,8 +24,10 @@ struct BinChoice {
 
 class OrientationBinReducer {
  public:
-  // `num_bins` bins at theta_i = i pi / num_bins over a width x height image.
-  OrientationBinReducer(int num_bins, int width, int height);
+  // `num_bins` bins at theta_i = i pi / num_bins over a width x height image,
+  // on the pixels of `mask` (CV_8UC1 of that size, nonzero = choose here;
+  // empty: every pixel). The mask is referred to, not copied.
+  OrientationBinReducer(int num_bins, int width, int height, const cv::Mat& mask = cv::Mat());
 
   // The energies of bins first_bin, first_bin + 1, ... (one CV_32FC1 image
   // of the reducer's size each) on rows [y0, y1). Every row sees the bins in
@@ -39,17 +41,20 @@ class OrientationBinReducer {
   // refined by the log-parabola through it and its (wrapped) neighbours when
   // `continuous`, and the confidence: the resultant length of the
   // min-subtracted energies over doubled angles, over their sum.
+  // (x, y) must be a pixel of the mask.
   BinChoice Choose(int x, int y, bool continuous) const;
 
  private:
-  int n_, width_;
+  int n_, width_, height_;
+  cv::Mat mask_;
   std::vector<double> cos2_, sin2_;
-  // Per pixel, row-major: the best energy so far and its bin, the smallest,
-  // the previous bin's and the first bin's energies, the best's neighbours
-  // (the next one filled when it arrives), and the three sums.
-  std::vector<float> best_, min_, prev_, first_, before_, after_;
-  std::vector<int32_t> bin_;
-  std::vector<double> sum_, sum_cos_, sum_sin_;
+  // Per pixel, row-major, set by bin 0 (left uninitialised off the mask): the
+  // best energy so far and its bin, the smallest, the previous bin's and the
+  // first bin's energies, the best's neighbours (the next one filled when it
+  // arrives), and the three sums.
+  std::unique_ptr<float[]> best_, min_, prev_, first_, before_, after_;
+  std::unique_ptr<int32_t[]> bin_;
+  std::unique_ptr<double[]> sum_, sum_cos_, sum_sin_;
 };
 
 }  // namespace hairlab

@@ -68,12 +68,20 @@ std::vector<cv::Mat> RandomEnergies(int n, int w, int h, uint64_t seed) {
   return out;
 }
 
-void ExpectMatchesGathered(int n, bool continuous, uint64_t seed) {
+// `masked`: the reducer works on a mask's pixels only (about two thirds of
+// them), and only those are compared.
+void ExpectMatchesGathered(int n, bool continuous, bool masked, uint64_t seed) {
   const int w = 37, h = 23;
   const std::vector<cv::Mat> e = RandomEnergies(n, w, h, seed);
-  OrientationBinReducer r(n, w, h);
-  // Bins in uneven groups (one, then three, then the rest) and rows split
-  // unevenly, as the bank and its threads do.
+  cv::Mat mask;
+  if (masked) {
+    mask = cv::Mat::zeros(h, w, CV_8U);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) mask.at<uchar>(y, x) = (x + 2 * y) % 3 ? 255 : 0;
+  }
+  OrientationBinReducer r(n, w, h, mask);
+  // Bins in groups of 1, 3, 9, ... and rows split unevenly, as the bank and
+  // its threads do.
   for (int first = 0, size = 1; first < n; size *= 3) {
     const int end = std::min(n, first + size);
     std::vector<const cv::Mat*> group;
@@ -85,6 +93,7 @@ void ExpectMatchesGathered(int n, bool continuous, uint64_t seed) {
   int wrapped = 0;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
+      if (masked && !mask.at<uchar>(y, x)) continue;
       std::vector<float> v(n);
       for (int i = 0; i < n; ++i) v[i] = e[i].at<float>(y, x);
       const BinChoice want = Gathered(v, continuous);
@@ -99,8 +108,9 @@ void ExpectMatchesGathered(int n, bool continuous, uint64_t seed) {
 
 TEST(OrientationBins, EqualTheChoiceFromEveryBinsEnergyOnRandomImages) {
   for (int n : {2, 3, 10, 36, 180}) {
-    ExpectMatchesGathered(n, false, 11 + n);
-    ExpectMatchesGathered(n, true, 29 + n);
+    ExpectMatchesGathered(n, false, false, 11 + n);
+    ExpectMatchesGathered(n, true, false, 29 + n);
+    ExpectMatchesGathered(n, true, true, 47 + n);
   }
 }
 
@@ -114,6 +124,7 @@ TEST(OrientationBins, RejectWrongSizesAndBins) {
   EXPECT_THROW(r.AddRows(0, {&f64}, 0, 4), Error);
   EXPECT_THROW(r.AddRows(0, {&ok}, 0, 5), Error);
   EXPECT_THROW(OrientationBinReducer(1, 8, 4), Error);
+  EXPECT_THROW(OrientationBinReducer(10, 8, 4, cv::Mat::zeros(4, 9, CV_8U)), Error);
 }
 
 // The field does not depend on the thread count (which sets how many
