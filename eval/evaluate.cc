@@ -121,7 +121,7 @@ std::shared_ptr<const TruthCapture> LoadTruthCaptureCached(const fs::path& dir,
 
 void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
                        const EvaluateOptions& options, Json* evaluation,
-                       const fs::path& errors_ply) {
+                       const fs::path& errors_ply, const RigPoses* null_model_rig) {
   HAIRLAB_CHECK(errors_ply.empty() || options.strands.enabled, "--errors ", errors_ply.string(),
                 ": the strand metrics are switched off (strands.enabled=false)");
   if (!options.strands.enabled) return;
@@ -149,8 +149,11 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
         return;
       }
       std::vector<NullModelView> views;
-      for (size_t i = 0; i < truth.info.sensors.size(); ++i) {
-        const Sensor& s = truth.info.sensors[i];
+      std::vector<Sensor> sensors = truth.info.sensors;
+      if (null_model_rig != nullptr)
+        ApplyRigPoses(*null_model_rig, &sensors, "the reconstruction's rig.json");
+      for (size_t i = 0; i < sensors.size(); ++i) {
+        const Sensor& s = sensors[i];
         // Only the depth frame: ReadSensorFrames would decode the color, IR
         // and mask images too, for nothing.
         views.push_back({s, ReadPng16(truth.dir / s.name / "depth.png",
@@ -184,7 +187,8 @@ void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
                            {"length_asked_m", ns.length_asked_m},
                            {"length_built_m", ns.length_built_m},
                            {"hair_depth_pixels", ns.hair_pixels},
-                           {"seed", options.null_model.seed}};
+                           {"seed", options.null_model.seed},
+                           {"registration", null_model_rig != nullptr ? "recon" : "capture"}};
 }
 
 namespace {
@@ -260,20 +264,29 @@ EvaluationResult EvaluateReconstruction(const fs::path& capture, const fs::path&
           return;
         }
         HairModel pred = ReadHair(guides);
+        Rigid3 truth_from_recon = Rigid3::Identity();
         if (est_rig && truth.rig) {
           const auto e = est_rig->sensors.find(reference);
           const auto t = truth.rig->sensors.find(reference);
           HAIRLAB_CHECK(e != est_rig->sensors.end(), (recon / "rig.json").string(),
                         ": no pose for the reference sensor '", reference, "'");
           if (t != truth.rig->sensors.end()) {
-            const Rigid3 truth_from_recon =
-                t->second.world_from_depth * e->second.world_from_depth.Inverse();
+            truth_from_recon = t->second.world_from_depth * e->second.world_from_depth.Inverse();
             if (RotationDistance(truth_from_recon, Rigid3::Identity()) > 1e-9 ||
                 truth_from_recon.translation.norm() > 1e-9)
               pred.Transform(truth_from_recon);
           }
         }
-        EvaluateStrandSet(pred, truth, options, &r.json, errors_ply);
+        // The null model placed by the reconstruction's registration, in the
+        // truth's frame as the prediction (NullModelOptions::registration).
+        std::optional<RigPoses> null_rig;
+        if (est_rig && options.null_model.registration == "recon") {
+          null_rig = *est_rig;
+          for (auto& [name, pose] : null_rig->sensors)
+            pose.world_from_depth = truth_from_recon * pose.world_from_depth;
+        }
+        EvaluateStrandSet(pred, truth, options, &r.json, errors_ply,
+                          null_rig ? &*null_rig : nullptr);
         return;
       }
       const int64_t i = task - 1;

@@ -95,9 +95,12 @@ struct EvaluationResult {
 // Scores `pred` (world frame, metres) against the truth: the strands and
 // null_model blocks. With `errors_ply` (non-empty), also writes the per-point
 // errors of `pred` there (eval/point_errors.h); the JSON is the same either way.
+// `null_model_rig` (optional, in the truth's frame) places the null model's
+// views instead of the capture's calibration (NullModelOptions::registration).
 void EvaluateStrandSet(const HairModel& pred, const TruthCapture& truth,
                        const EvaluateOptions& options, Json* evaluation,
-                       const std::filesystem::path& errors_ply = {});
+                       const std::filesystem::path& errors_ply = {},
+                       const RigPoses* null_model_rig = nullptr);
 
 // `errors_ply`: as for EvaluateStrandSet (the scored file's points, or the
 // reconstruction's guides in the truth's frame); an Error when there is

@@ -176,6 +176,39 @@ TEST(Evaluate, ReconstructionFolderScoresSensorsAndAlignment) {
   EXPECT_NE(r.table.find("side.translation_error_mm"), std::string::npos);
 }
 
+TEST(Evaluate, NullModelTakesTheReconstructionsRegistration) {
+  Fixture f;
+  // The capture's written calibration puts the side sensor 5 mm off its
+  // true pose; the reconstruction's rig.json has the true one (as ICP would).
+  Json info = ReadJsonFile(f.capture / "capture.json");
+  for (Json& s : info["sensors"])
+    if (s["name"] == "side") {
+      // Sideways, half the strands' spacing: the baseline's strands run along gravity.
+      const double x = s["world_from_depth"]["translation_m"][0].get<double>();
+      s["world_from_depth"]["translation_m"][0] = x + 0.005;
+    }
+  WriteJsonFile(f.capture / "capture.json", info);
+  const fs::path recon = f.Recon("recon", "test-capture", /*guides=*/true);
+  WriteRigPoses(recon / "rig.json", ReadRigPoses(f.capture / "truth" / "rig.json"));
+  EvaluateOptions o;
+  o.sensors = false;
+  o.alignment = false;
+  const Json by_recon = EvaluateReconstruction(f.capture, recon, o).json;
+  o.null_model.registration = "capture";
+  const Json by_capture = EvaluateReconstruction(f.capture, recon, o).json;
+  EXPECT_EQ(by_recon["details"]["null_model"]["registration"], "recon");
+  EXPECT_EQ(by_capture["details"]["null_model"]["registration"], "capture");
+  // The side view's baseline strands land 5 mm off the truth with the
+  // capture's calibration and on it with the reconstruction's.
+  const double p_recon = by_recon["null_model"]["precision"]["2mm_20deg"].get<double>();
+  const double p_capture = by_capture["null_model"]["precision"]["2mm_20deg"].get<double>();
+  EXPECT_GT(p_recon, p_capture + 0.03);  // 0.454 against 0.396
+  // The prediction's block does not depend on it.
+  EXPECT_EQ(by_recon["strands"], by_capture["strands"]);
+  o.null_model.registration = "truth";
+  EXPECT_THROW(EvaluateReconstruction(f.capture, recon, o), Error);
+}
+
 TEST(Evaluate, TwoDOnlyReconstructionHasNoStrandsBlock) {
   Fixture f;
   const fs::path recon = f.Recon("recon2d", "test-capture", /*guides=*/false);

@@ -22,6 +22,9 @@ void NullModelOptions::Check() const {
   CheckRange("max_jump_mm", max_jump_mm, 0.01, 1000.0);
   CheckRange("attempts", attempts, 1, 1000);
   CheckRange("occlusion_tolerance_mm", occlusion_tolerance_mm, 0.1, 1000.0);
+  HAIRLAB_CHECK(registration == "recon" || registration == "capture",
+                "null_model.registration must be \"recon\" or \"capture\", got \"", registration,
+                "\"");
 }
 
 std::string NullModelSummary::BriefReport() const {

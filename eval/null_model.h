@@ -23,7 +23,8 @@
 //  2. Strand i (of as many as asked, each with its asked length) draws from
 //     Rng(seed, {i}): a seed pixel uniformly among all sensors' hair depth
 //     pixels and a point uniformly in its footprint; its root is the filtered
-//     surface's point there, in the world frame.
+//     surface's point there, in the world frame (the views' poses: the
+//     reconstruction's registration or the capture's, `registration`).
 //  3. The strand walks along `gravity` (-y, the simulator's down) in steps of
 //     `step_mm`; after each step the point is re-projected into the seed's
 //     depth camera (continuous pixel coordinates) and snapped onto the
@@ -59,6 +60,16 @@ struct NullModelOptions {
   double max_jump_mm = 10.0;                     // a depth edge ends the walk
   int attempts = 10;                             // seeds tried per strand
   double occlusion_tolerance_mm = 10.0;          // libfreenect2's filter_tolerance (1 cm)
+  // Whose registration places the views' strands in the world: "recon", the
+  // reconstruction's rig.json (its refined poses and depth offsets, taken to
+  // the truth's frame as the prediction is), so the baseline knows where the
+  // hair is as well as the prediction does; or "capture", the capture's
+  // written calibration (whose non-reference poses are off by the
+  // simulator's calibration error: with 1 deg and 10 mm the baseline's
+  // precision 2mm_20deg varied by 0.05-0.22 between seeds 1 and 2 of every
+  // split scene). Without a rig.json (a strands file scored alone), the
+  // capture's.
+  std::string registration = "recon";
 
   template <class V>
   void Fields(V& v) {
@@ -71,6 +82,8 @@ struct NullModelOptions {
     v("attempts", attempts, "seed pixels tried per strand before keeping the longest walk");
     v("occlusion_tolerance_mm", occlusion_tolerance_mm,
       "a depth point this far behind the nearest one near its color pixel is hidden there, mm");
+    v("registration", registration,
+      "poses placing the views' strands: recon (the reconstruction's rig.json) or capture");
   }
   void Check() const;
 };
