@@ -141,7 +141,7 @@ struct Connect3DOptions {
     v("support_max_contradiction", support_max_contradiction,
       "refuse a long connection when more of its observed samples contradict it");
     v("bridge_snap_radius_m", bridge_snap_radius_m,
-      "long bridges: samples move to the centroid of the strand points this close (0: off)");
+      "long bridges: samples move onto the plane of the strand points this close (0: off)");
     v("bridge_snap_step_m", bridge_snap_step_m, "long bridges: sample step of the snapped bridge");
     v("bridge_snap_smooth", bridge_snap_smooth,
       "long bridges: snap offsets averaged over this many samples each side");
