@@ -128,6 +128,44 @@ int Find(std::vector<int>& parent, int x) {
   return x;
 }
 
+// Moves each bridge sample onto the plane of the strand points within
+// bridge_snap_radius_m (along the plane's normal, so it is not drawn sideways
+// into a denser wisp), the offsets averaged along the bridge over
+// bridge_snap_smooth samples each side (Connect3DOptions::bridge_snap_*).
+void SnapBridge(const CloudKdTree& index, const std::vector<Eigen::Vector3f>& points,
+                const Connect3DOptions& options, std::vector<Eigen::Vector3f>* bridge) {
+  std::vector<int> near;
+  std::vector<Eigen::Vector3f> offset(bridge->size(), Eigen::Vector3f::Zero());
+  for (size_t k = 0; k < bridge->size(); ++k) {
+    index.Radius((*bridge)[k], static_cast<float>(options.bridge_snap_radius_m), &near);
+    if (near.size() < 6) continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j : near) mean += points[j].cast<double>();
+    mean /= static_cast<double>(near.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int j : near) {
+      const Eigen::Vector3d d = points[j].cast<double>() - mean;
+      cov += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    const Eigen::Vector3d normal = eig.eigenvectors().col(0);
+    offset[k] = (normal * normal.dot(mean - (*bridge)[k].cast<double>())).cast<float>();
+  }
+  const int half = options.bridge_snap_smooth;
+  for (size_t k = 0; k < bridge->size(); ++k) {
+    Eigen::Vector3f acc = Eigen::Vector3f::Zero();
+    float w = 0;
+    for (int j = -half; j <= half; ++j) {
+      const long m = static_cast<long>(k) + j;
+      if (m < 0 || m >= static_cast<long>(bridge->size())) continue;
+      const float wj = static_cast<float>(half + 1 - std::abs(j));
+      acc += wj * offset[m];
+      w += wj;
+    }
+    (*bridge)[k] += acc / w;
+  }
+}
+
 }  // namespace
 
 std::vector<Eigen::Vector3f> HermiteBridge(const Eigen::Vector3f& from, const Eigen::Vector3f& from_tangent,
@@ -239,7 +277,7 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
       observed += seen;
       contradicting += seen && !agrees;
     }
-    return observed < 2 || contradicting <= options.support_max_contradiction * observed;
+    return observed < 2 || contradicting <= share * observed;
   };
   auto accept = [&](std::vector<Link>& links) {
     std::sort(links.begin(), links.end(), [](const Link& x, const Link& y) {
@@ -338,41 +376,7 @@ Strands3D Connect3D(const Strands3D& strands, const Connect3DOptions& options,
           const int steps = static_cast<int>(std::ceil((b - a).norm() / options.bridge_snap_step_m));
           for (int k = 1; k < steps; ++k) bridge.push_back(a + (b - a) * (static_cast<float>(k) / steps));
         }
-        if (snap) {
-          // Each sample's offset onto the plane of its neighbours (along the
-          // plane's normal, so it is not drawn sideways into a denser wisp),
-          // then the offsets smoothed along the bridge.
-          std::vector<int> near;
-          std::vector<Eigen::Vector3f> offset(bridge.size(), Eigen::Vector3f::Zero());
-          for (size_t k = 0; k < bridge.size(); ++k) {
-            point_index->Radius(bridge[k], static_cast<float>(options.bridge_snap_radius_m), &near);
-            if (near.size() < 6) continue;
-            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-            for (int j : near) mean += all_points[j].cast<double>();
-            mean /= static_cast<double>(near.size());
-            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-            for (int j : near) {
-              const Eigen::Vector3d d = all_points[j].cast<double>() - mean;
-              cov += d * d.transpose();
-            }
-            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-            const Eigen::Vector3d normal = eig.eigenvectors().col(0);
-            offset[k] = (normal * normal.dot(mean - bridge[k].cast<double>())).cast<float>();
-          }
-          const int half = options.bridge_snap_smooth;
-          for (size_t k = 0; k < bridge.size(); ++k) {
-            Eigen::Vector3f acc = Eigen::Vector3f::Zero();
-            float w = 0;
-            for (int j = -half; j <= half; ++j) {
-              const long m = static_cast<long>(k) + j;
-              if (m < 0 || m >= static_cast<long>(bridge.size())) continue;
-              const float wj = static_cast<float>(half + 1 - std::abs(j));
-              acc += wj * offset[m];
-              w += wj;
-            }
-            bridge[k] += acc / w;
-          }
-        }
+        if (snap) SnapBridge(*point_index, all_points, options, &bridge);
         for (const Eigen::Vector3f& q : bridge) s.points.push_back(q);
       }
     }
